@@ -1,0 +1,384 @@
+//! Controller configuration (spec 15.1) and its validation.
+//!
+//! Sizes: a [`Config<N, L, D>`] holds up to `N` steps (the order capacity), up to `L` RBF
+//! nodes per step, and NN inputs of dimension up to `D`. Step `i` (1-based) has NN input
+//! dimension `d_1 = 3`, `d_i = i + 2` (spec section 4), so `D >= max(3, n + 2)`. The run-time
+//! order `n = order <= N` selects how many entries are used: a Rust user fixes `N = n` at
+//! compile time, a binding picks a capacity and a run-time `n`.
+//!
+//! Units: `kb_i`, `c_i*` and `a_i` are in the units of the error surface `z_i`; `tau_i` and
+//! `1/r_i` are in seconds (the units of `dt`).
+
+use crate::error::{ConfigError, Field, Problem};
+use crate::rbf::Rbf;
+
+/// Which version of the law (spec sections 6 and 9).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, Default)]
+pub enum Mode {
+    /// The paper's law verbatim: the known terms `ydot_i` and `xi_i/2` are left to the NN.
+    #[default]
+    Paper,
+    /// Adds `ydot_i - [i<n] xi_i/2` to every `varrho_i` (spec section 9).
+    Compensated,
+}
+
+impl Mode {
+    /// The schema name: `"paper"` or `"compensated"`.
+    #[must_use]
+    pub const fn name(self) -> &'static str {
+        match self {
+            Self::Paper => "paper",
+            Self::Compensated => "compensated",
+        }
+    }
+
+    /// Parses a schema name.
+    ///
+    /// # Errors
+    /// [`Field::Mode`] / [`Problem::UnknownMode`] for anything but `"paper"`, `"compensated"`.
+    pub fn from_name(name: &str) -> Result<Self, ConfigError> {
+        match name {
+            "paper" => Ok(Self::Paper),
+            "compensated" => Ok(Self::Compensated),
+            _ => Err(ConfigError::new(
+                Field::Mode,
+                None,
+                f64::NAN,
+                Problem::UnknownMode,
+            )),
+        }
+    }
+}
+
+/// NN input dimension of step `k` (0-based): `d_1 = 3`, `d_i = i + 2`.
+#[must_use]
+pub const fn input_dim(k: usize) -> usize {
+    if k == 0 {
+        3
+    } else {
+        k + 3
+    }
+}
+
+/// The design parameters of the law (spec 15.1), for up to `N` steps.
+///
+/// Per-step arrays hold step `i` at index `i - 1`; only the first `order` entries are used.
+/// `tau[j]` is the time constant of the filter of `s_{j+2}` (so `tau` has `order - 1` used
+/// entries and its last entry is always ignored). Build it with [`Config::from_slices`]
+/// (lengths checked) or fill the fields directly; either way [`Config::validate`] runs when a
+/// [`Controller`](crate::Controller) is constructed.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Config<const N: usize, const L: usize, const D: usize> {
+    /// System order `n` (`1 <= n <= N`).
+    pub order: usize,
+    /// Law variant.
+    pub mode: Mode,
+    /// Fractional exponent `alpha` in (0, 1).
+    pub alpha: f64,
+    /// High-order exponent `beta > 1`.
+    pub beta: f64,
+    /// MLP normalising constant `b > 0` (spec 11 #2).
+    pub b: f64,
+    /// Barrier bounds `kb_i > 0` of `|z_i|`.
+    pub kb: [f64; N],
+    /// Gains `c_i1 > 0` of the `alpha` terms.
+    pub c1: [f64; N],
+    /// Gains `c_i2 > 0` of the `beta` terms.
+    pub c2: [f64; N],
+    /// Robust gains `c_i3 > 0`.
+    pub c3: [f64; N],
+    /// Young constants `a_i > 0`.
+    pub a: [f64; N],
+    /// Adaptation gains `gamma_i > 0`.
+    pub gamma: [f64; N],
+    /// Leakage rates `r_i >= 0`.
+    pub r: [f64; N],
+    /// Filter time constants `tau_2..tau_n > 0` (index `j` is `tau_{j+2}`).
+    pub tau: [f64; N],
+    /// Initial estimates `Theta_hat_i(0) >= 0`.
+    pub theta0: [f64; N],
+    /// One RBF network per step.
+    pub rbf: [Rbf<L, D>; N],
+}
+
+/// The per-step number lists of a configuration, as slices (lengths checked by
+/// [`Config::from_slices`]).
+#[derive(Clone, Copy, Debug)]
+pub struct Gains<'a> {
+    /// `kb`, `n` numbers.
+    pub kb: &'a [f64],
+    /// `c1`, `n` numbers.
+    pub c1: &'a [f64],
+    /// `c2`, `n` numbers.
+    pub c2: &'a [f64],
+    /// `c3`, `n` numbers.
+    pub c3: &'a [f64],
+    /// `a`, `n` numbers.
+    pub a: &'a [f64],
+    /// `gamma`, `n` numbers.
+    pub gamma: &'a [f64],
+    /// `r`, `n` numbers.
+    pub r: &'a [f64],
+    /// `tau`, `n - 1` numbers.
+    pub tau: &'a [f64],
+    /// `theta0`, `n` numbers.
+    pub theta0: &'a [f64],
+}
+
+fn copy_into<const N: usize>(
+    field: Field,
+    dst: &mut [f64; N],
+    src: &[f64],
+    expected: usize,
+) -> Result<(), ConfigError> {
+    if src.len() != expected {
+        return Err(ConfigError::new(
+            field,
+            None,
+            src.len() as f64,
+            Problem::WrongLength {
+                expected,
+                got: src.len(),
+            },
+        ));
+    }
+    for (d, s) in dst.iter_mut().zip(src) {
+        *d = *s;
+    }
+    Ok(())
+}
+
+impl<const N: usize, const L: usize, const D: usize> Config<N, L, D> {
+    /// Assembles and validates a configuration from slices; `rbf` must hold at least `order`
+    /// networks (extra ones are ignored).
+    ///
+    /// # Errors
+    /// A list of the wrong length ([`Problem::WrongLength`]), an order above the capacity `N`,
+    /// and every rule of [`Config::validate`].
+    pub fn from_slices(
+        order: usize,
+        mode: Mode,
+        alpha: f64,
+        beta: f64,
+        b: f64,
+        gains: &Gains<'_>,
+        rbf: &[Rbf<L, D>],
+    ) -> Result<Self, ConfigError> {
+        Self::check_order(order)?;
+        let first = rbf.first().copied().ok_or(ConfigError::new(
+            Field::Rbf,
+            None,
+            0.0,
+            Problem::WrongLength {
+                expected: order,
+                got: 0,
+            },
+        ))?;
+        if rbf.len() < order {
+            return Err(ConfigError::new(
+                Field::Rbf,
+                None,
+                rbf.len() as f64,
+                Problem::WrongLength {
+                    expected: order,
+                    got: rbf.len(),
+                },
+            ));
+        }
+        let mut cfg = Self {
+            order,
+            mode,
+            alpha,
+            beta,
+            b,
+            kb: [0.0; N],
+            c1: [0.0; N],
+            c2: [0.0; N],
+            c3: [0.0; N],
+            a: [0.0; N],
+            gamma: [0.0; N],
+            r: [0.0; N],
+            tau: [0.0; N],
+            theta0: [0.0; N],
+            rbf: [first; N],
+        };
+        copy_into(Field::Kb, &mut cfg.kb, gains.kb, order)?;
+        copy_into(Field::C1, &mut cfg.c1, gains.c1, order)?;
+        copy_into(Field::C2, &mut cfg.c2, gains.c2, order)?;
+        copy_into(Field::C3, &mut cfg.c3, gains.c3, order)?;
+        copy_into(Field::A, &mut cfg.a, gains.a, order)?;
+        copy_into(Field::Gamma, &mut cfg.gamma, gains.gamma, order)?;
+        copy_into(Field::R, &mut cfg.r, gains.r, order)?;
+        copy_into(Field::Tau, &mut cfg.tau, gains.tau, order - 1)?;
+        copy_into(Field::Theta0, &mut cfg.theta0, gains.theta0, order)?;
+        for (d, s) in cfg.rbf.iter_mut().zip(rbf) {
+            *d = *s;
+        }
+        cfg.validate()?;
+        Ok(cfg)
+    }
+
+    fn check_order(order: usize) -> Result<(), ConfigError> {
+        if order == 0 {
+            return Err(ConfigError::new(
+                Field::Order,
+                None,
+                0.0,
+                Problem::NotPositive,
+            ));
+        }
+        if order > N {
+            return Err(ConfigError::new(
+                Field::Order,
+                None,
+                order as f64,
+                Problem::ExceedsCapacity { capacity: N },
+            ));
+        }
+        if input_dim(order - 1) > D {
+            return Err(ConfigError::new(
+                Field::Order,
+                None,
+                order as f64,
+                Problem::ExceedsCapacity {
+                    capacity: D.saturating_sub(2),
+                },
+            ));
+        }
+        Ok(())
+    }
+
+    /// Checks every rule of spec 15.1: `1 <= order <= N` (and `order + 2 <= D`), `alpha` in
+    /// (0, 1), `beta > 1`, `b > 0`; `kb, c1, c2, c3, a, gamma > 0`, `r >= 0`, `tau > 0`,
+    /// `theta0 >= 0` entry by entry; every network has input dimension `d_i` and a width
+    /// `> 0`; every number finite, and the constants the step derives from them (`kb^2`,
+    /// `b c3`, `b/(2 a^2)`, `gamma/(2 a^2)`, `1/tau`, `2 beta - 1`) finite too.
+    ///
+    /// # Errors
+    /// The first rule broken, naming the field, the index and the value.
+    pub fn validate(&self) -> Result<(), ConfigError> {
+        Self::check_order(self.order)?;
+        let n = self.order;
+        scalar(
+            Field::Alpha,
+            self.alpha,
+            |v| v > 0.0 && v < 1.0,
+            Problem::OutsideOpen { lo: 0.0, hi: 1.0 },
+        )?;
+        scalar(
+            Field::Beta,
+            self.beta,
+            |v| v > 1.0,
+            Problem::NotAbove { min: 1.0 },
+        )?;
+        scalar(Field::B, self.b, |v| v > 0.0, Problem::NotPositive)?;
+        positive(Field::Kb, &self.kb, n)?;
+        positive(Field::C1, &self.c1, n)?;
+        positive(Field::C2, &self.c2, n)?;
+        positive(Field::C3, &self.c3, n)?;
+        positive(Field::A, &self.a, n)?;
+        positive(Field::Gamma, &self.gamma, n)?;
+        non_negative(Field::R, &self.r, n)?;
+        positive(Field::Tau, &self.tau, n - 1)?;
+        non_negative(Field::Theta0, &self.theta0, n)?;
+        for (k, net) in self.rbf.iter().take(n).enumerate() {
+            let expected = input_dim(k);
+            if net.dim() != expected {
+                return Err(ConfigError::new(
+                    Field::RbfCenters,
+                    Some(k),
+                    net.dim() as f64,
+                    Problem::WrongLength {
+                        expected,
+                        got: net.dim(),
+                    },
+                ));
+            }
+            // Rbf constructors already guarantee finite centres and a valid width; re-check
+            // the width here because the fields of a Config are public.
+            if !(net.width() > 0.0 && net.width().is_finite()) {
+                return Err(ConfigError::new(
+                    Field::RbfWidth,
+                    Some(k),
+                    net.width(),
+                    Problem::NotPositive,
+                ));
+            }
+        }
+        // Derived constants of the step must be finite (no overflow hidden in the hot path).
+        for k in 0..n {
+            let get = |arr: &[f64; N]| arr.get(k).copied().unwrap_or(f64::NAN);
+            let (kb, c3, a, gamma) = (get(&self.kb), get(&self.c3), get(&self.a), get(&self.gamma));
+            derived(Field::Kb, k, kb, kb * kb)?;
+            derived(Field::C3, k, c3, self.b * c3)?;
+            derived(Field::A, k, a, self.b / (2.0 * a * a))?;
+            derived(Field::A, k, a, gamma / (2.0 * a * a))?;
+            if k + 1 < n {
+                let tau = get(&self.tau);
+                derived(Field::Tau, k, tau, 1.0 / tau)?;
+            }
+        }
+        derived(Field::Beta, usize::MAX, self.beta, 2.0 * self.beta - 1.0)?;
+        Ok(())
+    }
+
+    /// `true` if `alpha < 0.6`, outside the range of the paper's Remark 4 (allowed, but a
+    /// binding should warn).
+    #[must_use]
+    pub fn alpha_below_remark_4(&self) -> bool {
+        self.alpha < 0.6
+    }
+}
+
+fn scalar(
+    field: Field,
+    v: f64,
+    ok: impl Fn(f64) -> bool,
+    problem: Problem,
+) -> Result<(), ConfigError> {
+    if !v.is_finite() {
+        return Err(ConfigError::new(field, None, v, Problem::NotFinite));
+    }
+    if !ok(v) {
+        return Err(ConfigError::new(field, None, v, problem));
+    }
+    Ok(())
+}
+
+fn positive(field: Field, arr: &[f64], n: usize) -> Result<(), ConfigError> {
+    for (i, &v) in arr.iter().take(n).enumerate() {
+        if !v.is_finite() {
+            return Err(ConfigError::new(field, Some(i), v, Problem::NotFinite));
+        }
+        if !(v > 0.0) {
+            return Err(ConfigError::new(field, Some(i), v, Problem::NotPositive));
+        }
+    }
+    Ok(())
+}
+
+fn non_negative(field: Field, arr: &[f64], n: usize) -> Result<(), ConfigError> {
+    for (i, &v) in arr.iter().take(n).enumerate() {
+        if !v.is_finite() {
+            return Err(ConfigError::new(field, Some(i), v, Problem::NotFinite));
+        }
+        if !(v >= 0.0) {
+            return Err(ConfigError::new(field, Some(i), v, Problem::Negative));
+        }
+    }
+    Ok(())
+}
+
+fn derived(field: Field, k: usize, value: f64, derived: f64) -> Result<(), ConfigError> {
+    if derived.is_finite() {
+        Ok(())
+    } else {
+        let index = if k == usize::MAX { None } else { Some(k) };
+        Err(ConfigError::new(
+            field,
+            index,
+            value,
+            Problem::DerivedNotFinite,
+        ))
+    }
+}

@@ -1,0 +1,470 @@
+//! Error types: all `Copy`, allocation-free, and printable through [`core::fmt::Display`].
+//!
+//! * [`ConfigError`]: an invalid configuration, found once at construction. It names the
+//!   [`Field`] of the schema (spec 15.1), the 0-based index in that field, and the value.
+//! * [`StepError`]: a step that could not be computed (spec 15.2). On every `StepError` the
+//!   controller's state is exactly what it was before the call.
+//! * [`BoundError`]: the fixed-time bound of spec section 7 does not exist for the given data.
+
+use core::fmt;
+
+/// A field of the configuration schema (spec 15.1), spelled as in the schema.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+pub enum Field {
+    /// `order`, the system order `n`.
+    Order,
+    /// `mode`.
+    Mode,
+    /// `alpha`, the fractional fixed-time exponent in (0, 1).
+    Alpha,
+    /// `beta`, the high-order fixed-time exponent (> 1).
+    Beta,
+    /// `b`, the normalising constant of the minimal learning parameter.
+    B,
+    /// `kb`, the barrier bounds of the error surfaces.
+    Kb,
+    /// `c1`, gains of the `alpha` power terms.
+    C1,
+    /// `c2`, gains of the `beta` power terms.
+    C2,
+    /// `c3`, robust (approximation-error) gains.
+    C3,
+    /// `a`, the Young constants of the NN term.
+    A,
+    /// `gamma`, adaptation gains.
+    Gamma,
+    /// `r`, sigma-modification (leakage) rates.
+    R,
+    /// `tau`, filter time constants of `s_2..s_n`.
+    Tau,
+    /// `theta0`, initial adaptive estimates.
+    Theta0,
+    /// `rbf[i].centers`, the RBF centres of step `i`.
+    RbfCenters,
+    /// `rbf[i].width`, the RBF width `eta_i`.
+    RbfWidth,
+    /// `rbf`, the list of networks itself.
+    Rbf,
+}
+
+impl Field {
+    /// The field's name in the configuration schema.
+    #[must_use]
+    pub const fn name(self) -> &'static str {
+        match self {
+            Self::Order => "order",
+            Self::Mode => "mode",
+            Self::Alpha => "alpha",
+            Self::Beta => "beta",
+            Self::B => "b",
+            Self::Kb => "kb",
+            Self::C1 => "c1",
+            Self::C2 => "c2",
+            Self::C3 => "c3",
+            Self::A => "a",
+            Self::Gamma => "gamma",
+            Self::R => "r",
+            Self::Tau => "tau",
+            Self::Theta0 => "theta0",
+            Self::RbfCenters => "centers",
+            Self::RbfWidth => "width",
+            Self::Rbf => "rbf",
+        }
+    }
+
+    /// Whether the field lives inside an element of `rbf` (printed as `rbf[i].name`).
+    #[must_use]
+    pub const fn is_rbf_member(self) -> bool {
+        matches!(self, Self::RbfCenters | Self::RbfWidth)
+    }
+}
+
+impl fmt::Display for Field {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.write_str(self.name())
+    }
+}
+
+/// What is wrong with a configuration value.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum Problem {
+    /// NaN or infinite.
+    NotFinite,
+    /// Must be `> 0`.
+    NotPositive,
+    /// Must be `>= 0`.
+    Negative,
+    /// Must lie in the open interval `(lo, hi)`.
+    OutsideOpen {
+        /// Lower end (excluded).
+        lo: f64,
+        /// Upper end (excluded).
+        hi: f64,
+    },
+    /// Must be `> min`.
+    NotAbove {
+        /// The strict lower bound.
+        min: f64,
+    },
+    /// The list has the wrong number of entries.
+    WrongLength {
+        /// Entries required.
+        expected: usize,
+        /// Entries given.
+        got: usize,
+    },
+    /// The value exceeds the compile-time capacity of this controller type.
+    ExceedsCapacity {
+        /// The capacity.
+        capacity: usize,
+    },
+    /// A quantity derived from the value (e.g. `kb^2`, `gamma/(2 a^2)`, `2/eta^2`) overflows.
+    DerivedNotFinite,
+    /// `mode` is not one of `"paper"`, `"compensated"`.
+    UnknownMode,
+}
+
+/// An invalid configuration: which field, which entry, which value, and what is wrong.
+///
+/// ```
+/// use fxtc_core::{ConfigError, Field, Problem};
+/// let e = ConfigError::new(Field::Kb, Some(1), -1.0, Problem::NotPositive);
+/// assert_eq!(e.to_string(), "kb[1] = -1: must be > 0");
+/// ```
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct ConfigError {
+    /// The offending field.
+    pub field: Field,
+    /// 0-based position in the field (for `rbf[i].*`, the network index `i`).
+    pub index: Option<usize>,
+    /// For `rbf[i].centers`: the flat position (row * d + column) of the bad number.
+    pub element: Option<usize>,
+    /// The offending value (a count for length/capacity problems, NaN where there is none).
+    pub value: f64,
+    /// What is wrong.
+    pub problem: Problem,
+}
+
+impl ConfigError {
+    /// A new error.
+    #[must_use]
+    pub const fn new(field: Field, index: Option<usize>, value: f64, problem: Problem) -> Self {
+        Self {
+            field,
+            index,
+            element: None,
+            value,
+            problem,
+        }
+    }
+
+    /// The same error located in network/entry `index` (used when a nested builder fails).
+    #[must_use]
+    pub const fn at(mut self, index: usize) -> Self {
+        self.index = Some(index);
+        self
+    }
+
+    /// The same error pointing at one number of a centre matrix.
+    #[must_use]
+    pub const fn element(mut self, element: usize) -> Self {
+        self.element = Some(element);
+        self
+    }
+}
+
+impl fmt::Display for ConfigError {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match (self.field.is_rbf_member(), self.index) {
+            (true, Some(i)) => write!(f, "rbf[{i}].{}", self.field)?,
+            (true, None) => write!(f, "rbf[?].{}", self.field)?,
+            (false, Some(i)) => write!(f, "{}[{i}]", self.field)?,
+            (false, None) => write!(f, "{}", self.field)?,
+        }
+        if let Some(e) = self.element {
+            write!(f, "[{e}]")?;
+        }
+        match self.problem {
+            Problem::WrongLength { expected, got } => {
+                write!(f, ": expected {expected} entries, got {got}")
+            }
+            Problem::ExceedsCapacity { capacity } => write!(
+                f,
+                " = {}: exceeds this controller type's capacity {capacity}",
+                self.value
+            ),
+            Problem::UnknownMode => {
+                f.write_str(": unknown mode, expected \"paper\" or \"compensated\"")
+            }
+            p => {
+                write!(f, " = {}: ", self.value)?;
+                match p {
+                    Problem::NotFinite => f.write_str("must be finite"),
+                    Problem::NotPositive => f.write_str("must be > 0"),
+                    Problem::Negative => f.write_str("must be >= 0"),
+                    Problem::OutsideOpen { lo, hi } => write!(f, "must lie in ({lo}, {hi})"),
+                    Problem::NotAbove { min } => write!(f, "must be > {min}"),
+                    Problem::DerivedNotFinite => {
+                        f.write_str("a constant derived from it is not finite (overflow)")
+                    }
+                    Problem::WrongLength { .. }
+                    | Problem::ExceedsCapacity { .. }
+                    | Problem::UnknownMode => Ok(()),
+                }
+            }
+        }
+    }
+}
+
+impl core::error::Error for ConfigError {}
+
+/// A step input, named as in `step(x, xd, xd_dot, xd_ddot, dt)`.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+pub enum Input {
+    /// `x[index]` (0-based).
+    X(usize),
+    /// The reference `xd`.
+    Xd,
+    /// The reference velocity `xd_dot`.
+    XdDot,
+    /// The reference acceleration `xd_ddot`.
+    XdDdot,
+}
+
+impl fmt::Display for Input {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match self {
+            Self::X(i) => write!(f, "x[{i}]"),
+            Self::Xd => f.write_str("xd"),
+            Self::XdDot => f.write_str("xd_dot"),
+            Self::XdDdot => f.write_str("xd_ddot"),
+        }
+    }
+}
+
+/// A computed quantity that came out non-finite (see [`StepError::NonFinite`]).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+pub enum Quantity {
+    /// The virtual control `varrho_i` (or `u = varrho_n`).
+    Varrho,
+    /// The updated estimate `Theta_hat_i`.
+    ThetaHat,
+    /// The updated filter state `s_i`.
+    FilterState,
+}
+
+impl fmt::Display for Quantity {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.write_str(match self {
+            Self::Varrho => "varrho",
+            Self::ThetaHat => "theta_hat",
+            Self::FilterState => "s",
+        })
+    }
+}
+
+/// Why a step was refused. The controller state is unchanged after every variant.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum StepError {
+    /// `x` has the wrong number of entries.
+    InputLength {
+        /// The order `n`.
+        expected: usize,
+        /// Entries given.
+        got: usize,
+    },
+    /// An input is NaN or infinite.
+    NonFiniteInput {
+        /// Which input.
+        input: Input,
+        /// Its value.
+        value: f64,
+    },
+    /// `dt` is not finite and `> 0`.
+    InvalidDt {
+        /// The value given.
+        dt: f64,
+    },
+    /// `|z_i| >= kb_i` or `z_i` is not finite: the barrier Lyapunov function is undefined.
+    BarrierViolation {
+        /// 1-based step index `i`, as in the paper.
+        index: usize,
+        /// The error surface `z_i` that was rejected.
+        z: f64,
+        /// The bound `kb_i`.
+        kb: f64,
+    },
+    /// The law overflowed to a non-finite value (typically extremely close to a barrier).
+    NonFinite {
+        /// Which quantity.
+        quantity: Quantity,
+        /// 1-based step index `i`.
+        index: usize,
+    },
+}
+
+impl fmt::Display for StepError {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match *self {
+            Self::InputLength { expected, got } => {
+                write!(f, "x: expected shape ({expected},), got ({got},)")
+            }
+            Self::NonFiniteInput { input, value } => {
+                write!(f, "{input} = {value}: inputs must be finite")
+            }
+            Self::InvalidDt { dt } => write!(f, "dt = {dt}: must be finite and > 0"),
+            Self::BarrierViolation { index, z, kb } => write!(
+                f,
+                "barrier violated at step {index}: |z_{index}| = {} >= kb_{index} = {kb}",
+                z.abs()
+            ),
+            Self::NonFinite { quantity, index } => write!(
+                f,
+                "numerical overflow: {quantity}_{index} is not finite (too close to a barrier)"
+            ),
+        }
+    }
+}
+
+impl core::error::Error for StepError {}
+
+/// Why the fixed-time bound of spec section 7 does not exist.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum BoundError {
+    /// An analysis constant is out of its range (`theta` in (0,1), `varsigma > 0`, `Vbar > 0`,
+    /// `Nbar_j >= 0`, all finite).
+    InvalidConstant {
+        /// Its name.
+        name: &'static str,
+        /// Its value.
+        value: f64,
+    },
+    /// `r_i = 0` (no leakage): `lambda_1 = lambda_2 = 0`, no fixed-time bound.
+    NoLeakage {
+        /// 1-based step index.
+        index: usize,
+    },
+    /// `mu_j = 1/tau_j - 1/2 - Nbar_j^2/(2 varsigma) <= 0`: filter `j` is too slow for the bound.
+    FilterTooSlow {
+        /// 1-based filter index `j` (2..n).
+        index: usize,
+        /// The value of `mu_j`.
+        mu: f64,
+    },
+}
+
+impl fmt::Display for BoundError {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match *self {
+            Self::InvalidConstant { name, value } => {
+                write!(f, "{name} = {value}: out of range for the fixed-time bound")
+            }
+            Self::NoLeakage { index } => {
+                write!(
+                    f,
+                    "r_{index} = 0: no leakage, the fixed-time bound does not exist"
+                )
+            }
+            Self::FilterTooSlow { index, mu } => write!(
+                f,
+                "mu_{index} = {mu} <= 0: tau_{index} too large for the given Nbar and varsigma"
+            ),
+        }
+    }
+}
+
+impl core::error::Error for BoundError {}
+
+#[cfg(test)]
+mod tests {
+    extern crate std;
+    use super::*;
+    use std::string::ToString;
+
+    #[test]
+    fn config_error_display_names_field_index_value() {
+        let e = ConfigError::new(Field::RbfWidth, Some(2), 0.0, Problem::NotPositive);
+        assert_eq!(e.to_string(), "rbf[2].width = 0: must be > 0");
+        let e = ConfigError::new(
+            Field::Alpha,
+            None,
+            1.5,
+            Problem::OutsideOpen { lo: 0.0, hi: 1.0 },
+        );
+        assert_eq!(e.to_string(), "alpha = 1.5: must lie in (0, 1)");
+        let e = ConfigError::new(
+            Field::Tau,
+            None,
+            3.0,
+            Problem::WrongLength {
+                expected: 1,
+                got: 3,
+            },
+        );
+        assert_eq!(e.to_string(), "tau: expected 1 entries, got 3");
+        let e =
+            ConfigError::new(Field::RbfCenters, Some(0), f64::NAN, Problem::NotFinite).element(4);
+        assert_eq!(e.to_string(), "rbf[0].centers[4] = NaN: must be finite");
+    }
+
+    #[test]
+    fn step_error_display() {
+        let e = StepError::BarrierViolation {
+            index: 2,
+            z: -1.5,
+            kb: 1.0,
+        };
+        assert_eq!(
+            e.to_string(),
+            "barrier violated at step 2: |z_2| = 1.5 >= kb_2 = 1"
+        );
+        let e = StepError::NonFiniteInput {
+            input: Input::X(1),
+            value: f64::INFINITY,
+        };
+        assert_eq!(e.to_string(), "x[1] = inf: inputs must be finite");
+    }
+}
+
+/// Why a plain state vector could not be imported (see
+/// [`Controller::import_state`](crate::Controller::import_state)).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum StateError {
+    /// The vector has the wrong length (`2 n`: flag, `n` estimates, `n - 1` filter states).
+    Length {
+        /// Required length.
+        expected: usize,
+        /// Given length.
+        got: usize,
+    },
+    /// Entry `index` is not finite.
+    NonFinite {
+        /// 0-based position in the vector.
+        index: usize,
+        /// The value.
+        value: f64,
+    },
+    /// The first entry (the "initialised" flag) is neither 0 nor 1.
+    Flag {
+        /// The value.
+        value: f64,
+    },
+}
+
+impl fmt::Display for StateError {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match *self {
+            Self::Length { expected, got } => {
+                write!(f, "state: expected shape ({expected},), got ({got},)")
+            }
+            Self::NonFinite { index, value } => {
+                write!(f, "state[{index}] = {value}: must be finite")
+            }
+            Self::Flag { value } => {
+                write!(f, "state[0] = {value}: the initialised flag must be 0 or 1")
+            }
+        }
+    }
+}
+
+impl core::error::Error for StateError {}

@@ -1,0 +1,61 @@
+//! First-order command filters of the dynamic surface design (spec section 3, (30)/(51)).
+//!
+//! ```text
+//! tau_i s_i_dot + s_i = varrho_{i-1},     s_i(0) = varrho_{i-1}(0),     i = 2..n
+//! w_i     = s_i - varrho_{i-1}            (filter error)
+//! s_i_dot = -w_i / tau_i
+//! ```
+//!
+//! With `varrho_{i-1}` held constant over a sample of length `dt` (zero-order hold), the filter
+//! ODE has the exact solution used by [`advance`]:
+//! `s(t + dt) = varrho + (s(t) - varrho) exp(-dt/tau)`. It is stable for every `dt > 0`
+//! (no `dt < 2 tau` condition as with forward Euler).
+
+use crate::math;
+
+/// `s_i_dot = -(s_i - varrho_{i-1}) / tau_i`, given `inv_tau = 1/tau_i`.
+#[inline]
+#[must_use]
+pub fn s_dot(s: f64, varrho_prev: f64, inv_tau: f64) -> f64 {
+    -(s - varrho_prev) * inv_tau
+}
+
+/// Exact zero-order-hold update of the filter over `dt`: `varrho + (s - varrho) exp(-dt/tau)`.
+///
+/// ```
+/// use fxtc_core::filter::advance;
+/// // One time constant later the error has decayed by e.
+/// let s = advance(0.0, 1.0, 1.0 / 0.01, 0.01);
+/// assert!((s - (1.0 - (-1.0f64).exp())).abs() < 1e-15);
+/// // Already at the input: stays there exactly.
+/// assert_eq!(advance(2.5, 2.5, 100.0, 1e-3), 2.5);
+/// ```
+#[inline]
+#[must_use]
+pub fn advance(s: f64, varrho_prev: f64, inv_tau: f64, dt: f64) -> f64 {
+    varrho_prev + (s - varrho_prev) * math::exp(-dt * inv_tau)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn exact_update_equals_many_small_euler_steps() {
+        let (tau, v, s0, dt) = (0.02, -1.5, 0.7, 0.013);
+        let exact = advance(s0, v, 1.0 / tau, dt);
+        let mut s = s0;
+        let n = 200_000;
+        let h = dt / f64::from(n);
+        for _ in 0..n {
+            s += h * s_dot(s, v, 1.0 / tau);
+        }
+        assert!((s - exact).abs() < 1e-6, "{s} vs {exact}");
+    }
+
+    #[test]
+    fn stable_for_any_dt() {
+        let s = advance(10.0, 0.0, 1.0 / 1e-3, 1.0);
+        assert!(s.abs() < 1e-300);
+    }
+}

@@ -1,0 +1,101 @@
+//! Scalar transcendental functions.
+//!
+//! With the `std` feature these are the platform's `libm` (through `f64` methods), which is
+//! the fastest choice on a hosted target; without it they are the pure-Rust `libm` crate.
+//! The two agree to within a few ulps, so results are bit-identical run after run within one
+//! build, but not necessarily across the two feature sets.
+
+/// `e^x`.
+#[inline]
+#[must_use]
+pub fn exp(x: f64) -> f64 {
+    #[cfg(feature = "std")]
+    {
+        x.exp()
+    }
+    #[cfg(not(feature = "std"))]
+    {
+        libm::exp(x)
+    }
+}
+
+/// Natural logarithm (`-inf` at 0, NaN below 0).
+#[inline]
+#[must_use]
+pub fn ln(x: f64) -> f64 {
+    #[cfg(feature = "std")]
+    {
+        x.ln()
+    }
+    #[cfg(not(feature = "std"))]
+    {
+        libm::log(x)
+    }
+}
+
+/// Square root.
+#[inline]
+#[must_use]
+pub fn sqrt(x: f64) -> f64 {
+    #[cfg(feature = "std")]
+    {
+        x.sqrt()
+    }
+    #[cfg(not(feature = "std"))]
+    {
+        libm::sqrt(x)
+    }
+}
+
+/// `x^y` for real `y`.
+#[inline]
+#[must_use]
+pub fn powf(x: f64, y: f64) -> f64 {
+    #[cfg(feature = "std")]
+    {
+        x.powf(y)
+    }
+    #[cfg(not(feature = "std"))]
+    {
+        libm::pow(x, y)
+    }
+}
+
+/// `x^m` for a small non-negative integer `m`, by binary exponentiation (exact for `m <= 2`).
+#[inline]
+#[must_use]
+pub fn powu(x: f64, mut m: u32) -> f64 {
+    let mut base = x;
+    let mut acc = 1.0;
+    while m > 0 {
+        if m & 1 == 1 {
+            acc *= base;
+        }
+        base *= base;
+        m >>= 1;
+    }
+    acc
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn powu_matches_repeated_products() {
+        assert_eq!(powu(3.0, 0), 1.0);
+        assert_eq!(powu(3.0, 1), 3.0);
+        assert_eq!(powu(3.0, 3), 27.0);
+        assert_eq!(powu(-2.0, 5), -32.0);
+        assert_eq!(powu(0.0, 3), 0.0);
+    }
+
+    #[test]
+    fn shims_agree_with_known_values() {
+        assert!((exp(1.0) - core::f64::consts::E).abs() < 1e-15);
+        assert_eq!(ln(0.0), f64::NEG_INFINITY);
+        assert_eq!(exp(f64::NEG_INFINITY), 0.0);
+        assert_eq!(sqrt(4.0), 2.0);
+        assert!((powf(2.0, 0.5) - core::f64::consts::SQRT_2).abs() < 1e-15);
+    }
+}

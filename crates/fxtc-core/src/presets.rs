@@ -1,0 +1,128 @@
+//! The paper's two examples with the gains of spec section 13.
+//!
+//! * [`example_a`]: the second-order example (74), `n = 2`, 11 nodes per network.
+//! * [`electromechanical`]: the single-link DC-motor system (77) in controller coordinates
+//!   `[x_1, x_2, x_3/Dm]` (spec 10.2), `n = 3`; the motor voltage is `V = L Dm u`.
+
+use crate::config::{Config, Gains, Mode};
+use crate::error::ConfigError;
+use crate::rbf::Rbf;
+
+/// The controller type of Example A: `n = 2`, 11 nodes, input dimension up to 4.
+pub type ExampleA = crate::Controller<2, 11, 4>;
+/// The controller type of the electromechanical example: `n = 3`, 11 nodes, dimension up to 5.
+pub type Electromechanical = crate::Controller<3, 11, 5>;
+
+/// Physical constants of the Dawson-Carroll-Schneider link (spec 10.2), SI units.
+pub mod motor {
+    /// Rotor inertia `J` [kg m^2].
+    pub const J: f64 = 1.625e-3;
+    /// Link mass `m` [kg].
+    pub const M: f64 = 0.506;
+    /// Load mass `M0` [kg].
+    pub const M0: f64 = 0.434;
+    /// Link length `L0` [m].
+    pub const L0: f64 = 0.305;
+    /// Load radius `R0` [m].
+    pub const R0: f64 = 0.023;
+    /// Viscous friction `B0` [N m s/rad].
+    pub const B0: f64 = 16.25e-3;
+    /// Armature inductance `L` [H].
+    pub const L: f64 = 25.0e-3;
+    /// Armature resistance `R` [Ohm].
+    pub const R: f64 = 5.0;
+    /// Torque constant `Kt` [N m/A].
+    pub const KT: f64 = 0.90;
+    /// Back-emf constant `KB` [N m/A].
+    pub const KB: f64 = 0.90;
+    /// Gravity `G` [m/s^2].
+    pub const G: f64 = 9.8;
+    /// `Dm = J/Kt + m L0^2/(3 Kt) + M0 L0^2/Kt + 2 M0 R0^2/(5 Kt)` (about 0.0642).
+    pub const DM: f64 =
+        J / KT + M * L0 * L0 / (3.0 * KT) + M0 * L0 * L0 / KT + 2.0 * M0 * R0 * R0 / (5.0 * KT);
+    /// `Bm = B0 / Kt`.
+    pub const BM: f64 = B0 / KT;
+    /// `Nm = m L0 G/(2 Kt) + M0 L0 G/Kt`.
+    pub const NM: f64 = M * L0 * G / (2.0 * KT) + M0 * L0 * G / KT;
+    /// Current bound of the third state [A].
+    pub const I_MAX: f64 = 20.0;
+}
+
+/// Example A (74) with the gains of spec section 13.
+///
+/// # Errors
+/// Never for these constants; the `Result` is kept so the construction path is the checked one.
+pub fn example_a(mode: Mode) -> Result<Config<2, 11, 4>, ConfigError> {
+    let rbf = [
+        Rbf::diagonal(11, 3, -5.0, 5.0, 2.0).map_err(|e| e.at(0))?,
+        Rbf::diagonal(11, 4, -5.0, 5.0, 2.0).map_err(|e| e.at(1))?,
+    ];
+    Config::from_slices(
+        2,
+        mode,
+        0.6,
+        2.0,
+        1.0,
+        &Gains {
+            kb: &[0.6, 1.0],
+            c1: &[2.0, 40.0],
+            c2: &[3.0, 5.0],
+            c3: &[0.03, 0.2],
+            a: &[1.0, 1.0],
+            gamma: &[150.0, 20.0],
+            r: &[0.01, 0.01],
+            tau: &[0.01],
+            theta0: &[0.0, 0.0],
+        },
+        &rbf,
+    )
+}
+
+/// The electromechanical example (77) in controller coordinates, gains of spec section 13.
+///
+/// # Errors
+/// Never for these constants.
+pub fn electromechanical(mode: Mode) -> Result<Config<3, 11, 5>, ConfigError> {
+    let rbf = [
+        Rbf::diagonal(11, 3, -5.0, 5.0, 2.0).map_err(|e| e.at(0))?,
+        Rbf::diagonal(11, 4, -5.0, 5.0, 2.0).map_err(|e| e.at(1))?,
+        Rbf::diagonal(11, 5, -50.0, 50.0, 50.0).map_err(|e| e.at(2))?,
+    ];
+    Config::from_slices(
+        3,
+        mode,
+        0.6,
+        2.0,
+        1.0,
+        &Gains {
+            kb: &[1.2, 5.0, motor::I_MAX / motor::DM],
+            c1: &[10.0, 45.0, 100.0],
+            c2: &[1.0, 1.0, 5.0],
+            c3: &[0.5, 0.3, 100.0],
+            a: &[0.3, 0.5, 0.1],
+            gamma: &[100.0, 30.0, 1.0],
+            r: &[0.01, 0.01, 0.01],
+            tau: &[0.01, 0.002],
+            theta0: &[0.0, 0.0, 0.0],
+        },
+        &rbf,
+    )
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn motor_constants() {
+        assert!((motor::DM - 0.0642).abs() < 5e-5, "{}", motor::DM);
+        assert!((motor::BM - 0.01806).abs() < 5e-6);
+        assert!((motor::NM - 2.2816).abs() < 5e-5);
+    }
+
+    #[test]
+    fn presets_validate() {
+        assert!(example_a(Mode::Paper).is_ok());
+        assert!(electromechanical(Mode::Compensated).is_ok());
+    }
+}

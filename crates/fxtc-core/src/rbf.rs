@@ -1,0 +1,300 @@
+//! Gaussian radial-basis-function networks (spec section 2, eq. (5)).
+//!
+//! Notation: a network has `l` nodes with centres `mu_j` in `R^d` and a common width `eta`:
+//!
+//! ```text
+//! Phi_j(Z) = exp(-||Z - mu_j||^2 / eta^2),   j = 1..l
+//! P(Z)     = Phi(Z)^T Phi(Z) = sum_j exp(-2 ||Z - mu_j||^2 / eta^2)   in (0, l]
+//! ```
+//!
+//! The minimal-learning-parameter design uses the network only through the scalar `P`.
+//! Storage is fixed at compile time: at most `L` nodes of dimension at most `D`; the run-time
+//! `l <= L` and `d <= D` are set at construction. Unused coordinates are stored as zero, and
+//! the NN input vector is zero-padded the same way, so the full-length distance over `D`
+//! equals the distance over the first `d` coordinates exactly.
+
+use nalgebra::SVector;
+
+use crate::error::{ConfigError, Field, Problem};
+use crate::math;
+
+/// A Gaussian RBF network with capacity `L` nodes of dimension `D`.
+///
+/// ```
+/// use fxtc_core::Rbf;
+/// // 11 nodes on the diagonal of R^3, centres c_j [1, 1, 1], c_j evenly spaced in [-5, 5].
+/// let net: Rbf<11, 3> = Rbf::diagonal(11, 3, -5.0, 5.0, 2.0).unwrap();
+/// let p = net.p(&nalgebra::SVector::<f64, 3>::zeros());
+/// // The centre at the origin contributes exp(0) = 1, the others less.
+/// assert!(p > 1.0 && p < 11.0);
+/// ```
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Rbf<const L: usize, const D: usize> {
+    centers: [SVector<f64, D>; L],
+    l: usize,
+    d: usize,
+    width: f64,
+    /// `2 / eta^2`, the exponent factor of `P`.
+    k: f64,
+}
+
+impl<const L: usize, const D: usize> Rbf<L, D> {
+    /// Builds a network from `l = centers.len() / d` centres stored row by row.
+    ///
+    /// # Errors
+    /// [`Field::RbfCenters`] if `d` or `l` exceed the capacity, `centers.len()` is not a
+    /// non-zero multiple of `d`, or a number is not finite; [`Field::RbfWidth`] if the width is
+    /// not finite and `> 0` or `2/width^2` overflows. The network index is not known here:
+    /// callers locate the error with [`ConfigError::at`].
+    pub fn from_flat(d: usize, centers: &[f64], width: f64) -> Result<Self, ConfigError> {
+        if d == 0 || d > D {
+            return Err(ConfigError::new(
+                Field::RbfCenters,
+                None,
+                d as f64,
+                Problem::ExceedsCapacity { capacity: D },
+            ));
+        }
+        let l = centers.len() / d;
+        if l == 0 || centers.len() % d != 0 {
+            return Err(ConfigError::new(
+                Field::RbfCenters,
+                None,
+                centers.len() as f64,
+                Problem::WrongLength {
+                    expected: d * l.max(1),
+                    got: centers.len(),
+                },
+            ));
+        }
+        if l > L {
+            return Err(ConfigError::new(
+                Field::RbfCenters,
+                None,
+                l as f64,
+                Problem::ExceedsCapacity { capacity: L },
+            ));
+        }
+        if let Some((e, &v)) = centers.iter().enumerate().find(|(_, v)| !v.is_finite()) {
+            return Err(
+                ConfigError::new(Field::RbfCenters, None, v, Problem::NotFinite).element(e),
+            );
+        }
+        let k = Self::check_width(width)?;
+        let mut out = Self {
+            centers: [SVector::zeros(); L],
+            l,
+            d,
+            width,
+            k,
+        };
+        for (c, row) in out.centers.iter_mut().zip(centers.chunks_exact(d)) {
+            for (dst, src) in c.iter_mut().zip(row) {
+                *dst = *src;
+            }
+        }
+        Ok(out)
+    }
+
+    /// `l` centres `c_j [1, ..., 1]` in `R^d` with `c_j` evenly spaced in `[lo, hi]`
+    /// (`c_1 = lo`, `c_l = hi`; a single node sits at `lo`), all of width `width`.
+    ///
+    /// # Errors
+    /// As [`Rbf::from_flat`]; also if `lo`/`hi` are not finite.
+    pub fn diagonal(l: usize, d: usize, lo: f64, hi: f64, width: f64) -> Result<Self, ConfigError> {
+        if d == 0 || d > D {
+            return Err(ConfigError::new(
+                Field::RbfCenters,
+                None,
+                d as f64,
+                Problem::ExceedsCapacity { capacity: D },
+            ));
+        }
+        if l == 0 || l > L {
+            return Err(ConfigError::new(
+                Field::RbfCenters,
+                None,
+                l as f64,
+                Problem::ExceedsCapacity { capacity: L },
+            ));
+        }
+        for v in [lo, hi] {
+            if !v.is_finite() {
+                return Err(ConfigError::new(
+                    Field::RbfCenters,
+                    None,
+                    v,
+                    Problem::NotFinite,
+                ));
+            }
+        }
+        let k = Self::check_width(width)?;
+        let mut out = Self {
+            centers: [SVector::zeros(); L],
+            l,
+            d,
+            width,
+            k,
+        };
+        let step = if l > 1 {
+            (hi - lo) / (l - 1) as f64
+        } else {
+            0.0
+        };
+        for (j, c) in out.centers.iter_mut().take(l).enumerate() {
+            let cj = lo + step * j as f64;
+            for v in c.iter_mut().take(d) {
+                *v = cj;
+            }
+        }
+        Ok(out)
+    }
+
+    fn check_width(width: f64) -> Result<f64, ConfigError> {
+        if !width.is_finite() {
+            return Err(ConfigError::new(
+                Field::RbfWidth,
+                None,
+                width,
+                Problem::NotFinite,
+            ));
+        }
+        if width <= 0.0 {
+            return Err(ConfigError::new(
+                Field::RbfWidth,
+                None,
+                width,
+                Problem::NotPositive,
+            ));
+        }
+        let k = 2.0 / (width * width);
+        if !k.is_finite() {
+            return Err(ConfigError::new(
+                Field::RbfWidth,
+                None,
+                width,
+                Problem::DerivedNotFinite,
+            ));
+        }
+        Ok(k)
+    }
+
+    /// Number of nodes `l`.
+    #[must_use]
+    pub const fn nodes(&self) -> usize {
+        self.l
+    }
+
+    /// Input dimension `d`.
+    #[must_use]
+    pub const fn dim(&self) -> usize {
+        self.d
+    }
+
+    /// The width `eta`.
+    #[must_use]
+    pub const fn width(&self) -> f64 {
+        self.width
+    }
+
+    /// The `l` centres (each zero-padded to length `D`).
+    #[must_use]
+    pub fn centers(&self) -> &[SVector<f64, D>] {
+        self.centers.get(..self.l).unwrap_or(&self.centers)
+    }
+
+    /// The basis function `Phi_j(Z) = exp(-||Z - mu_j||^2/eta^2)` of node `j` (0-based);
+    /// `None` if `j >= l`. `z` must be zero beyond the first `d` coordinates.
+    #[must_use]
+    pub fn phi(&self, j: usize, z: &SVector<f64, D>) -> Option<f64> {
+        self.centers()
+            .get(j)
+            .map(|c| math::exp(-0.5 * self.k * (z - c).norm_squared()))
+    }
+
+    /// `P(Z) = Phi(Z)^T Phi(Z) = sum_j exp(-2 ||Z - mu_j||^2 / eta^2)`.
+    ///
+    /// `z` must be zero beyond the first `d` coordinates (the controller guarantees this).
+    /// One `exp` per node; non-finite coordinates give `P = 0` (every node is infinitely far).
+    #[inline]
+    #[must_use]
+    pub fn p(&self, z: &SVector<f64, D>) -> f64 {
+        let mut acc = 0.0;
+        for c in self.centers.iter().take(self.l) {
+            let d2 = (z - c).norm_squared();
+            acc += math::exp(-self.k * d2);
+        }
+        acc
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn p_equals_sum_of_squared_phis() {
+        let net: Rbf<5, 4> = Rbf::from_flat(
+            3,
+            &[
+                0.0, 0.0, 0.0, 1.0, -1.0, 2.0, 0.5, 0.5, 0.5, -3.0, 1.0, 0.0, 4.0, 4.0, 4.0,
+            ],
+            1.7,
+        )
+        .unwrap();
+        let z = SVector::<f64, 4>::new(0.3, -0.2, 1.1, 0.0);
+        let direct: f64 = (0..5).map(|j| net.phi(j, &z).unwrap().powi(2)).sum();
+        assert!((net.p(&z) - direct).abs() < 1e-14);
+        assert!(net.phi(5, &z).is_none());
+    }
+
+    #[test]
+    fn p_is_l_at_coincident_centres_and_zero_far_away() {
+        let net: Rbf<3, 3> = Rbf::from_flat(3, &[1.0; 9], 2.0).unwrap();
+        let z = SVector::<f64, 3>::new(1.0, 1.0, 1.0);
+        assert_eq!(net.p(&z), 3.0);
+        let far = SVector::<f64, 3>::new(1e6, 0.0, 0.0);
+        assert_eq!(net.p(&far), 0.0);
+        let inf = SVector::<f64, 3>::new(f64::INFINITY, 0.0, 0.0);
+        assert_eq!(net.p(&inf), 0.0);
+    }
+
+    #[test]
+    fn diagonal_grid() {
+        let net: Rbf<11, 4> = Rbf::diagonal(11, 3, -5.0, 5.0, 2.0).unwrap();
+        assert_eq!(net.nodes(), 11);
+        assert_eq!(net.dim(), 3);
+        let c = net.centers();
+        assert_eq!(c[0].as_slice(), &[-5.0, -5.0, -5.0, 0.0]);
+        assert_eq!(c[10].as_slice(), &[5.0, 5.0, 5.0, 0.0]);
+        assert_eq!(c[5].as_slice(), &[0.0, 0.0, 0.0, 0.0]);
+    }
+
+    #[test]
+    fn shape_and_value_errors() {
+        assert_eq!(
+            Rbf::<4, 3>::from_flat(4, &[0.0; 8], 1.0)
+                .unwrap_err()
+                .problem,
+            Problem::ExceedsCapacity { capacity: 3 }
+        );
+        assert_eq!(
+            Rbf::<2, 3>::from_flat(3, &[0.0; 9], 1.0)
+                .unwrap_err()
+                .problem,
+            Problem::ExceedsCapacity { capacity: 2 }
+        );
+        assert!(matches!(
+            Rbf::<4, 3>::from_flat(3, &[0.0; 7], 1.0)
+                .unwrap_err()
+                .problem,
+            Problem::WrongLength { .. }
+        ));
+        let e = Rbf::<4, 3>::from_flat(3, &[0.0, 0.0, f64::NAN], 1.0).unwrap_err();
+        assert_eq!((e.field, e.element), (Field::RbfCenters, Some(2)));
+        for w in [0.0, -1.0, f64::NAN, f64::INFINITY, 1e-200] {
+            let e = Rbf::<4, 3>::from_flat(3, &[0.0; 3], w).unwrap_err();
+            assert_eq!(e.field, Field::RbfWidth, "width {w}");
+        }
+    }
+}

@@ -1,0 +1,102 @@
+"""Exception hierarchy of fxtc.
+
+Every error raised by fxtc derives from :class:`FxtcError`, and each also derives from the
+builtin that fits it, so callers can write ``except ValueError`` without knowing fxtc:
+
+=====================  ===========================  ==========================================
+class                  builtin base                 raised when
+=====================  ===========================  ==========================================
+``ConfigError``        ``ValueError``               a configuration is invalid (construction)
+``InputError``         ``ValueError``               a step input is non-finite, ``dt <= 0``,
+                                                    or an array has the wrong shape
+``BarrierViolation``   ``ArithmeticError``          ``|z_i| >= kb_i`` (the law is undefined)
+``NumericalError``     ``ArithmeticError``          the law overflowed to a non-finite value
+=====================  ===========================  ==========================================
+
+After any of these the controller is exactly as it was before the failing call.
+"""
+
+from __future__ import annotations
+
+__all__ = [
+    "BarrierViolation",
+    "ConfigError",
+    "FxtcError",
+    "InputError",
+    "NumericalError",
+]
+
+
+class FxtcError(Exception):
+    """Base class of every error raised by fxtc."""
+
+
+class ConfigError(FxtcError, ValueError):
+    """An invalid controller or scenario configuration.
+
+    Parameters
+    ----------
+    message : str
+        Human-readable description naming the field, the index and the value.
+    field : str or None
+        Name of the offending field in the configuration schema (e.g. ``"kb"``).
+    index : int or None
+        0-based position inside the field, when the field is a list.
+    value : object
+        The offending value, when there is one.
+    """
+
+    def __init__(
+        self,
+        message: str,
+        field: str | None = None,
+        index: int | None = None,
+        value: object = None,
+    ) -> None:
+        super().__init__(message)
+        self.field = field
+        self.index = index
+        self.value = value
+
+
+class InputError(FxtcError, ValueError):
+    """An invalid input to ``step()``: non-finite value, bad ``dt`` or wrong array shape.
+
+    Parameters
+    ----------
+    message : str
+        Human-readable description naming the argument and the value or shape.
+    argument : str or None
+        Name of the offending argument (``"x"``, ``"xd"``, ``"dt"``, ...).
+    """
+
+    def __init__(self, message: str, argument: str | None = None) -> None:
+        super().__init__(message)
+        self.argument = argument
+
+
+class BarrierViolation(FxtcError, ArithmeticError):
+    """The error surface ``z_i`` reached its barrier ``kb_i`` (``|z_i| >= kb_i`` or non-finite).
+
+    Parameters
+    ----------
+    index : int
+        1-based step index ``i`` of the violated barrier, as in the paper.
+    z : float
+        The value of ``z_i`` that was rejected.
+    kb : float
+        The barrier ``kb_i``.
+    """
+
+    def __init__(self, index: int, z: float, kb: float) -> None:
+        super().__init__(f"barrier violated at step {index}: |z_{index}| = {abs(z)!r} >= kb_{index} = {kb!r}")
+        self.index = index
+        self.z = z
+        self.kb = kb
+
+    def __reduce__(self) -> tuple[type[BarrierViolation], tuple[int, float, float]]:
+        return (type(self), (self.index, self.z, self.kb))
+
+
+class NumericalError(FxtcError, ArithmeticError):
+    """The control law produced a non-finite value (overflow close to a barrier)."""
