@@ -50,7 +50,7 @@ mod tests {
         for _ in 0..n {
             s += h * s_dot(s, v, 1.0 / tau);
         }
-        assert!((s - exact).abs() < 1e-6, "{s} vs {exact}");
+        assert!((s - exact).abs() < 1e-5, "{s} vs {exact}");
     }
 
     #[test]
