@@ -15,27 +15,27 @@ pub type Electromechanical = crate::Controller<3, 11, 5>;
 
 /// Physical constants of the Dawson-Carroll-Schneider link (spec 10.2), SI units.
 pub mod motor {
-    /// Rotor inertia `J` [kg m^2].
+    /// Rotor inertia `J`, in kg m^2.
     pub const J: f64 = 1.625e-3;
-    /// Link mass `m` [kg].
+    /// Link mass `m`, in kg.
     pub const M: f64 = 0.506;
-    /// Load mass `M0` [kg].
+    /// Load mass `M0`, in kg.
     pub const M0: f64 = 0.434;
-    /// Link length `L0` [m].
+    /// Link length `L0`, in m.
     pub const L0: f64 = 0.305;
-    /// Load radius `R0` [m].
+    /// Load radius `R0`, in m.
     pub const R0: f64 = 0.023;
-    /// Viscous friction `B0` [N m s/rad].
+    /// Viscous friction `B0`, in N m s/rad.
     pub const B0: f64 = 16.25e-3;
-    /// Armature inductance `L` [H].
+    /// Armature inductance `L`, in H.
     pub const L: f64 = 25.0e-3;
-    /// Armature resistance `R` [Ohm].
+    /// Armature resistance `R`, in Ohm.
     pub const R: f64 = 5.0;
-    /// Torque constant `Kt` [N m/A].
+    /// Torque constant `Kt`, in N m/A.
     pub const KT: f64 = 0.90;
-    /// Back-emf constant `KB` [N m/A].
+    /// Back-emf constant `KB`, in N m/A.
     pub const KB: f64 = 0.90;
-    /// Gravity `G` [m/s^2].
+    /// Gravity `G`, in m/s^2.
     pub const G: f64 = 9.8;
     /// `Dm = J/Kt + m L0^2/(3 Kt) + M0 L0^2/Kt + 2 M0 R0^2/(5 Kt)` (about 0.0642).
     pub const DM: f64 =
@@ -44,7 +44,7 @@ pub mod motor {
     pub const BM: f64 = B0 / KT;
     /// `Nm = m L0 G/(2 Kt) + M0 L0 G/Kt`.
     pub const NM: f64 = M * L0 * G / (2.0 * KT) + M0 * L0 * G / KT;
-    /// Current bound of the third state [A].
+    /// Current bound of the third state, in A.
     pub const I_MAX: f64 = 20.0;
 }
 
