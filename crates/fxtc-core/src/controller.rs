@@ -138,6 +138,36 @@ pub struct StepOutput<const N: usize> {
 }
 
 impl<const N: usize> StepOutput<N> {
+    /// An output with every term zero.
+    #[must_use]
+    pub const fn empty(order: usize) -> Self {
+        const ZERO: StepTerms = StepTerms {
+            z: 0.0,
+            varrho: 0.0,
+            xi: 0.0,
+            d: 0.0,
+            p: 0.0,
+            w: 0.0,
+            s: 0.0,
+            s_dot: 0.0,
+            ydot: 0.0,
+            barrier_margin: 0.0,
+            theta_hat: 0.0,
+            theta_hat_dot: 0.0,
+            fixed_time_alpha: 0.0,
+            fixed_time_beta: 0.0,
+            coupling: 0.0,
+            nn: 0.0,
+            robust: 0.0,
+            compensation: 0.0,
+        };
+        Self {
+            u: 0.0,
+            order,
+            terms: [ZERO; N],
+        }
+    }
+
     /// The `n` meaningful per-step terms.
     #[must_use]
     pub fn steps(&self) -> &[StepTerms] {
@@ -163,6 +193,15 @@ struct StepParams {
     inv_tau: f64,
 }
 
+/// The immutable part of a controller: the validated configuration and the constants
+/// derived from it.
+#[derive(Clone, Copy, Debug)]
+struct Law<const N: usize, const L: usize, const D: usize> {
+    config: Config<N, L, D>,
+    params: [StepParams; N],
+    beta_exp: Exponent,
+}
+
 /// The neuroadaptive fixed-time controller, sized at compile time: order capacity `N`, at
 /// most `L` RBF nodes per step, NN input dimension at most `D` (`D >= max(3, n + 2)`).
 ///
@@ -182,13 +221,25 @@ struct StepParams {
 /// assert_eq!(*ctrl.state(), before);
 /// # Ok::<(), Box<dyn std::error::Error>>(())
 /// ```
-#[derive(Clone, Copy, Debug, PartialEq)]
+#[derive(Clone, Copy, Debug)]
 pub struct Controller<const N: usize, const L: usize, const D: usize> {
-    config: Config<N, L, D>,
-    params: [StepParams; N],
-    beta_exp: Exponent,
+    law: Law<N, L, D>,
     state: State<N>,
-    last: Option<StepOutput<N>>,
+    /// Double buffer: a step writes into the slot that does not hold the last output and
+    /// flips `last` only on success (no copy of the output, and transactional).
+    outputs: [StepOutput<N>; 2],
+    /// Slot of the last successful output, if any.
+    last: Option<usize>,
+}
+
+/// Two controllers are equal when their configuration, state and last output are (the
+/// scratch output slot does not count).
+impl<const N: usize, const L: usize, const D: usize> PartialEq for Controller<N, L, D> {
+    fn eq(&self, other: &Self) -> bool {
+        self.law.config == other.law.config
+            && self.state == other.state
+            && self.last_output() == other.last_output()
+    }
 }
 
 impl<const N: usize, const L: usize, const D: usize> Controller<N, L, D> {
@@ -219,10 +270,13 @@ impl<const N: usize, const L: usize, const D: usize> Controller<N, L, D> {
             };
         }
         Ok(Self {
-            config,
-            params,
-            beta_exp: Exponent::new(2.0 * config.beta - 1.0),
+            law: Law {
+                config,
+                params,
+                beta_exp: Exponent::new(2.0 * config.beta - 1.0),
+            },
             state: Self::initial_state_of(&config),
+            outputs: [StepOutput::empty(config.order); 2],
             last: None,
         })
     }
@@ -246,13 +300,13 @@ impl<const N: usize, const L: usize, const D: usize> Controller<N, L, D> {
     /// The (validated) configuration.
     #[must_use]
     pub const fn config(&self) -> &Config<N, L, D> {
-        &self.config
+        &self.law.config
     }
 
     /// The order `n`.
     #[must_use]
     pub const fn order(&self) -> usize {
-        self.config.order
+        self.law.config.order
     }
 
     /// The current state.
@@ -264,7 +318,7 @@ impl<const N: usize, const L: usize, const D: usize> Controller<N, L, D> {
     /// The state right after construction (uninitialised filters, `Theta_hat = theta0`).
     #[must_use]
     pub fn initial_state(&self) -> State<N> {
-        Self::initial_state_of(&self.config)
+        Self::initial_state_of(&self.law.config)
     }
 
     /// Replaces the state (e.g. restoring a saved loop). Any values are accepted: a state
@@ -276,8 +330,8 @@ impl<const N: usize, const L: usize, const D: usize> Controller<N, L, D> {
 
     /// The output of the last successful step since construction or [`reset`](Self::reset).
     #[must_use]
-    pub const fn last_output(&self) -> Option<&StepOutput<N>> {
-        self.last.as_ref()
+    pub fn last_output(&self) -> Option<&StepOutput<N>> {
+        self.last.and_then(|i| self.outputs.get(i))
     }
 
     /// Back to the state right after construction.
@@ -289,7 +343,7 @@ impl<const N: usize, const L: usize, const D: usize> Controller<N, L, D> {
     /// Length of the plain state vector: `2 n` (flag, `n` estimates, `n - 1` filter states).
     #[must_use]
     pub const fn state_len(&self) -> usize {
-        2 * self.config.order
+        2 * self.law.config.order
     }
 
     /// Writes the state as a plain vector `[initialised (0/1), Theta_hat_1..n, s_2..s_n]`
@@ -298,7 +352,7 @@ impl<const N: usize, const L: usize, const D: usize> Controller<N, L, D> {
     /// # Errors
     /// [`StateError::Length`] if `out` is too short.
     pub fn export_state(&self, out: &mut [f64]) -> Result<usize, StateError> {
-        let n = self.config.order;
+        let n = self.law.config.order;
         let len = 2 * n;
         let Some(dst) = out.get_mut(..len) else {
             return Err(StateError::Length {
@@ -323,7 +377,7 @@ impl<const N: usize, const L: usize, const D: usize> Controller<N, L, D> {
     /// # Errors
     /// [`StateError`] naming the bad entry.
     pub fn import_state(&mut self, data: &[f64]) -> Result<(), StateError> {
-        let n = self.config.order;
+        let n = self.law.config.order;
         if data.len() != 2 * n {
             return Err(StateError::Length {
                 expected: 2 * n,
@@ -373,6 +427,67 @@ impl<const N: usize, const L: usize, const D: usize> Controller<N, L, D> {
         inputs: &Inputs<N>,
         dt: f64,
     ) -> Result<(State<N>, StepOutput<N>), StepError> {
+        let mut out = StepOutput::empty(self.law.config.order);
+        let next = self.law.update_into(state, inputs, dt, &mut out)?;
+        Ok((next, out))
+    }
+
+    /// One sample: [`update`](Self::update) on the controller's own state, committed only on
+    /// success. `x` must have exactly `n` entries.
+    ///
+    /// # Errors
+    /// [`StepError::InputLength`] and every error of [`update`](Self::update); the state is
+    /// then unchanged.
+    pub fn step(
+        &mut self,
+        x: &[f64],
+        xd: f64,
+        xd_dot: f64,
+        xd_ddot: f64,
+        dt: f64,
+    ) -> Result<&StepOutput<N>, StepError> {
+        let inputs = Inputs::new(self.law.config.order, x, xd, xd_dot, xd_ddot)?;
+        self.step_inputs(&inputs, dt)
+    }
+
+    /// [`step`](Self::step) with prepared [`Inputs`].
+    ///
+    /// # Errors
+    /// As [`update`](Self::update); the state is then unchanged.
+    pub fn step_inputs(
+        &mut self,
+        inputs: &Inputs<N>,
+        dt: f64,
+    ) -> Result<&StepOutput<N>, StepError> {
+        let Self {
+            law,
+            state,
+            outputs,
+            last,
+        } = self;
+        // Write into the slot that does not hold the last output; flip only on success.
+        let [first, second] = outputs;
+        let (slot, scratch) = if *last == Some(0) {
+            (1, second)
+        } else {
+            (0, first)
+        };
+        *state = law.update_into(state, inputs, dt, scratch)?;
+        *last = Some(slot);
+        Ok(scratch)
+    }
+}
+
+impl<const N: usize, const L: usize, const D: usize> Law<N, L, D> {
+    /// `Controller::update` writing the output into `out`. On error `out` holds partial
+    /// results and must be discarded; the returned state is the only other effect.
+    fn update_into(
+        &self,
+        state: &State<N>,
+        inputs: &Inputs<N>,
+        dt: f64,
+        out: &mut StepOutput<N>,
+    ) -> Result<State<N>, StepError> {
         let cfg = &self.config;
         let n = cfg.order;
         for (i, &v) in inputs.x.iter().enumerate().take(n) {
@@ -402,11 +517,7 @@ impl<const N: usize, const L: usize, const D: usize> Controller<N, L, D> {
             theta_hat: state.theta_hat,
             s: state.s,
         };
-        let mut out = StepOutput {
-            u: 0.0,
-            order: n,
-            terms: [StepTerms::default(); N],
-        };
+        out.order = n;
         let mut zin = SVector::<f64, D>::zeros();
         // Quantities of step i-1 used by step i.
         let (mut z_prev, mut d_prev, mut varrho_prev) = (0.0, 1.0, 0.0);
@@ -528,38 +639,6 @@ impl<const N: usize, const L: usize, const D: usize> Controller<N, L, D> {
             varrho_prev = varrho;
         }
         out.u = varrho_prev;
-        Ok((next, out))
-    }
-
-    /// One sample: [`update`](Self::update) on the controller's own state, committed only on
-    /// success. `x` must have exactly `n` entries.
-    ///
-    /// # Errors
-    /// [`StepError::InputLength`] and every error of [`update`](Self::update); the state is
-    /// then unchanged.
-    pub fn step(
-        &mut self,
-        x: &[f64],
-        xd: f64,
-        xd_dot: f64,
-        xd_ddot: f64,
-        dt: f64,
-    ) -> Result<&StepOutput<N>, StepError> {
-        let inputs = Inputs::new(self.config.order, x, xd, xd_dot, xd_ddot)?;
-        self.step_inputs(&inputs, dt)
-    }
-
-    /// [`step`](Self::step) with prepared [`Inputs`].
-    ///
-    /// # Errors
-    /// As [`update`](Self::update); the state is then unchanged.
-    pub fn step_inputs(
-        &mut self,
-        inputs: &Inputs<N>,
-        dt: f64,
-    ) -> Result<&StepOutput<N>, StepError> {
-        let (state, out) = self.update(&self.state, inputs, dt)?;
-        self.state = state;
-        Ok(self.last.insert(out))
+        Ok(next)
     }
 }
