@@ -13,6 +13,9 @@ class                  builtin base                 raised when
 ``NumericalError``     ``ArithmeticError``          the law overflowed to a non-finite value
 =====================  ===========================  ==========================================
 
+:class:`FxtcWarning` (a ``UserWarning``) marks accepted but questionable input, such as
+``alpha < 0.6`` (outside the range of the paper's Remark 4).
+
 After any of these the controller is exactly as it was before the failing call.
 """
 
@@ -22,6 +25,7 @@ __all__ = [
     "BarrierViolation",
     "ConfigError",
     "FxtcError",
+    "FxtcWarning",
     "InputError",
     "NumericalError",
 ]
@@ -89,7 +93,9 @@ class BarrierViolation(FxtcError, ArithmeticError):
     """
 
     def __init__(self, index: int, z: float, kb: float) -> None:
-        super().__init__(f"barrier violated at step {index}: |z_{index}| = {abs(z)!r} >= kb_{index} = {kb!r}")
+        super().__init__(
+            f"barrier violated at step {index}: |z_{index}| = {abs(z)!r} >= kb_{index} = {kb!r}"
+        )
         self.index = index
         self.z = z
         self.kb = kb
@@ -100,3 +106,7 @@ class BarrierViolation(FxtcError, ArithmeticError):
 
 class NumericalError(FxtcError, ArithmeticError):
     """The control law produced a non-finite value (overflow close to a barrier)."""
+
+
+class FxtcWarning(UserWarning):
+    """Warning category of fxtc: an accepted value that is outside the recommended range."""

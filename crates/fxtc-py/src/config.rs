@@ -1,0 +1,446 @@
+//! The configuration dict of spec 15.1: parsing (Python -> [`Parsed`]) and writing back
+//! (`fxtc_core::Config` -> `dict`).
+//!
+//! The binding checks the *structure* (a mapping, known keys only, every required key present,
+//! numbers where numbers belong, rows of `d_i` numbers in each centre matrix) and leaves every
+//! *value* rule (finite, positive, lengths, capacities, derived constants) to the core's
+//! validation, so the messages of value errors are the core's.
+
+use fxtc_core::config::Config;
+use fxtc_core::{input_dim, ConfigError, Field, Mode, Problem, MAX_ORDER};
+use pyo3::prelude::*;
+use pyo3::types::{PyDict, PyList, PyMapping, PySequence, PyString};
+
+use numpy::{PyUntypedArray, PyUntypedArrayMethods};
+
+use crate::convert::{real, type_name};
+use crate::errors::{config_error, from_config_error, type_error};
+
+/// The keys of the schema, in canonical order.
+pub(crate) const KEYS: [&str; 15] = [
+    "order", "mode", "alpha", "beta", "b", "kb", "c1", "c2", "c3", "a", "gamma", "r", "tau",
+    "theta0", "rbf",
+];
+
+/// One RBF network as read from the dict: centres row by row, flattened.
+#[derive(Clone, Debug, PartialEq)]
+pub(crate) struct ParsedRbf {
+    /// Input dimension `d_i` (every row has this many numbers).
+    pub dim: usize,
+    /// `l_i * d_i` numbers.
+    pub flat: Vec<f64>,
+    /// Width `eta_i`.
+    pub width: f64,
+}
+
+/// A configuration dict whose structure has been checked; values are checked by the core.
+#[derive(Clone, Debug, PartialEq)]
+pub(crate) struct Parsed {
+    /// System order `n` (`1..=MAX_ORDER`).
+    pub order: usize,
+    /// Law variant.
+    pub mode: Mode,
+    /// `alpha`.
+    pub alpha: f64,
+    /// `beta`.
+    pub beta: f64,
+    /// `b`.
+    pub b: f64,
+    /// `kb, c1, c2, c3, a, gamma, r, tau, theta0`, in this order.
+    pub lists: [Vec<f64>; 9],
+    /// The networks.
+    pub rbf: Vec<ParsedRbf>,
+}
+
+/// Names of [`Parsed::lists`].
+const LISTS: [&str; 9] = ["kb", "c1", "c2", "c3", "a", "gamma", "r", "tau", "theta0"];
+
+/// The `repr` of an object, for messages.
+fn repr(obj: &Bound<'_, PyAny>) -> String {
+    obj.repr()
+        .map_or_else(|_| type_name(obj), |r| r.to_string())
+}
+
+/// A `ConfigError` for a value of the wrong type.
+fn wrong_type(
+    py: Python<'_>,
+    location: &str,
+    field: &str,
+    index: Option<usize>,
+    value: &Bound<'_, PyAny>,
+    expected: &str,
+) -> PyErr {
+    config_error(
+        py,
+        &format!("{location} = {}: must be {expected}", repr(value)),
+        Some(field),
+        index,
+        Some(value),
+    )
+}
+
+/// A real number at `location`, or a `ConfigError`.
+fn number(
+    obj: &Bound<'_, PyAny>,
+    location: &str,
+    field: &str,
+    index: Option<usize>,
+) -> PyResult<f64> {
+    real(obj).ok_or_else(|| wrong_type(obj.py(), location, field, index, obj, "a real number"))
+}
+
+/// The items of a list-like value (a sequence other than text or a mapping, or an array
+/// with a dimension), or `None`.
+fn items<'py>(obj: &Bound<'py, PyAny>) -> PyResult<Option<Vec<Bound<'py, PyAny>>>> {
+    if obj.is_instance_of::<PyString>() || obj.cast::<PyMapping>().is_ok() {
+        return Ok(None);
+    }
+    if let Ok(arr) = obj.cast::<PyUntypedArray>() {
+        if arr.ndim() == 0 {
+            return Ok(None);
+        }
+        let list = obj.call_method0("tolist")?;
+        return items(&list);
+    }
+    match obj.cast::<PySequence>() {
+        Ok(seq) => {
+            let mut out = Vec::with_capacity(seq.len()?);
+            for i in 0..seq.len()? {
+                out.push(seq.get_item(i)?);
+            }
+            Ok(Some(out))
+        }
+        Err(_) => Ok(None),
+    }
+}
+
+/// A list of numbers in field `field` (lengths are checked by the core).
+fn number_list(obj: &Bound<'_, PyAny>, field: &str) -> PyResult<Vec<f64>> {
+    let Some(values) = items(obj)? else {
+        return Err(wrong_type(
+            obj.py(),
+            field,
+            field,
+            None,
+            obj,
+            "a list of numbers",
+        ));
+    };
+    values
+        .iter()
+        .enumerate()
+        .map(|(i, v)| number(v, &format!("{field}[{i}]"), field, Some(i)))
+        .collect()
+}
+
+/// Network `i` of the `rbf` list.
+fn network(obj: &Bound<'_, PyAny>, i: usize) -> PyResult<ParsedRbf> {
+    let py = obj.py();
+    let Ok(map) = obj.cast::<PyMapping>() else {
+        return Err(wrong_type(
+            py,
+            &format!("rbf[{i}]"),
+            "rbf",
+            Some(i),
+            obj,
+            "an object with 'centers' and 'width'",
+        ));
+    };
+    let mut keys: Vec<String> = Vec::new();
+    for key in map.keys()?.iter() {
+        keys.push(key.str().map_or_else(|_| repr(&key), |s| s.to_string()));
+    }
+    keys.sort();
+    if let Some(unknown) = keys.iter().find(|k| *k != "centers" && *k != "width") {
+        return Err(config_error(
+            py,
+            &format!("rbf[{i}]: unknown key '{unknown}' (expected 'centers' and 'width')"),
+            Some(&format!("rbf[{i}].{unknown}")),
+            Some(i),
+            None,
+        ));
+    }
+    let get = |key: &str| -> PyResult<Bound<'_, PyAny>> {
+        if map.contains(key)? {
+            map.get_item(key)
+        } else {
+            Err(config_error(
+                py,
+                &format!("rbf[{i}].{key}: missing"),
+                Some(&format!("rbf[{i}].{key}")),
+                Some(i),
+                None,
+            ))
+        }
+    };
+    let centers = get("centers")?;
+    let width_obj = get("width")?;
+    let field_c = format!("rbf[{i}].centers");
+    let dim = input_dim(i);
+    let Some(rows) = items(&centers)? else {
+        return Err(wrong_type(
+            py,
+            &field_c,
+            &field_c,
+            Some(i),
+            &centers,
+            &format!("a list of rows of {dim} numbers"),
+        ));
+    };
+    let mut flat = Vec::with_capacity(rows.len() * dim);
+    for (j, row) in rows.iter().enumerate() {
+        let Some(values) = items(row)? else {
+            return Err(wrong_type(
+                py,
+                &format!("{field_c} row {j}"),
+                &field_c,
+                Some(i),
+                row,
+                &format!("a list of {dim} numbers"),
+            ));
+        };
+        if values.len() != dim {
+            let got = values.len().into_pyobject(py)?.into_any();
+            return Err(config_error(
+                py,
+                &format!(
+                    "{field_c} row {j}: expected {dim} entries, got {}",
+                    values.len()
+                ),
+                Some(&field_c),
+                Some(i),
+                Some(&got),
+            ));
+        }
+        for (k, v) in values.iter().enumerate() {
+            flat.push(number(
+                v,
+                &format!("{field_c}[{}]", j * dim + k),
+                &field_c,
+                Some(i),
+            )?);
+        }
+    }
+    let width = number(
+        &width_obj,
+        &format!("rbf[{i}].width"),
+        &format!("rbf[{i}].width"),
+        Some(i),
+    )?;
+    Ok(ParsedRbf { dim, flat, width })
+}
+
+/// Parses and structurally checks a configuration mapping (spec 15.1).
+///
+/// # Errors
+/// `TypeError` if `cfg` is not a mapping; `ConfigError` for an unknown or missing key, a value
+/// of the wrong type, an order outside `1..=MAX_ORDER`, an unknown mode, a wrong number of
+/// networks or a centre row of the wrong length.
+pub(crate) fn parse(cfg: &Bound<'_, PyAny>) -> PyResult<Parsed> {
+    let py = cfg.py();
+    let Ok(map) = cfg.cast::<PyMapping>() else {
+        return Err(type_error(format!(
+            "cfg: expected a dict in the configuration schema, got {}",
+            type_name(cfg)
+        )));
+    };
+    let mut unknown: Vec<(String, Bound<'_, PyAny>)> = Vec::new();
+    for key in map.keys()?.iter() {
+        let name = key.cast::<PyString>().ok().map(|s| s.to_string());
+        match name {
+            Some(n) if KEYS.contains(&n.as_str()) => {}
+            Some(n) => unknown.push((n, key)),
+            None => unknown.push((repr(&key), key)),
+        }
+    }
+    unknown.sort_by(|a, b| a.0.cmp(&b.0));
+    if let Some((name, key)) = unknown.first() {
+        return Err(config_error(
+            py,
+            &format!(
+                "{name}: unknown configuration key (expected one of {})",
+                KEYS.join(", ")
+            ),
+            Some(name),
+            None,
+            Some(key),
+        ));
+    }
+    for key in KEYS {
+        if key != "mode" && !map.contains(key)? {
+            return Err(config_error(
+                py,
+                &format!("{key}: missing"),
+                Some(key),
+                None,
+                None,
+            ));
+        }
+    }
+
+    let order_obj = map.get_item("order")?;
+    let order = if order_obj.is_instance_of::<pyo3::types::PyBool>() {
+        None
+    } else {
+        order_obj.extract::<i64>().ok()
+    };
+    let Some(order) = order else {
+        return Err(wrong_type(
+            py,
+            "order",
+            "order",
+            None,
+            &order_obj,
+            "an integer",
+        ));
+    };
+    let order = match usize::try_from(order) {
+        Ok(n) if (1..=MAX_ORDER).contains(&n) => n,
+        Ok(0) | Err(_) => {
+            #[allow(clippy::cast_precision_loss)]
+            let value = order as f64;
+            return Err(from_config_error(
+                py,
+                &ConfigError::new(Field::Order, None, value, Problem::NotPositive),
+            ));
+        }
+        Ok(n) => {
+            #[allow(clippy::cast_precision_loss)]
+            let value = n as f64;
+            return Err(from_config_error(
+                py,
+                &ConfigError::new(
+                    Field::Order,
+                    None,
+                    value,
+                    Problem::ExceedsCapacity {
+                        capacity: MAX_ORDER,
+                    },
+                ),
+            ));
+        }
+    };
+
+    let mode = if map.contains("mode")? {
+        let obj = map.get_item("mode")?;
+        let name = obj.cast::<PyString>().ok().map(|s| s.to_string());
+        match name.as_deref().map(Mode::from_name) {
+            Some(Ok(mode)) => mode,
+            Some(Err(err)) => {
+                return Err(config_error(
+                    py,
+                    &format!(
+                        "mode = {}: unknown mode, expected \"paper\" or \"compensated\"",
+                        repr(&obj)
+                    ),
+                    Some(err.field.name()),
+                    None,
+                    Some(&obj),
+                ))
+            }
+            None => return Err(wrong_type(py, "mode", "mode", None, &obj, "a string")),
+        }
+    } else {
+        Mode::Paper
+    };
+
+    let scalar = |key: &str| -> PyResult<f64> { number(&map.get_item(key)?, key, key, None) };
+    let alpha = scalar("alpha")?;
+    let beta = scalar("beta")?;
+    let b = scalar("b")?;
+
+    let mut lists: [Vec<f64>; 9] = Default::default();
+    for (slot, key) in lists.iter_mut().zip(LISTS) {
+        *slot = number_list(&map.get_item(key)?, key)?;
+    }
+
+    let rbf_obj = map.get_item("rbf")?;
+    let Some(nets) = items(&rbf_obj)? else {
+        return Err(wrong_type(
+            py,
+            "rbf",
+            "rbf",
+            None,
+            &rbf_obj,
+            "a list of objects with 'centers' and 'width'",
+        ));
+    };
+    if nets.len() != order {
+        #[allow(clippy::cast_precision_loss)]
+        let value = nets.len() as f64;
+        return Err(from_config_error(
+            py,
+            &ConfigError::new(
+                Field::Rbf,
+                None,
+                value,
+                Problem::WrongLength {
+                    expected: order,
+                    got: nets.len(),
+                },
+            ),
+        ));
+    }
+    let rbf = nets
+        .iter()
+        .enumerate()
+        .map(|(i, net)| network(net, i))
+        .collect::<PyResult<Vec<_>>>()?;
+
+    Ok(Parsed {
+        order,
+        mode,
+        alpha,
+        beta,
+        b,
+        lists,
+        rbf,
+    })
+}
+
+/// A list of the first `len` numbers of `values`.
+fn float_list<'py>(py: Python<'py>, values: &[f64], len: usize) -> PyResult<Bound<'py, PyList>> {
+    PyList::new(py, values.iter().take(len))
+}
+
+/// Writes a validated core configuration back as a dict in the schema of spec 15.1 (keys in
+/// canonical order, numbers as `float`, lists as `list`).
+pub(crate) fn to_dict<'py, const N: usize, const L: usize, const D: usize>(
+    py: Python<'py>,
+    cfg: &Config<N, L, D>,
+) -> PyResult<Bound<'py, PyDict>> {
+    let n = cfg.order;
+    let d = PyDict::new(py);
+    d.set_item("order", n)?;
+    d.set_item("mode", cfg.mode.name())?;
+    d.set_item("alpha", cfg.alpha)?;
+    d.set_item("beta", cfg.beta)?;
+    d.set_item("b", cfg.b)?;
+    let lists: [(&str, &[f64; N], usize); 9] = [
+        ("kb", &cfg.kb, n),
+        ("c1", &cfg.c1, n),
+        ("c2", &cfg.c2, n),
+        ("c3", &cfg.c3, n),
+        ("a", &cfg.a, n),
+        ("gamma", &cfg.gamma, n),
+        ("r", &cfg.r, n),
+        ("tau", &cfg.tau, n.saturating_sub(1)),
+        ("theta0", &cfg.theta0, n),
+    ];
+    for (key, values, len) in lists {
+        d.set_item(key, float_list(py, values, len)?)?;
+    }
+    let nets = PyList::empty(py);
+    for net in cfg.rbf.iter().take(n) {
+        let rows = PyList::empty(py);
+        for c in net.centers() {
+            rows.append(float_list(py, c.as_slice(), net.dim())?)?;
+        }
+        let item = PyDict::new(py);
+        item.set_item("centers", rows)?;
+        item.set_item("width", net.width())?;
+        nets.append(item)?;
+    }
+    d.set_item("rbf", nets)?;
+    Ok(d)
+}

@@ -1,0 +1,589 @@
+"""Actuator-fault models.
+
+A *time profile* is a callable ``kappa(t)`` in ``[0, 1]`` with an onset time ``T0``
+(attribute ``T0``): :class:`Incipient` (the paper's (2)/(76)) and :class:`Abrupt` (its limit
+``nu -> inf``, implemented as an exact unit step).
+
+A *fault* is any object with ``apply(t, x, u) -> u_applied``: it maps the commanded input
+``u`` (held by the zero-order hold) to the input the plant actually receives, given the time
+``t`` and the plant state ``x`` (both at the RK4 stage being evaluated). Faults also expose
+``onset`` (the time the fault starts, or ``None``). Available models:
+
+=========================  =================================================================
+class                      applied input
+=========================  =================================================================
+:class:`AdditiveFault`     ``u + kappa(t) chi(x, u)`` (the paper's fault, spec section 1)
+:class:`LossOfEffectiveness` ``(1 - rho kappa(t)) u``
+:class:`Bias`              ``u + kappa(t) b``
+:class:`Stuck`             ``u`` before ``T0``, a constant ``value`` from ``T0`` on
+:class:`CompositeFault`    the faults applied one after the other
+=========================  =================================================================
+
+For a plant in the strict-feedback form (1) with unit input gain, substituting the applied
+input for ``u`` gives exactly ``x_n_dot = u + f_n(x) + kappa chi(x, u)``. For the
+electromechanical plant the fault acts on the voltage, ``V_a = V + kappa chi(x, V)``
+(spec 11 #19). :func:`with_fault` wraps any plant; :class:`fxtc.plants.ExampleA` and
+:class:`fxtc.plants.Electromechanical` also accept ``fault=`` directly.
+"""
+
+from __future__ import annotations
+
+import math
+import numbers
+from collections.abc import Callable, Sequence
+from typing import Any, Protocol, runtime_checkable
+
+from fxtc.errors import ConfigError
+
+__all__ = [
+    "Abrupt",
+    "AdditiveFault",
+    "Bias",
+    "CompositeFault",
+    "Fault",
+    "FaultyPlant",
+    "Incipient",
+    "LossOfEffectiveness",
+    "PaperChi",
+    "Profile",
+    "Stuck",
+    "with_fault",
+]
+
+
+def _finite(value: object, name: str) -> float:
+    if isinstance(value, bool) or not isinstance(value, numbers.Real):
+        raise ConfigError(f"{name} = {value!r}: must be a real number", field=name, value=value)
+    v = float(value)
+    if not math.isfinite(v):
+        raise ConfigError(f"{name} = {v!r}: must be finite", field=name, value=v)
+    return v
+
+
+@runtime_checkable
+class Profile(Protocol):
+    """Protocol of a fault time profile ``kappa(t)`` with onset ``T0``."""
+
+    T0: float
+
+    def __call__(self, t: float) -> float:
+        """Return ``kappa(t - T0)``.
+
+        Parameters
+        ----------
+        t : float
+            Time [s].
+
+        Returns
+        -------
+        float
+            The profile value in ``[0, 1]``.
+        """
+        ...
+
+
+@runtime_checkable
+class Fault(Protocol):
+    """Protocol of an actuator fault: ``apply(t, x, u) -> u_applied``."""
+
+    @property
+    def onset(self) -> float | None:
+        """Float or None: the time the fault starts acting."""
+        ...
+
+    def apply(self, t: float, x: Sequence[float], u: float) -> float:
+        """Return the input the plant receives.
+
+        Parameters
+        ----------
+        t : float
+            Time [s] (an RK4 stage time).
+        x : sequence of float
+            Plant state at that stage.
+        u : float
+            Commanded (held) input.
+
+        Returns
+        -------
+        float
+            The applied input.
+        """
+        ...
+
+
+class Incipient:
+    """Incipient fault profile ``kappa = 1 - exp(-nu (t - T0))`` for ``t >= T0``, else 0.
+
+    Parameters
+    ----------
+    T0 : float
+        Onset time [s].
+    nu : float
+        Evolution rate ``> 0`` [1/s] (the paper uses ``nu = 8``).
+
+    Raises
+    ------
+    fxtc.errors.ConfigError
+        If ``T0`` is not finite or ``nu`` is not finite and ``> 0``.
+    """
+
+    __slots__ = ("T0", "nu")
+
+    def __init__(self, T0: float, nu: float) -> None:
+        self.T0 = _finite(T0, "T0")
+        self.nu = _finite(nu, "nu")
+        if not self.nu > 0.0:
+            raise ConfigError(f"nu = {self.nu!r}: must be > 0", field="nu", value=self.nu)
+
+    def __call__(self, t: float) -> float:
+        """Evaluate the profile.
+
+        Parameters
+        ----------
+        t : float
+            Time [s].
+
+        Returns
+        -------
+        float
+            ``kappa(t - T0)`` in ``[0, 1)``.
+        """
+        if t < self.T0:
+            return 0.0
+        return 1.0 - math.exp(-self.nu * (t - self.T0))
+
+    def __repr__(self) -> str:
+        return f"Incipient(T0={self.T0!r}, nu={self.nu!r})"
+
+
+class Abrupt:
+    """Abrupt fault profile: the exact unit step ``kappa = 1`` for ``t >= T0``, else 0.
+
+    Parameters
+    ----------
+    T0 : float
+        Onset time [s].
+
+    Raises
+    ------
+    fxtc.errors.ConfigError
+        If ``T0`` is not finite.
+    """
+
+    __slots__ = ("T0",)
+
+    def __init__(self, T0: float) -> None:
+        self.T0 = _finite(T0, "T0")
+
+    def __call__(self, t: float) -> float:
+        """Evaluate the profile.
+
+        Parameters
+        ----------
+        t : float
+            Time [s].
+
+        Returns
+        -------
+        float
+            ``0.0`` before ``T0``, ``1.0`` from ``T0`` on.
+        """
+        return 0.0 if t < self.T0 else 1.0
+
+    def __repr__(self) -> str:
+        return f"Abrupt(T0={self.T0!r})"
+
+
+class PaperChi:
+    """The paper's fault function (75): ``chi(x, u) = gain (x_1 x_2 + weight sin u) + offset``.
+
+    Parameters
+    ----------
+    gain : float, optional
+        Multiplier of the bracket (paper: 5).
+    weight : float, optional
+        Weight of ``sin u`` (paper: 0.3).
+    offset : float, optional
+        Constant part (paper: 5).
+    """
+
+    __slots__ = ("gain", "offset", "weight")
+
+    def __init__(self, gain: float = 5.0, weight: float = 0.3, offset: float = 5.0) -> None:
+        self.gain = _finite(gain, "gain")
+        self.weight = _finite(weight, "weight")
+        self.offset = _finite(offset, "offset")
+
+    def __call__(self, x: Sequence[float], u: float) -> float:
+        """Evaluate ``chi``.
+
+        Parameters
+        ----------
+        x : sequence of float
+            Plant state; only ``x[0]`` and ``x[1]`` are used.
+        u : float
+            Input entering the fault (the held command).
+
+        Returns
+        -------
+        float
+            ``chi(x, u)``.
+        """
+        return self.gain * (x[0] * x[1] + self.weight * math.sin(u)) + self.offset
+
+    def __repr__(self) -> str:
+        return f"PaperChi(gain={self.gain!r}, weight={self.weight!r}, offset={self.offset!r})"
+
+
+class AdditiveFault:
+    """Additive actuator fault: ``u_applied = u + kappa(t) chi(x, u)`` (spec section 1).
+
+    Parameters
+    ----------
+    profile : callable
+        Time profile ``kappa(t)`` (e.g. :class:`Incipient`, :class:`Abrupt`); its ``T0``
+        attribute, when present, is reported as :attr:`onset`.
+    chi : callable, optional
+        Fault function ``chi(x, u)``; default :class:`PaperChi`.
+    """
+
+    __slots__ = ("chi", "profile")
+
+    def __init__(
+        self,
+        profile: Callable[[float], float],
+        chi: Callable[[Sequence[float], float], float] | None = None,
+    ) -> None:
+        if not callable(profile):
+            raise TypeError(f"profile must be callable, got {type(profile).__name__}")
+        self.profile = profile
+        self.chi = PaperChi() if chi is None else chi
+        if not callable(self.chi):
+            raise TypeError(f"chi must be callable, got {type(self.chi).__name__}")
+
+    @property
+    def onset(self) -> float | None:
+        """Float or None: ``profile.T0`` if the profile has one."""
+        return getattr(self.profile, "T0", None)
+
+    def apply(self, t: float, x: Sequence[float], u: float) -> float:
+        """Return ``u + kappa(t) chi(x, u)``.
+
+        Parameters
+        ----------
+        t : float
+            Time [s].
+        x : sequence of float
+            Plant state.
+        u : float
+            Commanded input.
+
+        Returns
+        -------
+        float
+            The applied input.
+        """
+        kappa = self.profile(t)
+        if kappa == 0.0:
+            return u
+        return u + kappa * self.chi(x, u)
+
+    def __repr__(self) -> str:
+        return f"AdditiveFault({self.profile!r}, {self.chi!r})"
+
+
+class LossOfEffectiveness:
+    """Partial loss of actuator effectiveness: ``u_applied = (1 - rho kappa(t)) u``.
+
+    Parameters
+    ----------
+    profile : callable
+        Time profile ``kappa(t)``.
+    rho : float
+        Fraction of effectiveness lost once the fault is fully developed, in ``[0, 1]``.
+
+    Raises
+    ------
+    fxtc.errors.ConfigError
+        If ``rho`` is not in ``[0, 1]``.
+    """
+
+    __slots__ = ("profile", "rho")
+
+    def __init__(self, profile: Callable[[float], float], rho: float) -> None:
+        if not callable(profile):
+            raise TypeError(f"profile must be callable, got {type(profile).__name__}")
+        self.profile = profile
+        self.rho = _finite(rho, "rho")
+        if not 0.0 <= self.rho <= 1.0:
+            raise ConfigError(f"rho = {self.rho!r}: must lie in [0, 1]", field="rho", value=rho)
+
+    @property
+    def onset(self) -> float | None:
+        """Float or None: ``profile.T0`` if the profile has one."""
+        return getattr(self.profile, "T0", None)
+
+    def apply(self, t: float, x: Sequence[float], u: float) -> float:
+        """Return ``(1 - rho kappa(t)) u``.
+
+        Parameters
+        ----------
+        t : float
+            Time [s].
+        x : sequence of float
+            Plant state (unused).
+        u : float
+            Commanded input.
+
+        Returns
+        -------
+        float
+            The applied input.
+        """
+        return (1.0 - self.rho * self.profile(t)) * u
+
+    def __repr__(self) -> str:
+        return f"LossOfEffectiveness({self.profile!r}, rho={self.rho!r})"
+
+
+class Bias:
+    """Actuator bias: ``u_applied = u + kappa(t) b``.
+
+    Parameters
+    ----------
+    profile : callable
+        Time profile ``kappa(t)``.
+    b : float
+        Bias once the fault is fully developed (input units).
+    """
+
+    __slots__ = ("b", "profile")
+
+    def __init__(self, profile: Callable[[float], float], b: float) -> None:
+        if not callable(profile):
+            raise TypeError(f"profile must be callable, got {type(profile).__name__}")
+        self.profile = profile
+        self.b = _finite(b, "b")
+
+    @property
+    def onset(self) -> float | None:
+        """Float or None: ``profile.T0`` if the profile has one."""
+        return getattr(self.profile, "T0", None)
+
+    def apply(self, t: float, x: Sequence[float], u: float) -> float:
+        """Return ``u + kappa(t) b``.
+
+        Parameters
+        ----------
+        t : float
+            Time [s].
+        x : sequence of float
+            Plant state (unused).
+        u : float
+            Commanded input.
+
+        Returns
+        -------
+        float
+            The applied input.
+        """
+        return u + self.profile(t) * self.b
+
+    def __repr__(self) -> str:
+        return f"Bias({self.profile!r}, b={self.b!r})"
+
+
+class Stuck:
+    """Stuck actuator: the applied input is ``value`` from ``T0`` on, ``u`` before.
+
+    Parameters
+    ----------
+    T0 : float
+        Time the actuator gets stuck [s].
+    value : float
+        The stuck input (input units).
+    """
+
+    __slots__ = ("T0", "value")
+
+    def __init__(self, T0: float, value: float) -> None:
+        self.T0 = _finite(T0, "T0")
+        self.value = _finite(value, "value")
+
+    @property
+    def onset(self) -> float | None:
+        """float: ``T0``."""
+        return self.T0
+
+    def apply(self, t: float, x: Sequence[float], u: float) -> float:
+        """Return ``u`` before ``T0`` and ``value`` from ``T0`` on.
+
+        Parameters
+        ----------
+        t : float
+            Time [s].
+        x : sequence of float
+            Plant state (unused).
+        u : float
+            Commanded input.
+
+        Returns
+        -------
+        float
+            The applied input.
+        """
+        return u if t < self.T0 else self.value
+
+    def __repr__(self) -> str:
+        return f"Stuck(T0={self.T0!r}, value={self.value!r})"
+
+
+class CompositeFault:
+    """Several faults applied in sequence: ``u -> f_1 -> f_2 -> ... -> u_applied``.
+
+    Parameters
+    ----------
+    *faults : Fault
+        Objects with ``apply(t, x, u)``; the first one sees the command ``u``, each next one
+        the output of the previous.
+    """
+
+    __slots__ = ("faults",)
+
+    def __init__(self, *faults: Fault) -> None:
+        for f in faults:
+            if not callable(getattr(f, "apply", None)):
+                raise TypeError(f"{f!r} has no apply(t, x, u) method")
+        self.faults: tuple[Fault, ...] = tuple(faults)
+
+    @property
+    def onset(self) -> float | None:
+        """Float or None: the earliest onset of the components."""
+        onsets = [f.onset for f in self.faults if getattr(f, "onset", None) is not None]
+        return min(onsets) if onsets else None  # type: ignore[type-var]
+
+    def apply(self, t: float, x: Sequence[float], u: float) -> float:
+        """Apply every component fault in order.
+
+        Parameters
+        ----------
+        t : float
+            Time [s].
+        x : sequence of float
+            Plant state.
+        u : float
+            Commanded input.
+
+        Returns
+        -------
+        float
+            The applied input.
+        """
+        for f in self.faults:
+            u = f.apply(t, x, u)
+        return u
+
+    def __repr__(self) -> str:
+        return f"CompositeFault({', '.join(repr(f) for f in self.faults)})"
+
+
+class FaultyPlant:
+    """A plant whose input passes through a fault: ``rhs(t, x, fault.apply(t, x, u))``.
+
+    Parameters
+    ----------
+    plant : object
+        A callable ``f(t, x, u)`` or an object with ``rhs(t, x, u)``. Its ``measure``,
+        ``actuate``, ``state_bounds``, ``state_names``, ``state_units``, ``input_name`` and
+        ``input_unit`` attributes, when present, are forwarded.
+    fault : Fault
+        Object with ``apply(t, x, u)``.
+    """
+
+    def __init__(self, plant: Any, fault: Fault) -> None:
+        rhs = getattr(plant, "rhs", None)
+        if rhs is None:
+            if not callable(plant):
+                raise TypeError("plant must be callable or have an rhs(t, x, u) method")
+            rhs = plant
+        if not callable(getattr(fault, "apply", None)):
+            raise TypeError(f"{fault!r} has no apply(t, x, u) method")
+        self.plant = plant
+        self.fault = fault
+        self._rhs: Callable[[float, Sequence[float], float], Sequence[float]] = rhs
+        self._apply = fault.apply
+
+    def __getattr__(self, name: str) -> Any:
+        # Only called for attributes not found normally: forward plant metadata.
+        if name in (
+            "measure",
+            "actuate",
+            "state_bounds",
+            "state_names",
+            "state_units",
+            "input_name",
+            "input_unit",
+            "x0",
+        ):
+            return getattr(self.__dict__["plant"], name)
+        raise AttributeError(name)
+
+    def rhs(self, t: float, x: Sequence[float], u: float) -> Sequence[float]:
+        """Right-hand side with the faulty input.
+
+        Parameters
+        ----------
+        t : float
+            Time [s].
+        x : sequence of float
+            Plant state.
+        u : float
+            Commanded input.
+
+        Returns
+        -------
+        sequence of float
+            ``dx/dt``.
+        """
+        return self._rhs(t, x, self._apply(t, x, u))
+
+    def __call__(self, t: float, x: Sequence[float], u: float) -> Sequence[float]:
+        """Evaluate the right-hand side (same as :meth:`rhs`).
+
+        Parameters
+        ----------
+        t : float
+            Time [s].
+        x : sequence of float
+            Plant state.
+        u : float
+            Commanded input.
+
+        Returns
+        -------
+        sequence of float
+            ``dx/dt``.
+        """
+        return self._rhs(t, x, self._apply(t, x, u))
+
+    def __repr__(self) -> str:
+        return f"FaultyPlant({self.plant!r}, {self.fault!r})"
+
+
+def with_fault(plant: Any, fault: Fault) -> FaultyPlant:
+    """Wrap a plant so that its input passes through ``fault``.
+
+    Parameters
+    ----------
+    plant : object
+        A callable ``f(t, x, u) -> dx/dt`` or an object with ``rhs(t, x, u)``.
+    fault : Fault
+        Object with ``apply(t, x, u) -> u_applied``.
+
+    Returns
+    -------
+    FaultyPlant
+        A plant with ``rhs(t, x, u) = plant(t, x, fault.apply(t, x, u))``; metadata such as
+        ``measure``/``actuate``/``state_bounds`` is forwarded.
+    """
+    return FaultyPlant(plant, fault)

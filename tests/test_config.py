@@ -1,0 +1,288 @@
+"""Configuration validation, TOML/JSON files, scenario files."""
+
+from __future__ import annotations
+
+import copy
+import json
+import math
+from pathlib import Path
+from typing import Any
+
+import pytest
+from fxtc import faults, plants, presets
+from fxtc.config import (
+    CONFIG_KEYS,
+    dump_config,
+    load_config,
+    load_scenario,
+    scenario_from_dict,
+    validate_config,
+)
+from fxtc.errors import ConfigError, FxtcWarning
+from fxtc.simulation import Sine
+
+EXAMPLES = Path(__file__).resolve().parent.parent / "examples"
+
+VECTOR_FIELDS = ["kb", "c1", "c2", "c3", "a", "gamma", "r", "theta0", "tau"]
+BAD_NUMBERS = [math.nan, math.inf, -math.inf, 0.0, -1.0]
+
+
+@pytest.mark.parametrize("key", VECTOR_FIELDS)
+@pytest.mark.parametrize("bad", BAD_NUMBERS)
+def test_every_vector_field_rejects_bad_numbers(key: str, bad: float) -> None:
+    cfg = presets.electromechanical_config()
+    idx = len(cfg[key]) - 1
+    cfg[key][idx] = bad
+    if key in ("r", "theta0") and bad == 0.0:
+        assert validate_config(cfg)[key][idx] == 0.0  # >= 0 fields accept zero
+        return
+    with pytest.raises(ConfigError) as info:
+        validate_config(cfg)
+    assert info.value.field == key
+    assert info.value.index == idx
+    assert f"{key}[{idx}]" in str(info.value)
+
+
+@pytest.mark.parametrize(
+    ("key", "bad", "pattern"),
+    [
+        ("alpha", 0.0, "alpha"),
+        ("alpha", 1.0, "alpha"),
+        ("alpha", math.nan, "alpha"),
+        ("beta", 1.0, "beta"),
+        ("beta", math.inf, "beta"),
+        ("b", 0.0, "b = "),
+        ("b", -math.inf, "b = "),
+        ("order", 0, "order"),
+        ("order", 2.0, "order"),
+        ("order", True, "order"),
+        ("mode", "fast", "mode"),
+        ("kb", [0.6], "kb: expected 2 entries, got 1"),
+        ("tau", [0.01, 0.02], "tau: expected 1 entries, got 2"),
+        ("c1", "2, 40", "c1"),
+        ("c1", [True, 40.0], r"c1\[0\]"),
+        ("rbf", [], "rbf: expected 2 entries"),
+    ],
+)
+def test_scalar_and_structure_errors(key: str, bad: Any, pattern: str) -> None:
+    cfg = presets.example_a_config()
+    cfg[key] = bad
+    with pytest.raises(ConfigError, match=pattern) as info:
+        validate_config(cfg)
+    assert info.value.field == key
+
+
+@pytest.mark.parametrize(
+    ("mutate", "pattern", "field"),
+    [
+        (lambda c: c["rbf"][1].__setitem__("width", 0.0), r"rbf\[1\]\.width", "rbf[1].width"),
+        (lambda c: c["rbf"][0].__setitem__("width", math.nan), r"rbf\[0\]\.width", "rbf[0].width"),
+        (
+            lambda c: c["rbf"][0]["centers"][2].__setitem__(1, math.inf),
+            r"rbf\[0\]\.centers\[7\]",
+            "rbf[0].centers",
+        ),
+        (
+            lambda c: c["rbf"][1]["centers"].__setitem__(0, [0.0, 0.0, 0.0]),
+            r"rbf\[1\]\.centers row 0",
+            "rbf[1].centers",
+        ),
+        (lambda c: c["rbf"][0].__setitem__("centers", []), r"rbf\[0\]\.centers", "rbf[0].centers"),
+        (lambda c: c["rbf"][0].pop("width"), r"rbf\[0\]\.width: missing", "rbf[0].width"),
+        (lambda c: c["rbf"][0].__setitem__("extra", 1), r"rbf\[0\]: unknown key", "rbf"),
+    ],
+)
+def test_rbf_errors_name_network_and_element(mutate: Any, pattern: str, field: str) -> None:
+    cfg = presets.example_a_config()
+    mutate(cfg)
+    with pytest.raises(ConfigError, match=pattern) as info:
+        validate_config(cfg)
+    assert info.value.field == field
+
+
+def test_unknown_and_missing_keys() -> None:
+    cfg = presets.example_a_config()
+    cfg["kp"] = [1.0, 2.0]
+    with pytest.raises(ConfigError, match="kp: unknown"):
+        validate_config(cfg)
+    for key in CONFIG_KEYS:
+        if key == "mode":
+            continue
+        cfg = presets.example_a_config()
+        del cfg[key]
+        with pytest.raises(ConfigError, match=f"{key}: missing"):
+            validate_config(cfg)
+
+
+def test_mode_defaults_to_paper_and_output_is_normalised() -> None:
+    cfg = presets.example_a_config()
+    del cfg["mode"]
+    cfg["kb"] = (0.6, 1)  # tuple with an int
+    out = validate_config(cfg)
+    assert out["mode"] == "paper"
+    assert out["kb"] == [0.6, 1.0] and isinstance(out["kb"][1], float)
+    assert list(out) == list(CONFIG_KEYS)
+
+
+def test_overflowing_derived_constants_are_rejected() -> None:
+    cfg = presets.example_a_config()
+    cfg["kb"][0] = 1e200
+    with pytest.raises(ConfigError, match="overflow"):
+        validate_config(cfg)
+    cfg = presets.example_a_config()
+    cfg["a"][1] = 1e-200
+    with pytest.raises(ConfigError, match=r"a\[1\]"):
+        validate_config(cfg)
+
+
+def test_small_alpha_warns() -> None:
+    cfg = presets.example_a_config()
+    cfg["alpha"] = 0.5
+    with pytest.warns(FxtcWarning, match="Remark 4"):
+        validate_config(cfg)
+
+
+def test_source_is_prefixed() -> None:
+    cfg = presets.example_a_config()
+    cfg["gamma"][0] = -2.0
+    with pytest.raises(ConfigError, match=r"^gains\.toml: gamma\[0\]") as info:
+        validate_config(cfg, source="gains.toml")
+    assert info.value.index == 0
+
+
+@pytest.mark.parametrize("suffix", [".toml", ".json"])
+@pytest.mark.parametrize("preset", ["example_a", "electromechanical"])
+def test_config_file_round_trip(tmp_path: Path, suffix: str, preset: str) -> None:
+    cfg = presets.PRESETS[preset]("compensated")
+    path = dump_config(cfg, tmp_path / f"cfg{suffix}")
+    loaded = load_config(path)
+    assert loaded == validate_config(cfg)
+    assert loaded["kb"] == cfg["kb"]  # bit-exact floats (e.g. 20/Dm)
+
+
+def test_handwritten_toml(tmp_path: Path) -> None:
+    text = """
+order = 1
+alpha = 0.7
+beta = 1.5
+b = 1
+kb = [1.0]
+c1 = [1.0]
+c2 = [1.0]
+c3 = [1.0]
+a = [1.0]
+gamma = [1.0]
+r = [0.0]
+tau = []
+theta0 = [0.0]
+
+[[rbf]]
+width = 2.0
+centers = [[0.0, 0.0, 0.0], [1.0, 1.0, 1.0]]
+"""
+    p = tmp_path / "c.toml"
+    p.write_text(text, encoding="utf-8")
+    cfg = load_config(p)
+    assert cfg["order"] == 1 and cfg["mode"] == "paper" and cfg["b"] == 1.0
+    assert cfg["rbf"][0]["centers"][1] == [1.0, 1.0, 1.0]
+
+
+def test_file_errors_name_the_file(tmp_path: Path) -> None:
+    with pytest.raises(ConfigError, match="format"):
+        load_config(tmp_path / "cfg.yaml")
+    with pytest.raises(ConfigError, match="cannot read"):
+        load_config(tmp_path / "missing.toml")
+    bad = tmp_path / "bad.toml"
+    bad.write_text("order = [", encoding="utf-8")
+    with pytest.raises(ConfigError, match=r"bad\.toml: cannot parse"):
+        load_config(bad)
+    arr = tmp_path / "arr.json"
+    arr.write_text("[1, 2]", encoding="utf-8")
+    with pytest.raises(ConfigError, match="top level"):
+        load_config(arr)
+    wrong = tmp_path / "wrong.json"
+    cfg = presets.example_a_config()
+    cfg["tau"] = [0.0]
+    wrong.write_text(json.dumps(cfg), encoding="utf-8")
+    with pytest.raises(ConfigError, match=r"wrong\.json: tau\[0\] = 0\.0: must be > 0") as info:
+        load_config(wrong)
+    assert info.value.field == "tau"
+
+
+def test_dump_refuses_invalid_config(tmp_path: Path) -> None:
+    cfg = presets.example_a_config()
+    cfg["c2"][0] = math.nan
+    with pytest.raises(ConfigError, match=r"c2\[0\]"):
+        dump_config(cfg, tmp_path / "x.toml")
+    assert not (tmp_path / "x.toml").exists()
+
+
+# ------------------------------------------------------------------ scenarios
+
+
+def test_shipped_example_scenario_loads() -> None:
+    scn = load_scenario(EXAMPLES / "scenario_example_a.toml")
+    assert scn.name == "example_a_incipient"
+    assert scn.example == "A" and scn.fault == "incipient" and scn.T0 == 10.0
+    assert isinstance(scn.plant, plants.ExampleA)
+    assert isinstance(scn.plant.fault, faults.AdditiveFault)
+    assert isinstance(scn.plant.fault.profile, faults.Incipient)
+    assert scn.plant.fault.profile.nu == 8.0
+    assert scn.controller == validate_config(presets.example_a_config("paper"))
+    assert scn.x0 == (0.2, -0.3) and scn.dt == 1e-3 and scn.t_end == 20.0
+    assert scn.reference(0.0) == Sine(0.5, 1.0)(0.0)
+
+
+def test_scenario_defaults_and_overrides() -> None:
+    scn = scenario_from_dict(
+        {
+            "plant": {"preset": "electromechanical", "R": 4.0, "disturbances": False},
+            "fault": {"type": "loss_of_effectiveness", "T0": 3.0, "rho": 0.4},
+            "controller": {"mode": "compensated", "c1": [11.0, 45.0, 100.0]},
+            "simulation": {"t_end": 1.0},
+        }
+    )
+    assert isinstance(scn.plant, plants.Electromechanical)
+    assert scn.plant.R == 4.0 and not scn.plant.disturbances
+    assert scn.x0 == (0.2, 0.0, 0.0) and scn.dt == 1e-4 and scn.t_end == 1.0
+    assert scn.controller["mode"] == "compensated" and scn.controller["c1"][0] == 11.0
+    assert scn.controller["kb"] == presets.electromechanical_config()["kb"]
+    fault = scn.plant.fault
+    assert isinstance(fault, faults.LossOfEffectiveness) and fault.rho == 0.4
+    assert fault.apply(3.0, (0, 0, 0), 10.0) == pytest.approx(6.0)
+    assert scn.reference(0.0)[1] == 1.0  # xd = sin t for the motor
+
+    none = scenario_from_dict({})
+    assert none.plant.fault is None and none.T0 is None and none.fault == "none"
+
+
+@pytest.mark.parametrize(
+    ("doc", "pattern"),
+    [
+        ({"plants": {}}, r"scenario\.plants: unknown key"),
+        ({"plant": {"preset": "robot"}}, r"plant\.preset"),
+        ({"plant": {"x0": [0.1]}}, r"plant\.x0"),
+        ({"plant": {"x0": [0.1, "a"]}}, r"plant\.x0\[1\]"),
+        ({"plant": {"J": 1.0}}, r"plant\.J: unknown key"),
+        ({"plant": {"preset": "electromechanical", "L": -1.0}}, r"plant\.L = -1\.0"),
+        ({"fault": {"type": "incipient"}}, r"fault\.T0: missing"),
+        ({"fault": {"type": "incipient", "T0": 1.0, "nu": 0.0}}, r"fault\.nu"),
+        ({"fault": {"type": "abrupt", "T0": 1.0, "nu": 3.0}}, r"fault\.nu: unknown key"),
+        ({"fault": {"type": "melt"}}, r"fault\.type"),
+        ({"fault": {"type": "bias", "T0": 1.0}}, r"fault\.b: missing"),
+        ({"fault": {"type": "bias", "T0": 1.0, "b": 1.0, "profile": "x"}}, r"fault\.profile"),
+        ({"controller": {"kb": [0.6, -1.0]}}, r"controller\.kb\[1\]"),
+        ({"controller": {"order": 3}}, r"controller\.order: unknown key"),
+        ({"controller": {"mode": "x"}}, r"controller\.mode"),
+        ({"reference": {"type": "step"}}, r"reference\.type"),
+        ({"reference": {"omega": math.nan}}, r"reference\.omega"),
+        ({"simulation": {"dt": 0.0}}, r"simulation\.dt"),
+        ({"simulation": {"substeps": 0}}, r"simulation\.substeps"),
+        ({"simulation": {"steps": 4}}, r"simulation\.steps: unknown key"),
+        ({"name": "a/b"}, "name"),
+    ],
+)
+def test_scenario_errors_name_file_and_entry(doc: dict[str, Any], pattern: str) -> None:
+    with pytest.raises(ConfigError, match=pattern) as info:
+        scenario_from_dict(copy.deepcopy(doc), source="my.toml")
+    assert str(info.value).startswith("my.toml: ")
