@@ -9,9 +9,33 @@ from typing import Any
 
 import fxtc
 import pytest
-from fxtc import cli, config, faults, plants, plotting, presets, reference, reproduce, simulation
+from fxtc import (
+    analysis,
+    baselines,
+    cli,
+    config,
+    faults,
+    plants,
+    plotting,
+    presets,
+    reference,
+    reproduce,
+    simulation,
+)
 
-MODULES = [config, faults, plants, plotting, presets, reference, reproduce, simulation, cli]
+MODULES = [
+    config,
+    faults,
+    plants,
+    plotting,
+    presets,
+    reference,
+    reproduce,
+    simulation,
+    cli,
+    baselines,
+    analysis,
+]
 
 
 def _public_callables() -> Iterator[tuple[str, Any]]:
@@ -41,6 +65,7 @@ def test_exports() -> None:
     assert issubclass(fxtc.BarrierViolation, fxtc.FxtcError)
     assert fxtc.plants is plants and fxtc.faults is faults and fxtc.plotting is plotting
     assert fxtc.presets is presets
+    assert fxtc.analysis is analysis and fxtc.baselines is baselines
     assert len(CALLABLES) > 60
 
 

@@ -7,7 +7,14 @@ from pathlib import Path
 
 import pytest
 from fxtc import cli
-from fxtc.reproduce import METRIC_KEYS, default_cases
+from fxtc.reproduce import (
+    BASELINE_VARIANTS,
+    EXTRA_OUTPUTS,
+    FT_CONTROLLERS,
+    FT_LEVELS,
+    METRIC_KEYS,
+    default_cases,
+)
 
 EXAMPLES = Path(__file__).resolve().parent.parent / "examples"
 
@@ -31,7 +38,9 @@ def _check_case_schema(case: dict) -> None:
 
 def test_reproduce_short_run(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
     out = tmp_path / "rep"
-    rc = cli.main(["reproduce", "--out", str(out), "--t-end", "0.5", "--jobs", "1"])
+    rc = cli.main(
+        ["reproduce", "--out", str(out), "--t-end", "0.5", "--jobs", "1", "--mc-samples", "20"]
+    )
     assert rc == 0
     doc = json.loads((out / "metrics.json").read_text())
     assert list(doc) == ["cases"]
@@ -61,10 +70,49 @@ def test_reproduce_short_run(tmp_path: Path, capsys: pytest.CaptureFixture[str])
     assert "0.119 / never / never" in table and "0.152 / 0.218 / 0.259" in table
     assert "## All cases" in table
     pngs = sorted(p.name for p in out.glob("*.png"))
-    assert len(pngs) == 10 * 5
+    assert len(pngs) == 10 * 5 + 1 and "fixed_time.png" in pngs
     assert "EM_abrupt_T0-10_paper_states.png" in pngs
     printed = capsys.readouterr().out
     assert "Table I" in printed and "EM, abrupt, T0=10" in printed
+    for name in EXTRA_OUTPUTS:
+        assert (out / name).exists(), name
+        assert str(out / name) in printed
+    _check_extras(out, horizon=0.5, mc_samples=20)
+
+
+def _check_extras(out: Path, horizon: float, mc_samples: int) -> None:
+    """Schema and known values of baselines.json/md and fixed_time.json/md."""
+    base = json.loads((out / "baselines.json").read_text())["cases"]
+    assert len(base) == 2 * len(BASELINE_VARIANTS)
+    assert {(b["fault"], b["controller"]) for b in base} == {
+        (f, label) for f in ("incipient", "abrupt") for _, _, label in BASELINE_VARIANTS
+    }
+    for b in base:
+        assert b["example"] == "A" and b["T0"] == 10.0 and b["finite"] is True
+        assert b["max_abs_z1"] == pytest.approx(0.2)  # the initial error, as for our law
+        assert list(b)[1:] == list(METRIC_KEYS)
+    md = (out / "baselines.md").read_text()
+    assert "| incipient | ours, compensated |" in md and "| abrupt | BLF, no feedforward |" in md
+    doc = json.loads((out / "fixed_time.json").read_text())
+    assert list(doc) == ["monte_carlo", "fixed_time"]
+    assert list(doc["monte_carlo"]) == ["paper", "compensated"]
+    for s in doc["monte_carlo"].values():
+        assert s["n_samples"] == mc_samples and s["t_end"] == min(horizon, 2.0)
+        assert s["n_inadmissible"] + s["n_violated"] + s["n_admissible"] == mc_samples
+    assert list(doc["fixed_time"]) == list(FT_CONTROLLERS)
+    for name, ft in doc["fixed_time"].items():
+        assert len(ft["starts"]) == 2 * len(FT_LEVELS)
+        assert ft["summary"]["t_end"] == min(horizon, 2.0) and ft["summary"]["dt"] == 1e-4
+        if name == "blf":
+            assert ft["bound"] is None
+        else:
+            assert ft["bound"]["t_max"] == pytest.approx(2000.0)
+            assert ft["bound"]["t_max_paper"] == pytest.approx(1400.0)
+    paper = {r["level"]: r for r in doc["fixed_time"]["paper"]["starts"] if r["sign"] > 0}
+    assert paper[0.99]["status"] == "violated" and paper[0.99]["violation_index"] == 2
+    md = (out / "fixed_time.md").read_text()
+    assert "## Monte Carlo over initial states" in md and "| 0.99 |" in md
+    assert "T_max = 2000 s" in md
 
 
 def test_reproduce_in_worker_processes(tmp_path: Path) -> None:
@@ -83,6 +131,8 @@ def test_reproduce_in_worker_processes(tmp_path: Path) -> None:
             "--controller",
             "reference",
             "--extra",
+            "--mc-samples",
+            "8",
         ]
     )
     assert rc == 0
@@ -90,6 +140,17 @@ def test_reproduce_in_worker_processes(tmp_path: Path) -> None:
     assert len(cases) == 12 and not list(out.glob("*.png"))
     assert len(list(out.glob("*.npz"))) == 12
     assert any(c["name"] == "EM_abrupt_T0-10_rest_compensated" for c in cases)
+    _check_extras(out, horizon=0.05, mc_samples=8)
+
+
+def test_reproduce_without_extras(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    out = tmp_path / "rep3"
+    argv = ["reproduce", "--out", str(out), "--t-end", "0.05", "--jobs", "1", "--no-figures"]
+    assert cli.main([*argv, "--no-extras"]) == 0
+    assert (out / "metrics.json").exists()
+    assert not any((out / name).exists() for name in EXTRA_OUTPUTS)
+    assert "Also written" not in capsys.readouterr().out
+    assert cli.main([*argv, "--mc-samples", "-1"]) == 2
 
 
 def test_simulate_scenario(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:

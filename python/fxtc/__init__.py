@@ -10,7 +10,10 @@ serve research use:
   and their metrics;
 * :mod:`fxtc.plotting` - the paper's figures (matplotlib);
 * :mod:`fxtc.reference` - a pure-NumPy implementation of the same law (test oracle);
-* :mod:`fxtc.config` - configuration validation and TOML/JSON files.
+* :mod:`fxtc.config` - configuration validation and TOML/JSON files;
+* :mod:`fxtc.baselines` - baseline controllers (dynamic surface, asymptotic barrier) with
+  the same step interface;
+* :mod:`fxtc.analysis` - Monte Carlo over initial states and the fixed-time check.
 """
 
 from __future__ import annotations

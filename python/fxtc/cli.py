@@ -1,7 +1,10 @@
 """Command-line interface: ``fxtc reproduce`` and ``fxtc simulate``.
 
 ``fxtc reproduce [--out DIR] [--t-end T] [--jobs N] [--controller {compiled,reference}]
-[--extra] [--no-figures] [--save-data]`` runs the paper's cases (see :mod:`fxtc.reproduce`).
+[--extra] [--no-figures] [--save-data] [--no-extras] [--mc-samples N]`` runs the paper's
+cases, then (unless ``--no-extras``) the comparison with the baselines (``baselines.md``) and
+the fixed-time check (``fixed_time.md``, ``fixed_time.json``, ``fixed_time.png``), see
+:mod:`fxtc.reproduce`.
 
 ``fxtc simulate SCENARIO.toml [--out DIR] [--controller ...] [--csv]`` runs one case described
 by a scenario file (see ``examples/scenario_example_a.toml`` and
@@ -53,6 +56,17 @@ def build_parser() -> argparse.ArgumentParser:
     rep.add_argument("--extra", action="store_true", help="add the motor start at rest")
     rep.add_argument("--no-figures", action="store_true", help="do not write PNG figures")
     rep.add_argument("--save-data", action="store_true", help="write each case's .npz")
+    rep.add_argument(
+        "--no-extras",
+        action="store_true",
+        help="skip the baseline comparison, the Monte Carlo and the fixed-time check",
+    )
+    rep.add_argument(
+        "--mc-samples",
+        type=int,
+        default=None,
+        help="initial states per mode of the Monte Carlo (default 200; 0 skips it)",
+    )
 
     sim = sub.add_parser("simulate", help="run one scenario file")
     sim.add_argument("scenario", type=Path, help="scenario file (.toml or .json)")
@@ -126,7 +140,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
     try:
         if args.command == "reproduce":
-            from fxtc.reproduce import reproduce
+            from fxtc.reproduce import MC_SAMPLES, reproduce
 
             rows = reproduce(
                 out_dir=args.out,
@@ -136,6 +150,8 @@ def main(argv: Sequence[str] | None = None) -> int:
                 extra=args.extra,
                 figures=not args.no_figures,
                 save_data=args.save_data,
+                extras=not args.no_extras,
+                mc_samples=MC_SAMPLES if args.mc_samples is None else args.mc_samples,
             )
             return 1 if any(r["violation"] for r in rows) else 0
         return _simulate(args)

@@ -120,12 +120,14 @@ impl Barrier {
         if !(d > 0.0) {
             return None;
         }
+        // One division: xi = z/D and r = |z|/sqrt(D) = |z| sqrt(D) / D share 1/D.
         let sqrt_d = math::sqrt(d);
+        let inv_d = 1.0 / d;
         Some(Self {
             d,
-            xi: z / d,
+            xi: z * inv_d,
             sqrt_d,
-            r: az / sqrt_d,
+            r: az * sqrt_d * inv_d,
         })
     }
 

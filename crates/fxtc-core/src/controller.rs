@@ -520,7 +520,7 @@ impl<const N: usize, const L: usize, const D: usize> Law<N, L, D> {
         out.order = n;
         let mut zin = SVector::<f64, D>::zeros();
         // Quantities of step i-1 used by step i.
-        let (mut z_prev, mut d_prev, mut varrho_prev) = (0.0, 1.0, 0.0);
+        let (mut xi_prev, mut varrho_prev) = (0.0, 0.0);
 
         let steps = self
             .params
@@ -568,11 +568,8 @@ impl<const N: usize, const L: usize, const D: usize> Law<N, L, D> {
             let (pa, pb) = fixed_time_powers(z, &bar, cfg.alpha, self.beta_exp);
             let fixed_time_alpha = -sp.c1 * pa;
             let fixed_time_beta = -sp.c2 * pb;
-            let coupling = if k == 0 {
-                0.0
-            } else {
-                -(bar.d / d_prev) * z_prev
-            };
+            // (D_i / D_{i-1}) z_{i-1} = D_i xi_{i-1}: no division.
+            let coupling = if k == 0 { 0.0 } else { -bar.d * xi_prev };
             let nn = -sp.nn_gain * th * bar.xi * p;
             let robust = -sp.robust_gain * bar.xi;
             let compensation = if compensated {
@@ -634,8 +631,7 @@ impl<const N: usize, const L: usize, const D: usize> Law<N, L, D> {
                 robust,
                 compensation,
             };
-            z_prev = z;
-            d_prev = bar.d;
+            xi_prev = bar.xi;
             varrho_prev = varrho;
         }
         out.u = varrho_prev;

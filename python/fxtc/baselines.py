@@ -1,0 +1,583 @@
+"""Baseline controllers to compare the neuroadaptive fixed-time law against.
+
+Both baselines drive the same strict-feedback plants, use the same coordinates and the same
+first-order command filters as :class:`fxtc.Controller` (``tau_i s_i_dot + s_i =
+varrho_{i-1}``, ``s_i(0) = varrho_{i-1}(0)``, exact zero-order-hold update), and have the
+same step interface (``step(x, xd, xd_dot, xd_ddot, dt) -> u``, ``reset()``,
+``to_config()`` and the read-only arrays ``z``, ``varrho``, ``theta_hat``,
+``filter_state``), so :func:`fxtc.simulate` and :mod:`fxtc.analysis` accept them unchanged.
+They know nothing of the plant's nonlinearities ``f_i`` or of the fault, exactly like the
+fixed-time law.
+
+:class:`DSCBaseline`
+    Classical dynamic-surface backstepping with linear gains, no barrier, no neural
+    network and no fractional or high powers::
+
+        z_1 = x_1 - xd,   z_i = x_i - s_i
+        varrho_i = -k_i z_i - [i>=2] z_{i-1} + [ff] ydot_i
+
+:class:`BLFBaseline`
+    The barrier backstepping of the fixed-time law with its fixed-time and neural terms
+    removed: the power terms ``c_i1 q^((alpha-1)/2) z + c_i2 q^(beta-1) z`` are replaced
+    by the linear term ``k_i z_i`` (their ``alpha = 1`` limit) and the adaptive term is
+    dropped; the barrier coupling and the robust term linear in ``xi_i`` are kept::
+
+        D_i = kb_i^2 - z_i^2,   xi_i = z_i / D_i
+        varrho_i = -k_i z_i - c_i xi_i - [i>=2] (D_i/D_{i-1}) z_{i-1}
+                   + [ff] (ydot_i - [i<n] xi_i/2)
+
+    With ``V = sum_i (1/2) ln(kb_i^2/D_i)`` the ``k_i``-terms give ``-k_i q_i <=
+    -2 k_i V_{z,i}``: an asymptotic (exponential) law, not a fixed-time one.
+
+Here ``ydot_1 = xd_dot`` and ``ydot_i = s_i_dot`` (``i >= 2``) are known signals and
+``[ff]`` is the ``feedforward`` switch (default on, the counterpart of the ``"compensated"``
+mode of :class:`fxtc.Controller`; off, the counterpart of ``"paper"`` mode).
+
+The default gains (:data:`EXAMPLE_A_DSC_GAINS`, :data:`EXAMPLE_A_BLF_GAINS`) are tuned for
+Example A: stable, with a peak control effort comparable to the fixed-time law's (see
+``docs/analysis.md``). They are plain Python, about 10 us per step for ``n = 2``.
+"""
+
+from __future__ import annotations
+
+import math
+import numbers
+from collections.abc import Mapping, Sequence
+from typing import Any, ClassVar
+
+import numpy as np
+import numpy.typing as npt
+
+from fxtc.errors import BarrierViolation, ConfigError, InputError, NumericalError
+
+__all__ = [
+    "BASELINES",
+    "EXAMPLE_A_BLF_GAINS",
+    "EXAMPLE_A_DSC_GAINS",
+    "BLFBaseline",
+    "DSCBaseline",
+    "baseline_from_config",
+    "example_a_baseline",
+]
+
+FloatArray = npt.NDArray[np.float64]
+
+#: Gains of :class:`DSCBaseline` for Example A (``k``, ``tau``).
+EXAMPLE_A_DSC_GAINS: dict[str, list[float]] = {"k": [7.0, 40.0], "tau": [0.01]}
+
+#: Gains of :class:`BLFBaseline` for Example A (``k``, ``c``, ``kb``, ``tau``).
+EXAMPLE_A_BLF_GAINS: dict[str, list[float]] = {
+    "k": [5.0, 40.0],
+    "c": [0.03, 0.2],
+    "kb": [0.6, 1.0],
+    "tau": [0.01],
+}
+
+
+def _vector(value: object, field: str, length: int, positive: bool = True) -> list[float]:
+    """Validate a list of ``length`` finite reals (``> 0`` if ``positive``)."""
+    if isinstance(value, str | bytes) or not isinstance(value, Sequence | np.ndarray):
+        raise ConfigError(
+            f"{field} = {value!r}: must be a list of {length} numbers", field=field, value=value
+        )
+    items = list(value)
+    if len(items) != length:
+        raise ConfigError(
+            f"{field}: expected {length} numbers, got {len(items)}", field=field, value=value
+        )
+    out = []
+    for i, v in enumerate(items):
+        if isinstance(v, bool) or not isinstance(v, numbers.Real):
+            raise ConfigError(
+                f"{field}[{i}] = {v!r}: must be a real number", field=field, index=i, value=v
+            )
+        f = float(v)
+        if not math.isfinite(f) or (positive and not f > 0.0):
+            need = "finite and > 0" if positive else "finite"
+            raise ConfigError(
+                f"{field}[{i}] = {f!r}: must be {need}", field=field, index=i, value=f
+            )
+        out.append(f)
+    return out
+
+
+def _scalar(value: object, name: str) -> float:
+    """Convert a step input to a finite float or raise InputError."""
+    if isinstance(value, np.ndarray) and value.ndim == 0:
+        value = value.item()
+    if isinstance(value, bool) or not isinstance(value, numbers.Real):
+        raise InputError(
+            f"{name}: expected a real number, got {type(value).__name__}", argument=name
+        )
+    v = float(value)
+    if not math.isfinite(v):
+        raise InputError(f"{name} = {v!r}: inputs must be finite", argument=name)
+    return v
+
+
+class _FilteredBackstepping:
+    """Shared machinery: validation, command filters, state, properties, step loop."""
+
+    #: Value of ``to_config()["kind"]`` (and ``mode``).
+    kind: ClassVar[str] = ""
+
+    def __init__(
+        self,
+        k: Sequence[float],
+        tau: Sequence[float],
+        kb: Sequence[float] | None,
+        feedforward: bool,
+    ) -> None:
+        if isinstance(k, str | bytes) or not isinstance(k, Sequence | np.ndarray):
+            raise ConfigError(f"k = {k!r}: must be a list of numbers", field="k", value=k)
+        n = len(k)
+        if n < 1:
+            raise ConfigError("k: at least one gain is required (order >= 1)", field="k")
+        self._n = n
+        self._k = _vector(k, "k", n)
+        self._tau = _vector(tau, "tau", n - 1)
+        self._kb = [math.inf] * n if kb is None else _vector(kb, "kb", n)
+        if not isinstance(feedforward, bool):
+            raise ConfigError(f"feedforward = {feedforward!r}: must be a bool", field="feedforward")
+        self._ff = feedforward
+        self.reset()
+
+    # ------------------------------------------------------------------ state
+    def reset(self) -> None:
+        """Return to the state right after construction (filters uninitialised)."""
+        n = self._n
+        self._initialised = False
+        self._s = [0.0] * (n - 1)
+        self._z = [0.0] * n
+        self._varrho = [0.0] * n
+
+    @property
+    def order(self) -> int:
+        """int: The system order ``n``."""
+        return self._n
+
+    @property
+    def mode(self) -> str:
+        """str: The baseline's name (``"dsc"`` or ``"blf"``)."""
+        return self.kind
+
+    @property
+    def feedforward(self) -> bool:
+        """bool: Whether the known signals ``ydot_i`` are fed forward."""
+        return self._ff
+
+    @property
+    def initialized(self) -> bool:
+        """bool: Whether a first step has initialised the filters ``s_i``."""
+        return self._initialised
+
+    @property
+    def z(self) -> FloatArray:
+        """numpy.ndarray: ``(n,)`` error surfaces ``z_i`` of the last successful step."""
+        return np.array(self._z, dtype=np.float64)
+
+    @property
+    def varrho(self) -> FloatArray:
+        """numpy.ndarray: ``(n,)`` virtual controls ``varrho_i`` of the last successful step."""
+        return np.array(self._varrho, dtype=np.float64)
+
+    @property
+    def theta_hat(self) -> FloatArray:
+        """numpy.ndarray: ``(n,)`` zeros (a baseline has no adaptive estimate)."""
+        return np.zeros(self._n, dtype=np.float64)
+
+    @property
+    def filter_state(self) -> FloatArray:
+        """numpy.ndarray: ``(n-1,)`` filter states ``s_2 .. s_n`` after the last step."""
+        return np.array(self._s, dtype=np.float64)
+
+    # ------------------------------------------------------------------ law
+    def _law(self, i: int, zi: float, ydot: float, z_prev: float, d_prev: float) -> float:
+        """Virtual control of step ``i`` (0-based); raises BarrierViolation if undefined."""
+        raise NotImplementedError
+
+    def _barrier_term(self, i: int, zi: float) -> float:
+        """Return ``D_i`` (1 for laws without a barrier)."""
+        return 1.0
+
+    def step(
+        self,
+        x: npt.ArrayLike,
+        xd: float,
+        xd_dot: float,
+        xd_ddot: float,
+        dt: float,
+    ) -> float:
+        """Compute the control of one sample and advance the filters.
+
+        Parameters
+        ----------
+        x : array_like
+            Measured state ``[x_1, ..., x_n]`` (controller coordinates), shape ``(n,)``.
+        xd : float
+            Reference ``xd(t_k)``.
+        xd_dot : float
+            Reference velocity ``xd_dot(t_k)``.
+        xd_ddot : float
+            Reference acceleration (checked, not used).
+        dt : float
+            Time to the next sample, finite and ``> 0`` [s].
+
+        Returns
+        -------
+        float
+            The control ``u = varrho_n``, to be held over ``[t_k, t_k + dt)``.
+
+        Raises
+        ------
+        fxtc.errors.InputError
+            `x` of the wrong shape, a non-finite input or an invalid `dt`.
+        fxtc.errors.BarrierViolation
+            :class:`BLFBaseline` only: ``|z_i| >= kb_i`` (``index`` is 1-based).
+        fxtc.errors.NumericalError
+            The law produced a non-finite value.
+        """
+        n = self._n
+        if isinstance(x, str | bytes):
+            raise InputError(f"x: expected {n} numbers, got a string", argument="x")
+        try:
+            arr = np.asarray(x, dtype=np.float64)
+        except (TypeError, ValueError) as err:
+            raise InputError(f"x: cannot convert to floats ({err})", argument="x") from err
+        if arr.shape != (n,):
+            raise InputError(f"x: expected shape ({n},), got {arr.shape}", argument="x")
+        xs = arr.tolist()
+        if not all(math.isfinite(v) for v in xs):
+            raise InputError(f"x = {xs!r}: inputs must be finite", argument="x")
+        xd = _scalar(xd, "xd")
+        xd_dot = _scalar(xd_dot, "xd_dot")
+        _scalar(xd_ddot, "xd_ddot")
+        dt = _scalar(dt, "dt")
+        if not dt > 0.0:
+            raise InputError(f"dt = {dt!r}: must be finite and > 0", argument="dt")
+
+        s = list(self._s)
+        z = [0.0] * n
+        varrho = [0.0] * n
+        z_prev = 0.0
+        d_prev = 1.0
+        for i in range(n):
+            if i == 0:
+                zi = xs[0] - xd
+                ydot = xd_dot
+            else:
+                if not self._initialised:
+                    s[i - 1] = varrho[i - 1]  # s_i(0) = varrho_{i-1}(0)
+                ydot = (varrho[i - 1] - s[i - 1]) / self._tau[i - 1]
+                zi = xs[i] - s[i - 1]
+            v = self._law(i, zi, ydot, z_prev, d_prev)
+            if not math.isfinite(v):
+                raise NumericalError(f"numerical overflow: varrho_{i + 1} is not finite")
+            z[i] = zi
+            varrho[i] = v
+            z_prev = zi
+            d_prev = self._barrier_term(i, zi)
+        s_new = [
+            varrho[j] + (s[j] - varrho[j]) * math.exp(-dt / self._tau[j]) for j in range(n - 1)
+        ]
+        self._z = z
+        self._varrho = varrho
+        self._s = s_new
+        self._initialised = True
+        return varrho[n - 1]
+
+    def to_config(self) -> dict[str, Any]:
+        """Return the configuration as a plain dict.
+
+        Returns
+        -------
+        dict
+            Keys ``kind``, ``mode`` (both the baseline's name), ``order``, ``kb``, ``k``,
+            ``tau``, ``feedforward`` and, for :class:`BLFBaseline`, ``c``.
+            :func:`baseline_from_config` builds an identical controller from it.
+        """
+        return {
+            "kind": self.kind,
+            "mode": self.kind,
+            "order": self._n,
+            "kb": list(self._kb),
+            "k": list(self._k),
+            "tau": list(self._tau),
+            "feedforward": self._ff,
+        }
+
+    def __repr__(self) -> str:
+        return f"{type(self).__name__}(order={self._n}, feedforward={self._ff!r})"
+
+
+class DSCBaseline(_FilteredBackstepping):
+    """Classical dynamic-surface backstepping with linear gains (no barrier, no NN).
+
+    ``varrho_1 = -k_1 z_1 + xd_dot`` and ``varrho_i = -k_i z_i - z_{i-1} + s_i_dot``
+    (``i >= 2``), ``u = varrho_n``, with the command filters of :class:`fxtc.Controller`.
+    With ``V = sum_i z_i^2/2`` and exact filters this gives ``V_dot = -sum_i k_i z_i^2``
+    plus the unknown ``f_i`` and the filter errors, which only the gains reject.
+
+    Parameters
+    ----------
+    k : sequence of float
+        ``n`` gains ``k_i > 0``; their number sets the order.
+    tau : sequence of float
+        ``n - 1`` filter time constants ``tau_i > 0`` [s].
+    kb : sequence of float, optional
+        ``n`` reporting bounds: they are returned by :meth:`to_config` so that
+        :meth:`fxtc.SimulationResult.metrics` reports ``kb_i - max |z_i|``; they are *not*
+        enforced (default: infinite).
+    feedforward : bool, optional
+        Feed the known ``xd_dot`` and ``s_i_dot`` forward (default ``True``).
+
+    Raises
+    ------
+    fxtc.errors.ConfigError
+        A gain list of the wrong length or a non-positive or non-finite value.
+
+    Notes
+    -----
+    It never raises :class:`~fxtc.errors.BarrierViolation`: it has no barrier.
+    """
+
+    kind = "dsc"
+
+    def __init__(
+        self,
+        k: Sequence[float],
+        tau: Sequence[float],
+        kb: Sequence[float] | None = None,
+        feedforward: bool = True,
+    ) -> None:
+        super().__init__(k, tau, kb, feedforward)
+
+    def _law(self, i: int, zi: float, ydot: float, z_prev: float, d_prev: float) -> float:
+        v = -self._k[i] * zi
+        if i > 0:
+            v -= z_prev
+        if self._ff:
+            v += ydot
+        return v
+
+    @classmethod
+    def from_config(cls, cfg: Mapping[str, Any]) -> DSCBaseline:
+        """Build a controller from the output of :meth:`to_config`.
+
+        Parameters
+        ----------
+        cfg : Mapping
+            Keys ``k``, ``tau`` and optionally ``kb``, ``feedforward`` (``kind``, ``mode``
+            and ``order`` are accepted and checked).
+
+        Returns
+        -------
+        DSCBaseline
+            A new controller in its initial state.
+
+        Raises
+        ------
+        fxtc.errors.ConfigError
+            An invalid or unknown key.
+        """
+        kb = cfg.get("kb")
+        if kb is not None and all(v == math.inf for v in kb):
+            kb = None
+        return cls(**_baseline_kwargs(cfg, cls.kind, ("k", "tau", "kb", "feedforward"), kb))
+
+
+class BLFBaseline(_FilteredBackstepping):
+    """Barrier backstepping without the fixed-time and neural terms (an asymptotic law).
+
+    ``varrho_i = -k_i z_i - c_i xi_i - [i>=2] (D_i/D_{i-1}) z_{i-1} + [ff] (ydot_i -
+    [i<n] xi_i/2)`` with ``D_i = kb_i^2 - z_i^2`` and ``xi_i = z_i/D_i``: the law of
+    :class:`fxtc.Controller` with ``alpha = 1`` in the first power term, without the
+    ``beta`` term and without the adaptive term ``(b Theta_hat_i/(2 a_i^2)) xi_i P_i``.
+
+    Parameters
+    ----------
+    k : sequence of float
+        ``n`` linear gains ``k_i > 0``; their number sets the order.
+    c : sequence of float
+        ``n`` gains ``c_i > 0`` of the barrier term ``xi_i`` (the ``b c_i3`` of the law).
+    kb : sequence of float
+        ``n`` barriers ``kb_i > 0`` on ``|z_i|``.
+    tau : sequence of float
+        ``n - 1`` filter time constants ``tau_i > 0`` [s].
+    feedforward : bool, optional
+        Add the known ``ydot_i - [i<n] xi_i/2`` (default ``True``, as the ``"compensated"``
+        mode of :class:`fxtc.Controller`).
+
+    Raises
+    ------
+    fxtc.errors.ConfigError
+        A gain list of the wrong length or a non-positive or non-finite value.
+
+    Notes
+    -----
+    Like :class:`fxtc.Controller`, :meth:`step` raises
+    :class:`~fxtc.errors.BarrierViolation` when ``|z_i| >= kb_i`` and leaves the state as
+    it was.
+    """
+
+    kind = "blf"
+
+    def __init__(
+        self,
+        k: Sequence[float],
+        c: Sequence[float],
+        kb: Sequence[float],
+        tau: Sequence[float],
+        feedforward: bool = True,
+    ) -> None:
+        super().__init__(k, tau, kb, feedforward)
+        self._c = _vector(c, "c", self._n)
+
+    def _barrier_term(self, i: int, zi: float) -> float:
+        kb = self._kb[i]
+        return kb * kb - zi * zi
+
+    def _law(self, i: int, zi: float, ydot: float, z_prev: float, d_prev: float) -> float:
+        kb = self._kb[i]
+        if not abs(zi) < kb:
+            raise BarrierViolation(i + 1, zi, kb)
+        d = kb * kb - zi * zi
+        xi = zi / d
+        v = -self._k[i] * zi - self._c[i] * xi
+        if i > 0:
+            v -= (d / d_prev) * z_prev
+        if self._ff:
+            v += ydot
+            if i < self._n - 1:
+                v -= 0.5 * xi
+        return v
+
+    def to_config(self) -> dict[str, Any]:
+        """Return the configuration as a plain dict.
+
+        Returns
+        -------
+        dict
+            Keys ``kind``, ``mode``, ``order``, ``kb``, ``k``, ``tau``, ``feedforward``,
+            ``c``.
+        """
+        cfg = super().to_config()
+        cfg["c"] = list(self._c)
+        return cfg
+
+    @classmethod
+    def from_config(cls, cfg: Mapping[str, Any]) -> BLFBaseline:
+        """Build a controller from the output of :meth:`to_config`.
+
+        Parameters
+        ----------
+        cfg : Mapping
+            Keys ``k``, ``c``, ``kb``, ``tau`` and optionally ``feedforward`` (``kind``,
+            ``mode`` and ``order`` are accepted and checked).
+
+        Returns
+        -------
+        BLFBaseline
+            A new controller in its initial state.
+
+        Raises
+        ------
+        fxtc.errors.ConfigError
+            An invalid, missing or unknown key.
+        """
+        return cls(
+            **_baseline_kwargs(cfg, cls.kind, ("k", "c", "kb", "tau", "feedforward"), cfg.get("kb"))
+        )
+
+
+def _baseline_kwargs(
+    cfg: Mapping[str, Any], kind: str, keys: tuple[str, ...], kb: Any
+) -> dict[str, Any]:
+    """Check the common keys of a baseline configuration and return the constructor kwargs."""
+    if not isinstance(cfg, Mapping):
+        raise TypeError(f"cfg must be a mapping, got {type(cfg).__name__}")
+    unknown = sorted(set(cfg) - {*keys, "kind", "mode", "order"})
+    if unknown:
+        raise ConfigError(f"unknown key {unknown[0]!r} for a {kind!r} baseline", field=unknown[0])
+    for key in ("kind", "mode"):
+        if key in cfg and cfg[key] != kind:
+            raise ConfigError(f"{key} = {cfg[key]!r}: expected {kind!r}", field=key, value=cfg[key])
+    missing = [key for key in keys if key not in cfg and key not in ("kb", "feedforward")]
+    if kind == "blf" and "kb" not in cfg:
+        missing.append("kb")
+    if missing:
+        raise ConfigError(f"missing key {missing[0]!r}", field=missing[0])
+    kwargs = {key: cfg[key] for key in keys if key in cfg}
+    kwargs["kb"] = kb
+    if "order" in cfg and cfg["order"] != len(cfg["k"]):
+        raise ConfigError(
+            f"order = {cfg['order']!r} but k has {len(cfg['k'])} gains",
+            field="order",
+            value=cfg["order"],
+        )
+    return kwargs
+
+
+#: Baseline name -> class.
+BASELINES: dict[str, type[DSCBaseline] | type[BLFBaseline]] = {
+    "dsc": DSCBaseline,
+    "blf": BLFBaseline,
+}
+
+
+def baseline_from_config(cfg: Mapping[str, Any]) -> DSCBaseline | BLFBaseline:
+    """Build the baseline named by ``cfg["kind"]`` from a :meth:`to_config` dict.
+
+    Parameters
+    ----------
+    cfg : Mapping
+        A configuration with ``kind`` ``"dsc"`` or ``"blf"``.
+
+    Returns
+    -------
+    DSCBaseline or BLFBaseline
+        A new controller in its initial state.
+
+    Raises
+    ------
+    fxtc.errors.ConfigError
+        An unknown ``kind`` or an invalid configuration.
+    """
+    kind = cfg.get("kind")
+    if kind not in BASELINES:
+        raise ConfigError(
+            f"kind = {kind!r}: expected one of {', '.join(map(repr, BASELINES))}",
+            field="kind",
+            value=kind,
+        )
+    return BASELINES[kind].from_config(cfg)
+
+
+def example_a_baseline(kind: str, feedforward: bool = True) -> DSCBaseline | BLFBaseline:
+    """Build a baseline with the Example A gains.
+
+    Parameters
+    ----------
+    kind : {"dsc", "blf"}
+        :class:`DSCBaseline` (with reporting bounds ``kb = [0.6, 1]``) or
+        :class:`BLFBaseline`.
+    feedforward : bool, optional
+        Feed the known signals forward (default ``True``).
+
+    Returns
+    -------
+    DSCBaseline or BLFBaseline
+        A new controller.
+
+    Raises
+    ------
+    fxtc.errors.ConfigError
+        For an unknown ``kind``.
+    """
+    if kind == "dsc":
+        g = EXAMPLE_A_DSC_GAINS
+        return DSCBaseline(g["k"], g["tau"], kb=[0.6, 1.0], feedforward=feedforward)
+    if kind == "blf":
+        g = EXAMPLE_A_BLF_GAINS
+        return BLFBaseline(g["k"], g["c"], g["kb"], g["tau"], feedforward=feedforward)
+    raise ConfigError(f"kind = {kind!r}: expected 'dsc' or 'blf'", field="kind", value=kind)
