@@ -31,7 +31,7 @@ fn inside() -> impl Strategy<Value = f64> {
 }
 
 proptest! {
-    #![proptest_config(ProptestConfig { cases: 4096, failure_persistence: None, ..ProptestConfig::default() })]
+    #![proptest_config(ProptestConfig { cases: 10_000, failure_persistence: None, ..ProptestConfig::default() })]
 
     /// Any finite input that puts every z_i strictly inside its barrier gives Ok and a finite u,
     /// from an arbitrary (finite, non-negative-estimate) initialised state.
@@ -56,7 +56,8 @@ proptest! {
         prop_assert!(ctrl.state().theta_hat.iter().all(|v| v.is_finite()));
     }
 
-    /// Any f64 at all, over a sequence of steps: Ok with a finite u, or an Err that leaves the
+    /// Any f64 at all, over sequences of 1 to 200 steps (10,000 cases, about 10^6 steps): Ok
+    /// with a finite u, or an Err that leaves the
     /// state bit-for-bit unchanged. Never a panic, never a NaN.
     #[test]
     fn any_input_is_ok_finite_or_err_unchanged(
@@ -64,7 +65,7 @@ proptest! {
         seq in proptest::collection::vec(
             (any::<f64>(), any::<f64>(), any::<f64>(), any::<f64>(), any::<f64>(),
              prop_oneof![Just(1e-3), any::<f64>()]),
-            1..30),
+            1..200),
     ) {
         let mut ctrl = example(mode);
         for (x1, x2, xd, xd_dot, xd_ddot, dt) in seq {
