@@ -235,7 +235,23 @@ class PaperChi:
         return f"PaperChi(gain={self.gain!r}, weight={self.weight!r}, offset={self.offset!r})"
 
 
-class AdditiveFault:
+class _ProfiledFault:
+    """Common part of the faults driven by a time profile ``kappa(t)``."""
+
+    __slots__ = ("profile",)
+
+    def __init__(self, profile: Callable[[float], float]) -> None:
+        if not callable(profile):
+            raise TypeError(f"profile must be callable, got {type(profile).__name__}")
+        self.profile = profile
+
+    @property
+    def onset(self) -> float | None:
+        """Float or None: ``profile.T0`` if the profile has one."""
+        return getattr(self.profile, "T0", None)
+
+
+class AdditiveFault(_ProfiledFault):
     """Additive actuator fault: ``u_applied = u + kappa(t) chi(x, u)`` (spec section 1).
 
     Parameters
@@ -247,24 +263,17 @@ class AdditiveFault:
         Fault function ``chi(x, u)``; default :class:`PaperChi`.
     """
 
-    __slots__ = ("chi", "profile")
+    __slots__ = ("chi",)
 
     def __init__(
         self,
         profile: Callable[[float], float],
         chi: Callable[[Sequence[float], float], float] | None = None,
     ) -> None:
-        if not callable(profile):
-            raise TypeError(f"profile must be callable, got {type(profile).__name__}")
-        self.profile = profile
+        super().__init__(profile)
         self.chi = PaperChi() if chi is None else chi
         if not callable(self.chi):
             raise TypeError(f"chi must be callable, got {type(self.chi).__name__}")
-
-    @property
-    def onset(self) -> float | None:
-        """Float or None: ``profile.T0`` if the profile has one."""
-        return getattr(self.profile, "T0", None)
 
     def apply(self, t: float, x: Sequence[float], u: float) -> float:
         """Return ``u + kappa(t) chi(x, u)``.
@@ -292,7 +301,7 @@ class AdditiveFault:
         return f"AdditiveFault({self.profile!r}, {self.chi!r})"
 
 
-class LossOfEffectiveness:
+class LossOfEffectiveness(_ProfiledFault):
     """Partial loss of actuator effectiveness: ``u_applied = (1 - rho kappa(t)) u``.
 
     Parameters
@@ -308,20 +317,13 @@ class LossOfEffectiveness:
         If ``rho`` is not in ``[0, 1]``.
     """
 
-    __slots__ = ("profile", "rho")
+    __slots__ = ("rho",)
 
     def __init__(self, profile: Callable[[float], float], rho: float) -> None:
-        if not callable(profile):
-            raise TypeError(f"profile must be callable, got {type(profile).__name__}")
-        self.profile = profile
+        super().__init__(profile)
         self.rho = _finite(rho, "rho")
         if not 0.0 <= self.rho <= 1.0:
             raise ConfigError(f"rho = {self.rho!r}: must lie in [0, 1]", field="rho", value=rho)
-
-    @property
-    def onset(self) -> float | None:
-        """Float or None: ``profile.T0`` if the profile has one."""
-        return getattr(self.profile, "T0", None)
 
     def apply(self, t: float, x: Sequence[float], u: float) -> float:
         """Return ``(1 - rho kappa(t)) u``.
@@ -346,7 +348,7 @@ class LossOfEffectiveness:
         return f"LossOfEffectiveness({self.profile!r}, rho={self.rho!r})"
 
 
-class Bias:
+class Bias(_ProfiledFault):
     """Actuator bias: ``u_applied = u + kappa(t) b``.
 
     Parameters
@@ -357,18 +359,11 @@ class Bias:
         Bias once the fault is fully developed (input units).
     """
 
-    __slots__ = ("b", "profile")
+    __slots__ = ("b",)
 
     def __init__(self, profile: Callable[[float], float], b: float) -> None:
-        if not callable(profile):
-            raise TypeError(f"profile must be callable, got {type(profile).__name__}")
-        self.profile = profile
+        super().__init__(profile)
         self.b = _finite(b, "b")
-
-    @property
-    def onset(self) -> float | None:
-        """Float or None: ``profile.T0`` if the profile has one."""
-        return getattr(self.profile, "T0", None)
 
     def apply(self, t: float, x: Sequence[float], u: float) -> float:
         """Return ``u + kappa(t) b``.

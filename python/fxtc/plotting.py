@@ -148,7 +148,8 @@ def plot_tracking_error(result: SimulationResult, title: str | None = None) -> F
     Returns
     -------
     matplotlib.figure.Figure
-        One axes with ``z_1``, the barrier ``+-kb_1`` and the fault onset.
+        One axes with ``z_1`` and the fault onset (the barrier ``kb_1`` is usually far
+        outside the range of ``z_1``; :func:`plot_states` draws the state bounds).
     """
     fig, axes = _new_figure(1)
     ax = axes[0]
