@@ -111,7 +111,8 @@ pub const MAX_NODES: usize = 64;
 pub const MAX_DIM: usize = MAX_ORDER + 2;
 
 /// A controller whose order (1 to [`MAX_ORDER`]) and node counts (up to [`MAX_NODES`] per
-/// step) are chosen at run time, still without allocation: the type used by bindings.
+/// step) are chosen at run time, still without allocation. (A binding can also pick, per
+/// order `K`, the tighter `Controller<K, MAX_NODES, K + 2>`, as the Python binding does.)
 pub type DynController = Controller<MAX_ORDER, MAX_NODES, MAX_DIM>;
 /// The configuration of a [`DynController`].
 pub type DynConfig = Config<MAX_ORDER, MAX_NODES, MAX_DIM>;
