@@ -488,6 +488,25 @@ impl<const N: usize, const L: usize, const D: usize> Law<N, L, D> {
         dt: f64,
         out: &mut StepOutput<N>,
     ) -> Result<State<N>, StepError> {
+        // Two monomorphised copies: on the (usual) initialised path `z_i = x_i - s_i` does
+        // not depend on `varrho_{i-1}`, so the barrier and power terms of every step can be
+        // evaluated while the chain `P_1 -> varrho_1 -> s_2_dot -> P_2 -> ...` is in flight.
+        if state.initialized {
+            self.update_impl::<false>(state, inputs, dt, out)
+        } else {
+            self.update_impl::<true>(state, inputs, dt, out)
+        }
+    }
+
+    /// The law; `FIRST` selects the first call (`s_i := varrho_{i-1}`).
+    #[inline(always)]
+    fn update_impl<const FIRST: bool>(
+        &self,
+        state: &State<N>,
+        inputs: &Inputs<N>,
+        dt: f64,
+        out: &mut StepOutput<N>,
+    ) -> Result<State<N>, StepError> {
         let cfg = &self.config;
         let n = cfg.order;
         for (i, &v) in inputs.x.iter().enumerate().take(n) {
@@ -538,7 +557,7 @@ impl<const N: usize, const L: usize, const D: usize> Law<N, L, D> {
                 (x_k - inputs.xd, 0.0, 0.0, 0.0)
             } else {
                 let s = match state.s.get(k - 1) {
-                    Some(&s) if state.initialized => s,
+                    Some(&s) if !FIRST => s,
                     _ => varrho_prev, // s_i(0) = varrho_{i-1}(0)
                 };
                 let w = s - varrho_prev;
@@ -551,6 +570,8 @@ impl<const N: usize, const L: usize, const D: usize> Law<N, L, D> {
                 z,
                 kb: sp.kb,
             })?;
+            // Independent of P_i: issued before the RBF sum (see update_into).
+            let (pa, pb) = fixed_time_powers(z, &bar, cfg.alpha, self.beta_exp);
 
             if k == 0 {
                 for (dst, src) in zin.iter_mut().zip([x_k, inputs.xd, inputs.xd_dot]) {
@@ -565,7 +586,6 @@ impl<const N: usize, const L: usize, const D: usize> Law<N, L, D> {
             }
             let p = net.p(&zin);
 
-            let (pa, pb) = fixed_time_powers(z, &bar, cfg.alpha, self.beta_exp);
             let fixed_time_alpha = -sp.c1 * pa;
             let fixed_time_beta = -sp.c2 * pb;
             // (D_i / D_{i-1}) z_{i-1} = D_i xi_{i-1}: no division.
