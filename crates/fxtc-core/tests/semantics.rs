@@ -138,6 +138,23 @@ fn input_errors_name_the_input_and_change_nothing() {
             );
         }
     }
+    // Huge but finite inputs are not "non-finite": they reach the barrier check.
+    let err = ctrl
+        .step(&[f64::MAX, 0.0], -f64::MAX, f64::MAX, f64::MAX, 1e-3) // z_1 overflows to inf
+        .unwrap_err();
+    assert!(
+        matches!(err, StepError::BarrierViolation { index: 1, .. }),
+        "{err:?}"
+    );
+    // (On a copy: this one may succeed, e.g. in paper mode P_1 just becomes 0.)
+    let mut probe = ctrl;
+    let res = probe
+        .step(&[0.2, -0.3], 0.0, f64::MAX, -f64::MAX, 1e-3)
+        .map(|o| o.u);
+    assert!(
+        !matches!(res, Err(StepError::NonFiniteInput { .. })),
+        "{res:?}"
+    );
     for dt in [0.0, -1e-3, f64::NAN, f64::INFINITY, -0.0] {
         assert!(matches!(
             ctrl.step(&[0.2, -0.3], 0.0, 0.5, 0.0, dt).unwrap_err(),
