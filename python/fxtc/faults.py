@@ -542,24 +542,7 @@ class FaultyPlant:
         """
         return self._rhs(t, x, self._apply(t, x, u))
 
-    def __call__(self, t: float, x: Sequence[float], u: float) -> Sequence[float]:
-        """Evaluate the right-hand side (same as :meth:`rhs`).
-
-        Parameters
-        ----------
-        t : float
-            Time [s].
-        x : sequence of float
-            Plant state.
-        u : float
-            Commanded input.
-
-        Returns
-        -------
-        sequence of float
-            ``dx/dt``.
-        """
-        return self._rhs(t, x, self._apply(t, x, u))
+    __call__ = rhs
 
     def __repr__(self) -> str:
         return f"FaultyPlant({self.plant!r}, {self.fault!r})"

@@ -62,13 +62,16 @@ fn em_plant(x: [f64; 3], u: f64) -> [f64; 3] {
     ]
 }
 
-fn bench_steps<const N: usize, const L: usize, const D: usize>(
+/// `data` rows may be longer than the controller's order (`DynController` has capacity 8):
+/// only the first `order` entries of `x` are passed.
+fn bench_steps<const N: usize, const M: usize, const L: usize, const D: usize>(
     c: &mut Criterion,
     name: &str,
     ctrl: Controller<N, L, D>,
-    data: &[([f64; N], f64, f64, f64)],
+    data: &[([f64; M], f64, f64, f64)],
     dt: f64,
 ) {
+    let order = ctrl.order();
     let mut ctrl = ctrl;
     let mut k = 0;
     c.bench_function(name, |b| {
@@ -80,7 +83,7 @@ fn bench_steps<const N: usize, const L: usize, const D: usize>(
             let (x, xd, v, a) = &data[k];
             k += 1;
             let out = ctrl.step(
-                black_box(x),
+                black_box(&x[..order]),
                 black_box(*xd),
                 black_box(*v),
                 black_box(*a),
@@ -155,7 +158,7 @@ fn benches(c: &mut Criterion) {
                     (x8, *a, *b, *c)
                 })
                 .collect();
-            bench_steps_dyn(c, "step/example_a_dyn/paper", ctrl, &data8, dt_a);
+            bench_steps(c, "step/example_a_dyn/paper", ctrl, &data8, dt_a);
             bench_floor(c, "floor/example_a", &cfg.rbf, &data);
         }
     }
@@ -222,34 +225,6 @@ fn dyn_config_of(cfg: &fxtc_core::Config<2, 11, 4>) -> DynConfig {
         &rbf,
     )
     .unwrap()
-}
-
-fn bench_steps_dyn(
-    c: &mut Criterion,
-    name: &str,
-    mut ctrl: DynController,
-    data: &[([f64; 8], f64, f64, f64)],
-    dt: f64,
-) {
-    let mut k = 0;
-    c.bench_function(name, |b| {
-        b.iter(|| {
-            if k == data.len() {
-                k = 0;
-                ctrl.reset();
-            }
-            let (x, xd, v, a) = &data[k];
-            k += 1;
-            let out = ctrl.step(
-                black_box(&x[..2]),
-                black_box(*xd),
-                black_box(*v),
-                black_box(*a),
-                dt,
-            );
-            black_box(out.map(|o| o.u).unwrap_or(f64::NAN))
-        });
-    });
 }
 
 criterion_group! {
