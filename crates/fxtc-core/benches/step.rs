@@ -87,7 +87,7 @@ fn bench_steps<const N: usize, const M: usize, const L: usize, const D: usize>(
                 black_box(*xd),
                 black_box(*v),
                 black_box(*a),
-                dt,
+                black_box(dt),
             );
             black_box(out.map(|o| o.u).unwrap_or(f64::NAN))
         });

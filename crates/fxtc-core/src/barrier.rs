@@ -78,6 +78,8 @@ impl Exponent {
     #[must_use]
     pub fn eval(self, x: f64, ln_x: f64) -> f64 {
         match self {
+            // The paper's beta = 2 (2 beta - 1 = 3) first, with a single test.
+            Self::Whole(3) => x * (x * x),
             Self::Whole(m) => math::powu(x, m),
             Self::Real(e) => math::exp(e * ln_x),
         }
@@ -112,10 +114,18 @@ impl Barrier {
     #[inline]
     #[must_use]
     pub fn new(z: f64, kb: f64) -> Option<Self> {
-        let az = z.abs();
-        if !(az < kb) {
+        if !(z.abs() < kb) {
             return None;
         }
+        Self::new_for_valid_kb(z, kb)
+    }
+
+    /// [`Barrier::new`] for a `kb` known to be finite and `> 0` (a validated configuration):
+    /// one test then covers all three failures, since `|z| >= kb` gives `D <= 0` (as
+    /// `kb + |z| > 0`), a NaN `z` a NaN `D`, and an underflow `D = 0`.
+    #[inline]
+    pub(crate) fn new_for_valid_kb(z: f64, kb: f64) -> Option<Self> {
+        let az = z.abs();
         let d = (kb - az) * (kb + az);
         if !(d > 0.0) {
             return None;
@@ -145,7 +155,9 @@ impl Barrier {
 }
 
 /// The two fixed-time power terms `(q^{(alpha-1)/2} z, q^{beta-1} z)` of one step, evaluated
-/// as `sgn(z) sqrt(D) r^alpha` and `sgn(z) sqrt(D) r^{2beta-1}`.
+/// as `sgn(z) sqrt(D) r^alpha` and `sgn(z) sqrt(D) r^{2beta-1}`, for exponents `alpha > 0`
+/// and `2 beta - 1 > 0` (as validated configurations have): both terms are then `0` at
+/// `z = 0`.
 ///
 /// ```
 /// use fxtc_core::barrier::{fixed_time_powers, Barrier, Exponent};
@@ -160,7 +172,9 @@ impl Barrier {
 #[must_use]
 pub fn fixed_time_powers(z: f64, b: &Barrier, alpha: f64, beta_exp: Exponent) -> (f64, f64) {
     let ln_r = math::ln(b.r);
-    let s = sgn(z) * b.sqrt_d;
+    // sgn(z) sqrt(D) without branches: at z = +-0 the powers of r = 0 are 0, so the sign of
+    // the zero does not matter (and -0.0 gives -0.0 exactly as sgn(z) * sqrt(D) * 0 does).
+    let s = libm::copysign(b.sqrt_d, z);
     let ra = math::exp(alpha * ln_r);
     let rb = beta_exp.eval(b.r, ln_r);
     (s * ra, s * rb)

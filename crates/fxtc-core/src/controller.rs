@@ -29,6 +29,8 @@ use crate::barrier::{fixed_time_powers, Barrier, Exponent};
 use crate::config::{Config, Mode};
 use crate::error::{ConfigError, Input, Quantity, StateError, StepError};
 use crate::filter;
+use crate::math;
+use crate::rbf::Rbf;
 
 /// The controller's evolving state: everything `update` reads besides the configuration.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -72,16 +74,22 @@ impl<const N: usize> Inputs<N> {
                 got: x.len(),
             });
         }
-        let mut arr = [0.0; N];
-        for (d, s) in arr.iter_mut().zip(x) {
-            *d = *s;
-        }
-        Ok(Self {
+        Ok(Self::from_slice(x, xd, xd_dot, xd_ddot))
+    }
+
+    /// Inputs from a slice of at most `N` entries (later entries are ignored, missing ones
+    /// are 0); lengths are checked by the callers.
+    #[inline]
+    fn from_slice(x: &[f64], xd: f64, xd_dot: f64, xd_ddot: f64) -> Self {
+        // Element by element: for small `N` this is a few moves, where a copy loop would
+        // become a `memcpy` call.
+        let arr = core::array::from_fn(|i| x.get(i).copied().unwrap_or(0.0));
+        Self {
             x: arr,
             xd,
             xd_dot,
             xd_ddot,
-        })
+        }
     }
 }
 
@@ -224,20 +232,30 @@ struct Law<const N: usize, const L: usize, const D: usize> {
 #[derive(Clone, Copy, Debug)]
 pub struct Controller<const N: usize, const L: usize, const D: usize> {
     law: Law<N, L, D>,
+    /// Double buffer: `slots[cur]` holds the current state and the last output. A step
+    /// reads that slot, writes the other one in place and flips `cur` only on success: no
+    /// copy of state or output, and transactional. Entries a step never writes (those beyond
+    /// the order) are kept equal in both slots.
+    slots: [Slot<N>; 2],
+    /// The slot holding the current state (0 or 1).
+    cur: usize,
+    /// Whether `slots[cur].out` is the output of a successful step.
+    has_output: bool,
+}
+
+/// One buffer of a controller: a state and the output of the step that produced it.
+#[derive(Clone, Copy, Debug)]
+struct Slot<const N: usize> {
     state: State<N>,
-    /// Double buffer: a step writes into the slot that does not hold the last output and
-    /// flips `last` only on success (no copy of the output, and transactional).
-    outputs: [StepOutput<N>; 2],
-    /// Slot of the last successful output, if any.
-    last: Option<usize>,
+    out: StepOutput<N>,
 }
 
 /// Two controllers are equal when their configuration, state and last output are (the
-/// scratch output slot does not count).
+/// scratch slot does not count).
 impl<const N: usize, const L: usize, const D: usize> PartialEq for Controller<N, L, D> {
     fn eq(&self, other: &Self) -> bool {
         self.law.config == other.law.config
-            && self.state == other.state
+            && self.state() == other.state()
             && self.last_output() == other.last_output()
     }
 }
@@ -275,9 +293,12 @@ impl<const N: usize, const L: usize, const D: usize> Controller<N, L, D> {
                 params,
                 beta_exp: Exponent::new(2.0 * config.beta - 1.0),
             },
-            state: Self::initial_state_of(&config),
-            outputs: [StepOutput::empty(config.order); 2],
-            last: None,
+            slots: [Slot {
+                state: Self::initial_state_of(&config),
+                out: StepOutput::empty(config.order),
+            }; 2],
+            cur: 0,
+            has_output: false,
         })
     }
 
@@ -312,7 +333,17 @@ impl<const N: usize, const L: usize, const D: usize> Controller<N, L, D> {
     /// The current state.
     #[must_use]
     pub const fn state(&self) -> &State<N> {
-        &self.state
+        &self.current().state
+    }
+
+    /// The slot holding the current state.
+    const fn current(&self) -> &Slot<N> {
+        let [first, second] = &self.slots;
+        if self.cur == 0 {
+            first
+        } else {
+            second
+        }
     }
 
     /// The state right after construction (uninitialised filters, `Theta_hat = theta0`).
@@ -324,20 +355,21 @@ impl<const N: usize, const L: usize, const D: usize> Controller<N, L, D> {
     /// Replaces the state (e.g. restoring a saved loop). Any values are accepted: a state
     /// that is not finite makes later steps return errors, never NaN.
     pub fn set_state(&mut self, state: State<N>) {
-        self.state = state;
-        self.last = None;
+        for slot in &mut self.slots {
+            slot.state = state;
+        }
+        self.has_output = false;
     }
 
     /// The output of the last successful step since construction or [`reset`](Self::reset).
     #[must_use]
     pub fn last_output(&self) -> Option<&StepOutput<N>> {
-        self.last.and_then(|i| self.outputs.get(i))
+        self.has_output.then(|| &self.current().out)
     }
 
     /// Back to the state right after construction.
     pub fn reset(&mut self) {
-        self.state = self.initial_state();
-        self.last = None;
+        self.set_state(self.initial_state());
     }
 
     /// Length of the plain state vector: `2 n` (flag, `n` estimates, `n - 1` filter states).
@@ -360,11 +392,11 @@ impl<const N: usize, const L: usize, const D: usize> Controller<N, L, D> {
                 got: out.len(),
             });
         };
-        let flag = [if self.state.initialized { 1.0 } else { 0.0 }];
+        let flag = [if self.state().initialized { 1.0 } else { 0.0 }];
         let src = flag
             .iter()
-            .chain(self.state.theta_hat.iter().take(n))
-            .chain(self.state.s.iter().take(n - 1));
+            .chain(self.state().theta_hat.iter().take(n))
+            .chain(self.state().s.iter().take(n - 1));
         for (d, s) in dst.iter_mut().zip(src) {
             *d = *s;
         }
@@ -428,7 +460,11 @@ impl<const N: usize, const L: usize, const D: usize> Controller<N, L, D> {
         dt: f64,
     ) -> Result<(State<N>, StepOutput<N>), StepError> {
         let mut out = StepOutput::empty(self.law.config.order);
-        let next = self.law.update_into(state, inputs, dt, &mut out)?;
+        let mut next = *state;
+        let x = inputs.x.get(..self.law.config.order).unwrap_or(&inputs.x);
+        let r = (inputs.xd, inputs.xd_dot, inputs.xd_ddot);
+        self.law
+            .update_into(state, x, r.0, r.1, r.2, dt, &mut out, &mut next)?;
         Ok((next, out))
     }
 
@@ -446,8 +482,42 @@ impl<const N: usize, const L: usize, const D: usize> Controller<N, L, D> {
         xd_ddot: f64,
         dt: f64,
     ) -> Result<&StepOutput<N>, StepError> {
-        let inputs = Inputs::new(self.law.config.order, x, xd, xd_dot, xd_ddot)?;
-        self.step_inputs(&inputs, dt)
+        let order = self.law.config.order;
+        if x.len() != order {
+            return Err(StepError::InputLength {
+                expected: order,
+                got: x.len(),
+            });
+        }
+        // The inputs stay in registers and the caller's slice (no copy into an `Inputs`),
+        // and the state is written in place into the scratch slot: nothing is stored by one
+        // side of a call and reloaded by the other.
+        let Self {
+            law,
+            slots,
+            cur,
+            has_output,
+        } = self;
+        // Read the current slot, write the other one; flip only on success.
+        let [first, second] = slots;
+        let (src, dst, other) = if *cur == 0 {
+            (&*first, second, 1)
+        } else {
+            (&*second, first, 0)
+        };
+        law.update_into(
+            &src.state,
+            x,
+            xd,
+            xd_dot,
+            xd_ddot,
+            dt,
+            &mut dst.out,
+            &mut dst.state,
+        )?;
+        *cur = other;
+        *has_output = true;
+        Ok(&dst.out)
     }
 
     /// [`step`](Self::step) with prepared [`Inputs`].
@@ -459,202 +529,306 @@ impl<const N: usize, const L: usize, const D: usize> Controller<N, L, D> {
         inputs: &Inputs<N>,
         dt: f64,
     ) -> Result<&StepOutput<N>, StepError> {
-        let Self {
-            law,
-            state,
-            outputs,
-            last,
-        } = self;
-        // Write into the slot that does not hold the last output; flip only on success.
-        let [first, second] = outputs;
-        let (slot, scratch) = if *last == Some(0) {
-            (1, second)
-        } else {
-            (0, first)
-        };
-        *state = law.update_into(state, inputs, dt, scratch)?;
-        *last = Some(slot);
-        Ok(scratch)
+        let x = inputs.x.get(..self.law.config.order).unwrap_or(&inputs.x);
+        self.step(x, inputs.xd, inputs.xd_dot, inputs.xd_ddot, dt)
     }
 }
 
 impl<const N: usize, const L: usize, const D: usize> Law<N, L, D> {
-    /// `Controller::update` writing the output into `out`. On error `out` holds partial
-    /// results and must be discarded; the returned state is the only other effect.
+    /// `Controller::update` writing the output into `out` and the new state into `next`,
+    /// which must hold a copy of `state` on entry (only the entries of the order are
+    /// written). On error both hold partial results and must be discarded.
+    #[allow(clippy::too_many_arguments)]
+    #[inline(never)]
     fn update_into(
         &self,
         state: &State<N>,
-        inputs: &Inputs<N>,
+        x: &[f64],
+        xd: f64,
+        xd_dot: f64,
+        xd_ddot: f64,
         dt: f64,
         out: &mut StepOutput<N>,
-    ) -> Result<State<N>, StepError> {
-        // Two monomorphised copies: on the (usual) initialised path `z_i = x_i - s_i` does
-        // not depend on `varrho_{i-1}`, so the barrier and power terms of every step can be
-        // evaluated while the chain `P_1 -> varrho_1 -> s_2_dot -> P_2 -> ...` is in flight.
-        if state.initialized {
-            self.update_impl::<false>(state, inputs, dt, out)
-        } else {
-            self.update_impl::<true>(state, inputs, dt, out)
+        next: &mut State<N>,
+    ) -> Result<(), StepError> {
+        let i = Sample {
+            x,
+            xd,
+            xd_dot,
+            xd_ddot,
+        };
+        // Eight monomorphised copies, so that no branch on these three facts is left inside
+        // the law:
+        // * initialised or first call: on the (usual) initialised path `z_i = x_i - s_i`
+        //   does not depend on `varrho_{i-1}`, so the barrier and power terms of every step
+        //   can overlap with the chain `P_1 -> varrho_1 -> s_2_dot -> P_2 -> ...`;
+        // * `order == N` (`Controller<2, ..>` for a second-order plant, and the binding's
+        //   per-order types): the loop bound is a constant and the steps are unrolled;
+        // * the mode.
+        let comp = self.config.mode == Mode::Compensated;
+        match (state.initialized, self.config.order == N, comp) {
+            (true, true, false) => self.update_impl::<false, true, false>(state, i, dt, out, next),
+            (true, false, false) => {
+                self.update_impl::<false, false, false>(state, i, dt, out, next)
+            }
+            (false, true, false) => self.update_impl::<true, true, false>(state, i, dt, out, next),
+            (false, false, false) => {
+                self.update_impl::<true, false, false>(state, i, dt, out, next)
+            }
+            (true, true, true) => self.update_impl::<false, true, true>(state, i, dt, out, next),
+            (true, false, true) => self.update_impl::<false, false, true>(state, i, dt, out, next),
+            (false, true, true) => self.update_impl::<true, true, true>(state, i, dt, out, next),
+            (false, false, true) => self.update_impl::<true, false, true>(state, i, dt, out, next),
         }
     }
 
-    /// The law; `FIRST` selects the first call (`s_i := varrho_{i-1}`).
+    /// The law; `FIRST` selects the first call (`s_i := varrho_{i-1}`), `FULL` asserts
+    /// `order == N`. Step 1 is written out before the loop over steps `2..n`, so neither has
+    /// a branch on the step index.
     #[inline(always)]
-    fn update_impl<const FIRST: bool>(
+    fn update_impl<const FIRST: bool, const FULL: bool, const COMP: bool>(
         &self,
         state: &State<N>,
-        inputs: &Inputs<N>,
+        inputs: Sample<'_>,
         dt: f64,
         out: &mut StepOutput<N>,
-    ) -> Result<State<N>, StepError> {
+        next: &mut State<N>,
+    ) -> Result<(), StepError> {
         let cfg = &self.config;
-        let n = cfg.order;
-        for (i, &v) in inputs.x.iter().enumerate().take(n) {
-            if !v.is_finite() {
-                return Err(StepError::NonFiniteInput {
-                    input: Input::X(i),
-                    value: v,
-                });
-            }
-        }
-        for (input, v) in [
-            (Input::Xd, inputs.xd),
-            (Input::XdDot, inputs.xd_dot),
-            (Input::XdDdot, inputs.xd_ddot),
-        ] {
-            if !v.is_finite() {
-                return Err(StepError::NonFiniteInput { input, value: v });
-            }
-        }
-        if !(dt.is_finite() && dt > 0.0) {
-            return Err(StepError::InvalidDt { dt });
-        }
-
-        let compensated = cfg.mode == Mode::Compensated;
-        let mut next = State {
-            initialized: true,
-            theta_hat: state.theta_hat,
-            s: state.s,
+        let n = if FULL { N } else { cfg.order };
+        // A slice of exactly `n` entries (callers guarantee it; with `FULL` the compiler then
+        // knows every index below is in bounds).
+        let Some(x) = inputs.x.get(..n) else {
+            return Err(StepError::InputLength {
+                expected: n,
+                got: inputs.x.len(),
+            });
         };
+        check_inputs(x, &inputs, dt)?;
+
+        next.initialized = true;
         out.order = n;
         let mut zin = SVector::<f64, D>::zeros();
-        // Quantities of step i-1 used by step i.
-        let (mut xi_prev, mut varrho_prev) = (0.0, 0.0);
 
-        let steps = self
-            .params
-            .iter()
-            .zip(cfg.rbf.iter())
-            .zip(out.terms.iter_mut())
-            .zip(state.theta_hat.iter().zip(next.theta_hat.iter_mut()))
-            .zip(inputs.x.iter())
-            .take(n)
-            .enumerate();
-        for (k, ((((sp, net), t), (&th, th_next)), &x_k)) in steps {
+        // Step 1: z_1 = x_1 - xd, Z_1 = [x_1, xd, xd_dot], ydot_1 = xd_dot.
+        let (Some(sp), Some(net), Some(t), Some(&th), Some(th_next), Some(&x1)) = (
+            self.params.first(),
+            cfg.rbf.first(),
+            out.terms.first_mut(),
+            state.theta_hat.first(),
+            next.theta_hat.first_mut(),
+            x.first(),
+        ) else {
+            // Unreachable: a validated configuration has order >= 1.
+            return Ok(());
+        };
+        let z = x1 - inputs.xd;
+        for (dst, src) in zin.iter_mut().zip([x1, inputs.xd, inputs.xd_dot]) {
+            *dst = src;
+        }
+        let pre = Surface {
+            z,
+            w: 0.0,
+            s: 0.0,
+            s_dot: 0.0,
+            ydot: inputs.xd_dot,
+            s_new: 0.0,
+        };
+        let (mut xi_prev, mut varrho_prev) =
+            self.step_term::<false, COMP>(1, n, sp, net, &zin, &pre, 0.0, th, th_next, dt, t)?;
+
+        // Steps i = 2..n (k = i - 1). Indexed, so that with `FULL` and a small `N` the loop
+        // is unrolled with constant indices (no bounds checks remain: `k < N`).
+        for k in 1..n {
             let index = k + 1;
-            // Error surface, filter quantities and NN input of step i.
-            let (z, w, s, s_dot) = if k == 0 {
-                (x_k - inputs.xd, 0.0, 0.0, 0.0)
-            } else {
-                let s = match state.s.get(k - 1) {
-                    Some(&s) if !FIRST => s,
-                    _ => varrho_prev, // s_i(0) = varrho_{i-1}(0)
-                };
-                let w = s - varrho_prev;
-                let s_dot = filter::s_dot(s, varrho_prev, sp.inv_tau);
-                (x_k - s, w, s, s_dot)
+            let (
+                Some(sp),
+                Some(net),
+                Some(t),
+                Some(&th),
+                Some(th_next),
+                Some(&x_k),
+                Some(&s_old),
+                Some(s_next),
+            ) = (
+                self.params.get(k),
+                cfg.rbf.get(k),
+                out.terms.get_mut(k),
+                state.theta_hat.get(k),
+                next.theta_hat.get_mut(k),
+                x.get(k),
+                state.s.get(k - 1),
+                next.s.get_mut(k - 1),
+            )
+            else {
+                break; // unreachable: n <= N
             };
-            let ydot = if k == 0 { inputs.xd_dot } else { s_dot };
-            let bar = Barrier::new(z, sp.kb).ok_or(StepError::BarrierViolation {
-                index,
-                z,
-                kb: sp.kb,
-            })?;
-            // Independent of P_i: issued before the RBF sum (see update_into).
-            let (pa, pb) = fixed_time_powers(z, &bar, cfg.alpha, self.beta_exp);
-
-            if k == 0 {
-                for (dst, src) in zin.iter_mut().zip([x_k, inputs.xd, inputs.xd_dot]) {
-                    *dst = src;
-                }
-            } else {
-                let tail = [s, s_dot];
-                let prefix = inputs.x.iter().take(k + 1).chain(tail.iter());
-                for (dst, src) in zin.iter_mut().zip(prefix) {
-                    *dst = *src;
-                }
-            }
-            let p = net.p(&zin);
-
-            let fixed_time_alpha = -sp.c1 * pa;
-            let fixed_time_beta = -sp.c2 * pb;
-            // (D_i / D_{i-1}) z_{i-1} = D_i xi_{i-1}: no division.
-            let coupling = if k == 0 { 0.0 } else { -bar.d * xi_prev };
-            let nn = -sp.nn_gain * th * bar.xi * p;
-            let robust = -sp.robust_gain * bar.xi;
-            let compensation = if compensated {
-                if index < n {
-                    ydot - 0.5 * bar.xi
-                } else {
-                    ydot
-                }
-            } else {
-                0.0
-            };
-            let varrho = fixed_time_alpha + fixed_time_beta + coupling + nn + robust + compensation;
-            if !varrho.is_finite() {
-                return Err(StepError::NonFinite {
-                    quantity: Quantity::Varrho,
-                    index,
-                });
-            }
-
-            let theta_hat_dot = adaptive::theta_hat_dot(sp.adapt_gain, sp.leak, bar.xi, p, th);
-            let th_new = adaptive::euler(th, theta_hat_dot, dt);
-            if !th_new.is_finite() {
-                return Err(StepError::NonFinite {
-                    quantity: Quantity::ThetaHat,
-                    index,
-                });
-            }
-            *th_next = th_new;
-            if k > 0 {
-                let s_new = filter::advance(s, varrho_prev, sp.inv_tau, dt);
-                if !s_new.is_finite() {
-                    return Err(StepError::NonFinite {
-                        quantity: Quantity::FilterState,
-                        index,
-                    });
-                }
-                if let Some(slot) = next.s.get_mut(k - 1) {
-                    *slot = s_new;
-                }
-            }
-
-            *t = StepTerms {
-                z,
-                varrho,
-                xi: bar.xi,
-                d: bar.d,
-                p,
+            // s_i(0) = varrho_{i-1}(0) at the first call.
+            let s = if FIRST { varrho_prev } else { s_old };
+            let w = s - varrho_prev;
+            let s_dot = filter::s_dot(s, varrho_prev, sp.inv_tau);
+            let pre = Surface {
+                z: x_k - s,
                 w,
                 s,
                 s_dot,
-                ydot,
-                barrier_margin: sp.kb - z.abs(),
-                theta_hat: th,
-                theta_hat_dot,
-                fixed_time_alpha,
-                fixed_time_beta,
-                coupling,
-                nn,
-                robust,
-                compensation,
+                ydot: s_dot,
+                s_new: filter::advance(s, varrho_prev, sp.inv_tau, dt),
             };
-            xi_prev = bar.xi;
+            let tail = [s, s_dot];
+            let prefix = x.iter().take(k + 1).chain(tail.iter());
+            for (dst, src) in zin.iter_mut().zip(prefix) {
+                *dst = *src;
+            }
+            let (xi, varrho) = self.step_term::<true, COMP>(
+                index, n, sp, net, &zin, &pre, xi_prev, th, th_next, dt, t,
+            )?;
+            *s_next = pre.s_new;
+            xi_prev = xi;
             varrho_prev = varrho;
         }
         out.u = varrho_prev;
-        Ok(next)
+        Ok(())
     }
+
+    /// Step `index` of the law given its error surface and NN input: writes the terms to `t`
+    /// and `Theta_hat_i(t_k + dt)` to `th_next`, and returns `(xi_i, varrho_i)`. `COUPLED` is
+    /// `index >= 2` (the term `-(D_i/D_{i-1}) z_{i-1}`).
+    #[allow(clippy::too_many_arguments)]
+    #[inline(always)]
+    fn step_term<const COUPLED: bool, const COMP: bool>(
+        &self,
+        index: usize,
+        n: usize,
+        sp: &StepParams,
+        net: &Rbf<L, D>,
+        zin: &SVector<f64, D>,
+        pre: &Surface,
+        xi_prev: f64,
+        th: f64,
+        th_next: &mut f64,
+        dt: f64,
+        t: &mut StepTerms,
+    ) -> Result<(f64, f64), StepError> {
+        let z = pre.z;
+        let bar = Barrier::new_for_valid_kb(z, sp.kb).ok_or(StepError::BarrierViolation {
+            index,
+            z,
+            kb: sp.kb,
+        })?;
+        // Every term that does not depend on P_i is computed, and stored, before the RBF sum:
+        // the stores need not wait for (nor be kept alive across) its `exp` calls, and the
+        // powers overlap with the chain P_1 -> varrho_1 -> s_2_dot -> P_2 (see update_into).
+        // On error `t` holds partial results, which the callers discard.
+        t.z = z;
+        t.xi = bar.xi;
+        t.d = bar.d;
+        t.w = pre.w;
+        t.s = pre.s;
+        t.s_dot = pre.s_dot;
+        t.ydot = pre.ydot;
+        t.barrier_margin = sp.kb - z.abs();
+        t.theta_hat = th;
+        let p = net.p(zin);
+        let (pa, pb) = fixed_time_powers(z, &bar, self.config.alpha, self.beta_exp);
+        let fixed_time_alpha = -sp.c1 * pa;
+        let fixed_time_beta = -sp.c2 * pb;
+        // (D_i / D_{i-1}) z_{i-1} = D_i xi_{i-1}: no division.
+        let coupling = if COUPLED { -bar.d * xi_prev } else { 0.0 };
+        let robust = -sp.robust_gain * bar.xi;
+        let compensation = if COMP {
+            if index < n {
+                pre.ydot - 0.5 * bar.xi
+            } else {
+                pre.ydot
+            }
+        } else {
+            0.0
+        };
+        t.fixed_time_alpha = fixed_time_alpha;
+        t.fixed_time_beta = fixed_time_beta;
+        t.coupling = coupling;
+        t.robust = robust;
+        t.compensation = compensation;
+
+        let nn = -sp.nn_gain * th * bar.xi * p;
+        let varrho = fixed_time_alpha + fixed_time_beta + coupling + nn + robust + compensation;
+        let theta_hat_dot = adaptive::theta_hat_dot(sp.adapt_gain, sp.leak, bar.xi, p, th);
+        let th_new = adaptive::euler(th, theta_hat_dot, dt);
+        // One test for the three results (`s_new` is 0 for step 1); the culprit, in the
+        // order varrho_i, Theta_hat_i, s_i, is found only on failure.
+        if !math::all_finite([varrho, th_new, pre.s_new]) {
+            let quantity = if !varrho.is_finite() {
+                Quantity::Varrho
+            } else if !th_new.is_finite() {
+                Quantity::ThetaHat
+            } else {
+                Quantity::FilterState
+            };
+            return Err(StepError::NonFinite { quantity, index });
+        }
+        *th_next = th_new;
+        t.p = p;
+        t.nn = nn;
+        t.varrho = varrho;
+        t.theta_hat_dot = theta_hat_dot;
+        Ok((bar.xi, varrho))
+    }
+}
+
+/// The inputs of one sample inside the law: `x` has exactly `n` entries.
+#[derive(Clone, Copy)]
+struct Sample<'a> {
+    x: &'a [f64],
+    xd: f64,
+    xd_dot: f64,
+    xd_ddot: f64,
+}
+
+/// Error surface and filter quantities of one step at `t_k`.
+#[derive(Clone, Copy)]
+struct Surface {
+    z: f64,
+    w: f64,
+    s: f64,
+    s_dot: f64,
+    ydot: f64,
+    /// `s_i(t_k + dt)` (0 for step 1, which has no filter).
+    s_new: f64,
+}
+
+/// Spec 15.2 input checks: finite `x_1..x_n`, `xd`, `xd_dot`, `xd_ddot`; `dt` finite and `> 0`.
+/// One combined test on the usual path; the offending input is located only on failure.
+#[inline(always)]
+fn check_inputs(x: &[f64], inputs: &Sample<'_>, dt: f64) -> Result<(), StepError> {
+    if math::all_finite_slice(x)
+        & math::all_finite([inputs.xd, inputs.xd_dot, inputs.xd_ddot, dt])
+        & (dt > 0.0)
+    {
+        return Ok(());
+    }
+    locate_input_error(x, [inputs.xd, inputs.xd_dot, inputs.xd_ddot], dt)
+}
+
+/// The first bad input, in the order `x_1..x_n, xd, xd_dot, xd_ddot, dt`.
+#[cold]
+#[inline(never)]
+fn locate_input_error(x: &[f64], reference: [f64; 3], dt: f64) -> Result<(), StepError> {
+    for (i, &v) in x.iter().enumerate() {
+        if !v.is_finite() {
+            return Err(StepError::NonFiniteInput {
+                input: Input::X(i),
+                value: v,
+            });
+        }
+    }
+    for (input, v) in [Input::Xd, Input::XdDot, Input::XdDdot]
+        .into_iter()
+        .zip(reference)
+    {
+        if !v.is_finite() {
+            return Err(StepError::NonFiniteInput { input, value: v });
+        }
+    }
+    Err(StepError::InvalidDt { dt })
 }

@@ -61,10 +61,49 @@ pub fn powf(x: f64, y: f64) -> f64 {
     }
 }
 
+/// `true` if every entry is finite: `sum (v - v) == 0`, since `v - v` is `+0` for finite `v`
+/// and NaN for infinities and NaN. Cheaper than one `is_finite` test per entry.
+///
+/// ```
+/// use fxtc_core::math::all_finite;
+/// assert!(all_finite([1.0, -0.0, f64::MAX]));
+/// assert!(!all_finite([1.0, f64::INFINITY]));
+/// assert!(!all_finite([f64::NAN, 1.0]));
+/// ```
+#[inline]
+#[must_use]
+pub fn all_finite<const K: usize>(values: [f64; K]) -> bool {
+    all_finite_slice(&values)
+}
+
+/// [`all_finite`] for a slice.
+///
+/// ```
+/// use fxtc_core::math::all_finite_slice;
+/// assert!(all_finite_slice(&[0.5, -2.0]));
+/// assert!(!all_finite_slice(&[0.5, f64::NEG_INFINITY]));
+/// assert!(all_finite_slice(&[]));
+/// ```
+#[inline]
+#[must_use]
+// `v - v` is the point: it is `+0` exactly when `v` is finite.
+#[allow(clippy::eq_op)]
+pub fn all_finite_slice(values: &[f64]) -> bool {
+    values.iter().fold(0.0, |acc, v| acc + (v - v)) == 0.0
+}
+
 /// `x^m` for a small non-negative integer `m`, by binary exponentiation (exact for `m <= 2`).
 #[inline]
 #[must_use]
 pub fn powu(x: f64, mut m: u32) -> f64 {
+    // The common small powers without a loop (same roundings as the loop below).
+    match m {
+        0 => return 1.0,
+        1 => return x,
+        2 => return x * x,
+        3 => return x * (x * x),
+        _ => {}
+    }
     let mut base = x;
     let mut acc = 1.0;
     while m > 0 {

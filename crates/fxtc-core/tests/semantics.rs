@@ -456,3 +456,33 @@ fn fixed_time_bound_matches_the_spec_figures() {
         Err(BoundError::InvalidConstant { name: "theta", .. })
     ));
 }
+
+/// The controller double-buffers its state: a step writes the scratch slot in place and
+/// flips. Entries a step never writes (here the unused last filter slot of an order-2
+/// controller) must still read back as set, after any number of steps and failed steps, and
+/// the pure `update` must agree with `step` at every sample.
+#[test]
+fn double_buffer_keeps_unwritten_entries_and_matches_update() {
+    let mut ctrl = example(Mode::Paper);
+    let mut st = ctrl.initial_state();
+    st.s[1] = 42.0; // unused for n = 2
+    ctrl.set_state(st);
+    let mut pure_state = *ctrl.state();
+    for k in 0..7 {
+        let t = f64::from(k) * 1e-3;
+        let x = [0.2 - 0.01 * t, -0.3];
+        let inputs = fxtc_core::Inputs::new(2, &x, 0.5 * t.sin(), 0.5 * t.cos(), 0.0).unwrap();
+        let (next, out) = ctrl.update(&pure_state, &inputs, 1e-3).unwrap();
+        let got = *ctrl
+            .step(&x, 0.5 * t.sin(), 0.5 * t.cos(), 0.0, 1e-3)
+            .unwrap();
+        assert_eq!(got, out, "sample {k}");
+        assert_eq!(*ctrl.state(), next, "sample {k}");
+        assert_eq!(ctrl.state().s[1], 42.0, "sample {k}");
+        pure_state = next;
+        // A failed step in between changes nothing, whichever slot is current.
+        assert!(ctrl.step(&[9.0, 0.0], 0.0, 0.0, 0.0, 1e-3).is_err());
+        assert_eq!(*ctrl.state(), next);
+        assert_eq!(ctrl.last_output(), Some(&out));
+    }
+}
