@@ -694,8 +694,12 @@ impl<const N: usize, const L: usize, const D: usize> Law<N, L, D> {
     /// Step `index` of the law given its error surface and NN input: writes the terms to `t`
     /// and `Theta_hat_i(t_k + dt)` to `th_next`, and returns `(xi_i, varrho_i)`. `COUPLED` is
     /// `index >= 2` (the term `-(D_i/D_{i-1}) z_{i-1}`).
+    ///
+    /// Not inlined, on purpose: one copy of a step's code serves every step and every copy of
+    /// `update_impl`. Inlined, the hot path was several times larger and ran 25-30 % slower in
+    /// some binaries than in others for the same instructions (`docs/benchmarks.md`).
     #[allow(clippy::too_many_arguments)]
-    #[inline(always)]
+    #[inline(never)]
     fn step_term<const COUPLED: bool, const COMP: bool>(
         &self,
         index: usize,
