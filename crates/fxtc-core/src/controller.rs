@@ -77,6 +77,11 @@ impl<const N: usize> Inputs<N> {
         Ok(Self::from_slice(x, xd, xd_dot, xd_ddot))
     }
 
+    /// The first `n` entries of `x` (all of them if `n > N`).
+    fn leading(&self, n: usize) -> &[f64] {
+        self.x.get(..n).unwrap_or(&self.x)
+    }
+
     /// Inputs from a slice of at most `N` entries (later entries are ignored, missing ones
     /// are 0); lengths are checked by the callers.
     #[inline]
@@ -461,10 +466,16 @@ impl<const N: usize, const L: usize, const D: usize> Controller<N, L, D> {
     ) -> Result<(State<N>, StepOutput<N>), StepError> {
         let mut out = StepOutput::empty(self.law.config.order);
         let mut next = *state;
-        let x = inputs.x.get(..self.law.config.order).unwrap_or(&inputs.x);
-        let r = (inputs.xd, inputs.xd_dot, inputs.xd_ddot);
-        self.law
-            .update_into(state, x, r.0, r.1, r.2, dt, &mut out, &mut next)?;
+        self.law.update_into(
+            state,
+            inputs.leading(self.law.config.order),
+            inputs.xd,
+            inputs.xd_dot,
+            inputs.xd_ddot,
+            dt,
+            &mut out,
+            &mut next,
+        )?;
         Ok((next, out))
     }
 
@@ -529,7 +540,7 @@ impl<const N: usize, const L: usize, const D: usize> Controller<N, L, D> {
         inputs: &Inputs<N>,
         dt: f64,
     ) -> Result<&StepOutput<N>, StepError> {
-        let x = inputs.x.get(..self.law.config.order).unwrap_or(&inputs.x);
+        let x = inputs.leading(self.law.config.order);
         self.step(x, inputs.xd, inputs.xd_dot, inputs.xd_ddot, dt)
     }
 }
