@@ -57,3 +57,7 @@ __all__ = [
     "presets",
     "simulate",
 ]
+
+# Feasibility of a start (fxtc.feasibility).
+from fxtc.feasibility import admissibility as admissibility
+from fxtc.feasibility import admissible_start as admissible_start

@@ -1,0 +1,710 @@
+"""Feasibility of a start: which initial states the barrier law accepts, and why.
+
+The law is defined only inside its barriers, ``|z_i| < kb_i`` for every stage ``i``. At the
+first sample the filters start at ``s_i(0) = varrho_{i-1}(0)``, so ``z_1(0) = x_1(0) - xd(0)``
+and ``z_i(0) = x_i(0) - varrho_{i-1}(0)`` for ``i >= 2`` (see ``docs/law.md`` §3 and §8). A start
+inside the state constraints ``|x_i| < kc_i`` may still be refused, because ``varrho_1(0)``
+can be large; and an accepted start may later leave the state constraints, because the
+barriers bound the errors ``z_i``, not the states ``x_i`` for ``i >= 2``.
+
+* :func:`admissibility` reports, for one state, ``z_i(0)``, ``kb_i``, the margin
+  ``kb_i - |z_i(0)|`` per stage, whether the first sample is accepted, and a nearby start
+  that is;
+* :func:`admissible_start` builds a start with a prescribed ``z_1(0)`` and ``z_i(0)`` (from
+  :func:`fxtc.analysis.surface_start`) and checks it;
+* :func:`admissible_set` maps the accepted starts of Example A over the ``(x1, x2)`` plane
+  at ``t = 0``, with the share of accepted starts that later leave the constraint box;
+  :func:`plot_admissible_set` draws it;
+* :func:`barriers_from_state_bounds` derives ``kb_i`` from state bounds ``kc_i`` where that
+  can be done, and says when the full-state guarantee cannot hold.
+
+Every function works on a copy of the controller: the caller's controller is never changed.
+"""
+
+from __future__ import annotations
+
+import copy
+import math
+import numbers
+import warnings
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass, field
+from typing import TYPE_CHECKING, Any
+
+import numpy as np
+import numpy.typing as npt
+
+from fxtc.errors import BarrierViolation, ConfigError, FxtcError, FxtcWarning, InputError
+
+if TYPE_CHECKING:
+    from matplotlib.axes import Axes
+    from matplotlib.figure import Figure
+
+__all__ = [
+    "Admissibility",
+    "AdmissibleSet",
+    "admissibility",
+    "admissible_set",
+    "admissible_start",
+    "barriers_from_state_bounds",
+    "plot_admissible_set",
+    "varrho_bounds",
+]
+
+FloatArray = npt.NDArray[np.float64]
+Reference = Callable[[float], tuple[float, float, float]]
+
+
+def _real(value: object, name: str) -> float:
+    if isinstance(value, bool) or not isinstance(value, numbers.Real):
+        raise TypeError(f"{name} = {value!r}: must be a real number")
+    v = float(value)
+    if not math.isfinite(v):
+        raise ConfigError(f"{name} = {v!r}: must be finite", field=name, value=v)
+    return v
+
+
+@dataclass(frozen=True)
+class Admissibility:
+    """Whether a state can start the law, stage by stage.
+
+    Parameters
+    ----------
+    x : tuple of float
+        The state examined (controller coordinates).
+    z : tuple of float
+        ``z_i(0)`` per stage; NaN after the first refused stage (undefined there).
+    kb : tuple of float
+        The barriers ``kb_i``.
+    margin : tuple of float
+        ``kb_i - |z_i(0)|`` (NaN where ``z_i`` is).
+    varrho : tuple of float
+        ``varrho_i(0)`` per stage; NaN from the first refused stage on.
+    admissible : bool
+        The first sample is accepted: every margin is > 0 and the law is finite.
+    stage : int or None
+        1-based index of the first refused stage (``None`` if admissible or if the law
+        failed numerically).
+    suggestion : tuple of float or None
+        For a refused state: the same ``x_1 .. x_{i-1}`` with ``x_j`` moved onto the surface
+        ``z_j(0) = 0`` for every refused ``j`` (an admissible start when it is not ``None``).
+    reason : str or None
+        Why the state is refused, in words.
+    """
+
+    x: tuple[float, ...]
+    z: tuple[float, ...]
+    kb: tuple[float, ...]
+    margin: tuple[float, ...]
+    varrho: tuple[float, ...]
+    admissible: bool
+    stage: int | None = None
+    suggestion: tuple[float, ...] | None = None
+    reason: str | None = None
+
+    def to_dict(self) -> dict[str, Any]:
+        """Return a JSON-serialisable dict (NaN as ``None``).
+
+        Returns
+        -------
+        dict
+            The fields by name.
+        """
+
+        def clean(values: Sequence[float] | None) -> list[float | None] | None:
+            if values is None:
+                return None
+            return [None if math.isnan(v) else v for v in values]
+
+        return {
+            "x": list(self.x),
+            "z": clean(self.z),
+            "kb": list(self.kb),
+            "margin": clean(self.margin),
+            "varrho": clean(self.varrho),
+            "admissible": self.admissible,
+            "stage": self.stage,
+            "suggestion": clean(self.suggestion),
+            "reason": self.reason,
+        }
+
+    def __str__(self) -> str:
+        head = "admissible" if self.admissible else f"not admissible: {self.reason}"
+        rows = [f"x = {list(self.x)}: {head}", "stage        z_i       kb_i     margin"]
+        for i, (z, kb, m) in enumerate(zip(self.z, self.kb, self.margin, strict=True)):
+            rows.append(f"{i + 1:5d} {z:10.4g} {kb:10.4g} {m:10.4g}")
+        if self.suggestion is not None:
+            rows.append(f"an admissible start nearby: {list(self.suggestion)}")
+        return "\n".join(rows)
+
+
+def _kb(controller: Any) -> list[float]:
+    return [float(v) for v in controller.to_config()["kb"]]
+
+
+def admissibility(
+    controller: Any,
+    x: Sequence[float],
+    xd: float,
+    xd_dot: float,
+    xd_ddot: float = 0.0,
+    *,
+    dt: float = 1e-3,
+) -> Admissibility:
+    """Report whether the state ``x`` can start the law, and the margin of every stage.
+
+    The first sample of a freshly reset copy of the controller is computed at ``x`` (the
+    filters start at ``s_i(0) = varrho_{i-1}(0)``). When stage ``i`` is refused, ``z_i`` is
+    the refused value and the stages before it are obtained by moving ``x_i`` onto the
+    surface ``z_i = 0`` and trying again (stages ``j < i`` depend on ``x_1 .. x_j`` only).
+
+    Parameters
+    ----------
+    controller : fxtc.Controller
+        The controller (not changed; a copy is used).
+    x : sequence of float
+        State in controller coordinates, ``n`` numbers.
+    xd : float
+        Reference ``xd(0)``.
+    xd_dot : float
+        Reference velocity ``xd_dot(0)``.
+    xd_ddot : float, optional
+        Reference acceleration (checked, not used by the law; default 0).
+    dt : float, optional
+        Sampling period of the probe (``varrho(0)`` does not depend on it; default 1e-3).
+
+    Returns
+    -------
+    Admissibility
+        Per stage ``z_i(0)``, ``kb_i``, the margin and ``varrho_i(0)``; whether the state can
+        start; for a refused state, the first refused stage, the reason and a nearby
+        admissible start.
+
+    Raises
+    ------
+    fxtc.errors.InputError
+        If ``x`` has the wrong length or an input is not finite.
+    TypeError
+        If an argument is not a number.
+
+    Examples
+    --------
+    >>> import fxtc
+    >>> rep = fxtc.admissibility(fxtc.presets.example_a(), [0.2, 0.9], 0.0, 0.5)
+    >>> rep.admissible, rep.stage, round(rep.margin[1], 3)
+    (False, 2, -0.6)
+    >>> [round(v, 3) for v in rep.suggestion]
+    [0.2, -0.7]
+    """
+    ctrl = copy.copy(controller)
+    kb = _kb(ctrl)
+    n = len(kb)
+    xs = [float(v) for v in x]
+    probe = list(xs)
+    first: int | None = None
+    z_first = math.nan
+    reason: str | None = None
+    ok = False
+    for _ in range(n + 1):
+        ctrl.reset()
+        try:
+            ctrl.step(probe, xd, xd_dot, xd_ddot, dt)
+        except BarrierViolation as err:
+            i = int(err.index)
+            if first is None:
+                first, z_first = i, float(err.z)
+                reason = f"|z_{i}(0)| = {abs(z_first):.6g} >= kb_{i} = {kb[i - 1]:.6g} at stage {i}"
+                if i >= 2:
+                    reason += (
+                        f" (z_{i}(0) = x_{i} - varrho_{i - 1}(0); "
+                        f"varrho_{i - 1}(0) = {xs[i - 1] - z_first:.6g})"
+                    )
+            if not math.isfinite(float(err.z)) or i == 1:
+                break
+            probe[i - 1] -= float(err.z)
+            continue
+        except InputError:
+            raise
+        except FxtcError as err:
+            reason = reason or f"{type(err).__name__}: {err}"
+            break
+        ok = True
+        break
+    zs = [math.nan] * n
+    vr = [math.nan] * n
+    last = n if first is None else first - 1  # stages known from a successful probe
+    if ok:
+        z_now = ctrl.z.tolist()
+        v_now = ctrl.varrho.tolist()
+        zs[:last] = z_now[:last]
+        vr[:last] = v_now[:last]
+    if first is not None:
+        zs[first - 1] = z_first
+    margin = [k - abs(z) for k, z in zip(kb, zs, strict=True)]
+    admissible = ok and first is None
+    if admissible and not all(m > 0.0 for m in margin):  # pragma: no cover - law refuses first
+        admissible = False
+    suggestion = tuple(probe) if (ok and first is not None) else None
+    return Admissibility(
+        x=tuple(xs),
+        z=tuple(zs),
+        kb=tuple(kb),
+        margin=tuple(margin),
+        varrho=tuple(vr),
+        admissible=admissible,
+        stage=first,
+        suggestion=suggestion,
+        reason=None if admissible else (reason or "the law refused the first sample"),
+    )
+
+
+def admissible_start(
+    controller: Any,
+    z1_0: float,
+    reference: Reference | None = None,
+    offsets: Sequence[float] | float = 0.0,
+    dt: float = 1e-3,
+) -> list[float]:
+    """Build an admissible start with ``z_1(0) = z1_0`` and ``z_i(0) = offset_i kb_i``.
+
+    ``x_1(0) = xd(0) + z1_0`` and ``x_i(0) = varrho_{i-1}(0) + offset_i kb_i`` for ``i >= 2``
+    (:func:`fxtc.analysis.surface_start`, run on a copy of the controller), then checked
+    with :func:`admissibility`.
+
+    Parameters
+    ----------
+    controller : fxtc.Controller
+        The controller (not changed).
+    z1_0 : float
+        Initial tracking error, ``|z1_0| < kb_1``.
+    reference : callable, optional
+        ``t -> (xd, xd_dot, xd_ddot)``; default ``Sine(0.5, 1.0)`` (Example A).
+    offsets : float or sequence of float, optional
+        ``offset_i`` for ``i = 2..n`` (one number for all), each ``|offset_i| < 1``
+        (default 0: the start lies on the surfaces ``z_i(0) = 0``).
+    dt : float, optional
+        Sampling period of the probe.
+
+    Returns
+    -------
+    list of float
+        ``n`` numbers, the start in controller coordinates (for a plant with a ``measure``,
+        map them back to physical units).
+
+    Raises
+    ------
+    fxtc.errors.ConfigError
+        If ``|z1_0| >= kb_1`` (``field = "z1_0"``), an offset is out of ``(-1, 1)`` or of the
+        wrong count (``field = "offsets"``), or the start built is refused (the message says
+        at which stage and why).
+    TypeError
+        If ``z1_0`` is not a number.
+    """
+    from fxtc.analysis import surface_start
+
+    z1 = _real(z1_0, "z1_0")
+    kb = _kb(controller)
+    if not abs(z1) < kb[0]:
+        raise ConfigError(
+            f"z1_0 = {z1!r}: |z1_0| must be < kb_1 = {kb[0]!r}", field="z1_0", value=z1
+        )
+    offs = [float(offsets)] * (len(kb) - 1) if isinstance(offsets, int | float) else offsets
+    for i, o in enumerate(offs):
+        if not abs(float(o)) < 1.0:
+            raise ConfigError(
+                f"offsets[{i}] = {o!r}: must be in (-1, 1) (z_{i + 2}(0) = offset kb_{i + 2})",
+                field="offsets",
+                index=i,
+                value=o,
+            )
+    ref = reference
+    if ref is None:
+        from fxtc.simulation import Sine
+
+        ref = Sine(0.5, 1.0)
+    x = surface_start(copy.copy(controller), z1, ref, offsets, dt)
+    rep = admissibility(controller, x, *ref(0.0), dt=dt)
+    if not rep.admissible:
+        raise ConfigError(f"the start {x} built is not admissible: {rep.reason}", field="z1_0")
+    return [float(v) for v in x]
+
+
+def varrho_bounds(varrho: npt.ArrayLike) -> list[float]:
+    """Return ``sup_t |varrho_i(t)|`` per stage from a recorded run.
+
+    Parameters
+    ----------
+    varrho : array_like
+        ``(K, n)`` virtual controls, e.g. :attr:`fxtc.SimulationResult.varrho`.
+
+    Returns
+    -------
+    list of float
+        ``n - 1`` bounds ``sup |varrho_1| .. sup |varrho_{n-1}|`` (the ones
+        :func:`barriers_from_state_bounds` takes).
+    """
+    arr = np.asarray(varrho, dtype=np.float64)
+    if arr.ndim != 2 or arr.shape[0] == 0:
+        raise ValueError(f"varrho must be (K, n) with K >= 1, got shape {arr.shape}")
+    return [float(v) for v in np.max(np.abs(arr[:, :-1]), axis=0)]
+
+
+def barriers_from_state_bounds(
+    state_bounds: Sequence[float],
+    reference_bound: float,
+    varrho_bounds: Sequence[float] | None = None,
+    *,
+    strict: bool = False,
+) -> list[float | None]:
+    """Derive the barriers ``kb_i`` from state bounds ``kc_i`` where that can be done.
+
+    ``x_1 = z_1 + xd``, so ``|z_1| < kb_1 = kc_1 - sup|xd|`` gives ``|x_1| < kc_1``. For
+    ``i >= 2``, ``x_i = z_i + s_i`` and the filter output ``s_i`` stays within
+    ``sup|varrho_{i-1}|``, so ``kb_i = kc_i - sup|varrho_{i-1}|`` gives ``|x_i| < kc_i``. But
+    ``sup|varrho_{i-1}|`` depends on the gains, the barriers themselves and the start: it is
+    not known before the run. With ``varrho_bounds`` (e.g. :func:`varrho_bounds` of a run)
+    the ``kb_i`` follow, as a check of that run only (other barriers give another
+    ``varrho``).
+
+    Parameters
+    ----------
+    state_bounds : sequence of float
+        ``kc_1 .. kc_n > 0`` in controller coordinates.
+    reference_bound : float
+        ``sup_t |xd(t)| >= 0``.
+    varrho_bounds : sequence of float, optional
+        ``sup |varrho_1| .. sup |varrho_{n-1}|`` (``n - 1`` numbers >= 0).
+    strict : bool, optional
+        Raise instead of warning when ``kb_2 .. kb_n`` cannot be derived.
+
+    Returns
+    -------
+    list of float or None
+        ``kb_1 .. kb_n``; ``None`` for a stage ``i >= 2`` without a ``varrho`` bound.
+
+    Raises
+    ------
+    fxtc.errors.ConfigError
+        If ``kc_1 <= sup|xd|`` (the reference itself leaves the constraint), or
+        ``kc_i <= sup|varrho_{i-1}|``: the full-state guarantee cannot hold. Also with
+        ``strict=True`` when ``varrho_bounds`` is missing, and for malformed arguments.
+
+    Warns
+    -----
+    fxtc.errors.FxtcWarning
+        Without ``varrho_bounds`` (for ``n >= 2``): ``kb_1`` alone guarantees ``|x_1| < kc_1``;
+        no ``kb_i`` guarantees ``|x_i| < kc_i`` for ``i >= 2``.
+
+    Examples
+    --------
+    >>> from fxtc.feasibility import barriers_from_state_bounds
+    >>> barriers_from_state_bounds([1.5, 5.0], 1.0, [3.0])
+    [0.5, 2.0]
+    """
+    kc = [_real(v, f"state_bounds[{i}]") for i, v in enumerate(state_bounds)]
+    n = len(kc)
+    if n == 0:
+        raise ConfigError("state_bounds: at least one bound needed", field="state_bounds")
+    for i, v in enumerate(kc):
+        if v <= 0.0:
+            raise ConfigError(
+                f"state_bounds[{i}] = {v!r}: must be > 0", field="state_bounds", index=i
+            )
+    xd_sup = _real(reference_bound, "reference_bound")
+    if xd_sup < 0.0:
+        raise ConfigError(f"reference_bound = {xd_sup!r}: must be >= 0", field="reference_bound")
+    kb: list[float | None] = [kc[0] - xd_sup]
+    if kc[0] <= xd_sup:
+        raise ConfigError(
+            f"kc_1 = {kc[0]!r} <= sup|xd| = {xd_sup!r}: the reference leaves the state "
+            "constraint, the full-state guarantee cannot hold",
+            field="state_bounds",
+            index=0,
+        )
+    if n == 1:
+        return kb
+    if varrho_bounds is None:
+        msg = (
+            f"kb_2 .. kb_{n} cannot be derived from the state bounds alone: |x_i| < kc_i for "
+            "i >= 2 needs kb_i = kc_i - sup|varrho_(i-1)|, unknown before a run; the full-state "
+            "guarantee holds for x_1 only (give varrho_bounds)"
+        )
+        if strict:
+            raise ConfigError(msg, field="varrho_bounds")
+        warnings.warn(msg, FxtcWarning, stacklevel=2)
+        return kb + [None] * (n - 1)
+    vb = [_real(v, f"varrho_bounds[{i}]") for i, v in enumerate(varrho_bounds)]
+    if len(vb) != n - 1:
+        raise ConfigError(
+            f"varrho_bounds: expected {n - 1} numbers, got {len(vb)}", field="varrho_bounds"
+        )
+    for i, (c, b) in enumerate(zip(kc[1:], vb, strict=True)):
+        if b < 0.0:
+            raise ConfigError(
+                f"varrho_bounds[{i}] = {b!r}: must be >= 0", field="varrho_bounds", index=i
+            )
+        if c <= b:
+            raise ConfigError(
+                f"kc_{i + 2} = {c!r} <= sup|varrho_{i + 1}| = {b!r}: the full-state guarantee "
+                f"cannot hold for x_{i + 2}",
+                field="state_bounds",
+                index=i + 1,
+            )
+        kb.append(c - b)
+    return kb
+
+
+@dataclass
+class AdmissibleSet:
+    """The admissible starts of Example A on an ``(x1, x2)`` grid at ``t = 0``.
+
+    Parameters
+    ----------
+    mode : str
+        Control-law mode.
+    x1 : numpy.ndarray
+        ``(nx,)`` grid values of ``x_1`` (cell centres of the box).
+    x2 : numpy.ndarray
+        ``(ny,)`` grid values of ``x_2``.
+    admissible : numpy.ndarray
+        ``(ny, nx)`` bool, the first sample is accepted (row ``j`` is ``x2[j]``).
+    exceeds : numpy.ndarray
+        ``(ny, nx)`` bool, an admissible start whose run reaches ``|x_i| >= kc_i``.
+    violated : numpy.ndarray
+        ``(ny, nx)`` bool, an admissible start whose run is stopped later by the law.
+    state_bounds : tuple of float
+        The constraint box ``kc``.
+    horizon : float
+        Length of the runs [s] (0: no run).
+    dt : float
+        Sampling period of the runs [s].
+    """
+
+    mode: str
+    x1: FloatArray
+    x2: FloatArray
+    admissible: npt.NDArray[np.bool_]
+    exceeds: npt.NDArray[np.bool_]
+    violated: npt.NDArray[np.bool_]
+    state_bounds: tuple[float, ...]
+    horizon: float
+    dt: float
+    info: dict[str, Any] = field(default_factory=dict)
+
+    @property
+    def fraction_admissible(self) -> float:
+        """float: Share of the grid points whose first sample is accepted."""
+        return float(np.mean(self.admissible))
+
+    @property
+    def fraction_admissible_exceeding_x_bounds(self) -> float | None:
+        """Share of the admissible starts that reach ``|x_i| >= kc_i`` later (``None``: no run)."""
+        count = int(np.sum(self.admissible))
+        if count == 0 or self.horizon <= 0.0:
+            return None
+        return float(np.sum(self.exceeds)) / count
+
+    @property
+    def fraction_admissible_violated(self) -> float | None:
+        """Share of the admissible starts stopped later by the law (``None``: no run)."""
+        count = int(np.sum(self.admissible))
+        if count == 0 or self.horizon <= 0.0:
+            return None
+        return float(np.sum(self.violated)) / count
+
+    def to_dict(self) -> dict[str, Any]:
+        """Return the summary for ``results/admissible.json`` (one mode).
+
+        Returns
+        -------
+        dict
+            ``fraction_admissible``, ``fraction_admissible_exceeding_x_bounds``,
+            ``fraction_admissible_violated``, ``grid`` (``[nx, ny]``), ``box``
+            (``[[x1_lo, x1_hi], [x2_lo, x2_hi]]``), ``state_bounds``, ``horizon``, ``dt``.
+        """
+        h1 = 0.5 * (self.x1[1] - self.x1[0]) if self.x1.size > 1 else 0.0
+        h2 = 0.5 * (self.x2[1] - self.x2[0]) if self.x2.size > 1 else 0.0
+        return {
+            "fraction_admissible": self.fraction_admissible,
+            "fraction_admissible_exceeding_x_bounds": self.fraction_admissible_exceeding_x_bounds,
+            "fraction_admissible_violated": self.fraction_admissible_violated,
+            "grid": [int(self.x1.size), int(self.x2.size)],
+            "box": [
+                [float(self.x1[0] - h1), float(self.x1[-1] + h1)],
+                [float(self.x2[0] - h2), float(self.x2[-1] + h2)],
+            ],
+            "state_bounds": list(self.state_bounds),
+            "horizon": self.horizon,
+            "dt": self.dt,
+        }
+
+
+def _centres(lo: float, hi: float, count: int) -> FloatArray:
+    step = (hi - lo) / count
+    return lo + (np.arange(count, dtype=np.float64) + 0.5) * step
+
+
+def admissible_set(
+    mode: str = "paper",
+    grid: tuple[int, int] = (41, 41),
+    *,
+    box: tuple[tuple[float, float], tuple[float, float]] | None = None,
+    horizon: float = 2.0,
+    dt: float = 1e-3,
+    reference: Reference | None = None,
+    controller_factory: Callable[[], Any] | None = None,
+) -> AdmissibleSet:
+    """Map the admissible starts of Example A over the ``(x1, x2)`` plane at ``t = 0``.
+
+    Each cell centre of the box is checked with :func:`admissibility`; each admissible one is
+    then run for ``horizon`` seconds (:func:`fxtc.simulate`, the plant
+    :class:`fxtc.plants.ExampleA` without fault) to see whether it stays inside the
+    constraint box.
+
+    Parameters
+    ----------
+    mode : {"paper", "compensated"}, optional
+        Control-law mode of :func:`fxtc.presets.example_a`.
+    grid : tuple of int, optional
+        ``(nx, ny)`` cells (default 41 x 41).
+    box : tuple, optional
+        ``((x1_lo, x1_hi), (x2_lo, x2_hi))``; default the constraint box
+        ``|x1| < 0.6, |x2| < 1``.
+    horizon : float, optional
+        Length of each run [s] (default 2; 0 skips the runs and the exceedance figure).
+    dt : float, optional
+        Sampling period [s] (default 1e-3).
+    reference : callable, optional
+        Default ``Sine(0.5, 1.0)``.
+    controller_factory : callable, optional
+        Returns the controller to examine; default ``fxtc.presets.example_a(mode)``.
+
+    Returns
+    -------
+    AdmissibleSet
+        The masks and the fractions.
+
+    Raises
+    ------
+    fxtc.errors.ConfigError
+        For a bad ``mode``, ``grid``, ``box``, ``horizon`` or ``dt``.
+    """
+    from fxtc import presets
+    from fxtc.plants import ExampleA
+    from fxtc.simulation import Sine, simulate
+
+    if len(grid) != 2 or any(
+        isinstance(g, bool) or not isinstance(g, numbers.Integral) or int(g) < 1 for g in grid
+    ):
+        raise ConfigError(f"grid = {grid!r}: must be two integers >= 1", field="grid")
+    if not (isinstance(horizon, int | float) and math.isfinite(horizon) and horizon >= 0.0):
+        raise ConfigError(f"horizon = {horizon!r}: must be finite and >= 0", field="horizon")
+    if not (isinstance(dt, int | float) and math.isfinite(dt) and dt > 0.0):
+        raise ConfigError(f"dt = {dt!r}: must be finite and > 0", field="dt")
+    factory = controller_factory or (lambda: presets.example_a(mode))
+    ref = reference or Sine(0.5, 1.0)
+    kc = tuple(float(b) for b in ExampleA.state_bounds)
+    (a1, b1), (a2, b2) = box if box is not None else ((-kc[0], kc[0]), (-kc[1], kc[1]))
+    if not (a1 < b1 and a2 < b2):
+        raise ConfigError(f"box = {box!r}: each range must be (low, high), low < high", "box")
+    x1 = _centres(float(a1), float(b1), int(grid[0]))
+    x2 = _centres(float(a2), float(b2), int(grid[1]))
+    ctrl = factory()
+    r0 = ref(0.0)
+    adm = np.zeros((x2.size, x1.size), dtype=bool)
+    exc = np.zeros_like(adm)
+    vio = np.zeros_like(adm)
+    for j, v2 in enumerate(x2.tolist()):
+        for i, v1 in enumerate(x1.tolist()):
+            adm[j, i] = admissibility(ctrl, [v1, v2], *r0, dt=dt).admissible
+    if horizon > 0.0:
+        steps = max(1, round(horizon / dt))
+        t_end = steps * dt
+        for j, i in zip(*np.nonzero(adm), strict=True):
+            start = [float(x1[i]), float(x2[j])]
+            res = simulate(ExampleA(), factory(), start, t_end, dt, ref, progress=False)
+            if len(res):
+                peak = np.max(np.abs(res.x), axis=0)
+                exc[j, i] = bool(np.any(~(peak < np.asarray(kc))))
+            vio[j, i] = res.violation is not None
+    return AdmissibleSet(
+        mode=str(mode),
+        x1=x1,
+        x2=x2,
+        admissible=adm,
+        exceeds=exc,
+        violated=vio,
+        state_bounds=kc,
+        horizon=float(round(horizon / dt) * dt) if horizon > 0.0 else 0.0,
+        dt=float(dt),
+    )
+
+
+def plot_admissible_set(
+    result: AdmissibleSet, *, ax: Axes | None = None, title: str | None = None
+) -> Figure:
+    """Draw an admissible set with the constraint box.
+
+    Cells: refused at the first sample (white), admissible and staying in the box (green),
+    admissible but leaving the box later (orange). The dashed rectangle is the constraint box
+    ``|x_1| < kc_1, |x_2| < kc_2``.
+
+    Parameters
+    ----------
+    result : AdmissibleSet
+        Output of :func:`admissible_set`.
+    ax : matplotlib.axes.Axes, optional
+        Axes to draw into; default a new figure.
+    title : str, optional
+        Axes title; default the mode and the fractions.
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+        The figure holding the axes.
+    """
+    import matplotlib.pyplot as plt
+    from matplotlib.colors import ListedColormap
+    from matplotlib.patches import Patch, Rectangle
+
+    if ax is None:
+        _, ax = plt.subplots(figsize=(5.0, 4.2), layout="constrained")
+    figure = ax.get_figure()
+    assert figure is not None
+    code = result.admissible.astype(np.int8) + (result.admissible & result.exceeds)
+    cmap = ListedColormap(["#ffffff", "#4caf50", "#ff9800"])
+    h1 = 0.5 * (result.x1[1] - result.x1[0]) if result.x1.size > 1 else 0.5
+    h2 = 0.5 * (result.x2[1] - result.x2[0]) if result.x2.size > 1 else 0.5
+    extent = (
+        float(result.x1[0] - h1),
+        float(result.x1[-1] + h1),
+        float(result.x2[0] - h2),
+        float(result.x2[-1] + h2),
+    )
+    ax.imshow(
+        code, origin="lower", extent=extent, cmap=cmap, vmin=0, vmax=2, aspect="auto",
+        interpolation="nearest",
+    )  # fmt: skip
+    kc1, kc2 = result.state_bounds[0], result.state_bounds[1]
+    ax.add_patch(Rectangle((-kc1, -kc2), 2 * kc1, 2 * kc2, fill=False, ls="--", lw=1.2, color="k"))
+    ax.set_xlabel("$x_1(0)$")
+    ax.set_ylabel("$x_2(0)$")
+    exceed = result.fraction_admissible_exceeding_x_bounds
+    if title is None:
+        title = (
+            f"Example A, {result.mode} mode: {100 * result.fraction_admissible:.0f} % admissible"
+        )
+        if exceed is not None:
+            title += f", {100 * exceed:.0f} % of them leave the box"
+    ax.set_title(title, fontsize=9)
+    ax.legend(
+        handles=[
+            Patch(facecolor="#ffffff", edgecolor="0.5", label="refused at t = 0"),
+            Patch(facecolor="#4caf50", label="admissible"),
+            Patch(facecolor="#ff9800", label="admissible, leaves the box"),
+            Patch(fill=False, ls="--", edgecolor="k", label="constraint box"),
+        ],
+        loc="lower left",
+        fontsize=7,
+    )
+    return figure  # type: ignore[return-value]
