@@ -75,7 +75,9 @@ def main(argv: Sequence[str] | None = None) -> int:
         outlist=["fxtc_plant.x1", "fxtc_plant.x2", "fxtc_controller.u"],
         outputs=["x1", "x2", "u"],
     )
+    tic = time.perf_counter()
     resp2 = ct.input_output_response(parts, T, U, X0=X0)
+    t_parts = time.perf_counter() - tic
 
     # 3. The same run with fxtc.simulate (on a copy: the controller above was never stepped).
     tic = time.perf_counter()
@@ -86,7 +88,15 @@ def main(argv: Sequence[str] | None = None) -> int:
     err_u = float(np.max(np.abs(resp.outputs[2] - res.u)))
     err_parts = float(np.max(np.abs(resp2.outputs - resp.outputs)))
     print(loop)
-    print(f"{K} samples: closed_loop {t_loop:.3f} s, fxtc.simulate {t_sim:.3f} s")
+    print(
+        f"{K} samples: closed_loop {t_loop:.3f} s, interconnection {t_parts:.3f} s, "
+        f"fxtc.simulate {t_sim:.3f} s"
+    )
+    us = 1e6 / K
+    print(
+        f"per sample: closed_loop {t_loop * us:.1f} us, interconnection {t_parts * us:.1f} us, "
+        f"fxtc.simulate {t_sim * us:.1f} us"
+    )
     print(f"max |x - x_simulate| = {err_x:.3g}, max |u - u_simulate| = {err_u:.3g}")
     print(f"max |interconnection - closed_loop| = {err_parts:.3g}")
     print(f"final theta_hat (from the system state): {resp.states[3:5, -1]}")

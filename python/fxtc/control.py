@@ -167,22 +167,17 @@ class _Law:
         key = (*state.tolist(), *x, *r)
         if key == self._key:
             return self._value
-        nan_value = (math.nan, np.full(self.size, math.nan))
-        if not all(math.isfinite(v) for v in key):
+        # A non-finite state or input is refused by the controller itself (InputError).
+        try:
+            if self._update is not None:
+                u, nxt = self._update(state, x, r[0], r[1], r[2], self.dt)
+            else:
+                u, nxt = self._fallback(state, x, r)
+            value = (float(u), np.asarray(nxt, dtype=np.float64))
+        except FxtcError:
             if self.on_error == "raise":
-                raise FxtcError(f"non-finite input or state to the controller: {key!r}")
-            value = nan_value
-        else:
-            try:
-                if self._update is not None:
-                    u, nxt = self._update(state, x, r[0], r[1], r[2], self.dt)
-                else:
-                    u, nxt = self._fallback(state, x, r)
-                value = (float(u), np.asarray(nxt, dtype=np.float64))
-            except FxtcError:
-                if self.on_error == "raise":
-                    raise
-                value = nan_value
+                raise
+            value = (math.nan, np.full(self.size, math.nan))
         self._key, self._value = key, value
         return value
 
@@ -213,7 +208,7 @@ class _Rk4:
 
 
 def _advance(rk4: _Rk4, t: float, x: list[float], v: float, on_error: OnError) -> list[float]:
-    if not (math.isfinite(v) and all(math.isfinite(a) for a in x)):
+    if not math.isfinite(v):  # the law refused the sample: nothing to integrate
         return [math.nan] * len(x)
     try:
         return rk4(float(t), x, v)
