@@ -189,3 +189,54 @@ def test_varrho_bounds_from_a_run() -> None:
     assert vb == [float(np.max(np.abs(res.varrho[:, 0])))]
     with pytest.raises(ValueError, match="shape"):
         F.varrho_bounds(np.zeros(3))
+
+
+def _documented_callables() -> list[tuple[str, object]]:
+    import inspect
+
+    from fxtc import references
+
+    mods: list[object] = [F, references]
+    try:
+        import fxtc.control
+
+        mods.append(fxtc.control)
+    except ImportError:  # pragma: no cover - python-control not installed
+        pass
+    out: list[tuple[str, object]] = []
+    for mod in mods:
+        for name in mod.__all__:  # type: ignore[attr-defined]
+            obj = getattr(mod, name)
+            if inspect.isfunction(obj) or inspect.isclass(obj):
+                out.append((f"{mod.__name__}.{name}", obj))  # type: ignore[attr-defined]
+                if inspect.isclass(obj):
+                    out += [
+                        (f"{mod.__name__}.{name}.{m}", f)  # type: ignore[attr-defined]
+                        for m, f in vars(obj).items()
+                        if not m.startswith("_") and inspect.isfunction(f)
+                    ]
+    return out
+
+
+DOCUMENTED = _documented_callables()
+
+
+@pytest.mark.parametrize(("qualname", "obj"), DOCUMENTED, ids=[q for q, _ in DOCUMENTED])
+def test_every_parameter_is_documented(qualname: str, obj: object) -> None:
+    import inspect
+    import re
+
+    doc = inspect.getdoc(obj)
+    assert doc, f"{qualname} has no docstring"
+    target = obj.__init__ if inspect.isclass(obj) else obj  # type: ignore[misc]
+    params = [
+        p for p in inspect.signature(target).parameters.values() if p.name not in ("self", "cls")
+    ]
+    if not params:
+        return
+    assert "Parameters\n----------" in doc, f"{qualname}: no Parameters section"
+    section = doc.split("Parameters\n----------", 1)[1]
+    for p in params:
+        assert re.search(rf"^{re.escape(p.name)}\b.*:", section, re.M), (
+            f"{qualname}: parameter {p.name!r} undocumented"
+        )

@@ -478,6 +478,8 @@ class AdmissibleSet:
         Length of the runs [s] (0: no run).
     dt : float
         Sampling period of the runs [s].
+    info : dict, optional
+        Free-form metadata.
     """
 
     mode: str
