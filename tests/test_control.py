@@ -138,12 +138,12 @@ def test_a_barrier_breach_gives_nan_not_an_exception() -> None:
 
 def test_nan_rows_start_where_simulate_stops() -> None:
     ctrl = presets.example_a()
-    x0 = [0.2, 0.95]  # admissible at t = 0, breaches a barrier soon after
+    x0 = [0.38, -0.93]  # admissible at t = 0, breaches a barrier a few samples later
     ref = fxtc.Sine(0.5, 1.0)
     res = fxtc.simulate(plants.ExampleA(), copy.copy(ctrl), x0, 2.0, 1e-3, ref, progress=False)
-    if res.violation is None:
-        pytest.skip("this start does not breach a barrier")
+    assert res.violation is not None
     k = res.violation.k
+    assert k > 2
     T = np.arange(2001) * 1e-3
     resp = ct.input_output_response(
         closed_loop(plants.ExampleA(), ctrl, 1e-3), T, _inputs(ref, T), X0=initial_state(x0, ctrl)
