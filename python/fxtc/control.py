@@ -173,7 +173,7 @@ class _Law:
                 u, nxt = self._update(state, x, r[0], r[1], r[2], self.dt)
             else:
                 u, nxt = self._fallback(state, x, r)
-            value = (float(u), np.asarray(nxt, dtype=np.float64))
+            value = (float(u), np.array(nxt, dtype=np.float64))  # own copy: cached
         except FxtcError:
             if self.on_error == "raise":
                 raise
