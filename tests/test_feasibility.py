@@ -158,6 +158,20 @@ def test_plot_admissible_set_into_own_axes() -> None:
     plt.close(fig2)
 
 
+def test_document_and_figure_of_both_modes() -> None:
+    sets = F.example_a_admissible((5, 5), horizon=0.05)
+    doc = F.admissible_document(sets)
+    assert set(doc) == {"example_a"} and set(doc["example_a"]) == {"paper", "compensated"}
+    for mode, d in doc["example_a"].items():
+        assert d["grid"] == [5, 5]
+        assert d["fraction_admissible"] == sets[mode].fraction_admissible
+        assert "fraction_admissible_exceeding_x_bounds" in d
+    json.dumps(doc)
+    fig = F.plot_admissible_sets(sets)
+    assert len(fig.axes) == 2
+    plt.close(fig)
+
+
 def test_barriers_from_state_bounds() -> None:
     assert F.barriers_from_state_bounds([0.6], 0.5) == [pytest.approx(0.1)]
     assert F.barriers_from_state_bounds([1.5, 5.0], 1.0, [3.0]) == [0.5, 2.0]

@@ -44,10 +44,13 @@ __all__ = [
     "Admissibility",
     "AdmissibleSet",
     "admissibility",
+    "admissible_document",
     "admissible_set",
     "admissible_start",
     "barriers_from_state_bounds",
+    "example_a_admissible",
     "plot_admissible_set",
+    "plot_admissible_sets",
     "varrho_bounds",
 ]
 
@@ -710,3 +713,69 @@ def plot_admissible_set(
         fontsize=7,
     )
     return figure  # type: ignore[return-value]
+
+
+def example_a_admissible(
+    grid: tuple[int, int] = (41, 41), *, horizon: float = 2.0, dt: float = 1e-3
+) -> dict[str, AdmissibleSet]:
+    """Compute the admissible set of Example A in both modes (:func:`admissible_set`).
+
+    Parameters
+    ----------
+    grid : tuple of int, optional
+        ``(nx, ny)`` cells of the constraint box (default 41 x 41).
+    horizon : float, optional
+        Length of each run [s] (default 2).
+    dt : float, optional
+        Sampling period [s] (default 1e-3).
+
+    Returns
+    -------
+    dict of str to AdmissibleSet
+        ``{"paper": ..., "compensated": ...}``.
+    """
+    return {
+        mode: admissible_set(mode, grid, horizon=horizon, dt=dt)
+        for mode in ("paper", "compensated")
+    }
+
+
+def admissible_document(sets: dict[str, AdmissibleSet]) -> dict[str, Any]:
+    """Return the JSON document of the admissible sets of Example A.
+
+    Parameters
+    ----------
+    sets : dict of str to AdmissibleSet
+        Output of :func:`example_a_admissible` (mode -> set).
+
+    Returns
+    -------
+    dict
+        ``{"example_a": {"paper": {...}, "compensated": {...}}}``, each mode as
+        :meth:`AdmissibleSet.to_dict` (``fraction_admissible``,
+        ``fraction_admissible_exceeding_x_bounds``, ``grid``, ...).
+    """
+    return {"example_a": {mode: result.to_dict() for mode, result in sets.items()}}
+
+
+def plot_admissible_sets(sets: dict[str, AdmissibleSet]) -> Figure:
+    """Draw several admissible sets side by side (:func:`plot_admissible_set`).
+
+    Parameters
+    ----------
+    sets : dict of str to AdmissibleSet
+        Mode -> set, e.g. the output of :func:`example_a_admissible`.
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+        One axes per set.
+    """
+    import matplotlib.pyplot as plt
+
+    fig, axes = plt.subplots(
+        1, len(sets), figsize=(5.0 * len(sets), 4.2), layout="constrained", squeeze=False
+    )
+    for ax, result in zip(axes[0], sets.values(), strict=True):
+        plot_admissible_set(result, ax=ax)
+    return fig
