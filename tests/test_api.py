@@ -3,28 +3,44 @@
 from __future__ import annotations
 
 import inspect
+import math
 import re
 from collections.abc import Iterator
 from typing import Any
 
 import fxtc
+import numpy as np
 import pytest
 from fxtc import (
+    _checks,
     analysis,
     baselines,
+    case,
     cli,
     config,
     faults,
     plants,
     plotting,
     presets,
+    protocol,
     reference,
     reproduce,
+    scenario,
     simulation,
+    study,
 )
+from fxtc.analysis import fixed_time, monte_carlo, runs
+from fxtc.analysis import plot as analysis_plot
+from fxtc.study import cases as study_cases
+from fxtc.study import report as study_report
+from fxtc.study import run as study_run
 
 MODULES = [
+    _checks,
     config,
+    case,
+    scenario,
+    protocol,
     faults,
     plants,
     plotting,
@@ -35,6 +51,14 @@ MODULES = [
     cli,
     baselines,
     analysis,
+    runs,
+    monte_carlo,
+    fixed_time,
+    analysis_plot,
+    study,
+    study_cases,
+    study_run,
+    study_report,
 ]
 
 
@@ -105,3 +129,86 @@ def test_unknown_keyword_arguments_raise_type_error() -> None:
         reproduce.default_cases(t_end=1.0, dt=1e-3)  # type: ignore[call-arg]
     with pytest.raises(TypeError):
         config.validate_config({}, strict=True)  # type: ignore[call-arg]
+
+
+def _controllers() -> list[Any]:
+    cfg = presets.example_a_config("paper")
+    return [
+        fxtc.Controller.from_config(cfg),
+        reference.ReferenceController.from_config(cfg),
+        baselines.example_a_baseline("dsc"),
+        baselines.example_a_baseline("blf", feedforward=False),
+    ]
+
+
+def test_every_controller_satisfies_the_protocol() -> None:
+    for ctrl in _controllers():
+        assert isinstance(ctrl, fxtc.StepController), type(ctrl).__name__
+        assert ctrl.order == 2 and not ctrl.initialized
+        u = ctrl.step([0.2, -0.3], 0.0, 1.0, 0.0, 1e-3)
+        assert math.isfinite(u) and ctrl.initialized
+        for arr, size in (
+            (ctrl.z, 2),
+            (ctrl.varrho, 2),
+            (ctrl.theta_hat, 2),
+            (ctrl.filter_state, 1),
+        ):
+            assert isinstance(arr, np.ndarray) and arr.shape == (size,)
+        assert isinstance(ctrl.to_config(), dict)
+    assert not isinstance(object(), fxtc.StepController)
+
+
+BAD_STEPS = [
+    ((["a", 0.0], 0.0, 0.0, 0.0, 1e-3), TypeError),
+    (("ab", 0.0, 0.0, 0.0, 1e-3), TypeError),
+    ((None, 0.0, 0.0, 0.0, 1e-3), TypeError),
+    (([0.2, -0.3], "0", 0.0, 0.0, 1e-3), TypeError),
+    (([0.2, -0.3], 0.0, None, 0.0, 1e-3), TypeError),
+    (([0.2, -0.3], 0.0, 0.0, 0.0, "1e-3"), TypeError),
+    (([0.2, -0.3], 0.0, 0.0, 0.0, True), TypeError),
+    (([0.2, True], 0.0, 0.0, 0.0, 1e-3), TypeError),
+    (([0.2], 0.0, 0.0, 0.0, 1e-3), fxtc.InputError),
+    (([0.2, -0.3, 0.0], 0.0, 0.0, 0.0, 1e-3), fxtc.InputError),
+    ((np.zeros((2, 1)), 0.0, 0.0, 0.0, 1e-3), fxtc.InputError),
+    (([0.2, math.nan], 0.0, 0.0, 0.0, 1e-3), fxtc.InputError),
+    (([0.2, -0.3], math.inf, 0.0, 0.0, 1e-3), fxtc.InputError),
+    (([0.2, -0.3], 0.0, 0.0, math.nan, 1e-3), fxtc.InputError),
+    (([0.2, -0.3], 0.0, 0.0, 0.0, 0.0), fxtc.InputError),
+    (([0.2, -0.3], 0.0, 0.0, 0.0, -1.0), fxtc.InputError),
+    (([0.2, -0.3], 0.0, 0.0, 0.0, math.inf), fxtc.InputError),
+    (([0.2, -0.3], 0.0, 0.0, 0.0, np.zeros(2)), fxtc.InputError),
+]
+
+
+@pytest.mark.parametrize(("args", "kind"), BAD_STEPS, ids=[str(i) for i in range(len(BAD_STEPS))])
+def test_every_controller_raises_the_same_exception_type(args: tuple, kind: type) -> None:
+    for ctrl in _controllers():
+        with pytest.raises(kind) as info:
+            ctrl.step(*args)
+        assert type(info.value) is kind, (type(ctrl).__name__, info.value)
+        assert not ctrl.initialized, type(ctrl).__name__
+        if isinstance(info.value, fxtc.InputError):
+            assert info.value.argument in ("x", "xd", "xd_dot", "xd_ddot", "dt")
+
+
+def test_checkers_message_format() -> None:
+    with pytest.raises(TypeError, match=r"^kb\[1\]: expected a real number, got str$"):
+        _checks.finite("a", "kb", index=1)
+    with pytest.raises(fxtc.ConfigError, match=r"^kb\[1\] = -1\.0: must be > 0$") as info:
+        _checks.positive(-1, "kb", index=1)
+    assert (info.value.field, info.value.index, info.value.value) == ("kb", 1, -1.0)
+    with pytest.raises(fxtc.InputError, match=r"^dt = -1e-320: must be > 0$") as err:
+        _checks.positive(-1e-320, "dt", error=fxtc.InputError)
+    with pytest.raises(fxtc.ConfigError, match=r"^t = -1e\+308: must be > 0$"):
+        _checks.positive(-1e308, "t")
+    with pytest.raises(fxtc.ConfigError, match=r"^n = 1: must be <= 0$"):
+        _checks.integer(1, "n", maximum=0)
+    assert _checks.show(10**5000).endswith("digits>") and len(_checks.show("x" * 500)) <= 60
+    assert _checks.real(np.float32(0.5), "a") == 0.5 and _checks.real(np.array(2), "a") == 2.0
+    with pytest.raises(fxtc.ConfigError, match="too large for a float"):
+        _checks.real(10**400, "alpha")
+    with pytest.raises(fxtc.ConfigError, match=r"^x: expected 2 entries, got 3$"):
+        _checks.vector([1, 2, 3], "x", 2)
+    with pytest.raises(fxtc.ConfigError, match=r"expected one of 'a', 'b'"):
+        _checks.choice("c", "kind", ("a", "b"))
+    assert err.value.argument == "dt"

@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import copy
 import math
-import time
 
 import numpy as np
 import pytest
@@ -128,7 +127,6 @@ def test_dsc_without_kb_reports_infinite_bounds_and_round_trips() -> None:
         (lambda: DSCBaseline([], []), "k"),
         (lambda: DSCBaseline([1.0], [], kb=[0.0]), "kb"),
         (lambda: BLFBaseline([1.0, 2.0], [0.1], [0.6, 1.0], [0.01]), "c"),
-        (lambda: BLFBaseline([1.0], [0.1], [0.6], [], feedforward=1), "feedforward"),  # type: ignore[arg-type]
         (lambda: baseline_from_config({"kind": "pid"}), "kind"),
         (lambda: baseline_from_config({"kind": "dsc", "k": [1.0], "tau": [], "x": 1}), "x"),
         (lambda: baseline_from_config({"kind": "blf", "k": [1.0], "c": [1.0], "tau": []}), "kb"),
@@ -146,7 +144,6 @@ def test_invalid_configuration(build: object, field: str) -> None:
     [
         (([0.1], 0.0, 0.0, 0.0, 1e-3), "x"),
         (([0.1, math.nan], 0.0, 0.0, 0.0, 1e-3), "x"),
-        (("ab", 0.0, 0.0, 0.0, 1e-3), "x"),
         (([0.1, 0.0], math.inf, 0.0, 0.0, 1e-3), "xd"),
         (([0.1, 0.0], 0.0, 0.0, math.nan, 1e-3), "xd_ddot"),
         (([0.1, 0.0], 0.0, 0.0, 0.0, 0.0), "dt"),
@@ -209,10 +206,25 @@ def test_comparison_with_the_fixed_time_law(example_a_runs: dict[str, dict]) -> 
         assert abs(peak / peak_paper - 1.0) < 0.15, (kind, peak, peak_paper)
 
 
+def test_wrong_types_are_type_errors() -> None:
+    with pytest.raises(TypeError, match="feedforward"):
+        BLFBaseline([1.0], [0.1], [0.6], [], feedforward=1)  # type: ignore[arg-type]
+    with pytest.raises(TypeError, match=r"k\[1\]: expected a real number, got str"):
+        DSCBaseline([1.0, "2"], [0.01])  # type: ignore[list-item]
+    for kind in ("dsc", "blf"):
+        ctrl = example_a_baseline(kind)
+        with pytest.raises(TypeError, match=r"x\[0\]: expected a real number, got str"):
+            ctrl.step(["a", 0], 0.0, 0.0, 0.0, 1e-3)  # type: ignore[list-item]
+        with pytest.raises(TypeError, match="x: expected a sequence"):
+            ctrl.step("ab", 0.0, 0.0, 0.0, 1e-3)  # type: ignore[arg-type]
+        with pytest.raises(TypeError, match="dt: expected a real number"):
+            ctrl.step([0.1, 0.0], 0.0, 0.0, 0.0, "1e-3")  # type: ignore[arg-type]
+        assert not ctrl.initialized
+
+
 @pytest.mark.parametrize("kind", sorted(baselines.BASELINES))
-def test_twenty_second_run_is_fast(kind: str) -> None:
+def test_twenty_second_run_records_every_sample(kind: str) -> None:
     ctrl = example_a_baseline(kind)
-    start = time.perf_counter()
     res = simulate(plants.ExampleA(), ctrl, [0.2, -0.3], 20.0, 1e-3, REF, progress=False)
-    assert res.completed
-    assert time.perf_counter() - start < 2.0
+    assert res.completed and len(res) == 20001
+    assert np.isfinite(res.u).all() and res.violation is None

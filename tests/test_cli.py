@@ -3,6 +3,12 @@
 from __future__ import annotations
 
 import json
+import os
+import re
+import signal
+import subprocess
+import sys
+import time
 from pathlib import Path
 
 import pytest
@@ -62,7 +68,7 @@ def test_reproduce_short_run(tmp_path: Path, capsys: pytest.CaptureFixture[str])
         assert c["dt"] == (1e-3 if c["example"] == "A" else 1e-4)
     a_paper = next(c for c in cases if c["name"] == "A_incipient_T0-10_paper")
     a_comp = next(c for c in cases if c["name"] == "A_incipient_T0-10_compensated")
-    assert a_paper["t_c"]["0.05"] == pytest.approx(0.119)  # spec section 14
+    assert a_paper["t_c"]["0.05"] == pytest.approx(0.119)  # docs/law.md §14
     assert a_comp["t_c"]["0.01"] == pytest.approx(0.259)
     assert a_paper["u_min"] == pytest.approx(-23.29, abs=0.01)
     table = (out / "table1.md").read_text()
@@ -85,7 +91,7 @@ def _check_extras(out: Path, horizon: float, mc_samples: int) -> None:
     base = json.loads((out / "baselines.json").read_text())["cases"]
     assert len(base) == 2 * len(BASELINE_VARIANTS)
     assert {(b["fault"], b["controller"]) for b in base} == {
-        (f, label) for f in ("incipient", "abrupt") for _, _, label in BASELINE_VARIANTS
+        (f, label) for f in ("incipient", "abrupt") for _, label in BASELINE_VARIANTS
     }
     for b in base:
         assert b["example"] == "A" and b["T0"] == 10.0 and b["finite"] is True
@@ -130,7 +136,7 @@ def test_reproduce_in_worker_processes(tmp_path: Path) -> None:
             "--save-data",
             "--controller",
             "reference",
-            "--extra",
+            "--rest-start",
             "--mc-samples",
             "8",
         ]
@@ -173,9 +179,13 @@ def test_simulate_scenario(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -
 def test_simulate_reports_a_stopped_run(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
     scn = tmp_path / "bad_start.toml"
     scn.write_text('name = "bad"\n[plant]\nx0 = [0.59, 0.0]\n[simulation]\nt_end = 0.1\n')
-    rc = cli.main(["simulate", str(scn), "--out", str(tmp_path / "o"), "--no-figures"])
-    err = capsys.readouterr().err
-    assert rc == 1 and "barrier violated at step 2" in err
+    out = tmp_path / "o"
+    rc = cli.main(["simulate", str(scn), "--out", str(out)])
+    captured = capsys.readouterr()
+    assert rc == 1 and re.search("barrier violated at (step|stage) 2", captured.err)
+    assert "no sample was recorded: no figure written" in captured.err
+    assert "never, never" not in captured.out and "| - |" in captured.out
+    assert not list(out.glob("*.png")) and (out / "metrics.json").exists()
 
 
 def test_invalid_scenario_exits_with_2(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
@@ -185,5 +195,163 @@ def test_invalid_scenario_exits_with_2(tmp_path: Path, capsys: pytest.CaptureFix
     err = capsys.readouterr().err
     assert "typo.toml" in err and "controller.kb[1]" in err
     assert cli.main(["reproduce", "--t-end", "-1", "--out", str(tmp_path / "r")]) == 2
-    with pytest.raises(SystemExit):
-        cli.main(["reproduce", "--bogus"])
+
+
+# ------------------------------------------------------------------ user errors
+
+
+def _one_error_line(capsys: pytest.CaptureFixture[str]) -> str:
+    captured = capsys.readouterr()
+    lines = captured.err.strip().splitlines()
+    assert len(lines) == 1, captured.err
+    assert lines[0].startswith("fxtc: error: ") and "Traceback" not in captured.err
+    return lines[0]
+
+
+def test_version(capsys: pytest.CaptureFixture[str]) -> None:
+    import fxtc
+
+    assert cli.main(["--version"]) == 0
+    assert capsys.readouterr().out.strip() == f"fxtc {fxtc.__version__}"
+
+
+@pytest.mark.parametrize(
+    "argv",
+    [
+        ["reproduce", "--bogus"],
+        ["reproduce", "--extra"],  # no abbreviation of --extras
+        ["reproduce", "--jobs", "two"],
+        ["reproduce", "--controller", "fast"],
+        ["simulate"],
+        [],
+    ],
+)
+def test_usage_errors_are_one_line_and_exit_2(
+    argv: list[str], capsys: pytest.CaptureFixture[str]
+) -> None:
+    assert cli.main(argv) == 2
+    _one_error_line(capsys)
+
+
+def test_extras_flags_are_one_pair() -> None:
+    args = cli.build_parser().parse_args(["reproduce", "--no-extras"])
+    assert args.extras is False and args.rest_start is False
+    args = cli.build_parser().parse_args(["reproduce", "--extras", "--rest-start"])
+    assert args.extras is True and args.rest_start is True
+
+
+@pytest.mark.parametrize(
+    ("argv", "pattern"),
+    [
+        (["--t-end", "1e7"], "t_end = 10000000.0: must be <= 86400 s"),
+        (["--t-end", "nan"], "t_end = nan: must be finite"),
+        (["--jobs", "0"], "jobs = 0: must be >= 1"),
+        (["--mc-samples", "-1"], "mc_samples = -1: must be >= 0"),
+    ],
+)
+def test_reproduce_refuses_bad_values(
+    tmp_path: Path, argv: list[str], pattern: str, capsys: pytest.CaptureFixture[str]
+) -> None:
+    assert cli.main(["reproduce", "--out", str(tmp_path / "r"), *argv]) == 2
+    assert pattern in _one_error_line(capsys)
+
+
+def test_out_naming_a_file_or_an_unwritable_place(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    blocker = tmp_path / "file"
+    blocker.write_text("x", encoding="utf-8")
+    scn = tmp_path / "s.toml"
+    scn.write_text("[simulation]\nt_end = 0.01\n", encoding="utf-8")
+    for out in (blocker, blocker / "sub", Path("/proc/fxtc-cannot-be-here")):
+        assert cli.main(["reproduce", "--out", str(out), "--t-end", "0.01"]) == 2
+        assert "output directory" in _one_error_line(capsys)
+        assert cli.main(["simulate", str(scn), "--out", str(out)]) == 2
+        assert "output directory" in _one_error_line(capsys)
+
+
+@pytest.mark.parametrize(
+    ("name", "content", "pattern"),
+    [
+        ("latin1.toml", "name = 'caf\xe9'\n".encode("latin-1"), "not UTF-8"),
+        ("big.json", b'{"simulation": {"dt": 1' + b"0" * 400 + b"}}", "digits"),
+        ("huge.json", b'{"simulation": {"t_end": ' + b"9" * 5000 + b"}}", "digits"),
+        ("float.json", b'{"simulation": {"dt": 1e999}}', "simulation.dt = inf"),
+        ("dup.json", b'{"name": "a", "name": "b"}', "duplicate key 'name'"),
+        ("deep.json", b'{"plant": ' + b"[" * 100000 + b"]" * 100000 + b"}", "cannot parse"),
+        ("x0.toml", b"[plant]\nx0 = [1" + b"0" * 400 + b", 0]\n", "digits"),
+    ],
+)
+def test_hostile_scenario_files(
+    tmp_path: Path, name: str, content: bytes, pattern: str, capsys: pytest.CaptureFixture[str]
+) -> None:
+    scn = tmp_path / name
+    scn.write_bytes(content)
+    assert cli.main(["simulate", str(scn), "--out", str(tmp_path / "o")]) == 2
+    line = _one_error_line(capsys)
+    assert pattern in line and len(line) < 200 + len(str(scn))
+
+
+def test_run_too_large_for_the_memory(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    scn = tmp_path / "tiny_dt.toml"
+    scn.write_text("[simulation]\ndt = 1e-12\n", encoding="utf-8")
+    assert cli.main(["simulate", str(scn), "--out", str(tmp_path / "o")]) == 2
+    _one_error_line(capsys)
+
+
+def test_internal_errors_are_one_line(
+    monkeypatch: pytest.MonkeyPatch, capsys: pytest.CaptureFixture[str]
+) -> None:
+    def boom(*args: object, **kwargs: object) -> None:
+        raise RuntimeError("unexpected")
+
+    monkeypatch.setattr(cli, "reproduce", boom)
+    assert cli.main(["reproduce"]) == 3
+    err = capsys.readouterr().err
+    assert (
+        err.startswith("fxtc: internal error: RuntimeError: unexpected") and "Traceback" not in err
+    )
+
+
+def test_ctrl_c_saves_the_partial_result(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch, capsys: pytest.CaptureFixture[str]
+) -> None:
+    real_simulate = cli.simulate
+
+    def interrupted(*args: object, **kwargs: object) -> None:
+        partial = real_simulate(*args, **kwargs)  # type: ignore[arg-type]
+        exc = KeyboardInterrupt()
+        exc.partial = partial  # type: ignore[attr-defined]
+        raise exc
+
+    monkeypatch.setattr(cli, "simulate", interrupted)
+    scn = tmp_path / "s.toml"
+    scn.write_text('name = "cut"\n[simulation]\nt_end = 0.05\n', encoding="utf-8")
+    out = tmp_path / "o"
+    assert cli.main(["simulate", str(scn), "--out", str(out), "--no-figures"]) == 130
+    assert "interrupted: 51 samples written" in capsys.readouterr().err
+    assert (out / "cut.npz").exists() and (out / "metrics.json").exists()
+
+
+def test_ctrl_c_in_a_real_process_exits_130(tmp_path: Path) -> None:
+    scn = tmp_path / "long.toml"
+    scn.write_text("[simulation]\nt_end = 100000.0\n", encoding="utf-8")
+    env = {**os.environ, "PYTHONUNBUFFERED": "1"}
+    cmd = [
+        sys.executable,
+        "-c",
+        "import sys; from fxtc.cli import main; print('ready', flush=True); "
+        "sys.exit(main(sys.argv[1:]))",
+    ]
+    proc = subprocess.Popen(
+        [*cmd, "simulate", str(scn), "--out", str(tmp_path / "o"), "--no-figures"],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        env=env,
+    )
+    assert proc.stdout is not None and proc.stdout.readline().strip() == b"ready"
+    time.sleep(1.5)
+    proc.send_signal(signal.SIGINT)
+    _, err = proc.communicate(timeout=60)
+    assert proc.returncode == 130, err
+    assert b"Traceback" not in err and b"fxtc: interrupted" in err

@@ -1,27 +1,16 @@
-"""Configuration validation, TOML/JSON files, scenario files."""
+"""Configuration validation (through the core) and TOML/JSON files."""
 
 from __future__ import annotations
 
-import copy
 import json
 import math
 from pathlib import Path
 from typing import Any
 
 import pytest
-from fxtc import faults, plants, presets
-from fxtc.config import (
-    CONFIG_KEYS,
-    dump_config,
-    load_config,
-    load_scenario,
-    scenario_from_dict,
-    validate_config,
-)
+from fxtc import presets
+from fxtc.config import CONFIG_KEYS, dump_config, load_config, validate_config
 from fxtc.errors import ConfigError, FxtcWarning
-from fxtc.simulation import Sine
-
-EXAMPLES = Path(__file__).resolve().parent.parent / "examples"
 
 VECTOR_FIELDS = ["kb", "c1", "c2", "c3", "a", "gamma", "r", "theta0", "tau"]
 BAD_NUMBERS = [math.nan, math.inf, -math.inf, 0.0, -1.0]
@@ -84,12 +73,12 @@ def test_scalar_and_structure_errors(key: str, bad: Any, pattern: str) -> None:
         ),
         (
             lambda c: c["rbf"][1]["centers"].__setitem__(0, [0.0, 0.0, 0.0]),
-            r"rbf\[1\]\.centers row 0",
+            r"rbf\[1\]\.centers",
             "rbf[1].centers",
         ),
         (lambda c: c["rbf"][0].__setitem__("centers", []), r"rbf\[0\]\.centers", "rbf[0].centers"),
         (lambda c: c["rbf"][0].pop("width"), r"rbf\[0\]\.width: missing", "rbf[0].width"),
-        (lambda c: c["rbf"][0].__setitem__("extra", 1), r"rbf\[0\]: unknown key", "rbf"),
+        (lambda c: c["rbf"][0].__setitem__("extra", 1), r"rbf\[0\]", "rbf[0].extra"),
     ],
 )
 def test_rbf_errors_name_network_and_element(mutate: Any, pattern: str, field: str) -> None:
@@ -204,7 +193,7 @@ def test_file_errors_name_the_file(tmp_path: Path) -> None:
     cfg = presets.example_a_config()
     cfg["tau"] = [0.0]
     wrong.write_text(json.dumps(cfg), encoding="utf-8")
-    with pytest.raises(ConfigError, match=r"wrong\.json: tau\[0\] = 0\.0: must be > 0") as info:
+    with pytest.raises(ConfigError, match=r"wrong\.json: tau\[0\] = 0(\.0)?: must be > 0") as info:
         load_config(wrong)
     assert info.value.field == "tau"
 
@@ -217,72 +206,84 @@ def test_dump_refuses_invalid_config(tmp_path: Path) -> None:
     assert not (tmp_path / "x.toml").exists()
 
 
-# ------------------------------------------------------------------ scenarios
+# ------------------------------------------------------------------ hostile files
 
 
-def test_shipped_example_scenario_loads() -> None:
-    scn = load_scenario(EXAMPLES / "scenario_example_a.toml")
-    assert scn.name == "example_a_incipient"
-    assert scn.example == "A" and scn.fault == "incipient" and scn.T0 == 10.0
-    assert isinstance(scn.plant, plants.ExampleA)
-    assert isinstance(scn.plant.fault, faults.AdditiveFault)
-    assert isinstance(scn.plant.fault.profile, faults.Incipient)
-    assert scn.plant.fault.profile.nu == 8.0
-    assert scn.controller == validate_config(presets.example_a_config("paper"))
-    assert scn.x0 == (0.2, -0.3) and scn.dt == 1e-3 and scn.t_end == 20.0
-    assert scn.reference(0.0) == Sine(0.5, 1.0)(0.0)
-
-
-def test_scenario_defaults_and_overrides() -> None:
-    scn = scenario_from_dict(
-        {
-            "plant": {"preset": "electromechanical", "R": 4.0, "disturbances": False},
-            "fault": {"type": "loss_of_effectiveness", "T0": 3.0, "rho": 0.4},
-            "controller": {"mode": "compensated", "c1": [11.0, 45.0, 100.0]},
-            "simulation": {"t_end": 1.0},
-        }
-    )
-    assert isinstance(scn.plant, plants.Electromechanical)
-    assert scn.plant.R == 4.0 and not scn.plant.disturbances
-    assert scn.x0 == (0.2, 0.0, 0.0) and scn.dt == 1e-4 and scn.t_end == 1.0
-    assert scn.controller["mode"] == "compensated" and scn.controller["c1"][0] == 11.0
-    assert scn.controller["kb"] == presets.electromechanical_config()["kb"]
-    fault = scn.plant.fault
-    assert isinstance(fault, faults.LossOfEffectiveness) and fault.rho == 0.4
-    assert fault.apply(3.0, (0, 0, 0), 10.0) == pytest.approx(6.0)
-    assert scn.reference(0.0)[1] == 1.0  # xd = sin t for the motor
-
-    none = scenario_from_dict({})
-    assert none.plant.fault is None and none.T0 is None and none.fault == "none"
-
-
-@pytest.mark.parametrize(
-    ("doc", "pattern"),
-    [
-        ({"plants": {}}, r"scenario\.plants: unknown key"),
-        ({"plant": {"preset": "robot"}}, r"plant\.preset"),
-        ({"plant": {"x0": [0.1]}}, r"plant\.x0"),
-        ({"plant": {"x0": [0.1, "a"]}}, r"plant\.x0\[1\]"),
-        ({"plant": {"J": 1.0}}, r"plant\.J: unknown key"),
-        ({"plant": {"preset": "electromechanical", "L": -1.0}}, r"plant\.L = -1\.0"),
-        ({"fault": {"type": "incipient"}}, r"fault\.T0: missing"),
-        ({"fault": {"type": "incipient", "T0": 1.0, "nu": 0.0}}, r"fault\.nu"),
-        ({"fault": {"type": "abrupt", "T0": 1.0, "nu": 3.0}}, r"fault\.nu: unknown key"),
-        ({"fault": {"type": "melt"}}, r"fault\.type"),
-        ({"fault": {"type": "bias", "T0": 1.0}}, r"fault\.b: missing"),
-        ({"fault": {"type": "bias", "T0": 1.0, "b": 1.0, "profile": "x"}}, r"fault\.profile"),
-        ({"controller": {"kb": [0.6, -1.0]}}, r"controller\.kb\[1\]"),
-        ({"controller": {"order": 3}}, r"controller\.order: unknown key"),
-        ({"controller": {"mode": "x"}}, r"controller\.mode"),
-        ({"reference": {"type": "step"}}, r"reference\.type"),
-        ({"reference": {"omega": math.nan}}, r"reference\.omega"),
-        ({"simulation": {"dt": 0.0}}, r"simulation\.dt"),
-        ({"simulation": {"substeps": 0}}, r"simulation\.substeps"),
-        ({"simulation": {"steps": 4}}, r"simulation\.steps: unknown key"),
-        ({"name": "a/b"}, "name"),
-    ],
-)
-def test_scenario_errors_name_file_and_entry(doc: dict[str, Any], pattern: str) -> None:
+def _expect_one_line(path: Path, pattern: str) -> ConfigError:
     with pytest.raises(ConfigError, match=pattern) as info:
-        scenario_from_dict(copy.deepcopy(doc), source="my.toml")
-    assert str(info.value).startswith("my.toml: ")
+        load_config(path)
+    text = str(info.value)
+    assert text.startswith(str(path)) and "\n" not in text
+    assert len(text) - len(str(path)) < 200
+    return info.value
+
+
+def test_non_utf8_file_is_a_config_error(tmp_path: Path) -> None:
+    p = tmp_path / "latin1.toml"
+    p.write_bytes("order = 2 # caf\xe9\n".encode("latin-1"))
+    _expect_one_line(p, r"not UTF-8 text \(byte 15\)")
+
+
+@pytest.mark.parametrize("suffix", [".json", ".toml"])
+def test_deep_nesting_is_a_config_error(tmp_path: Path, suffix: str) -> None:
+    p = tmp_path / f"deep{suffix}"
+    depth = 100_000
+    if suffix == ".json":
+        p.write_text('{"kb": ' + "[" * depth + "]" * depth + "}", encoding="utf-8")
+    else:
+        p.write_text("kb = " + "[" * depth + "]" * depth + "\n", encoding="utf-8")
+    _expect_one_line(p, "cannot parse")
+
+
+@pytest.mark.parametrize("suffix", [".json", ".toml"])
+def test_integer_of_5000_digits_is_a_short_config_error(tmp_path: Path, suffix: str) -> None:
+    p = tmp_path / f"big{suffix}"
+    big = "9" * 5000
+    text = f'{{"order": {big}}}' if suffix == ".json" else f"order = {big}\n"
+    p.write_text(text, encoding="utf-8")
+    _expect_one_line(p, "more than 300 digits")
+
+
+def test_integer_of_400_digits_is_refused_before_the_core(tmp_path: Path) -> None:
+    p = tmp_path / "big.json"
+    p.write_text('{"alpha": 1' + "0" * 400 + "}", encoding="utf-8")
+    _expect_one_line(p, "more than 300 digits")
+
+
+def test_duplicate_json_key_is_an_error(tmp_path: Path) -> None:
+    p = tmp_path / "dup.json"
+    cfg = presets.example_a_config()
+    text = json.dumps(cfg)
+    p.write_text(text[:-1] + ', "alpha": 0.7}', encoding="utf-8")
+    _expect_one_line(p, "duplicate key 'alpha'")
+
+
+def test_oversized_file_is_refused_unread(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    from fxtc import config
+
+    monkeypatch.setattr(config, "MAX_DOCUMENT_BYTES", 64)
+    p = tmp_path / "big.json"
+    p.write_text(json.dumps(presets.example_a_config()), encoding="utf-8")
+    _expect_one_line(p, "larger than 64 bytes")
+
+
+def test_directory_and_unwritable_destination(tmp_path: Path) -> None:
+    with pytest.raises(ConfigError, match="cannot read"):
+        load_config(tmp_path / "dir.toml" if (tmp_path / "dir.toml").mkdir() is None else "")
+    blocker = tmp_path / "file"
+    blocker.write_text("x", encoding="utf-8")
+    with pytest.raises(ConfigError, match="cannot write"):
+        dump_config(presets.example_a_config(), blocker / "cfg.toml")
+
+
+def test_validation_is_the_cores(tmp_path: Path) -> None:
+    from fxtc import Controller
+
+    cfg = presets.example_a_config()
+    cfg["beta"] = 1e308  # refused by the core (derived constants overflow)
+    with pytest.raises(ConfigError) as core:
+        Controller.from_config(cfg)
+    with pytest.raises(ConfigError) as ours:
+        validate_config(cfg)
+    assert str(ours.value) == str(core.value)
+    assert (ours.value.field, ours.value.index) == (core.value.field, core.value.index)

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
+import fxtc
 import matplotlib.pyplot as plt
 import numpy as np
 import pytest
@@ -89,10 +90,60 @@ def test_envelope_keeps_extrema_and_bounds_size() -> None:
         plotting.envelope(t, y, max_points=2)
 
 
-def test_truncated_result_plots(tmp_path: Path) -> None:
-    plant = plants.ExampleA()
+@pytest.fixture(scope="module")
+def empty_result() -> SimulationResult:
+    # |z_2(0)| >= kb_2: refused at the first sample, nothing recorded.
     ctrl = ReferenceController.from_config(presets.example_a_config())
-    res = simulate(plant, ctrl, (0.9, 0.0), 0.1, 1e-3, Sine(0.5, 1.0))
-    assert len(res) == 0
-    for fig in plotting.plot_all(res).values():
-        fig.canvas.draw()
+    res = simulate(plants.ExampleA(), ctrl, [0.59, 0.0], 0.1, 1e-3, Sine(0.5, 1.0))
+    assert len(res) == 0 and res.violation is not None and res.violation.k == 0
+    return res
+
+
+@pytest.mark.parametrize("name", list(plotting.FIGURES))
+def test_an_empty_result_is_a_clear_error(name: str, empty_result: SimulationResult) -> None:
+    with pytest.raises(fxtc.InputError, match="no sample to plot"):
+        plotting.FIGURES[name](empty_result)
+
+
+def test_save_figures_of_an_empty_result_writes_nothing(
+    tmp_path: Path, empty_result: SimulationResult
+) -> None:
+    with pytest.raises(fxtc.InputError, match="no sample to plot"):
+        plotting.save_figures(empty_result, tmp_path / "figs")
+    assert not (tmp_path / "figs").exists()
+
+
+@pytest.mark.parametrize(
+    "name", ["tracking_error", "control_input", "tracking", "states", "theta_hat"]
+)
+def test_ax_draws_into_the_callers_axes(name: str, a_result: SimulationResult) -> None:
+    fig = Figure()
+    left, right = fig.subplots(1, 2)
+    out = plotting.FIGURES[name](a_result, title="mine", ax=right)
+    assert out is fig and len(left.lines) == 0 and len(right.lines) > 0
+    assert right.get_title() == "mine"
+    fig.canvas.draw()
+
+
+def test_ax_is_refused_where_several_axes_are_needed(em_result: SimulationResult) -> None:
+    fig = Figure()
+    with pytest.raises(fxtc.InputError, match="needs 2 axes"):
+        plotting.plot_states(em_result, ax=fig.subplots())
+
+
+def test_plot_fixed_time_takes_ax_and_refuses_nothing_to_plot() -> None:
+    from fxtc import analysis
+
+    with pytest.raises(fxtc.InputError, match="nothing to plot"):
+        analysis.plot_fixed_time({})
+    res = analysis.fixed_time_check(
+        lambda: presets.example_a("compensated"),
+        plants.ExampleA,
+        levels=(0.5,),
+        t_end=0.05,
+        dt=1e-3,
+    )
+    fig = Figure()
+    ax = fig.subplots()
+    assert analysis.plot_fixed_time({"c": res}, title="t", ax=ax) is fig
+    assert ax.lines and ax.get_title() == "t"

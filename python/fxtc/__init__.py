@@ -10,10 +10,15 @@ serve research use:
   and their metrics;
 * :mod:`fxtc.plotting` - the paper's figures (matplotlib);
 * :mod:`fxtc.reference` - a pure-NumPy implementation of the same law (test oracle);
-* :mod:`fxtc.config` - configuration validation and TOML/JSON files;
+* :mod:`fxtc.config` - the configuration schema and its TOML/JSON files (validated by the
+  core);
+* :mod:`fxtc.scenario` - scenario files of ``fxtc simulate``;
+* :mod:`fxtc.case` - :class:`~fxtc.case.Case`, one closed-loop case, and how to build it;
+* :mod:`fxtc.protocol` - :class:`StepController`, the interface every controller satisfies;
 * :mod:`fxtc.baselines` - baseline controllers (dynamic surface, asymptotic barrier) with
   the same step interface;
-* :mod:`fxtc.analysis` - Monte Carlo over initial states and the fixed-time check.
+* :mod:`fxtc.analysis` - Monte Carlo over initial states and the fixed-time check;
+* :mod:`fxtc.study` - the paper's simulation study (``fxtc reproduce``).
 """
 
 from __future__ import annotations
@@ -31,6 +36,7 @@ from fxtc.errors import (
     InputError,
     NumericalError,
 )
+from fxtc.protocol import StepController
 from fxtc.simulation import SimulationResult, Sine, simulate
 
 try:
@@ -48,6 +54,7 @@ __all__ = [
     "NumericalError",
     "SimulationResult",
     "Sine",
+    "StepController",
     "__version__",
     "config",
     "faults",

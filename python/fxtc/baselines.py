@@ -41,14 +41,12 @@ Example A: stable, with a peak control effort comparable to the fixed-time law's
 from __future__ import annotations
 
 import math
-import numbers
 from collections.abc import Mapping, Sequence
 from typing import Any, ClassVar
 
-import numpy as np
-import numpy.typing as npt
-
-from fxtc.errors import BarrierViolation, ConfigError, InputError, NumericalError
+from fxtc import _checks
+from fxtc.errors import BarrierViolation, ConfigError
+from fxtc.protocol import PythonController
 
 __all__ = [
     "BASELINES",
@@ -59,8 +57,6 @@ __all__ = [
     "baseline_from_config",
     "example_a_baseline",
 ]
-
-FloatArray = npt.NDArray[np.float64]
 
 #: Gains of :class:`DSCBaseline` for Example A (``k``, ``tau``).
 EXAMPLE_A_DSC_GAINS: dict[str, list[float]] = {"k": [7.0, 40.0], "tau": [0.01]}
@@ -74,49 +70,8 @@ EXAMPLE_A_BLF_GAINS: dict[str, list[float]] = {
 }
 
 
-def _vector(value: object, field: str, length: int, positive: bool = True) -> list[float]:
-    """Validate a list of ``length`` finite reals (``> 0`` if ``positive``)."""
-    if isinstance(value, str | bytes) or not isinstance(value, Sequence | np.ndarray):
-        raise ConfigError(
-            f"{field} = {value!r}: must be a list of {length} numbers", field=field, value=value
-        )
-    items = list(value)
-    if len(items) != length:
-        raise ConfigError(
-            f"{field}: expected {length} numbers, got {len(items)}", field=field, value=value
-        )
-    out = []
-    for i, v in enumerate(items):
-        if isinstance(v, bool) or not isinstance(v, numbers.Real):
-            raise ConfigError(
-                f"{field}[{i}] = {v!r}: must be a real number", field=field, index=i, value=v
-            )
-        f = float(v)
-        if not math.isfinite(f) or (positive and not f > 0.0):
-            need = "finite and > 0" if positive else "finite"
-            raise ConfigError(
-                f"{field}[{i}] = {f!r}: must be {need}", field=field, index=i, value=f
-            )
-        out.append(f)
-    return out
-
-
-def _scalar(value: object, name: str) -> float:
-    """Convert a step input to a finite float or raise InputError."""
-    if isinstance(value, np.ndarray) and value.ndim == 0:
-        value = value.item()
-    if isinstance(value, bool) or not isinstance(value, numbers.Real):
-        raise InputError(
-            f"{name}: expected a real number, got {type(value).__name__}", argument=name
-        )
-    v = float(value)
-    if not math.isfinite(v):
-        raise InputError(f"{name} = {v!r}: inputs must be finite", argument=name)
-    return v
-
-
-class _FilteredBackstepping:
-    """Shared machinery: validation, command filters, state, properties, step loop."""
+class _FilteredBackstepping(PythonController):
+    """Shared machinery of the baselines: gain checks, configuration, feedforward."""
 
     #: Value of ``to_config()["kind"]`` (and ``mode``).
     kind: ClassVar[str] = ""
@@ -128,33 +83,17 @@ class _FilteredBackstepping:
         kb: Sequence[float] | None,
         feedforward: bool,
     ) -> None:
-        if isinstance(k, str | bytes) or not isinstance(k, Sequence | np.ndarray):
-            raise ConfigError(f"k = {k!r}: must be a list of numbers", field="k", value=k)
-        n = len(k)
+        gains = _checks.items(k, "k")
+        n = len(gains)
         if n < 1:
             raise ConfigError("k: at least one gain is required (order >= 1)", field="k")
-        self._n = n
-        self._k = _vector(k, "k", n)
-        self._tau = _vector(tau, "tau", n - 1)
-        self._kb = [math.inf] * n if kb is None else _vector(kb, "kb", n)
-        if not isinstance(feedforward, bool):
-            raise ConfigError(f"feedforward = {feedforward!r}: must be a bool", field="feedforward")
-        self._ff = feedforward
-        self.reset()
-
-    # ------------------------------------------------------------------ state
-    def reset(self) -> None:
-        """Return to the state right after construction (filters uninitialised)."""
-        n = self._n
-        self._initialised = False
-        self._s = [0.0] * (n - 1)
-        self._z = [0.0] * n
-        self._varrho = [0.0] * n
-
-    @property
-    def order(self) -> int:
-        """int: The system order ``n``."""
-        return self._n
+        self._k = _checks.vector(gains, "k", n, check=_checks.positive)
+        taus = _checks.vector(tau, "tau", n - 1, check=_checks.positive)
+        self._kb = (
+            [math.inf] * n if kb is None else _checks.vector(kb, "kb", n, check=_checks.positive)
+        )
+        self._ff = _checks.boolean(feedforward, "feedforward")
+        super().__init__(n, taus)
 
     @property
     def mode(self) -> str:
@@ -165,126 +104,6 @@ class _FilteredBackstepping:
     def feedforward(self) -> bool:
         """bool: Whether the known signals ``ydot_i`` are fed forward."""
         return self._ff
-
-    @property
-    def initialized(self) -> bool:
-        """bool: Whether a first step has initialised the filters ``s_i``."""
-        return self._initialised
-
-    @property
-    def z(self) -> FloatArray:
-        """numpy.ndarray: ``(n,)`` error surfaces ``z_i`` of the last successful step."""
-        return np.array(self._z, dtype=np.float64)
-
-    @property
-    def varrho(self) -> FloatArray:
-        """numpy.ndarray: ``(n,)`` virtual controls ``varrho_i`` of the last successful step."""
-        return np.array(self._varrho, dtype=np.float64)
-
-    @property
-    def theta_hat(self) -> FloatArray:
-        """numpy.ndarray: ``(n,)`` zeros (a baseline has no adaptive estimate)."""
-        return np.zeros(self._n, dtype=np.float64)
-
-    @property
-    def filter_state(self) -> FloatArray:
-        """numpy.ndarray: ``(n-1,)`` filter states ``s_2 .. s_n`` after the last step."""
-        return np.array(self._s, dtype=np.float64)
-
-    # ------------------------------------------------------------------ law
-    def _law(self, i: int, zi: float, ydot: float, z_prev: float, d_prev: float) -> float:
-        """Virtual control of step ``i`` (0-based); raises BarrierViolation if undefined."""
-        raise NotImplementedError
-
-    def _barrier_term(self, i: int, zi: float) -> float:
-        """Return ``D_i`` (1 for laws without a barrier)."""
-        return 1.0
-
-    def step(
-        self,
-        x: npt.ArrayLike,
-        xd: float,
-        xd_dot: float,
-        xd_ddot: float,
-        dt: float,
-    ) -> float:
-        """Compute the control of one sample and advance the filters.
-
-        Parameters
-        ----------
-        x : array_like
-            Measured state ``[x_1, ..., x_n]`` (controller coordinates), shape ``(n,)``.
-        xd : float
-            Reference ``xd(t_k)``.
-        xd_dot : float
-            Reference velocity ``xd_dot(t_k)``.
-        xd_ddot : float
-            Reference acceleration (checked, not used).
-        dt : float
-            Time to the next sample, finite and ``> 0`` [s].
-
-        Returns
-        -------
-        float
-            The control ``u = varrho_n``, to be held over ``[t_k, t_k + dt)``.
-
-        Raises
-        ------
-        fxtc.errors.InputError
-            `x` of the wrong shape, a non-finite input or an invalid `dt`.
-        fxtc.errors.BarrierViolation
-            :class:`BLFBaseline` only: ``|z_i| >= kb_i`` (``index`` is 1-based).
-        fxtc.errors.NumericalError
-            The law produced a non-finite value.
-        """
-        n = self._n
-        if isinstance(x, str | bytes):
-            raise InputError(f"x: expected {n} numbers, got a string", argument="x")
-        try:
-            arr = np.asarray(x, dtype=np.float64)
-        except (TypeError, ValueError) as err:
-            raise InputError(f"x: cannot convert to floats ({err})", argument="x") from err
-        if arr.shape != (n,):
-            raise InputError(f"x: expected shape ({n},), got {arr.shape}", argument="x")
-        xs = arr.tolist()
-        if not all(math.isfinite(v) for v in xs):
-            raise InputError(f"x = {xs!r}: inputs must be finite", argument="x")
-        xd = _scalar(xd, "xd")
-        xd_dot = _scalar(xd_dot, "xd_dot")
-        _scalar(xd_ddot, "xd_ddot")
-        dt = _scalar(dt, "dt")
-        if not dt > 0.0:
-            raise InputError(f"dt = {dt!r}: must be finite and > 0", argument="dt")
-
-        s = list(self._s)
-        z = [0.0] * n
-        varrho = [0.0] * n
-        z_prev = 0.0
-        d_prev = 1.0
-        for i in range(n):
-            if i == 0:
-                zi = xs[0] - xd
-                ydot = xd_dot
-            else:
-                if not self._initialised:
-                    s[i - 1] = varrho[i - 1]  # s_i(0) = varrho_{i-1}(0)
-                ydot = (varrho[i - 1] - s[i - 1]) / self._tau[i - 1]
-                zi = xs[i] - s[i - 1]
-            v = self._law(i, zi, ydot, z_prev, d_prev)
-            if not math.isfinite(v):
-                raise NumericalError(f"numerical overflow: varrho_{i + 1} is not finite")
-            z[i] = zi
-            varrho[i] = v
-            z_prev = zi
-            d_prev = self._barrier_term(i, zi)
-        s_new = [
-            varrho[j] + (s[j] - varrho[j]) * math.exp(-dt / self._tau[j]) for j in range(n - 1)
-        ]
-        self._z = z
-        self._varrho = varrho
-        self._s = s_new
-        self._initialised = True
-        return varrho[n - 1]
 
     def to_config(self) -> dict[str, Any]:
         """Return the configuration as a plain dict.
@@ -352,13 +171,15 @@ class DSCBaseline(_FilteredBackstepping):
     ) -> None:
         super().__init__(k, tau, kb, feedforward)
 
-    def _law(self, i: int, zi: float, ydot: float, z_prev: float, d_prev: float) -> float:
+    def _law(
+        self, i: int, zi: float, zin: list[float], ydot: float, z: list[float], d_prev: float
+    ) -> tuple[float, float, float]:
         v = -self._k[i] * zi
         if i > 0:
-            v -= z_prev
+            v -= z[i - 1]
         if self._ff:
             v += ydot
-        return v
+        return v, 0.0, 1.0
 
     @classmethod
     def from_config(cls, cfg: Mapping[str, Any]) -> DSCBaseline:
@@ -431,13 +252,11 @@ class BLFBaseline(_FilteredBackstepping):
         feedforward: bool = True,
     ) -> None:
         super().__init__(k, tau, kb, feedforward)
-        self._c = _vector(c, "c", self._n)
+        self._c = _checks.vector(c, "c", self._n, check=_checks.positive)
 
-    def _barrier_term(self, i: int, zi: float) -> float:
-        kb = self._kb[i]
-        return kb * kb - zi * zi
-
-    def _law(self, i: int, zi: float, ydot: float, z_prev: float, d_prev: float) -> float:
+    def _law(
+        self, i: int, zi: float, zin: list[float], ydot: float, z: list[float], d_prev: float
+    ) -> tuple[float, float, float]:
         kb = self._kb[i]
         if not abs(zi) < kb:
             raise BarrierViolation(i + 1, zi, kb)
@@ -445,12 +264,12 @@ class BLFBaseline(_FilteredBackstepping):
         xi = zi / d
         v = -self._k[i] * zi - self._c[i] * xi
         if i > 0:
-            v -= (d / d_prev) * z_prev
+            v -= (d / d_prev) * z[i - 1]
         if self._ff:
             v += ydot
             if i < self._n - 1:
                 v -= 0.5 * xi
-        return v
+        return v, 0.0, d
 
     def to_config(self) -> dict[str, Any]:
         """Return the configuration as a plain dict.
@@ -495,7 +314,7 @@ def _baseline_kwargs(
 ) -> dict[str, Any]:
     """Check the common keys of a baseline configuration and return the constructor kwargs."""
     if not isinstance(cfg, Mapping):
-        raise TypeError(f"cfg must be a mapping, got {type(cfg).__name__}")
+        raise TypeError(f"cfg: expected a mapping, got {type(cfg).__name__}")
     unknown = sorted(set(cfg) - {*keys, "kind", "mode", "order"})
     if unknown:
         raise ConfigError(f"unknown key {unknown[0]!r} for a {kind!r} baseline", field=unknown[0])
@@ -543,13 +362,7 @@ def baseline_from_config(cfg: Mapping[str, Any]) -> DSCBaseline | BLFBaseline:
     fxtc.errors.ConfigError
         An unknown ``kind`` or an invalid configuration.
     """
-    kind = cfg.get("kind")
-    if kind not in BASELINES:
-        raise ConfigError(
-            f"kind = {kind!r}: expected one of {', '.join(map(repr, BASELINES))}",
-            field="kind",
-            value=kind,
-        )
+    kind = _checks.choice(cfg.get("kind"), "kind", tuple(BASELINES))
     return BASELINES[kind].from_config(cfg)
 
 
@@ -580,4 +393,4 @@ def example_a_baseline(kind: str, feedforward: bool = True) -> DSCBaseline | BLF
     if kind == "blf":
         g = EXAMPLE_A_BLF_GAINS
         return BLFBaseline(g["k"], g["c"], g["kb"], g["tau"], feedforward=feedforward)
-    raise ConfigError(f"kind = {kind!r}: expected 'dsc' or 'blf'", field="kind", value=kind)
+    raise _checks.fail("kind", kind, "expected one of 'dsc', 'blf'")

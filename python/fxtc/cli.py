@@ -1,32 +1,62 @@
-"""Command-line interface: ``fxtc reproduce`` and ``fxtc simulate``.
+"""Command-line interface: ``fxtc reproduce``, ``fxtc simulate`` and ``fxtc --version``.
 
 ``fxtc reproduce [--out DIR] [--t-end T] [--jobs N] [--controller {compiled,reference}]
-[--extra] [--no-figures] [--save-data] [--no-extras] [--mc-samples N]`` runs the paper's
-cases, then (unless ``--no-extras``) the comparison with the baselines (``baselines.md``) and
-the fixed-time check (``fixed_time.md``, ``fixed_time.json``, ``fixed_time.png``), see
-:mod:`fxtc.reproduce`.
+[--rest-start] [--no-figures] [--save-data] [--extras | --no-extras] [--mc-samples N]``
+runs the paper's cases (``--rest-start`` adds the electromechanical start at rest), then
+(unless ``--no-extras``) the comparison with the baselines (``baselines.md``) and the
+fixed-time check (``fixed_time.md``, ``fixed_time.json``, ``fixed_time.png``), see
+:mod:`fxtc.study`.
 
-``fxtc simulate SCENARIO.toml [--out DIR] [--controller ...] [--csv]`` runs one case described
-by a scenario file (see ``examples/scenario_example_a.toml`` and
-:func:`fxtc.config.load_scenario`) and writes its figures, ``metrics.json`` and
-``{name}.npz`` (and ``{name}.csv`` with ``--csv``).
+``fxtc simulate SCENARIO.toml [--out DIR] [--controller ...] [--csv] [--no-figures]`` runs
+one case described by a scenario file (see ``examples/scenario_example_a.toml`` and
+:func:`fxtc.scenario.load_scenario`) and writes its figures, ``metrics.json`` and
+``{name}.npz`` (and ``{name}.csv`` with ``--csv``). Interrupted with Ctrl-C, it writes the
+samples computed so far.
 
-Exit status: 0 on success, 1 if a case reports a violation (a run stopped early by a barrier
-violation or another controller error, or a state constraint was exceeded), 2 on invalid
-arguments or configuration.
+Exit status (:data:`EXIT_CODES`): 0 on success; 1 if a case reports a violation (a run
+stopped early by a barrier violation or another error, or a state constraint was
+exceeded); 2 on a user error (invalid arguments, configuration or scenario, an output that
+cannot be written, a run too large for the memory), reported on one line ``fxtc: error:
+...``; 130 on Ctrl-C; 3 on an internal error (one line; set ``FXTC_TRACEBACK=1`` to see
+the traceback).
 """
 
 from __future__ import annotations
 
 import argparse
 import json
+import os
 import sys
+import traceback
 from collections.abc import Sequence
 from pathlib import Path
+from typing import Any, NoReturn
 
-from fxtc.errors import ConfigError
+import fxtc
+from fxtc.case import CONTROLLERS, Case, metrics_row
+from fxtc.errors import FxtcError
+from fxtc.plotting import save_figures
+from fxtc.scenario import load_scenario
+from fxtc.simulation import SimulationResult, simulate
+from fxtc.study.cases import MC_SAMPLES
+from fxtc.study.report import format_metrics_table
+from fxtc.study.run import output_directory, reproduce
 
-__all__ = ["build_parser", "main"]
+__all__ = ["EXIT_CODES", "build_parser", "main"]
+
+#: Exit status of the ``fxtc`` command by outcome.
+EXIT_CODES = {"ok": 0, "violation": 1, "error": 2, "internal": 3, "interrupted": 130}
+
+#: Exceptions that are the user's input, reported on one line with exit status 2.
+_USER_ERRORS = (FxtcError, TypeError, ValueError, OSError, MemoryError)
+
+
+class _Parser(argparse.ArgumentParser):
+    """An argument parser whose errors are one line, ``fxtc: error: ...``, exit 2."""
+
+    def error(self, message: str) -> NoReturn:
+        print(f"fxtc: error: {message}", file=sys.stderr)
+        raise SystemExit(EXIT_CODES["error"])
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -35,45 +65,53 @@ def build_parser() -> argparse.ArgumentParser:
     Returns
     -------
     argparse.ArgumentParser
-        Parser with the ``reproduce`` and ``simulate`` sub-commands.
+        Parser with ``--version`` and the ``reproduce`` and ``simulate`` sub-commands.
     """
-    parser = argparse.ArgumentParser(
+    parser = _Parser(
         prog="fxtc",
         description="Neuroadaptive fixed-time control with actuator faults: simulations.",
+        allow_abbrev=False,
     )
-    sub = parser.add_subparsers(dest="command", required=True)
+    parser.add_argument("--version", action="version", version=f"fxtc {fxtc.__version__}")
+    sub = parser.add_subparsers(dest="command", required=True, parser_class=_Parser)
 
-    rep = sub.add_parser("reproduce", help="run the paper's simulation study")
+    rep = sub.add_parser("reproduce", help="run the paper's simulation study", allow_abbrev=False)
     rep.add_argument("--out", default="results", help="output directory (default: results)")
     rep.add_argument("--t-end", type=float, default=None, help="final time of every case [s]")
     rep.add_argument("--jobs", type=int, default=None, help="worker processes (default: CPUs)")
     rep.add_argument(
         "--controller",
-        choices=("compiled", "reference"),
+        choices=CONTROLLERS,
         default="compiled",
         help="controller implementation (default: compiled)",
     )
-    rep.add_argument("--extra", action="store_true", help="add the motor start at rest")
+    rep.add_argument(
+        "--rest-start",
+        action="store_true",
+        help="add the electromechanical cases started at rest, x(0) = 0",
+    )
     rep.add_argument("--no-figures", action="store_true", help="do not write PNG figures")
     rep.add_argument("--save-data", action="store_true", help="write each case's .npz")
     rep.add_argument(
-        "--no-extras",
-        action="store_true",
-        help="skip the baseline comparison, the Monte Carlo and the fixed-time check",
+        "--extras",
+        action=argparse.BooleanOptionalAction,
+        default=True,
+        help="run the baseline comparison, the Monte Carlo and the fixed-time check "
+        "(default: --extras)",
     )
     rep.add_argument(
         "--mc-samples",
         type=int,
-        default=None,
-        help="initial states per mode of the Monte Carlo (default 200; 0 skips it)",
+        default=MC_SAMPLES,
+        help=f"initial states per mode of the Monte Carlo (default {MC_SAMPLES}; 0 skips it)",
     )
 
-    sim = sub.add_parser("simulate", help="run one scenario file")
+    sim = sub.add_parser("simulate", help="run one scenario file", allow_abbrev=False)
     sim.add_argument("scenario", type=Path, help="scenario file (.toml or .json)")
     sim.add_argument("--out", default=None, help="output directory (default: out/NAME)")
     sim.add_argument(
         "--controller",
-        choices=("compiled", "reference"),
+        choices=CONTROLLERS,
         default="compiled",
         help="controller implementation (default: compiled)",
     )
@@ -82,46 +120,67 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
-def _simulate(args: argparse.Namespace) -> int:
-    from fxtc.config import load_scenario
-    from fxtc.plotting import save_figures
-    from fxtc.reproduce import Case, controller_class, format_metrics_table, metrics_row
-    from fxtc.simulation import simulate
-
-    scn = load_scenario(args.scenario)
-    cls = controller_class(args.controller)
-    ctrl = cls.from_config(scn.controller)
-    result = simulate(
-        scn.plant, ctrl, scn.x0, scn.t_end, scn.dt, scn.reference, substeps=scn.substeps
-    )
-    result.info["name"] = scn.name
-    case = Case(
-        name=scn.name,
-        example=scn.example,
-        fault=scn.fault,
-        mode=scn.controller["mode"],
-        dt=scn.dt,
-        T0=scn.T0,
-        t_end=scn.t_end,
-        x0=scn.x0,
-        nu=getattr(getattr(getattr(scn.plant, "fault", None), "profile", None), "nu", None),
-    )
+def _write_outputs(
+    case: Case, result: SimulationResult, out: Path, args: argparse.Namespace
+) -> dict[str, Any]:
+    """Write the files of ``fxtc simulate``; return the metrics row."""
     row = metrics_row(case, result.metrics())
-    out = Path(args.out) if args.out is not None else Path("out") / scn.name
-    out.mkdir(parents=True, exist_ok=True)
     (out / "metrics.json").write_text(
         json.dumps({"cases": [row]}, indent=2, allow_nan=False) + "\n", encoding="utf-8"
     )
-    result.save_npz(out / f"{scn.name}.npz")
+    result.save_npz(out / f"{case.name}.npz")
     if args.csv:
-        result.save_csv(out / f"{scn.name}.csv")
+        result.save_csv(out / f"{case.name}.csv")
     if not args.no_figures:
-        save_figures(result, out, prefix=f"{scn.name}_", title=scn.name)
+        if len(result):
+            save_figures(result, out, prefix=f"{case.name}_", title=case.name)
+        else:
+            print("fxtc: no sample was recorded: no figure written", file=sys.stderr)
+    return row
+
+
+def _simulate(args: argparse.Namespace) -> int:
+    case = load_scenario(args.scenario)
+    plant, ctrl, reference = case.build(args.controller)
+    out = output_directory(args.out if args.out is not None else Path("out") / case.name)
+    try:
+        result = simulate(
+            plant, ctrl, case.x0, case.t_end, case.dt, reference, substeps=case.substeps
+        )
+    except KeyboardInterrupt as exc:
+        partial = getattr(exc, "partial", None)
+        if isinstance(partial, SimulationResult):
+            partial.info["name"] = case.name
+            _write_outputs(case, partial, out, args)
+            print(f"fxtc: interrupted: {len(partial)} samples written to {out}", file=sys.stderr)
+        raise
+    result.info["name"] = case.name
+    row = _write_outputs(case, result, out, args)
     print(format_metrics_table([row], [case]))
     if result.violation is not None:
         v = result.violation
         print(f"run stopped at t = {v.time:g} s (sample {v.k}): {v.error}", file=sys.stderr)
-    return 1 if row["violation"] else 0
+    return EXIT_CODES["violation"] if row["violation"] else EXIT_CODES["ok"]
+
+
+def _reproduce(args: argparse.Namespace) -> int:
+    rows = reproduce(
+        out_dir=args.out,
+        t_end=args.t_end,
+        jobs=args.jobs,
+        controller=args.controller,
+        extra=args.rest_start,
+        figures=not args.no_figures,
+        save_data=args.save_data,
+        extras=args.extras,
+        mc_samples=args.mc_samples,
+    )
+    return EXIT_CODES["violation"] if any(r["violation"] for r in rows) else EXIT_CODES["ok"]
+
+
+def _one_line(err: BaseException) -> str:
+    text = " ".join(str(err).split()) or type(err).__name__
+    return text if len(text) <= 300 else text[:297] + "..."
 
 
 def main(argv: Sequence[str] | None = None) -> int:
@@ -135,29 +194,33 @@ def main(argv: Sequence[str] | None = None) -> int:
     Returns
     -------
     int
-        Exit status (0 success, 1 a run stopped early, 2 invalid input).
+        Exit status: 0 success, 1 a violation, 2 a user error, 3 an internal error, 130
+        interrupted (see :data:`EXIT_CODES`).
     """
-    args = build_parser().parse_args(argv)
     try:
-        if args.command == "reproduce":
-            from fxtc.reproduce import MC_SAMPLES, reproduce
-
-            rows = reproduce(
-                out_dir=args.out,
-                t_end=args.t_end,
-                jobs=args.jobs,
-                controller=args.controller,
-                extra=args.extra,
-                figures=not args.no_figures,
-                save_data=args.save_data,
-                extras=not args.no_extras,
-                mc_samples=MC_SAMPLES if args.mc_samples is None else args.mc_samples,
-            )
-            return 1 if any(r["violation"] for r in rows) else 0
-        return _simulate(args)
-    except ConfigError as err:
-        print(f"fxtc: error: {err}", file=sys.stderr)
-        return 2
+        args = build_parser().parse_args(argv)
+    except SystemExit as exc:  # --help, --version and usage errors
+        return int(exc.code or 0) if not isinstance(exc.code, str) else EXIT_CODES["error"]
+    try:
+        return _reproduce(args) if args.command == "reproduce" else _simulate(args)
+    except KeyboardInterrupt:
+        print("fxtc: interrupted", file=sys.stderr)
+        return EXIT_CODES["interrupted"]
+    except MemoryError as err:
+        print(f"fxtc: error: out of memory ({_one_line(err)})", file=sys.stderr)
+        return EXIT_CODES["error"]
+    except _USER_ERRORS as err:
+        print(f"fxtc: error: {_one_line(err)}", file=sys.stderr)
+        return EXIT_CODES["error"]
+    except Exception as err:
+        if os.environ.get("FXTC_TRACEBACK"):
+            traceback.print_exc()
+        print(
+            f"fxtc: internal error: {type(err).__name__}: {_one_line(err)}"
+            " (set FXTC_TRACEBACK=1 for the traceback)",
+            file=sys.stderr,
+        )
+        return EXIT_CODES["internal"]
 
 
 if __name__ == "__main__":  # pragma: no cover

@@ -1,10 +1,15 @@
 """The paper's figures for a :class:`fxtc.SimulationResult` (matplotlib).
 
-Every function returns a new :class:`matplotlib.figure.Figure` built without
+Every function returns a :class:`matplotlib.figure.Figure` built without
 :mod:`matplotlib.pyplot`: nothing is shown, no backend is selected and no global figure
 registry is touched, so the functions work under any backend (including Agg) and in worker
 processes. Save a figure with ``fig.savefig(path)``, or all of them with
-:func:`save_figures`.
+:func:`save_figures`. The functions that draw a single axes accept ``ax=`` to draw into an
+axes of the caller's figure (and then return that figure).
+
+A result without samples (a start refused at the first sample) cannot be plotted: every
+function, :func:`save_figures` included, raises :class:`fxtc.errors.InputError` before it
+draws or writes anything.
 
 Long runs are drawn from a min/max envelope of at most ``max_points`` samples per line,
 which keeps every peak visible.
@@ -27,6 +32,8 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 import numpy.typing as npt
+
+from fxtc.errors import InputError
 
 if TYPE_CHECKING:
     from matplotlib.axes import Axes
@@ -87,10 +94,26 @@ def envelope(
     return tt[idx], yy[idx]
 
 
-def _new_figure(rows: int = 1, figsize: tuple[float, float] | None = None) -> tuple[Figure, Any]:
+def _check_result(result: SimulationResult) -> None:
+    """Refuse a result without samples (nothing to draw)."""
+    if len(result) == 0:
+        why = "" if result.violation is None else f": stopped at sample 0 ({result.violation.kind})"
+        raise InputError(f"result: no sample to plot{why}", argument="result")
+
+
+def _new_figure(
+    result: SimulationResult, rows: int = 1, ax: Axes | None = None
+) -> tuple[Figure, Any]:
+    """Check the result; return a new figure with ``rows`` axes, or the figure of ``ax``."""
+    _check_result(result)
+    if ax is not None:
+        if rows != 1:
+            raise InputError(f"ax: this figure needs {rows} axes", argument="ax")
+        fig = ax.get_figure(root=True)
+        return fig, [ax]  # type: ignore[return-value]
     from matplotlib.figure import Figure
 
-    fig = Figure(figsize=figsize or (7.0, 2.6 + 1.9 * rows), layout="constrained")
+    fig = Figure(figsize=(7.0, 2.6 + 1.9 * rows), layout="constrained")
     axes = fig.subplots(rows, 1, sharex=True, squeeze=False)[:, 0]
     return fig, axes
 
@@ -131,11 +154,16 @@ def _finish(fig: Figure, axes: Any, title: str | None) -> Figure:
         if ax.get_legend_handles_labels()[0]:
             ax.legend(loc="best", fontsize="small")
     if title:
-        fig.suptitle(title)
+        if len(axes) == 1 and fig.axes != list(axes):
+            axes[0].set_title(title)  # the caller's figure: title the axes only
+        else:
+            fig.suptitle(title)
     return fig
 
 
-def plot_tracking_error(result: SimulationResult, title: str | None = None) -> Figure:
+def plot_tracking_error(
+    result: SimulationResult, title: str | None = None, *, ax: Axes | None = None
+) -> Figure:
     """Tracking error ``z_1 = x_1 - xd`` over time (paper Figs. 1 and 6).
 
     Parameters
@@ -144,6 +172,8 @@ def plot_tracking_error(result: SimulationResult, title: str | None = None) -> F
         A closed-loop run.
     title : str, optional
         Figure title.
+    ax : matplotlib.axes.Axes, optional
+        Draw into this axes instead of a new figure.
 
     Returns
     -------
@@ -151,7 +181,7 @@ def plot_tracking_error(result: SimulationResult, title: str | None = None) -> F
         One axes with ``z_1`` and the fault onset (the barrier ``kb_1`` is usually far
         outside the range of ``z_1``; :func:`plot_states` draws the state bounds).
     """
-    fig, axes = _new_figure(1)
+    fig, axes = _new_figure(result, 1, ax)
     ax = axes[0]
     ax.plot(*envelope(result.t, result.z[:, 0]), label="z1", linewidth=1.0)
     _mark_fault(ax, result)
@@ -160,7 +190,9 @@ def plot_tracking_error(result: SimulationResult, title: str | None = None) -> F
     return _finish(fig, axes, title)
 
 
-def plot_control_input(result: SimulationResult, title: str | None = None) -> Figure:
+def plot_control_input(
+    result: SimulationResult, title: str | None = None, *, ax: Axes | None = None
+) -> Figure:
     """Physical control input over time (paper Figs. 2 and 7).
 
     Parameters
@@ -169,13 +201,15 @@ def plot_control_input(result: SimulationResult, title: str | None = None) -> Fi
         A closed-loop run.
     title : str, optional
         Figure title.
+    ax : matplotlib.axes.Axes, optional
+        Draw into this axes instead of a new figure.
 
     Returns
     -------
     matplotlib.figure.Figure
         One axes with the input applied by the zero-order hold.
     """
-    fig, axes = _new_figure(1)
+    fig, axes = _new_figure(result, 1, ax)
     ax = axes[0]
     name = result.info.get("input_name", "u")
     unit = result.info.get("input_unit", "")
@@ -186,7 +220,9 @@ def plot_control_input(result: SimulationResult, title: str | None = None) -> Fi
     return _finish(fig, axes, title)
 
 
-def plot_tracking(result: SimulationResult, title: str | None = None) -> Figure:
+def plot_tracking(
+    result: SimulationResult, title: str | None = None, *, ax: Axes | None = None
+) -> Figure:
     """State ``x_1`` against the reference ``xd`` and the constraint (paper Figs. 3 and 8).
 
     Parameters
@@ -195,13 +231,15 @@ def plot_tracking(result: SimulationResult, title: str | None = None) -> Figure:
         A closed-loop run.
     title : str, optional
         Figure title.
+    ax : matplotlib.axes.Axes, optional
+        Draw into this axes instead of a new figure.
 
     Returns
     -------
     matplotlib.figure.Figure
         One axes with ``x_1``, ``xd`` and ``+-kc_1`` (when the plant has state bounds).
     """
-    fig, axes = _new_figure(1)
+    fig, axes = _new_figure(result, 1, ax)
     ax = axes[0]
     ax.plot(*envelope(result.t, result.xd[:, 0]), "--", label="xd", linewidth=1.0)
     ax.plot(*envelope(result.t, result.x[:, 0]), label=_label(result, 0), linewidth=1.0)
@@ -215,7 +253,9 @@ def plot_tracking(result: SimulationResult, title: str | None = None) -> Figure:
     return _finish(fig, axes, title)
 
 
-def plot_states(result: SimulationResult, title: str | None = None) -> Figure:
+def plot_states(
+    result: SimulationResult, title: str | None = None, *, ax: Axes | None = None
+) -> Figure:
     """States ``x_2 .. x_n`` with their constraints (paper Figs. 4 and 9).
 
     Parameters
@@ -224,6 +264,9 @@ def plot_states(result: SimulationResult, title: str | None = None) -> Figure:
         A closed-loop run.
     title : str, optional
         Figure title.
+    ax : matplotlib.axes.Axes, optional
+        Draw into this axes instead of a new figure; only for a second-order plant (one
+        axes).
 
     Returns
     -------
@@ -232,7 +275,7 @@ def plot_states(result: SimulationResult, title: str | None = None) -> Figure:
     """
     nx = result.x.shape[1]
     rows = max(nx - 1, 1)
-    fig, axes = _new_figure(rows)
+    fig, axes = _new_figure(result, rows, ax)
     for row, i in enumerate(range(1, nx)):
         ax = axes[row]
         ax.plot(*envelope(result.t, result.x[:, i]), label=_label(result, i), linewidth=1.0)
@@ -246,7 +289,9 @@ def plot_states(result: SimulationResult, title: str | None = None) -> Figure:
     return _finish(fig, axes, title)
 
 
-def plot_theta_hat(result: SimulationResult, title: str | None = None) -> Figure:
+def plot_theta_hat(
+    result: SimulationResult, title: str | None = None, *, ax: Axes | None = None
+) -> Figure:
     """Adaptive estimates ``Theta_hat_i`` over time (paper Figs. 5 and 10).
 
     Parameters
@@ -255,13 +300,15 @@ def plot_theta_hat(result: SimulationResult, title: str | None = None) -> Figure
         A closed-loop run.
     title : str, optional
         Figure title.
+    ax : matplotlib.axes.Axes, optional
+        Draw into this axes instead of a new figure.
 
     Returns
     -------
     matplotlib.figure.Figure
         One axes with every ``Theta_hat_i``.
     """
-    fig, axes = _new_figure(1)
+    fig, axes = _new_figure(result, 1, ax)
     ax = axes[0]
     for i in range(result.theta_hat.shape[1]):
         ax.plot(
@@ -330,7 +377,13 @@ def save_figures(
     -------
     list of pathlib.Path
         The files written.
+
+    Raises
+    ------
+    fxtc.errors.InputError
+        If the result has no sample (nothing is written).
     """
+    _check_result(result)
     out = Path(directory)
     out.mkdir(parents=True, exist_ok=True)
     paths = []

@@ -1,0 +1,499 @@
+"""Argument checkers shared by the Python modules of fxtc.
+
+One set of rules and one message format, the same as the compiled core's:
+
+* a value of the wrong type raises :class:`TypeError`, ``"name[index]: expected a real
+  number, got str"``;
+* a value of the right type that is out of range raises the error class passed as
+  ``error`` (:class:`fxtc.errors.ConfigError` by default, or
+  :class:`fxtc.errors.InputError`), ``"name[index] = value: reason"``.
+
+Numbers are printed as Python's ``repr`` (the shortest form that round-trips: ``1e-320``,
+``1e+308``); huge integers and long objects are abbreviated (:func:`show`), so a message
+stays under 200 characters. Exceptions raised by a value's own ``__float__`` or
+``__index__`` propagate unchanged.
+
+``bool`` is not a number here, and a 0-d NumPy array counts as its scalar.
+"""
+
+from __future__ import annotations
+
+import math
+import numbers
+from collections.abc import Callable, Sequence
+from typing import Any
+
+import numpy as np
+
+from fxtc.errors import ConfigError, FxtcError, InputError
+
+__all__ = [
+    "boolean",
+    "choice",
+    "fail",
+    "finite",
+    "integer",
+    "items",
+    "location",
+    "nonnegative",
+    "positive",
+    "real",
+    "show",
+    "text",
+    "vector",
+]
+
+#: Longest ``repr`` of a value quoted in a message.
+_MAX_SHOWN = 60
+
+ErrorClass = type[ConfigError] | type[InputError]
+
+
+def show(value: object) -> str:
+    """Return a short printable form of ``value`` for a message.
+
+    Parameters
+    ----------
+    value : object
+        Anything.
+
+    Returns
+    -------
+    str
+        ``repr(value)`` for numbers (``1e-320``, ``-1``), an estimate of the size for an
+        integer of more than 30 digits, and a ``repr`` cut to 60 characters otherwise.
+    """
+    if isinstance(value, bool):
+        return repr(value)
+    if isinstance(value, numbers.Integral):
+        big = int(value)
+        if big.bit_length() > 100:
+            digits = int(big.bit_length() * math.log10(2.0)) + 1
+            return f"{'-' if big < 0 else ''}<integer of about {digits} digits>"
+        return repr(big)
+    if isinstance(value, float | np.floating):
+        return repr(float(value))
+    try:
+        text_ = repr(value)
+    except Exception:
+        text_ = f"<{type(value).__name__}>"
+    if len(text_) > _MAX_SHOWN:
+        text_ = text_[: _MAX_SHOWN - 3] + "..."
+    return text_
+
+
+def location(name: str, index: int | None = None) -> str:
+    """Return ``"name"`` or ``"name[index]"``.
+
+    Parameters
+    ----------
+    name : str
+        Field or argument name.
+    index : int, optional
+        0-based position.
+
+    Returns
+    -------
+    str
+        The location as it appears in messages.
+    """
+    return name if index is None else f"{name}[{index}]"
+
+
+def fail(
+    name: str,
+    value: object,
+    reason: str,
+    *,
+    index: int | None = None,
+    error: ErrorClass = ConfigError,
+) -> FxtcError:
+    """Build the value error ``"name[index] = value: reason"``.
+
+    Parameters
+    ----------
+    name : str
+        Field or argument name.
+    value : object
+        The offending value (printed with :func:`show`).
+    reason : str
+        Why it is refused (``"must be > 0"``).
+    index : int, optional
+        0-based position in the field.
+    error : type, optional
+        :class:`~fxtc.errors.ConfigError` (default) or :class:`~fxtc.errors.InputError`.
+
+    Returns
+    -------
+    fxtc.errors.FxtcError
+        The exception, to be raised by the caller; ``ConfigError`` carries ``field``,
+        ``index`` and ``value``, ``InputError`` carries ``argument``.
+    """
+    message = f"{location(name, index)} = {show(value)}: {reason}"
+    if error is InputError:
+        return InputError(message, argument=name)
+    return ConfigError(message, field=name, index=index, value=value)
+
+
+def _type_error(name: str, index: int | None, expected: str, value: object) -> TypeError:
+    return TypeError(f"{location(name, index)}: expected {expected}, got {type(value).__name__}")
+
+
+def real(
+    value: object, name: str, *, index: int | None = None, error: ErrorClass = ConfigError
+) -> float:
+    """Return ``value`` as a float: any real number (NaN and infinities included).
+
+    Parameters
+    ----------
+    value : object
+        A real number (``int``, ``float``, NumPy scalar, ``fractions.Fraction``, a 0-d
+        real array); ``bool``, strings and complex numbers are refused.
+    name : str
+        Field or argument name for messages.
+    index : int, optional
+        0-based position in the field.
+    error : type, optional
+        Class of the value error (an integer too large for a float).
+
+    Returns
+    -------
+    float
+        The value.
+
+    Raises
+    ------
+    TypeError
+        Not a real number.
+    fxtc.errors.ConfigError or fxtc.errors.InputError
+        An integer beyond the range of a float.
+    """
+    if isinstance(value, np.ndarray) and value.ndim == 0 and value.dtype.kind in "iuf":
+        value = value.item()
+    if isinstance(value, bool | np.bool_) or not isinstance(value, numbers.Real):
+        raise _type_error(name, index, "a real number", value)
+    try:
+        return float(value)
+    except OverflowError:
+        raise fail(name, value, "too large for a float", index=index, error=error) from None
+
+
+def finite(
+    value: object, name: str, *, index: int | None = None, error: ErrorClass = ConfigError
+) -> float:
+    """Return ``value`` as a finite float (:func:`real`, then NaN and infinities refused).
+
+    Parameters
+    ----------
+    value : object
+        A real number.
+    name : str
+        Field or argument name.
+    index : int, optional
+        0-based position.
+    error : type, optional
+        Class of the value error.
+
+    Returns
+    -------
+    float
+        The value.
+
+    Raises
+    ------
+    TypeError
+        Not a real number.
+    fxtc.errors.ConfigError or fxtc.errors.InputError
+        Not finite (``"must be finite"``).
+    """
+    v = real(value, name, index=index, error=error)
+    if not math.isfinite(v):
+        raise fail(name, v, "must be finite", index=index, error=error)
+    return v
+
+
+def positive(
+    value: object, name: str, *, index: int | None = None, error: ErrorClass = ConfigError
+) -> float:
+    """Return ``value`` as a finite float ``> 0``.
+
+    Parameters
+    ----------
+    value : object
+        A real number.
+    name : str
+        Field or argument name.
+    index : int, optional
+        0-based position.
+    error : type, optional
+        Class of the value error.
+
+    Returns
+    -------
+    float
+        The value.
+
+    Raises
+    ------
+    TypeError
+        Not a real number.
+    fxtc.errors.ConfigError or fxtc.errors.InputError
+        Not finite, or ``<= 0``.
+    """
+    v = finite(value, name, index=index, error=error)
+    if not v > 0.0:
+        raise fail(name, v, "must be > 0", index=index, error=error)
+    return v
+
+
+def nonnegative(
+    value: object, name: str, *, index: int | None = None, error: ErrorClass = ConfigError
+) -> float:
+    """Return ``value`` as a finite float ``>= 0``.
+
+    Parameters
+    ----------
+    value : object
+        A real number.
+    name : str
+        Field or argument name.
+    index : int, optional
+        0-based position.
+    error : type, optional
+        Class of the value error.
+
+    Returns
+    -------
+    float
+        The value.
+
+    Raises
+    ------
+    TypeError
+        Not a real number.
+    fxtc.errors.ConfigError or fxtc.errors.InputError
+        Not finite, or ``< 0``.
+    """
+    v = finite(value, name, index=index, error=error)
+    if not v >= 0.0:
+        raise fail(name, v, "must be >= 0", index=index, error=error)
+    return v
+
+
+def integer(
+    value: object,
+    name: str,
+    *,
+    index: int | None = None,
+    minimum: int | None = None,
+    maximum: int | None = None,
+    error: ErrorClass = ConfigError,
+) -> int:
+    """Return ``value`` as an ``int`` within ``[minimum, maximum]``.
+
+    Parameters
+    ----------
+    value : object
+        An integer (``int``, NumPy integer, 0-d integer array); ``bool`` and floats are
+        refused.
+    name : str
+        Field or argument name.
+    index : int, optional
+        0-based position.
+    minimum : int, optional
+        Inclusive lower bound.
+    maximum : int, optional
+        Inclusive upper bound.
+    error : type, optional
+        Class of the value error.
+
+    Returns
+    -------
+    int
+        The value.
+
+    Raises
+    ------
+    TypeError
+        Not an integer.
+    fxtc.errors.ConfigError or fxtc.errors.InputError
+        Outside the bounds (``"must be >= 1"``, ``"must be <= 64"``).
+    """
+    if isinstance(value, np.ndarray) and value.ndim == 0 and value.dtype.kind in "iu":
+        value = value.item()
+    if isinstance(value, bool | np.bool_) or not isinstance(value, numbers.Integral):
+        raise _type_error(name, index, "an integer", value)
+    v = int(value)
+    if minimum is not None and v < minimum:
+        raise fail(name, v, f"must be >= {minimum}", index=index, error=error)
+    if maximum is not None and v > maximum:
+        raise fail(name, v, f"must be <= {maximum}", index=index, error=error)
+    return v
+
+
+def boolean(value: object, name: str) -> bool:
+    """Return ``value`` if it is a ``bool`` (NumPy's included).
+
+    Parameters
+    ----------
+    value : object
+        ``True`` or ``False``.
+    name : str
+        Field or argument name.
+
+    Returns
+    -------
+    bool
+        The value.
+
+    Raises
+    ------
+    TypeError
+        Anything else (``1``, ``"yes"``).
+    """
+    if not isinstance(value, bool | np.bool_):
+        raise _type_error(name, None, "true or false", value)
+    return bool(value)
+
+
+def text(value: object, name: str) -> str:
+    """Return ``value`` if it is a ``str``.
+
+    Parameters
+    ----------
+    value : object
+        A string.
+    name : str
+        Field or argument name.
+
+    Returns
+    -------
+    str
+        The value.
+
+    Raises
+    ------
+    TypeError
+        Anything else.
+    """
+    if not isinstance(value, str):
+        raise _type_error(name, None, "a string", value)
+    return value
+
+
+def choice(
+    value: object, name: str, choices: Sequence[str], *, error: ErrorClass = ConfigError
+) -> str:
+    """Return ``value`` if it is one of ``choices``.
+
+    Parameters
+    ----------
+    value : object
+        A string.
+    name : str
+        Field or argument name.
+    choices : sequence of str
+        The accepted values.
+    error : type, optional
+        Class of the value error.
+
+    Returns
+    -------
+    str
+        The value.
+
+    Raises
+    ------
+    TypeError
+        Not a string.
+    fxtc.errors.ConfigError or fxtc.errors.InputError
+        Not one of ``choices`` (``"name = 'x': expected one of 'a', 'b'"``).
+    """
+    v = text(value, name)
+    if v not in choices:
+        expected = ", ".join(repr(c) for c in choices)
+        raise fail(name, v, f"expected one of {expected}", error=error)
+    return v
+
+
+def items(
+    value: object, name: str, *, length: int | None = None, error: ErrorClass = ConfigError
+) -> list[Any]:
+    """Return the entries of a list-like value, its length checked before it is read.
+
+    Parameters
+    ----------
+    value : object
+        A sequence (not a string or bytes) or an array with at least one dimension.
+    name : str
+        Field or argument name.
+    length : int, optional
+        Required number of entries.
+    error : type, optional
+        Class of the length error.
+
+    Returns
+    -------
+    list
+        The entries (an array's rows or elements as Python objects).
+
+    Raises
+    ------
+    TypeError
+        Not list-like.
+    fxtc.errors.ConfigError or fxtc.errors.InputError
+        The wrong number of entries (``"name: expected 3 entries, got 2"``).
+    """
+    if isinstance(value, np.ndarray):
+        if value.ndim == 0:
+            raise _type_error(name, None, "a list", value)
+        size = int(value.shape[0])
+    elif isinstance(value, str | bytes | bytearray) or not isinstance(value, Sequence):
+        raise _type_error(name, None, "a list", value)
+    else:
+        size = len(value)
+    if length is not None and size != length:
+        message = f"{name}: expected {length} entries, got {size}"
+        if error is InputError:
+            raise InputError(message, argument=name)
+        raise ConfigError(message, field=name, value=size)
+    return value.tolist() if isinstance(value, np.ndarray) else list(value)
+
+
+def vector(
+    value: object,
+    name: str,
+    length: int | None = None,
+    *,
+    check: Callable[..., float] = finite,
+    error: ErrorClass = ConfigError,
+) -> list[float]:
+    """Return a list of floats, each checked by ``check`` (default :func:`finite`).
+
+    Parameters
+    ----------
+    value : object
+        A sequence or a 1-D array of real numbers.
+    name : str
+        Field or argument name; entries are reported as ``name[i]``.
+    length : int, optional
+        Required number of entries (checked before any entry is read).
+    check : callable, optional
+        :func:`real`, :func:`finite` (default), :func:`positive` or :func:`nonnegative`.
+    error : type, optional
+        Class of the value errors.
+
+    Returns
+    -------
+    list of float
+        The values.
+
+    Raises
+    ------
+    TypeError
+        Not list-like, or an entry that is not a real number.
+    fxtc.errors.ConfigError or fxtc.errors.InputError
+        The wrong length, or an entry refused by ``check``.
+    """
+    entries = items(value, name, length=length, error=error)
+    return [check(v, name, index=i, error=error) for i, v in enumerate(entries)]

@@ -1,0 +1,235 @@
+"""Scenario files for ``fxtc simulate``: one :class:`fxtc.case.Case` in TOML or JSON.
+
+A scenario has a ``name`` and the tables ``[plant]``, ``[fault]``, ``[controller]``,
+``[reference]`` and ``[simulation]`` (layout and defaults in
+``examples/scenario_example_a.toml``). This module checks the structure of the document:
+known sections and keys, the types of the scenario's own numbers. The controller
+configuration is checked by the core (:func:`fxtc.config.validate_config`), the fault and
+plant parameters by their classes. Every error is a :class:`fxtc.errors.ConfigError`
+whose message starts with the file name and names the entry (``section.key``).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping, Sequence
+from dataclasses import replace
+from pathlib import Path
+from typing import Any
+
+from fxtc import _checks
+from fxtc.case import FAULT_TYPES, Case
+from fxtc.config import CONFIG_KEYS, read_document
+from fxtc.errors import ConfigError, FxtcError
+
+__all__ = ["load_scenario", "scenario_from_dict"]
+
+_SECTIONS = ("name", "plant", "fault", "controller", "reference", "simulation")
+_PLANTS = {"example_a": "A", "electromechanical": "electromechanical"}
+_EM_PARAMETERS = ("J", "m", "M0", "L0", "R0", "B0", "L", "R", "Kt", "KB", "G")
+_FAULT_KEYS = {
+    "none": ("type",),
+    "incipient": ("type", "T0", "nu", "gain", "weight", "offset"),
+    "abrupt": ("type", "T0", "gain", "weight", "offset"),
+    "loss_of_effectiveness": ("type", "T0", "profile", "nu", "rho"),
+    "bias": ("type", "T0", "profile", "nu", "b"),
+    "stuck": ("type", "T0", "value"),
+}
+_REFERENCE_KEYS = ("type", "amplitude", "omega", "phase", "offset")
+_SIMULATION_KEYS = ("dt", "t_end", "substeps")
+
+
+class _Reader:
+    """Checks entries of one document; every error names the file and the entry."""
+
+    def __init__(self, source: str) -> None:
+        self.source = source
+
+    def error(self, err: Exception, prefix: str = "") -> ConfigError:
+        """Turn any error of an entry into a ConfigError naming the file."""
+        field = getattr(err, "field", None)
+        index = getattr(err, "index", None)
+        value = getattr(err, "value", None)
+        out = ConfigError(f"{self.source}: {prefix}{err}", field, index, value)
+        out.__cause__ = err
+        return out
+
+    def table(self, doc: Mapping[str, Any], key: str, allowed: Sequence[str]) -> dict[str, Any]:
+        val = doc.get(key, {})
+        if not isinstance(val, Mapping):
+            raise ConfigError(f"{self.source}: [{key}] must be a table", field=key)
+        self.known(val, allowed, key)
+        return dict(val)
+
+    def known(self, table: Mapping[str, Any], allowed: Sequence[str], section: str) -> None:
+        for key in table:
+            if key not in allowed:
+                raise ConfigError(
+                    f"{self.source}: {section}.{key}: unknown key"
+                    f" (expected one of {', '.join(allowed)})",
+                    field=f"{section}.{key}",
+                )
+
+    def choice(self, table: Mapping[str, Any], key: str, section: str, choices: Any) -> str:
+        value = table.get(key, next(iter(choices)))
+        try:
+            return _checks.choice(value, f"{section}.{key}", tuple(choices))
+        except (TypeError, ConfigError) as err:
+            raise self.error(err) from err
+
+    def number(
+        self, table: Mapping[str, Any], key: str, section: str, *, positive: bool = False
+    ) -> float:
+        check = _checks.positive if positive else _checks.finite
+        try:
+            return check(table[key], f"{section}.{key}")
+        except (TypeError, ConfigError) as err:
+            raise self.error(err) from err
+
+    def numbers(
+        self, table: Mapping[str, Any], keys: Sequence[str], section: str
+    ) -> dict[str, float]:
+        return {k: self.number(table, k, section) for k in keys if k in table}
+
+
+def scenario_from_dict(doc: Mapping[str, Any], source: str = "<scenario>") -> Case:
+    """Build the :class:`~fxtc.case.Case` of a parsed scenario document.
+
+    Parameters
+    ----------
+    doc : Mapping
+        The document (layout of ``examples/scenario_example_a.toml``): ``name`` and the
+        tables ``[plant]``, ``[fault]``, ``[controller]``, ``[reference]``,
+        ``[simulation]``.
+    source : str, optional
+        Name used in error messages (the file name).
+
+    Returns
+    -------
+    fxtc.case.Case
+        The case; ``case.build()`` gives the plant, the controller and the reference.
+
+    Raises
+    ------
+    fxtc.errors.ConfigError
+        For any unknown, missing or invalid entry; the message names the file and the
+        ``section.key``.
+    """
+    rd = _Reader(source)
+    if not isinstance(doc, Mapping):
+        raise ConfigError(f"{source}: the top level must be a table/object")
+    rd.known(doc, _SECTIONS, "scenario")
+    plant_t = doc.get("plant", {})
+    if not isinstance(plant_t, Mapping):
+        raise ConfigError(f"{source}: [plant] must be a table", field="plant")
+    preset = rd.choice(plant_t, "preset", "plant", _PLANTS)
+    example = _PLANTS[preset]
+    is_em = example == "electromechanical"
+    plant_keys = ("preset", "x0", *(("disturbances", *_EM_PARAMETERS) if is_em else ()))
+    plant_t = rd.table(doc, "plant", plant_keys)
+    plant_params: dict[str, Any] = rd.numbers(plant_t, _EM_PARAMETERS, "plant")
+    if "disturbances" in plant_t:
+        try:
+            plant_params["disturbances"] = _checks.boolean(
+                plant_t["disturbances"], "plant.disturbances"
+            )
+        except TypeError as err:
+            raise rd.error(err) from err
+
+    fault_t = doc.get("fault", {})
+    if not isinstance(fault_t, Mapping):
+        raise ConfigError(f"{source}: [fault] must be a table", field="fault")
+    ftype = rd.choice(fault_t, "type", "fault", FAULT_TYPES)
+    fault_t = rd.table(doc, "fault", _FAULT_KEYS[ftype])
+    fault_params: dict[str, Any] = rd.numbers(
+        fault_t, ("gain", "weight", "offset", "rho", "b", "value"), "fault"
+    )
+    if "profile" in fault_t:
+        fault_params["profile"] = rd.choice(fault_t, "profile", "fault", ("abrupt", "incipient"))
+    T0 = None
+    if ftype != "none":
+        if "T0" not in fault_t:
+            raise ConfigError(f"{source}: fault.T0: missing", field="fault.T0")
+        T0 = rd.number(fault_t, "T0", "fault")
+    nu = rd.number(fault_t, "nu", "fault") if "nu" in fault_t else None
+    needed = {"loss_of_effectiveness": "rho", "bias": "b", "stuck": "value"}.get(ftype)
+    for key in () if needed is None else (needed,):
+        if key not in fault_t:
+            raise ConfigError(f"{source}: fault.{key}: missing", field=f"fault.{key}")
+
+    ctrl_t = rd.table(doc, "controller", [k for k in CONFIG_KEYS if k != "order"])
+    ref_t = rd.table(doc, "reference", _REFERENCE_KEYS)
+    rd.choice(ref_t, "type", "reference", ("sine",))
+    sim_t = rd.table(doc, "simulation", _SIMULATION_KEYS)
+    dt = (
+        rd.number(sim_t, "dt", "simulation", positive=True)
+        if "dt" in sim_t
+        else (1e-4 if is_em else 1e-3)
+    )
+    t_end = rd.number(sim_t, "t_end", "simulation", positive=True) if "t_end" in sim_t else 20.0
+    try:
+        substeps = _checks.integer(sim_t.get("substeps", 1), "simulation.substeps", minimum=1)
+        name = _checks.text(doc.get("name", "scenario"), "name")
+    except (TypeError, ConfigError) as err:
+        raise rd.error(err) from err
+    if not name or any(c in name for c in "/\\\0"):
+        raise ConfigError(
+            f"{source}: name = {_checks.show(name)}: must be a file-name safe string", "name"
+        )
+
+    mode = ctrl_t.get("mode", "paper")
+    case = Case(
+        name=name,
+        example=example,
+        fault=ftype,
+        mode=mode,
+        dt=dt,
+        T0=T0,
+        t_end=t_end,
+        x0=(),
+        nu=nu,
+        substeps=substeps,
+        fault_params=fault_params,
+        plant_params=plant_params,
+        reference=rd.numbers(ref_t, _REFERENCE_KEYS[1:], "reference"),
+        controller={k: v for k, v in ctrl_t.items() if k != "mode"},
+    )
+    try:
+        case.make_fault()
+    except (TypeError, FxtcError) as err:
+        raise rd.error(err, "fault.") from err
+    try:
+        plant = case.make_plant()
+    except (TypeError, FxtcError) as err:
+        raise rd.error(err, "plant.") from err
+    try:
+        case.controller_config()
+    except (TypeError, ConfigError) as err:
+        raise rd.error(err, "controller.") from err
+    x0_raw = plant_t.get("x0", list(plant.x0))
+    try:
+        x0 = tuple(_checks.vector(x0_raw, "plant.x0", plant.order))
+    except (TypeError, ConfigError) as err:
+        raise rd.error(err) from err
+    return replace(case, x0=x0)
+
+
+def load_scenario(path: str | Path) -> Case:
+    """Read a scenario file (TOML or JSON) for ``fxtc simulate``.
+
+    Parameters
+    ----------
+    path : str or pathlib.Path
+        The scenario file; see ``examples/scenario_example_a.toml`` for the layout.
+
+    Returns
+    -------
+    fxtc.case.Case
+        The case.
+
+    Raises
+    ------
+    fxtc.errors.ConfigError
+        If the file cannot be read or an entry is invalid (the message names the file and
+        the entry).
+    """
+    return scenario_from_dict(read_document(path), source=str(path))
