@@ -254,9 +254,12 @@ def test_plot_fixed_time(ft_compensated: analysis.FixedTimeResult) -> None:
 
 
 def test_package_exports_the_modules() -> None:
-    import fxtc
-    import fxtc.analysis
-    import fxtc.baselines
+    from fxtc.analysis import fixed_time, monte_carlo, plot, runs
 
-    assert fxtc.analysis.fixed_time_check is fixed_time_check
-    assert hasattr(fxtc.baselines, "DSCBaseline") and fxtc.Controller is not None
+    parts = (runs, monte_carlo, fixed_time, plot)
+    for name in analysis.__all__:
+        obj = getattr(analysis, name)
+        homes = [m.__name__ for m in parts if name in m.__all__ and getattr(m, name) is obj]
+        assert len(homes) == 1, (name, homes)
+    assert {"monte_carlo_settling", "surface_start", "fixed_time_check"} <= set(analysis.__all__)
+    assert analysis.fixed_time_check is fixed_time_check is fixed_time.fixed_time_check

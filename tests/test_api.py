@@ -69,7 +69,9 @@ def _public_callables() -> Iterator[tuple[str, Any]]:
             if inspect.isfunction(obj):
                 yield f"{mod.__name__}.{name}", obj
             elif inspect.isclass(obj) and obj.__module__ == mod.__name__:
-                if obj.__doc__ and "Protocol" not in obj.__doc__:
+                if getattr(obj, "_is_protocol", False):
+                    continue  # an interface: its members are described by the class docstring
+                if obj.__doc__:
                     yield f"{mod.__name__}.{name}", obj
                 for meth_name, meth in vars(obj).items():
                     if meth_name.startswith("_") or not inspect.isfunction(meth):

@@ -21,7 +21,7 @@ from __future__ import annotations
 import math
 import numbers
 from collections.abc import Callable, Sequence
-from typing import Any
+from typing import Any, TypeVar
 
 import numpy as np
 
@@ -35,7 +35,6 @@ __all__ = [
     "integer",
     "items",
     "location",
-    "nonnegative",
     "positive",
     "real",
     "show",
@@ -139,35 +138,70 @@ def _type_error(name: str, index: int | None, expected: str, value: object) -> T
     return TypeError(f"{location(name, index)}: expected {expected}, got {type(value).__name__}")
 
 
-def real(
-    value: object, name: str, *, index: int | None = None, error: ErrorClass = ConfigError
-) -> float:
-    """Return ``value`` as a float: any real number (NaN and infinities included).
-
+_SECTIONS = """
     Parameters
     ----------
     value : object
-        A real number (``int``, ``float``, NumPy scalar, ``fractions.Fraction``, a 0-d
-        real array); ``bool``, strings and complex numbers are refused.
+        {value}
     name : str
-        Field or argument name for messages.
+        Field or argument name, for messages.
     index : int, optional
-        0-based position in the field.
+        0-based position of the value in its field.{extra_params}
     error : type, optional
-        Class of the value error (an integer too large for a float).
+        Class of the value error: :class:`~fxtc.errors.ConfigError` (default) or
+        :class:`~fxtc.errors.InputError`.
 
     Returns
     -------
-    float
+    {returns}
         The value.
 
     Raises
     ------
     TypeError
-        Not a real number.
+        {type_error}
     fxtc.errors.ConfigError or fxtc.errors.InputError
-        An integer beyond the range of a float.
-    """
+        {value_error}
+"""
+
+_F = TypeVar("_F", bound=Callable[..., Any])
+
+
+def _documented(
+    returns: str, value: str, type_error: str, value_error: str, extra: str = ""
+) -> Callable[[_F], _F]:
+    """Append the sections shared by the checkers to a one-line docstring."""
+
+    def decorate(fn: _F) -> _F:
+        fn.__doc__ = (
+            (fn.__doc__ or "").rstrip()
+            + "\n"
+            + _SECTIONS.format(
+                returns=returns,
+                value=value,
+                type_error=type_error,
+                value_error=value_error,
+                extra_params=extra,
+            )
+        )
+        return fn
+
+    return decorate
+
+
+_REAL = "A real number: ``int``, ``float``, a NumPy scalar, a ``Fraction``, a 0-d array."
+
+
+@_documented(
+    "float",
+    _REAL,
+    "Not a real number (``bool``, text, complex).",
+    "An integer beyond the range of a float.",
+)
+def real(
+    value: object, name: str, *, index: int | None = None, error: ErrorClass = ConfigError
+) -> float:
+    """Return ``value`` as a float: any real number, NaN and infinities included."""
     if isinstance(value, np.ndarray) and value.ndim == 0 and value.dtype.kind in "iuf":
         value = value.item()
     if isinstance(value, bool | np.bool_) or not isinstance(value, numbers.Real):
@@ -178,108 +212,36 @@ def real(
         raise fail(name, value, "too large for a float", index=index, error=error) from None
 
 
+@_documented("float", _REAL, "Not a real number.", 'Not finite (``"must be finite"``).')
 def finite(
     value: object, name: str, *, index: int | None = None, error: ErrorClass = ConfigError
 ) -> float:
-    """Return ``value`` as a finite float (:func:`real`, then NaN and infinities refused).
-
-    Parameters
-    ----------
-    value : object
-        A real number.
-    name : str
-        Field or argument name.
-    index : int, optional
-        0-based position.
-    error : type, optional
-        Class of the value error.
-
-    Returns
-    -------
-    float
-        The value.
-
-    Raises
-    ------
-    TypeError
-        Not a real number.
-    fxtc.errors.ConfigError or fxtc.errors.InputError
-        Not finite (``"must be finite"``).
-    """
+    """Return ``value`` as a finite float (:func:`real`, then NaN and infinities refused)."""
     v = real(value, name, index=index, error=error)
     if not math.isfinite(v):
         raise fail(name, v, "must be finite", index=index, error=error)
     return v
 
 
+@_documented("float", _REAL, "Not a real number.", 'Not finite, or ``<= 0`` (``"must be > 0"``).')
 def positive(
     value: object, name: str, *, index: int | None = None, error: ErrorClass = ConfigError
 ) -> float:
-    """Return ``value`` as a finite float ``> 0``.
-
-    Parameters
-    ----------
-    value : object
-        A real number.
-    name : str
-        Field or argument name.
-    index : int, optional
-        0-based position.
-    error : type, optional
-        Class of the value error.
-
-    Returns
-    -------
-    float
-        The value.
-
-    Raises
-    ------
-    TypeError
-        Not a real number.
-    fxtc.errors.ConfigError or fxtc.errors.InputError
-        Not finite, or ``<= 0``.
-    """
+    """Return ``value`` as a finite float ``> 0``."""
     v = finite(value, name, index=index, error=error)
     if not v > 0.0:
         raise fail(name, v, "must be > 0", index=index, error=error)
     return v
 
 
-def nonnegative(
-    value: object, name: str, *, index: int | None = None, error: ErrorClass = ConfigError
-) -> float:
-    """Return ``value`` as a finite float ``>= 0``.
-
-    Parameters
-    ----------
-    value : object
-        A real number.
-    name : str
-        Field or argument name.
-    index : int, optional
-        0-based position.
-    error : type, optional
-        Class of the value error.
-
-    Returns
-    -------
-    float
-        The value.
-
-    Raises
-    ------
-    TypeError
-        Not a real number.
-    fxtc.errors.ConfigError or fxtc.errors.InputError
-        Not finite, or ``< 0``.
-    """
-    v = finite(value, name, index=index, error=error)
-    if not v >= 0.0:
-        raise fail(name, v, "must be >= 0", index=index, error=error)
-    return v
-
-
+@_documented(
+    "int",
+    "An integer: ``int``, a NumPy integer, a 0-d integer array (not ``bool``, not a float).",
+    "Not an integer.",
+    'Outside the bounds (``"must be >= 1"``, ``"must be <= 64"``).',
+    extra="\n    minimum : int, optional\n        Inclusive lower bound."
+    "\n    maximum : int, optional\n        Inclusive upper bound.",
+)
 def integer(
     value: object,
     name: str,
@@ -289,36 +251,7 @@ def integer(
     maximum: int | None = None,
     error: ErrorClass = ConfigError,
 ) -> int:
-    """Return ``value`` as an ``int`` within ``[minimum, maximum]``.
-
-    Parameters
-    ----------
-    value : object
-        An integer (``int``, NumPy integer, 0-d integer array); ``bool`` and floats are
-        refused.
-    name : str
-        Field or argument name.
-    index : int, optional
-        0-based position.
-    minimum : int, optional
-        Inclusive lower bound.
-    maximum : int, optional
-        Inclusive upper bound.
-    error : type, optional
-        Class of the value error.
-
-    Returns
-    -------
-    int
-        The value.
-
-    Raises
-    ------
-    TypeError
-        Not an integer.
-    fxtc.errors.ConfigError or fxtc.errors.InputError
-        Outside the bounds (``"must be >= 1"``, ``"must be <= 64"``).
-    """
+    """Return ``value`` as an ``int`` within ``[minimum, maximum]``."""
     if isinstance(value, np.ndarray) and value.ndim == 0 and value.dtype.kind in "iu":
         value = value.item()
     if isinstance(value, bool | np.bool_) or not isinstance(value, numbers.Integral):
@@ -389,7 +322,7 @@ def choice(
     Parameters
     ----------
     value : object
-        A string.
+        The name given.
     name : str
         Field or argument name.
     choices : sequence of str
@@ -400,12 +333,12 @@ def choice(
     Returns
     -------
     str
-        The value.
+        One of ``choices``.
 
     Raises
     ------
     TypeError
-        Not a string.
+        Not a ``str``.
     fxtc.errors.ConfigError or fxtc.errors.InputError
         Not one of ``choices`` (``"name = 'x': expected one of 'a', 'b'"``).
     """
@@ -479,7 +412,8 @@ def vector(
     length : int, optional
         Required number of entries (checked before any entry is read).
     check : callable, optional
-        :func:`real`, :func:`finite` (default), :func:`positive` or :func:`nonnegative`.
+        :func:`real`, :func:`finite` (default), :func:`positive`, or any function of the
+        same signature.
     error : type, optional
         Class of the value errors.
 

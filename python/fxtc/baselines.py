@@ -45,7 +45,7 @@ from collections.abc import Mapping, Sequence
 from typing import Any, ClassVar
 
 from fxtc import _checks
-from fxtc.errors import BarrierViolation, ConfigError
+from fxtc.errors import ConfigError
 from fxtc.protocol import PythonController
 
 __all__ = [
@@ -153,7 +153,9 @@ class DSCBaseline(_FilteredBackstepping):
     Raises
     ------
     fxtc.errors.ConfigError
-        A gain list of the wrong length or a non-positive or non-finite value.
+        A list of the wrong length, or a gain that is not finite and ``> 0``.
+    TypeError
+        A gain that is not a number, or a `feedforward` that is not a bool.
 
     Notes
     -----
@@ -257,10 +259,7 @@ class BLFBaseline(_FilteredBackstepping):
     def _law(
         self, i: int, zi: float, zin: list[float], ydot: float, z: list[float], d_prev: float
     ) -> tuple[float, float, float]:
-        kb = self._kb[i]
-        if not abs(zi) < kb:
-            raise BarrierViolation(i + 1, zi, kb)
-        d = kb * kb - zi * zi
+        d = self._barrier(i, zi, self._kb[i])
         xi = zi / d
         v = -self._k[i] * zi - self._c[i] * xi
         if i > 0:

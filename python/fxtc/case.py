@@ -29,10 +29,12 @@ from fxtc.simulation import Sine
 
 __all__ = [
     "BASELINE_MODES",
+    "CASE_KEYS",
     "CONTROLLERS",
     "EXAMPLES",
     "FAULT_TYPES",
     "METRIC_KEYS",
+    "RESULT_KEYS",
     "Case",
     "controller_class",
     "json_safe",
@@ -56,25 +58,15 @@ BASELINE_MODES = {
     "blf-noff": ("blf", False),
 }
 
-#: Key order of one ``metrics.json`` case.
-METRIC_KEYS = (
-    "name",
-    "example",
-    "fault",
-    "mode",
-    "dt",
-    "T0",
-    "t_c",
-    "max_abs_z1",
-    "max_abs_z1_1s_to_fault",
-    "max_abs_z1_after_fault",
-    "u_min",
-    "u_max",
-    "state_margin",
-    "barrier_margin",
-    "violation",
-    "finite",
+#: Keys of a ``metrics.json`` case that describe the case.
+CASE_KEYS = ("name", "example", "fault", "mode", "dt", "T0")
+#: Keys of a ``metrics.json`` case taken from :meth:`fxtc.SimulationResult.metrics`.
+RESULT_KEYS = (
+    *("t_c", "max_abs_z1", "max_abs_z1_1s_to_fault", "max_abs_z1_after_fault"),
+    *("u_min", "u_max", "state_margin", "barrier_margin", "violation", "finite"),
 )
+#: Key order of one ``metrics.json`` case.
+METRIC_KEYS = CASE_KEYS + RESULT_KEYS
 
 #: Default reference of each example: ``Sine(amplitude, omega)``.
 _REFERENCES = {"A": (0.5, 1.0), "electromechanical": (1.0, 1.0)}
@@ -370,7 +362,7 @@ def metrics_row(case: Case, metrics: Mapping[str, Any]) -> dict[str, Any]:
         "mode": case.mode,
         "dt": case.dt,
         "T0": case.T0,
-        **{k: metrics[k] for k in METRIC_KEYS[6:]},
+        **{k: metrics[k] for k in RESULT_KEYS},
     }
     out = {k: json_safe(row[k]) for k in METRIC_KEYS}
     if case.is_baseline:

@@ -77,23 +77,7 @@ __all__ = [
 MODES = ("paper", "compensated")
 
 #: Keys of the configuration schema, in canonical order.
-CONFIG_KEYS = (
-    "order",
-    "mode",
-    "alpha",
-    "beta",
-    "b",
-    "kb",
-    "c1",
-    "c2",
-    "c3",
-    "a",
-    "gamma",
-    "r",
-    "tau",
-    "theta0",
-    "rbf",
-)
+CONFIG_KEYS = tuple("order mode alpha beta b kb c1 c2 c3 a gamma r tau theta0 rbf".split())
 
 #: Largest configuration or scenario file read [bytes].
 MAX_DOCUMENT_BYTES = 16 * 1024 * 1024

@@ -27,8 +27,9 @@ function                   paper figure
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from pathlib import Path
-from typing import TYPE_CHECKING, Any
+from typing import TYPE_CHECKING, Any, TypeVar
 
 import numpy as np
 import numpy.typing as npt
@@ -54,6 +55,8 @@ __all__ = [
 ]
 
 _MAX_POINTS = 4000
+
+_Plot = TypeVar("_Plot", bound=Callable[..., Any])
 
 
 def envelope(
@@ -161,163 +164,140 @@ def _finish(fig: Figure, axes: Any, title: str | None) -> Figure:
     return fig
 
 
+_SECTIONS = """
+    Parameters
+    ----------
+    result : SimulationResult
+        A closed-loop run.
+    title : str, optional
+        Figure title.
+    ax : matplotlib.axes.Axes, optional
+        Draw into this axes instead of a new figure{ax_note}.
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+        {returns}
+
+    Raises
+    ------
+    fxtc.errors.InputError
+        The result has no sample{raises_note}.
+"""
+
+
+def _documented(returns: str, ax_note: str = "", raises_note: str = "") -> Callable[[_Plot], _Plot]:
+    """Append the sections shared by the figure functions to a one-line docstring."""
+
+    def decorate(fn: _Plot) -> _Plot:
+        extra = _SECTIONS.format(returns=returns, ax_note=ax_note, raises_note=raises_note)
+        fn.__doc__ = (fn.__doc__ or "").rstrip() + "\n" + extra
+        return fn
+
+    return decorate
+
+
+def _single_axes(
+    result: SimulationResult,
+    title: str | None,
+    ax: Axes | None,
+    ylabel: str,
+    draw: Callable[[Axes], object],
+) -> Figure:
+    """Draw one axes: the curves of ``draw``, the fault onset, a violation, the labels."""
+    fig, axes = _new_figure(result, 1, ax)
+    draw(axes[0])
+    _mark_fault(axes[0], result)
+    _mark_violation(axes[0], result)
+    axes[0].set_ylabel(ylabel)
+    return _finish(fig, axes, title)
+
+
+def _bounds(ax: Axes, result: SimulationResult, i: int) -> None:
+    """Draw ``+-kc_i`` when the plant has state bounds."""
+    if result.state_bounds is not None:
+        kc = result.state_bounds[i]
+        ax.axhline(kc, color="k", linewidth=0.8, linestyle="--", label=f"bound +-{kc:g}")
+        ax.axhline(-kc, color="k", linewidth=0.8, linestyle="--")
+
+
+@_documented(
+    "One axes with ``z_1`` and the fault onset (the barrier ``kb_1`` is usually far outside\n"
+    "        the range of ``z_1``; :func:`plot_states` draws the state bounds)."
+)
 def plot_tracking_error(
     result: SimulationResult, title: str | None = None, *, ax: Axes | None = None
 ) -> Figure:
-    """Tracking error ``z_1 = x_1 - xd`` over time (paper Figs. 1 and 6).
+    """Tracking error ``z_1 = x_1 - xd`` over time (paper Figs. 1 and 6)."""
 
-    Parameters
-    ----------
-    result : SimulationResult
-        A closed-loop run.
-    title : str, optional
-        Figure title.
-    ax : matplotlib.axes.Axes, optional
-        Draw into this axes instead of a new figure.
+    def draw(a: Axes) -> None:
+        a.plot(*envelope(result.t, result.z[:, 0]), label="z1", linewidth=1.0)
 
-    Returns
-    -------
-    matplotlib.figure.Figure
-        One axes with ``z_1`` and the fault onset (the barrier ``kb_1`` is usually far
-        outside the range of ``z_1``; :func:`plot_states` draws the state bounds).
-    """
-    fig, axes = _new_figure(result, 1, ax)
-    ax = axes[0]
-    ax.plot(*envelope(result.t, result.z[:, 0]), label="z1", linewidth=1.0)
-    _mark_fault(ax, result)
-    _mark_violation(ax, result)
-    ax.set_ylabel("tracking error z1")
-    return _finish(fig, axes, title)
+    return _single_axes(result, title, ax, "tracking error z1", draw)
 
 
+@_documented("One axes with the input applied by the zero-order hold.")
 def plot_control_input(
     result: SimulationResult, title: str | None = None, *, ax: Axes | None = None
 ) -> Figure:
-    """Physical control input over time (paper Figs. 2 and 7).
-
-    Parameters
-    ----------
-    result : SimulationResult
-        A closed-loop run.
-    title : str, optional
-        Figure title.
-    ax : matplotlib.axes.Axes, optional
-        Draw into this axes instead of a new figure.
-
-    Returns
-    -------
-    matplotlib.figure.Figure
-        One axes with the input applied by the zero-order hold.
-    """
-    fig, axes = _new_figure(result, 1, ax)
-    ax = axes[0]
+    """Physical control input over time (paper Figs. 2 and 7)."""
     name = result.info.get("input_name", "u")
     unit = result.info.get("input_unit", "")
-    ax.plot(*envelope(result.t, result.v), label=name, linewidth=1.0, drawstyle="steps-post")
-    _mark_fault(ax, result)
-    _mark_violation(ax, result)
-    ax.set_ylabel(f"control input {name}" + (f" [{unit}]" if unit else ""))
-    return _finish(fig, axes, title)
+
+    def draw(a: Axes) -> None:
+        a.plot(*envelope(result.t, result.v), label=name, linewidth=1.0, drawstyle="steps-post")
+
+    ylabel = f"control input {name}" + (f" [{unit}]" if unit else "")
+    return _single_axes(result, title, ax, ylabel, draw)
 
 
+@_documented("One axes with ``x_1``, ``xd`` and ``+-kc_1`` (when the plant has state bounds).")
 def plot_tracking(
     result: SimulationResult, title: str | None = None, *, ax: Axes | None = None
 ) -> Figure:
-    """State ``x_1`` against the reference ``xd`` and the constraint (paper Figs. 3 and 8).
+    """State ``x_1`` against the reference ``xd`` and the constraint (paper Figs. 3 and 8)."""
 
-    Parameters
-    ----------
-    result : SimulationResult
-        A closed-loop run.
-    title : str, optional
-        Figure title.
-    ax : matplotlib.axes.Axes, optional
-        Draw into this axes instead of a new figure.
+    def draw(a: Axes) -> None:
+        a.plot(*envelope(result.t, result.xd[:, 0]), "--", label="xd", linewidth=1.0)
+        a.plot(*envelope(result.t, result.x[:, 0]), label=_label(result, 0), linewidth=1.0)
+        _bounds(a, result, 0)
 
-    Returns
-    -------
-    matplotlib.figure.Figure
-        One axes with ``x_1``, ``xd`` and ``+-kc_1`` (when the plant has state bounds).
-    """
-    fig, axes = _new_figure(result, 1, ax)
-    ax = axes[0]
-    ax.plot(*envelope(result.t, result.xd[:, 0]), "--", label="xd", linewidth=1.0)
-    ax.plot(*envelope(result.t, result.x[:, 0]), label=_label(result, 0), linewidth=1.0)
-    if result.state_bounds is not None:
-        kc = result.state_bounds[0]
-        ax.axhline(kc, color="k", linewidth=0.8, linestyle="--", label=f"bound +-{kc:g}")
-        ax.axhline(-kc, color="k", linewidth=0.8, linestyle="--")
-    _mark_fault(ax, result)
-    _mark_violation(ax, result)
-    ax.set_ylabel(_label(result, 0))
-    return _finish(fig, axes, title)
+    return _single_axes(result, title, ax, _label(result, 0), draw)
 
 
+@_documented(
+    "One axes per state ``x_i``, ``i >= 2`` (physical units), with ``+-kc_i``.",
+    ax_note="; only for a second-order plant (one axes)",
+    raises_note=", or ``ax`` is given for a plant of order 3 or more",
+)
 def plot_states(
     result: SimulationResult, title: str | None = None, *, ax: Axes | None = None
 ) -> Figure:
-    """States ``x_2 .. x_n`` with their constraints (paper Figs. 4 and 9).
-
-    Parameters
-    ----------
-    result : SimulationResult
-        A closed-loop run.
-    title : str, optional
-        Figure title.
-    ax : matplotlib.axes.Axes, optional
-        Draw into this axes instead of a new figure; only for a second-order plant (one
-        axes).
-
-    Returns
-    -------
-    matplotlib.figure.Figure
-        One axes per state ``x_i``, ``i >= 2`` (physical units), with ``+-kc_i``.
-    """
+    """States ``x_2 .. x_n`` with their constraints (paper Figs. 4 and 9)."""
     nx = result.x.shape[1]
-    rows = max(nx - 1, 1)
-    fig, axes = _new_figure(result, rows, ax)
+    fig, axes = _new_figure(result, max(nx - 1, 1), ax)
     for row, i in enumerate(range(1, nx)):
-        ax = axes[row]
-        ax.plot(*envelope(result.t, result.x[:, i]), label=_label(result, i), linewidth=1.0)
-        if result.state_bounds is not None:
-            kc = result.state_bounds[i]
-            ax.axhline(kc, color="k", linewidth=0.8, linestyle="--", label=f"bound +-{kc:g}")
-            ax.axhline(-kc, color="k", linewidth=0.8, linestyle="--")
-        _mark_fault(ax, result)
-        _mark_violation(ax, result)
-        ax.set_ylabel(_label(result, i))
+        a = axes[row]
+        a.plot(*envelope(result.t, result.x[:, i]), label=_label(result, i), linewidth=1.0)
+        _bounds(a, result, i)
+        _mark_fault(a, result)
+        _mark_violation(a, result)
+        a.set_ylabel(_label(result, i))
     return _finish(fig, axes, title)
 
 
+@_documented("One axes with every ``Theta_hat_i``.")
 def plot_theta_hat(
     result: SimulationResult, title: str | None = None, *, ax: Axes | None = None
 ) -> Figure:
-    """Adaptive estimates ``Theta_hat_i`` over time (paper Figs. 5 and 10).
+    """Adaptive estimates ``Theta_hat_i`` over time (paper Figs. 5 and 10)."""
 
-    Parameters
-    ----------
-    result : SimulationResult
-        A closed-loop run.
-    title : str, optional
-        Figure title.
-    ax : matplotlib.axes.Axes, optional
-        Draw into this axes instead of a new figure.
+    def draw(a: Axes) -> None:
+        for i in range(result.theta_hat.shape[1]):
+            line = envelope(result.t, result.theta_hat[:, i])
+            a.plot(*line, label=f"Theta_hat{i + 1}", linewidth=1.0)
 
-    Returns
-    -------
-    matplotlib.figure.Figure
-        One axes with every ``Theta_hat_i``.
-    """
-    fig, axes = _new_figure(result, 1, ax)
-    ax = axes[0]
-    for i in range(result.theta_hat.shape[1]):
-        ax.plot(
-            *envelope(result.t, result.theta_hat[:, i]), label=f"Theta_hat{i + 1}", linewidth=1.0
-        )
-    _mark_fault(ax, result)
-    _mark_violation(ax, result)
-    ax.set_ylabel("adaptive estimates")
-    return _finish(fig, axes, title)
+    return _single_axes(result, title, ax, "adaptive estimates", draw)
 
 
 #: Figure name -> plotting function, in the paper's order.

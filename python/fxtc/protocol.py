@@ -30,7 +30,7 @@ import numpy as np
 import numpy.typing as npt
 
 from fxtc import _checks
-from fxtc.errors import InputError, NumericalError
+from fxtc.errors import BarrierViolation, InputError, NumericalError
 
 __all__ = ["PythonController", "StepController"]
 
@@ -41,74 +41,44 @@ FloatArray = npt.NDArray[np.float64]
 class StepController(Protocol):
     """A :class:`typing.Protocol`: the step interface of :class:`fxtc.Controller`.
 
-    ``isinstance(obj, StepController)`` checks that the members exist.
+    ``isinstance(obj, StepController)`` checks that the members exist:
+
+    =================  =================================================================
+    member             meaning
+    =================  =================================================================
+    ``order``          the system order ``n`` (``int``)
+    ``mode``           the law's variant: ``"paper"``, ``"compensated"``, ``"dsc"``, ...
+    ``initialized``    whether a first step has initialised the command filters
+    ``z``              ``(n,)`` error surfaces of the last successful step
+    ``varrho``         ``(n,)`` virtual controls of the last successful step
+    ``theta_hat``      ``(n,)`` adaptive estimates (zeros for a law without them)
+    ``filter_state``   ``(n-1,)`` command-filter states ``s_2 .. s_n``
+    ``step(...)``      ``step(x, xd, xd_dot, xd_ddot, dt) -> u``, see
+                       :meth:`PythonController.step`
+    ``reset()``        back to the state right after construction
+    ``to_config()``    the configuration as a plain dict
+    =================  =================================================================
     """
 
     @property
-    def order(self) -> int:
-        """int: The system order ``n``."""
-        ...
-
+    def order(self) -> int: ...  # noqa: D102
     @property
-    def mode(self) -> str:
-        """str: The law's variant (``"paper"``, ``"compensated"``, ``"dsc"``, ``"blf"``)."""
-        ...
-
+    def mode(self) -> str: ...  # noqa: D102
     @property
-    def initialized(self) -> bool:
-        """bool: Whether a first step has initialised the command filters."""
-        ...
-
+    def initialized(self) -> bool: ...  # noqa: D102
     @property
-    def z(self) -> FloatArray:
-        """numpy.ndarray: ``(n,)`` error surfaces of the last successful step."""
-        ...
-
+    def z(self) -> FloatArray: ...  # noqa: D102
     @property
-    def varrho(self) -> FloatArray:
-        """numpy.ndarray: ``(n,)`` virtual controls of the last successful step."""
-        ...
-
+    def varrho(self) -> FloatArray: ...  # noqa: D102
     @property
-    def theta_hat(self) -> FloatArray:
-        """numpy.ndarray: ``(n,)`` adaptive estimates (zeros for a law without them)."""
-        ...
-
+    def theta_hat(self) -> FloatArray: ...  # noqa: D102
     @property
-    def filter_state(self) -> FloatArray:
-        """numpy.ndarray: ``(n-1,)`` command-filter states ``s_2 .. s_n``."""
-        ...
-
-    def step(self, x: npt.ArrayLike, xd: float, xd_dot: float, xd_ddot: float, dt: float) -> float:
-        """Compute the control of one sample and advance the state.
-
-        Parameters
-        ----------
-        x : array_like
-            Measured state, shape ``(n,)``.
-        xd : float
-            Reference ``xd(t_k)``.
-        xd_dot : float
-            Reference velocity.
-        xd_ddot : float
-            Reference acceleration.
-        dt : float
-            Time to the next sample [s].
-
-        Returns
-        -------
-        float
-            The control ``u``; see :meth:`PythonController.step` for the exceptions.
-        """
-        ...
-
-    def reset(self) -> None:
-        """Return to the state right after construction."""
-        ...
-
-    def to_config(self) -> dict[str, Any]:
-        """Return the configuration as a plain dict."""
-        ...
+    def filter_state(self) -> FloatArray: ...  # noqa: D102
+    def step(  # noqa: D102
+        self, x: npt.ArrayLike, xd: float, xd_dot: float, xd_ddot: float, dt: float
+    ) -> float: ...
+    def reset(self) -> None: ...  # noqa: D102
+    def to_config(self) -> dict[str, Any]: ...  # noqa: D102
 
 
 class PythonController:
@@ -228,6 +198,12 @@ class PythonController:
         return xs, refs[0], refs[1], h
 
     # ------------------------------------------------------------------ law
+    def _barrier(self, i: int, zi: float, kb: float) -> float:
+        """Return ``D_i = kb_i^2 - z_i^2``; raise BarrierViolation if ``|z_i| >= kb_i``."""
+        if not abs(zi) < kb:
+            raise BarrierViolation(i + 1, zi, kb)
+        return kb * kb - zi * zi
+
     def _law(
         self, i: int, zi: float, zin: list[float], ydot: float, z: list[float], d_prev: float
     ) -> tuple[float, float, float]:
@@ -246,20 +222,20 @@ class PythonController:
         Parameters
         ----------
         x : array_like
-            Measured state ``[x_1, ..., x_n]`` (controller coordinates), shape ``(n,)``.
+            ``(n,)`` measured state in controller coordinates: a sequence or 1-D array.
         xd : float
-            Reference ``xd(t_k)``.
+            The reference at this sample.
         xd_dot : float
-            Reference velocity ``xd_dot(t_k)``.
+            Its first derivative.
         xd_ddot : float
-            Reference acceleration (checked, not used).
+            Its second derivative (checked like the others, then unused).
         dt : float
-            Time to the next sample, finite and ``> 0`` [s].
+            Sampling period until the next call [s], finite and ``> 0``.
 
         Returns
         -------
         float
-            The control ``u = varrho_n``, to be held over ``[t_k, t_k + dt)``.
+            ``u = varrho_n``, held constant until the next sample.
 
         Raises
         ------

@@ -40,7 +40,6 @@ import numpy as np
 import numpy.typing as npt
 
 from fxtc.config import validate_config
-from fxtc.errors import BarrierViolation
 from fxtc.protocol import PythonController
 
 __all__ = ["ReferenceController"]
@@ -138,11 +137,8 @@ class ReferenceController(PythonController):
     def _law(
         self, i: int, zi: float, zin: list[float], ydot: float, z: list[float], d_prev: float
     ) -> tuple[float, float, float]:
-        kb = self._kb[i]
-        if not abs(zi) < kb:
-            raise BarrierViolation(i + 1, zi, kb)
+        d = self._barrier(i, zi, self._kb[i])
         alpha, beta, b = self._alpha, self._beta, self._b
-        d = kb * kb - zi * zi
         xi = zi / d
         p = self._basis_power(i, zin)
         az = abs(zi)

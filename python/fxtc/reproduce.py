@@ -5,6 +5,8 @@ figures and (with ``extras``) the comparison with the baselines and the fixed-ti
 see :mod:`fxtc.study.run` for the files and their schema.
 """
 
+# ruff: noqa: F401 - every import is a re-export, listed in __all__ below
+
 from __future__ import annotations
 
 from fxtc.case import CONTROLLERS, METRIC_KEYS, Case, controller_class, metrics_row
@@ -33,32 +35,5 @@ from fxtc.study.report import (
 )
 from fxtc.study.run import MAX_T_END, reproduce, run_case
 
-__all__ = [
-    "BASELINE_VARIANTS",
-    "CONTROLLERS",
-    "EXTRAS_THRESHOLD",
-    "EXTRAS_T_END",
-    "EXTRA_OUTPUTS",
-    "FT_CONTROLLERS",
-    "FT_DT",
-    "FT_LEVELS",
-    "MAX_T_END",
-    "MC_BOX",
-    "MC_DT",
-    "MC_SAMPLES",
-    "METRIC_KEYS",
-    "PAPER_TABLE_I",
-    "Case",
-    "baseline_cases",
-    "controller_class",
-    "default_cases",
-    "extras_factory",
-    "format_baselines",
-    "format_fixed_time",
-    "format_metrics_table",
-    "format_table1",
-    "law_controller",
-    "metrics_row",
-    "reproduce",
-    "run_case",
-]
+#: Every name above (the names of this module are those of its sources).
+__all__ = sorted(name for name in dir() if not name.startswith("_") and name != "annotations")

@@ -204,11 +204,11 @@ class FixedTimeResult:
     kb1 : float
         The first barrier ``kb_1``.
     threshold : float
-        Band of the settling time.
+        The settling band on ``|z_1|``.
     t_end : float
-        Length of each run [s].
+        Duration of every run [s].
     dt : float
-        Sampling period [s].
+        Their sampling period [s].
     """
 
     label: str
@@ -245,13 +245,9 @@ class FixedTimeResult:
         starts : sequence of dict
             Output of :func:`fixed_time_starts`.
         outcomes : sequence of StartOutcome
-            One per start.
-        threshold : float
-            Band of the settling time.
-        t_end : float
-            Length of each run [s].
-        dt : float
-            Sampling period [s].
+            One per start, in the same order.
+        threshold, t_end, dt : float
+            Settling band, duration of the runs [s] and sampling period [s].
         theta : float, optional
             ``theta`` of Lemma 2 for the bound (default 0.5).
         vbar : float, optional

@@ -100,12 +100,8 @@ class MonteCarloResult:
         ----------
         outcomes : sequence of StartOutcome
             One per start (at least one).
-        threshold : float
-            Band of the settling time.
-        t_end : float
-            Length of each run [s].
-        dt : float
-            Sampling period [s].
+        threshold, t_end, dt : float
+            Settling band, duration of the runs [s] and sampling period [s].
         info : Mapping, optional
             Metadata to store.
 

@@ -36,20 +36,7 @@ from fxtc.case import CONTROLLERS, Case, json_safe, metrics_row
 from fxtc.errors import ConfigError
 from fxtc.plotting import save_figures
 from fxtc.simulation import simulate
-from fxtc.study.cases import (
-    EXTRA_OUTPUTS,
-    EXTRAS_T_END,
-    EXTRAS_THRESHOLD,
-    FT_CONTROLLERS,
-    FT_DT,
-    FT_LEVELS,
-    MC_BOX,
-    MC_DT,
-    MC_SAMPLES,
-    baseline_cases,
-    default_cases,
-    extras_factory,
-)
+from fxtc.study import cases as plan
 from fxtc.study.report import (
     fmt,
     fmt_time,
@@ -147,30 +134,38 @@ def _extras_tasks(
 ) -> tuple[list[_Task], list[Case], dict[str, list[dict[str, Any]]]]:
     """Build the tasks of the extras; return them, the baseline cases and the FT starts."""
     tasks: list[_Task] = []
-    bcases = baseline_cases(horizon)
+    bcases = plan.baseline_cases(horizon)
     for j, bc in enumerate(bcases):
         tasks.append(_Task(bc.samples * 1.5e-5, ("baseline", j), run_case, (bc,)))
-    t_x = min(horizon, EXTRAS_T_END)
+    t_x = min(horizon, plan.EXTRAS_T_END)
     slow = 1.0 if controller == "compiled" else 3.0
     if mc_samples > 0:
         for mode in ("paper", "compensated"):
-            starts = analysis.sample_box(mc_samples, MC_BOX, seed=0).tolist()
-            factory = extras_factory(mode, controller)
-            steps = round(t_x / MC_DT) + 1
+            starts = analysis.sample_box(mc_samples, plan.MC_BOX, seed=0).tolist()
+            factory = plan.extras_factory(mode, controller)
+            steps = round(t_x / plan.MC_DT) + 1
             for j, chunk in enumerate(_chunks(starts, 4)):
-                args = (factory, plants.ExampleA, chunk, t_x, MC_DT, EXTRAS_THRESHOLD, None)
+                args = (
+                    factory,
+                    plants.ExampleA,
+                    chunk,
+                    t_x,
+                    plan.MC_DT,
+                    plan.EXTRAS_THRESHOLD,
+                    None,
+                )
                 cost = len(chunk) * steps * 0.45e-5 * slow
                 tasks.append(_Task(cost, ("mc", mode, j), analysis.simulate_starts, args))
     ft_starts: dict[str, list[dict[str, Any]]] = {}
-    steps = round(t_x / FT_DT) + 1
-    for name in FT_CONTROLLERS:
-        factory = extras_factory(name, controller)
-        starts = analysis.fixed_time_starts(factory, FT_LEVELS, dt=FT_DT)
+    steps = round(t_x / plan.FT_DT) + 1
+    for name in plan.FT_CONTROLLERS:
+        factory = plan.extras_factory(name, controller)
+        starts = analysis.fixed_time_starts(factory, plan.FT_LEVELS, dt=plan.FT_DT)
         ft_starts[name] = starts
         per_step = 1.5e-5 if name not in ("paper", "compensated") else 1e-5 * slow
         for j, chunk in enumerate(_chunks(starts, 4)):
             x0s = [s["x0"] for s in chunk]
-            args = (factory, plants.ExampleA, x0s, t_x, FT_DT, EXTRAS_THRESHOLD, None)
+            args = (factory, plants.ExampleA, x0s, t_x, plan.FT_DT, plan.EXTRAS_THRESHOLD, None)
             cost = len(chunk) * steps * per_step
             tasks.append(_Task(cost, ("ft", name, j), analysis.simulate_starts, args))
     return tasks, bcases, ft_starts
@@ -186,7 +181,7 @@ def reproduce(
     save_data: bool = False,
     stream: IO[str] | None = None,
     extras: bool = True,
-    mc_samples: int = MC_SAMPLES,
+    mc_samples: int = plan.MC_SAMPLES,
 ) -> list[dict[str, Any]]:
     """Run every case, write figures, ``metrics.json`` and ``table1.md``, print the table.
 
@@ -194,8 +189,9 @@ def reproduce(
     :mod:`fxtc.baselines` (``baselines.md``, ``baselines.json``) and checks the fixed-time
     claim with :mod:`fxtc.analysis` (``fixed_time.md``, ``fixed_time.json`` and, with
     ``figures``, ``fixed_time.png``): a Monte Carlo over ``x(0)`` (``mc_samples`` per
-    mode, :data:`MC_DT`) and the sweep of ``z_1(0)`` toward the barrier (:data:`FT_DT`),
-    each run ``min(t_end, 2)`` s long. Every run shares one pool of worker processes.
+    mode, :data:`fxtc.study.cases.MC_DT`) and the sweep of ``z_1(0)`` toward the barrier
+    (:data:`fxtc.study.cases.FT_DT`), each run ``min(t_end, 2)`` s long. Every run shares
+    one pool of worker processes.
 
     Parameters
     ----------
@@ -242,7 +238,7 @@ def reproduce(
     mc_samples = _checks.integer(mc_samples, "mc_samples", minimum=0)
     if jobs is not None:
         jobs = _checks.integer(jobs, "jobs", minimum=1)
-    cases = default_cases(horizon, extra=extra)
+    cases = plan.default_cases(horizon, extra=extra)
     out = output_directory(out_dir)
 
     start = time.perf_counter()
@@ -337,7 +333,7 @@ def _write_extras(
     printed: IO[str],
 ) -> list[str]:
     """Assemble the extras from the task results, write their files, print a summary."""
-    t_x = min(horizon, EXTRAS_T_END)
+    t_x = min(horizon, plan.EXTRAS_T_END)
     # Baselines.
     ours = []
     for case, row in zip(cases, rows, strict=True):
@@ -356,12 +352,12 @@ def _write_extras(
             parts = sorted(k for k in results if k[0] == "mc" and k[1] == mode)
             outcomes = [o for k in parts for o in results[k]]
             info = {
-                "box": [list(b) for b in MC_BOX],
+                "box": [list(b) for b in plan.MC_BOX],
                 "seed": 0,
                 "state_bounds": [0.6, 1.0],
             }
             res = analysis.MonteCarloResult.from_outcomes(
-                outcomes, EXTRAS_THRESHOLD, t_x, MC_DT, info
+                outcomes, plan.EXTRAS_THRESHOLD, t_x, plan.MC_DT, info
             )
             mc[mode] = json_safe(res.summary())
     # Fixed-time sweep.
@@ -371,13 +367,13 @@ def _write_extras(
         outcomes = [o for k in parts for o in results[k]]
         ft_results[name] = analysis.FixedTimeResult.from_outcomes(
             name,
-            extras_factory(name, controller),
+            plan.extras_factory(name, controller),
             starts,
             outcomes,
-            EXTRAS_THRESHOLD,
+            plan.EXTRAS_THRESHOLD,
             t_x,
-            FT_DT,
-            bound_factory=extras_factory(name, "compiled"),
+            plan.FT_DT,
+            bound_factory=plan.extras_factory(name, "compiled"),
         )
     ft = {name: json_safe(r.to_dict()) for name, r in ft_results.items()}
     (out / "fixed_time.json").write_text(
@@ -385,7 +381,7 @@ def _write_extras(
         encoding="utf-8",
     )
     (out / "fixed_time.md").write_text(format_fixed_time(mc, ft, mc_samples, t_x), encoding="utf-8")
-    written = list(EXTRA_OUTPUTS)
+    written = list(plan.EXTRA_OUTPUTS)
     if figures:
         fig = analysis.plot_fixed_time(
             ft_results, title="Example A: settling time against the initial error"
