@@ -93,7 +93,7 @@ def vector_inputs(name: str) -> list[tuple[Any, ...]]:
 
 def snapshot(ctrl: Any) -> dict[str, Any]:
     """Everything observable about a controller, for before/after comparisons."""
-    terms = ctrl.terms()
+    terms = ctrl.terms
     return {
         "state": ctrl.get_state().tobytes(),
         "z": ctrl.z.tobytes(),

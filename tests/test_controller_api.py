@@ -217,7 +217,7 @@ def test_properties_before_any_step() -> None:
     ]:
         assert arr.dtype == np.float64
         np.testing.assert_array_equal(arr, expected)
-    t = c.terms()
+    t = c.terms
     assert set(t) == {*TERM_NAMES, "u"} and t["u"] == 0.0
     assert all(np.array_equal(t[k], np.zeros(3)) for k in TERM_NAMES)
     np.testing.assert_array_equal(c.get_state(), [0.0, 0.0, 0.1, 0.2, 0.0, 0.0])
@@ -230,7 +230,7 @@ def test_properties_after_a_step() -> None:
     assert c.initialized
     assert c.z[0] == 0.2  # z_1 = x_1 - xd exactly
     assert c.varrho[-1] == u
-    t = c.terms()
+    t = c.terms
     assert t["u"] == u
     np.testing.assert_array_equal(t["z"], c.z)
     np.testing.assert_array_equal(t["varrho"], c.varrho)
@@ -265,7 +265,7 @@ def test_returned_arrays_are_copies() -> None:
     before = snapshot(c)
     for arr in (c.z, c.varrho, c.theta_hat, c.filter_state, c.get_state()):
         arr[:] = 99.0
-    c.terms()["z"][:] = 99.0
+    c.terms["z"][:] = 99.0
     assert snapshot(c) == before
 
 
@@ -275,11 +275,11 @@ def test_modes_differ_by_the_compensation_term() -> None:
     up = p.step(X0, 0.0, 0.5, 0.0, 1e-3)
     uq = q.step(X0, 0.0, 0.5, 0.0, 1e-3)
     assert up != uq
-    tq = q.terms()
+    tq = q.terms
     # Step 1 of 2: ydot_1 - xi_1/2; step 2 (last): ydot_2 = s_2_dot = 0 at the first call.
     assert tq["compensation"][0] == tq["ydot"][0] - 0.5 * tq["xi"][0]
     assert tq["compensation"][1] == 0.0
-    assert tq["varrho"][0] == p.terms()["varrho"][0] + tq["compensation"][0]
+    assert tq["varrho"][0] == p.terms["varrho"][0] + tq["compensation"][0]
 
 
 def test_reset_restores_the_initial_state() -> None:
@@ -378,8 +378,8 @@ def test_x_float32_and_int_arrays_are_converted_exactly() -> None:
 
 @pytest.mark.parametrize(
     "scalar",
-    [np.float64(0.5), np.float32(0.5), np.array(0.5), np.int64(1), 1, 0.5],
-    ids=["f64", "f32", "0d", "np-int", "int", "float"],
+    [np.float64(0.5), np.float32(0.5), np.int64(1), np.uint8(1), 1, 0.5],
+    ids=["f64", "f32", "np-int", "np-uint", "int", "float"],
 )
 def test_scalar_argument_forms(scalar: Any) -> None:
     a, b = ctrl(), ctrl()

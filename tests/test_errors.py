@@ -351,9 +351,10 @@ def test_first_call_violation_leaves_the_controller_uninitialised() -> None:
     with pytest.raises(BarrierViolation) as e:
         c.step([0.7, 0.0], 0.0, 0.5, 0.0, 1e-3)
     err = e.value
-    assert (err.index, err.z, err.kb) == (1, 0.7, 0.6)
+    assert (err.stage, err.z, err.kb) == (1, 0.7, 0.6)
+    assert err.index == err.stage  # the alias
     assert isinstance(err, ArithmeticError) and isinstance(err, FxtcError)
-    assert "step 1" in str(err)
+    assert str(err).startswith("barrier violated at stage 1: ")
     assert not c.initialized
     assert snapshot(c) == before
     # A good first call afterwards is exactly a first call.

@@ -49,7 +49,7 @@ def assert_step_is_clean(c: Any, args: tuple[Any, ...]) -> bool:
     assert isinstance(u, float) and math.isfinite(u)
     assert np.isfinite(c.get_state()).all()
     assert np.isfinite(c.z).all() and np.isfinite(c.varrho).all()
-    assert all(np.isfinite(v).all() for v in c.terms().values())
+    assert all(np.isfinite(v).all() for v in c.terms.values())
     return True
 
 

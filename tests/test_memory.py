@@ -113,7 +113,7 @@ def test_properties_and_batches_release_their_arrays() -> None:
 
     def run(calls: int) -> None:
         for _ in range(calls):
-            c.z, c.varrho, c.theta_hat, c.filter_state, c.get_state(), c.terms()
+            c.z, c.varrho, c.theta_hat, c.filter_state, c.get_state(), c.terms
         for _ in range(calls // 100):
             c.reset()
             c.step_batch(x, xd, xd_dot, 0.0, 1e-3)

@@ -93,7 +93,7 @@ def test_restored_last_output_is_replaced_by_the_next_step_and_cleared_by_reset(
     clone = pickle.loads(pickle.dumps(original))
     clone.reset()
     np.testing.assert_array_equal(clone.z, [0.0, 0.0])
-    assert clone.terms()["u"] == 0.0
+    assert clone.terms["u"] == 0.0
     clone = pickle.loads(pickle.dumps(original))
     clone.set_state(clone.get_state())
     np.testing.assert_array_equal(clone.varrho, [0.0, 0.0])
@@ -121,7 +121,7 @@ def test_reduce_format() -> None:
     assert cfg == example_a()
     assert state == list(c.get_state())
     u, values = last
-    assert u == c.terms()["u"] and len(values) == 2 * 18
+    assert u == c.terms["u"] and len(values) == 2 * 18
 
 
 @pytest.mark.parametrize(

@@ -1,13 +1,25 @@
 """Compiled core of fxtc: the neuroadaptive fixed-time controller (Rust, via PyO3).
 
-The module holds :class:`Controller` (re-exported as :class:`fxtc.Controller`), the
-capacities :data:`MAX_ORDER` and :data:`MAX_NODES`, and :func:`_noop`, an empty call used by
-benchmarks as the floor of a Python-to-Rust call.
+The module holds :class:`Controller` (re-exported as :class:`fxtc.Controller`),
+:class:`StepRecord` (a preallocated record of one step), :func:`validate_config` (the one
+validation of a configuration dict), the presets of the core (:func:`preset_config`,
+:data:`ELECTROMECHANICAL`), the capacities :data:`MAX_ORDER` and :data:`MAX_NODES`, and
+:func:`_noop`, an empty call used by benchmarks as the floor of a Python-to-Rust call.
 
 Errors are the classes of :mod:`fxtc.errors`: :class:`~fxtc.errors.ConfigError`,
 :class:`~fxtc.errors.InputError`, :class:`~fxtc.errors.BarrierViolation` and
 :class:`~fxtc.errors.NumericalError`; a Python object of the wrong type gives a
 :class:`TypeError`. After any error the controller is exactly as it was before the call.
+
+Type rules, the same for every argument and configuration value: a *real number* is a
+``float`` (or a subclass such as ``numpy.float64``), an ``int`` other than ``bool`` that fits
+in a float, or a NumPy real scalar (signed, unsigned or floating). ``bool``, ``complex``,
+``str``, ``bytes``, ``Decimal``, ``Fraction``, 0-d arrays and NumPy ``bool_``, complex and
+``datetime64`` values are refused. A *vector* is a sequence of real numbers or a 1-D array of
+a real dtype; masked arrays are refused. Sizes are checked before anything is read or
+allocated. An exception raised while converting a value propagates: ``KeyboardInterrupt``,
+``SystemExit`` and ``MemoryError`` as they are, any other as the ``__cause__`` of the
+``TypeError`` (or, in a configuration, of the ``ConfigError``).
 """
 
 from collections.abc import Mapping
@@ -16,7 +28,17 @@ from typing import Any, Final, Self, final
 import numpy as np
 import numpy.typing as npt
 
-__all__ = ["MAX_NODES", "MAX_ORDER", "Controller", "__version__", "_noop"]
+__all__ = [
+    "ELECTROMECHANICAL",
+    "MAX_NODES",
+    "MAX_ORDER",
+    "Controller",
+    "StepRecord",
+    "__version__",
+    "_noop",
+    "preset_config",
+    "validate_config",
+]
 
 __version__: Final[str]
 """Version of the compiled extension (the crate version)."""
@@ -26,6 +48,58 @@ MAX_ORDER: Final[int]
 
 MAX_NODES: Final[int]
 """Largest number of RBF nodes per network (64)."""
+
+ELECTROMECHANICAL: Final[dict[str, float]]
+"""Constants of the electromechanical plant (see ``docs/law.md`` §10.2), SI units: ``J``,
+``m``, ``M0``, ``L0``, ``R0``, ``B0``, ``L``, ``R``, ``Kt``, ``KB``, ``G``, the derived
+``Dm``, ``Bm``, ``Nm``, and the current bound ``I_max`` [A]."""
+
+def validate_config(cfg: Mapping[str, Any]) -> dict[str, Any]:
+    """Validate a configuration dict and return it normalised.
+
+    The one validation of a configuration: the same rules, in the same order and with the
+    same messages, as :meth:`Controller.from_config` (see ``docs/law.md`` §15.1).
+
+    Parameters
+    ----------
+    cfg : Mapping
+        Configuration in the schema of ``docs/law.md`` §15.1.
+
+    Returns
+    -------
+    dict
+        ``Controller.from_config(cfg).to_config()``: keys in canonical order, numbers as
+        ``float`` (``order`` an ``int``), lists as ``list``, ``mode`` filled in.
+
+    Raises
+    ------
+    fxtc.errors.ConfigError
+        The first rule broken; ``field``, ``index`` and ``value`` locate it.
+    TypeError
+        If `cfg` is not a mapping.
+    """
+
+def preset_config(name: str, mode: str = "paper") -> dict[str, Any]:
+    """Return the configuration dict of one of the core's presets.
+
+    Parameters
+    ----------
+    name : {"example_a", "electromechanical"}
+        The preset: Example A (74) or the electromechanical system (77), with the gains of
+        ``docs/law.md`` §13.
+    mode : {"paper", "compensated"}, optional
+        Control-law mode.
+
+    Returns
+    -------
+    dict
+        The configuration, as :meth:`Controller.to_config` writes it.
+
+    Raises
+    ------
+    fxtc.errors.ConfigError
+        An unknown preset (field ``"preset"``) or mode (field ``"mode"``).
+    """
 
 def _noop(x: object, xd: object, xd_dot: object, xd_ddot: object, dt: object) -> float:
     """Do nothing with the arguments of :meth:`Controller.step` and return ``0.0``.
@@ -51,10 +125,10 @@ def _noop(x: object, xd: object, xd_dot: object, xd_ddot: object, dt: object) ->
 
 @final
 class Controller:
-    """Neuroadaptive fixed-time barrier backstepping controller (spec sections 8, 9, 15).
+    """Neuroadaptive fixed-time barrier backstepping controller (``docs/law.md`` §8, §9, §15).
 
     Build it with :meth:`from_config` (or ``Controller(cfg)``) from a configuration dict in
-    the schema of spec 15.1, then call :meth:`step` once per sample.
+    the schema of ``docs/law.md`` §15.1, then call :meth:`step` once per sample.
 
     Parameters
     ----------
@@ -89,7 +163,7 @@ class Controller:
         Parameters
         ----------
         cfg : Mapping
-            Configuration in the schema of spec 15.1.
+            Configuration in the schema of ``docs/law.md`` §15.1.
 
         Returns
         -------
@@ -99,7 +173,7 @@ class Controller:
 
     @classmethod
     def from_config(cls, cfg: Mapping[str, Any]) -> Controller:
-        """Build a controller from a configuration dict (spec 15.1).
+        """Build a controller from a configuration dict (``docs/law.md`` §15.1).
 
         Parameters
         ----------
@@ -139,8 +213,9 @@ class Controller:
         xd_dot: float,
         xd_ddot: float,
         dt: float,
+        out: StepRecord | None = None,
     ) -> float:
-        """Compute the control of one sample and advance the state (spec 15.2).
+        """Compute the control of one sample and advance the state (``docs/law.md`` §15.2).
 
         Parameters
         ----------
@@ -155,6 +230,9 @@ class Controller:
             Reference acceleration (checked, not used by the law).
         dt : float
             Time to the next sample, finite and ``> 0`` [s].
+        out : StepRecord, optional
+            A record made for this controller's order, filled in place with every term of
+            the step and the state after it (no allocation).
 
         Returns
         -------
@@ -165,15 +243,62 @@ class Controller:
         ------
         fxtc.errors.InputError
             `x` of the wrong shape (``"x: expected shape (2,), got (3,)"``), a non-finite
-            input, or an invalid `dt`; ``argument`` names the input.
+            input, an invalid `dt`, or a record of another order; ``argument`` names the
+            input.
         fxtc.errors.BarrierViolation
-            ``|z_i| >= kb_i`` or ``z_i`` not finite (``index`` is 1-based).
+            ``|z_i| >= kb_i`` or ``z_i`` not finite (``stage`` is 1-based).
         fxtc.errors.NumericalError
             The law overflowed to a non-finite value.
         TypeError
             An argument is not a number (or `x` not a sequence or array of numbers).
         RuntimeError
             The controller is in use by :meth:`step_batch` in another thread.
+        """
+
+    def update(
+        self,
+        state: npt.ArrayLike,
+        x: npt.ArrayLike,
+        xd: float,
+        xd_dot: float,
+        xd_ddot: float,
+        dt: float,
+    ) -> tuple[float, npt.NDArray[np.float64]]:
+        """Compute one sample from a given state, without touching the controller.
+
+        The pure form of :meth:`step`: ``c.update(c.get_state(), *args)`` returns the control
+        ``c.step(*args)`` would return and the state it would leave, and `c` is unchanged.
+
+        Parameters
+        ----------
+        state : array_like
+            ``(2n,)`` state vector as written by :meth:`get_state`.
+        x : array_like
+            Measured state, shape ``(n,)``.
+        xd : float
+            Reference ``xd(t_k)``.
+        xd_dot : float
+            Reference velocity ``xd_dot(t_k)``.
+        xd_ddot : float
+            Reference acceleration.
+        dt : float
+            Time to the next sample, finite and ``> 0`` [s].
+
+        Returns
+        -------
+        tuple of (float, numpy.ndarray)
+            The control ``u`` and the ``(2n,)`` state vector after the sample.
+
+        Raises
+        ------
+        fxtc.errors.InputError
+            A bad `state` (``argument`` is ``"state"``) or a bad input, as for :meth:`step`.
+        fxtc.errors.BarrierViolation
+            As for :meth:`step`.
+        fxtc.errors.NumericalError
+            As for :meth:`step`.
+        TypeError
+            An argument is not numeric.
         """
 
     def step_batch(
@@ -205,7 +330,7 @@ class Controller:
         Returns
         -------
         dict of str to numpy.ndarray
-            ``u`` ``(K,)``; ``z``, ``varrho`` ``(K, n)`` of each step; ``theta_hat``
+            ``u`` ``(K,)``; ``z``, ``varrho`` ``(K, n)`` of each sample; ``theta_hat``
             ``(K, n)`` and ``s`` ``(K, n - 1)`` after each step.
 
         Raises
@@ -218,7 +343,11 @@ class Controller:
             state after row ``k - 1``; the exception has the attributes ``row`` (``k``) and
             ``partial`` (the result dict of rows ``0 .. k - 1``).
         TypeError
-            An argument is not numeric.
+            An argument is not a real number or real-valued array (the rules of
+            :meth:`step`: no strings, bytes, complex, bool or datetime values, no masked
+            arrays).
+        MemoryError
+            The batch does not fit in memory (nothing is computed).
         """
 
     @property
@@ -251,13 +380,24 @@ class Controller:
 
     @property
     def nodes(self) -> tuple[int, ...]:
-        """The number of RBF nodes of each step, ``(l_1, ..., l_n)``."""
+        """tuple of int: The number of RBF nodes of each stage, ``(l_1, ..., l_n)``."""
+
+    @property
+    def terms(self) -> dict[str, Any]:
+        """dict: Every term of the law at the last successful step.
+
+        ``(n,)`` arrays ``z, varrho, xi, d, p, w, s, s_dot, ydot, barrier_margin, theta_hat,
+        theta_hat_dot, fixed_time_alpha, fixed_time_beta, coupling, nn, robust,
+        compensation`` (stage ``i`` at index ``i - 1``; ``theta_hat`` is the estimate *used*
+        in that step) and the float ``u``. All zeros before any step. Each read builds new
+        arrays; :class:`StepRecord` is the allocation-free form.
+        """
 
     def reset(self) -> None:
         """Return to the state right after construction (and forget the last output)."""
 
     def to_config(self) -> dict[str, Any]:
-        """Return the configuration as a dict in the schema of spec 15.1.
+        """Return the configuration as a dict in the schema of ``docs/law.md`` §15.1.
 
         Returns
         -------
@@ -265,18 +405,6 @@ class Controller:
             Keys in canonical order, numbers as ``float`` (``order`` an ``int``), lists as
             ``list``, centres as lists of rows. ``Controller.from_config(c.to_config())``
             builds an identical controller.
-        """
-
-    def terms(self) -> dict[str, Any]:
-        """Return every term of the law at the last successful step.
-
-        Returns
-        -------
-        dict
-            ``(n,)`` arrays ``z, varrho, xi, d, p, w, s, s_dot, ydot, barrier_margin,
-            theta_hat, theta_hat_dot, fixed_time_alpha, fixed_time_beta, coupling, nn,
-            robust, compensation`` (step ``i`` at index ``i - 1``; ``theta_hat`` is the
-            estimate *used* in that step) and the float ``u``. All zeros before any step.
         """
 
     def get_state(self) -> npt.NDArray[np.float64]:
@@ -296,12 +424,13 @@ class Controller:
         Parameters
         ----------
         state : array_like
-            ``(2n,)`` finite numbers, the first one 0 or 1.
+            ``(2n,)`` finite numbers, the first one 0 or 1, the estimates ``>= 0``.
 
         Raises
         ------
         fxtc.errors.InputError
-            Wrong length, a non-finite entry or a bad flag; nothing changes.
+            Wrong length, a non-finite entry, a negative estimate or a bad flag; nothing
+            changes.
         TypeError
             If `state` is not a sequence or array of numbers.
         """
@@ -313,7 +442,7 @@ class Controller:
         varsigma: float | None = None,
         vbar: float = 1.0,
     ) -> dict[str, Any]:
-        """Compute the fixed-time bound ``T_max`` of spec section 7 (a guarantee, not a prediction).
+        """Compute the fixed-time bound ``T_max`` of ``docs/law.md`` §7 (a guarantee, not a prediction).
 
         Parameters
         ----------
@@ -374,3 +503,140 @@ class Controller:
         tuple
             ``(Controller._restore, (config, state, last))``.
         """
+
+
+@final
+class StepRecord:
+    """A preallocated record of one step, filled in place by ``step(..., out=record)``.
+
+    Every attribute is a NumPy array owned by the record (a view of :attr:`array`, the same
+    object on every read), overwritten by each step that records into it, so a loop that
+    records every sample allocates nothing. Copy an array to keep its values.
+
+    Parameters
+    ----------
+    controller : Controller
+        The controller whose order the record is sized for.
+
+    Notes
+    -----
+    Per-stage terms (``(n,)`` arrays, stage ``i`` at index ``i - 1``) have the names of
+    :attr:`Controller.terms`, except that the estimate *used* in the step is
+    :attr:`theta_hat_used`; :attr:`theta_hat` and :attr:`filter_state` are the state *after*
+    the step, as :attr:`Controller.theta_hat` and :attr:`Controller.filter_state`. Before the
+    first recorded step every value is zero. A step that fails leaves the record as it was.
+    """
+
+    def __new__(cls, controller: Controller) -> Self:
+        """Make a record sized for `controller`.
+
+        Parameters
+        ----------
+        controller : Controller
+            The controller whose order the record is sized for.
+
+        Returns
+        -------
+        StepRecord
+            A record of zeros.
+        """
+
+    @property
+    def u(self) -> float:
+        """float: The control ``u`` of the recorded step."""
+
+    @property
+    def order(self) -> int:
+        """int: The order ``n`` the record is sized for."""
+
+    @property
+    def filled(self) -> bool:
+        """bool: Whether a step has been recorded."""
+
+    @property
+    def array(self) -> npt.NDArray[np.float64]:
+        """numpy.ndarray: ``(20, n)`` storage: the 18 terms, ``theta_hat``, ``filter_state``."""
+
+    @property
+    def terms(self) -> dict[str, Any]:
+        """dict: The 18 term arrays keyed as :attr:`Controller.terms` (views) and ``u``."""
+
+    @property
+    def theta_hat(self) -> npt.NDArray[np.float64]:
+        """numpy.ndarray: ``(n,)`` estimates ``Theta_hat_i`` after the step."""
+
+    @property
+    def filter_state(self) -> npt.NDArray[np.float64]:
+        """numpy.ndarray: ``(n-1,)`` filter states ``s_2 .. s_n`` after the step."""
+
+    @property
+    def z(self) -> npt.NDArray[np.float64]:
+        """numpy.ndarray: ``(n,)`` error surfaces ``z_i``."""
+
+    @property
+    def varrho(self) -> npt.NDArray[np.float64]:
+        """numpy.ndarray: ``(n,)`` virtual controls ``varrho_i`` (``u = varrho_n``)."""
+
+    @property
+    def xi(self) -> npt.NDArray[np.float64]:
+        """numpy.ndarray: ``(n,)`` ``xi_i = z_i / D_i``."""
+
+    @property
+    def d(self) -> npt.NDArray[np.float64]:
+        """numpy.ndarray: ``(n,)`` barrier denominators ``D_i = kb_i^2 - z_i^2``."""
+
+    @property
+    def p(self) -> npt.NDArray[np.float64]:
+        """numpy.ndarray: ``(n,)`` ``P_i = Phi_i(Z_i)^T Phi_i(Z_i)``."""
+
+    @property
+    def w(self) -> npt.NDArray[np.float64]:
+        """numpy.ndarray: ``(n,)`` filter errors ``w_i = s_i - varrho_{i-1}`` (0 for stage 1)."""
+
+    @property
+    def s(self) -> npt.NDArray[np.float64]:
+        """numpy.ndarray: ``(n,)`` filter outputs ``s_i`` used in the step (0 for stage 1)."""
+
+    @property
+    def s_dot(self) -> npt.NDArray[np.float64]:
+        """numpy.ndarray: ``(n,)`` filter derivatives ``s_i_dot`` (0 for stage 1)."""
+
+    @property
+    def ydot(self) -> npt.NDArray[np.float64]:
+        """numpy.ndarray: ``(n,)`` ``ydot_i``: ``xd_dot`` for stage 1, ``s_i_dot`` otherwise."""
+
+    @property
+    def barrier_margin(self) -> npt.NDArray[np.float64]:
+        """numpy.ndarray: ``(n,)`` margins ``kb_i - |z_i|``."""
+
+    @property
+    def theta_hat_used(self) -> npt.NDArray[np.float64]:
+        """numpy.ndarray: ``(n,)`` estimates ``Theta_hat_i`` used in the step."""
+
+    @property
+    def theta_hat_dot(self) -> npt.NDArray[np.float64]:
+        """numpy.ndarray: ``(n,)`` estimate derivatives ``Theta_hat_i_dot``."""
+
+    @property
+    def fixed_time_alpha(self) -> npt.NDArray[np.float64]:
+        """numpy.ndarray: ``(n,)`` ``-c_i1 sgn(z_i)|z_i|^alpha D_i^((1-alpha)/2)``."""
+
+    @property
+    def fixed_time_beta(self) -> npt.NDArray[np.float64]:
+        """numpy.ndarray: ``(n,)`` ``-c_i2 sgn(z_i)|z_i|^(2beta-1) D_i^(1-beta)``."""
+
+    @property
+    def coupling(self) -> npt.NDArray[np.float64]:
+        """numpy.ndarray: ``(n,)`` coupling terms ``-(D_i/D_{i-1}) z_{i-1}`` (0 for stage 1)."""
+
+    @property
+    def nn(self) -> npt.NDArray[np.float64]:
+        """numpy.ndarray: ``(n,)`` NN terms ``-(b Theta_hat_i/(2 a_i^2)) xi_i P_i``."""
+
+    @property
+    def robust(self) -> npt.NDArray[np.float64]:
+        """numpy.ndarray: ``(n,)`` robust terms ``-b c_i3 xi_i``."""
+
+    @property
+    def compensation(self) -> npt.NDArray[np.float64]:
+        """numpy.ndarray: ``(n,)`` compensation ``ydot_i - [i<n] xi_i/2`` (0 in ``"paper"`` mode)."""

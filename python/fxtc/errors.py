@@ -84,24 +84,36 @@ class BarrierViolation(FxtcError, ArithmeticError):
 
     Parameters
     ----------
-    index : int
-        1-based step index ``i`` of the violated barrier, as in the paper.
+    stage : int
+        1-based backstepping stage ``i`` of the violated barrier, as in the paper.
     z : float
         The value of ``z_i`` that was rejected.
     kb : float
         The barrier ``kb_i``.
+
+    Notes
+    -----
+    ``index`` is an alias of ``stage``. Attributes added after construction (``row`` and
+    ``partial`` from ``Controller.step_batch``) survive pickling.
     """
 
-    def __init__(self, index: int, z: float, kb: float) -> None:
+    def __init__(self, stage: int, z: float, kb: float) -> None:
         super().__init__(
-            f"barrier violated at step {index}: |z_{index}| = {abs(z)!r} >= kb_{index} = {kb!r}"
+            f"barrier violated at stage {stage}: |z_{stage}| = {abs(z)!r} >= kb_{stage} = {kb!r}"
         )
-        self.index = index
+        self.stage = stage
         self.z = z
         self.kb = kb
 
-    def __reduce__(self) -> tuple[type[BarrierViolation], tuple[int, float, float]]:
-        return (type(self), (self.index, self.z, self.kb))
+    @property
+    def index(self) -> int:
+        """int: The 1-based stage ``i`` (an alias of :attr:`stage`)."""
+        return self.stage
+
+    def __reduce__(
+        self,
+    ) -> tuple[type[BarrierViolation], tuple[int, float, float], dict[str, object]]:
+        return (type(self), (self.stage, self.z, self.kb), dict(self.__dict__))
 
 
 class NumericalError(FxtcError, ArithmeticError):

@@ -7,13 +7,13 @@
 //! validation, so the messages of value errors are the core's.
 
 use fxtc_core::config::Config;
-use fxtc_core::{input_dim, ConfigError, Field, Mode, Problem, MAX_ORDER};
-use pyo3::prelude::*;
-use pyo3::types::{PyDict, PyList, PyMapping, PySequence, PyString};
-
+use fxtc_core::{input_dim, ConfigError, Field, Mode, Problem, MAX_NODES, MAX_ORDER};
 use numpy::{PyUntypedArray, PyUntypedArrayMethods};
+use pyo3::exceptions::{PyOverflowError, PyTypeError};
+use pyo3::prelude::*;
+use pyo3::types::{PyBool, PyDict, PyFloat, PyInt, PyList, PyMapping, PySequence, PyString};
 
-use crate::convert::{real, type_name};
+use crate::convert::{is_fatal, is_masked, is_text, real, type_name};
 use crate::errors::{config_error, from_config_error, type_error};
 
 /// The keys of the schema, in canonical order.
@@ -53,12 +53,40 @@ pub(crate) struct Parsed {
 }
 
 /// Names of [`Parsed::lists`].
-const LISTS: [&str; 9] = ["kb", "c1", "c2", "c3", "a", "gamma", "r", "tau", "theta0"];
+const LISTS: [Field; 9] = [
+    Field::Kb,
+    Field::C1,
+    Field::C2,
+    Field::C3,
+    Field::A,
+    Field::Gamma,
+    Field::R,
+    Field::Tau,
+    Field::Theta0,
+];
 
-/// The `repr` of an object, for messages.
+/// A short description of an object for messages: its `repr` up to 60 characters, or the
+/// bit length of a large `int` (whose `repr` may have thousands of digits).
 fn repr(obj: &Bound<'_, PyAny>) -> String {
-    obj.repr()
-        .map_or_else(|_| type_name(obj), |r| r.to_string())
+    let py = obj.py();
+    if obj.is_instance_of::<PyInt>() {
+        let bits = obj
+            .call_method0(pyo3::intern!(py, "bit_length"))
+            .and_then(|b| b.extract::<u64>())
+            .unwrap_or(0);
+        if bits > 64 {
+            return format!("<int of {bits} bits>");
+        }
+    }
+    let text = obj
+        .repr()
+        .map_or_else(|_| type_name(obj), |r| r.to_string());
+    if text.chars().count() > 60 {
+        let head: String = text.chars().take(57).collect();
+        format!("{head}...")
+    } else {
+        text
+    }
 }
 
 /// A `ConfigError` for a value of the wrong type.
@@ -79,57 +107,83 @@ fn wrong_type(
     )
 }
 
-/// A real number at `location`, or a `ConfigError`.
+/// A real number at `location` (the rules of [`crate::convert`]), or a `ConfigError`. An
+/// exception raised by the conversion propagates if it is fatal, else it becomes the
+/// `__cause__` of the `ConfigError`.
 fn number(
     obj: &Bound<'_, PyAny>,
     location: &str,
     field: &str,
     index: Option<usize>,
 ) -> PyResult<f64> {
-    real(obj).ok_or_else(|| wrong_type(obj.py(), location, field, index, obj, "a real number"))
+    let py = obj.py();
+    match real(obj) {
+        Ok(Some(v)) => Ok(v),
+        Ok(None) => Err(wrong_type(py, location, field, index, obj, "a real number")),
+        Err(e) if is_fatal(py, &e) => Err(e),
+        Err(e) => {
+            let err = wrong_type(py, location, field, index, obj, "a real number");
+            err.set_cause(py, Some(e));
+            Err(err)
+        }
+    }
 }
 
-/// The items of a list-like value (a sequence other than text or a mapping, or an array
-/// with a dimension), or `None`.
-fn items<'py>(obj: &Bound<'py, PyAny>) -> PyResult<Option<Vec<Bound<'py, PyAny>>>> {
-    if obj.is_instance_of::<PyString>() || obj.cast::<PyMapping>().is_ok() {
+/// The length of a list-like value (a sequence other than text or a mapping, or an array
+/// with a dimension), measured without reading it, or `None`. Masked arrays are not
+/// list-like.
+fn length(obj: &Bound<'_, PyAny>) -> PyResult<Option<usize>> {
+    if is_text(obj) || obj.cast::<PyMapping>().is_ok() {
         return Ok(None);
     }
     if let Ok(arr) = obj.cast::<PyUntypedArray>() {
-        if arr.ndim() == 0 {
+        if arr.ndim() == 0 || is_masked(obj)? {
             return Ok(None);
         }
-        let list = obj.call_method0("tolist")?;
-        return items(&list);
+        return Ok(arr.shape().first().copied());
     }
     match obj.cast::<PySequence>() {
-        Ok(seq) => {
-            let mut out = Vec::with_capacity(seq.len()?);
-            for i in 0..seq.len()? {
-                out.push(seq.get_item(i)?);
-            }
-            Ok(Some(out))
-        }
+        Ok(seq) => Ok(Some(seq.len()?)),
         Err(_) => Ok(None),
     }
 }
 
-/// A list of numbers in field `field` (lengths are checked by the core).
-fn number_list(obj: &Bound<'_, PyAny>, field: &str) -> PyResult<Vec<f64>> {
-    let Some(values) = items(obj)? else {
-        return Err(wrong_type(
-            obj.py(),
-            field,
-            field,
-            None,
-            obj,
-            "a list of numbers",
-        ));
+/// The first `len` items of a list-like value whose [`length`] is `len`.
+fn take<'py>(obj: &Bound<'py, PyAny>, len: usize) -> PyResult<Vec<Bound<'py, PyAny>>> {
+    let mut out = Vec::with_capacity(len);
+    for i in 0..len {
+        out.push(obj.get_item(i)?);
+    }
+    Ok(out)
+}
+
+/// The core's error for a list of `got` entries where `expected` are required.
+fn wrong_length(field: Field, expected: usize, got: usize) -> ConfigError {
+    #[allow(clippy::cast_precision_loss)]
+    let value = got as f64;
+    ConfigError::new(field, None, value, Problem::WrongLength { expected, got })
+}
+
+/// A list of `expected` numbers in field `field`; its length is checked before any entry is
+/// read.
+fn number_list(obj: &Bound<'_, PyAny>, field: Field, expected: usize) -> PyResult<Vec<f64>> {
+    let py = obj.py();
+    let name = field.name();
+    let Some(len) = length(obj)? else {
+        return Err(wrong_type(py, name, name, None, obj, "a list of numbers"));
     };
-    values
+    if let Ok(arr) = obj.cast::<PyUntypedArray>() {
+        if arr.ndim() != 1 {
+            return Err(wrong_type(py, name, name, None, obj, "a list of numbers"));
+        }
+    }
+    if len != expected {
+        return Err(from_config_error(py, &wrong_length(field, expected, len)));
+    }
+    take(obj, len)?
         .iter()
         .enumerate()
-        .map(|(i, v)| number(v, &format!("{field}[{i}]"), field, Some(i)))
+        .map(|(i, v)| number(v, &format!("{name}[{i}]"), name, Some(i)))
         .collect()
 }
 
@@ -177,19 +231,41 @@ fn network(obj: &Bound<'_, PyAny>, i: usize) -> PyResult<ParsedRbf> {
     let width_obj = get("width")?;
     let field_c = format!("rbf[{i}].centers");
     let dim = input_dim(i);
-    let Some(rows) = items(&centers)? else {
-        return Err(wrong_type(
+    let not_rows = |value: &Bound<'_, PyAny>| {
+        wrong_type(
             py,
             &field_c,
             &field_c,
             Some(i),
-            &centers,
+            value,
             &format!("a list of rows of {dim} numbers"),
-        ));
+        )
     };
-    let mut flat = Vec::with_capacity(rows.len() * dim);
+    let Some(count) = length(&centers)? else {
+        return Err(not_rows(&centers));
+    };
+    if let Ok(arr) = centers.cast::<PyUntypedArray>() {
+        if arr.ndim() != 2 {
+            return Err(not_rows(&centers));
+        }
+    }
+    if count > MAX_NODES {
+        #[allow(clippy::cast_precision_loss)]
+        let value = count as f64;
+        let err = ConfigError::new(
+            Field::RbfCenters,
+            Some(i),
+            value,
+            Problem::ExceedsCapacity {
+                capacity: MAX_NODES,
+            },
+        );
+        return Err(from_config_error(py, &err));
+    }
+    let rows = take(&centers, count)?;
+    let mut flat = Vec::with_capacity(count * dim);
     for (j, row) in rows.iter().enumerate() {
-        let Some(values) = items(row)? else {
+        let Some(got) = length(row)? else {
             return Err(wrong_type(
                 py,
                 &format!("{field_c} row {j}"),
@@ -199,20 +275,17 @@ fn network(obj: &Bound<'_, PyAny>, i: usize) -> PyResult<ParsedRbf> {
                 &format!("a list of {dim} numbers"),
             ));
         };
-        if values.len() != dim {
-            let got = values.len().into_pyobject(py)?.into_any();
+        if got != dim {
+            let value = got.into_pyobject(py)?.into_any();
             return Err(config_error(
                 py,
-                &format!(
-                    "{field_c} row {j}: expected {dim} entries, got {}",
-                    values.len()
-                ),
+                &format!("{field_c} row {j}: expected {dim} entries, got {got}"),
                 Some(&field_c),
                 Some(i),
-                Some(&got),
+                Some(&value),
             ));
         }
-        for (k, v) in values.iter().enumerate() {
+        for (k, v) in take(row, got)?.iter().enumerate() {
             flat.push(number(
                 v,
                 &format!("{field_c}[{}]", j * dim + k),
@@ -228,6 +301,53 @@ fn network(obj: &Bound<'_, PyAny>, i: usize) -> PyResult<ParsedRbf> {
         Some(i),
     )?;
     Ok(ParsedRbf { dim, flat, width })
+}
+
+/// The order: an `int` (not `bool`) in `1..=MAX_ORDER`.
+fn order(obj: &Bound<'_, PyAny>) -> PyResult<usize> {
+    let py = obj.py();
+    let not_int = || wrong_type(py, "order", "order", None, obj, "an integer");
+    if obj.is_instance_of::<PyBool>() || obj.is_instance_of::<PyFloat>() {
+        return Err(not_int());
+    }
+    let value: i128 = match obj.extract::<i64>() {
+        Ok(v) => i128::from(v),
+        Err(e) if e.is_instance_of::<PyOverflowError>(py) => {
+            let negative = obj.lt(0).unwrap_or(false);
+            if negative {
+                i128::from(i64::MIN)
+            } else {
+                i128::from(i64::MAX)
+            }
+        }
+        Err(e) if is_fatal(py, &e) => return Err(e),
+        Err(e) if e.is_instance_of::<PyTypeError>(py) => return Err(not_int()),
+        Err(e) => {
+            let err = not_int();
+            err.set_cause(py, Some(e));
+            return Err(err);
+        }
+    };
+    #[allow(clippy::cast_precision_loss)]
+    let as_f64 = value as f64;
+    match usize::try_from(value) {
+        Ok(n) if (1..=MAX_ORDER).contains(&n) => Ok(n),
+        Ok(0) | Err(_) => Err(from_config_error(
+            py,
+            &ConfigError::new(Field::Order, None, as_f64, Problem::NotPositive),
+        )),
+        Ok(_) => Err(from_config_error(
+            py,
+            &ConfigError::new(
+                Field::Order,
+                None,
+                as_f64,
+                Problem::ExceedsCapacity {
+                    capacity: MAX_ORDER,
+                },
+            ),
+        )),
+    }
 }
 
 /// Parses and structurally checks a configuration mapping (spec 15.1).
@@ -278,48 +398,7 @@ pub(crate) fn parse(cfg: &Bound<'_, PyAny>) -> PyResult<Parsed> {
         }
     }
 
-    let order_obj = map.get_item("order")?;
-    let order = if order_obj.is_instance_of::<pyo3::types::PyBool>() {
-        None
-    } else {
-        order_obj.extract::<i64>().ok()
-    };
-    let Some(order) = order else {
-        return Err(wrong_type(
-            py,
-            "order",
-            "order",
-            None,
-            &order_obj,
-            "an integer",
-        ));
-    };
-    let order = match usize::try_from(order) {
-        Ok(n) if (1..=MAX_ORDER).contains(&n) => n,
-        Ok(0) | Err(_) => {
-            #[allow(clippy::cast_precision_loss)]
-            let value = order as f64;
-            return Err(from_config_error(
-                py,
-                &ConfigError::new(Field::Order, None, value, Problem::NotPositive),
-            ));
-        }
-        Ok(n) => {
-            #[allow(clippy::cast_precision_loss)]
-            let value = n as f64;
-            return Err(from_config_error(
-                py,
-                &ConfigError::new(
-                    Field::Order,
-                    None,
-                    value,
-                    Problem::ExceedsCapacity {
-                        capacity: MAX_ORDER,
-                    },
-                ),
-            ));
-        }
-    };
+    let order = order(&map.get_item("order")?)?;
 
     let mode = if map.contains("mode")? {
         let obj = map.get_item("mode")?;
@@ -349,13 +428,8 @@ pub(crate) fn parse(cfg: &Bound<'_, PyAny>) -> PyResult<Parsed> {
     let beta = scalar("beta")?;
     let b = scalar("b")?;
 
-    let mut lists: [Vec<f64>; 9] = Default::default();
-    for (slot, key) in lists.iter_mut().zip(LISTS) {
-        *slot = number_list(&map.get_item(key)?, key)?;
-    }
-
     let rbf_obj = map.get_item("rbf")?;
-    let Some(nets) = items(&rbf_obj)? else {
+    let Some(count) = length(&rbf_obj)? else {
         return Err(wrong_type(
             py,
             "rbf",
@@ -365,23 +439,23 @@ pub(crate) fn parse(cfg: &Bound<'_, PyAny>) -> PyResult<Parsed> {
             "a list of objects with 'centers' and 'width'",
         ));
     };
-    if nets.len() != order {
-        #[allow(clippy::cast_precision_loss)]
-        let value = nets.len() as f64;
+    if count != order {
         return Err(from_config_error(
             py,
-            &ConfigError::new(
-                Field::Rbf,
-                None,
-                value,
-                Problem::WrongLength {
-                    expected: order,
-                    got: nets.len(),
-                },
-            ),
+            &wrong_length(Field::Rbf, order, count),
         ));
     }
-    let rbf = nets
+    let mut lists: [Vec<f64>; 9] = Default::default();
+    for (slot, field) in lists.iter_mut().zip(LISTS) {
+        let expected = if field == Field::Tau {
+            order - 1
+        } else {
+            order
+        };
+        *slot = number_list(&map.get_item(field.name())?, field, expected)?;
+    }
+
+    let rbf = take(&rbf_obj, count)?
         .iter()
         .enumerate()
         .map(|(i, net)| network(net, i))

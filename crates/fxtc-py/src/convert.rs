@@ -1,41 +1,64 @@
-//! Reading step arguments from Python objects, fast path first.
+//! Reading numbers, vectors and their sizes from Python objects: the one set of type rules of
+//! the binding, used by `step`, `step_batch`, `set_state`, the configuration dict and the
+//! analysis helpers alike.
 //!
-//! A vector argument (`x`, a state vector) is read, in this order, from
+//! **A real number** is a Python `float` (or a subclass, such as `numpy.float64`), an `int`
+//! other than `bool` (an `int` too large for a float is refused), or a NumPy real scalar
+//! (signed, unsigned or floating, e.g. `numpy.float32`, `numpy.int64`). Nothing else is:
+//! `bool`, `complex`, `str`, `bytes`, `Decimal`, `Fraction`, 0-d arrays, NumPy `bool_`,
+//! complex and `datetime64` scalars are a `TypeError`.
 //!
-//! 1. a `list` or `tuple` whose items are exact `float`s (or other real numbers),
-//! 2. a 1-D, aligned `float64` NumPy array in native byte order, contiguous or not: its
-//!    elements are read in place through the array's strides (no copy, no temporary object,
-//!    no borrow bookkeeping),
-//! 3. anything else that is a real-valued sequence or array (`int`/`float32`/`bool` arrays,
-//!    byte-swapped or unaligned arrays, other sequences): converted with
-//!    `numpy.array(x, float64)` or item by item. This path may create temporary objects.
+//! **A vector** is a `list`, a `tuple` or another sequence of real numbers, or a 1-D NumPy
+//! array of a real dtype (signed, unsigned, floating). Masked arrays are refused (their masked
+//! entries would be read). The fast paths are an exact `list` or `tuple` of `float`s and an
+//! aligned 1-D `float64` array in native byte order, read in place through its strides.
 //!
-//! A scalar argument is read from an exact `float` first, then from any object with
-//! `__float__` (`int`, NumPy scalars, 0-d arrays), refusing `bool` for `dt`, strings, and
-//! arrays with a dimension.
+//! **Sizes before contents**: a sequence is measured with `len()` and an array by its shape
+//! before anything is read, and never more than the capacity of the destination is read or
+//! allocated, so an oversized argument is refused in `O(1)` time and memory.
+//!
+//! **Exceptions**: an exception raised while converting a value (by `__float__`, `__index__`,
+//! `__len__`, `__getitem__` or `__array__`) is never swallowed. `KeyboardInterrupt`,
+//! `SystemExit`, `MemoryError` and any other `BaseException` that is not an `Exception`
+//! propagate as they are; an ordinary exception becomes the `__cause__` of the `TypeError`
+//! that names the argument.
 //!
 //! Failures are returned as [`ArgError`] values and turned into Python exceptions only by
 //! [`ArgError::into_pyerr`], after every borrow of the controller has been released.
 
-use numpy::{
-    PyArray1, PyArrayDescr, PyArrayDescrMethods, PyArrayMethods, PyUntypedArray,
-    PyUntypedArrayMethods,
-};
-use pyo3::intern;
+use numpy::{PyArray1, PyArrayDescrMethods, PyArrayMethods, PyUntypedArray, PyUntypedArrayMethods};
+use pyo3::exceptions::{PyException, PyMemoryError, PyTypeError};
 use pyo3::prelude::*;
 use pyo3::sync::PyOnceLock;
 use pyo3::types::{
-    PyBool, PyByteArray, PyBytes, PyComplex, PyFloat, PyInt, PyList, PySequence, PyString, PyTuple,
+    PyBool, PyByteArray, PyBytes, PyFloat, PyInt, PyList, PySequence, PyString, PyTuple, PyType,
 };
 
 use crate::errors;
 
 /// `numpy.array`.
 static ARRAY: PyOnceLock<Py<PyAny>> = PyOnceLock::new();
-/// `numpy.shape`.
-static SHAPE: PyOnceLock<Py<PyAny>> = PyOnceLock::new();
+/// `numpy.asarray`.
+static ASARRAY: PyOnceLock<Py<PyAny>> = PyOnceLock::new();
 /// `numpy.float64`.
 static FLOAT64: PyOnceLock<Py<PyAny>> = PyOnceLock::new();
+/// `numpy.generic`, the base class of NumPy scalars.
+static GENERIC: PyOnceLock<Py<PyType>> = PyOnceLock::new();
+/// `numpy.ma.MaskedArray`.
+static MASKED: PyOnceLock<Py<PyType>> = PyOnceLock::new();
+
+/// Imports the NumPy objects used by the slow paths, so that no first call pays for them.
+pub(crate) fn warm_up(py: Python<'_>) -> PyResult<()> {
+    ARRAY.import(py, "numpy", "array")?;
+    ASARRAY.import(py, "numpy", "asarray")?;
+    FLOAT64.import(py, "numpy", "float64")?;
+    GENERIC.import(py, "numpy", "generic")?;
+    MASKED.import(py, "numpy.ma", "MaskedArray")?;
+    // Loads NumPy's C API (the first array check of a process would otherwise pay for it).
+    let probe = PyArray1::<f64>::zeros(py, 1, false);
+    let _ = probe.as_any().cast::<PyArray1<f64>>()?.is_aligned();
+    Ok(())
+}
 
 /// Why an argument could not be read.
 #[derive(Debug)]
@@ -57,7 +80,7 @@ pub(crate) enum ArgError {
         /// The message.
         message: String,
     },
-    /// A Python exception raised while reading the argument.
+    /// A Python exception, raised while reading the argument or built from one.
     Py(PyErr),
 }
 
@@ -87,6 +110,23 @@ impl ArgError {
     }
 }
 
+/// Whether `err` must propagate as it is: `MemoryError` and every `BaseException` that is not
+/// an `Exception` (`KeyboardInterrupt`, `SystemExit`, `GeneratorExit`).
+pub(crate) fn is_fatal(py: Python<'_>, err: &PyErr) -> bool {
+    err.is_instance_of::<PyMemoryError>(py) || !err.is_instance_of::<PyException>(py)
+}
+
+/// The exception for a conversion that raised `err`: `err` itself if it is fatal
+/// ([`is_fatal`]), else a `TypeError(message)` whose `__cause__` is `err`.
+pub(crate) fn conversion_error(py: Python<'_>, err: PyErr, message: String) -> PyErr {
+    if is_fatal(py, &err) {
+        return err;
+    }
+    let wrapped = PyTypeError::new_err(message);
+    wrapped.set_cause(py, Some(err));
+    wrapped
+}
+
 /// A shape written like a Python tuple: `()`, `(3,)`, `(2, 2)`.
 pub(crate) fn fmt_shape(shape: &[usize]) -> String {
     match shape {
@@ -114,52 +154,98 @@ pub(crate) fn float64_copy<'py>(obj: &Bound<'py, PyAny>) -> PyResult<Bound<'py, 
     array.call1((obj, float64))
 }
 
-/// `numpy.shape(obj)`, if NumPy can tell (ragged nested lists cannot).
-fn numpy_shape(obj: &Bound<'_, PyAny>) -> Option<Vec<usize>> {
-    let shape = SHAPE.import(obj.py(), "numpy", "shape").ok()?;
-    shape.call1((obj,)).ok()?.extract::<Vec<usize>>().ok()
+/// `numpy.asarray(obj)`.
+pub(crate) fn asarray<'py>(obj: &Bound<'py, PyAny>) -> PyResult<Bound<'py, PyAny>> {
+    ASARRAY.import(obj.py(), "numpy", "asarray")?.call1((obj,))
 }
 
 /// Whether `obj` is text or bytes (sequences that must never be read as numbers).
-fn is_text(obj: &Bound<'_, PyAny>) -> bool {
+pub(crate) fn is_text(obj: &Bound<'_, PyAny>) -> bool {
     obj.is_instance_of::<PyString>()
         || obj.is_instance_of::<PyBytes>()
         || obj.is_instance_of::<PyByteArray>()
 }
 
-/// Whether a NumPy dtype kind is real-valued: signed, unsigned or floating (`bool` and
-/// `complex` are not real numbers here).
-fn is_real_kind(kind: u8) -> bool {
+/// Whether `obj` is a NumPy masked array.
+pub(crate) fn is_masked(obj: &Bound<'_, PyAny>) -> PyResult<bool> {
+    let masked = MASKED.import(obj.py(), "numpy.ma", "MaskedArray")?;
+    obj.is_instance(masked.as_any())
+}
+
+/// Whether a NumPy dtype kind is real-valued: signed, unsigned or floating (`bool`,
+/// `complex`, `datetime64`, text and `object` are not real numbers here).
+pub(crate) fn is_real_kind(kind: u8) -> bool {
     matches!(kind, b'i' | b'u' | b'f')
 }
 
-/// A real number: an exact `float` or `int` (fast), or any other object with `__float__`
-/// except `bool`, `complex`, text, NumPy bool/complex scalars and arrays with a dimension.
-/// `None` if `obj` is not one.
-pub(crate) fn real(obj: &Bound<'_, PyAny>) -> Option<f64> {
+/// A real number (module documentation): `Ok(Some(value))`, `Ok(None)` if `obj` is not one,
+/// or the exception its conversion raised (an `int` too large for a float is `Ok(None)`).
+#[inline]
+pub(crate) fn real(obj: &Bound<'_, PyAny>) -> PyResult<Option<f64>> {
     if let Ok(f) = obj.cast_exact::<PyFloat>() {
-        return Some(f.value());
+        return Ok(Some(f.value()));
     }
-    if obj.is_exact_instance_of::<PyInt>() {
-        return obj.extract::<f64>().ok();
+    real_slow(obj)
+}
+
+/// The slow path of [`real`].
+#[cold]
+fn real_slow(obj: &Bound<'_, PyAny>) -> PyResult<Option<f64>> {
+    let py = obj.py();
+    if obj.is_instance_of::<PyBool>() {
+        return Ok(None);
     }
-    if obj.is_instance_of::<PyBool>() || obj.is_instance_of::<PyComplex>() || is_text(obj) {
-        return None;
+    if let Ok(f) = obj.cast::<PyFloat>() {
+        // A float subclass (`numpy.float64`): its value, without calling `__float__`.
+        return Ok(Some(f.value()));
     }
-    if let Ok(arr) = obj.cast::<PyUntypedArray>() {
-        if arr.ndim() != 0 || !is_real_kind(arr.dtype().kind()) {
-            return None;
+    if obj.is_instance_of::<PyInt>() {
+        return match obj.extract::<f64>() {
+            Ok(v) => Ok(Some(v)),
+            Err(e) if e.is_instance_of::<pyo3::exceptions::PyOverflowError>(py) => Ok(None),
+            Err(e) => Err(e),
+        };
+    }
+    let generic = GENERIC.import(py, "numpy", "generic")?;
+    if obj.is_instance(generic.as_any())? {
+        let dtype = obj.getattr(pyo3::intern!(py, "dtype"))?;
+        let kind = dtype
+            .cast::<numpy::PyArrayDescr>()
+            .map(|d| d.kind())
+            .unwrap_or(b'O');
+        if is_real_kind(kind) {
+            return obj.extract::<f64>().map(Some);
         }
-    } else if let Ok(dtype) = obj.getattr(intern!(obj.py(), "dtype")) {
-        // A NumPy scalar: refuse bool and complex ones (`float()` of a complex scalar only
-        // warns and drops the imaginary part).
-        if let Ok(descr) = dtype.cast::<PyArrayDescr>() {
-            if !is_real_kind(descr.kind()) {
-                return None;
-            }
-        }
     }
-    obj.extract::<f64>().ok()
+    Ok(None)
+}
+
+/// The message for an object that is not a real number.
+fn not_real(location: &str, obj: &Bound<'_, PyAny>) -> String {
+    let py = obj.py();
+    if obj.is_instance_of::<PyInt>() && !obj.is_instance_of::<PyBool>() {
+        let bits = obj
+            .call_method0(pyo3::intern!(py, "bit_length"))
+            .and_then(|b| b.extract::<u64>())
+            .unwrap_or(0);
+        return format!(
+            "{location}: expected a real number, got int (too large for a float, {bits} bits)"
+        );
+    }
+    format!("{location}: expected a real number, got {}", type_name(obj))
+}
+
+/// A real number at `location` (e.g. `"x[1]"` or `"alpha"`), as an [`ArgError`].
+pub(crate) fn real_at(obj: &Bound<'_, PyAny>, location: &str) -> Result<f64, ArgError> {
+    match real(obj) {
+        Ok(Some(v)) => Ok(v),
+        Ok(None) => Err(ArgError::Type(not_real(location, obj))),
+        Err(e) => Err(ArgError::Py(conversion_error(
+            obj.py(),
+            e,
+            not_real(location, obj),
+        ))),
+    }
 }
 
 /// Reads the scalar argument `name` (see the module documentation).
@@ -185,84 +271,94 @@ fn scalar_slow(obj: &Bound<'_, PyAny>, name: &'static str) -> Result<f64, ArgErr
             });
         }
     }
-    real(obj).ok_or_else(|| {
-        ArgError::Type(format!(
-            "{name}: expected a real number, got {}",
-            type_name(obj)
-        ))
-    })
+    real_at(obj, name)
 }
 
 /// Reads one item of a sequence argument, or explains why it is not a number.
 #[inline]
-fn item(
-    seq: &Bound<'_, PyAny>,
-    obj: &Bound<'_, PyAny>,
-    name: &'static str,
-    i: usize,
-) -> Result<f64, ArgError> {
+fn item(len: usize, obj: &Bound<'_, PyAny>, name: &'static str, i: usize) -> Result<f64, ArgError> {
     if let Ok(f) = obj.cast_exact::<PyFloat>() {
         return Ok(f.value());
     }
-    item_slow(seq, obj, name, i)
+    item_slow(len, obj, name, i)
 }
 
 /// The slow path of [`item`]: a nested sequence is a shape error, anything else a type error.
 #[cold]
 fn item_slow(
-    seq: &Bound<'_, PyAny>,
+    len: usize,
     obj: &Bound<'_, PyAny>,
     name: &'static str,
     i: usize,
 ) -> Result<f64, ArgError> {
-    if let Some(v) = real(obj) {
-        return Ok(v);
+    match real(obj) {
+        Ok(Some(v)) => return Ok(v),
+        Ok(None) => {}
+        Err(e) => {
+            let message = not_real(&format!("{name}[{i}]"), obj);
+            return Err(ArgError::Py(conversion_error(obj.py(), e, message)));
+        }
     }
-    let nested =
-        !is_text(obj) && (obj.cast::<PySequence>().is_ok() || obj.cast::<PyUntypedArray>().is_ok());
-    if nested {
-        if let Some(shape) = numpy_shape(seq) {
+    if !is_text(obj) {
+        if let Ok(arr) = obj.cast::<PyUntypedArray>() {
+            let mut shape = vec![len];
+            shape.extend_from_slice(arr.shape());
             return Err(ArgError::Shape {
                 argument: name,
                 shape,
             });
         }
+        if let Ok(seq) = obj.cast::<PySequence>() {
+            let inner = seq.len()?;
+            return Err(ArgError::Shape {
+                argument: name,
+                shape: vec![len, inner],
+            });
+        }
     }
-    Err(ArgError::Type(format!(
-        "{name}[{i}]: expected a real number, got {}",
+    real_at(obj, &format!("{name}[{i}]")).map(|_| 0.0)
+}
+
+/// A `TypeError` for an argument that is not a vector of real numbers.
+fn not_vector(name: &str, obj: &Bound<'_, PyAny>) -> ArgError {
+    ArgError::Type(format!(
+        "{name}: expected a sequence or 1-D array of real numbers, got {}",
         type_name(obj)
-    )))
+    ))
 }
 
 /// Reads the 1-D argument `name` into `buf` and returns its length. Entries beyond
-/// `buf.len()` are not read (the caller rejects such a length anyway).
+/// `buf.len()` are neither read nor converted (the caller refuses such a length), so an
+/// argument of any size costs `O(buf.len())`.
 #[inline]
 pub(crate) fn vector(
     obj: &Bound<'_, PyAny>,
     name: &'static str,
     buf: &mut [f64],
 ) -> Result<usize, ArgError> {
-    if obj.is_exact_instance_of::<PyList>() {
-        if let Ok(list) = obj.cast_exact::<PyList>() {
-            let len = list.len();
+    if let Ok(list) = obj.cast_exact::<PyList>() {
+        let len = list.len();
+        if len <= buf.len() {
             for (i, slot) in buf.iter_mut().enumerate().take(len) {
-                *slot = item(obj, &list.get_item(i)?, name, i)?;
+                *slot = item(len, &list.get_item(i)?, name, i)?;
             }
-            return Ok(len);
         }
+        return Ok(len);
     }
-    if obj.is_exact_instance_of::<PyTuple>() {
-        if let Ok(tuple) = obj.cast_exact::<PyTuple>() {
-            let len = tuple.len();
+    if let Ok(tuple) = obj.cast_exact::<PyTuple>() {
+        let len = tuple.len();
+        if len <= buf.len() {
             for (i, slot) in buf.iter_mut().enumerate().take(len) {
-                *slot = item(obj, &tuple.get_borrowed_item(i)?.to_owned(), name, i)?;
+                *slot = item(len, &*tuple.get_borrowed_item(i)?, name, i)?;
             }
-            return Ok(len);
         }
+        return Ok(len);
     }
-    if let Ok(arr) = obj.cast::<PyArray1<f64>>() {
-        if arr.is_aligned() {
-            return Ok(read_array(arr, buf));
+    if obj.is_exact_instance_of::<PyUntypedArray>() {
+        if let Ok(arr) = obj.cast::<PyArray1<f64>>() {
+            if arr.is_aligned() {
+                return Ok(read_array(arr, buf));
+            }
         }
     }
     vector_slow(obj, name, buf)
@@ -273,9 +369,11 @@ pub(crate) fn vector(
 #[inline]
 fn read_array(arr: &Bound<'_, PyArray1<f64>>, buf: &mut [f64]) -> usize {
     let len = arr.len();
-    for (i, slot) in buf.iter_mut().enumerate().take(len) {
-        // `i < len`, so the element exists; NaN would be rejected by the core anyway.
-        *slot = arr.get_owned(i).unwrap_or(f64::NAN);
+    if len <= buf.len() {
+        for (i, slot) in buf.iter_mut().enumerate().take(len) {
+            // `i < len`, so the element exists; NaN would be refused by the core anyway.
+            *slot = arr.get_owned(i).unwrap_or(f64::NAN);
+        }
     }
     len
 }
@@ -288,12 +386,14 @@ fn vector_slow(
     buf: &mut [f64],
 ) -> Result<usize, ArgError> {
     if is_text(obj) {
-        return Err(ArgError::Type(format!(
-            "{name}: expected a sequence or 1-D array of real numbers, got {}",
-            type_name(obj)
-        )));
+        return Err(not_vector(name, obj));
     }
     if let Ok(arr) = obj.cast::<PyUntypedArray>() {
+        if is_masked(obj)? {
+            return Err(ArgError::Type(format!(
+                "{name}: masked arrays are not accepted (fill or compress it first)"
+            )));
+        }
         if arr.ndim() != 1 {
             return Err(ArgError::Shape {
                 argument: name,
@@ -307,6 +407,10 @@ fn vector_slow(
                 arr.dtype()
             )));
         }
+        let len = arr.len();
+        if len > buf.len() {
+            return Ok(len);
+        }
         // A copy: `asarray` would return an unaligned float64 array as it is.
         let converted = float64_copy(obj)?;
         let arr = converted
@@ -316,46 +420,31 @@ fn vector_slow(
     }
     if let Ok(seq) = obj.cast::<PySequence>() {
         let len = seq.len()?;
-        for (i, slot) in buf.iter_mut().enumerate().take(len) {
-            *slot = item(obj, &seq.get_item(i)?, name, i)?;
+        if len <= buf.len() {
+            for (i, slot) in buf.iter_mut().enumerate().take(len) {
+                *slot = item(len, &seq.get_item(i)?, name, i)?;
+            }
         }
         return Ok(len);
     }
-    Err(ArgError::Type(format!(
-        "{name}: expected a sequence or 1-D array of real numbers, got {}",
-        type_name(obj)
-    )))
+    Err(not_vector(name, obj))
 }
 
-/// Reads a 1-D argument of any length into a new vector (configuration and batch use).
-pub(crate) fn vector_owned(
+/// Reads a 1-D argument of at most `cap` entries into a new vector; a longer one is a shape
+/// error against `expected`, found without reading it.
+pub(crate) fn vector_capped(
     obj: &Bound<'_, PyAny>,
     name: &'static str,
+    cap: usize,
 ) -> Result<Vec<f64>, ArgError> {
-    // Find the length without reading, then read into a buffer of that size.
-    let len = if let Ok(arr) = obj.cast::<PyUntypedArray>() {
-        if arr.ndim() != 1 {
-            return Err(ArgError::Shape {
-                argument: name,
-                shape: arr.shape().to_vec(),
-            });
-        }
-        arr.len()
-    } else if is_text(obj) {
-        return Err(ArgError::Type(format!(
-            "{name}: expected a sequence or 1-D array of real numbers, got {}",
-            type_name(obj)
-        )));
-    } else if let Ok(seq) = obj.cast::<PySequence>() {
-        seq.len()?
-    } else {
-        return Err(ArgError::Type(format!(
-            "{name}: expected a sequence or 1-D array of real numbers, got {}",
-            type_name(obj)
-        )));
-    };
-    let mut out = vec![0.0; len];
-    let got = vector(obj, name, &mut out)?;
-    out.truncate(got);
-    Ok(out)
+    let mut buf = [0.0; 2 * fxtc_core::MAX_ORDER];
+    let room = buf.get_mut(..cap).unwrap_or(&mut []);
+    let len = vector(obj, name, room)?;
+    if len > cap {
+        return Err(ArgError::Shape {
+            argument: name,
+            shape: vec![len],
+        });
+    }
+    Ok(buf.get(..len).unwrap_or(&[]).to_vec())
 }

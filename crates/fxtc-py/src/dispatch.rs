@@ -16,7 +16,11 @@
 use fxtc_core::config::Config;
 use fxtc_core::{Controller, Gains, Inputs, Rbf, StepError, StepOutput, StepTerms, MAX_NODES};
 
+use pyo3::prelude::*;
+
 use crate::config::Parsed;
+use crate::convert::{scalar, vector, ArgError};
+use crate::errors;
 
 /// The controller of a configuration of order `K`, sized for it.
 #[derive(Clone, Debug)]
@@ -104,26 +108,91 @@ impl Inner {
     }
 }
 
-/// One step on `x = buf[..N]`; returns `u`. The caller has checked that `x` has `N` entries.
+/// Why a step failed.
+pub(crate) enum Failure {
+    /// An argument could not be read.
+    Arg(ArgError),
+    /// `x` has `got` entries instead of `expected`.
+    Length {
+        /// The order `n`.
+        expected: usize,
+        /// Entries given.
+        got: usize,
+    },
+    /// The core refused the step.
+    Step(StepError),
+    /// A Python error (filling a step record).
+    Py(PyErr),
+}
+
+impl Failure {
+    /// The Python exception, built once the controller `slf` is no longer borrowed.
+    pub(crate) fn into_pyerr<T: HasOrder>(self, py: Python<'_>, slf: &Bound<'_, T>) -> PyErr {
+        match self {
+            Self::Arg(e) => {
+                let n = slf.try_borrow().map_or(0, |me| me.order_n());
+                e.into_pyerr(py, &[n])
+            }
+            Self::Length { expected, got } => ArgError::Shape {
+                argument: "x",
+                shape: vec![got],
+            }
+            .into_pyerr(py, &[expected]),
+            Self::Step(e) => errors::from_step_error(py, &e),
+            Self::Py(e) => e,
+        }
+    }
+}
+
+/// A Python class that knows the order of its controller (for shape messages).
+pub(crate) trait HasOrder: pyo3::PyClass {
+    /// The order `n`.
+    fn order_n(&self) -> usize;
+}
+
+impl HasOrder for crate::controller::PyController {
+    fn order_n(&self) -> usize {
+        self.n()
+    }
+}
+
+/// Reads the step arguments `[x, xd, xd_dot, xd_ddot, dt]` straight into the core's
+/// [`Inputs`] (one copy, one length check).
+#[inline]
+pub(crate) fn read_inputs<const N: usize>(
+    args: [&Bound<'_, PyAny>; 5],
+) -> Result<(Inputs<N>, f64), Failure> {
+    let [x, xd, xd_dot, xd_ddot, dt] = args;
+    let mut inputs = Inputs {
+        x: [0.0; N],
+        xd: 0.0,
+        xd_dot: 0.0,
+        xd_ddot: 0.0,
+    };
+    let len = vector(x, "x", &mut inputs.x).map_err(Failure::Arg)?;
+    inputs.xd = scalar(xd, "xd").map_err(Failure::Arg)?;
+    inputs.xd_dot = scalar(xd_dot, "xd_dot").map_err(Failure::Arg)?;
+    inputs.xd_ddot = scalar(xd_ddot, "xd_ddot").map_err(Failure::Arg)?;
+    let dt = scalar(dt, "dt").map_err(Failure::Arg)?;
+    if len != N {
+        return Err(Failure::Length {
+            expected: N,
+            got: len,
+        });
+    }
+    Ok((inputs, dt))
+}
+
+/// One step of `c` on the Python arguments `[x, xd, xd_dot, xd_ddot, dt]`; returns `u`.
 #[inline]
 pub(crate) fn step<const N: usize, const L: usize, const D: usize>(
     c: &mut Controller<N, L, D>,
-    buf: &[f64],
-    refs: [f64; 3],
-    dt: f64,
-) -> Result<f64, StepError> {
-    let mut x = [0.0; N];
-    for (d, s) in x.iter_mut().zip(buf) {
-        *d = *s;
-    }
-    let [xd, xd_dot, xd_ddot] = refs;
-    let inputs = Inputs {
-        x,
-        xd,
-        xd_dot,
-        xd_ddot,
-    };
-    c.step_inputs(&inputs, dt).map(|out| out.u)
+    args: [&Bound<'_, PyAny>; 5],
+) -> Result<f64, Failure> {
+    let (inputs, dt) = read_inputs::<N>(args)?;
+    c.step_inputs(&inputs, dt)
+        .map(|out| out.u)
+        .map_err(Failure::Step)
 }
 
 /// The number of per-step terms exposed by `terms()` and stored by pickling.

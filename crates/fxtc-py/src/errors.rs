@@ -36,6 +36,20 @@ static NUMERICAL_ERROR: PyOnceLock<Py<PyType>> = PyOnceLock::new();
 /// `fxtc.errors.FxtcWarning`.
 static FXTC_WARNING: PyOnceLock<Py<PyType>> = PyOnceLock::new();
 
+/// Imports the exception classes once, at module initialisation.
+pub(crate) fn warm_up(py: Python<'_>) -> PyResult<()> {
+    for (cell, name) in [
+        (&CONFIG_ERROR, "ConfigError"),
+        (&INPUT_ERROR, "InputError"),
+        (&BARRIER_VIOLATION, "BarrierViolation"),
+        (&NUMERICAL_ERROR, "NumericalError"),
+        (&FXTC_WARNING, "FxtcWarning"),
+    ] {
+        cell.import(py, MODULE, name)?;
+    }
+    Ok(())
+}
+
 /// Instantiates the cached class `name` of `fxtc.errors` with `args` and returns it as a
 /// `PyErr`; a failure to import or instantiate is returned instead (never a panic).
 fn raise<'py, A>(

@@ -1,47 +1,50 @@
 //! # fxtc-py
 //!
 //! The Python extension module `fxtc._fxtc`: a thin PyO3 binding of `fxtc-core`. It exposes
-//! one class, `Controller` (spec 15.3), plus the capacities `MAX_ORDER` and `MAX_NODES`, the
+//! the classes `Controller` (see `docs/law.md` §15.3) and `StepRecord`, the function
+//! `validate_config` (the core's validation of a configuration dict), the presets of the core
+//! (`preset_config`, `ELECTROMECHANICAL`), the capacities `MAX_ORDER` and `MAX_NODES`, the
 //! crate version as `__version__`, and `_noop`, an empty function with the argument list of
 //! `Controller.step` that benchmarks use as the floor of a Python-to-Rust call.
 //!
-//! Layout:
-//! * `controller`: the `Controller` class;
+//! Layout, one role per module:
+//! * `controller`: the `Controller` class (construction, `step`, the views of the last output);
+//! * `batch`: batch replay (`step_batch`) and the fixed-time bound;
+//! * `persist`: the state vector, the pure `update`, pickling;
+//! * `record`: the `StepRecord` class;
 //! * `dispatch`: one compile-time-sized core controller per order (1 to `MAX_ORDER`);
-//! * `config`: the configuration dict of spec 15.1, both ways;
-//! * `convert`: reading step arguments (fast paths for `float64` arrays, lists, tuples);
+//! * `config`: the configuration dict of `docs/law.md` §15.1, both ways;
+//! * `convert`: the type rules for numbers and vectors, sizes before contents;
 //! * `errors`: core errors mapped to the exception classes of `fxtc.errors`.
+//!
+//! The Python docstrings have one source, the stub `python/fxtc/_fxtc.pyi`: the build script
+//! extracts them and every Python-facing item takes its text with [`stub_doc!`].
 //!
 //! The binding never panics (no `unwrap`, `expect`, indexing or slicing that could) and holds
 //! no `unsafe` code of its own.
 
+/// The docstring of the stub item `$name` (`"Controller.step"`), extracted by the build script.
+macro_rules! stub_doc {
+    ($name:literal) => {
+        include_str!(concat!(env!("OUT_DIR"), "/doc/", $name, ".txt"))
+    };
+}
+
+mod batch;
 mod config;
 mod controller;
 mod convert;
 mod dispatch;
 mod errors;
+mod persist;
+mod record;
 
+use fxtc_core::presets::{self, motor};
+use fxtc_core::Mode;
 use pyo3::prelude::*;
+use pyo3::types::PyDict;
 
-/// Do nothing with the arguments of :meth:`Controller.step` and return ``0.0``.
-///
-/// Parameters
-/// ----------
-/// x : object
-///     Ignored.
-/// xd : object
-///     Ignored.
-/// xd_dot : object
-///     Ignored.
-/// xd_ddot : object
-///     Ignored.
-/// dt : object
-///     Ignored.
-///
-/// Returns
-/// -------
-/// float
-///     ``0.0`` (a new float object, as :meth:`Controller.step` returns one).
+#[doc = stub_doc!("_noop")]
 #[pyfunction]
 #[pyo3(name = "_noop")]
 fn noop(
@@ -55,22 +58,84 @@ fn noop(
     0.0
 }
 
-/// Compiled core of fxtc: the neuroadaptive fixed-time controller (Rust, via PyO3).
-///
-/// The module holds :class:`Controller` (re-exported as :class:`fxtc.Controller`), the
-/// capacities :data:`MAX_ORDER` and :data:`MAX_NODES`, and :func:`_noop`, an empty call used by
-/// benchmarks as the floor of a Python-to-Rust call.
-///
-/// Errors are the classes of :mod:`fxtc.errors`: :class:`~fxtc.errors.ConfigError`,
-/// :class:`~fxtc.errors.InputError`, :class:`~fxtc.errors.BarrierViolation` and
-/// :class:`~fxtc.errors.NumericalError`; a Python object of the wrong type gives a
-/// :class:`TypeError`. After any error the controller is exactly as it was before the call.
+#[doc = stub_doc!("validate_config")]
+#[pyfunction]
+fn validate_config<'py>(cfg: &Bound<'py, PyAny>) -> PyResult<Bound<'py, PyDict>> {
+    let py = cfg.py();
+    let parsed = config::parse(cfg)?;
+    let inner = dispatch::Inner::new(&parsed).map_err(|e| errors::from_config_error(py, &e))?;
+    dispatch::with_controller!(&inner, c => config::to_dict(py, c.config()))
+}
+
+#[doc = stub_doc!("preset_config")]
+#[pyfunction]
+#[pyo3(signature = (name, mode = "paper"))]
+fn preset_config<'py>(py: Python<'py>, name: &str, mode: &str) -> PyResult<Bound<'py, PyDict>> {
+    let mode = Mode::from_name(mode).map_err(|e| errors::from_config_error(py, &e))?;
+    match name {
+        "example_a" => {
+            let cfg = presets::example_a(mode).map_err(|e| errors::from_config_error(py, &e))?;
+            config::to_dict(py, &cfg)
+        }
+        "electromechanical" => {
+            let cfg =
+                presets::electromechanical(mode).map_err(|e| errors::from_config_error(py, &e))?;
+            config::to_dict(py, &cfg)
+        }
+        other => Err(errors::config_error(
+            py,
+            &format!(
+                "preset {other:?}: unknown preset, expected \"example_a\" or \"electromechanical\""
+            ),
+            Some("preset"),
+            None,
+            None,
+        )),
+    }
+}
+
+/// The constants of the electromechanical plant, as a dict of floats.
+fn electromechanical_constants(py: Python<'_>) -> PyResult<Bound<'_, PyDict>> {
+    let d = PyDict::new(py);
+    let items: [(&str, f64); 15] = [
+        ("J", motor::J),
+        ("m", motor::M),
+        ("M0", motor::M0),
+        ("L0", motor::L0),
+        ("R0", motor::R0),
+        ("B0", motor::B0),
+        ("L", motor::L),
+        ("R", motor::R),
+        ("Kt", motor::KT),
+        ("KB", motor::KB),
+        ("G", motor::G),
+        ("Dm", motor::DM),
+        ("Bm", motor::BM),
+        ("Nm", motor::NM),
+        ("I_max", motor::I_MAX),
+    ];
+    for (key, value) in items {
+        d.set_item(key, value)?;
+    }
+    Ok(d)
+}
+
+#[doc = stub_doc!("module")]
 #[pymodule(gil_used = false)]
 fn _fxtc(m: &Bound<'_, PyModule>) -> PyResult<()> {
+    let py = m.py();
     m.add_class::<controller::PyController>()?;
+    m.add_class::<record::PyStepRecord>()?;
     m.add_function(wrap_pyfunction!(noop, m)?)?;
+    m.add_function(wrap_pyfunction!(validate_config, m)?)?;
+    m.add_function(wrap_pyfunction!(preset_config, m)?)?;
     m.add("__version__", env!("CARGO_PKG_VERSION"))?;
     m.add("MAX_ORDER", fxtc_core::MAX_ORDER)?;
     m.add("MAX_NODES", fxtc_core::MAX_NODES)?;
+    m.add("ELECTROMECHANICAL", electromechanical_constants(py)?)?;
+    // No first call pays for imports: NumPy's C API, the helpers of the slow paths and the
+    // exception classes are loaded here.
+    convert::warm_up(py)?;
+    errors::warm_up(py)?;
     Ok(())
 }
