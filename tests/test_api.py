@@ -206,7 +206,10 @@ def test_checkers_message_format() -> None:
     with pytest.raises(fxtc.ConfigError, match=r"^n = 1: must be <= 0$"):
         _checks.integer(1, "n", maximum=0)
     assert _checks.show(10**5000).endswith("digits>") and len(_checks.show("x" * 500)) <= 60
-    assert _checks.real(np.float32(0.5), "a") == 0.5 and _checks.real(np.array(2), "a") == 2.0
+    assert _checks.real(np.float32(0.5), "a") == 0.5 and _checks.real(np.int8(2), "a") == 2.0
+    for bad in (np.array(2.0), True, 1j, "1", None):
+        with pytest.raises(TypeError):
+            _checks.real(bad, "a")
     with pytest.raises(fxtc.ConfigError, match="too large for a float"):
         _checks.real(10**400, "alpha")
     with pytest.raises(fxtc.ConfigError, match=r"^x: expected 2 entries, got 3$"):

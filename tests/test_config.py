@@ -124,11 +124,14 @@ def test_overflowing_derived_constants_are_rejected() -> None:
         validate_config(cfg)
 
 
-def test_small_alpha_warns() -> None:
+def test_small_alpha_is_valid_and_the_controller_warns() -> None:
+    from fxtc import Controller
+
     cfg = presets.example_a_config()
     cfg["alpha"] = 0.5
+    assert validate_config(cfg)["alpha"] == 0.5
     with pytest.warns(FxtcWarning, match="Remark 4"):
-        validate_config(cfg)
+        Controller.from_config(cfg)
 
 
 def test_source_is_prefixed() -> None:

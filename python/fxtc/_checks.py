@@ -13,13 +13,14 @@ Numbers are printed as Python's ``repr`` (the shortest form that round-trips: ``
 stays under 200 characters. Exceptions raised by a value's own ``__float__`` or
 ``__index__`` propagate unchanged.
 
-``bool`` is not a number here, and a 0-d NumPy array counts as its scalar.
+The type rules are the compiled core's: a real number is a ``float``, an ``int`` or a NumPy
+integer or floating scalar; ``bool``, ``complex``, ``str``, ``bytes``, ``Decimal``,
+``Fraction``, 0-d arrays and NumPy ``bool_`` are refused with a :class:`TypeError`.
 """
 
 from __future__ import annotations
 
 import math
-import numbers
 from collections.abc import Callable, Sequence
 from typing import Any, TypeVar
 
@@ -64,7 +65,7 @@ def show(value: object) -> str:
     """
     if isinstance(value, bool):
         return repr(value)
-    if isinstance(value, numbers.Integral):
+    if isinstance(value, int | np.integer):
         big = int(value)
         if big.bit_length() > 100:
             digits = int(big.bit_length() * math.log10(2.0)) + 1
@@ -189,7 +190,10 @@ def _documented(
     return decorate
 
 
-_REAL = "A real number: ``int``, ``float``, a NumPy scalar, a ``Fraction``, a 0-d array."
+_REAL = "A real number: a ``float``, an ``int``, a NumPy integer or floating scalar."
+
+#: The types of a real number (``bool`` excluded), as in the compiled core.
+_REAL_TYPES = (float, int, np.integer, np.floating)
 
 
 @_documented(
@@ -202,9 +206,7 @@ def real(
     value: object, name: str, *, index: int | None = None, error: ErrorClass = ConfigError
 ) -> float:
     """Return ``value`` as a float: any real number, NaN and infinities included."""
-    if isinstance(value, np.ndarray) and value.ndim == 0 and value.dtype.kind in "iuf":
-        value = value.item()
-    if isinstance(value, bool | np.bool_) or not isinstance(value, numbers.Real):
+    if isinstance(value, bool | np.bool_) or not isinstance(value, _REAL_TYPES):
         raise _type_error(name, index, "a real number", value)
     try:
         return float(value)
@@ -236,7 +238,7 @@ def positive(
 
 @_documented(
     "int",
-    "An integer: ``int``, a NumPy integer, a 0-d integer array (not ``bool``, not a float).",
+    "An integer: an ``int`` or a NumPy integer (not ``bool``, not a float).",
     "Not an integer.",
     'Outside the bounds (``"must be >= 1"``, ``"must be <= 64"``).',
     extra="\n    minimum : int, optional\n        Inclusive lower bound."
@@ -252,9 +254,7 @@ def integer(
     error: ErrorClass = ConfigError,
 ) -> int:
     """Return ``value`` as an ``int`` within ``[minimum, maximum]``."""
-    if isinstance(value, np.ndarray) and value.ndim == 0 and value.dtype.kind in "iu":
-        value = value.item()
-    if isinstance(value, bool | np.bool_) or not isinstance(value, numbers.Integral):
+    if isinstance(value, bool | np.bool_) or not isinstance(value, int | np.integer):
         raise _type_error(name, index, "an integer", value)
     v = int(value)
     if minimum is not None and v < minimum:

@@ -28,6 +28,7 @@ import json
 import os
 import sys
 import traceback
+import warnings
 from collections.abc import Sequence
 from pathlib import Path
 from typing import Any, NoReturn
@@ -178,7 +179,19 @@ def _reproduce(args: argparse.Namespace) -> int:
     return EXIT_CODES["violation"] if any(r["violation"] for r in rows) else EXIT_CODES["ok"]
 
 
-def _one_line(err: BaseException) -> str:
+def _show_warning(
+    message: Warning | str,
+    category: type[Warning],
+    filename: str,
+    lineno: int,
+    file: Any = None,
+    line: str | None = None,
+) -> None:
+    """Print a warning as one line, ``fxtc: warning: ...``."""
+    print(f"fxtc: warning: {_one_line(message)}", file=sys.stderr)
+
+
+def _one_line(err: BaseException | str) -> str:
     text = " ".join(str(err).split()) or type(err).__name__
     return text if len(text) <= 300 else text[:297] + "..."
 
@@ -202,7 +215,10 @@ def main(argv: Sequence[str] | None = None) -> int:
     except SystemExit as exc:  # --help, --version and usage errors
         return int(exc.code or 0) if not isinstance(exc.code, str) else EXIT_CODES["error"]
     try:
-        return _reproduce(args) if args.command == "reproduce" else _simulate(args)
+        with warnings.catch_warnings():
+            warnings.simplefilter("default")
+            warnings.showwarning = _show_warning
+            return _reproduce(args) if args.command == "reproduce" else _simulate(args)
     except KeyboardInterrupt:
         print("fxtc: interrupted", file=sys.stderr)
         return EXIT_CODES["interrupted"]

@@ -30,8 +30,9 @@ mapping to it and returns its normalised copy, or raises the core's
 -1.0: must be > 0"``, ``"rbf[0].width = 0.0: must be > 0"``). :func:`load_config`,
 scenario files (:mod:`fxtc.scenario`), :meth:`fxtc.Controller.from_config` and
 :class:`fxtc.reference.ReferenceController` all give the same verdict and the same message
-for the same configuration. ``alpha < 0.6`` is accepted with a
-:class:`fxtc.errors.FxtcWarning` (the paper's Remark 4 asks for ``alpha`` in ``(0.6, 1)``).
+for the same configuration. ``alpha < 0.6`` is valid; :meth:`fxtc.Controller.from_config`
+warns about it with a :class:`fxtc.errors.FxtcWarning` (the paper's Remark 4 asks for
+``alpha`` in ``(0.6, 1)``).
 
 This module reads and writes files: a file that cannot be read, is not UTF-8, does not
 parse, nests too deeply, holds an integer of more than 300 digits or repeats a JSON key is
@@ -89,15 +90,6 @@ _MAX_DIGITS = 300
 _MAX_REASON = 120
 
 
-def _core_validate(cfg: Mapping[str, Any]) -> dict[str, Any]:
-    """Validate with the core: ``fxtc._fxtc.validate_config``, or a controller round trip."""
-    validate = getattr(_fxtc, "validate_config", None)
-    if validate is not None:
-        out: dict[str, Any] = validate(cfg)
-        return out
-    return _fxtc.Controller.from_config(cfg).to_config()
-
-
 def validate_config(cfg: Mapping[str, Any], *, source: str | None = None) -> dict[str, Any]:
     """Validate a controller configuration with the core's rules; return a normalised copy.
 
@@ -126,7 +118,7 @@ def validate_config(cfg: Mapping[str, Any], *, source: str | None = None) -> dic
         If `cfg` is not a mapping.
     """
     try:
-        return _core_validate(cfg)
+        return _fxtc.validate_config(cfg)
     except ConfigError as err:
         if source is None:
             raise

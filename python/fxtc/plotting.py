@@ -45,6 +45,7 @@ if TYPE_CHECKING:
 __all__ = [
     "FIGURES",
     "envelope",
+    "figure_of",
     "plot_all",
     "plot_control_input",
     "plot_states",
@@ -104,6 +105,30 @@ def _check_result(result: SimulationResult) -> None:
         raise InputError(f"result: no sample to plot{why}", argument="result")
 
 
+def figure_of(ax: Axes) -> Figure:
+    """Return the figure that holds an axes.
+
+    Parameters
+    ----------
+    ax : matplotlib.axes.Axes
+        An axes of the caller's.
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+        Its (root) figure.
+
+    Raises
+    ------
+    fxtc.errors.InputError
+        If the axes belongs to no figure.
+    """
+    fig = ax.get_figure(root=True)
+    if fig is None:
+        raise InputError("ax: belongs to no figure", argument="ax")
+    return fig
+
+
 def _new_figure(
     result: SimulationResult, rows: int = 1, ax: Axes | None = None
 ) -> tuple[Figure, Any]:
@@ -112,8 +137,7 @@ def _new_figure(
     if ax is not None:
         if rows != 1:
             raise InputError(f"ax: this figure needs {rows} axes", argument="ax")
-        fig = ax.get_figure(root=True)
-        return fig, [ax]  # type: ignore[return-value]
+        return figure_of(ax), [ax]
     from matplotlib.figure import Figure
 
     fig = Figure(figsize=(7.0, 2.6 + 1.9 * rows), layout="constrained")

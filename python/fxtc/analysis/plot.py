@@ -11,6 +11,7 @@ import numpy as np
 from fxtc.analysis.fixed_time import FixedTimeResult
 from fxtc.analysis.runs import ADMISSIBLE, VIOLATED
 from fxtc.errors import InputError
+from fxtc.plotting import figure_of
 
 if TYPE_CHECKING:
     from matplotlib.axes import Axes
@@ -54,7 +55,7 @@ def plot_fixed_time(
         fig = Figure(figsize=(7.5, 4.8), layout="constrained")
         ax = fig.subplots()
     else:
-        fig = ax.get_figure(root=True)
+        fig = figure_of(ax)
     markers = "osD^v<>"
     bounds: dict[float, str] = {}
     lowest = math.inf
@@ -100,4 +101,4 @@ def plot_fixed_time(
     ax.legend(fontsize=8, loc="lower left")
     if title:
         ax.set_title(title)
-    return fig  # type: ignore[return-value]
+    return fig
