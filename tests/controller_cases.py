@@ -37,7 +37,7 @@ def electromechanical() -> dict[str, Any]:
 
 
 def input_dim(i: int) -> int:
-    """NN input dimension of step ``i`` (0-based): 3 for the first step, ``i + 3`` after."""
+    """NN input dimension of stage ``i`` (0-based): 3 for the first stage, ``i + 3`` after."""
     return 3 if i == 0 else i + 3
 
 

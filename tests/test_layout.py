@@ -16,12 +16,17 @@ MAX_LINES = 600
 
 #: Modules that may be imported inside a function: optional, or costly to import and used by
 #: a few functions only (figures, progress bars).
-LAZY_IMPORTS = ("matplotlib", "tqdm", "control", "dask", "distributed", "numba")
+LAZY_IMPORTS = (
+    *("matplotlib", "tqdm", "pandas", "pyarrow", "scipy"),
+    *("control", "dask", "distributed", "numba"),
+)
 
 #: Files of the package that other work still has to bring in line (empty when done).
 PENDING: dict[str, str] = {
     "simulation.py": "the simulation module is being split into simulation and result",
     "presets.py": "the presets come from the core through the binding",
+    "ensemble.py": "the ensemble module is to be split and its imports lifted",
+    "feasibility.py": "the feasibility module is to be split and its imports lifted",
 }
 
 

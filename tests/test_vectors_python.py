@@ -1,8 +1,8 @@
 """Every conformance vector file through the Python API of the compiled controller.
 
-A value ``a`` matches the expected ``e`` when ``|a - e| <= abs + rel |e|`` (spec 15.3). The
-other ways of passing ``x`` (list, tuple, strided view, other dtypes) must give results that
-are bit-identical to the float64-array run.
+A value ``a`` matches the expected ``e`` when ``|a - e| <= abs + rel |e|`` (see
+``docs/law.md`` §15.3). The other ways of passing ``x`` (list, tuple, strided view, other
+dtypes) must give results that are bit-identical to the float64-array run.
 """
 
 from __future__ import annotations

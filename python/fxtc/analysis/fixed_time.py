@@ -62,7 +62,7 @@ def surface_start(
     kb_i``, so that ``z_i(0) = offset_i kb_i`` (the filters start at ``s_i(0) =
     varrho_{i-1}(0)``). ``varrho_{i-1}(0)`` is obtained by probing the controller: one
     :meth:`step` is tried and the controller is reset afterwards; if the probe is refused at
-    step ``i`` the value follows from the reported ``z_i`` of the
+    stage ``i`` the value follows from the reported ``z_i`` of the
     :class:`~fxtc.errors.BarrierViolation`.
 
     Parameters
@@ -81,7 +81,7 @@ def surface_start(
     Returns
     -------
     list of float
-        ``n`` numbers. If ``|z1_0| >= kb_1`` (or an earlier step refuses the probe) the
+        ``n`` numbers. If ``|z1_0| >= kb_1`` (or an earlier stage refuses the probe) the
         remaining coordinates are left at 0 and the start is inadmissible.
     """
     ref = default_reference(reference)
@@ -107,18 +107,18 @@ def surface_start(
 def _probe_varrho(
     controller: Any, x: list[float], i: int, ref: tuple[float, float, float], dt: float
 ) -> float | None:
-    """``varrho_{i}(0)`` (0-based ``i - 1``) given ``x[:i]``; ``None`` if an earlier step fails."""
+    """``varrho_{i}(0)`` (0-based ``i - 1``) given ``x[:i]``; ``None`` if an earlier stage fails."""
     for trial in (0.0, 1e6):
         probe = [*x[:i], trial] + [0.0] * (len(x) - i - 1)
         controller.reset()
         try:
             controller.step(probe, *ref, dt)
         except BarrierViolation as err:
-            if err.index == i + 1:
+            if err.stage == i + 1:
                 return trial - float(err.z)
-            if err.index <= i:
+            if err.stage <= i:
                 return None
-            continue  # a later step refused: retry with a probe that fails at step i + 1
+            continue  # a later stage refused: retry with a probe that fails at stage i + 1
         except FxtcError:
             return None
         return float(controller.varrho[i - 1])
@@ -144,7 +144,7 @@ def fixed_time_starts(
     signs : sequence of float, optional
         Signs of ``z_1(0)``.
     offsets : sequence of float, optional
-        ``z_i(0)/kb_i`` for ``i >= 2`` (the same for every step), each in (-1, 1).
+        ``z_i(0)/kb_i`` for ``i >= 2`` (the same for every stage), each in (-1, 1).
     reference : callable, optional
         Reference; default ``Sine(0.5, 1.0)``.
     dt : float, optional
