@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import warnings
 from pathlib import Path
 
 import fxtc
@@ -94,7 +95,9 @@ def test_envelope_keeps_extrema_and_bounds_size() -> None:
 def empty_result() -> SimulationResult:
     # |z_2(0)| >= kb_2: refused at the first sample, nothing recorded.
     ctrl = ReferenceController.from_config(presets.example_a_config())
-    res = simulate(plants.ExampleA(), ctrl, [0.59, 0.0], 0.1, 1e-3, Sine(0.5, 1.0))
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", fxtc.FxtcWarning)  # the start is refused on purpose
+        res = simulate(plants.ExampleA(), ctrl, [0.59, 0.0], 0.1, 1e-3, Sine(0.5, 1.0))
     assert len(res) == 0 and res.violation is not None and res.violation.k == 0
     return res
 

@@ -21,6 +21,7 @@ from __future__ import annotations
 
 import math
 import multiprocessing
+import warnings
 from collections.abc import Callable, Sequence
 from concurrent.futures import ProcessPoolExecutor
 from dataclasses import dataclass
@@ -30,7 +31,7 @@ import numpy as np
 import numpy.typing as npt
 
 from fxtc import _checks
-from fxtc.errors import ConfigError, InputError
+from fxtc.errors import ConfigError, FxtcWarning, InputError
 from fxtc.plants import plant_measure
 from fxtc.simulation import Sine, convergence_time, simulate
 
@@ -263,7 +264,10 @@ def simulate_start(
     ref = default_reference(reference)
     plant = plant_factory()
     ctrl = controller_factory()
-    res = simulate(plant, ctrl, x0, t_end, dt, ref, progress=False)
+    with warnings.catch_warnings():
+        # An inadmissible start is an outcome here (classified below), not a surprise.
+        warnings.simplefilter("ignore", FxtcWarning)
+        res = simulate(plant, ctrl, x0, t_end, dt, ref, progress=False)
     measure = plant_measure(plant)
     xs = [float(v) for v in x0]
     xc = measure(xs) if measure is not None else xs
