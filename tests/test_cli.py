@@ -355,3 +355,30 @@ def test_ctrl_c_in_a_real_process_exits_130(tmp_path: Path) -> None:
     _, err = proc.communicate(timeout=60)
     assert proc.returncode == 130, err
     assert b"Traceback" not in err and b"fxtc: interrupted" in err
+
+
+def test_ctrl_c_during_reproduce_with_workers_exits_130(tmp_path: Path) -> None:
+    cmd = [
+        sys.executable,
+        "-c",
+        "import sys; from fxtc.cli import main; print('ready', flush=True); "
+        "sys.exit(main(sys.argv[1:]))",
+        "reproduce",
+        "--out",
+        str(tmp_path / "r"),
+        "--jobs",
+        "2",
+        "--no-figures",
+        "--t-end",
+        "2",
+    ]
+    # Its own process group, signalled as a whole: what Ctrl-C in a terminal does.
+    proc = subprocess.Popen(
+        cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, start_new_session=True
+    )
+    assert proc.stdout is not None and proc.stdout.readline().strip() == b"ready"
+    time.sleep(3.0)  # the workers are spawned and busy
+    os.killpg(proc.pid, signal.SIGINT)
+    _, err = proc.communicate(timeout=120)
+    assert proc.returncode == 130, err[-2000:]
+    assert b"Traceback" not in err and b"fxtc: interrupted" in err

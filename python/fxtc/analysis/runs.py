@@ -21,6 +21,7 @@ from __future__ import annotations
 
 import math
 import multiprocessing
+import signal
 import warnings
 from collections.abc import Callable, Sequence
 from concurrent.futures import ProcessPoolExecutor
@@ -48,6 +49,7 @@ __all__ = [
     "sample_box",
     "simulate_start",
     "simulate_starts",
+    "worker_pool",
 ]
 
 FloatArray = npt.NDArray[np.float64]
@@ -65,6 +67,29 @@ STATUSES = (INADMISSIBLE, VIOLATED, ADMISSIBLE)
 
 #: A violation at or before this time [s] counts as "within the first 10 ms".
 EARLY_WINDOW = 0.01
+
+
+def _ignore_interrupts() -> None:
+    """Worker initializer: Ctrl-C is for the parent process to handle."""
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+
+
+def worker_pool(workers: int) -> ProcessPoolExecutor:
+    """Return a pool of ``workers`` spawned processes that leave Ctrl-C to the parent.
+
+    Parameters
+    ----------
+    workers : int
+        Number of worker processes.
+
+    Returns
+    -------
+    concurrent.futures.ProcessPoolExecutor
+        The pool. On ``KeyboardInterrupt`` the caller cancels what has not started
+        (``pool.shutdown(wait=False, cancel_futures=True)``); the workers print nothing.
+    """
+    ctx = multiprocessing.get_context("spawn")
+    return ProcessPoolExecutor(max_workers=workers, mp_context=ctx, initializer=_ignore_interrupts)
 
 
 def default_reference(reference: Reference | None) -> Reference:
@@ -382,22 +407,17 @@ def run_parallel(
             controller_factory, plant_factory, starts, t_end, dt, threshold, reference
         )
     chunks = [starts[i::jobs] for i in range(jobs)]
-    ctx = multiprocessing.get_context("spawn")
-    with ProcessPoolExecutor(max_workers=jobs, mp_context=ctx) as pool:
+    args = (controller_factory, plant_factory)
+    with worker_pool(jobs) as pool:
         futures = [
-            pool.submit(
-                simulate_starts,
-                controller_factory,
-                plant_factory,
-                chunk,
-                t_end,
-                dt,
-                threshold,
-                reference,
-            )
+            pool.submit(simulate_starts, *args, chunk, t_end, dt, threshold, reference)
             for chunk in chunks
         ]
-        parts = [f.result() for f in futures]
+        try:
+            parts = [f.result() for f in futures]
+        except KeyboardInterrupt:
+            pool.shutdown(wait=False, cancel_futures=True)
+            raise
     out: list[StartOutcome] = [None] * len(starts)  # type: ignore[list-item]
     for j, part in enumerate(parts):
         for m, outcome in enumerate(part):

@@ -21,17 +21,17 @@ and, with ``extras``, ``baselines.md``, ``baselines.json``, ``fixed_time.md``,
 from __future__ import annotations
 
 import json
-import multiprocessing
 import os
 import sys
 import time
 from collections.abc import Mapping, Sequence
-from concurrent.futures import ProcessPoolExecutor, as_completed
+from concurrent.futures import as_completed
 from dataclasses import asdict, dataclass
 from pathlib import Path
 from typing import IO, Any
 
 from fxtc import _checks, analysis, plants
+from fxtc.analysis.runs import worker_pool
 from fxtc.case import CONTROLLERS, Case, json_safe, metrics_row
 from fxtc.errors import ConfigError
 from fxtc.plotting import save_figures
@@ -280,11 +280,14 @@ def reproduce(
         for task in tasks:
             report(task, task.fn(*task.args))
     else:
-        ctx = multiprocessing.get_context("spawn")
-        with ProcessPoolExecutor(max_workers=workers, mp_context=ctx) as pool:
+        with worker_pool(workers) as pool:
             futures = {pool.submit(task.fn, *task.args): task for task in tasks}
-            for fut in as_completed(futures):
-                report(futures[fut], fut.result())
+            try:
+                for fut in as_completed(futures):
+                    report(futures[fut], fut.result())
+            except KeyboardInterrupt:
+                pool.shutdown(wait=False, cancel_futures=True)
+                raise
 
     rows = [results[("case", i)]["row"] for i in range(len(cases))]
     doc = {"cases": rows}
