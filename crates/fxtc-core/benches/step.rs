@@ -3,7 +3,7 @@
 //! * `step/*`: `Controller::step` over a recorded closed-loop trajectory (2000 samples of the
 //!   example's plant, cycled; `reset()` at each wrap, amortised over 2000 steps);
 //! * `floor/*`: only the transcendental functions and distances the step evaluates, on the
-//!   same data: per step one `exp` per RBF node plus its squared distance, one `sqrt`, one
+//!   same data: per stage one `exp` per RBF node plus its squared distance, one `sqrt`, one
 //!   `ln` and one `exp` for the fixed-time powers (`2 beta - 1 = 3` is whole: no call), and
 //!   one `exp` per filter. The ratio step/floor is the overhead of everything else.
 #![allow(
@@ -94,7 +94,7 @@ fn bench_steps<const N: usize, const M: usize, const L: usize, const D: usize>(
     });
 }
 
-/// The floor: per step `k`, `l` squared distances and exps, 1 sqrt, 1 ln, 1 exp; plus one exp
+/// The floor: per stage `k`, `l` squared distances and exps, 1 sqrt, 1 ln, 1 exp; plus one exp
 /// per filter, on inputs taken from the recorded data.
 fn bench_floor<const N: usize, const D: usize>(
     c: &mut Criterion,

@@ -12,7 +12,7 @@
 //! ```
 //!
 //! Instructions per step = (`step` total - `none` total) / 20,000, and likewise for the floor.
-//! The floor is the work the step cannot avoid: per step `i` the RBF sum `P_i` (`l_i`
+//! The floor is the work the step cannot avoid: per stage `i` the RBF sum `P_i` (`l_i`
 //! distances and `exp`), one `sqrt`, one `ln` and one `exp` (the `alpha` power), and one `exp`
 //! per filter (as `floor/*` in `benches/step.rs`).
 #![allow(

@@ -1,4 +1,4 @@
-//! Adaptive laws with sigma-modification (spec section 6, (23)/(43)/(63)).
+//! Adaptive laws with sigma-modification (see `docs/law.md` §6, (23)/(43)/(63)).
 //!
 //! ```text
 //! Theta_hat_i_dot = (gamma_i / (2 a_i^2)) xi_i^2 P_i - 2 r_i Theta_hat_i,   Theta_hat_i(0) >= 0

@@ -1,6 +1,6 @@
-//! Barrier Lyapunov terms and the sign-preserving fractional powers (spec sections 0, 4, 6).
+//! Barrier Lyapunov terms and the sign-preserving fractional powers (see `docs/law.md` §0, §4, §6).
 //!
-//! Notation, for one step with error surface `z` and bound `kb`:
+//! Notation, for one stage with error surface `z` and bound `kb`:
 //!
 //! ```text
 //! D   = kb^2 - z^2        (> 0 strictly inside the barrier)
@@ -86,7 +86,7 @@ impl Exponent {
     }
 }
 
-/// Barrier quantities of one step, defined only strictly inside the barrier.
+/// Barrier quantities of one stage, defined only strictly inside the barrier.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Barrier {
     /// `D = kb^2 - z^2 > 0`, computed as `(kb - |z|)(kb + |z|)` for accuracy near the barrier.
@@ -154,7 +154,7 @@ impl Barrier {
     }
 }
 
-/// The two fixed-time power terms `(q^{(alpha-1)/2} z, q^{beta-1} z)` of one step, evaluated
+/// The two fixed-time power terms `(q^{(alpha-1)/2} z, q^{beta-1} z)` of one stage, evaluated
 /// as `sgn(z) sqrt(D) r^alpha` and `sgn(z) sqrt(D) r^{2beta-1}`, for exponents `alpha > 0`
 /// and `2 beta - 1 > 0` (as validated configurations have): both terms are then `0` at
 /// `z = 0`.

@@ -1,4 +1,4 @@
-//! The fixed-time bound of spec section 7 (the paper's Lemma 2, (7)-(9), (70)-(73)).
+//! The fixed-time bound of `docs/law.md` §7 (the paper's Lemma 2, (7)-(9), (70)-(73)).
 //!
 //! With `p = (1 + alpha)/2` and `K = 3n - 1` Lyapunov components (n barrier, n estimate and
 //! n - 1 filter terms), the closed loop satisfies
@@ -15,7 +15,7 @@
 //!
 //! **Conservatism.** The bound needs analysis constants that do not enter the law: `theta`
 //! in (0, 1) of Lemma 2, the Young constant `varsigma` of (41), the bound `Vbar` on each
-//! estimate/filter component (the `beta` part holds only semi-globally, spec section 7), and
+//! estimate/filter component (the `beta` part holds only semi-globally, `docs/law.md` §7), and
 //! trajectory bounds `Nbar_j >= sup |varrho_{j-1}_dot|` that only a simulation or an a-priori
 //! analysis can give. Since `lambda_1, lambda_2 <= min_i r_i` and the leakage must be small for
 //! the estimates to be useful, `T_max` is dominated by `1/r_i`: about 2000 s for the paper's
@@ -45,7 +45,7 @@ pub struct AnalysisConstants<const N: usize> {
 }
 
 impl<const N: usize> AnalysisConstants<N> {
-    /// The practical recipe of spec section 7: `theta = 0.5`, `Vbar = 1` and
+    /// The practical recipe of `docs/law.md` §7: `theta = 0.5`, `Vbar = 1` and
     /// `varsigma = max_j Nbar_j^2 tau_j` (so that `mu_j >= 1/(2 tau_j) - 1/2`), with the
     /// trajectory bounds `nbar` taken from simulation.
     #[must_use]

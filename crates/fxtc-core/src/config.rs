@@ -1,8 +1,8 @@
-//! Controller configuration (spec 15.1) and its validation.
+//! Controller configuration (see `docs/law.md` §15.1) and its validation.
 //!
-//! Sizes: a [`Config<N, L, D>`] holds up to `N` steps (the order capacity), up to `L` RBF
-//! nodes per step, and NN inputs of dimension up to `D`. Step `i` (1-based) has NN input
-//! dimension `d_1 = 3`, `d_i = i + 2` (spec section 4), so `D >= max(3, n + 2)`. The run-time
+//! Sizes: a [`Config<N, L, D>`] holds up to `N` stages (the order capacity), up to `L` RBF
+//! nodes per stage, and NN inputs of dimension up to `D`. Stage `i` (1-based) has NN input
+//! dimension `d_1 = 3`, `d_i = i + 2` (see `docs/law.md` §4), so `D >= max(3, n + 2)`. The run-time
 //! order `n = order <= N` selects how many entries are used: a Rust user fixes `N = n` at
 //! compile time, a binding picks a capacity and a run-time `n`.
 //!
@@ -12,13 +12,13 @@
 use crate::error::{ConfigError, Field, Problem};
 use crate::rbf::Rbf;
 
-/// Which version of the law (spec sections 6 and 9).
+/// Which version of the law (see `docs/law.md` §6 and §9).
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, Default)]
 pub enum Mode {
     /// The paper's law verbatim: the known terms `ydot_i` and `xi_i/2` are left to the NN.
     #[default]
     Paper,
-    /// Adds `ydot_i - [i<n] xi_i/2` to every `varrho_i` (spec section 9).
+    /// Adds `ydot_i - [i<n] xi_i/2` to every `varrho_i` (see `docs/law.md` §9).
     Compensated,
 }
 
@@ -40,17 +40,16 @@ impl Mode {
         match name {
             "paper" => Ok(Self::Paper),
             "compensated" => Ok(Self::Compensated),
-            _ => Err(ConfigError::new(
+            _ => Err(ConfigError::without_value(
                 Field::Mode,
                 None,
-                f64::NAN,
                 Problem::UnknownMode,
             )),
         }
     }
 }
 
-/// NN input dimension of step `k` (0-based): `d_1 = 3`, `d_i = i + 2`.
+/// NN input dimension of stage `k` (0-based): `d_1 = 3`, `d_i = i + 2`.
 #[must_use]
 pub const fn input_dim(k: usize) -> usize {
     if k == 0 {
@@ -60,9 +59,9 @@ pub const fn input_dim(k: usize) -> usize {
     }
 }
 
-/// The design parameters of the law (spec 15.1), for up to `N` steps.
+/// The design parameters of the law (see `docs/law.md` §15.1), for up to `N` stages.
 ///
-/// Per-step arrays hold step `i` at index `i - 1`; only the first `order` entries are used.
+/// Per-stage arrays hold stage `i` at index `i - 1`; only the first `order` entries are used.
 /// `tau[j]` is the time constant of the filter of `s_{j+2}` (so `tau` has `order - 1` used
 /// entries and its last entry is always ignored). Build it with [`Config::from_slices`]
 /// (lengths checked) or fill the fields directly; either way [`Config::validate`] runs when a
@@ -77,7 +76,7 @@ pub struct Config<const N: usize, const L: usize, const D: usize> {
     pub alpha: f64,
     /// High-order exponent `beta > 1`.
     pub beta: f64,
-    /// MLP normalising constant `b > 0` (spec 11 #2).
+    /// MLP normalising constant `b > 0` (see `docs/law.md` §11 item 2).
     pub b: f64,
     /// Barrier bounds `kb_i > 0` of `|z_i|`.
     pub kb: [f64; N],
@@ -97,11 +96,11 @@ pub struct Config<const N: usize, const L: usize, const D: usize> {
     pub tau: [f64; N],
     /// Initial estimates `Theta_hat_i(0) >= 0`.
     pub theta0: [f64; N],
-    /// One RBF network per step.
+    /// One RBF network per stage.
     pub rbf: [Rbf<L, D>; N],
 }
 
-/// The per-step number lists of a configuration, as slices (lengths checked by
+/// The per-stage number lists of a configuration, as slices (lengths checked by
 /// [`Config::from_slices`]).
 #[derive(Clone, Copy, Debug)]
 pub struct Gains<'a> {
@@ -132,10 +131,10 @@ fn copy_into<const N: usize>(
     expected: usize,
 ) -> Result<(), ConfigError> {
     if src.len() != expected {
-        return Err(ConfigError::new(
+        return Err(ConfigError::count(
             field,
             None,
-            src.len() as f64,
+            src.len(),
             Problem::WrongLength {
                 expected,
                 got: src.len(),
@@ -165,20 +164,20 @@ impl<const N: usize, const L: usize, const D: usize> Config<N, L, D> {
         rbf: &[Rbf<L, D>],
     ) -> Result<Self, ConfigError> {
         Self::check_order(order)?;
-        let first = rbf.first().copied().ok_or(ConfigError::new(
+        let first = rbf.first().copied().ok_or(ConfigError::count(
             Field::Rbf,
             None,
-            0.0,
+            0,
             Problem::WrongLength {
                 expected: order,
                 got: 0,
             },
         ))?;
         if rbf.len() < order {
-            return Err(ConfigError::new(
+            return Err(ConfigError::count(
                 Field::Rbf,
                 None,
-                rbf.len() as f64,
+                rbf.len(),
                 Problem::WrongLength {
                     expected: order,
                     got: rbf.len(),
@@ -220,26 +219,26 @@ impl<const N: usize, const L: usize, const D: usize> Config<N, L, D> {
 
     fn check_order(order: usize) -> Result<(), ConfigError> {
         if order == 0 {
-            return Err(ConfigError::new(
+            return Err(ConfigError::count(
                 Field::Order,
                 None,
-                0.0,
+                0,
                 Problem::NotPositive,
             ));
         }
         if order > N {
-            return Err(ConfigError::new(
+            return Err(ConfigError::count(
                 Field::Order,
                 None,
-                order as f64,
+                order,
                 Problem::ExceedsCapacity { capacity: N },
             ));
         }
         if input_dim(order - 1) > D {
-            return Err(ConfigError::new(
+            return Err(ConfigError::count(
                 Field::Order,
                 None,
-                order as f64,
+                order,
                 Problem::ExceedsCapacity {
                     capacity: D.saturating_sub(2),
                 },
@@ -248,7 +247,7 @@ impl<const N: usize, const L: usize, const D: usize> Config<N, L, D> {
         Ok(())
     }
 
-    /// Checks every rule of spec 15.1: `1 <= order <= N` (and `order + 2 <= D`), `alpha` in
+    /// Checks every rule of `docs/law.md` §15.1: `1 <= order <= N` (and `order + 2 <= D`), `alpha` in
     /// (0, 1), `beta > 1`, `b > 0`; `kb, c1, c2, c3, a, gamma > 0`, `r >= 0`, `tau > 0`,
     /// `theta0 >= 0` entry by entry; every network has input dimension `d_i` and a width
     /// `> 0`; every number finite, and the constants the step derives from them (`kb^2`,
@@ -284,10 +283,10 @@ impl<const N: usize, const L: usize, const D: usize> Config<N, L, D> {
         for (k, net) in self.rbf.iter().take(n).enumerate() {
             let expected = input_dim(k);
             if net.dim() != expected {
-                return Err(ConfigError::new(
+                return Err(ConfigError::count(
                     Field::RbfCenters,
                     Some(k),
-                    net.dim() as f64,
+                    net.dim(),
                     Problem::WrongLength {
                         expected,
                         got: net.dim(),
@@ -309,16 +308,16 @@ impl<const N: usize, const L: usize, const D: usize> Config<N, L, D> {
         for k in 0..n {
             let get = |arr: &[f64; N]| arr.get(k).copied().unwrap_or(f64::NAN);
             let (kb, c3, a, gamma) = (get(&self.kb), get(&self.c3), get(&self.a), get(&self.gamma));
-            derived(Field::Kb, k, kb, kb * kb)?;
-            derived(Field::C3, k, c3, self.b * c3)?;
-            derived(Field::A, k, a, self.b / (2.0 * a * a))?;
-            derived(Field::A, k, a, gamma / (2.0 * a * a))?;
+            derived(Field::Kb, Some(k), kb, kb * kb)?;
+            derived(Field::C3, Some(k), c3, self.b * c3)?;
+            derived(Field::A, Some(k), a, self.b / (2.0 * a * a))?;
+            derived(Field::A, Some(k), a, gamma / (2.0 * a * a))?;
             if k + 1 < n {
                 let tau = get(&self.tau);
-                derived(Field::Tau, k, tau, 1.0 / tau)?;
+                derived(Field::Tau, Some(k), tau, 1.0 / tau)?;
             }
         }
-        derived(Field::Beta, usize::MAX, self.beta, 2.0 * self.beta - 1.0)?;
+        derived(Field::Beta, None, self.beta, 2.0 * self.beta - 1.0)?;
         Ok(())
     }
 
@@ -369,11 +368,15 @@ fn non_negative(field: Field, arr: &[f64], n: usize) -> Result<(), ConfigError> 
     Ok(())
 }
 
-fn derived(field: Field, k: usize, value: f64, derived: f64) -> Result<(), ConfigError> {
+fn derived(
+    field: Field,
+    index: Option<usize>,
+    value: f64,
+    derived: f64,
+) -> Result<(), ConfigError> {
     if derived.is_finite() {
         Ok(())
     } else {
-        let index = if k == usize::MAX { None } else { Some(k) };
         Err(ConfigError::new(
             field,
             index,

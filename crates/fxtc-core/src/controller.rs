@@ -1,6 +1,6 @@
-//! The n-th order filtered backstepping controller (spec sections 0, 3, 6, 8, 9 and 15.2).
+//! The n-th order filtered backstepping controller (see `docs/law.md` §0, §3, §6, §8, §9 and §15.2).
 //!
-//! Notation (1-based step `i` in the text, 0-based index `k = i - 1` in arrays):
+//! Notation (1-based stage `i` in the text, 0-based index `k = i - 1` in arrays):
 //!
 //! ```text
 //! z_1 = x_1 - xd                    Z_1 = [x_1, xd, xd_dot]             ydot_1 = xd_dot
@@ -98,9 +98,9 @@ impl<const N: usize> Inputs<N> {
     }
 }
 
-/// Every term of step `i` of the law at the sampling instant `t_k` (for logging).
+/// Every term of stage `i` of the law at the sampling instant `t_k` (for logging).
 #[derive(Clone, Copy, Debug, PartialEq, Default)]
-pub struct StepTerms {
+pub struct StageTerms {
     /// Error surface `z_i`.
     pub z: f64,
     /// Virtual control `varrho_i` (for `i = n`, the control `u`).
@@ -139,22 +139,22 @@ pub struct StepTerms {
     pub compensation: f64,
 }
 
-/// The result of one successful step: the control `u` and every term of every step.
+/// The result of one successful step: the control `u` and every term of every stage.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct StepOutput<const N: usize> {
     /// The control `u = varrho_n`, to be held over `[t_k, t_k + dt)`.
     pub u: f64,
     /// The order `n` (how many entries of `terms` are meaningful).
     pub order: usize,
-    /// Per-step terms, step `i` at index `i - 1`.
-    pub terms: [StepTerms; N],
+    /// Per-stage terms, stage `i` at index `i - 1`.
+    pub terms: [StageTerms; N],
 }
 
 impl<const N: usize> StepOutput<N> {
     /// An output with every term zero.
     #[must_use]
     pub const fn empty(order: usize) -> Self {
-        const ZERO: StepTerms = StepTerms {
+        const ZERO: StageTerms = StageTerms {
             z: 0.0,
             varrho: 0.0,
             xi: 0.0,
@@ -181,14 +181,14 @@ impl<const N: usize> StepOutput<N> {
         }
     }
 
-    /// The `n` meaningful per-step terms.
+    /// The `n` meaningful per-stage terms.
     #[must_use]
-    pub fn steps(&self) -> &[StepTerms] {
+    pub fn stages(&self) -> &[StageTerms] {
         self.terms.get(..self.order).unwrap_or(&self.terms)
     }
 }
 
-/// Constants of step `i` derived once from the configuration.
+/// Constants of stage `i` derived once from the configuration.
 #[derive(Clone, Copy, Debug, PartialEq, Default)]
 struct StepParams {
     kb: f64,
@@ -216,7 +216,7 @@ struct Law<const N: usize, const L: usize, const D: usize> {
 }
 
 /// The neuroadaptive fixed-time controller, sized at compile time: order capacity `N`, at
-/// most `L` RBF nodes per step, NN input dimension at most `D` (`D >= max(3, n + 2)`).
+/// most `L` RBF nodes per stage, NN input dimension at most `D` (`D >= max(3, n + 2)`).
 ///
 /// A controller is a plain value (`Copy`, `Send`, `Sync`, no heap): put it on the stack, in a
 /// `static` cell, or in a struct of your own.
@@ -227,7 +227,7 @@ struct Law<const N: usize, const L: usize, const D: usize> {
 /// // First sample of Example A: x(0) = [0.2, -0.3], xd = 0.5 sin t at t = 0.
 /// let out = ctrl.step(&[0.2, -0.3], 0.0, 0.5, 0.0, 1e-3)?;
 /// assert!((out.u - (-23.29451550453554)).abs() < 1e-9);
-/// assert_eq!(out.steps()[0].z, 0.2);
+/// assert_eq!(out.stages()[0].z, 0.2);
 /// // A breach of a barrier is an error and changes nothing.
 /// let before = *ctrl.state();
 /// assert!(ctrl.step(&[0.9, 0.0], 0.0, 0.5, 0.0, 1e-3).is_err());
@@ -266,7 +266,7 @@ impl<const N: usize, const L: usize, const D: usize> PartialEq for Controller<N,
 }
 
 impl<const N: usize, const L: usize, const D: usize> Controller<N, L, D> {
-    /// Validates `config` (every rule of spec 15.1, see [`Config::validate`]) and builds the
+    /// Validates `config` (every rule of `docs/law.md` §15.1, see [`Config::validate`]) and builds the
     /// controller in its initial state. This is the only place the configuration is checked.
     ///
     /// # Errors
@@ -451,8 +451,8 @@ impl<const N: usize, const L: usize, const D: usize> Controller<N, L, D> {
         Ok(())
     }
 
-    /// One sample of the law as a pure function of `state` (spec section 8): returns the new
-    /// state and the output, or an error (spec 15.2) without touching anything.
+    /// One sample of the law as a pure function of `state` (see `docs/law.md` §8): returns the new
+    /// state and the output, or an error (see `docs/law.md` §15.2) without touching anything.
     ///
     /// # Errors
     /// * [`StepError::NonFiniteInput`], [`StepError::InvalidDt`]: bad inputs;
@@ -571,10 +571,10 @@ impl<const N: usize, const L: usize, const D: usize> Law<N, L, D> {
         // Eight monomorphised copies, so that no branch on these three facts is left inside
         // the law:
         // * initialised or first call: on the (usual) initialised path `z_i = x_i - s_i`
-        //   does not depend on `varrho_{i-1}`, so the barrier and power terms of every step
+        //   does not depend on `varrho_{i-1}`, so the barrier and power terms of every stage
         //   can overlap with the chain `P_1 -> varrho_1 -> s_2_dot -> P_2 -> ...`;
         // * `order == N` (`Controller<2, ..>` for a second-order plant, and the binding's
-        //   per-order types): the loop bound is a constant and the steps are unrolled;
+        //   per-order types): the loop bound is a constant and the stages are unrolled;
         // * the mode.
         let comp = self.config.mode == Mode::Compensated;
         match (state.initialized, self.config.order == N, comp) {
@@ -594,8 +594,8 @@ impl<const N: usize, const L: usize, const D: usize> Law<N, L, D> {
     }
 
     /// The law; `FIRST` selects the first call (`s_i := varrho_{i-1}`), `FULL` asserts
-    /// `order == N`. Step 1 is written out before the loop over steps `2..n`, so neither has
-    /// a branch on the step index.
+    /// `order == N`. Stage 1 is written out before the loop over stages `2..n`, so neither has
+    /// a branch on the stage index.
     #[inline(always)]
     fn update_impl<const FIRST: bool, const FULL: bool, const COMP: bool>(
         &self,
@@ -621,7 +621,7 @@ impl<const N: usize, const L: usize, const D: usize> Law<N, L, D> {
         out.order = n;
         let mut zin = SVector::<f64, D>::zeros();
 
-        // Step 1: z_1 = x_1 - xd, Z_1 = [x_1, xd, xd_dot], ydot_1 = xd_dot.
+        // Stage 1: z_1 = x_1 - xd, Z_1 = [x_1, xd, xd_dot], ydot_1 = xd_dot.
         let (Some(sp), Some(net), Some(t), Some(&th), Some(th_next), Some(&x1)) = (
             self.params.first(),
             cfg.rbf.first(),
@@ -648,7 +648,7 @@ impl<const N: usize, const L: usize, const D: usize> Law<N, L, D> {
         let (mut xi_prev, mut varrho_prev) =
             self.step_term::<false, COMP>(1, n, sp, net, &zin, &pre, 0.0, th, th_next, dt, t)?;
 
-        // Steps i = 2..n (k = i - 1). Indexed, so that with `FULL` and a small `N` the loop
+        // Stages i = 2..n (k = i - 1). Indexed, so that with `FULL` and a small `N` the loop
         // is unrolled with constant indices (no bounds checks remain: `k < N`).
         for k in 1..n {
             let index = k + 1;
@@ -702,11 +702,11 @@ impl<const N: usize, const L: usize, const D: usize> Law<N, L, D> {
         Ok(())
     }
 
-    /// Step `index` of the law given its error surface and NN input: writes the terms to `t`
+    /// Stage `index` of the law given its error surface and NN input: writes the terms to `t`
     /// and `Theta_hat_i(t_k + dt)` to `th_next`, and returns `(xi_i, varrho_i)`. `COUPLED` is
     /// `index >= 2` (the term `-(D_i/D_{i-1}) z_{i-1}`).
     ///
-    /// Not inlined, on purpose: one copy of a step's code serves every step and every copy of
+    /// Not inlined, on purpose: one copy of a stage's code serves every stage and every copy of
     /// `update_impl`. Inlined, the hot path was several times larger and ran 25-30 % slower in
     /// some binaries than in others for the same instructions (`docs/benchmarks.md`).
     #[allow(clippy::too_many_arguments)]
@@ -723,7 +723,7 @@ impl<const N: usize, const L: usize, const D: usize> Law<N, L, D> {
         th: f64,
         th_next: &mut f64,
         dt: f64,
-        t: &mut StepTerms,
+        t: &mut StageTerms,
     ) -> Result<(f64, f64), StepError> {
         let z = pre.z;
         let bar = Barrier::new_for_valid_kb(z, sp.kb).ok_or(StepError::BarrierViolation {
@@ -770,7 +770,7 @@ impl<const N: usize, const L: usize, const D: usize> Law<N, L, D> {
         let varrho = fixed_time_alpha + fixed_time_beta + coupling + nn + robust + compensation;
         let theta_hat_dot = adaptive::theta_hat_dot(sp.adapt_gain, sp.leak, bar.xi, p, th);
         let th_new = adaptive::euler(th, theta_hat_dot, dt);
-        // One test for the three results (`s_new` is 0 for step 1); the culprit, in the
+        // One test for the three results (`s_new` is 0 for stage 1); the culprit, in the
         // order varrho_i, Theta_hat_i, s_i, is found only on failure.
         if !math::all_finite([varrho, th_new, pre.s_new]) {
             let quantity = if !varrho.is_finite() {
@@ -800,7 +800,7 @@ struct Sample<'a> {
     xd_ddot: f64,
 }
 
-/// Error surface and filter quantities of one step at `t_k`.
+/// Error surface and filter quantities of one stage at `t_k`.
 #[derive(Clone, Copy)]
 struct Surface {
     z: f64,
@@ -808,11 +808,11 @@ struct Surface {
     s: f64,
     s_dot: f64,
     ydot: f64,
-    /// `s_i(t_k + dt)` (0 for step 1, which has no filter).
+    /// `s_i(t_k + dt)` (0 for stage 1, which has no filter).
     s_new: f64,
 }
 
-/// Spec 15.2 input checks: finite `x_1..x_n`, `xd`, `xd_dot`, `xd_ddot`; `dt` finite and `> 0`.
+/// The `docs/law.md` §15.2 input checks: finite `x_1..x_n`, `xd`, `xd_dot`, `xd_ddot`; `dt` finite and `> 0`.
 /// One combined test on the usual path; the offending input is located only on failure.
 #[inline(always)]
 fn check_inputs(x: &[f64], inputs: &Sample<'_>, dt: f64) -> Result<(), StepError> {

@@ -1,14 +1,16 @@
 //! Error types: all `Copy`, allocation-free, and printable through [`core::fmt::Display`].
 //!
 //! * [`ConfigError`]: an invalid configuration, found once at construction. It names the
-//!   [`Field`] of the schema (spec 15.1), the 0-based index in that field, and the value.
-//! * [`StepError`]: a step that could not be computed (spec 15.2). On every `StepError` the
-//!   controller's state is exactly what it was before the call.
-//! * [`BoundError`]: the fixed-time bound of spec section 7 does not exist for the given data.
+//!   [`Field`] of the schema (see `docs/law.md` §15.1), the 0-based index in that field, and
+//!   the value.
+//! * [`StepError`]: a step that could not be computed (see `docs/law.md` §15.2). On every
+//!   `StepError` the controller's state is exactly what it was before the call.
+//! * [`BoundError`]: the fixed-time bound (see `docs/law.md` §7) does not exist for the given
+//!   data.
 
 use core::fmt;
 
-/// A field of the configuration schema (spec 15.1), spelled as in the schema.
+/// A field of the configuration schema (see `docs/law.md` §15.1), spelled as in the schema.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
 pub enum Field {
     /// `order`, the system order `n`.
@@ -39,7 +41,7 @@ pub enum Field {
     Tau,
     /// `theta0`, initial adaptive estimates.
     Theta0,
-    /// `rbf[i].centers`, the RBF centres of step `i`.
+    /// `rbf[i].centers`, the RBF centres of stage `i`.
     RbfCenters,
     /// `rbf[i].width`, the RBF width `eta_i`.
     RbfWidth,
@@ -124,6 +126,40 @@ pub enum Problem {
     UnknownMode,
 }
 
+/// The value a [`ConfigError`] is about.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum Value {
+    /// A real number of the configuration.
+    Real(f64),
+    /// A count: an order, a list length, a number of nodes or a dimension.
+    Count(usize),
+    /// No value (for example an unknown mode name, which is not kept).
+    Absent,
+}
+
+impl Value {
+    /// The value as a real number (a count converted), `None` if absent.
+    #[must_use]
+    pub const fn as_f64(self) -> Option<f64> {
+        match self {
+            Self::Real(v) => Some(v),
+            #[allow(clippy::cast_precision_loss)]
+            Self::Count(n) => Some(n as f64),
+            Self::Absent => None,
+        }
+    }
+}
+
+impl fmt::Display for Value {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match *self {
+            Self::Real(v) => write!(f, "{v}"),
+            Self::Count(n) => write!(f, "{n}"),
+            Self::Absent => f.write_str("?"),
+        }
+    }
+}
+
 /// An invalid configuration: which field, which entry, which value, and what is wrong.
 ///
 /// ```
@@ -139,21 +175,45 @@ pub struct ConfigError {
     pub index: Option<usize>,
     /// For `rbf[i].centers`: the flat position (row * d + column) of the bad number.
     pub element: Option<usize>,
-    /// The offending value (a count for length/capacity problems, NaN where there is none).
-    pub value: f64,
+    /// The offending value: a number, a count (an order, a length, a node count), or none.
+    pub value: Value,
     /// What is wrong.
     pub problem: Problem,
 }
 
 impl ConfigError {
-    /// A new error.
+    /// A new error about the number `value`.
     #[must_use]
     pub const fn new(field: Field, index: Option<usize>, value: f64, problem: Problem) -> Self {
         Self {
             field,
             index,
             element: None,
-            value,
+            value: Value::Real(value),
+            problem,
+        }
+    }
+
+    /// A new error about a count (an order, a list length, a number of nodes).
+    #[must_use]
+    pub const fn count(field: Field, index: Option<usize>, count: usize, problem: Problem) -> Self {
+        Self {
+            field,
+            index,
+            element: None,
+            value: Value::Count(count),
+            problem,
+        }
+    }
+
+    /// A new error with no value to show (for example an unknown mode name).
+    #[must_use]
+    pub const fn without_value(field: Field, index: Option<usize>, problem: Problem) -> Self {
+        Self {
+            field,
+            index,
+            element: None,
+            value: Value::Absent,
             problem,
         }
     }
@@ -175,6 +235,7 @@ impl ConfigError {
 
 impl fmt::Display for ConfigError {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        let value = self.value;
         match (self.field.is_rbf_member(), self.index) {
             (true, Some(i)) => write!(f, "rbf[{i}].{}", self.field)?,
             (true, None) => write!(f, "rbf[?].{}", self.field)?,
@@ -190,14 +251,13 @@ impl fmt::Display for ConfigError {
             }
             Problem::ExceedsCapacity { capacity } => write!(
                 f,
-                " = {}: exceeds this controller type's capacity {capacity}",
-                self.value
+                " = {value}: exceeds this controller type's capacity {capacity}"
             ),
             Problem::UnknownMode => {
                 f.write_str(": unknown mode, expected \"paper\" or \"compensated\"")
             }
             p => {
-                write!(f, " = {}: ", self.value)?;
+                write!(f, " = {value}: ")?;
                 match p {
                     Problem::NotFinite => f.write_str("must be finite"),
                     Problem::NotPositive => f.write_str("must be > 0"),
@@ -287,7 +347,7 @@ pub enum StepError {
     },
     /// `|z_i| >= kb_i` or `z_i` is not finite: the barrier Lyapunov function is undefined.
     BarrierViolation {
-        /// 1-based step index `i`, as in the paper.
+        /// 1-based stage index `i`, as in the paper.
         index: usize,
         /// The error surface `z_i` that was rejected.
         z: f64,
@@ -298,7 +358,7 @@ pub enum StepError {
     NonFinite {
         /// Which quantity.
         quantity: Quantity,
-        /// 1-based step index `i`.
+        /// 1-based stage index `i`.
         index: usize,
     },
 }
@@ -315,7 +375,7 @@ impl fmt::Display for StepError {
             Self::InvalidDt { dt } => write!(f, "dt = {dt}: must be finite and > 0"),
             Self::BarrierViolation { index, z, kb } => write!(
                 f,
-                "barrier violated at step {index}: |z_{index}| = {} >= kb_{index} = {kb}",
+                "barrier violated at stage {index}: |z_{index}| = {} >= kb_{index} = {kb}",
                 z.abs()
             ),
             Self::NonFinite { quantity, index } => write!(
@@ -328,7 +388,7 @@ impl fmt::Display for StepError {
 
 impl core::error::Error for StepError {}
 
-/// Why the fixed-time bound of spec section 7 does not exist.
+/// Why the fixed-time bound (see `docs/law.md` §7) does not exist.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub enum BoundError {
     /// An analysis constant is out of its range (`theta` in (0,1), `varsigma > 0`, `Vbar > 0`,
@@ -341,7 +401,7 @@ pub enum BoundError {
     },
     /// `r_i = 0` (no leakage): `lambda_1 = lambda_2 = 0`, no fixed-time bound.
     NoLeakage {
-        /// 1-based step index.
+        /// 1-based stage index.
         index: usize,
     },
     /// `mu_j = 1/tau_j - 1/2 - Nbar_j^2/(2 varsigma) <= 0`: filter `j` is too slow for the bound.
@@ -416,7 +476,7 @@ mod tests {
         };
         assert_eq!(
             e.to_string(),
-            "barrier violated at step 2: |z_2| = 1.5 >= kb_2 = 1"
+            "barrier violated at stage 2: |z_2| = 1.5 >= kb_2 = 1"
         );
         let e = StepError::NonFiniteInput {
             input: Input::X(1),

@@ -1,4 +1,4 @@
-//! First-order command filters of the dynamic surface design (spec section 3, (30)/(51)).
+//! First-order command filters of the dynamic surface design (see `docs/law.md` §3, (30)/(51)).
 //!
 //! ```text
 //! tau_i s_i_dot + s_i = varrho_{i-1},     s_i(0) = varrho_{i-1}(0),     i = 2..n

@@ -3,12 +3,15 @@
 //! The neuroadaptive fixed-time barrier backstepping law for full-state-constrained
 //! strict-feedback systems with actuator faults ("Neuroadaptive fixed-time control for
 //! full-state constrained strict-feedback nonlinear systems with actuator faults",
-//! Engineering Letters 32(3), 2024), as reconstructed in the project's `CONTROL_LAW`
-//! specification (referred to as "spec" below, with the paper's equation numbers).
+//! Engineering Letters 32(3), 2024). The law, its notation, every parameter and the choices
+//! made where the paper is ambiguous are written out in the project's
+//! [`docs/law.md`][law]; references
+//! below such as "`docs/law.md` §7" point to its sections, and numbers such as (74) to the
+//! paper's equations.
 //!
 //! * `no_std` (disable the default `std` feature), no allocation, no `unsafe`, no panics on
 //!   the step path;
-//! * sizes fixed at compile time with const generics: order capacity `N`, RBF nodes per step
+//! * sizes fixed at compile time with const generics: order capacity `N`, RBF nodes per stage
 //!   `L`, NN input dimension `D`; the order and node counts actually used are set at run time
 //!   within those capacities (see `docs/design.md`);
 //! * configuration validated once, at construction ([`Controller::new`]); every step error
@@ -16,7 +19,7 @@
 //!
 //! ## Tutorial
 //!
-//! Build the paper's Example A (74) with the gains of spec section 13 and run it in a
+//! Build the paper's Example A (74) with the gains of `docs/law.md` §13 and run it in a
 //! sampled-data loop against the plant, integrated by one RK4 step per sample with the
 //! control held (zero-order hold):
 //!
@@ -44,13 +47,13 @@
 //!     let (xd, xd_dot, xd_ddot) = (0.5 * t.sin(), 0.5 * t.cos(), -0.5 * t.sin());
 //!     let out = ctrl.step(&x, xd, xd_dot, xd_ddot, dt)?;
 //!     // Every term of the law is in the output: z, varrho, xi, P, w, s, Theta_hat, ...
-//!     let z1 = out.steps()[0].z;
+//!     let z1 = out.stages()[0].z;
 //!     if t >= 1.0 {
 //!         worst_after_1s = worst_after_1s.max(z1.abs());
 //!     }
 //!     x = rk4(x, out.u, dt);
 //! }
-//! // The compensated mode tracks to about 1e-3 (spec section 14).
+//! // The compensated mode tracks to about 1e-3 (see `docs/law.md` §14).
 //! assert!(worst_after_1s < 2e-3, "{worst_after_1s}");
 //! # Ok::<(), Box<dyn std::error::Error>>(())
 //! ```
@@ -79,9 +82,10 @@
 //! * [`barrier`]: barrier terms `D`, `xi`, and the sign-preserving powers;
 //! * [`filter`]: first-order command filters with the exact discrete update;
 //! * [`adaptive`]: the sigma-modified adaptive laws;
-//! * [`controller`]: the n-th order filtered backstepping step;
-//! * [`bound`]: the fixed-time bound `T_max` of spec section 7;
+//! * [`controller`]: the n-th order filtered backstepping controller;
+//! * [`bound`]: the fixed-time bound `T_max` of `docs/law.md` §7;
 //! * [`presets`]: the paper's two examples.
+#![doc = concat!("\n\n[law]: ", env!("CARGO_PKG_REPOSITORY"), "/blob/main/docs/law.md")]
 #![cfg_attr(not(feature = "std"), no_std)]
 #![forbid(unsafe_code)]
 #![deny(missing_docs)]
@@ -99,8 +103,10 @@ pub mod rbf;
 
 pub use bound::{AnalysisConstants, FixedTimeBound};
 pub use config::{input_dim, Config, Gains, Mode};
-pub use controller::{Controller, Inputs, State, StepOutput, StepTerms};
-pub use error::{BoundError, ConfigError, Field, Input, Problem, Quantity, StateError, StepError};
+pub use controller::{Controller, Inputs, StageTerms, State, StepOutput};
+pub use error::{
+    BoundError, ConfigError, Field, Input, Problem, Quantity, StateError, StepError, Value,
+};
 pub use rbf::Rbf;
 
 /// Order capacity of [`DynController`]: the largest order a run-time-sized controller takes.
@@ -111,7 +117,7 @@ pub const MAX_NODES: usize = 64;
 pub const MAX_DIM: usize = MAX_ORDER + 2;
 
 /// A controller whose order (1 to [`MAX_ORDER`]) and node counts (up to [`MAX_NODES`] per
-/// step) are chosen at run time, still without allocation. (A binding can also pick, per
+/// stage) are chosen at run time, still without allocation. (A binding can also pick, per
 /// order `K`, the tighter `Controller<K, MAX_NODES, K + 2>`, as the Python binding does.)
 pub type DynController = Controller<MAX_ORDER, MAX_NODES, MAX_DIM>;
 /// The configuration of a [`DynController`].

@@ -1,8 +1,8 @@
-//! The paper's two examples with the gains of spec section 13.
+//! The paper's two examples with the gains of `docs/law.md` §13.
 //!
 //! * [`example_a`]: the second-order example (74), `n = 2`, 11 nodes per network.
 //! * [`electromechanical`]: the single-link DC-motor system (77) in controller coordinates
-//!   `[x_1, x_2, x_3/Dm]` (spec 10.2), `n = 3`; the motor voltage is `V = L Dm u`.
+//!   `[x_1, x_2, x_3/Dm]` (see `docs/law.md` §10.2), `n = 3`; the motor voltage is `V = L Dm u`.
 
 use crate::config::{Config, Gains, Mode};
 use crate::error::ConfigError;
@@ -13,7 +13,7 @@ pub type ExampleA = crate::Controller<2, 11, 4>;
 /// The controller type of the electromechanical example: `n = 3`, 11 nodes, dimension up to 5.
 pub type Electromechanical = crate::Controller<3, 11, 5>;
 
-/// Physical constants of the Dawson-Carroll-Schneider link (spec 10.2), SI units.
+/// Physical constants of the Dawson-Carroll-Schneider link (see `docs/law.md` §10.2), SI units.
 pub mod motor {
     /// Rotor inertia `J`, in kg m^2.
     pub const J: f64 = 1.625e-3;
@@ -48,7 +48,7 @@ pub mod motor {
     pub const I_MAX: f64 = 20.0;
 }
 
-/// Example A (74) with the gains of spec section 13.
+/// Example A (74) with the gains of `docs/law.md` §13.
 ///
 /// # Errors
 /// Never for these constants; the `Result` is kept so the construction path is the checked one.
@@ -78,7 +78,7 @@ pub fn example_a(mode: Mode) -> Result<Config<2, 11, 4>, ConfigError> {
     )
 }
 
-/// The electromechanical example (77) in controller coordinates, gains of spec section 13.
+/// The electromechanical example (77) in controller coordinates, gains of `docs/law.md` §13.
 ///
 /// # Errors
 /// Never for these constants.

@@ -1,4 +1,4 @@
-//! Gaussian radial-basis-function networks (spec section 2, eq. (5)).
+//! Gaussian radial-basis-function networks (see `docs/law.md` §2, eq. (5)).
 //!
 //! Notation: a network has `l` nodes with centres `mu_j` in `R^d` and a common width `eta`:
 //!
@@ -48,19 +48,19 @@ impl<const L: usize, const D: usize> Rbf<L, D> {
     /// callers locate the error with [`ConfigError::at`].
     pub fn from_flat(d: usize, centers: &[f64], width: f64) -> Result<Self, ConfigError> {
         if d == 0 || d > D {
-            return Err(ConfigError::new(
+            return Err(ConfigError::count(
                 Field::RbfCenters,
                 None,
-                d as f64,
+                d,
                 Problem::ExceedsCapacity { capacity: D },
             ));
         }
         let l = centers.len() / d;
         if l == 0 || centers.len() % d != 0 {
-            return Err(ConfigError::new(
+            return Err(ConfigError::count(
                 Field::RbfCenters,
                 None,
-                centers.len() as f64,
+                centers.len(),
                 Problem::WrongLength {
                     expected: d * l.max(1),
                     got: centers.len(),
@@ -68,10 +68,10 @@ impl<const L: usize, const D: usize> Rbf<L, D> {
             ));
         }
         if l > L {
-            return Err(ConfigError::new(
+            return Err(ConfigError::count(
                 Field::RbfCenters,
                 None,
-                l as f64,
+                l,
                 Problem::ExceedsCapacity { capacity: L },
             ));
         }
@@ -103,18 +103,18 @@ impl<const L: usize, const D: usize> Rbf<L, D> {
     /// As [`Rbf::from_flat`]; also if `lo`/`hi` are not finite.
     pub fn diagonal(l: usize, d: usize, lo: f64, hi: f64, width: f64) -> Result<Self, ConfigError> {
         if d == 0 || d > D {
-            return Err(ConfigError::new(
+            return Err(ConfigError::count(
                 Field::RbfCenters,
                 None,
-                d as f64,
+                d,
                 Problem::ExceedsCapacity { capacity: D },
             ));
         }
         if l == 0 || l > L {
-            return Err(ConfigError::new(
+            return Err(ConfigError::count(
                 Field::RbfCenters,
                 None,
-                l as f64,
+                l,
                 Problem::ExceedsCapacity { capacity: L },
             ));
         }

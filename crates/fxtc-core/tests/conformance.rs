@@ -1,4 +1,4 @@
-//! Conformance: every vector file of the specification (copied into `tests/data/vectors`)
+//! Conformance: every reference vector file (in `tests/data/vectors`)
 //! is replayed open loop, and u, z, varrho, Theta_hat and s must match within the file's
 //! tolerance, for the compile-time-sized presets and for the run-time-sized controller.
 #![allow(

@@ -33,7 +33,7 @@ fn run<const N: usize, const L: usize, const D: usize>(ctrl: &mut Controller<N, 
             .step(&x, 0.5 * t.sin(), 0.5 * t.cos(), -0.5 * t.sin(), dt)
             .unwrap();
         let u = out.u;
-        acc += out.steps()[0].z.abs();
+        acc += out.stages()[0].z.abs();
         let k1 = f(x, u);
         let k2 = f([x[0] + 0.5 * dt * k1[0], x[1] + 0.5 * dt * k1[1]], u);
         let k3 = f([x[0] + 0.5 * dt * k2[0], x[1] + 0.5 * dt * k2[1]], u);

@@ -49,7 +49,7 @@ proptest! {
         let out = ctrl.step(&x, xd, xd_dot, xd_ddot, dt);
         let out = out.map_err(|e| TestCaseError::fail(format!("{e} for x = {x:?}")))?;
         prop_assert!(out.u.is_finite());
-        for t in out.steps() {
+        for t in out.stages() {
             prop_assert!(t.barrier_margin > 0.0);
             prop_assert!(t.varrho.is_finite() && t.xi.is_finite() && t.p.is_finite());
         }
@@ -164,7 +164,7 @@ fn every_order_from_1_to_8_steps() {
         }
         let out = *ctrl.last_output().unwrap();
         assert!(out.u != 0.0, "order {n}");
-        assert_eq!(out.steps().len(), n);
+        assert_eq!(out.stages().len(), n);
         assert_eq!(ctrl.state_len(), 2 * n);
         assert!(ctrl.step(&x[..n - 1], 0.0, 0.0, 0.0, 1e-3).is_err());
     }
@@ -195,7 +195,7 @@ fn trajectory_hash(mode: Mode) -> u64 {
         };
         let out = *ctrl.step_inputs(&inputs, dt).unwrap();
         h.write_u64(out.u.to_bits());
-        for t in out.steps() {
+        for t in out.stages() {
             h.write_u64(t.z.to_bits());
             h.write_u64(t.theta_hat.to_bits());
         }

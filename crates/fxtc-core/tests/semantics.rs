@@ -1,4 +1,4 @@
-//! Step semantics of spec 15.2 and validation of spec 15.1, table-driven.
+//! Step semantics (`docs/law.md` §15.2) and validation (§15.1), table-driven.
 #![allow(
     clippy::unwrap_used,
     clippy::expect_used,
@@ -9,7 +9,7 @@
 use fxtc_core::presets::{self, ExampleA};
 use fxtc_core::{
     AnalysisConstants, BoundError, Config, Controller, Field, FixedTimeBound, Input, Mode, Problem,
-    Rbf, StateError, StepError,
+    Rbf, StateError, StepError, Value,
 };
 
 fn example(mode: Mode) -> ExampleA {
@@ -27,7 +27,7 @@ fn first_s2(mode: Mode, x1: f64, xd: f64, xd_dot: f64) -> f64 {
         xd_ddot: 0.0,
     };
     match ctrl.update(ctrl.state(), &inputs, 1e-3) {
-        Ok((_, out)) => out.steps()[1].s,
+        Ok((_, out)) => out.stages()[1].s,
         Err(StepError::BarrierViolation { index: 2, z, .. }) => -z,
         Err(e) => panic!("{e}"),
     }
@@ -66,7 +66,7 @@ fn barrier_sweep_errors_exactly_at_kb_for_each_channel() {
                     if z_actual.abs() < kb {
                         let out = res.unwrap();
                         assert!(out.u.is_finite());
-                        worst_margin_ok = worst_margin_ok.min(out.steps()[channel].barrier_margin);
+                        worst_margin_ok = worst_margin_ok.min(out.stages()[channel].barrier_margin);
                     } else {
                         match res {
                             Err(StepError::BarrierViolation { index, kb: kbe, .. }) => {
@@ -216,7 +216,7 @@ fn varrho_is_the_sum_of_its_terms() {
         let mut ctrl = example(mode);
         ctrl.step(&[0.2, -0.3], 0.0, 0.5, 0.0, 1e-3).unwrap();
         let out = *ctrl.step(&[0.21, -0.35], 0.01, 0.49, 0.0, 1e-3).unwrap();
-        for (k, t) in out.steps().iter().enumerate() {
+        for (k, t) in out.stages().iter().enumerate() {
             let sum = t.fixed_time_alpha
                 + t.fixed_time_beta
                 + t.coupling
@@ -227,11 +227,11 @@ fn varrho_is_the_sum_of_its_terms() {
             assert!((t.xi - t.z / t.d).abs() <= 1e-15 * t.xi.abs());
             assert_eq!(t.compensation == 0.0, mode == Mode::Paper);
         }
-        assert_eq!(out.u, out.steps()[1].varrho);
-        assert_eq!(out.steps()[0].ydot, 0.49);
-        assert_eq!(out.steps()[1].ydot, out.steps()[1].s_dot);
+        assert_eq!(out.u, out.stages()[1].varrho);
+        assert_eq!(out.stages()[0].ydot, 0.49);
+        assert_eq!(out.stages()[1].ydot, out.stages()[1].s_dot);
         if mode == Mode::Compensated {
-            let t = out.steps();
+            let t = out.stages();
             assert!((t[0].compensation - (0.49 - 0.5 * t[0].xi)).abs() < 1e-15);
             assert_eq!(t[1].compensation, t[1].s_dot);
         }
@@ -265,8 +265,8 @@ fn first_order_controller() {
     let mut ctrl = Controller::new(cfg).unwrap();
     let out = ctrl.step(&[0.2], 0.0, 0.5, 0.0, 1e-3).unwrap();
     // i = n = 1: compensation is ydot only (no xi/2).
-    assert_eq!(out.steps()[0].compensation, 0.5);
-    assert_eq!(out.u, out.steps()[0].varrho);
+    assert_eq!(out.stages()[0].compensation, 0.5);
+    assert_eq!(out.u, out.stages()[0].varrho);
     assert_eq!(ctrl.state_len(), 2);
 }
 
@@ -338,7 +338,10 @@ fn validation_table() {
                     assert_eq!(e.field, field, "{v}");
                     let idx = if field == Field::Tau { 0 } else { 1 };
                     assert_eq!(e.index, Some(idx));
-                    assert!(e.value.to_bits() == v.to_bits() || (e.value.is_nan() && v.is_nan()));
+                    let Value::Real(got) = e.value else {
+                        panic!("{field}: not a real value: {:?}", e.value)
+                    };
+                    assert!(got.to_bits() == v.to_bits() || (got.is_nan() && v.is_nan()));
                     let msg = e.to_string();
                     assert!(
                         msg.starts_with(&format!("{}[{idx}] = ", field.name())),
@@ -407,7 +410,7 @@ fn validation_table() {
 }
 
 #[test]
-fn fixed_time_bound_matches_the_spec_figures() {
+fn fixed_time_bound_matches_the_reference_figures() {
     let cfg = presets::example_a(Mode::Paper).unwrap();
     let consts = AnalysisConstants::recipe(&cfg, [30.0, 0.0]);
     assert_eq!(consts.varsigma, 30.0 * 30.0 * 0.01);

@@ -10,7 +10,7 @@
 use fxtc_core::{Config, Controller, Gains, Mode, Rbf};
 use serde_json::Value;
 
-/// The vector files, embedded at compile time (copied from the specification into the repo).
+/// The reference vector files, embedded at compile time.
 pub const VECTORS: [(&str, &str); 3] = [
     (
         "example_a_paper",
@@ -34,7 +34,7 @@ pub fn nums(v: &Value) -> Vec<f64> {
         .collect()
 }
 
-/// Builds a configuration of any capacity from the JSON `config` object of spec 15.1.
+/// Builds a configuration of any capacity from the JSON `config` object of `docs/law.md` §15.1.
 pub fn config_from_json<const N: usize, const L: usize, const D: usize>(
     c: &Value,
 ) -> Config<N, L, D> {
@@ -128,7 +128,7 @@ pub fn replay<const N: usize, const L: usize, const D: usize>(
             .unwrap_or_else(|e| panic!("step {k}: {e}"));
         worst = worst.max(tol.check("u", k, out.u, s["u"].as_f64().unwrap()));
         for (i, (t, (z, v))) in out
-            .steps()
+            .stages()
             .iter()
             .zip(nums(&s["z"]).iter().zip(nums(&s["varrho"])))
             .enumerate()
