@@ -82,7 +82,9 @@
 //! * [`barrier`]: barrier terms `D`, `xi`, and the sign-preserving powers;
 //! * [`filter`]: first-order command filters with the exact discrete update;
 //! * [`adaptive`]: the sigma-modified adaptive laws;
-//! * [`controller`]: the n-th order filtered backstepping controller;
+//! * [`controller`]: the n-th order filtered backstepping controller (state, slots,
+//!   persistence);
+//! * [`state`], [`output`]: the state, the inputs of a sample, and the output of a step;
 //! * [`bound`]: the fixed-time bound `T_max` of `docs/law.md` §7;
 //! * [`presets`]: the paper's two examples.
 #![doc = concat!("\n\n[law]: ", env!("CARGO_PKG_REPOSITORY"), "/blob/main/docs/law.md")]
@@ -97,17 +99,22 @@ pub mod config;
 pub mod controller;
 pub mod error;
 pub mod filter;
+mod law;
 pub mod math;
+pub mod output;
 pub mod presets;
 pub mod rbf;
+pub mod state;
 
 pub use bound::{AnalysisConstants, FixedTimeBound};
 pub use config::{input_dim, Config, Gains, Mode};
-pub use controller::{Controller, Inputs, StageTerms, State, StepOutput};
+pub use controller::Controller;
 pub use error::{
     BoundError, ConfigError, Field, Input, Problem, Quantity, StateError, StepError, Value,
 };
+pub use output::{StageTerms, StepOutput};
 pub use rbf::Rbf;
+pub use state::{Inputs, State};
 
 /// Order capacity of [`DynController`]: the largest order a run-time-sized controller takes.
 pub const MAX_ORDER: usize = 8;

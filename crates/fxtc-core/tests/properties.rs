@@ -179,10 +179,25 @@ fn controller_types_are_send_sync_copy() {
     assert_traits::<fxtc_core::ConfigError>();
 }
 
+/// FNV-1a over 64-bit words: a checksum that does not depend on the standard library's
+/// hasher, so its value can be pinned.
+struct Fnv(u64);
+
+impl Fnv {
+    fn write_u64(&mut self, v: u64) {
+        for b in v.to_le_bytes() {
+            self.0 = (self.0 ^ u64::from(b)).wrapping_mul(0x0100_0000_01b3);
+        }
+    }
+    fn finish(&self) -> u64 {
+        self.0
+    }
+}
+
+/// Checksum of 20,000 closed-loop samples of Example A (u, z_i and Theta_hat_i bit by bit).
 fn trajectory_hash(mode: Mode) -> u64 {
-    use std::hash::{DefaultHasher, Hasher};
     let mut ctrl = example(mode);
-    let mut h = DefaultHasher::new();
+    let mut h = Fnv(0xcbf2_9ce4_8422_2325);
     let f = |x: [f64; 2], u: f64| [x[1] + 0.1 * x[0] * x[0], 0.1 * x[0] * x[1] - 0.2 * x[0] + u];
     let (dt, mut x) = (1e-3, [0.2, -0.3]);
     for k in 0..20_000 {
@@ -217,4 +232,12 @@ fn bit_identical_run_after_run() {
         trajectory_hash(Mode::Paper),
         trajectory_hash(Mode::Compensated)
     );
+}
+
+/// The closed-loop trajectory is pinned bit for bit: a refactoring of the law that changes
+/// any rounding changes these values (a deliberate change of the numerics updates them).
+#[test]
+fn closed_loop_checksum_is_pinned() {
+    assert_eq!(trajectory_hash(Mode::Paper), 0x7049_97d7_3e6c_51f1);
+    assert_eq!(trajectory_hash(Mode::Compensated), 0x0feb_8316_8be3_4456);
 }

@@ -1,0 +1,394 @@
+//! The law of one sample: the n-th order filtered backstepping recursion (see `docs/law.md` §0, §3, §6, §8, §9 and §15.2).
+//!
+//! Notation (1-based stage `i` in the text, 0-based index `k = i - 1` in arrays):
+//!
+//! ```text
+//! z_1 = x_1 - xd                    Z_1 = [x_1, xd, xd_dot]             ydot_1 = xd_dot
+//! w_i = s_i - varrho_{i-1}          s_i_dot = -w_i / tau_i
+//! z_i = x_i - s_i                   Z_i = [x_1..x_i, s_i, s_i_dot]      ydot_i = s_i_dot
+//! varrho_i = - c_i1 sgn(z_i)|z_i|^alpha D_i^{(1-alpha)/2}
+//!            - c_i2 sgn(z_i)|z_i|^{2beta-1} D_i^{1-beta}
+//!            - [i>=2] (D_i/D_{i-1}) z_{i-1}
+//!            - (b Theta_hat_i/(2 a_i^2)) xi_i P_i(Z_i)
+//!            - b c_i3 xi_i
+//!            [+ ydot_i - [i<n] xi_i/2     "compensated" mode only]
+//! u = varrho_n
+//! Theta_hat_i <- Theta_hat_i + dt ((gamma_i/(2 a_i^2)) xi_i^2 P_i - 2 r_i Theta_hat_i)
+//! s_i <- varrho_{i-1} + (s_i - varrho_{i-1}) exp(-dt/tau_i)
+//! ```
+//!
+//! [`Law`] holds the validated configuration and the constants derived from it; its
+//! `update_into` is the whole computation of one sample, a pure function of the state and the
+//! inputs. The controller ([`crate::Controller`]) owns the state and commits a new one only
+//! when `update_into` succeeds.
+
+use nalgebra::SVector;
+
+use crate::adaptive;
+use crate::barrier::{fixed_time_powers, Barrier, Exponent};
+use crate::config::{Config, Mode};
+use crate::error::{Input, Quantity, StepError};
+use crate::filter;
+use crate::math;
+use crate::output::{StageTerms, StepOutput};
+use crate::rbf::Rbf;
+use crate::state::State;
+
+/// Constants of stage `i` derived once from the configuration.
+#[derive(Clone, Copy, Debug, PartialEq, Default)]
+pub(crate) struct StageParams {
+    kb: f64,
+    c1: f64,
+    c2: f64,
+    /// `b c_i3`.
+    robust_gain: f64,
+    /// `b / (2 a_i^2)`.
+    nn_gain: f64,
+    /// `gamma_i / (2 a_i^2)`.
+    adapt_gain: f64,
+    /// `2 r_i`.
+    leak: f64,
+    /// `1 / tau_i` of the filter producing `s_i` (unused for `i = 1`).
+    inv_tau: f64,
+}
+
+/// The immutable part of a controller: the validated configuration and the constants
+/// derived from it.
+#[derive(Clone, Copy, Debug)]
+pub(crate) struct Law<const N: usize, const L: usize, const D: usize> {
+    /// The validated configuration.
+    pub(crate) config: Config<N, L, D>,
+    params: [StageParams; N],
+    beta_exp: Exponent,
+}
+
+impl<const N: usize, const L: usize, const D: usize> Law<N, L, D> {
+    /// The law of a configuration that [`Config::validate`] accepted.
+    pub(crate) fn new(config: Config<N, L, D>) -> Self {
+        let mut params = [StageParams::default(); N];
+        for (k, p) in params.iter_mut().enumerate().take(config.order) {
+            let get = |arr: &[f64; N], j: usize| arr.get(j).copied().unwrap_or(0.0);
+            let a = get(&config.a, k);
+            *p = StageParams {
+                kb: get(&config.kb, k),
+                c1: get(&config.c1, k),
+                c2: get(&config.c2, k),
+                robust_gain: config.b * get(&config.c3, k),
+                nn_gain: config.b / (2.0 * a * a),
+                adapt_gain: get(&config.gamma, k) / (2.0 * a * a),
+                leak: 2.0 * get(&config.r, k),
+                inv_tau: if k == 0 {
+                    0.0
+                } else {
+                    1.0 / get(&config.tau, k - 1)
+                },
+            };
+        }
+        Self {
+            config,
+            params,
+            beta_exp: Exponent::new(2.0 * config.beta - 1.0),
+        }
+    }
+
+    /// `Controller::update` writing the output into `out` and the new state into `next`,
+    /// which must hold a copy of `state` on entry (only the entries of the order are
+    /// written). On error both hold partial results and must be discarded.
+    #[allow(clippy::too_many_arguments)]
+    #[inline(never)]
+    pub(crate) fn update_into(
+        &self,
+        state: &State<N>,
+        x: &[f64],
+        xd: f64,
+        xd_dot: f64,
+        xd_ddot: f64,
+        dt: f64,
+        out: &mut StepOutput<N>,
+        next: &mut State<N>,
+    ) -> Result<(), StepError> {
+        let i = Sample {
+            x,
+            xd,
+            xd_dot,
+            xd_ddot,
+        };
+        // Eight monomorphised copies, so that no branch on these three facts is left inside
+        // the law:
+        // * initialised or first call: on the (usual) initialised path `z_i = x_i - s_i`
+        //   does not depend on `varrho_{i-1}`, so the barrier and power terms of every stage
+        //   can overlap with the chain `P_1 -> varrho_1 -> s_2_dot -> P_2 -> ...`;
+        // * `order == N` (`Controller<2, ..>` for a second-order plant, and the binding's
+        //   per-order types): the loop bound is a constant and the stages are unrolled;
+        // * the mode.
+        let comp = self.config.mode == Mode::Compensated;
+        match (state.initialized, self.config.order == N, comp) {
+            (true, true, false) => self.update_impl::<false, true, false>(state, i, dt, out, next),
+            (true, false, false) => {
+                self.update_impl::<false, false, false>(state, i, dt, out, next)
+            }
+            (false, true, false) => self.update_impl::<true, true, false>(state, i, dt, out, next),
+            (false, false, false) => {
+                self.update_impl::<true, false, false>(state, i, dt, out, next)
+            }
+            (true, true, true) => self.update_impl::<false, true, true>(state, i, dt, out, next),
+            (true, false, true) => self.update_impl::<false, false, true>(state, i, dt, out, next),
+            (false, true, true) => self.update_impl::<true, true, true>(state, i, dt, out, next),
+            (false, false, true) => self.update_impl::<true, false, true>(state, i, dt, out, next),
+        }
+    }
+
+    /// The law; `FIRST` selects the first call (`s_i := varrho_{i-1}`), `FULL` asserts
+    /// `order == N`. Stage 1 is written out before the loop over stages `2..n`, so neither has
+    /// a branch on the stage index.
+    #[inline(always)]
+    fn update_impl<const FIRST: bool, const FULL: bool, const COMP: bool>(
+        &self,
+        state: &State<N>,
+        inputs: Sample<'_>,
+        dt: f64,
+        out: &mut StepOutput<N>,
+        next: &mut State<N>,
+    ) -> Result<(), StepError> {
+        let cfg = &self.config;
+        let n = if FULL { N } else { cfg.order };
+        // A slice of exactly `n` entries (callers guarantee it; with `FULL` the compiler then
+        // knows every index below is in bounds).
+        let Some(x) = inputs.x.get(..n) else {
+            return Err(StepError::InputLength {
+                expected: n,
+                got: inputs.x.len(),
+            });
+        };
+        check_inputs(x, &inputs, dt)?;
+
+        next.initialized = true;
+        out.order = n;
+        let mut zin = SVector::<f64, D>::zeros();
+
+        // Stage 1: z_1 = x_1 - xd, Z_1 = [x_1, xd, xd_dot], ydot_1 = xd_dot.
+        let (Some(sp), Some(net), Some(t), Some(&th), Some(th_next), Some(&x1)) = (
+            self.params.first(),
+            cfg.rbf.first(),
+            out.terms.first_mut(),
+            state.theta_hat.first(),
+            next.theta_hat.first_mut(),
+            x.first(),
+        ) else {
+            // Unreachable: a validated configuration has order >= 1.
+            return Ok(());
+        };
+        let z = x1 - inputs.xd;
+        for (dst, src) in zin.iter_mut().zip([x1, inputs.xd, inputs.xd_dot]) {
+            *dst = src;
+        }
+        let pre = Surface {
+            z,
+            w: 0.0,
+            s: 0.0,
+            s_dot: 0.0,
+            ydot: inputs.xd_dot,
+            s_new: 0.0,
+        };
+        let (mut xi_prev, mut varrho_prev) =
+            self.step_term::<false, COMP>(1, n, sp, net, &zin, &pre, 0.0, th, th_next, dt, t)?;
+
+        // Stages i = 2..n (k = i - 1). Indexed, so that with `FULL` and a small `N` the loop
+        // is unrolled with constant indices (no bounds checks remain: `k < N`).
+        for k in 1..n {
+            let index = k + 1;
+            let (
+                Some(sp),
+                Some(net),
+                Some(t),
+                Some(&th),
+                Some(th_next),
+                Some(&x_k),
+                Some(&s_old),
+                Some(s_next),
+            ) = (
+                self.params.get(k),
+                cfg.rbf.get(k),
+                out.terms.get_mut(k),
+                state.theta_hat.get(k),
+                next.theta_hat.get_mut(k),
+                x.get(k),
+                state.s.get(k - 1),
+                next.s.get_mut(k - 1),
+            )
+            else {
+                break; // unreachable: n <= N
+            };
+            // s_i(0) = varrho_{i-1}(0) at the first call.
+            let s = if FIRST { varrho_prev } else { s_old };
+            let w = s - varrho_prev;
+            let s_dot = filter::s_dot(s, varrho_prev, sp.inv_tau);
+            let pre = Surface {
+                z: x_k - s,
+                w,
+                s,
+                s_dot,
+                ydot: s_dot,
+                s_new: filter::advance(s, varrho_prev, sp.inv_tau, dt),
+            };
+            let tail = [s, s_dot];
+            let prefix = x.iter().take(k + 1).chain(tail.iter());
+            for (dst, src) in zin.iter_mut().zip(prefix) {
+                *dst = *src;
+            }
+            let (xi, varrho) = self.step_term::<true, COMP>(
+                index, n, sp, net, &zin, &pre, xi_prev, th, th_next, dt, t,
+            )?;
+            *s_next = pre.s_new;
+            xi_prev = xi;
+            varrho_prev = varrho;
+        }
+        out.u = varrho_prev;
+        Ok(())
+    }
+
+    /// Stage `index` of the law given its error surface and NN input: writes the terms to `t`
+    /// and `Theta_hat_i(t_k + dt)` to `th_next`, and returns `(xi_i, varrho_i)`. `COUPLED` is
+    /// `index >= 2` (the term `-(D_i/D_{i-1}) z_{i-1}`).
+    ///
+    /// Not inlined, on purpose: one copy of a stage's code serves every stage and every copy of
+    /// `update_impl`. Inlined, the hot path was several times larger and ran 25-30 % slower in
+    /// some binaries than in others for the same instructions (`docs/benchmarks.md`).
+    #[allow(clippy::too_many_arguments)]
+    #[inline(never)]
+    fn step_term<const COUPLED: bool, const COMP: bool>(
+        &self,
+        index: usize,
+        n: usize,
+        sp: &StageParams,
+        net: &Rbf<L, D>,
+        zin: &SVector<f64, D>,
+        pre: &Surface,
+        xi_prev: f64,
+        th: f64,
+        th_next: &mut f64,
+        dt: f64,
+        t: &mut StageTerms,
+    ) -> Result<(f64, f64), StepError> {
+        let z = pre.z;
+        let bar = Barrier::new_for_valid_kb(z, sp.kb).ok_or(StepError::BarrierViolation {
+            index,
+            z,
+            kb: sp.kb,
+        })?;
+        // Every term that does not depend on P_i is computed, and stored, before the RBF sum:
+        // the stores need not wait for (nor be kept alive across) its `exp` calls, and the
+        // powers overlap with the chain P_1 -> varrho_1 -> s_2_dot -> P_2 (see update_into).
+        // On error `t` holds partial results, which the callers discard.
+        t.z = z;
+        t.xi = bar.xi;
+        t.d = bar.d;
+        t.w = pre.w;
+        t.s = pre.s;
+        t.s_dot = pre.s_dot;
+        t.ydot = pre.ydot;
+        t.barrier_margin = sp.kb - z.abs();
+        t.theta_hat = th;
+        let p = net.p(zin);
+        let (pa, pb) = fixed_time_powers(z, &bar, self.config.alpha, self.beta_exp);
+        let fixed_time_alpha = -sp.c1 * pa;
+        let fixed_time_beta = -sp.c2 * pb;
+        // (D_i / D_{i-1}) z_{i-1} = D_i xi_{i-1}: no division.
+        let coupling = if COUPLED { -bar.d * xi_prev } else { 0.0 };
+        let robust = -sp.robust_gain * bar.xi;
+        let compensation = if COMP {
+            if index < n {
+                pre.ydot - 0.5 * bar.xi
+            } else {
+                pre.ydot
+            }
+        } else {
+            0.0
+        };
+        t.fixed_time_alpha = fixed_time_alpha;
+        t.fixed_time_beta = fixed_time_beta;
+        t.coupling = coupling;
+        t.robust = robust;
+        t.compensation = compensation;
+
+        let nn = -sp.nn_gain * th * bar.xi * p;
+        let varrho = fixed_time_alpha + fixed_time_beta + coupling + nn + robust + compensation;
+        let theta_hat_dot = adaptive::theta_hat_dot(sp.adapt_gain, sp.leak, bar.xi, p, th);
+        let th_new = adaptive::euler(th, theta_hat_dot, dt);
+        // One test for the three results (`s_new` is 0 for stage 1); the culprit, in the
+        // order varrho_i, Theta_hat_i, s_i, is found only on failure.
+        if !math::all_finite([varrho, th_new, pre.s_new]) {
+            let quantity = if !varrho.is_finite() {
+                Quantity::Varrho
+            } else if !th_new.is_finite() {
+                Quantity::ThetaHat
+            } else {
+                Quantity::FilterState
+            };
+            return Err(StepError::NonFinite { quantity, index });
+        }
+        *th_next = th_new;
+        t.p = p;
+        t.nn = nn;
+        t.varrho = varrho;
+        t.theta_hat_dot = theta_hat_dot;
+        Ok((bar.xi, varrho))
+    }
+}
+
+/// The inputs of one sample inside the law: `x` has exactly `n` entries.
+#[derive(Clone, Copy)]
+struct Sample<'a> {
+    x: &'a [f64],
+    xd: f64,
+    xd_dot: f64,
+    xd_ddot: f64,
+}
+
+/// Error surface and filter quantities of one stage at `t_k`.
+#[derive(Clone, Copy)]
+struct Surface {
+    z: f64,
+    w: f64,
+    s: f64,
+    s_dot: f64,
+    ydot: f64,
+    /// `s_i(t_k + dt)` (0 for stage 1, which has no filter).
+    s_new: f64,
+}
+
+/// The `docs/law.md` §15.2 input checks: finite `x_1..x_n`, `xd`, `xd_dot`, `xd_ddot`; `dt` finite and `> 0`.
+/// One combined test on the usual path; the offending input is located only on failure.
+#[inline(always)]
+fn check_inputs(x: &[f64], inputs: &Sample<'_>, dt: f64) -> Result<(), StepError> {
+    if math::all_finite_slice(x)
+        & math::all_finite([inputs.xd, inputs.xd_dot, inputs.xd_ddot, dt])
+        & (dt > 0.0)
+    {
+        return Ok(());
+    }
+    locate_input_error(x, [inputs.xd, inputs.xd_dot, inputs.xd_ddot], dt)
+}
+
+/// The first bad input, in the order `x_1..x_n, xd, xd_dot, xd_ddot, dt`.
+#[cold]
+#[inline(never)]
+fn locate_input_error(x: &[f64], reference: [f64; 3], dt: f64) -> Result<(), StepError> {
+    for (i, &v) in x.iter().enumerate() {
+        if !v.is_finite() {
+            return Err(StepError::NonFiniteInput {
+                input: Input::X(i),
+                value: v,
+            });
+        }
+    }
+    for (input, v) in [Input::Xd, Input::XdDot, Input::XdDdot]
+        .into_iter()
+        .zip(reference)
+    {
+        if !v.is_finite() {
+            return Err(StepError::NonFiniteInput { input, value: v });
+        }
+    }
+    Err(StepError::InvalidDt { dt })
+}

@@ -1,0 +1,69 @@
+//! The controller's state and the inputs of one sample.
+
+use crate::error::StepError;
+
+/// The controller's evolving state: everything `update` reads besides the configuration.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct State<const N: usize> {
+    /// Whether the filters have been initialised (`s_i(0) = varrho_{i-1}(0)` at the first call).
+    pub initialized: bool,
+    /// `Theta_hat_1..Theta_hat_n`.
+    pub theta_hat: [f64; N],
+    /// Filter states `s_2..s_n` (index `j` is `s_{j+2}`; the last entry is unused).
+    pub s: [f64; N],
+}
+
+/// The inputs of one sample.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Inputs<const N: usize> {
+    /// Measured state `x_1..x_n` (entries beyond the order are ignored).
+    pub x: [f64; N],
+    /// Reference `xd(t_k)`.
+    pub xd: f64,
+    /// Reference velocity `xd_dot(t_k)`.
+    pub xd_dot: f64,
+    /// Reference acceleration `xd_ddot(t_k)` (accepted, checked, unused by the law).
+    pub xd_ddot: f64,
+}
+
+impl<const N: usize> Inputs<N> {
+    /// Inputs from a slice `x` of exactly `order` entries.
+    ///
+    /// # Errors
+    /// [`StepError::InputLength`] if `x.len() != order` or `order > N`.
+    pub fn new(
+        order: usize,
+        x: &[f64],
+        xd: f64,
+        xd_dot: f64,
+        xd_ddot: f64,
+    ) -> Result<Self, StepError> {
+        if x.len() != order || order > N {
+            return Err(StepError::InputLength {
+                expected: order,
+                got: x.len(),
+            });
+        }
+        Ok(Self::from_slice(x, xd, xd_dot, xd_ddot))
+    }
+
+    /// The first `n` entries of `x` (all of them if `n > N`).
+    pub(crate) fn leading(&self, n: usize) -> &[f64] {
+        self.x.get(..n).unwrap_or(&self.x)
+    }
+
+    /// Inputs from a slice of at most `N` entries (later entries are ignored, missing ones
+    /// are 0); lengths are checked by the callers.
+    #[inline]
+    fn from_slice(x: &[f64], xd: f64, xd_dot: f64, xd_ddot: f64) -> Self {
+        // Element by element: for small `N` this is a few moves, where a copy loop would
+        // become a `memcpy` call.
+        let arr = core::array::from_fn(|i| x.get(i).copied().unwrap_or(0.0));
+        Self {
+            x: arr,
+            xd,
+            xd_dot,
+            xd_ddot,
+        }
+    }
+}
