@@ -1,4 +1,4 @@
-"""Preset gains (spec section 13) against the conformance vectors' configurations."""
+"""Preset gains (``docs/law.md`` §13) against the conformance vectors' configurations."""
 
 from __future__ import annotations
 

@@ -106,8 +106,8 @@ fn run<const N: usize, const L: usize, const D: usize>(
         match c.step_inputs(&inputs, dt) {
             Ok(o) => {
                 out.u.push(o.u);
-                out.z.extend(o.steps().iter().map(|t| t.z));
-                out.varrho.extend(o.steps().iter().map(|t| t.varrho));
+                out.z.extend(o.stages().iter().map(|t| t.z));
+                out.varrho.extend(o.stages().iter().map(|t| t.varrho));
             }
             Err(e) => {
                 out.error = Some((k, e));

@@ -1,4 +1,4 @@
-//! The configuration dict of spec 15.1: parsing (Python -> [`Parsed`]) and writing back
+//! The configuration dict of `docs/law.md` §15.1: parsing (Python -> [`Parsed`]) and writing back
 //! (`fxtc_core::Config` -> `dict`).
 //!
 //! The binding checks the *structure* (a mapping, known keys only, every required key present,
@@ -159,9 +159,7 @@ fn take<'py>(obj: &Bound<'py, PyAny>, len: usize) -> PyResult<Vec<Bound<'py, PyA
 
 /// The core's error for a list of `got` entries where `expected` are required.
 fn wrong_length(field: Field, expected: usize, got: usize) -> ConfigError {
-    #[allow(clippy::cast_precision_loss)]
-    let value = got as f64;
-    ConfigError::new(field, None, value, Problem::WrongLength { expected, got })
+    ConfigError::count(field, None, got, Problem::WrongLength { expected, got })
 }
 
 /// A list of `expected` numbers in field `field`; its length is checked before any entry is
@@ -250,12 +248,10 @@ fn network(obj: &Bound<'_, PyAny>, i: usize) -> PyResult<ParsedRbf> {
         }
     }
     if count > MAX_NODES {
-        #[allow(clippy::cast_precision_loss)]
-        let value = count as f64;
-        let err = ConfigError::new(
+        let err = ConfigError::count(
             Field::RbfCenters,
             Some(i),
-            value,
+            count,
             Problem::ExceedsCapacity {
                 capacity: MAX_NODES,
             },
@@ -328,20 +324,26 @@ fn order(obj: &Bound<'_, PyAny>) -> PyResult<usize> {
             return Err(err);
         }
     };
-    #[allow(clippy::cast_precision_loss)]
-    let as_f64 = value as f64;
     match usize::try_from(value) {
         Ok(n) if (1..=MAX_ORDER).contains(&n) => Ok(n),
-        Ok(0) | Err(_) => Err(from_config_error(
+        Ok(0) => Err(from_config_error(
             py,
-            &ConfigError::new(Field::Order, None, as_f64, Problem::NotPositive),
+            &ConfigError::count(Field::Order, None, 0, Problem::NotPositive),
         )),
-        Ok(_) => Err(from_config_error(
+        Err(_) => {
+            #[allow(clippy::cast_precision_loss)]
+            let negative = value as f64;
+            Err(from_config_error(
+                py,
+                &ConfigError::new(Field::Order, None, negative, Problem::NotPositive),
+            ))
+        }
+        Ok(n) => Err(from_config_error(
             py,
-            &ConfigError::new(
+            &ConfigError::count(
                 Field::Order,
                 None,
-                as_f64,
+                n,
                 Problem::ExceedsCapacity {
                     capacity: MAX_ORDER,
                 },
@@ -350,7 +352,7 @@ fn order(obj: &Bound<'_, PyAny>) -> PyResult<usize> {
     }
 }
 
-/// Parses and structurally checks a configuration mapping (spec 15.1).
+/// Parses and structurally checks a configuration mapping (see `docs/law.md` §15.1).
 ///
 /// # Errors
 /// `TypeError` if `cfg` is not a mapping; `ConfigError` for an unknown or missing key, a value
@@ -477,7 +479,7 @@ fn float_list<'py>(py: Python<'py>, values: &[f64], len: usize) -> PyResult<Boun
     PyList::new(py, values.iter().take(len))
 }
 
-/// Writes a validated core configuration back as a dict in the schema of spec 15.1 (keys in
+/// Writes a validated core configuration back as a dict in the schema of `docs/law.md` §15.1 (keys in
 /// canonical order, numbers as `float`, lists as `list`).
 pub(crate) fn to_dict<'py, const N: usize, const L: usize, const D: usize>(
     py: Python<'py>,

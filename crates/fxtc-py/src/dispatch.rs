@@ -14,7 +14,7 @@
 //! name, so every generic helper below is instantiated for the eight sizes.
 
 use fxtc_core::config::Config;
-use fxtc_core::{Controller, Gains, Inputs, Rbf, StepError, StepOutput, StepTerms, MAX_NODES};
+use fxtc_core::{Controller, Gains, Inputs, Rbf, StageTerms, StepError, StepOutput, MAX_NODES};
 
 use pyo3::prelude::*;
 
@@ -221,7 +221,7 @@ pub(crate) const TERM_NAMES: [&str; TERM_COUNT] = [
 ];
 
 /// The terms of one step as numbers, in the order of [`TERM_NAMES`].
-pub(crate) fn term_values(t: &StepTerms) -> [f64; TERM_COUNT] {
+pub(crate) fn term_values(t: &StageTerms) -> [f64; TERM_COUNT] {
     [
         t.z,
         t.varrho,
@@ -245,10 +245,10 @@ pub(crate) fn term_values(t: &StepTerms) -> [f64; TERM_COUNT] {
 }
 
 /// The inverse of [`term_values`].
-pub(crate) fn terms_from(v: [f64; TERM_COUNT]) -> StepTerms {
+pub(crate) fn terms_from(v: [f64; TERM_COUNT]) -> StageTerms {
     let [z, varrho, xi, d, p, w, s, s_dot, ydot, barrier_margin, theta_hat, theta_hat_dot, fixed_time_alpha, fixed_time_beta, coupling, nn, robust, compensation] =
         v;
-    StepTerms {
+    StageTerms {
         z,
         varrho,
         xi,
@@ -277,8 +277,8 @@ pub(crate) type Restored = StepOutput<{ fxtc_core::MAX_ORDER }>;
 pub(crate) fn last<'a, const N: usize, const L: usize, const D: usize>(
     c: &'a Controller<N, L, D>,
     restored: Option<&'a Restored>,
-) -> Option<(f64, &'a [StepTerms])> {
+) -> Option<(f64, &'a [StageTerms])> {
     c.last_output()
-        .map(|o| (o.u, o.steps()))
-        .or_else(|| restored.map(|o| (o.u, o.steps())))
+        .map(|o| (o.u, o.stages()))
+        .or_else(|| restored.map(|o| (o.u, o.stages())))
 }

@@ -16,7 +16,7 @@
 
 use std::ffi::CString;
 
-use fxtc_core::{BoundError, ConfigError, Field, Input, Problem, StateError, StepError};
+use fxtc_core::{BoundError, ConfigError, Field, Input, StateError, StepError, Value};
 use pyo3::exceptions::PyTypeError;
 use pyo3::prelude::*;
 use pyo3::sync::PyOnceLock;
@@ -95,25 +95,15 @@ fn field_name(field: Field, index: Option<usize>) -> String {
 }
 
 /// A core `ConfigError`: the message is the core's `Display`, the field its schema name
-/// (`"rbf[i].width"` for members of a network), the value a count for length and capacity
-/// problems and the offending number otherwise.
+/// (`"rbf[i].width"` for members of a network), the value a Python `int` for a count and a
+/// `float` for a number.
 pub(crate) fn from_config_error(py: Python<'_>, err: &ConfigError) -> PyErr {
     let message = err.to_string();
     let field = field_name(err.field, err.index);
-    let value: Option<Bound<'_, PyAny>> = match err.problem {
-        Problem::WrongLength { got, .. } => got.into_pyobject(py).ok().map(Bound::into_any),
-        Problem::ExceedsCapacity { .. } => {
-            if err.value.is_finite() && err.value >= 0.0 {
-                // A count stored as f64 by the core; exact below 2^53.
-                #[allow(clippy::cast_possible_truncation, clippy::cast_sign_loss)]
-                let count = err.value as u64;
-                count.into_pyobject(py).ok().map(Bound::into_any)
-            } else {
-                err.value.into_pyobject(py).ok().map(Bound::into_any)
-            }
-        }
-        Problem::UnknownMode => None,
-        _ => err.value.into_pyobject(py).ok().map(Bound::into_any),
+    let value: Option<Bound<'_, PyAny>> = match err.value {
+        Value::Real(v) => v.into_pyobject(py).ok().map(Bound::into_any),
+        Value::Count(n) => n.into_pyobject(py).ok().map(Bound::into_any),
+        Value::Absent => None,
     };
     config_error(py, &message, Some(&field), err.index, value.as_ref())
 }

@@ -148,7 +148,7 @@ fn read_last(py: Python<'_>, n: usize, last: &Bound<'_, PyAny>) -> PyResult<Rest
     let mut out = Restored {
         u,
         order: n,
-        terms: [fxtc_core::StepTerms::default(); MAX_ORDER],
+        terms: [fxtc_core::StageTerms::default(); MAX_ORDER],
     };
     for (slot, chunk) in out.terms.iter_mut().zip(room.chunks_exact(TERM_COUNT)) {
         let mut arr = [0.0; TERM_COUNT];

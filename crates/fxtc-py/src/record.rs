@@ -65,7 +65,7 @@ impl PyStepRecord {
         let mut data = block.try_readwrite()?;
         let slice = data.as_slice_mut()?;
         let n = self.order;
-        for (i, terms) in out.steps().iter().enumerate() {
+        for (i, terms) in out.stages().iter().enumerate() {
             let values = dispatch::term_values(terms);
             for (k, v) in values.iter().enumerate() {
                 if let Some(slot) = slice.get_mut(k * n + i) {
