@@ -300,7 +300,7 @@ fn item_slow(
         }
     }
     if !is_text(obj) {
-        if let Ok(arr) = obj.cast::<PyUntypedArray>() {
+        if let Some(arr) = obj.cast::<PyUntypedArray>().ok().filter(|a| a.ndim() > 0) {
             let mut shape = vec![len];
             shape.extend_from_slice(arr.shape());
             return Err(ArgError::Shape {
@@ -308,7 +308,11 @@ fn item_slow(
                 shape,
             });
         }
-        if let Ok(seq) = obj.cast::<PySequence>() {
+        if let Some(seq) = obj
+            .cast::<PySequence>()
+            .ok()
+            .filter(|_| obj.cast::<PyUntypedArray>().is_err())
+        {
             let inner = seq.len()?;
             return Err(ArgError::Shape {
                 argument: name,
