@@ -116,23 +116,26 @@ impl<const N: usize> FixedTimeBound<N> {
     ) -> Result<Self, BoundError> {
         let n = config.order;
         let filters = n.saturating_sub(1);
-        let check = |name: &'static str, value: f64, ok: bool| {
+        let check = |name: &'static str, index: Option<usize>, value: f64, ok: bool| {
             if value.is_finite() && ok {
                 Ok(())
             } else {
-                Err(BoundError::InvalidConstant { name, value })
+                Err(BoundError::InvalidConstant { name, index, value })
             }
         };
         check(
             "theta",
+            None,
             consts.theta,
             consts.theta > 0.0 && consts.theta < 1.0,
         )?;
-        check("varsigma", consts.varsigma, consts.varsigma > 0.0)?;
-        check("vbar", consts.vbar, consts.vbar > 0.0)?;
-        for &nb in consts.nbar.iter().take(filters) {
-            check("nbar", nb, nb >= 0.0)?;
+        // The trajectory bounds before varsigma: the recipe derives varsigma from them, so a
+        // bad `nbar` entry is the one to report.
+        for (j, &nb) in consts.nbar.iter().take(filters).enumerate() {
+            check("nbar", Some(j), nb, nb >= 0.0)?;
         }
+        check("varsigma", None, consts.varsigma, consts.varsigma > 0.0)?;
+        check("vbar", None, consts.vbar, consts.vbar > 0.0)?;
         let (alpha, beta) = (config.alpha, config.beta);
         let p = 0.5 * (1.0 + alpha);
         let vbar_pow = math::powf(consts.vbar, 1.0 - beta);

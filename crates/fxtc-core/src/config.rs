@@ -250,11 +250,32 @@ impl<const N: usize, const L: usize, const D: usize> Config<N, L, D> {
     /// Checks every rule of `docs/law.md` §15.1: `1 <= order <= N` (and `order + 2 <= D`), `alpha` in
     /// (0, 1), `beta > 1`, `b > 0`; `kb, c1, c2, c3, a, gamma > 0`, `r >= 0`, `tau > 0`,
     /// `theta0 >= 0` entry by entry; every network has input dimension `d_i` and a width
-    /// `> 0`; every number finite, and the constants the step derives from them (`kb^2`,
-    /// `b c3`, `b/(2 a^2)`, `gamma/(2 a^2)`, `1/tau`, `2 beta - 1`) finite too.
+    /// `> 0`; every number finite; and the constants the law derives from them finite, so
+    /// that a state on the reference (every `z_i = 0`) can always be stepped: `kb^2` and
+    /// `1/kb^2`, `1/(2 a^2)`, `b c3`, `b/(2 a^2)`, `gamma/(2 a^2)`, `2 r`, `2 r theta0`,
+    /// `b theta0/(2 a^2)`, `1/tau`, `2 beta - 1` (and `2/width^2`, checked by [`Rbf`]).
+    ///
+    /// This is the single source of the value rules: the binding and every file format go
+    /// through it.
     ///
     /// # Errors
-    /// The first rule broken, naming the field, the index and the value.
+    /// The first rule broken, naming the field the user wrote (for an overflowing product,
+    /// the factor of larger magnitude), its index and its value.
+    ///
+    /// ```
+    /// use fxtc_core::{presets, Mode};
+    /// let mut cfg = presets::example_a(Mode::Paper)?;
+    /// cfg.kb[0] = 1e-160; // 1/kb^2 overflows: the controller could never step
+    /// let err = cfg.validate().unwrap_err();
+    /// assert_eq!(err.to_string(), "kb[0] = 1e-160: 1/kb^2 overflows, no step could be computed");
+    /// let mut cfg = presets::example_a(Mode::Paper)?;
+    /// (cfg.gamma[0], cfg.a[0]) = (1e308, 0.5); // gamma/(2 a^2) = 2e308 overflows
+    /// assert_eq!(
+    ///     cfg.validate().unwrap_err().to_string(),
+    ///     "gamma[0] = 1e+308: gamma/(2 a^2) overflows, no step could be computed"
+    /// );
+    /// # Ok::<(), fxtc_core::ConfigError>(())
+    /// ```
     pub fn validate(&self) -> Result<(), ConfigError> {
         Self::check_order(self.order)?;
         let n = self.order;
@@ -304,20 +325,42 @@ impl<const N: usize, const L: usize, const D: usize> Config<N, L, D> {
                 ));
             }
         }
-        // Derived constants of the step must be finite (no overflow hidden in the hot path).
+        // Derived constants of the step must be finite (no overflow hidden in the hot path),
+        // and so must their products with theta0 that the first step on the reference forms.
+        let b = Factor::new(Field::B, None, self.b);
         for k in 0..n {
             let get = |arr: &[f64; N]| arr.get(k).copied().unwrap_or(f64::NAN);
-            let (kb, c3, a, gamma) = (get(&self.kb), get(&self.c3), get(&self.a), get(&self.gamma));
-            derived(Field::Kb, Some(k), kb, kb * kb)?;
-            derived(Field::C3, Some(k), c3, self.b * c3)?;
-            derived(Field::A, Some(k), a, self.b / (2.0 * a * a))?;
-            derived(Field::A, Some(k), a, gamma / (2.0 * a * a))?;
+            let i = Some(k);
+            let kb = get(&self.kb);
+            derived(Field::Kb, i, kb, kb * kb, "kb^2")?;
+            derived(Field::Kb, i, kb, 1.0 / (kb * kb), "1/kb^2")?;
+            let a = get(&self.a);
+            let inv_2a2 = 1.0 / (2.0 * a * a);
+            derived(Field::A, i, a, inv_2a2, "1/(2 a^2)")?;
+            let a = Factor::with_magnitude(Field::A, i, a, inv_2a2);
+            let c3 = Factor::new(Field::C3, i, get(&self.c3));
+            let gamma = Factor::new(Field::Gamma, i, get(&self.gamma));
+            let r = get(&self.r);
+            derived(Field::R, i, r, 2.0 * r, "2 r")?;
+            let r = Factor::with_magnitude(Field::R, i, r, 2.0 * r);
+            let theta0 = Factor::new(Field::Theta0, i, get(&self.theta0));
+            let nn_gain = product(b, a, "b/(2 a^2)")?;
+            product(b, c3, "b c3")?;
+            product(gamma, a, "gamma/(2 a^2)")?;
+            product(theta0, r, "2 r theta0")?;
+            product(theta0, nn_gain, "b theta0/(2 a^2)")?;
             if k + 1 < n {
                 let tau = get(&self.tau);
-                derived(Field::Tau, Some(k), tau, 1.0 / tau)?;
+                derived(Field::Tau, i, tau, 1.0 / tau, "1/tau")?;
             }
         }
-        derived(Field::Beta, None, self.beta, 2.0 * self.beta - 1.0)?;
+        derived(
+            Field::Beta,
+            None,
+            self.beta,
+            2.0 * self.beta - 1.0,
+            "2 beta - 1",
+        )?;
         Ok(())
     }
 
@@ -373,6 +416,7 @@ fn derived(
     index: Option<usize>,
     value: f64,
     derived: f64,
+    name: &'static str,
 ) -> Result<(), ConfigError> {
     if derived.is_finite() {
         Ok(())
@@ -381,7 +425,60 @@ fn derived(
             field,
             index,
             value,
-            Problem::DerivedNotFinite,
+            Problem::DerivedNotFinite { derived: name },
         ))
     }
+}
+
+/// A factor of a derived product: the field the user wrote, its value, and the magnitude it
+/// enters the product with (`1/(2 a^2)` for `a`).
+#[derive(Clone, Copy)]
+struct Factor {
+    field: Field,
+    index: Option<usize>,
+    value: f64,
+    magnitude: f64,
+}
+
+impl Factor {
+    const fn new(field: Field, index: Option<usize>, value: f64) -> Self {
+        Self::with_magnitude(field, index, value, value)
+    }
+
+    const fn with_magnitude(
+        field: Field,
+        index: Option<usize>,
+        value: f64,
+        magnitude: f64,
+    ) -> Self {
+        Self {
+            field,
+            index,
+            value,
+            magnitude,
+        }
+    }
+}
+
+/// The product of two factors, which must be finite; otherwise the factor of larger
+/// magnitude (in decades) is the one reported. The result is a factor attributed the same
+/// way, for a further product.
+fn product(x: Factor, y: Factor, name: &'static str) -> Result<Factor, ConfigError> {
+    let value = x.magnitude * y.magnitude;
+    let decades = |f: &Factor| libm::fabs(libm::log10(libm::fabs(f.magnitude)));
+    let culprit = if decades(&x) >= decades(&y) { x } else { y };
+    if !value.is_finite() {
+        return Err(ConfigError::new(
+            culprit.field,
+            culprit.index,
+            culprit.value,
+            Problem::DerivedNotFinite { derived: name },
+        ));
+    }
+    Ok(Factor::with_magnitude(
+        culprit.field,
+        culprit.index,
+        culprit.value,
+        value,
+    ))
 }

@@ -10,6 +10,8 @@
 
 use core::fmt;
 
+use crate::repr::PyFloat;
+
 /// A field of the configuration schema (see `docs/law.md` §15.1), spelled as in the schema.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
 pub enum Field {
@@ -120,8 +122,12 @@ pub enum Problem {
         /// The capacity.
         capacity: usize,
     },
-    /// A quantity derived from the value (e.g. `kb^2`, `gamma/(2 a^2)`, `2/eta^2`) overflows.
-    DerivedNotFinite,
+    /// A constant the law derives from the value overflows (or underflows to 0 where it
+    /// divides), so that no step could ever be computed.
+    DerivedNotFinite {
+        /// The derived constant, e.g. `"1/kb^2"`, `"gamma/(2 a^2)"`, `"2/width^2"`.
+        derived: &'static str,
+    },
     /// `mode` is not one of `"paper"`, `"compensated"`.
     UnknownMode,
 }
@@ -153,7 +159,7 @@ impl Value {
 impl fmt::Display for Value {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
         match *self {
-            Self::Real(v) => write!(f, "{v}"),
+            Self::Real(v) => write!(f, "{}", PyFloat(v)),
             Self::Count(n) => write!(f, "{n}"),
             Self::Absent => f.write_str("?"),
         }
@@ -165,7 +171,7 @@ impl fmt::Display for Value {
 /// ```
 /// use fxtc_core::{ConfigError, Field, Problem};
 /// let e = ConfigError::new(Field::Kb, Some(1), -1.0, Problem::NotPositive);
-/// assert_eq!(e.to_string(), "kb[1] = -1: must be > 0");
+/// assert_eq!(e.to_string(), "kb[1] = -1.0: must be > 0");
 /// ```
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct ConfigError {
@@ -262,10 +268,12 @@ impl fmt::Display for ConfigError {
                     Problem::NotFinite => f.write_str("must be finite"),
                     Problem::NotPositive => f.write_str("must be > 0"),
                     Problem::Negative => f.write_str("must be >= 0"),
-                    Problem::OutsideOpen { lo, hi } => write!(f, "must lie in ({lo}, {hi})"),
-                    Problem::NotAbove { min } => write!(f, "must be > {min}"),
-                    Problem::DerivedNotFinite => {
-                        f.write_str("a constant derived from it is not finite (overflow)")
+                    Problem::OutsideOpen { lo, hi } => {
+                        write!(f, "must lie in ({}, {})", PyFloat(lo), PyFloat(hi))
+                    }
+                    Problem::NotAbove { min } => write!(f, "must be > {}", PyFloat(min)),
+                    Problem::DerivedNotFinite { derived } => {
+                        write!(f, "{derived} overflows, no step could be computed")
                     }
                     Problem::WrongLength { .. }
                     | Problem::ExceedsCapacity { .. }
@@ -323,6 +331,64 @@ impl fmt::Display for Quantity {
     }
 }
 
+/// Why a quantity of the law overflowed (see [`StepError::NonFinite`]).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum Cause {
+    /// `z_i` is so close to its barrier that the terms in `1/D_i` overflow.
+    Barrier {
+        /// The margin `kb_i - |z_i|` left.
+        margin: f64,
+    },
+    /// `dt` is so large that the Euler update `dt Theta_hat_i_dot` overflows.
+    LargeDt {
+        /// The `dt` given.
+        dt: f64,
+    },
+    /// The estimate `Theta_hat_i` is so large that its terms overflow.
+    LargeEstimate {
+        /// The estimate at `t_k`.
+        theta_hat: f64,
+    },
+    /// The filter error `w_i = s_i - varrho_{i-1}` (a huge virtual control or filter state)
+    /// overflows.
+    LargeFilterError {
+        /// `w_i` (possibly infinite).
+        w: f64,
+    },
+    /// One term of `varrho_i` (or their sum) overflows: a gain or a signal is too large.
+    LargeTerm {
+        /// The term, named as in [`StageTerms`](crate::StageTerms) (`"sum"` for the sum).
+        term: &'static str,
+    },
+}
+
+impl fmt::Display for Cause {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match *self {
+            Self::Barrier { margin } => write!(
+                f,
+                "too close to the barrier, kb - |z| = {}",
+                PyFloat(margin)
+            ),
+            Self::LargeDt { dt } => write!(f, "dt = {} is too large", PyFloat(dt)),
+            Self::LargeEstimate { theta_hat } => {
+                write!(f, "the estimate {} is too large", PyFloat(theta_hat))
+            }
+            Self::LargeFilterError { w } => write!(
+                f,
+                "the filter error s - varrho = {} is too large",
+                PyFloat(w)
+            ),
+            Self::LargeTerm { term } => {
+                write!(
+                    f,
+                    "the term {term} overflows: a gain or a signal is too large"
+                )
+            }
+        }
+    }
+}
+
 /// Why a step was refused. The controller state is unchanged after every variant.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub enum StepError {
@@ -354,12 +420,14 @@ pub enum StepError {
         /// The bound `kb_i`.
         kb: f64,
     },
-    /// The law overflowed to a non-finite value (typically extremely close to a barrier).
+    /// The law overflowed to a non-finite value.
     NonFinite {
         /// Which quantity.
         quantity: Quantity,
         /// 1-based stage index `i`.
         index: usize,
+        /// Why.
+        cause: Cause,
     },
 }
 
@@ -370,17 +438,22 @@ impl fmt::Display for StepError {
                 write!(f, "x: expected shape ({expected},), got ({got},)")
             }
             Self::NonFiniteInput { input, value } => {
-                write!(f, "{input} = {value}: inputs must be finite")
+                write!(f, "{input} = {}: inputs must be finite", PyFloat(value))
             }
-            Self::InvalidDt { dt } => write!(f, "dt = {dt}: must be finite and > 0"),
+            Self::InvalidDt { dt } => write!(f, "dt = {}: must be finite and > 0", PyFloat(dt)),
             Self::BarrierViolation { index, z, kb } => write!(
                 f,
-                "barrier violated at stage {index}: |z_{index}| = {} >= kb_{index} = {kb}",
-                z.abs()
+                "barrier violated at stage {index}: |z_{index}| = {} >= kb_{index} = {}",
+                PyFloat(z.abs()),
+                PyFloat(kb)
             ),
-            Self::NonFinite { quantity, index } => write!(
+            Self::NonFinite {
+                quantity,
+                index,
+                cause,
+            } => write!(
                 f,
-                "numerical overflow: {quantity}_{index} is not finite (too close to a barrier)"
+                "numerical overflow at stage {index}: {quantity}_{index} is not finite ({cause})"
             ),
         }
     }
@@ -394,8 +467,10 @@ pub enum BoundError {
     /// An analysis constant is out of its range (`theta` in (0,1), `varsigma > 0`, `Vbar > 0`,
     /// `Nbar_j >= 0`, all finite).
     InvalidConstant {
-        /// Its name.
+        /// Its name (`"theta"`, `"varsigma"`, `"vbar"`, `"nbar"`).
         name: &'static str,
+        /// 0-based position for `nbar` (`nbar[j - 2]` is `Nbar_j`), `None` for the scalars.
+        index: Option<usize>,
         /// Its value.
         value: f64,
     },
@@ -416,8 +491,17 @@ pub enum BoundError {
 impl fmt::Display for BoundError {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
         match *self {
-            Self::InvalidConstant { name, value } => {
-                write!(f, "{name} = {value}: out of range for the fixed-time bound")
+            Self::InvalidConstant { name, index, value } => {
+                f.write_str(name)?;
+                if let Some(i) = index {
+                    write!(f, "[{i}]")?;
+                }
+                let rule = match name {
+                    "theta" => "must lie in (0.0, 1.0)",
+                    "nbar" => "must be finite and >= 0",
+                    _ => "must be finite and > 0",
+                };
+                write!(f, " = {}: {rule} for the fixed-time bound", PyFloat(value))
             }
             Self::NoLeakage { index } => {
                 write!(
@@ -427,7 +511,8 @@ impl fmt::Display for BoundError {
             }
             Self::FilterTooSlow { index, mu } => write!(
                 f,
-                "mu_{index} = {mu} <= 0: tau_{index} too large for the given Nbar and varsigma"
+                "mu_{index} = {} <= 0: tau_{index} too large for the given nbar and varsigma",
+                PyFloat(mu)
             ),
         }
     }
@@ -444,14 +529,14 @@ mod tests {
     #[test]
     fn config_error_display_names_field_index_value() {
         let e = ConfigError::new(Field::RbfWidth, Some(2), 0.0, Problem::NotPositive);
-        assert_eq!(e.to_string(), "rbf[2].width = 0: must be > 0");
+        assert_eq!(e.to_string(), "rbf[2].width = 0.0: must be > 0");
         let e = ConfigError::new(
             Field::Alpha,
             None,
             1.5,
             Problem::OutsideOpen { lo: 0.0, hi: 1.0 },
         );
-        assert_eq!(e.to_string(), "alpha = 1.5: must lie in (0, 1)");
+        assert_eq!(e.to_string(), "alpha = 1.5: must lie in (0.0, 1.0)");
         let e = ConfigError::new(
             Field::Tau,
             None,
@@ -464,7 +549,7 @@ mod tests {
         assert_eq!(e.to_string(), "tau: expected 1 entries, got 3");
         let e =
             ConfigError::new(Field::RbfCenters, Some(0), f64::NAN, Problem::NotFinite).element(4);
-        assert_eq!(e.to_string(), "rbf[0].centers[4] = NaN: must be finite");
+        assert_eq!(e.to_string(), "rbf[0].centers[4] = nan: must be finite");
     }
 
     #[test]
@@ -476,7 +561,7 @@ mod tests {
         };
         assert_eq!(
             e.to_string(),
-            "barrier violated at stage 2: |z_2| = 1.5 >= kb_2 = 1"
+            "barrier violated at stage 2: |z_2| = 1.5 >= kb_2 = 1.0"
         );
         let e = StepError::NonFiniteInput {
             input: Input::X(1),
@@ -518,10 +603,14 @@ impl fmt::Display for StateError {
                 write!(f, "state: expected shape ({expected},), got ({got},)")
             }
             Self::NonFinite { index, value } => {
-                write!(f, "state[{index}] = {value}: must be finite")
+                write!(f, "state[{index}] = {}: must be finite", PyFloat(value))
             }
             Self::Flag { value } => {
-                write!(f, "state[0] = {value}: the initialised flag must be 0 or 1")
+                write!(
+                    f,
+                    "state[0] = {}: the initialised flag must be 0 or 1",
+                    PyFloat(value)
+                )
             }
         }
     }

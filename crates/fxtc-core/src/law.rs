@@ -27,7 +27,7 @@ use nalgebra::SVector;
 use crate::adaptive;
 use crate::barrier::{fixed_time_powers, Barrier, Exponent};
 use crate::config::{Config, Mode};
-use crate::error::{Input, Quantity, StepError};
+use crate::error::{Cause, Input, Quantity, StepError};
 use crate::filter;
 use crate::math;
 use crate::output::{StageTerms, StepOutput};
@@ -318,14 +318,29 @@ impl<const N: usize, const L: usize, const D: usize> Law<N, L, D> {
         // One test for the three results (`s_new` is 0 for stage 1); the culprit, in the
         // order varrho_i, Theta_hat_i, s_i, is found only on failure.
         if !math::all_finite([varrho, th_new, pre.s_new]) {
-            let quantity = if !varrho.is_finite() {
-                Quantity::Varrho
-            } else if !th_new.is_finite() {
-                Quantity::ThetaHat
-            } else {
-                Quantity::FilterState
-            };
-            return Err(StepError::NonFinite { quantity, index });
+            return Err(diagnose(&Overflow {
+                index,
+                kb: sp.kb,
+                z,
+                xi: bar.xi,
+                r: bar.r,
+                p,
+                adapt_gain: sp.adapt_gain,
+                th,
+                dt,
+                w: pre.w,
+                terms: [
+                    fixed_time_alpha,
+                    fixed_time_beta,
+                    coupling,
+                    nn,
+                    robust,
+                    compensation,
+                ],
+                varrho,
+                theta_hat_dot,
+                th_new,
+            }));
         }
         *th_next = th_new;
         t.p = p;
@@ -333,6 +348,95 @@ impl<const N: usize, const L: usize, const D: usize> Law<N, L, D> {
         t.varrho = varrho;
         t.theta_hat_dot = theta_hat_dot;
         Ok((bar.xi, varrho))
+    }
+}
+
+/// What a stage had computed when one of its results came out non-finite.
+struct Overflow {
+    index: usize,
+    kb: f64,
+    z: f64,
+    xi: f64,
+    r: f64,
+    p: f64,
+    adapt_gain: f64,
+    th: f64,
+    dt: f64,
+    w: f64,
+    /// The terms of `varrho_i`, in the order of [`TERM_NAMES`].
+    terms: [f64; 6],
+    varrho: f64,
+    theta_hat_dot: f64,
+    th_new: f64,
+}
+
+/// The names of the terms of `varrho_i`, as the fields of [`StageTerms`].
+const TERM_NAMES: [&str; 6] = [
+    "fixed_time_alpha",
+    "fixed_time_beta",
+    "coupling",
+    "nn",
+    "robust",
+    "compensation",
+];
+
+/// The first non-finite result of a stage (in the order `varrho_i`, `Theta_hat_i`, `s_i`)
+/// and why it overflowed; only on failure.
+#[cold]
+#[inline(never)]
+fn diagnose(o: &Overflow) -> StepError {
+    let barrier = Cause::Barrier {
+        margin: o.kb - o.z.abs(),
+    };
+    // In the outer half of the barrier band, D_i shrinks towards 0 and the terms in
+    // xi_i = z_i/D_i grow without bound: an overflow there is the barrier's doing.
+    let near_barrier = o.z.abs() > 0.5 * o.kb;
+    // 1/D_i itself overflowed: every term in xi_i or r_i = |z_i|/sqrt(D_i) follows.
+    let inside_out = !(o.xi.is_finite() && o.r.is_finite());
+    let (quantity, cause) = if !o.varrho.is_finite() {
+        let bad = o.terms.iter().position(|t| !t.is_finite());
+        let term = bad.and_then(|k| TERM_NAMES.get(k)).copied();
+        let cause = match term {
+            _ if inside_out => barrier,
+            // nn = -(b/(2 a^2)) Theta_hat xi P: the larger of Theta_hat and xi kb is to blame.
+            Some("nn") if o.th.abs() > o.xi.abs() * o.kb => {
+                Cause::LargeEstimate { theta_hat: o.th }
+            }
+            // sqrt(D) r^{2 beta - 1} grows without bound only as z nears the barrier (r > 1).
+            Some("fixed_time_beta") if o.r > 1.0 => barrier,
+            Some("nn" | "robust" | "compensation") if near_barrier => barrier,
+            Some(term) => Cause::LargeTerm { term },
+            None => Cause::LargeTerm { term: "sum" },
+        };
+        (Quantity::Varrho, cause)
+    } else if !o.th_new.is_finite() {
+        let learn = o.adapt_gain * o.xi * o.xi * o.p;
+        let cause = if o.theta_hat_dot.is_finite() {
+            if (o.dt * o.theta_hat_dot).is_finite() {
+                Cause::LargeEstimate { theta_hat: o.th }
+            } else {
+                Cause::LargeDt { dt: o.dt }
+            }
+        } else if !learn.is_finite() {
+            if near_barrier || inside_out {
+                barrier
+            } else {
+                Cause::LargeTerm {
+                    term: "theta_hat_dot",
+                }
+            }
+        } else {
+            // The leakage 2 r Theta_hat overflows.
+            Cause::LargeEstimate { theta_hat: o.th }
+        };
+        (Quantity::ThetaHat, cause)
+    } else {
+        (Quantity::FilterState, Cause::LargeFilterError { w: o.w })
+    };
+    StepError::NonFinite {
+        quantity,
+        index: o.index,
+        cause,
     }
 }
 

@@ -68,7 +68,7 @@
 //! cfg.kb[1] = -1.0;
 //! let err = Controller::new(cfg).unwrap_err();
 //! assert_eq!(err.field, Field::Kb);
-//! assert_eq!(err.to_string(), "kb[1] = -1: must be > 0");
+//! assert_eq!(err.to_string(), "kb[1] = -1.0: must be > 0");
 //!
 //! let mut ctrl = Controller::new(presets::example_a(Mode::Paper)?)?;
 //! let err = ctrl.step(&[0.7, 0.0], 0.0, 0.5, 0.0, 1e-3).unwrap_err();
@@ -104,13 +104,14 @@ pub mod math;
 pub mod output;
 pub mod presets;
 pub mod rbf;
+pub mod repr;
 pub mod state;
 
 pub use bound::{AnalysisConstants, FixedTimeBound};
 pub use config::{input_dim, Config, Gains, Mode};
 pub use controller::Controller;
 pub use error::{
-    BoundError, ConfigError, Field, Input, Problem, Quantity, StateError, StepError, Value,
+    BoundError, Cause, ConfigError, Field, Input, Problem, Quantity, StateError, StepError, Value,
 };
 pub use output::{StageTerms, StepOutput};
 pub use rbf::Rbf;

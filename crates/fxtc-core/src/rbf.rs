@@ -173,7 +173,9 @@ impl<const L: usize, const D: usize> Rbf<L, D> {
                 Field::RbfWidth,
                 None,
                 width,
-                Problem::DerivedNotFinite,
+                Problem::DerivedNotFinite {
+                    derived: "2/width^2",
+                },
             ));
         }
         Ok(k)

@@ -386,7 +386,7 @@ fn validation_table() {
     cfg.kb[0] = 1e200;
     assert_eq!(
         Controller::new(cfg).unwrap_err().problem,
-        Problem::DerivedNotFinite
+        Problem::DerivedNotFinite { derived: "kb^2" }
     );
     let mut cfg = presets::example_a(Mode::Paper).unwrap();
     cfg.a[1] = 1e-200;
