@@ -418,7 +418,7 @@ def test_get_state_layout_and_set_state_round_trip() -> None:
     [
         ([1.0, 0.0, 0.0], r"state: expected shape \(4,\), got \(3,\)"),
         ([1.0, 0.0, 0.0, 0.0, 0.0], r"got \(5,\)"),
-        ([1.0, math.nan, 0.0, 0.0], r"state\[1\] = NaN"),
+        ([1.0, math.nan, 0.0, 0.0], r"state\[1\] = nan"),
         ([1.0, 0.0, 0.0, math.inf], r"state\[3\] = inf"),
         ([0.5, 0.0, 0.0, 0.0], r"state\[0\] = 0\.5"),
         (np.zeros((2, 2)), r"got \(2, 2\)"),

@@ -62,16 +62,16 @@ def _case(field: str, bad: str) -> tuple[dict[str, Any], Any]:
     value = {"nan": NAN, "inf": INF, "-inf": -INF, "zero": 0.0, "negative": -1.0}.get(bad)
     if bad in ("nan", "inf", "-inf"):
         _set(cfg, field, value)
-        return cfg, (rf"^{loc} = -?(NaN|inf): must be finite", fname, index, value)
+        return cfg, (rf"^{loc} = -?(nan|inf): must be finite", fname, index, value)
     if bad in ("zero", "negative"):
         _set(cfg, field, value)
         if field == "centers" or (field in NON_NEGATIVE and bad == "zero"):
             return cfg, None
         rule = {
-            "alpha": r"must lie in \(0, 1\)",
-            "beta": r"must be > 1",
+            "alpha": r"must lie in \(0\.0, 1\.0\)",
+            "beta": r"must be > 1\.0",
         }.get(field, r"must be >= 0" if field in NON_NEGATIVE else r"must be > 0")
-        return cfg, (rf"^{loc} = -?[01]: {rule}", fname, index, value)
+        return cfg, (rf"^{loc} = -?[01]\.0: {rule}", fname, index, value)
     if bad == "wrong-type":
         _set(cfg, field, "x")
         return cfg, (rf"^{loc} = 'x': must be a real number", fname, index, "x")
@@ -147,13 +147,13 @@ def test_every_field_rejects_every_non_finite_value() -> None:
 def test_config_derived_constant_overflow(field: str, value: float, location: str) -> None:
     cfg = example_a()
     _set(cfg, field, value)
-    with pytest.raises(ConfigError, match=re.escape(location) + r".*not finite") as e:
+    with pytest.raises(ConfigError, match=re.escape(location) + r" = .*overflow") as e:
         fxtc.Controller.from_config(cfg)
     assert e.value.value == value
 
 
 def test_alpha_one_and_beta_one_are_rejected() -> None:
-    for key, value, rule in (("alpha", 1.0, r"\(0, 1\)"), ("beta", 1.0, "> 1")):
+    for key, value, rule in (("alpha", 1.0, r"\(0\.0, 1\.0\)"), ("beta", 1.0, r"> 1\.0")):
         with pytest.raises(ConfigError, match=rule):
             fxtc.Controller.from_config(dict(example_a(), **{key: value}))
 
@@ -283,16 +283,16 @@ INPUT_ERRORS = [
     ({"x": np.array(0.1)}, "x", r"got \(\)$"),
     ({"x": [[0.1, 0.2], [0.3, 0.4]]}, "x", r"got \(2, 2\)$"),
     ({"x": ([0.1], [0.2])}, "x", r"got \(2, 1\)$"),
-    ({"x": [0.1, NAN]}, "x", r"^x\[1\] = NaN: inputs must be finite"),
+    ({"x": [0.1, NAN]}, "x", r"^x\[1\] = nan: inputs must be finite"),
     ({"x": np.array([INF, 0.0])}, "x", r"^x\[0\] = inf"),
     ({"x": (0.0, -INF)}, "x", r"^x\[1\] = -inf"),
-    ({"xd": NAN}, "xd", r"^xd = NaN"),
+    ({"xd": NAN}, "xd", r"^xd = nan"),
     ({"xd_dot": INF}, "xd_dot", r"^xd_dot = inf"),
     ({"xd_ddot": -INF}, "xd_ddot", r"^xd_ddot = -inf"),
     ({"xd": np.array([0.1])}, "xd", r"^xd: expected a scalar, got an array of shape \(1,\)"),
-    ({"dt": 0.0}, "dt", r"^dt = 0: must be finite and > 0"),
+    ({"dt": 0.0}, "dt", r"^dt = 0\.0: must be finite and > 0"),
     ({"dt": -1e-3}, "dt", r"^dt = -0\.001"),
-    ({"dt": NAN}, "dt", r"^dt = NaN"),
+    ({"dt": NAN}, "dt", r"^dt = nan"),
     ({"dt": INF}, "dt", r"^dt = inf"),
     ({"dt": 0}, "dt", r"^dt = 0"),
 ]

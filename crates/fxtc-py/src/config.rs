@@ -330,14 +330,14 @@ fn order(obj: &Bound<'_, PyAny>) -> PyResult<usize> {
             py,
             &ConfigError::count(Field::Order, None, 0, Problem::NotPositive),
         )),
-        Err(_) => {
-            #[allow(clippy::cast_precision_loss)]
-            let negative = value as f64;
-            Err(from_config_error(
-                py,
-                &ConfigError::new(Field::Order, None, negative, Problem::NotPositive),
-            ))
-        }
+        // A negative order: the core's rule and wording, with the integer the user wrote.
+        Err(_) => Err(config_error(
+            py,
+            &format!("order = {}: must be > 0", repr(obj)),
+            Some("order"),
+            None,
+            Some(obj),
+        )),
         Ok(n) => Err(from_config_error(
             py,
             &ConfigError::count(
