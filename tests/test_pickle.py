@@ -143,3 +143,57 @@ def test_restore_validates_the_configuration() -> None:
     cfg["kb"][0] = -1.0
     with pytest.raises(ConfigError, match=r"kb\[0\]"):
         fxtc.Controller._restore(cfg, [0.0, 0.0, 0.0, 0.0])  # type: ignore[attr-defined]
+
+
+@pytest.mark.parametrize("bad", [float("nan"), float("inf"), -float("inf")])
+@pytest.mark.parametrize("where", ["u", "term"])
+def test_a_tampered_pickle_cannot_put_a_non_finite_value_into_the_last_output(
+    bad: float, where: str
+) -> None:
+    c = fxtc.Controller.from_config(example_a())
+    c.step([0.2, -0.3], 0.0, 0.5, 0.0, 1e-3)
+    _, (cfg, state, (u, values)) = c.__reduce__()
+    if where == "u":
+        u = bad
+    else:
+        values[5] = bad
+    with pytest.raises(InputError, match="^last: expected"):
+        fxtc.Controller._restore(cfg, state, (u, values))  # type: ignore[attr-defined]
+
+
+@pytest.mark.parametrize("theta", [-1e-300, -0.5, -np.inf])
+def test_set_state_refuses_a_negative_estimate(theta: float) -> None:
+    c = fxtc.Controller.from_config(example_a())
+    c.step([0.2, -0.3], 0.0, 0.5, 0.0, 1e-3)
+    before = snapshot(c)
+    state = c.get_state()
+    state[2] = theta
+    with pytest.raises(InputError, match=r"^state\[2\] = ") as e:
+        c.set_state(state)
+    assert e.value.argument == "state"
+    assert snapshot(c) == before
+    with pytest.raises(InputError):
+        fxtc.Controller._restore(example_a(), state)  # type: ignore[attr-defined]
+    with pytest.raises(InputError):
+        c.update(state, [0.2, -0.3], 0.0, 0.5, 0.0, 1e-3)
+    state[2] = 0.0  # zero is allowed, as for theta0
+    c.set_state(state)
+
+
+def test_a_pickled_batch_error_keeps_row_and_partial() -> None:
+    c = fxtc.Controller.from_config(example_a())
+    x = np.array([[0.2, -0.3], [0.2, -0.3], [0.9, 0.0]])
+    with pytest.raises(fxtc.BarrierViolation) as e:
+        c.step_batch(x, 0.0, 0.5, 0.0, 1e-3)
+    err = e.value
+    clone = pickle.loads(pickle.dumps(err))
+    assert type(clone) is type(err) and str(clone) == str(err)
+    assert (clone.stage, clone.index, clone.z, clone.kb) == (err.stage, err.index, err.z, err.kb)
+    assert clone.row == err.row == 2
+    assert clone.partial.keys() == err.partial.keys()
+    assert all(np.array_equal(clone.partial[k], err.partial[k]) for k in err.partial)
+    with pytest.raises(InputError) as ie:
+        c.step_batch(np.array([[0.2, -0.3], [np.nan, 0.0]]), 0.0, 0.5, 0.0, 1e-3)
+    iclone = pickle.loads(pickle.dumps(ie.value))
+    assert (iclone.row, iclone.argument) == (1, "x")
+    assert iclone.partial["u"].shape == (1,)
