@@ -6,6 +6,8 @@ Measures, in one run:
   ``step`` that returns a new float;
 * ``Controller.step`` with ``x`` as a float64 array, a list and a tuple, for Example A
   (n = 2, 11 nodes per network) in both modes and the electromechanical example (n = 3);
+* ``Controller.step(..., out=record)``, which also fills a :class:`fxtc._fxtc.StepRecord`
+  with every term of the step (ndarray ``x``), against the plain ``step`` of the same case;
 * the pure-NumPy implementation of the same law (``fxtc.reference.ReferenceController``).
 
 Inputs are the recorded closed-loop trajectories of the conformance vectors, replayed in
@@ -83,23 +85,38 @@ def percentile(sorted_values: list[float], q: float) -> float:
 
 
 def time_per_call(
-    fn: Callable[..., Any], reset: Callable[[], None], rows: list[tuple[Any, ...]], calls: int
+    fn: Callable[..., Any],
+    reset: Callable[[], None],
+    rows: list[tuple[Any, ...]],
+    calls: int,
+    record: Any = None,
 ) -> list[float]:
-    """Per-call times [ns] of ``calls`` calls of ``fn`` over ``rows`` (reset untimed)."""
+    """Per-call times [ns] of ``calls`` calls of ``fn`` over ``rows`` (reset untimed); with a
+    ``record``, each call is ``fn(..., out=record)``."""
     pc = time.perf_counter_ns
     out: list[float] = []
     append = out.append
     while len(out) < calls:
         reset()
-        for x, xd, xd_dot, xd_ddot, dt in rows:
-            t0 = pc()
-            fn(x, xd, xd_dot, xd_ddot, dt)
-            append(pc() - t0)
+        if record is None:
+            for x, xd, xd_dot, xd_ddot, dt in rows:
+                t0 = pc()
+                fn(x, xd, xd_dot, xd_ddot, dt)
+                append(pc() - t0)
+        else:
+            for x, xd, xd_dot, xd_ddot, dt in rows:
+                t0 = pc()
+                fn(x, xd, xd_dot, xd_ddot, dt, out=record)
+                append(pc() - t0)
     return out[:calls]
 
 
 def time_batches(
-    fn: Callable[..., Any], reset: Callable[[], None], rows: list[tuple[Any, ...]], calls: int
+    fn: Callable[..., Any],
+    reset: Callable[[], None],
+    rows: list[tuple[Any, ...]],
+    calls: int,
+    record: Any = None,
 ) -> list[float]:
     """Mean time per call [ns] of consecutive batches of ``BATCH`` calls."""
     pc = time.perf_counter_ns
@@ -108,9 +125,14 @@ def time_batches(
     while len(out) * BATCH < calls:
         reset()
         for chunk in chunks:
-            t0 = pc()
-            for x, xd, xd_dot, xd_ddot, dt in chunk:
-                fn(x, xd, xd_dot, xd_ddot, dt)
+            if record is None:
+                t0 = pc()
+                for x, xd, xd_dot, xd_ddot, dt in chunk:
+                    fn(x, xd, xd_dot, xd_ddot, dt)
+            else:
+                t0 = pc()
+                for x, xd, xd_dot, xd_ddot, dt in chunk:
+                    fn(x, xd, xd_dot, xd_ddot, dt, out=record)
             out.append((pc() - t0) / BATCH)
     return out
 
@@ -147,23 +169,24 @@ class Case:
         reset: Callable[[], None],
         rows: list[tuple[Any, ...]],
         config: str = "",
+        record: Any = None,
     ) -> None:
         self.label, self.form, self.config = label, form, config
-        self.fn, self.reset, self.rows = fn, reset, rows
+        self.fn, self.reset, self.rows, self.record = fn, reset, rows, record
         self.per_call: list[float] = []
         self.batches: list[float] = []
         self.round_medians: list[float] = []
 
     def warm_up(self, calls: int) -> None:
         """Untimed calls (caches, branch predictors, lazily imported classes)."""
-        time_per_call(self.fn, self.reset, self.rows, calls)
+        time_per_call(self.fn, self.reset, self.rows, calls, self.record)
 
     def run_round(self, calls: int) -> None:
         """Gather ``calls`` per-call samples and ``calls`` calls in batches."""
         gc.disable()
         try:
-            self.per_call += time_per_call(self.fn, self.reset, self.rows, calls)
-            batches = time_batches(self.fn, self.reset, self.rows, calls)
+            self.per_call += time_per_call(self.fn, self.reset, self.rows, calls, self.record)
+            batches = time_batches(self.fn, self.reset, self.rows, calls, self.record)
         finally:
             gc.enable()
         self.batches += batches
@@ -222,6 +245,11 @@ def main(argv: list[str] | None = None) -> int:
         for form in ("ndarray", "list", "tuple"):
             ctrl = fxtc.Controller.from_config(cfg)
             cases.append(Case(label, form, ctrl.step, ctrl.reset, as_form(rows, form), name))
+        ctrl = fxtc.Controller.from_config(cfg)
+        record = ext.StepRecord(ctrl)
+        cases.append(
+            Case(f"{label}, out=StepRecord", "ndarray", ctrl.step, ctrl.reset, rows, "", record)
+        )
         if ReferenceController is not None:
             ref = ReferenceController.from_config(cfg)
             numpy_cases.append(
@@ -275,6 +303,16 @@ def main(argv: list[str] | None = None) -> int:
         f"| timer (perf_counter_ns pair) | | {timer['median']:.0f} | {timer['p99']:.0f} "
         f"| {timer['p999']:.0f} | | | | | |"
     )
+    plain = {(r["case"], r["x"]): r for r in results}
+    print()
+    for r in results:
+        if r["case"].endswith(", out=StepRecord"):
+            base = plain[(r["case"].removesuffix(", out=StepRecord"), "ndarray")]
+            r["record_over_plain"] = r["batch"]["median"] / base["batch"]["median"]
+            print(
+                f"{base['case']}: step(..., out=StepRecord) / step() = "
+                f"{r['record_over_plain']:.2f} (batch-100 medians)"
+            )
     if ReferenceController is None:
         print("\n(fxtc.reference is not available: no NumPy comparison)")
 
