@@ -6,6 +6,8 @@ import inspect
 import math
 import re
 from collections.abc import Iterator
+from decimal import Decimal
+from fractions import Fraction
 from typing import Any
 
 import fxtc
@@ -169,6 +171,11 @@ BAD_STEPS = [
     (([0.2, -0.3], 0.0, 0.0, 0.0, "1e-3"), TypeError),
     (([0.2, -0.3], 0.0, 0.0, 0.0, True), TypeError),
     (([0.2, True], 0.0, 0.0, 0.0, 1e-3), TypeError),
+    (([10**400, 0.0], 0.0, 0.0, 0.0, 1e-3), TypeError),
+    (([Fraction(1, 5), 0.0], 0.0, 0.0, 0.0, 1e-3), TypeError),
+    (([0.2, -0.3], Decimal("0.1"), 0.0, 0.0, 1e-3), TypeError),
+    (([0.2, -0.3], 0.0, 0.0, 0.0, np.array(1e-3)), TypeError),
+    (([0.2, -0.3], 0.0, 1j, 0.0, 1e-3), TypeError),
     (([0.2], 0.0, 0.0, 0.0, 1e-3), fxtc.InputError),
     (([0.2, -0.3, 0.0], 0.0, 0.0, 0.0, 1e-3), fxtc.InputError),
     ((np.zeros((2, 1)), 0.0, 0.0, 0.0, 1e-3), fxtc.InputError),
@@ -205,12 +212,12 @@ def test_checkers_message_format() -> None:
         _checks.positive(-1e308, "t")
     with pytest.raises(fxtc.ConfigError, match=r"^n = 1: must be <= 0$"):
         _checks.integer(1, "n", maximum=0)
-    assert _checks.show(10**5000).endswith("digits>") and len(_checks.show("x" * 500)) <= 60
+    assert _checks.show(10**400) == "<int of 1329 bits>" and len(_checks.show("x" * 500)) <= 60
     assert _checks.real(np.float32(0.5), "a") == 0.5 and _checks.real(np.int8(2), "a") == 2.0
     for bad in (np.array(2.0), True, 1j, "1", None):
         with pytest.raises(TypeError):
             _checks.real(bad, "a")
-    with pytest.raises(fxtc.ConfigError, match="too large for a float"):
+    with pytest.raises(TypeError, match=r"got int \(too large for a float, 1329 bits\)"):
         _checks.real(10**400, "alpha")
     with pytest.raises(fxtc.ConfigError, match=r"^x: expected 2 entries, got 3$"):
         _checks.vector([1, 2, 3], "x", 2)

@@ -77,7 +77,10 @@ def test_a_case_builds_what_simulate_runs() -> None:
         ({"plant": 3}, r"\[plant\] must be a table"),
         ({"plant": {"x0": [0.1]}}, r"plant\.x0"),
         ({"plant": {"x0": [0.1, "a"]}}, r"plant\.x0\[1\]"),
-        ({"plant": {"x0": [0.1, 10**400]}}, r"plant\.x0\[1\] = <integer of about 401 digits>"),
+        (
+            {"plant": {"x0": [0.1, 10**400]}},
+            r"plant\.x0\[1\]: expected a real number, got int \(too large",
+        ),
         ({"plant": {"J": 1.0}}, r"plant\.J: unknown key"),
         ({"plant": {"preset": "electromechanical", "L": -1.0}}, r"plant\.L = -1\.0"),
         ({"plant": {"preset": "electromechanical", "disturbances": 1}}, r"plant\.disturbances"),

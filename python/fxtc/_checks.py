@@ -60,16 +60,16 @@ def show(value: object) -> str:
     Returns
     -------
     str
-        ``repr(value)`` for numbers (``1e-320``, ``-1``), an estimate of the size for an
-        integer of more than 30 digits, and a ``repr`` cut to 60 characters otherwise.
+        ``repr(value)`` for numbers (``1e-320``, ``-1``), the size of an integer of more
+        than 100 bits (``<int of 1329 bits>``, as the core writes it), and a ``repr`` cut to
+        60 characters otherwise.
     """
     if isinstance(value, bool):
         return repr(value)
     if isinstance(value, int | np.integer):
         big = int(value)
         if big.bit_length() > 100:
-            digits = int(big.bit_length() * math.log10(2.0)) + 1
-            return f"{'-' if big < 0 else ''}<integer of about {digits} digits>"
+            return f"<int of {big.bit_length()} bits>"
         return repr(big)
     if isinstance(value, float | np.floating):
         return repr(float(value))
@@ -199,8 +199,8 @@ _REAL_TYPES = (float, int, np.integer, np.floating)
 @_documented(
     "float",
     _REAL,
-    "Not a real number (``bool``, text, complex).",
-    "An integer beyond the range of a float.",
+    "Not a real number (``bool``, text, complex), or an ``int`` too large for a float.",
+    "Never: the parameter keeps the signature of the other checkers.",
 )
 def real(
     value: object, name: str, *, index: int | None = None, error: ErrorClass = ConfigError
@@ -211,7 +211,11 @@ def real(
     try:
         return float(value)
     except OverflowError:
-        raise fail(name, value, "too large for a float", index=index, error=error) from None
+        bits = int(value).bit_length()
+        raise TypeError(
+            f"{location(name, index)}: expected a real number, got int"
+            f" (too large for a float, {bits} bits)"
+        ) from None
 
 
 @_documented("float", _REAL, "Not a real number.", 'Not finite (``"must be finite"``).')
