@@ -77,8 +77,8 @@ __all__ = [
 #: The two control-law modes (``docs/law.md`` §6 and §9).
 MODES = ("paper", "compensated")
 
-#: Keys of the configuration schema, in canonical order.
-CONFIG_KEYS = tuple("order mode alpha beta b kb c1 c2 c3 a gamma r tau theta0 rbf".split())
+#: Keys of the configuration schema, in canonical order (as the core writes them).
+CONFIG_KEYS: tuple[str, ...] = tuple(_fxtc.preset_config("example_a"))
 
 #: Largest configuration or scenario file read [bytes].
 MAX_DOCUMENT_BYTES = 16 * 1024 * 1024
