@@ -24,7 +24,6 @@ LAZY_IMPORTS = (
 #: Files of the package that other work still has to bring in line (empty when done).
 PENDING: dict[str, str] = {
     "simulation.py": "the simulation module is being split into simulation and result",
-    "presets.py": "the presets come from the core through the binding",
     "ensemble.py": "the ensemble module is to be split and its imports lifted",
     "feasibility.py": "the feasibility module is to be split and its imports lifted",
 }
