@@ -37,7 +37,7 @@ def electromechanical() -> dict[str, Any]:
 
 
 def input_dim(i: int) -> int:
-    """NN input dimension of step ``i`` (0-based): 3 for the first step, ``i + 3`` after."""
+    """NN input dimension of stage ``i`` (0-based): 3 for the first stage, ``i + 3`` after."""
     return 3 if i == 0 else i + 3
 
 
@@ -93,7 +93,7 @@ def vector_inputs(name: str) -> list[tuple[Any, ...]]:
 
 def snapshot(ctrl: Any) -> dict[str, Any]:
     """Everything observable about a controller, for before/after comparisons."""
-    terms = ctrl.terms()
+    terms = ctrl.terms
     return {
         "state": ctrl.get_state().tobytes(),
         "z": ctrl.z.tobytes(),
