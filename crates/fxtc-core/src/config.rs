@@ -49,6 +49,49 @@ impl Mode {
     }
 }
 
+/// How the command filters `s_2..s_n` start, at the first step after construction or
+/// [`reset`](crate::Controller::reset) (see `docs/law.md` §3).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, Default)]
+pub enum FilterInit {
+    /// `s_i(0) = varrho_{i-1}(0)`: no initial filter error (`w_i(0) = 0`), so
+    /// `z_i(0) = x_i(0) - varrho_{i-1}(0)`, which must lie inside its barrier: this restricts
+    /// the admissible `x(0)`.
+    #[default]
+    Virtual,
+    /// `s_i(0) = x_i(0)`: every `z_i(0) = 0` for `i >= 2`, so any `x(0)` with `|z_1(0)| < kb_1`
+    /// can start; the filter error `w_i(0) = x_i(0) - varrho_{i-1}(0)` then decays with the
+    /// time constant `tau_i`.
+    State,
+}
+
+impl FilterInit {
+    /// The schema name: `"virtual"` or `"state"`.
+    #[must_use]
+    pub const fn name(self) -> &'static str {
+        match self {
+            Self::Virtual => "virtual",
+            Self::State => "state",
+        }
+    }
+
+    /// Parses a schema name.
+    ///
+    /// # Errors
+    /// [`Field::FilterInit`] / [`Problem::UnknownFilterInit`] for anything but `"virtual"`,
+    /// `"state"`.
+    pub fn from_name(name: &str) -> Result<Self, ConfigError> {
+        match name {
+            "virtual" => Ok(Self::Virtual),
+            "state" => Ok(Self::State),
+            _ => Err(ConfigError::without_value(
+                Field::FilterInit,
+                None,
+                Problem::UnknownFilterInit,
+            )),
+        }
+    }
+}
+
 /// NN input dimension of stage `k` (0-based): `d_1 = 3`, `d_i = i + 2`.
 #[must_use]
 pub const fn input_dim(k: usize) -> usize {
@@ -72,6 +115,8 @@ pub struct Config<const N: usize, const L: usize, const D: usize> {
     pub order: usize,
     /// Law variant.
     pub mode: Mode,
+    /// How the filters start (default [`FilterInit::Virtual`]).
+    pub filter_init: FilterInit,
     /// Fractional exponent `alpha` in (0, 1).
     pub alpha: f64,
     /// High-order exponent `beta > 1`.
@@ -187,6 +232,7 @@ impl<const N: usize, const L: usize, const D: usize> Config<N, L, D> {
         let mut cfg = Self {
             order,
             mode,
+            filter_init: FilterInit::Virtual,
             alpha,
             beta,
             b,

@@ -19,6 +19,8 @@ pub enum Field {
     Order,
     /// `mode`.
     Mode,
+    /// `filter_init`, how the filters start.
+    FilterInit,
     /// `alpha`, the fractional fixed-time exponent in (0, 1).
     Alpha,
     /// `beta`, the high-order fixed-time exponent (> 1).
@@ -58,6 +60,7 @@ impl Field {
         match self {
             Self::Order => "order",
             Self::Mode => "mode",
+            Self::FilterInit => "filter_init",
             Self::Alpha => "alpha",
             Self::Beta => "beta",
             Self::B => "b",
@@ -130,6 +133,8 @@ pub enum Problem {
     },
     /// `mode` is not one of `"paper"`, `"compensated"`.
     UnknownMode,
+    /// `filter_init` is not one of `"virtual"`, `"state"`.
+    UnknownFilterInit,
 }
 
 /// The value a [`ConfigError`] is about.
@@ -262,6 +267,9 @@ impl fmt::Display for ConfigError {
             Problem::UnknownMode => {
                 f.write_str(": unknown mode, expected \"paper\" or \"compensated\"")
             }
+            Problem::UnknownFilterInit => {
+                f.write_str(": unknown filter initialisation, expected \"virtual\" or \"state\"")
+            }
             p => {
                 write!(f, " = {value}: ")?;
                 match p {
@@ -277,7 +285,8 @@ impl fmt::Display for ConfigError {
                     }
                     Problem::WrongLength { .. }
                     | Problem::ExceedsCapacity { .. }
-                    | Problem::UnknownMode => Ok(()),
+                    | Problem::UnknownMode
+                    | Problem::UnknownFilterInit => Ok(()),
                 }
             }
         }

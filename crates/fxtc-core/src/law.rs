@@ -26,7 +26,7 @@ use nalgebra::SVector;
 
 use crate::adaptive;
 use crate::barrier::{fixed_time_powers, Barrier, Exponent};
-use crate::config::{Config, Mode};
+use crate::config::{Config, FilterInit, Mode};
 use crate::error::{Cause, Input, Quantity, StepError};
 use crate::filter;
 use crate::math;
@@ -138,7 +138,7 @@ impl<const N: usize, const L: usize, const D: usize> Law<N, L, D> {
         }
     }
 
-    /// The law; `FIRST` selects the first call (`s_i := varrho_{i-1}`), `FULL` asserts
+    /// The law; `FIRST` selects the first call (`s_i` set by `filter_init`), `FULL` asserts
     /// `order == N`. Stage 1 is written out before the loop over stages `2..n`, so neither has
     /// a branch on the stage index.
     #[inline(always)]
@@ -219,8 +219,15 @@ impl<const N: usize, const L: usize, const D: usize> Law<N, L, D> {
             else {
                 break; // unreachable: n <= N
             };
-            // s_i(0) = varrho_{i-1}(0) at the first call.
-            let s = if FIRST { varrho_prev } else { s_old };
+            // At the first call, s_i(0) = varrho_{i-1}(0) or x_i(0) (`filter_init`).
+            let s = if FIRST {
+                match cfg.filter_init {
+                    FilterInit::Virtual => varrho_prev,
+                    FilterInit::State => x_k,
+                }
+            } else {
+                s_old
+            };
             let w = s - varrho_prev;
             let s_dot = filter::s_dot(s, varrho_prev, sp.inv_tau);
             let pre = Surface {

@@ -108,7 +108,7 @@ pub mod repr;
 pub mod state;
 
 pub use bound::{AnalysisConstants, FixedTimeBound};
-pub use config::{input_dim, Config, Gains, Mode};
+pub use config::{input_dim, Config, FilterInit, Gains, Mode};
 pub use controller::Controller;
 pub use error::{
     BoundError, Cause, ConfigError, Field, Input, Problem, Quantity, StateError, StepError, Value,

@@ -5,7 +5,8 @@ use crate::error::StepError;
 /// The controller's evolving state: everything `update` reads besides the configuration.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct State<const N: usize> {
-    /// Whether the filters have been initialised (`s_i(0) = varrho_{i-1}(0)` at the first call).
+    /// Whether the filters have been initialised (at the first call, by
+    /// [`Config::filter_init`](crate::Config::filter_init)).
     pub initialized: bool,
     /// `Theta_hat_1..Theta_hat_n`.
     pub theta_hat: [f64; N],
