@@ -105,10 +105,11 @@ pub const fn input_dim(k: usize) -> usize {
 /// The design parameters of the law (see `docs/law.md` §15.1), for up to `N` stages.
 ///
 /// Per-stage arrays hold stage `i` at index `i - 1`; only the first `order` entries are used.
-/// `tau[j]` is the time constant of the filter of `s_{j+2}` (so `tau` has `order - 1` used
-/// entries and its last entry is always ignored). Build it with [`Config::from_slices`]
-/// (lengths checked) or fill the fields directly; either way [`Config::validate`] runs when a
-/// [`Controller`](crate::Controller) is constructed.
+/// `tau[j]` is the time constant of the filter of `s_{j+2}`: `tau` takes `n - 1` numbers
+/// everywhere they are given ([`Config::builder`], [`Config::from_slices`]), and
+/// [`Config::tau()`](Config::tau()) reads them back. Build a configuration with the builder
+/// (named setters, lengths checked) or fill the fields directly; either way
+/// [`Config::validate`] runs when a [`Controller`](crate::Controller) is constructed.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Config<const N: usize, const L: usize, const D: usize> {
     /// System order `n` (`1 <= n <= N`).
@@ -137,7 +138,9 @@ pub struct Config<const N: usize, const L: usize, const D: usize> {
     pub gamma: [f64; N],
     /// Leakage rates `r_i >= 0`.
     pub r: [f64; N],
-    /// Filter time constants `tau_2..tau_n > 0` (index `j` is `tau_{j+2}`).
+    /// Filter time constants `tau_2..tau_n > 0` (index `j` is `tau_{j+2}`): `order - 1`
+    /// entries are used, as [`Config::tau()`](Config::tau()) returns them; the rest of the array is
+    /// storage and ignored (the builder and [`Config::from_slices`] take `n - 1` entries).
     pub tau: [f64; N],
     /// Initial estimates `Theta_hat_i(0) >= 0`.
     pub theta0: [f64; N],
@@ -263,7 +266,7 @@ impl<const N: usize, const L: usize, const D: usize> Config<N, L, D> {
         Ok(cfg)
     }
 
-    fn check_order(order: usize) -> Result<(), ConfigError> {
+    pub(crate) fn check_order(order: usize) -> Result<(), ConfigError> {
         if order == 0 {
             return Err(ConfigError::count(
                 Field::Order,
@@ -354,7 +357,7 @@ impl<const N: usize, const L: usize, const D: usize> Config<N, L, D> {
                     Field::RbfCenters,
                     Some(k),
                     net.dim(),
-                    Problem::WrongLength {
+                    Problem::WrongDimension {
                         expected,
                         got: net.dim(),
                     },
@@ -408,6 +411,14 @@ impl<const N: usize, const L: usize, const D: usize> Config<N, L, D> {
             "2 beta - 1",
         )?;
         Ok(())
+    }
+
+    /// The `n - 1` filter time constants `tau_2..tau_n` in use (the array [`Config::tau`]
+    /// has room for `N`; entries from `order - 1` on are ignored).
+    #[must_use]
+    pub fn tau(&self) -> &[f64] {
+        let filters = self.order.saturating_sub(1);
+        self.tau.get(..filters).unwrap_or(&self.tau)
     }
 
     /// `true` if `alpha < 0.6`, outside the range of the paper's Remark 4 (allowed, but a

@@ -120,6 +120,13 @@ pub enum Problem {
         /// Entries given.
         got: usize,
     },
+    /// A network's input dimension is not the stage's `d_1 = 3`, `d_i = i + 2`.
+    WrongDimension {
+        /// The stage's dimension.
+        expected: usize,
+        /// The network's.
+        got: usize,
+    },
     /// The value exceeds the compile-time capacity of this controller type.
     ExceedsCapacity {
         /// The capacity.
@@ -133,6 +140,13 @@ pub enum Problem {
     },
     /// `mode` is not one of `"paper"`, `"compensated"`.
     UnknownMode,
+    /// A required field was not given (see [`ConfigBuilder`](crate::ConfigBuilder)).
+    Missing,
+    /// The index (for example of `rbf(index, ..)`) is not below the order.
+    OutOfRange {
+        /// The order `n`.
+        order: usize,
+    },
     /// `filter_init` is not one of `"virtual"`, `"state"`.
     UnknownFilterInit,
 }
@@ -260,12 +274,19 @@ impl fmt::Display for ConfigError {
             Problem::WrongLength { expected, got } => {
                 write!(f, ": expected {expected} entries, got {got}")
             }
+            Problem::WrongDimension { expected, got } => {
+                write!(f, ": expected input dimension {expected}, got {got}")
+            }
             Problem::ExceedsCapacity { capacity } => write!(
                 f,
                 " = {value}: exceeds this controller type's capacity {capacity}"
             ),
             Problem::UnknownMode => {
                 f.write_str(": unknown mode, expected \"paper\" or \"compensated\"")
+            }
+            Problem::Missing => f.write_str(": missing"),
+            Problem::OutOfRange { order } => {
+                write!(f, ": index out of range for order {order}")
             }
             Problem::UnknownFilterInit => {
                 f.write_str(": unknown filter initialisation, expected \"virtual\" or \"state\"")
@@ -284,8 +305,11 @@ impl fmt::Display for ConfigError {
                         write!(f, "{derived} overflows, no step could be computed")
                     }
                     Problem::WrongLength { .. }
+                    | Problem::WrongDimension { .. }
                     | Problem::ExceedsCapacity { .. }
                     | Problem::UnknownMode
+                    | Problem::Missing
+                    | Problem::OutOfRange { .. }
                     | Problem::UnknownFilterInit => Ok(()),
                 }
             }

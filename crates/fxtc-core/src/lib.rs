@@ -95,6 +95,7 @@
 pub mod adaptive;
 pub mod barrier;
 pub mod bound;
+pub mod builder;
 pub mod config;
 pub mod controller;
 pub mod error;
@@ -108,6 +109,7 @@ pub mod repr;
 pub mod state;
 
 pub use bound::{AnalysisConstants, FixedTimeBound};
+pub use builder::ConfigBuilder;
 pub use config::{input_dim, Config, FilterInit, Gains, Mode};
 pub use controller::Controller;
 pub use error::{

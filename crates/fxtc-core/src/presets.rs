@@ -54,8 +54,8 @@ pub mod motor {
 /// Never for these constants; the `Result` is kept so the construction path is the checked one.
 pub fn example_a(mode: Mode) -> Result<Config<2, 11, 4>, ConfigError> {
     let rbf = [
-        Rbf::diagonal(11, 3, -5.0, 5.0, 2.0).map_err(|e| e.at(0))?,
-        Rbf::diagonal(11, 4, -5.0, 5.0, 2.0).map_err(|e| e.at(1))?,
+        Rbf::diagonal(3, -5.0, 5.0, 11, 2.0).map_err(|e| e.at(0))?,
+        Rbf::diagonal(4, -5.0, 5.0, 11, 2.0).map_err(|e| e.at(1))?,
     ];
     Config::from_slices(
         2,
@@ -84,9 +84,9 @@ pub fn example_a(mode: Mode) -> Result<Config<2, 11, 4>, ConfigError> {
 /// Never for these constants.
 pub fn electromechanical(mode: Mode) -> Result<Config<3, 11, 5>, ConfigError> {
     let rbf = [
-        Rbf::diagonal(11, 3, -5.0, 5.0, 2.0).map_err(|e| e.at(0))?,
-        Rbf::diagonal(11, 4, -5.0, 5.0, 2.0).map_err(|e| e.at(1))?,
-        Rbf::diagonal(11, 5, -50.0, 50.0, 50.0).map_err(|e| e.at(2))?,
+        Rbf::diagonal(3, -5.0, 5.0, 11, 2.0).map_err(|e| e.at(0))?,
+        Rbf::diagonal(4, -5.0, 5.0, 11, 2.0).map_err(|e| e.at(1))?,
+        Rbf::diagonal(5, -50.0, 50.0, 11, 50.0).map_err(|e| e.at(2))?,
     ];
     Config::from_slices(
         3,

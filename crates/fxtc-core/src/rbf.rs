@@ -22,8 +22,9 @@ use crate::math;
 ///
 /// ```
 /// use fxtc_core::Rbf;
-/// // 11 nodes on the diagonal of R^3, centres c_j [1, 1, 1], c_j evenly spaced in [-5, 5].
-/// let net: Rbf<11, 3> = Rbf::diagonal(11, 3, -5.0, 5.0, 2.0).unwrap();
+/// // 11 nodes on the diagonal of R^3, centres c_j [1, 1, 1], c_j evenly spaced in [-5, 5],
+/// // width 2: Rbf::diagonal(dim, low, high, count, width).
+/// let net: Rbf<11, 3> = Rbf::diagonal(3, -5.0, 5.0, 11, 2.0).unwrap();
 /// let p = net.p(&nalgebra::SVector::<f64, 3>::zeros());
 /// // The centre at the origin contributes exp(0) = 1, the others less.
 /// assert!(p > 1.0 && p < 11.0);
@@ -96,12 +97,21 @@ impl<const L: usize, const D: usize> Rbf<L, D> {
         Ok(out)
     }
 
-    /// `l` centres `c_j [1, ..., 1]` in `R^d` with `c_j` evenly spaced in `[lo, hi]`
-    /// (`c_1 = lo`, `c_l = hi`; a single node sits at `lo`), all of width `width`.
+    /// `count` centres `c_j [1, ..., 1]` in `R^dim` with `c_j` evenly spaced in
+    /// `[low, high]` (`c_1 = low`, `c_count = high`; a single node sits at `low`), all of
+    /// width `width`. The arguments are in the order of the Python helper
+    /// `fxtc.presets.diagonal_centers(dim, low, high, count)`, plus the width.
     ///
     /// # Errors
-    /// As [`Rbf::from_flat`]; also if `lo`/`hi` are not finite.
-    pub fn diagonal(l: usize, d: usize, lo: f64, hi: f64, width: f64) -> Result<Self, ConfigError> {
+    /// As [`Rbf::from_flat`]; also if `low`/`high` are not finite.
+    pub fn diagonal(
+        dim: usize,
+        low: f64,
+        high: f64,
+        count: usize,
+        width: f64,
+    ) -> Result<Self, ConfigError> {
+        let (d, l, lo, hi) = (dim, count, low, high);
         if d == 0 || d > D {
             return Err(ConfigError::count(
                 Field::RbfCenters,
@@ -127,6 +137,16 @@ impl<const L: usize, const D: usize> Rbf<L, D> {
                     Problem::NotFinite,
                 ));
             }
+        }
+        if !(hi - lo).is_finite() {
+            return Err(ConfigError::new(
+                Field::RbfCenters,
+                None,
+                hi,
+                Problem::DerivedNotFinite {
+                    derived: "high - low",
+                },
+            ));
         }
         let k = Self::check_width(width)?;
         let mut out = Self {
@@ -263,7 +283,7 @@ mod tests {
 
     #[test]
     fn diagonal_grid() {
-        let net: Rbf<11, 4> = Rbf::diagonal(11, 3, -5.0, 5.0, 2.0).unwrap();
+        let net: Rbf<11, 4> = Rbf::diagonal(3, -5.0, 5.0, 11, 2.0).unwrap();
         assert_eq!(net.nodes(), 11);
         assert_eq!(net.dim(), 3);
         let c = net.centers();

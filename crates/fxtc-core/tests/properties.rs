@@ -117,7 +117,7 @@ proptest! {
 pub fn order_n_config(n: usize) -> fxtc_core::DynConfig {
     use fxtc_core::{input_dim, Config, Gains, Rbf};
     let rbf: Vec<Rbf<64, 10>> = (0..n)
-        .map(|k| Rbf::diagonal(11, input_dim(k), -5.0, 5.0, 2.0).unwrap())
+        .map(|k| Rbf::diagonal(input_dim(k), -5.0, 5.0, 11, 2.0).unwrap())
         .collect();
     let ones = vec![1.0; n];
     let kb = vec![100.0; n];

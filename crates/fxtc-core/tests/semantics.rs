@@ -241,7 +241,7 @@ fn varrho_is_the_sum_of_its_terms() {
 #[test]
 fn first_order_controller() {
     let full = presets::example_a(Mode::Paper).unwrap();
-    let rbf = [Rbf::<11, 4>::diagonal(11, 3, -5.0, 5.0, 2.0).unwrap()];
+    let rbf = [Rbf::<11, 4>::diagonal(3, -5.0, 5.0, 11, 2.0).unwrap()];
     let cfg = Config::<1, 11, 4>::from_slices(
         1,
         Mode::Compensated,
@@ -401,10 +401,10 @@ fn validation_table() {
     cfg.order = 0;
     assert_eq!(Controller::new(cfg).unwrap_err().field, Field::Order);
     let mut cfg = presets::example_a(Mode::Paper).unwrap();
-    cfg.rbf[1] = Rbf::diagonal(11, 3, -5.0, 5.0, 2.0).unwrap();
+    cfg.rbf[1] = Rbf::diagonal(3, -5.0, 5.0, 11, 2.0).unwrap();
     let e = Controller::new(cfg).unwrap_err();
     assert_eq!((e.field, e.index), (Field::RbfCenters, Some(1)));
-    assert_eq!(e.to_string(), "rbf[1].centers: expected 4 entries, got 3");
+    assert_eq!(e.to_string(), "rbf[1].centers: expected input dimension 4, got 3");
     println!("validation: {rejected}/{tried} bad values rejected with the right field named");
     assert_eq!(rejected, tried - 2); // r = 0 and theta0 = 0 are valid
 }
