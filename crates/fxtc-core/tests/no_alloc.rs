@@ -1,5 +1,9 @@
 //! Zero allocations on the step path, measured with a counting global allocator, for the
 //! compile-time-sized and the run-time-sized controller.
+//!
+//! The allocator counts every thread, so this test runs without the test harness
+//! (`harness = false`): the harness's own threads would otherwise allocate during the
+//! measured region now and then.
 #![allow(
     clippy::unwrap_used,
     clippy::expect_used,
@@ -45,8 +49,7 @@ fn run<const N: usize, const L: usize, const D: usize>(ctrl: &mut Controller<N, 
     acc
 }
 
-#[test]
-fn no_allocation_in_100k_steps() {
+fn main() {
     // Build outside the region (construction does not allocate either, but it is not the
     // property under test).
     let mut fixed = Controller::new(presets::example_a(Mode::Paper).unwrap()).unwrap();
@@ -69,4 +72,5 @@ fn no_allocation_in_100k_steps() {
     assert_eq!(stats.deallocations, 0);
     assert_eq!(stats.reallocations, 0);
     assert_eq!(stats.bytes_allocated, 0);
+    println!("test no_allocation_in_100k_steps ... ok");
 }

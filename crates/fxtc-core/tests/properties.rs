@@ -236,8 +236,15 @@ fn bit_identical_run_after_run() {
 
 /// The closed-loop trajectory is pinned bit for bit: a refactoring of the law that changes
 /// any rounding changes these values (a deliberate change of the numerics updates them).
+/// The platform's `libm` (feature `std`) and the `libm` crate (`no_std`) round differently,
+/// so each has its own values.
 #[test]
 fn closed_loop_checksum_is_pinned() {
-    assert_eq!(trajectory_hash(Mode::Paper), 0x7049_97d7_3e6c_51f1);
-    assert_eq!(trajectory_hash(Mode::Compensated), 0x0feb_8316_8be3_4456);
+    let (paper, compensated) = if cfg!(feature = "std") {
+        (0x7049_97d7_3e6c_51f1, 0x0feb_8316_8be3_4456)
+    } else {
+        (0x5345_7ab5_c7a2_1975, 0xe9eb_7e83_ec44_4c6b)
+    };
+    assert_eq!(trajectory_hash(Mode::Paper), paper);
+    assert_eq!(trajectory_hash(Mode::Compensated), compensated);
 }

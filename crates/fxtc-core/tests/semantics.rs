@@ -404,7 +404,10 @@ fn validation_table() {
     cfg.rbf[1] = Rbf::diagonal(3, -5.0, 5.0, 11, 2.0).unwrap();
     let e = Controller::new(cfg).unwrap_err();
     assert_eq!((e.field, e.index), (Field::RbfCenters, Some(1)));
-    assert_eq!(e.to_string(), "rbf[1].centers: expected input dimension 4, got 3");
+    assert_eq!(
+        e.to_string(),
+        "rbf[1].centers: expected input dimension 4, got 3"
+    );
     println!("validation: {rejected}/{tried} bad values rejected with the right field named");
     assert_eq!(rejected, tried - 2); // r = 0 and theta0 = 0 are valid
 }
