@@ -12,7 +12,7 @@
 use arbitrary::{Arbitrary, Result, Unstructured};
 use fxtc_core::{
     input_dim, AnalysisConstants, Config, Controller, FilterInit, FixedTimeBound, Inputs, Mode,
-    Rbf, State,
+    Rbf, StageTerms, State, StepOutput,
 };
 use libfuzzer_sys::fuzz_target;
 
@@ -73,7 +73,14 @@ fn network(u: &mut Unstructured<'_>, k: usize) -> Result<Option<Rbf<L, D>>> {
     let nodes = u.int_in_range(1..=L + 1)?;
     let width = number(u, 0.5, 20.0)?;
     if u.arbitrary()? {
-        return Ok(Rbf::diagonal(d, number(u, -10.0, 0.0)?, number(u, 0.0, 10.0)?, nodes, width).ok());
+        return Ok(Rbf::diagonal(
+            d,
+            number(u, -10.0, 0.0)?,
+            number(u, 0.0, 10.0)?,
+            nodes,
+            width,
+        )
+        .ok());
     }
     let mut centers = [0.0; (L + 1) * (D + 1)];
     let len = (nodes * d).min(centers.len());
@@ -104,8 +111,16 @@ fn config(u: &mut Unstructured<'_>) -> Result<Option<Config<N, L, D>>> {
     }
     Ok(Some(Config {
         order,
-        mode: if u.arbitrary()? { Mode::Paper } else { Mode::Compensated },
-        filter_init: if u.arbitrary()? { FilterInit::Virtual } else { FilterInit::State },
+        mode: if u.arbitrary()? {
+            Mode::Paper
+        } else {
+            Mode::Compensated
+        },
+        filter_init: if u.arbitrary()? {
+            FilterInit::Virtual
+        } else {
+            FilterInit::State
+        },
         alpha: number(u, 0.05, 0.95)?,
         beta: number(u, 1.05, 4.0)?,
         b: number(u, 0.1, 5.0)?,
@@ -131,9 +146,57 @@ enum Op {
     Reset,
 }
 
-/// Everything that must not change on an error, with floats compared bit for bit.
-fn snapshot(c: &Ctrl) -> String {
-    format!("{:?}|{:?}|{:?}", c.config(), c.state(), c.last_output())
+/// The bits of a stage's terms.
+fn terms_bits(t: &StageTerms) -> [u64; 18] {
+    [
+        t.z,
+        t.varrho,
+        t.xi,
+        t.d,
+        t.p,
+        t.w,
+        t.s,
+        t.s_dot,
+        t.ydot,
+        t.barrier_margin,
+        t.theta_hat,
+        t.theta_hat_dot,
+        t.fixed_time_alpha,
+        t.fixed_time_beta,
+        t.coupling,
+        t.nn,
+        t.robust,
+        t.compensation,
+    ]
+    .map(f64::to_bits)
+}
+
+/// The bits of an output.
+fn output_bits(o: &StepOutput<N>) -> [u64; 2 + 18 * N] {
+    let mut out = [0; 2 + 18 * N];
+    out[0] = o.u.to_bits();
+    out[1] = o.order as u64;
+    for (k, t) in o.terms.iter().enumerate() {
+        out[2 + 18 * k..2 + 18 * (k + 1)].copy_from_slice(&terms_bits(t));
+    }
+    out
+}
+
+/// The bits of a state.
+fn state_bits(s: &State<N>) -> [u64; 1 + 2 * N] {
+    let mut out = [0; 1 + 2 * N];
+    out[0] = u64::from(s.initialized);
+    for k in 0..N {
+        out[1 + k] = s.theta_hat[k].to_bits();
+        out[1 + N + k] = s.s[k].to_bits();
+    }
+    out
+}
+
+/// Everything that must not change on an error, bit for bit (the configuration cannot
+/// change through the API; it is compared once at the end).
+fn snapshot(c: &Ctrl) -> ([u64; 1 + 2 * N], Option<[u64; 2 + 18 * N]>) {
+    (state_bits(c.state()), c.last_output().map(output_bits))
 }
 
 fn sample(u: &mut Unstructured<'_>, x_prev: &mut [f64; N]) -> Result<(Inputs<N>, f64)> {
@@ -179,6 +242,7 @@ fn run(u: &mut Unstructured<'_>) -> Result<()> {
     if let Err(e) = FixedTimeBound::new(&cfg, &AnalysisConstants::recipe(&cfg, nbar)) {
         assert!(e.to_string().len() < 200, "{e}");
     }
+    let config_before = format!("{:?}", ctrl.config());
     let mut x = [0.0; N];
     for _ in 0..u.int_in_range(1u16..=400)? {
         let before = snapshot(&ctrl);
@@ -187,17 +251,27 @@ fn run(u: &mut Unstructured<'_>) -> Result<()> {
                 let (inputs, dt) = sample(u, &mut x)?;
                 let pure = ctrl.update(ctrl.state(), &inputs, dt);
                 let got = if matches!(op, Op::Step) {
-                    let len = if rare(u, 32)? { u.int_in_range(0..=N)? } else { n };
-                    ctrl.step(&inputs.x[..len], inputs.xd, inputs.xd_dot, inputs.xd_ddot, dt)
-                        .copied()
+                    let len = if rare(u, 32)? {
+                        u.int_in_range(0..=N)?
+                    } else {
+                        n
+                    };
+                    ctrl.step(
+                        &inputs.x[..len],
+                        inputs.xd,
+                        inputs.xd_dot,
+                        inputs.xd_ddot,
+                        dt,
+                    )
+                    .copied()
                 } else {
                     ctrl.step_inputs(&inputs, dt).copied()
                 };
                 match got {
                     Ok(out) => {
                         let (next, want) = pure.unwrap_or_else(|e| panic!("update: {e}"));
-                        assert_eq!(format!("{out:?}"), format!("{want:?}"));
-                        assert_eq!(format!("{:?}", ctrl.state()), format!("{next:?}"));
+                        assert_eq!(output_bits(&out), output_bits(&want));
+                        assert_eq!(state_bits(ctrl.state()), state_bits(&next));
                         assert!(out.u.is_finite());
                         let st = ctrl.state();
                         assert!(st.theta_hat.iter().take(n).all(|v| v.is_finite()));
@@ -218,7 +292,11 @@ fn run(u: &mut Unstructured<'_>) -> Result<()> {
                 ctrl.set_state(state);
             }
             Op::Import => {
-                let len = if rare(u, 8)? { u.int_in_range(0..=2 * N)? } else { 2 * n };
+                let len = if rare(u, 8)? {
+                    u.int_in_range(0..=2 * N)?
+                } else {
+                    2 * n
+                };
                 let mut data = [0.0; 2 * N];
                 for v in data.iter_mut().take(len) {
                     *v = number(u, -5.0, 5.0)?;
@@ -236,6 +314,7 @@ fn run(u: &mut Unstructured<'_>) -> Result<()> {
             Op::Reset => ctrl.reset(),
         }
     }
+    assert_eq!(format!("{:?}", ctrl.config()), config_before);
     Ok(())
 }
 
