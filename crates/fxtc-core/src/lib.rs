@@ -4,18 +4,20 @@
 //! strict-feedback systems with actuator faults ("Neuroadaptive fixed-time control for
 //! full-state constrained strict-feedback nonlinear systems with actuator faults",
 //! Engineering Letters 32(3), 2024). The law, its notation, every parameter and the choices
-//! made where the paper is ambiguous are written out in the project's
-//! [`docs/law.md`][law]; references
-//! below such as "`docs/law.md` §7" point to its sections, and numbers such as (74) to the
-//! paper's equations.
+//! made where the paper is ambiguous are written out in the project's [`docs/law.md`][law];
+//! references below such as "`docs/law.md` §7" point to its sections, and numbers such as
+//! (74) to the paper's equations.
 //!
 //! * `no_std` (disable the default `std` feature), no allocation, no `unsafe`, no panics on
 //!   the step path;
 //! * sizes fixed at compile time with const generics: order capacity `N`, RBF nodes per stage
 //!   `L`, NN input dimension `D`; the order and node counts actually used are set at run time
 //!   within those capacities (see `docs/design.md`);
-//! * configuration validated once, at construction ([`Controller::new`]); every step error
-//!   leaves the controller untouched ([`Controller::update`] is a pure function).
+//! * configuration built with named setters ([`Config::builder`]) and validated once, at
+//!   construction ([`Controller::new`], [`Config::validate`]); every step error leaves the
+//!   controller untouched ([`Controller::update`] is a pure function);
+//! * every message names the field, the index and the value, with numbers printed as
+//!   Python's `repr` prints them ([`repr::PyFloat`]).
 //!
 //! ## Tutorial
 //!
@@ -78,6 +80,7 @@
 //! ```
 //!
 //! ## Modules
+//! * [`config`], [`builder`]: the configuration, its rules, and the builder;
 //! * [`rbf`]: Gaussian RBF networks and `P = Phi^T Phi`;
 //! * [`barrier`]: barrier terms `D`, `xi`, and the sign-preserving powers;
 //! * [`filter`]: first-order command filters with the exact discrete update;
@@ -86,7 +89,8 @@
 //!   persistence);
 //! * [`state`], [`output`]: the state, the inputs of a sample, and the output of a step;
 //! * [`bound`]: the fixed-time bound `T_max` of `docs/law.md` §7;
-//! * [`presets`]: the paper's two examples.
+//! * [`presets`]: the paper's two examples;
+//! * [`error`], [`repr`]: the error values and the number format of their messages.
 #![doc = concat!("\n\n[law]: ", env!("CARGO_PKG_REPOSITORY"), "/blob/main/docs/law.md")]
 #![cfg_attr(not(feature = "std"), no_std)]
 #![forbid(unsafe_code)]
