@@ -19,6 +19,8 @@ pub enum Field {
     Order,
     /// `mode`.
     Mode,
+    /// `filter_init`, how the filters start.
+    FilterInit,
     /// `alpha`, the fractional fixed-time exponent in (0, 1).
     Alpha,
     /// `beta`, the high-order fixed-time exponent (> 1).
@@ -58,6 +60,7 @@ impl Field {
         match self {
             Self::Order => "order",
             Self::Mode => "mode",
+            Self::FilterInit => "filter_init",
             Self::Alpha => "alpha",
             Self::Beta => "beta",
             Self::B => "b",
@@ -117,6 +120,13 @@ pub enum Problem {
         /// Entries given.
         got: usize,
     },
+    /// A network's input dimension is not the stage's `d_1 = 3`, `d_i = i + 2`.
+    WrongDimension {
+        /// The stage's dimension.
+        expected: usize,
+        /// The network's.
+        got: usize,
+    },
     /// The value exceeds the compile-time capacity of this controller type.
     ExceedsCapacity {
         /// The capacity.
@@ -130,6 +140,15 @@ pub enum Problem {
     },
     /// `mode` is not one of `"paper"`, `"compensated"`.
     UnknownMode,
+    /// A required field was not given (see [`ConfigBuilder`](crate::ConfigBuilder)).
+    Missing,
+    /// The index (for example of `rbf(index, ..)`) is not below the order.
+    OutOfRange {
+        /// The order `n`.
+        order: usize,
+    },
+    /// `filter_init` is not one of `"virtual"`, `"state"`.
+    UnknownFilterInit,
 }
 
 /// The value a [`ConfigError`] is about.
@@ -255,12 +274,22 @@ impl fmt::Display for ConfigError {
             Problem::WrongLength { expected, got } => {
                 write!(f, ": expected {expected} entries, got {got}")
             }
+            Problem::WrongDimension { expected, got } => {
+                write!(f, ": expected input dimension {expected}, got {got}")
+            }
             Problem::ExceedsCapacity { capacity } => write!(
                 f,
                 " = {value}: exceeds this controller type's capacity {capacity}"
             ),
             Problem::UnknownMode => {
                 f.write_str(": unknown mode, expected \"paper\" or \"compensated\"")
+            }
+            Problem::Missing => f.write_str(": missing"),
+            Problem::OutOfRange { order } => {
+                write!(f, ": index out of range for order {order}")
+            }
+            Problem::UnknownFilterInit => {
+                f.write_str(": unknown filter initialisation, expected \"virtual\" or \"state\"")
             }
             p => {
                 write!(f, " = {value}: ")?;
@@ -276,8 +305,12 @@ impl fmt::Display for ConfigError {
                         write!(f, "{derived} overflows, no step could be computed")
                     }
                     Problem::WrongLength { .. }
+                    | Problem::WrongDimension { .. }
                     | Problem::ExceedsCapacity { .. }
-                    | Problem::UnknownMode => Ok(()),
+                    | Problem::UnknownMode
+                    | Problem::Missing
+                    | Problem::OutOfRange { .. }
+                    | Problem::UnknownFilterInit => Ok(()),
                 }
             }
         }
