@@ -124,15 +124,18 @@ impl PyController {
         out: Option<&Bound<'_, PyStepRecord>>,
     ) -> PyResult<f64> {
         let py = slf.py();
-        let args = [x, xd, xd_dot, xd_ddot, dt];
+        let mut args = dispatch::StepArgs::new();
+        if let Err(e) = dispatch::read_args([x, xd, xd_dot, xd_ddot, dt], &mut args) {
+            return Err(dispatch::Failure::Arg(e).into_pyerr(py, slf));
+        }
         let result = {
             let mut me = slf.try_borrow_mut()?;
             match out {
-                None => with_controller!(&mut me.inner, c => dispatch::step(&mut **c, args)),
+                None => with_controller!(&mut me.inner, c => dispatch::step(&mut **c, &args)),
                 Some(rec) => match rec.try_borrow_mut() {
                     Err(e) => Err(dispatch::Failure::Py(e.into())),
                     Ok(mut rec) => rec.check_order(py, me.n()).and_then(|()| {
-                        with_controller!(&mut me.inner, c => dispatch::step(&mut **c, args)
+                        with_controller!(&mut me.inner, c => dispatch::step(&mut **c, &args)
                             .and_then(|u| rec.fill(py, &**c, u).map(|()| u)
                                 .map_err(dispatch::Failure::Py)))
                     }),

@@ -249,7 +249,7 @@ pub(crate) fn real_at(obj: &Bound<'_, PyAny>, location: &str) -> Result<f64, Arg
 }
 
 /// Reads the scalar argument `name` (see the module documentation).
-#[inline]
+#[inline(always)]
 pub(crate) fn scalar(obj: &Bound<'_, PyAny>, name: &'static str) -> Result<f64, ArgError> {
     if let Ok(f) = obj.cast_exact::<PyFloat>() {
         return Ok(f.value());
@@ -334,7 +334,7 @@ fn not_vector(name: &str, obj: &Bound<'_, PyAny>) -> ArgError {
 /// Reads the 1-D argument `name` into `buf` and returns its length. Entries beyond
 /// `buf.len()` are neither read nor converted (the caller refuses such a length), so an
 /// argument of any size costs `O(buf.len())`.
-#[inline]
+#[inline(always)]
 pub(crate) fn vector(
     obj: &Bound<'_, PyAny>,
     name: &'static str,

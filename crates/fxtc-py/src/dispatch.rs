@@ -14,7 +14,7 @@
 //! name, so every generic helper below is instantiated for the eight sizes.
 
 use fxtc_core::config::Config;
-use fxtc_core::{Controller, Gains, Inputs, Rbf, StageTerms, StepError, StepOutput, MAX_NODES};
+use fxtc_core::{Controller, Gains, Rbf, StageTerms, StepError, StepOutput, MAX_NODES, MAX_ORDER};
 
 use pyo3::prelude::*;
 
@@ -156,41 +156,60 @@ impl HasOrder for crate::controller::PyController {
     }
 }
 
-/// Reads the step arguments `[x, xd, xd_dot, xd_ddot, dt]` straight into the core's
-/// [`Inputs`] (one copy, one length check).
-#[inline]
-pub(crate) fn read_inputs<const N: usize>(
-    args: [&Bound<'_, PyAny>; 5],
-) -> Result<(Inputs<N>, f64), Failure> {
-    let [x, xd, xd_dot, xd_ddot, dt] = args;
-    let mut inputs = Inputs {
-        x: [0.0; N],
-        xd: 0.0,
-        xd_dot: 0.0,
-        xd_ddot: 0.0,
-    };
-    let len = vector(x, "x", &mut inputs.x).map_err(Failure::Arg)?;
-    inputs.xd = scalar(xd, "xd").map_err(Failure::Arg)?;
-    inputs.xd_dot = scalar(xd_dot, "xd_dot").map_err(Failure::Arg)?;
-    inputs.xd_ddot = scalar(xd_ddot, "xd_ddot").map_err(Failure::Arg)?;
-    let dt = scalar(dt, "dt").map_err(Failure::Arg)?;
-    if len != N {
-        return Err(Failure::Length {
-            expected: N,
-            got: len,
-        });
-    }
-    Ok((inputs, dt))
+/// The step arguments as read from Python: `x` in a buffer, then `xd, xd_dot, xd_ddot, dt`.
+pub(crate) struct StepArgs {
+    /// `x[..len]` (entries beyond `MAX_ORDER` are not read).
+    pub x: [f64; MAX_ORDER],
+    /// The length of `x` as given.
+    pub len: usize,
+    /// `xd, xd_dot, xd_ddot`.
+    pub refs: [f64; 3],
+    /// `dt`.
+    pub dt: f64,
 }
 
-/// One step of `c` on the Python arguments `[x, xd, xd_dot, xd_ddot, dt]`; returns `u`.
-#[inline]
+/// Reads the step arguments `[x, xd, xd_dot, xd_ddot, dt]` into `out` (one copy of `x`, from
+/// Python into a buffer; one instance for every order).
+#[inline(always)]
+pub(crate) fn read_args(args: [&Bound<'_, PyAny>; 5], out: &mut StepArgs) -> Result<(), ArgError> {
+    let [x, xd, xd_dot, xd_ddot, dt] = args;
+    out.len = vector(x, "x", &mut out.x)?;
+    out.refs = [
+        scalar(xd, "xd")?,
+        scalar(xd_dot, "xd_dot")?,
+        scalar(xd_ddot, "xd_ddot")?,
+    ];
+    out.dt = scalar(dt, "dt")?;
+    Ok(())
+}
+
+impl StepArgs {
+    /// Zeros.
+    pub(crate) const fn new() -> Self {
+        Self {
+            x: [0.0; MAX_ORDER],
+            len: 0,
+            refs: [0.0; 3],
+            dt: 0.0,
+        }
+    }
+}
+
+/// One step of `c` on arguments read by [`read_args`]; returns `u`. The core checks the
+/// length of `x` (the binding only when it exceeds every order) and reads it in place.
+#[inline(always)]
 pub(crate) fn step<const N: usize, const L: usize, const D: usize>(
     c: &mut Controller<N, L, D>,
-    args: [&Bound<'_, PyAny>; 5],
+    args: &StepArgs,
 ) -> Result<f64, Failure> {
-    let (inputs, dt) = read_inputs::<N>(args)?;
-    c.step_inputs(&inputs, dt)
+    let Some(x) = args.x.get(..args.len) else {
+        return Err(Failure::Length {
+            expected: c.order(),
+            got: args.len,
+        });
+    };
+    let [xd, xd_dot, xd_ddot] = args.refs;
+    c.step(x, xd, xd_dot, xd_ddot, args.dt)
         .map(|out| out.u)
         .map_err(Failure::Step)
 }

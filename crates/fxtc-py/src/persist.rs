@@ -81,7 +81,11 @@ pub(crate) fn update<'py>(
         let mut copy = c.clone();
         copy.import_state(&values)
             .map_err(|e| Failure::Py(errors::from_state_error(py, &e)))
-            .and_then(|()| dispatch::step(&mut copy, args))
+            .and_then(|()| {
+                let mut a = dispatch::StepArgs::new();
+                dispatch::read_args(args, &mut a).map_err(Failure::Arg)?;
+                dispatch::step(&mut copy, &a)
+            })
             .map(|u| (u, copy.export_state(&mut buf).unwrap_or(0)))
     });
     match result {
