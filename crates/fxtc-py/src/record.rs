@@ -5,10 +5,12 @@
 //! order of [`TERM_NAMES`], row 18 the estimates `theta_hat` after the step, and row 19 the
 //! filter states `s_2 .. s_n` after the step (its last entry unused). Each attribute is a
 //! view of one row, created once, so `record.z is record.z` and filling the record allocates
-//! nothing: one borrow of the array, `20 n` stores, and the float `u`.
+//! nothing: `20 n` stores into a staging buffer on the stack, one copy into the array through
+//! a buffer view held for the record's lifetime, and the float `u`.
 
-use fxtc_core::Controller;
-use numpy::{PyArray1, PyArray2, PyArrayMethods};
+use fxtc_core::{Controller, MAX_ORDER};
+use numpy::{PyArray1, PyArray2};
+use pyo3::buffer::PyBuffer;
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
 
@@ -30,6 +32,9 @@ pub struct PyStepRecord {
     filled: bool,
     /// The `(ROWS, n)` array.
     block: Py<PyArray2<f64>>,
+    /// A buffer view of `block`, held for the record's lifetime: each fill is one copy into
+    /// it, without the per-call borrow bookkeeping of a NumPy array.
+    buffer: PyBuffer<f64>,
     /// One view per row (the filter-state row cut to `n - 1`).
     views: Vec<Py<PyArray1<f64>>>,
 }
@@ -61,10 +66,9 @@ impl PyStepRecord {
         let Some(out) = c.last_output() else {
             return Ok(());
         };
-        let block = self.block.bind(py);
-        let mut data = block.try_readwrite()?;
-        let slice = data.as_slice_mut()?;
         let n = self.order;
+        let mut stage = [0.0; ROWS * MAX_ORDER];
+        let slice = stage.get_mut(..ROWS * n).unwrap_or(&mut []);
         for (i, terms) in out.stages().iter().enumerate() {
             let values = dispatch::term_values(terms);
             for (k, v) in values.iter().enumerate() {
@@ -85,6 +89,7 @@ impl PyStepRecord {
         {
             *slot = *v;
         }
+        self.buffer.copy_from_slice(py, slice)?;
         self.u = u;
         self.filled = true;
         Ok(())
@@ -119,10 +124,12 @@ macro_rules! term_getters {
                     };
                     views.push(row.cast_into::<PyArray1<f64>>().map_err(PyErr::from)?.unbind());
                 }
+                let buffer = PyBuffer::<f64>::get(block.as_any())?;
                 Ok(Self {
                     order: n,
                     u: 0.0,
                     filled: false,
+                    buffer,
                     block: block.unbind(),
                     views,
                 })
