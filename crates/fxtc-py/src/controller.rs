@@ -42,6 +42,7 @@ impl PyController {
         let py = cfg.py();
         let parsed: Parsed = config::parse(cfg)?;
         let inner = Inner::new(&parsed).map_err(|e| errors::from_config_error(py, &e))?;
+        with_controller!(&inner, c => dispatch::warm_up(&**c));
         let below = with_controller!(&inner, c => c.config().alpha_below_remark_4());
         if warn && below {
             errors::warn(

@@ -156,6 +156,20 @@ impl HasOrder for crate::controller::PyController {
     }
 }
 
+/// Runs one throwaway sample of the law (the pure `update`, at `x = 0`, which changes
+/// nothing), so that the first real `step` of a process does not pay for faulting in the
+/// law's code pages and resolving its math functions (about 11 us once per process and
+/// order otherwise).
+pub(crate) fn warm_up<const N: usize, const L: usize, const D: usize>(c: &Controller<N, L, D>) {
+    let inputs = fxtc_core::Inputs {
+        x: [0.0; N],
+        xd: 0.0,
+        xd_dot: 0.0,
+        xd_ddot: 0.0,
+    };
+    let _ = c.update(c.state(), &inputs, 1e-3);
+}
+
 /// The step arguments as read from Python: `x` in a buffer, then `xd, xd_dot, xd_ddot, dt`.
 pub(crate) struct StepArgs {
     /// `x[..len]` (entries beyond `MAX_ORDER` are not read).
