@@ -107,9 +107,9 @@ def test_step_and_step_batch_refuse_the_same_values(value: Any, where: str) -> N
 def test_step_batch_refuses_non_real_arrays(array: np.ndarray) -> None:
     c = running()
     before = snapshot(c)
-    with pytest.raises(TypeError, match="^x: expected a real-valued array, got dtype"):
+    with pytest.raises(TypeError, match=r"^x: expected a real-valued array, got dtype"):
         c.step_batch(array, 0.0, 0.5, 0.0, 1e-3)
-    with pytest.raises(TypeError, match="^dt: expected a real-valued array"):
+    with pytest.raises(TypeError, match=r"^dt: expected a real-valued array"):
         c.step_batch(np.zeros((1, 2)), 0.0, 0.5, 0.0, array[0, :1])
     assert snapshot(c) == before
 
@@ -226,7 +226,7 @@ def test_ordinary_exceptions_become_the_cause() -> None:
         def __array__(self, *args: Any, **kwargs: Any) -> np.ndarray:
             raise err
 
-    with pytest.raises(TypeError, match="^x: expected") as info:
+    with pytest.raises(TypeError, match=r"^x: expected") as info:
         ctrl().step_batch(Raising(), 0.0, 0.5, 0.0, 1e-3)
     assert info.value.__cause__ is err
 
@@ -245,9 +245,9 @@ def test_a_huge_int_is_not_a_real_number() -> None:
 
 @pytest.mark.parametrize("value", NOT_REAL)
 def test_config_values_follow_the_same_rules(value: Any) -> None:
-    with pytest.raises(ConfigError, match="^alpha = .*: must be a real number"):
+    with pytest.raises(ConfigError, match=r"^alpha = .*: must be a real number"):
         Controller.from_config(dict(presets.example_a_config(), alpha=value))
-    with pytest.raises(ConfigError, match="^alpha = .*: must be a real number"):
+    with pytest.raises(ConfigError, match=r"^alpha = .*: must be a real number"):
         validate_config(dict(presets.example_a_config(), alpha=value))
 
 

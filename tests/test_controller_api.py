@@ -1,4 +1,5 @@
-"""Behaviour of the compiled ``fxtc.Controller`` API (see ``docs/law.md`` §15.3), one feature per test."""
+"""Behaviour of the compiled ``fxtc.Controller`` API (``docs/law.md`` §15.3), one feature per
+test."""
 
 from __future__ import annotations
 

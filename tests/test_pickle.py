@@ -157,7 +157,7 @@ def test_a_tampered_pickle_cannot_put_a_non_finite_value_into_the_last_output(
         u = bad
     else:
         values[5] = bad
-    with pytest.raises(InputError, match="^last: expected"):
+    with pytest.raises(InputError, match=r"^last: expected"):
         fxtc.Controller._restore(cfg, state, (u, values))  # type: ignore[attr-defined]
 
 

@@ -123,3 +123,23 @@ def test_runtime_signatures_match_the_stub() -> None:
             if a.arg not in ("self", "cls")
         ]
         assert runtime == stub, qualname
+
+
+def test_every_public_runtime_item_has_its_docstring_from_the_stub() -> None:
+    # The stub is the single source of the docstrings: the build copies each one into the
+    # extension, so every public item of the module carries exactly the stub's text.
+    documented = {q for q, _ in ITEMS}
+    stub_docs = {q: ast.get_docstring(n, clean=True) for q, n in ITEMS}  # type: ignore[arg-type]
+    for name in dir(ext):
+        obj = getattr(ext, name)
+        if name.startswith("__") or not (callable(obj) or isinstance(obj, type)):
+            continue
+        assert name in documented, f"{name}: not in the stub"
+        assert inspect.getdoc(obj) == stub_docs[name], name
+        if isinstance(obj, type):
+            for attr in vars(obj):
+                if attr.startswith("_"):
+                    continue
+                qual = f"{name}.{attr}"
+                assert qual in documented, f"{qual}: not in the stub"
+                assert inspect.getdoc(getattr(obj, attr)) == stub_docs[qual], qual

@@ -380,7 +380,7 @@ class Controller:
 
     @property
     def nodes(self) -> tuple[int, ...]:
-        """tuple of int: The number of RBF nodes of each stage, ``(l_1, ..., l_n)``."""
+        """Tuple of int: The number of RBF nodes of each stage, ``(l_1, ..., l_n)``."""
 
     @property
     def terms(self) -> dict[str, Any]:
@@ -442,7 +442,7 @@ class Controller:
         varsigma: float | None = None,
         vbar: float = 1.0,
     ) -> dict[str, Any]:
-        """Compute the fixed-time bound ``T_max`` of ``docs/law.md`` §7 (a guarantee, not a prediction).
+        """Compute the fixed-time bound ``T_max`` of ``docs/law.md`` §7 (a guarantee).
 
         Parameters
         ----------
@@ -503,7 +503,6 @@ class Controller:
         tuple
             ``(Controller._restore, (config, state, last))``.
         """
-
 
 @final
 class StepRecord:
@@ -639,4 +638,4 @@ class StepRecord:
 
     @property
     def compensation(self) -> npt.NDArray[np.float64]:
-        """numpy.ndarray: ``(n,)`` compensation ``ydot_i - [i<n] xi_i/2`` (0 in ``"paper"`` mode)."""
+        """numpy.ndarray: ``(n,)`` compensation ``ydot_i - [i<n] xi_i/2`` (0 in paper mode)."""

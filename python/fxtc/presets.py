@@ -1,5 +1,6 @@
-"""Gains of the two examples (``docs/law.md`` §13; the paper gives none), defined once in the
-Rust core and read through the binding.
+"""Gains of the two examples (``docs/law.md`` §13; the paper gives none).
+
+They are defined once, in the Rust core, and read through the binding.
 
 Both examples use ``alpha = 0.6``, ``beta = 2``, ``b = 1`` and 11-node diagonal RBF networks
 (centres ``mu_j = c_j [1, ..., 1]`` with ``c_j`` evenly spaced, input dimension ``d_1 = 3``,
