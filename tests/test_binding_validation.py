@@ -92,3 +92,20 @@ def test_unknown_preset_and_mode() -> None:
     with pytest.raises(ConfigError, match="unknown mode") as e:
         preset_config("example_a", "Paper")
     assert e.value.field == "mode"
+
+
+def test_filter_init_is_part_of_the_schema() -> None:
+    cfg = dict(presets.example_a_config(), filter_init="state")
+    out = validate_config(cfg)
+    assert out["filter_init"] == "state" and list(out)[:3] == ["order", "mode", "filter_init"]
+    assert "filter_init" not in validate_config(dict(cfg, filter_init="virtual"))  # the default
+    c = Controller.from_config(cfg)
+    import pickle
+
+    clone = pickle.loads(pickle.dumps(c))
+    assert clone.to_config() == out
+    # With s_i(0) = x_i(0), a start far from varrho_1(0) is admissible.
+    assert math.isfinite(c.step([0.1, 0.9], 0.0, 0.0, 0.0, 1e-3))
+    with pytest.raises(ConfigError, match=r"^filter_init = 'bogus': unknown") as e:
+        validate_config(dict(cfg, filter_init="bogus"))
+    assert e.value.field == "filter_init"

@@ -179,7 +179,10 @@ class Controller:
         ----------
         cfg : Mapping
             Keys ``order`` (int, 1 to :data:`MAX_ORDER`), ``mode`` (``"paper"``, the default,
-            or ``"compensated"``), ``alpha`` in (0, 1), ``beta > 1``, ``b > 0``, the lists
+            or ``"compensated"``), ``filter_init`` (``"virtual"``, the default:
+            ``s_i(0) = varrho_{i-1}(0)``, or ``"state"``: ``s_i(0) = x_i(0)``, see
+            ``docs/law.md`` §3; written by :meth:`to_config` only when not the default),
+            ``alpha`` in (0, 1), ``beta > 1``, ``b > 0``, the lists
             ``kb, c1, c2, c3, a, gamma`` (``n`` numbers > 0), ``r`` and ``theta0`` (``n``
             numbers >= 0), ``tau`` (``n - 1`` numbers > 0) and ``rbf``: ``n`` mappings
             ``{"centers": l_i rows of d_i numbers, "width": > 0}`` with ``d_1 = 3``,

@@ -7,7 +7,7 @@
 //! validation, so the messages of value errors are the core's.
 
 use fxtc_core::config::Config;
-use fxtc_core::{input_dim, ConfigError, Field, Mode, Problem, MAX_NODES, MAX_ORDER};
+use fxtc_core::{input_dim, ConfigError, Field, FilterInit, Mode, Problem, MAX_NODES, MAX_ORDER};
 use numpy::{PyUntypedArray, PyUntypedArrayMethods};
 use pyo3::exceptions::{PyOverflowError, PyTypeError};
 use pyo3::prelude::*;
@@ -17,9 +17,23 @@ use crate::convert::{is_fatal, is_masked, is_text, real, type_name};
 use crate::errors::{config_error, from_config_error, type_error};
 
 /// The keys of the schema, in canonical order.
-pub(crate) const KEYS: [&str; 15] = [
-    "order", "mode", "alpha", "beta", "b", "kb", "c1", "c2", "c3", "a", "gamma", "r", "tau",
-    "theta0", "rbf",
+pub(crate) const KEYS: [&str; 16] = [
+    "order",
+    "mode",
+    "filter_init",
+    "alpha",
+    "beta",
+    "b",
+    "kb",
+    "c1",
+    "c2",
+    "c3",
+    "a",
+    "gamma",
+    "r",
+    "tau",
+    "theta0",
+    "rbf",
 ];
 
 /// One RBF network as read from the dict: centres row by row, flattened.
@@ -40,6 +54,8 @@ pub(crate) struct Parsed {
     pub order: usize,
     /// Law variant.
     pub mode: Mode,
+    /// How the filters start.
+    pub filter_init: FilterInit,
     /// `alpha`.
     pub alpha: f64,
     /// `beta`.
@@ -389,7 +405,7 @@ pub(crate) fn parse(cfg: &Bound<'_, PyAny>) -> PyResult<Parsed> {
         ));
     }
     for key in KEYS {
-        if key != "mode" && !map.contains(key)? {
+        if key != "mode" && key != "filter_init" && !map.contains(key)? {
             return Err(config_error(
                 py,
                 &format!("{key}: missing"),
@@ -423,6 +439,39 @@ pub(crate) fn parse(cfg: &Bound<'_, PyAny>) -> PyResult<Parsed> {
         }
     } else {
         Mode::Paper
+    };
+
+    let filter_init = if map.contains("filter_init")? {
+        let obj = map.get_item("filter_init")?;
+        let name = obj.cast::<PyString>().ok().map(|s| s.to_string());
+        match name.as_deref().map(FilterInit::from_name) {
+            Some(Ok(init)) => init,
+            Some(Err(err)) => {
+                return Err(config_error(
+                    py,
+                    &format!(
+                        "filter_init = {}{}",
+                        repr(&obj),
+                        err.to_string().trim_start_matches("filter_init")
+                    ),
+                    Some("filter_init"),
+                    None,
+                    Some(&obj),
+                ))
+            }
+            None => {
+                return Err(wrong_type(
+                    py,
+                    "filter_init",
+                    "filter_init",
+                    None,
+                    &obj,
+                    "a string",
+                ))
+            }
+        }
+    } else {
+        FilterInit::default()
     };
 
     let scalar = |key: &str| -> PyResult<f64> { number(&map.get_item(key)?, key, key, None) };
@@ -466,6 +515,7 @@ pub(crate) fn parse(cfg: &Bound<'_, PyAny>) -> PyResult<Parsed> {
     Ok(Parsed {
         order,
         mode,
+        filter_init,
         alpha,
         beta,
         b,
@@ -489,6 +539,11 @@ pub(crate) fn to_dict<'py, const N: usize, const L: usize, const D: usize>(
     let d = PyDict::new(py);
     d.set_item("order", n)?;
     d.set_item("mode", cfg.mode.name())?;
+    if cfg.filter_init != FilterInit::default() {
+        // Written only when it is not the default, so that the dicts of every existing
+        // configuration stay as they are.
+        d.set_item("filter_init", cfg.filter_init.name())?;
+    }
     d.set_item("alpha", cfg.alpha)?;
     d.set_item("beta", cfg.beta)?;
     d.set_item("b", cfg.b)?;

@@ -81,9 +81,10 @@ fn build<const N: usize, const D: usize>(
         tau,
         theta0,
     };
-    let cfg = Config::<N, MAX_NODES, D>::from_slices(
+    let mut cfg = Config::<N, MAX_NODES, D>::from_slices(
         p.order, p.mode, p.alpha, p.beta, p.b, &gains, &nets,
     )?;
+    cfg.filter_init = p.filter_init;
     Ok(Box::new(Controller::new(cfg)?))
 }
 
