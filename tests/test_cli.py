@@ -175,7 +175,7 @@ def test_simulate_reports_a_stopped_run(tmp_path: Path, capsys: pytest.CaptureFi
     scn.write_text('name = "bad"\n[plant]\nx0 = [0.59, 0.0]\n[simulation]\nt_end = 0.1\n')
     rc = cli.main(["simulate", str(scn), "--out", str(tmp_path / "o"), "--no-figures"])
     err = capsys.readouterr().err
-    assert rc == 1 and "barrier violated at step 2" in err
+    assert rc == 1 and "barrier violated at stage 2" in err
 
 
 def test_invalid_scenario_exits_with_2(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
