@@ -182,7 +182,7 @@ def test_simulate_reports_a_stopped_run(tmp_path: Path, capsys: pytest.CaptureFi
     out = tmp_path / "o"
     rc = cli.main(["simulate", str(scn), "--out", str(out)])
     captured = capsys.readouterr()
-    assert rc == 1 and re.search("barrier violated at (step|stage) 2", captured.err)
+    assert rc == 1 and re.search("barrier violated at stage 2", captured.err)
     assert "no sample was recorded: no figure written" in captured.err
     assert "never, never" not in captured.out and "| - |" in captured.out
     assert not list(out.glob("*.png")) and (out / "metrics.json").exists()
