@@ -67,9 +67,13 @@ def test_module_is_the_compiled_extension() -> None:
 def test_module_attributes() -> None:
     assert ext.MAX_ORDER == 8
     assert ext.MAX_NODES == 64
-    pyproject = Path(__file__).parents[1] / "pyproject.toml"
-    version = tomllib.loads(pyproject.read_text(encoding="utf-8"))["project"]["version"]
-    assert ext.__version__ == version
+    # The version has one source, the workspace Cargo.toml; pyproject declares it dynamic.
+    root = Path(__file__).parents[1]
+    cargo = tomllib.loads((root / "Cargo.toml").read_text(encoding="utf-8"))
+    pyproject = tomllib.loads((root / "pyproject.toml").read_text(encoding="utf-8"))
+    assert "version" in pyproject["project"]["dynamic"]
+    assert "version" not in pyproject["project"]
+    assert ext.__version__ == cargo["workspace"]["package"]["version"] == fxtc.__version__
     assert ext._noop([0.0], 0.0, 0.0, 0.0, 1e-3) == 0.0
 
 

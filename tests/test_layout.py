@@ -114,9 +114,15 @@ def test_the_cycle_check_can_fail() -> None:
     assert _find_cycle({"a": {"b"}, "b": set(), "c": {"a", "b"}}) is None
 
 
+#: Modules whose optional dependency imports matplotlib itself (python-control does).
+MATPLOTLIB_THROUGH_DEPENDENCY = {"fxtc.control"}
+
+
 @pytest.mark.parametrize("name", sorted(MODULES), ids=sorted(MODULES))
 def test_every_module_imports_in_a_fresh_interpreter(name: str) -> None:
     code = f"import {name}; import sys; assert 'matplotlib' not in sys.modules, 'matplotlib'"
+    if name in MATPLOTLIB_THROUGH_DEPENDENCY:
+        code = f"import {name}"
     proc = subprocess.run(
         [sys.executable, "-c", code], capture_output=True, text=True, timeout=120, check=False
     )

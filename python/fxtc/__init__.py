@@ -23,10 +23,9 @@ serve research use:
 
 from __future__ import annotations
 
-from importlib.metadata import PackageNotFoundError, version
-
 from fxtc import config, faults, plants, plotting, presets
-from fxtc._fxtc import Controller
+from fxtc import _fxtc
+from fxtc._fxtc import Controller, StepRecord
 from fxtc.config import load_config
 from fxtc.errors import (
     BarrierViolation,
@@ -39,10 +38,8 @@ from fxtc.errors import (
 from fxtc.protocol import StepController
 from fxtc.simulation import SimulationResult, Sine, simulate
 
-try:
-    __version__ = version("fxtc")
-except PackageNotFoundError:  # running from a source tree
-    __version__ = "0.1.0"
+#: The package version: the crate version of the workspace ``Cargo.toml``, its single source.
+__version__: str = _fxtc.__version__
 
 __all__ = [
     "BarrierViolation",
@@ -53,6 +50,7 @@ __all__ = [
     "InputError",
     "NumericalError",
     "SimulationResult",
+    "StepRecord",
     "Sine",
     "StepController",
     "__version__",
