@@ -87,6 +87,7 @@
 #![deny(missing_docs)]
 
 pub mod adaptive;
+pub mod bank;
 pub mod barrier;
 pub mod bound;
 pub mod config;

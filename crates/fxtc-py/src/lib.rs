@@ -15,6 +15,7 @@
 //! The binding never panics (no `unwrap`, `expect`, indexing or slicing that could) and holds
 //! no `unsafe` code of its own.
 
+mod bank;
 mod config;
 mod controller;
 mod convert;
@@ -68,6 +69,8 @@ fn noop(
 #[pymodule(gil_used = false)]
 fn _fxtc(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<controller::PyController>()?;
+    m.add_class::<bank::PyBank>()?;
+    m.add_class::<bank::PyRecorder>()?;
     m.add_function(wrap_pyfunction!(noop, m)?)?;
     m.add("__version__", env!("CARGO_PKG_VERSION"))?;
     m.add("MAX_ORDER", fxtc_core::MAX_ORDER)?;

@@ -1,0 +1,305 @@
+//! Controller banks: many independent closed-loop runs of one order, stepped together.
+//!
+//! A bank is caller-provided storage, a slice of [`Run`]s (one controller, its status and
+//! its online metrics per run), and [`step_block`] advances any contiguous block of it by
+//! one sample. Runs never interact, so splitting a bank into blocks (for threads or
+//! machines) changes no bit of any run. Nothing here allocates.
+//!
+//! * A run whose step fails is stopped: its [`Status`] records the sample index and the
+//!   error, and later samples skip it. The other runs go on.
+//! * [`Metrics`] are latched as the run goes (peaks, last exit from a band, barrier margins),
+//!   so no trajectory needs to be stored. Their definitions are those of the Python
+//!   `SimulationResult.metrics` (see `docs/law.md` §14).
+//!
+//! ```
+//! use fxtc_core::bank::{step_block, Refs, Run, Sample};
+//! use fxtc_core::{presets, Controller, Mode};
+//!
+//! let ctrl = Controller::<2, 16, 4>::new(presets::example_a(Mode::Paper)?)?;
+//! let mut runs = [Run::new(ctrl), Run::new(ctrl)];
+//! let x = [0.2, -0.3, 0.7, 0.0]; // run 1 starts outside the barrier |z_1| < 0.6
+//! let mut u = [0.0; 2];
+//! let sample = Sample::new(0, 0.0, 1e-3, Refs::All(0.0), Refs::All(0.5), Refs::All(0.0));
+//! let stopped = step_block(&mut runs, 0, &sample, &x, &mut u, None);
+//! assert_eq!(stopped, 1);
+//! assert!(runs[0].status.is_running());
+//! assert!(!runs[1].status.is_running());
+//! assert_eq!(runs[0].metrics.samples, 1);
+//! # Ok::<(), Box<dyn std::error::Error>>(())
+//! ```
+
+use crate::controller::Controller;
+use crate::error::StepError;
+
+/// Number of convergence bands of [`Metrics`].
+pub const BANDS: usize = 3;
+
+/// The convergence bands `|z_1| < thr` of the metrics (see `docs/law.md` §11 item 25).
+pub const THRESHOLDS: [f64; BANDS] = [0.05, 0.02, 0.01];
+
+/// A per-sample input of a bank: one value for every run, or one value per run.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum Refs<'a> {
+    /// The same value for every run.
+    All(f64),
+    /// One value per run of the whole bank, indexed by the run's global index.
+    PerRun(&'a [f64]),
+}
+
+impl Refs<'_> {
+    /// The value of run `i` (NaN if a per-run slice is too short, which the step refuses).
+    #[inline]
+    #[must_use]
+    pub fn get(&self, i: usize) -> f64 {
+        match self {
+            Self::All(v) => *v,
+            Self::PerRun(s) => s.get(i).copied().unwrap_or(f64::NAN),
+        }
+    }
+}
+
+/// Whether a run is still going, and why it stopped if it did.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum Status {
+    /// Every step so far succeeded.
+    Running,
+    /// The step of sample `k` failed with `error`; samples `0 .. k - 1` are in the metrics.
+    Stopped {
+        /// Sample index of the failed step.
+        k: u64,
+        /// The step's error (barrier violation, numerical error, bad input).
+        error: StepError,
+    },
+    /// Stopped from outside (e.g. the plant failed) at sample `k`; samples `0 .. k - 1`
+    /// are in the metrics.
+    Halted {
+        /// Sample index at which the run was halted.
+        k: u64,
+    },
+}
+
+impl Status {
+    /// Whether the run is still going.
+    #[must_use]
+    pub const fn is_running(&self) -> bool {
+        matches!(self, Self::Running)
+    }
+}
+
+/// Online metrics of one run, updated at every recorded sample.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Metrics<const N: usize> {
+    /// Recorded (successful) samples.
+    pub samples: u64,
+    /// `max |z_1|` over every sample (`-inf` before the first one).
+    pub max_abs_z1: f64,
+    /// `max |z_1|` over `1 <= t < end`.
+    pub max_abs_z1_window: f64,
+    /// Samples in `1 <= t < end`.
+    pub window_samples: u64,
+    /// `max |z_1|` over `t >= end`.
+    pub max_abs_z1_after: f64,
+    /// Samples with `t >= end`.
+    pub after_samples: u64,
+    /// Samples with `t < end`.
+    pub before_end: u64,
+    /// Per band, the last sample with `t < end` and `|z_1| >= thr` (`None` if none).
+    pub last_outside: [Option<u64>; BANDS],
+    /// `min (kb_i - |z_i|)` per stage (`+inf` before the first sample).
+    pub barrier_min: [f64; N],
+}
+
+impl<const N: usize> Default for Metrics<N> {
+    fn default() -> Self {
+        Self {
+            samples: 0,
+            max_abs_z1: f64::NEG_INFINITY,
+            max_abs_z1_window: f64::NEG_INFINITY,
+            window_samples: 0,
+            max_abs_z1_after: f64::NEG_INFINITY,
+            after_samples: 0,
+            before_end: 0,
+            last_outside: [None; BANDS],
+            barrier_min: [f64::INFINITY; N],
+        }
+    }
+}
+
+impl<const N: usize> Metrics<N> {
+    /// The convergence time of band `b` in sample units: `Some(j)` for `t_c = t_j`, `None`
+    /// if the run is not settled in the band (or has no sample before `end`). `reached`
+    /// says whether the run got to `end` (a run stopped earlier has no convergence time).
+    #[must_use]
+    pub fn settling_sample(&self, band: usize, reached: bool) -> Option<u64> {
+        if !reached || self.before_end == 0 {
+            return None;
+        }
+        match self.last_outside.get(band).copied().flatten() {
+            None => Some(0),
+            Some(last) if last + 1 == self.before_end => None,
+            Some(last) => Some(last + 1),
+        }
+    }
+
+    /// Adds sample `k` at time `t` with error surfaces `z` and barriers `kb`.
+    #[inline]
+    fn record(&mut self, k: u64, t: f64, end: f64, z: &[f64], kb: &[f64]) {
+        let z1 = z.first().copied().unwrap_or(0.0).abs();
+        self.samples += 1;
+        self.max_abs_z1 = self.max_abs_z1.max(z1);
+        if t < end {
+            self.before_end += 1;
+            if t >= 1.0 {
+                self.window_samples += 1;
+                self.max_abs_z1_window = self.max_abs_z1_window.max(z1);
+            }
+            for (band, thr) in self.last_outside.iter_mut().zip(THRESHOLDS) {
+                if !(z1 < thr) {
+                    *band = Some(k);
+                }
+            }
+        } else {
+            self.after_samples += 1;
+            self.max_abs_z1_after = self.max_abs_z1_after.max(z1);
+        }
+        for ((m, zi), kbi) in self.barrier_min.iter_mut().zip(z).zip(kb) {
+            *m = m.min(kbi - zi.abs());
+        }
+    }
+}
+
+/// One run of a bank: a controller, its status and its metrics.
+#[derive(Clone, Copy, Debug)]
+pub struct Run<const N: usize, const L: usize, const D: usize> {
+    /// The run's controller.
+    pub controller: Controller<N, L, D>,
+    /// Whether the run goes on.
+    pub status: Status,
+    /// Online metrics of the recorded samples.
+    pub metrics: Metrics<N>,
+    /// `kb_1 .. kb_n` (copied from the configuration for the metrics).
+    kb: [f64; N],
+}
+
+impl<const N: usize, const L: usize, const D: usize> Run<N, L, D> {
+    /// A running run with empty metrics.
+    #[must_use]
+    pub fn new(controller: Controller<N, L, D>) -> Self {
+        Self {
+            kb: controller.config().kb,
+            controller,
+            status: Status::Running,
+            metrics: Metrics::default(),
+        }
+    }
+
+    /// Stops the run at sample `k` from outside (for example a plant failure); a stopped
+    /// run keeps its first status.
+    pub fn halt(&mut self, k: u64) {
+        if self.status.is_running() {
+            self.status = Status::Halted { k };
+        }
+    }
+}
+
+/// The common inputs of one sample of a bank.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Sample<'a> {
+    /// Sample index `k`.
+    pub k: u64,
+    /// Sample time `t_k` [s].
+    pub t: f64,
+    /// Time to the next sample [s].
+    pub dt: f64,
+    /// Reference `xd(t_k)`.
+    pub xd: Refs<'a>,
+    /// Reference velocity.
+    pub xd_dot: Refs<'a>,
+    /// Reference acceleration.
+    pub xd_ddot: Refs<'a>,
+    /// End of the settling window per run (the fault onset `T0`, `+inf` for none).
+    pub end: Refs<'a>,
+}
+
+impl<'a> Sample<'a> {
+    /// A sample without a settling-window end (`end = +inf` for every run).
+    #[must_use]
+    pub const fn new(
+        k: u64,
+        t: f64,
+        dt: f64,
+        xd: Refs<'a>,
+        xd_dot: Refs<'a>,
+        xd_ddot: Refs<'a>,
+    ) -> Self {
+        Self {
+            k,
+            t,
+            dt,
+            xd,
+            xd_dot,
+            xd_ddot,
+            end: Refs::All(f64::INFINITY),
+        }
+    }
+}
+
+/// Steps the block `runs` (global run indices `first ..`) by one sample.
+///
+/// `x` holds the block's measured states row by row (`runs.len() * n` values), `u` receives
+/// one control per run, and `z`, when given, the error surfaces row by row. A stopped run
+/// is skipped (its `u` and `z` entries are left as they are). A run whose row of `x` is
+/// missing is stopped with [`StepError::InputLength`].
+///
+/// Returns the number of runs stopped by this sample.
+pub fn step_block<const N: usize, const L: usize, const D: usize>(
+    runs: &mut [Run<N, L, D>],
+    first: usize,
+    sample: &Sample<'_>,
+    x: &[f64],
+    u: &mut [f64],
+    mut z: Option<&mut [f64]>,
+) -> usize {
+    let n = runs.first().map_or(0, |r| r.controller.order());
+    let mut stopped = 0;
+    for (j, run) in runs.iter_mut().enumerate() {
+        if !run.status.is_running() {
+            continue;
+        }
+        let i = first + j;
+        let row = x.get(j * n..(j + 1) * n).unwrap_or(&[]);
+        let result = run.controller.step(
+            row,
+            sample.xd.get(i),
+            sample.xd_dot.get(i),
+            sample.xd_ddot.get(i),
+            sample.dt,
+        );
+        match result {
+            Ok(out) => {
+                if let Some(slot) = u.get_mut(j) {
+                    *slot = out.u;
+                }
+                let mut zs = [0.0; N];
+                for (d, term) in zs.iter_mut().zip(out.terms.iter()).take(n) {
+                    *d = term.z;
+                }
+                let zs = zs.get(..n).unwrap_or(&zs);
+                if let Some(dst) = z
+                    .as_deref_mut()
+                    .and_then(|zz| zz.get_mut(j * n..(j + 1) * n))
+                {
+                    dst.copy_from_slice(zs);
+                }
+                let kb = run.kb.get(..n).unwrap_or(&run.kb);
+                run.metrics
+                    .record(sample.k, sample.t, sample.end.get(i), zs, kb);
+            }
+            Err(error) => {
+                run.status = Status::Stopped { k: sample.k, error };
+                stopped += 1;
+            }
+        }
+    }
+    stopped
+}

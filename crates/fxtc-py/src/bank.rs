@@ -1,0 +1,885 @@
+//! Many runs at compiled speed: `_ControllerBank` (M controllers of one order stepped in one
+//! call, threads through rayon, GIL released) and `_Recorder` (one controller that writes
+//! every recorded signal of a sample into preallocated rows, for `fxtc.simulate`).
+//!
+//! Controllers are built from the configuration dict through the binding's parser and the
+//! core's validation, once per run (with the run's overrides); a step allocates nothing.
+
+use fxtc_core::bank::{step_block, Metrics, Refs, Run, Sample, Status, BANDS};
+use fxtc_core::{Controller, StepError, MAX_NODES};
+use numpy::{
+    PyArray1, PyArrayMethods, PyReadonlyArray1, PyReadonlyArray2, PyReadwriteArray1,
+    PyReadwriteArray2, PyUntypedArrayMethods,
+};
+use pyo3::prelude::*;
+use pyo3::types::{PyDict, PyList, PyTuple};
+use rayon::prelude::*;
+
+use crate::config::{parse, Parsed};
+use crate::dispatch::Inner;
+use crate::errors::{config_error, from_config_error, from_step_error, input_error};
+
+/// Runs per rayon task: large enough to amortise scheduling, small enough to balance.
+const CHUNK: usize = 64;
+
+/// The runs of a bank, sized for the order (as `dispatch::Inner`).
+enum Runs {
+    O1(Vec<Run<1, MAX_NODES, 3>>),
+    O2(Vec<Run<2, MAX_NODES, 4>>),
+    O3(Vec<Run<3, MAX_NODES, 5>>),
+    O4(Vec<Run<4, MAX_NODES, 6>>),
+    O5(Vec<Run<5, MAX_NODES, 7>>),
+    O6(Vec<Run<6, MAX_NODES, 8>>),
+    O7(Vec<Run<7, MAX_NODES, 9>>),
+    O8(Vec<Run<8, MAX_NODES, 10>>),
+}
+
+macro_rules! with_runs {
+    ($runs:expr, $r:ident => $body:expr) => {
+        match $runs {
+            Runs::O1($r) => $body,
+            Runs::O2($r) => $body,
+            Runs::O3($r) => $body,
+            Runs::O4($r) => $body,
+            Runs::O5($r) => $body,
+            Runs::O6($r) => $body,
+            Runs::O7($r) => $body,
+            Runs::O8($r) => $body,
+        }
+    };
+}
+
+impl Runs {
+    fn empty(order: usize, m: usize) -> Self {
+        match order {
+            1 => Self::O1(Vec::with_capacity(m)),
+            2 => Self::O2(Vec::with_capacity(m)),
+            3 => Self::O3(Vec::with_capacity(m)),
+            4 => Self::O4(Vec::with_capacity(m)),
+            5 => Self::O5(Vec::with_capacity(m)),
+            6 => Self::O6(Vec::with_capacity(m)),
+            7 => Self::O7(Vec::with_capacity(m)),
+            _ => Self::O8(Vec::with_capacity(m)),
+        }
+    }
+
+    /// Appends the controller of `inner` (of the bank's order).
+    fn push(&mut self, inner: Inner) {
+        match (self, inner) {
+            (Self::O1(v), Inner::O1(c)) => v.push(Run::new(*c)),
+            (Self::O2(v), Inner::O2(c)) => v.push(Run::new(*c)),
+            (Self::O3(v), Inner::O3(c)) => v.push(Run::new(*c)),
+            (Self::O4(v), Inner::O4(c)) => v.push(Run::new(*c)),
+            (Self::O5(v), Inner::O5(c)) => v.push(Run::new(*c)),
+            (Self::O6(v), Inner::O6(c)) => v.push(Run::new(*c)),
+            (Self::O7(v), Inner::O7(c)) => v.push(Run::new(*c)),
+            (Self::O8(v), Inner::O8(c)) => v.push(Run::new(*c)),
+            _ => {}
+        }
+    }
+
+    fn len(&self) -> usize {
+        with_runs!(self, r => r.len())
+    }
+}
+
+/// Names of the scalar and list fields that may be overridden per run.
+const SCALARS: [&str; 3] = ["alpha", "beta", "b"];
+const LISTS: [&str; 9] = ["kb", "c1", "c2", "c3", "a", "gamma", "r", "tau", "theta0"];
+
+/// One override: the field, and its values row by row (`width` per run).
+struct Override {
+    name: String,
+    width: usize,
+    values: Vec<f64>,
+    /// Whether the field is a list (an index is printed in messages).
+    list: bool,
+}
+
+fn repr_f64(v: f64) -> String {
+    // Python's repr: the shortest form that round-trips.
+    let s = format!("{v:?}");
+    s.strip_suffix(".0").map_or(s.clone(), str::to_string)
+}
+
+/// Reads `overrides` (a dict of float64 arrays with leading dimension `m`).
+fn read_overrides(
+    py: Python<'_>,
+    parsed: &Parsed,
+    overrides: Option<&Bound<'_, PyDict>>,
+    m: usize,
+) -> PyResult<Vec<Override>> {
+    let mut out = Vec::new();
+    let Some(dict) = overrides else {
+        return Ok(out);
+    };
+    for (key, value) in dict.iter() {
+        let name: String = key.extract()?;
+        let list_pos = LISTS.iter().position(|k| *k == name);
+        let is_scalar = SCALARS.contains(&name.as_str());
+        if list_pos.is_none() && !is_scalar {
+            return Err(config_error(
+                py,
+                &format!(
+                    "overrides.{name}: not a numeric configuration field (expected one of {}, {})",
+                    SCALARS.join(", "),
+                    LISTS.join(", ")
+                ),
+                Some(&name),
+                None,
+                None,
+            ));
+        }
+        let width = list_pos
+            .and_then(|p| parsed.lists.get(p))
+            .map_or(1, Vec::len);
+        let arr: PyReadonlyArray1<'_, f64> = value.extract().map_err(|_| {
+            input_error(
+                py,
+                &format!("overrides.{name}: expected a float64 array of shape ({m}, ...)"),
+                "overrides",
+            )
+        })?;
+        let flat = arr.as_slice().map_err(|_| {
+            input_error(
+                py,
+                &format!("overrides.{name}: expected a contiguous array"),
+                "overrides",
+            )
+        })?;
+        if flat.len() != m.saturating_mul(width) {
+            return Err(input_error(
+                py,
+                &format!(
+                    "overrides.{name}: expected {} values ({m} runs x {width}), got {}",
+                    m.saturating_mul(width),
+                    flat.len()
+                ),
+                "overrides",
+            ));
+        }
+        out.push(Override {
+            name,
+            width,
+            values: flat.to_vec(),
+            list: list_pos.is_some(),
+        });
+    }
+    Ok(out)
+}
+
+/// The configuration of run `i`: `base` with the run's overrides.
+fn run_config(base: &Parsed, overrides: &[Override], i: usize) -> Parsed {
+    let mut p = base.clone();
+    for o in overrides {
+        let row = o.values.get(i * o.width..(i + 1) * o.width).unwrap_or(&[]);
+        match o.name.as_str() {
+            "alpha" => p.alpha = row.first().copied().unwrap_or(f64::NAN),
+            "beta" => p.beta = row.first().copied().unwrap_or(f64::NAN),
+            "b" => p.b = row.first().copied().unwrap_or(f64::NAN),
+            name => {
+                if let Some(slot) = LISTS
+                    .iter()
+                    .position(|k| *k == name)
+                    .and_then(|pos| p.lists.get_mut(pos))
+                {
+                    slot.clear();
+                    slot.extend_from_slice(row);
+                }
+            }
+        }
+    }
+    p
+}
+
+/// A config error of run `i`, named after the override when the field is overridden.
+fn override_error(
+    py: Python<'_>,
+    err: &fxtc_core::ConfigError,
+    overrides: &[Override],
+    i: usize,
+) -> PyErr {
+    let field = err.field.name();
+    let Some(o) = overrides.iter().find(|o| o.name == field) else {
+        // Not an overridden field: the base configuration is invalid.
+        return from_config_error(py, err);
+    };
+    let text = err.to_string();
+    let problem = text.split_once(": ").map_or(text.as_str(), |(_, p)| p);
+    let position = match (o.list, err.index) {
+        (true, Some(j)) => format!("[{i}, {j}]"),
+        _ => format!("[{i}]"),
+    };
+    let value = o
+        .values
+        .get(i * o.width + err.index.unwrap_or(0))
+        .copied()
+        .unwrap_or(err.value);
+    let message = format!(
+        "overrides.{field}{position} = {}: {problem}",
+        repr_f64(value)
+    );
+    let obj = value.into_pyobject(py).ok().map(Bound::into_any);
+    config_error(py, &message, Some(field), err.index, obj.as_ref())
+}
+
+/// A per-sample input given as a float or an `(M,)` float64 array.
+enum Input<'py> {
+    All(f64),
+    PerRun(PyReadonlyArray1<'py, f64>),
+}
+
+fn read_input<'py>(
+    py: Python<'py>,
+    obj: &Bound<'py, PyAny>,
+    name: &str,
+    m: usize,
+) -> PyResult<Input<'py>> {
+    if let Ok(v) = obj.extract::<f64>() {
+        return Ok(Input::All(v));
+    }
+    let arr: PyReadonlyArray1<'py, f64> = obj.extract().map_err(|_| {
+        input_error(
+            py,
+            &format!("{name}: expected a float or a float64 array of shape ({m},)"),
+            name,
+        )
+    })?;
+    if arr.len() != m || arr.as_slice().is_err() {
+        return Err(input_error(
+            py,
+            &format!("{name}: expected shape ({m},), got {:?}", arr.shape()),
+            name,
+        ));
+    }
+    Ok(Input::PerRun(arr))
+}
+
+fn as_refs<'a>(input: &'a Input<'_>) -> Refs<'a> {
+    match input {
+        Input::All(v) => Refs::All(*v),
+        Input::PerRun(a) => Refs::PerRun(a.as_slice().unwrap_or(&[])),
+    }
+}
+
+/// A bank of `M` controllers of one order (internal; used by :func:`fxtc.simulate_many`).
+///
+/// Parameters
+/// ----------
+/// cfg : dict
+///     Configuration in the schema of ``docs/law.md`` §15.1.
+/// m : int
+///     Number of runs ``M >= 1``.
+/// overrides : dict of str to numpy.ndarray, optional
+///     Per-run values of numeric fields: float64 arrays of shape ``(M,)`` for ``alpha``,
+///     ``beta``, ``b`` and ``(M, len)`` for the list fields.
+/// threads : int, optional
+///     Worker threads (default: one per core).
+#[pyclass(name = "_ControllerBank", module = "fxtc._fxtc")]
+pub(crate) struct PyBank {
+    runs: Runs,
+    order: usize,
+    pool: rayon::ThreadPool,
+}
+
+fn build_pool(py: Python<'_>, threads: Option<usize>) -> PyResult<rayon::ThreadPool> {
+    let mut builder = rayon::ThreadPoolBuilder::new();
+    if let Some(t) = threads {
+        if t == 0 {
+            return Err(input_error(py, "threads = 0: must be >= 1", "threads"));
+        }
+        builder = builder.num_threads(t);
+    }
+    builder
+        .build()
+        .map_err(|e| pyo3::exceptions::PyRuntimeError::new_err(e.to_string()))
+}
+
+#[pymethods]
+impl PyBank {
+    #[new]
+    #[pyo3(signature = (cfg, m, overrides=None, threads=None))]
+    fn new(
+        py: Python<'_>,
+        cfg: &Bound<'_, PyAny>,
+        m: usize,
+        overrides: Option<&Bound<'_, PyDict>>,
+        threads: Option<usize>,
+    ) -> PyResult<Self> {
+        if m == 0 {
+            return Err(input_error(py, "M = 0: at least one run is needed", "x0"));
+        }
+        let base = parse(cfg)?;
+        let ovr = read_overrides(py, &base, overrides, m)?;
+        let mut runs = Runs::empty(base.order, m);
+        for i in 0..m {
+            let p = if ovr.is_empty() {
+                base.clone()
+            } else {
+                run_config(&base, &ovr, i)
+            };
+            let inner = Inner::new(&p).map_err(|e| override_error(py, &e, &ovr, i))?;
+            runs.push(inner);
+        }
+        Ok(Self {
+            runs,
+            order: base.order,
+            pool: build_pool(py, threads)?,
+        })
+    }
+
+    /// int: Number of runs ``M``.
+    #[getter]
+    fn size(&self) -> usize {
+        self.runs.len()
+    }
+
+    /// int: The order ``n``.
+    #[getter]
+    fn order(&self) -> usize {
+        self.order
+    }
+
+    /// Step every running run by one sample; return how many stopped at this sample.
+    #[pyo3(signature = (k, t, x, xd, xd_dot, xd_ddot, dt, end, u, z=None))]
+    #[allow(clippy::too_many_arguments)]
+    fn step<'py>(
+        &mut self,
+        py: Python<'py>,
+        k: u64,
+        t: f64,
+        x: PyReadonlyArray2<'py, f64>,
+        xd: &Bound<'py, PyAny>,
+        xd_dot: &Bound<'py, PyAny>,
+        xd_ddot: &Bound<'py, PyAny>,
+        dt: f64,
+        end: &Bound<'py, PyAny>,
+        mut u: PyReadwriteArray1<'py, f64>,
+        z: Option<PyReadwriteArray2<'py, f64>>,
+    ) -> PyResult<usize> {
+        let m = self.runs.len();
+        let n = self.order;
+        if x.shape() != [m, n] {
+            return Err(input_error(
+                py,
+                &format!("x: expected shape ({m}, {n}), got {:?}", x.shape()),
+                "x",
+            ));
+        }
+        let inputs = [
+            read_input(py, xd, "xd", m)?,
+            read_input(py, xd_dot, "xd_dot", m)?,
+            read_input(py, xd_ddot, "xd_ddot", m)?,
+            read_input(py, end, "end", m)?,
+        ];
+        let [a, b, c, e] = &inputs;
+        let sample = Sample {
+            k,
+            t,
+            dt,
+            xd: as_refs(a),
+            xd_dot: as_refs(b),
+            xd_ddot: as_refs(c),
+            end: as_refs(e),
+        };
+        let xs = x
+            .as_slice()
+            .map_err(|_| input_error(py, "x: expected a contiguous array", "x"))?;
+        let us = u
+            .as_slice_mut()
+            .map_err(|_| input_error(py, "u: expected a contiguous array", "u"))?;
+        if us.len() != m {
+            return Err(input_error(py, &format!("u: expected shape ({m},)"), "u"));
+        }
+        let mut z = z;
+        let zs = match z.as_mut() {
+            Some(arr) => {
+                let s = arr
+                    .as_slice_mut()
+                    .map_err(|_| input_error(py, "z: expected a contiguous array", "z"))?;
+                if s.len() != m * n {
+                    return Err(input_error(
+                        py,
+                        &format!("z: expected shape ({m}, {n})"),
+                        "z",
+                    ));
+                }
+                Some(s)
+            }
+            None => None,
+        };
+        let pool = &self.pool;
+        let runs = &mut self.runs;
+        let stopped = py
+            .detach(|| pool.install(|| with_runs!(runs, r => par_step(r, &sample, xs, us, zs, n))));
+        Ok(stopped)
+    }
+
+    /// Stop the runs whose entry of the boolean array ``mask`` is true, at sample ``k``.
+    fn halt(&mut self, k: u64, mask: PyReadonlyArray1<'_, bool>) -> PyResult<()> {
+        let mask = mask.as_slice()?;
+        with_runs!(&mut self.runs, r => {
+            for (run, stop) in r.iter_mut().zip(mask) {
+                if *stop {
+                    run.halt(k);
+                }
+            }
+        });
+        Ok(())
+    }
+
+    /// Per-run status: a dict of ``code`` (0 running, 1 step error, 2 halted), ``k``,
+    /// ``stage`` (barrier index or -1) arrays and ``error`` (list of exceptions or None).
+    fn status<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
+        let m = self.runs.len();
+        let mut code = Vec::with_capacity(m);
+        let mut ks = Vec::with_capacity(m);
+        let mut stage = Vec::with_capacity(m);
+        let errors = PyList::empty(py);
+        with_runs!(&self.runs, r => {
+            for run in r {
+                match run.status {
+                    Status::Running => {
+                        code.push(0_i64);
+                        ks.push(-1_i64);
+                        stage.push(-1_i64);
+                        errors.append(py.None())?;
+                    }
+                    Status::Stopped { k, error } => {
+                        code.push(1);
+                        ks.push(i64::try_from(k).unwrap_or(i64::MAX));
+                        let idx = match error {
+                            StepError::BarrierViolation { index, .. } => {
+                                i64::try_from(index).unwrap_or(-1)
+                            }
+                            _ => -1,
+                        };
+                        stage.push(idx);
+                        errors.append(from_step_error(py, &error).into_value(py))?;
+                    }
+                    Status::Halted { k } => {
+                        code.push(2);
+                        ks.push(i64::try_from(k).unwrap_or(i64::MAX));
+                        stage.push(-1);
+                        errors.append(py.None())?;
+                    }
+                }
+            }
+        });
+        let d = PyDict::new(py);
+        d.set_item("code", PyArray1::from_vec(py, code))?;
+        d.set_item("k", PyArray1::from_vec(py, ks))?;
+        d.set_item("stage", PyArray1::from_vec(py, stage))?;
+        d.set_item("error", errors)?;
+        Ok(d)
+    }
+
+    /// Online metrics as a dict of arrays: ``samples``, ``max_abs_z1``,
+    /// ``max_abs_z1_window``, ``window_samples``, ``max_abs_z1_after``, ``after_samples``,
+    /// ``settle`` ``(M, 3)`` (sample index of ``t_c`` or -1; every run treated as having
+    /// reached the window end) and ``barrier_min`` ``(M, n)``.
+    fn metrics<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
+        let n = self.order;
+        let m = self.runs.len();
+        let mut samples = Vec::with_capacity(m);
+        let mut peak = Vec::with_capacity(m);
+        let mut window = Vec::with_capacity(m);
+        let mut window_n = Vec::with_capacity(m);
+        let mut after = Vec::with_capacity(m);
+        let mut after_n = Vec::with_capacity(m);
+        let mut settle = Vec::with_capacity(m * BANDS);
+        let mut barrier = Vec::with_capacity(m * n);
+        fn put<const N: usize>(
+            mt: &Metrics<N>,
+            n: usize,
+            out: (
+                &mut Vec<u64>,
+                &mut Vec<f64>,
+                &mut Vec<f64>,
+                &mut Vec<u64>,
+                &mut Vec<f64>,
+                &mut Vec<u64>,
+                &mut Vec<i64>,
+                &mut Vec<f64>,
+            ),
+        ) {
+            let (s, p, w, wn, a, an, st, b) = out;
+            s.push(mt.samples);
+            p.push(mt.max_abs_z1);
+            w.push(mt.max_abs_z1_window);
+            wn.push(mt.window_samples);
+            a.push(mt.max_abs_z1_after);
+            an.push(mt.after_samples);
+            for band in 0..BANDS {
+                st.push(
+                    mt.settling_sample(band, true)
+                        .and_then(|j| i64::try_from(j).ok())
+                        .unwrap_or(-1),
+                );
+            }
+            b.extend(mt.barrier_min.iter().take(n));
+        }
+        with_runs!(&self.runs, r => {
+            for run in r {
+                put(
+                    &run.metrics,
+                    n,
+                    (
+                        &mut samples,
+                        &mut peak,
+                        &mut window,
+                        &mut window_n,
+                        &mut after,
+                        &mut after_n,
+                        &mut settle,
+                        &mut barrier,
+                    ),
+                );
+            }
+        });
+        let d = PyDict::new(py);
+        d.set_item("samples", PyArray1::from_vec(py, samples))?;
+        d.set_item("max_abs_z1", PyArray1::from_vec(py, peak))?;
+        d.set_item("max_abs_z1_window", PyArray1::from_vec(py, window))?;
+        d.set_item("window_samples", PyArray1::from_vec(py, window_n))?;
+        d.set_item("max_abs_z1_after", PyArray1::from_vec(py, after))?;
+        d.set_item("after_samples", PyArray1::from_vec(py, after_n))?;
+        d.set_item(
+            "settle",
+            PyArray1::from_vec(py, settle).reshape([m, BANDS])?,
+        )?;
+        d.set_item(
+            "barrier_min",
+            PyArray1::from_vec(py, barrier).reshape([m, n])?,
+        )?;
+        Ok(d)
+    }
+}
+
+/// Steps all runs in chunks of [`CHUNK`] on the current rayon pool.
+fn par_step<const N: usize, const L: usize, const D: usize>(
+    runs: &mut [Run<N, L, D>],
+    sample: &Sample<'_>,
+    x: &[f64],
+    u: &mut [f64],
+    z: Option<&mut [f64]>,
+    n: usize,
+) -> usize {
+    let width = CHUNK * n.max(1);
+    match z {
+        Some(z) => runs
+            .par_chunks_mut(CHUNK)
+            .zip(x.par_chunks(width))
+            .zip(u.par_chunks_mut(CHUNK))
+            .zip(z.par_chunks_mut(width))
+            .enumerate()
+            .map(|(c, (((r, xs), us), zs))| step_block(r, c * CHUNK, sample, xs, us, Some(zs)))
+            .sum(),
+        None => runs
+            .par_chunks_mut(CHUNK)
+            .zip(x.par_chunks(width))
+            .zip(u.par_chunks_mut(CHUNK))
+            .enumerate()
+            .map(|(c, ((r, xs), us))| step_block(r, c * CHUNK, sample, xs, us, None))
+            .sum(),
+    }
+}
+
+// ------------------------------------------------------------------------------ recorder
+
+/// The sized controller of a recorder.
+enum One {
+    O1(Box<Controller<1, MAX_NODES, 3>>),
+    O2(Box<Controller<2, MAX_NODES, 4>>),
+    O3(Box<Controller<3, MAX_NODES, 5>>),
+    O4(Box<Controller<4, MAX_NODES, 6>>),
+    O5(Box<Controller<5, MAX_NODES, 7>>),
+    O6(Box<Controller<6, MAX_NODES, 8>>),
+    O7(Box<Controller<7, MAX_NODES, 9>>),
+    O8(Box<Controller<8, MAX_NODES, 10>>),
+}
+
+macro_rules! with_one {
+    ($one:expr, $c:ident => $body:expr) => {
+        match $one {
+            One::O1($c) => $body,
+            One::O2($c) => $body,
+            One::O3($c) => $body,
+            One::O4($c) => $body,
+            One::O5($c) => $body,
+            One::O6($c) => $body,
+            One::O7($c) => $body,
+            One::O8($c) => $body,
+        }
+    };
+}
+
+impl From<Inner> for One {
+    fn from(inner: Inner) -> Self {
+        match inner {
+            Inner::O1(c) => Self::O1(c),
+            Inner::O2(c) => Self::O2(c),
+            Inner::O3(c) => Self::O3(c),
+            Inner::O4(c) => Self::O4(c),
+            Inner::O5(c) => Self::O5(c),
+            Inner::O6(c) => Self::O6(c),
+            Inner::O7(c) => Self::O7(c),
+            Inner::O8(c) => Self::O8(c),
+        }
+    }
+}
+
+/// One controller recording a closed-loop run into preallocated rows (internal; used by
+/// :func:`fxtc.simulate`).
+///
+/// Parameters
+/// ----------
+/// cfg : dict
+///     Configuration (``Controller.to_config()``).
+/// state : numpy.ndarray
+///     Start state (``Controller.get_state()``).
+/// capacity : int
+///     Number of rows ``K``.
+/// nx : int
+///     Physical state dimension.
+#[pyclass(name = "_Recorder", module = "fxtc._fxtc")]
+pub(crate) struct PyRecorder {
+    ctrl: One,
+    n: usize,
+    nx: usize,
+    capacity: usize,
+    rows: usize,
+    /// `x, x_ctrl, xd (3), u, v, z, varrho, theta_hat, s (n - 1)` per row.
+    x: Vec<f64>,
+    xc: Vec<f64>,
+    xd: Vec<f64>,
+    u: Vec<f64>,
+    v: Vec<f64>,
+    z: Vec<f64>,
+    varrho: Vec<f64>,
+    theta: Vec<f64>,
+    s: Vec<f64>,
+    /// State before the last successful step, and that step's inputs.
+    prev_state: Vec<f64>,
+    last_x: Vec<f64>,
+    last_refs: [f64; 3],
+    scratch: Vec<f64>,
+}
+
+fn read_row(obj: &Bound<'_, PyAny>, out: &mut [f64], name: &str) -> PyResult<()> {
+    let py = obj.py();
+    let len = out.len();
+    let wrong = || input_error(py, &format!("{name}: expected {len} numbers"), name);
+    if let Ok(t) = obj.cast::<PyTuple>() {
+        if t.len() != out.len() {
+            return Err(wrong());
+        }
+        for (d, item) in out.iter_mut().zip(t.iter()) {
+            *d = item.extract::<f64>()?;
+        }
+        return Ok(());
+    }
+    if let Ok(l) = obj.cast::<PyList>() {
+        if l.len() != out.len() {
+            return Err(wrong());
+        }
+        for (d, item) in out.iter_mut().zip(l.iter()) {
+            *d = item.extract::<f64>()?;
+        }
+        return Ok(());
+    }
+    let seq = obj.try_iter()?;
+    let mut count = 0;
+    for item in seq {
+        let item = item?;
+        let slot = out.get_mut(count).ok_or_else(wrong)?;
+        *slot = item.extract::<f64>()?;
+        count += 1;
+    }
+    if count != out.len() {
+        return Err(wrong());
+    }
+    Ok(())
+}
+
+#[pymethods]
+impl PyRecorder {
+    #[new]
+    fn new(
+        py: Python<'_>,
+        cfg: &Bound<'_, PyAny>,
+        state: PyReadonlyArray1<'_, f64>,
+        capacity: usize,
+        nx: usize,
+    ) -> PyResult<Self> {
+        let parsed = parse(cfg)?;
+        let n = parsed.order;
+        let mut one: One = Inner::new(&parsed)
+            .map_err(|e| from_config_error(py, &e))?
+            .into();
+        let st = state.as_slice()?;
+        with_one!(&mut one, c => c.import_state(st))
+            .map_err(|e| crate::errors::from_state_error(py, &e))?;
+        let rows = |w: usize| -> PyResult<Vec<f64>> {
+            let len = capacity
+                .checked_mul(w)
+                .ok_or_else(|| input_error(py, "capacity: too large", "capacity"))?;
+            let mut v = Vec::new();
+            v.try_reserve_exact(len)
+                .map_err(|_| pyo3::exceptions::PyMemoryError::new_err("result arrays"))?;
+            Ok(v)
+        };
+        Ok(Self {
+            n,
+            nx,
+            capacity,
+            rows: 0,
+            x: rows(nx)?,
+            xc: rows(n)?,
+            xd: rows(3)?,
+            u: rows(1)?,
+            v: rows(1)?,
+            z: rows(n)?,
+            varrho: rows(n)?,
+            theta: rows(n)?,
+            s: rows(n - 1)?,
+            prev_state: st.to_vec(),
+            last_x: vec![0.0; n],
+            last_refs: [0.0; 3],
+            scratch: vec![0.0; nx.max(n)],
+            ctrl: one,
+        })
+    }
+
+    /// Step on ``x_ctrl`` with the reference tuple ``refs`` and record row ``k`` (``x``,
+    /// ``x_ctrl``, ``refs``, ``u``, ``v = actuate(u)``, ``z``, ``varrho``, ``theta_hat``, ``s``).
+    /// Return ``v``. On an error nothing is recorded.
+    #[pyo3(signature = (x, x_ctrl, refs, dt, actuate=None))]
+    fn step(
+        &mut self,
+        py: Python<'_>,
+        x: &Bound<'_, PyAny>,
+        x_ctrl: &Bound<'_, PyAny>,
+        refs: &Bound<'_, PyAny>,
+        dt: f64,
+        actuate: Option<&Bound<'_, PyAny>>,
+    ) -> PyResult<f64> {
+        if self.rows >= self.capacity {
+            return Err(input_error(py, "recorder is full", "capacity"));
+        }
+        let n = self.n;
+        let mut xc = [0.0_f64; fxtc_core::MAX_ORDER];
+        let xc = xc.get_mut(..n).unwrap_or(&mut []);
+        read_row(x_ctrl, xc, "x_ctrl")?;
+        let mut r = [0.0_f64; 3];
+        read_row(refs, &mut r, "reference")?;
+        let [xd, xd_dot, xd_ddot] = r;
+        let mut before = [0.0_f64; 2 * fxtc_core::MAX_ORDER];
+        let before = before.get_mut(..2 * n).unwrap_or(&mut []);
+        let out = with_one!(&mut self.ctrl, c => {
+            let _ = c.export_state(before);
+            match c.step(xc, xd, xd_dot, xd_ddot, dt) {
+                Ok(out) => {
+                    let terms = out.terms;
+                    let u = out.u;
+                    for t in terms.iter().take(n) {
+                        self.z.push(t.z);
+                        self.varrho.push(t.varrho);
+                    }
+                    let st = c.state();
+                    self.theta.extend(st.theta_hat.iter().take(n));
+                    self.s.extend(st.s.iter().take(n - 1));
+                    Ok(u)
+                }
+                Err(e) => Err(e),
+            }
+        });
+        let u = out.map_err(|e| from_step_error(py, &e))?;
+        let v = match actuate {
+            Some(f) => f.call1((u,)).and_then(|o| o.extract::<f64>()),
+            None => Ok(u),
+        };
+        let v = match v {
+            Ok(v) => v,
+            Err(e) => {
+                // Roll back the rows written above; the controller has stepped (the caller
+                // records the failure and stops).
+                self.z.truncate(self.rows * n);
+                self.varrho.truncate(self.rows * n);
+                self.theta.truncate(self.rows * n);
+                self.s.truncate(self.rows * (n - 1));
+                return Err(e);
+            }
+        };
+        let scratch = self.scratch.get_mut(..self.nx).unwrap_or(&mut []);
+        if let Err(e) = read_row(x, scratch, "x") {
+            self.z.truncate(self.rows * n);
+            self.varrho.truncate(self.rows * n);
+            self.theta.truncate(self.rows * n);
+            self.s.truncate(self.rows * (n - 1));
+            return Err(e);
+        }
+        self.x.extend_from_slice(scratch);
+        self.xc.extend_from_slice(xc);
+        self.xd.extend_from_slice(&r);
+        self.u.push(u);
+        self.v.push(v);
+        self.prev_state.clear();
+        self.prev_state.extend_from_slice(before);
+        self.last_x.clear();
+        self.last_x.extend_from_slice(xc);
+        self.last_refs = r;
+        self.rows += 1;
+        Ok(v)
+    }
+
+    /// int: Rows recorded.
+    #[getter]
+    fn rows(&self) -> usize {
+        self.rows
+    }
+
+    /// ``(state_before, x_ctrl, (xd, xd_dot, xd_ddot))`` of the last recorded step, or
+    /// ``None`` before any.
+    fn last_step<'py>(&self, py: Python<'py>) -> PyResult<Option<Bound<'py, PyTuple>>> {
+        if self.rows == 0 {
+            return Ok(None);
+        }
+        let st = PyArray1::from_slice(py, &self.prev_state);
+        let x = PyArray1::from_slice(py, &self.last_x);
+        let [a, b, c] = self.last_refs;
+        Ok(Some(PyTuple::new(
+            py,
+            [
+                st.into_any(),
+                x.into_any(),
+                PyTuple::new(py, [a, b, c])?.into_any(),
+            ],
+        )?))
+    }
+
+    /// The recorded rows as a dict of arrays (``x, x_ctrl, xd, u, v, z, varrho, theta_hat,
+    /// s``); the recorder is empty afterwards.
+    fn take<'py>(&mut self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
+        let k = self.rows;
+        let d = PyDict::new(py);
+        let put = |name: &str, data: Vec<f64>, w: Option<usize>| -> PyResult<()> {
+            let a = PyArray1::from_vec(py, data);
+            match w {
+                Some(w) => d.set_item(name, a.reshape([k, w])?),
+                None => d.set_item(name, a),
+            }
+        };
+        put("x", std::mem::take(&mut self.x), Some(self.nx))?;
+        put("x_ctrl", std::mem::take(&mut self.xc), Some(self.n))?;
+        put("xd", std::mem::take(&mut self.xd), Some(3))?;
+        put("u", std::mem::take(&mut self.u), None)?;
+        put("v", std::mem::take(&mut self.v), None)?;
+        put("z", std::mem::take(&mut self.z), Some(self.n))?;
+        put("varrho", std::mem::take(&mut self.varrho), Some(self.n))?;
+        put("theta_hat", std::mem::take(&mut self.theta), Some(self.n))?;
+        put("s", std::mem::take(&mut self.s), Some(self.n - 1))?;
+        self.rows = 0;
+        Ok(d)
+    }
+}
