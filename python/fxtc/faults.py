@@ -33,6 +33,9 @@ import numbers
 from collections.abc import Callable, Sequence
 from typing import Any, Protocol, runtime_checkable
 
+import numpy as np
+import numpy.typing as npt
+
 from fxtc.errors import ConfigError
 
 __all__ = [
@@ -50,6 +53,10 @@ __all__ = [
     "with_fault",
 ]
 
+FloatArray = npt.NDArray[np.float64]
+#: A fault parameter: one value for every run, or one per run (shape ``(M,)``).
+Param = float | FloatArray
+
 
 def _finite(value: object, name: str) -> float:
     if isinstance(value, bool) or not isinstance(value, numbers.Real):
@@ -58,6 +65,117 @@ def _finite(value: object, name: str) -> float:
     if not math.isfinite(v):
         raise ConfigError(f"{name} = {v!r}: must be finite", field=name, value=v)
     return v
+
+
+def _param(value: object, name: str) -> Param:
+    """A finite real number, or a 1-D array of them (one per run of ``simulate_many``)."""
+    if not isinstance(value, np.ndarray | list | tuple):
+        return _finite(value, name)
+    try:
+        arr = np.array(value, dtype=np.float64)
+    except (TypeError, ValueError) as err:
+        raise ConfigError(f"{name}: must be real numbers ({err})", field=name) from err
+    if arr.ndim != 1 or arr.size == 0:
+        raise ConfigError(
+            f"{name}: expected a number or an array of shape (M,), got shape {arr.shape}",
+            field=name,
+        )
+    bad = np.flatnonzero(~np.isfinite(arr))
+    if bad.size:
+        i = int(bad[0])
+        raise ConfigError(f"{name}[{i}] = {arr[i]!r}: must be finite", field=name, value=arr[i])
+    arr.setflags(write=False)
+    return arr
+
+
+def _check(value: Param, name: str, ok: Callable[[float], bool], rule: str) -> None:
+    flat = np.atleast_1d(value)
+    for i, v in enumerate(flat.tolist()):
+        if not ok(v):
+            where = name if flat.ndim == 1 and np.ndim(value) == 0 else f"{name}[{i}]"
+            raise ConfigError(f"{where} = {v!r}: {rule}", field=name, value=v)
+
+
+def _at(value: Param, i: int) -> float:
+    return float(value[i]) if isinstance(value, np.ndarray) else value
+
+
+def _scalar(*values: Param) -> bool:
+    return not any(isinstance(v, np.ndarray) for v in values)
+
+
+def _per_run_error(obj: object) -> TypeError:
+    return TypeError(
+        f"{obj!r} has per-run parameters: call select(i) for run i, or use rhs_many/apply_many"
+    )
+
+
+def profile_many(profile: Callable[[float], float], t: float) -> Param:
+    """Evaluate a time profile for every run: ``profile.many(t)`` if it has one.
+
+    Parameters
+    ----------
+    profile : callable
+        A profile ``kappa(t)``.
+    t : float
+        Time [s].
+
+    Returns
+    -------
+    float or numpy.ndarray
+        A float for a profile with scalar parameters, else ``(M,)`` values.
+    """
+    many = getattr(profile, "many", None)
+    if callable(many):
+        return many(t)  # type: ignore[no-any-return]
+    return float(profile(t))
+
+
+def apply_many(fault: Any, t: float, X: FloatArray, U: FloatArray) -> FloatArray:
+    """Apply a fault to every run: ``fault.apply_many`` if it has one, else row by row.
+
+    Parameters
+    ----------
+    fault : Fault
+        Object with ``apply(t, x, u)`` and optionally ``apply_many(t, X, U)``.
+    t : float
+        Time [s].
+    X : numpy.ndarray
+        ``(M, n)`` plant states.
+    U : numpy.ndarray
+        ``(M,)`` commanded inputs.
+
+    Returns
+    -------
+    numpy.ndarray
+        ``(M,)`` applied inputs.
+    """
+    many = getattr(fault, "apply_many", None)
+    if callable(many):
+        return np.asarray(many(t, X, U), dtype=np.float64)
+    return np.array(
+        [fault.apply(t, tuple(x), u) for x, u in zip(X.tolist(), U.tolist(), strict=True)],
+        dtype=np.float64,
+    )
+
+
+def select(obj: Any, i: int) -> Any:
+    """The object of run ``i``: ``obj.select(i)`` if it has per-run parameters, else ``obj``.
+
+    Parameters
+    ----------
+    obj : object
+        A profile, fault, fault function or plant.
+    i : int
+        Run index.
+
+    Returns
+    -------
+    object
+        An equivalent object with scalar parameters.
+    """
+    f = getattr(obj, "select", None)
+    return f(i) if callable(f) else obj
 
 
 @runtime_checkable
@@ -129,11 +247,10 @@ class Incipient:
 
     __slots__ = ("T0", "nu")
 
-    def __init__(self, T0: float, nu: float) -> None:
-        self.T0 = _finite(T0, "T0")
-        self.nu = _finite(nu, "nu")
-        if not self.nu > 0.0:
-            raise ConfigError(f"nu = {self.nu!r}: must be > 0", field="nu", value=self.nu)
+    def __init__(self, T0: Param, nu: Param) -> None:
+        self.T0 = _param(T0, "T0")
+        self.nu = _param(nu, "nu")
+        _check(self.nu, "nu", lambda v: v > 0.0, "must be > 0")
 
     def __call__(self, t: float) -> float:
         """Evaluate the profile.
@@ -148,9 +265,45 @@ class Incipient:
         float
             ``kappa(t - T0)`` in ``[0, 1)``.
         """
-        if t < self.T0:
+        T0, nu = self.T0, self.nu
+        if isinstance(T0, np.ndarray) or isinstance(nu, np.ndarray):
+            raise _per_run_error(self)
+        if t < T0:
             return 0.0
-        return 1.0 - math.exp(-self.nu * (t - self.T0))
+        return 1.0 - math.exp(-nu * (t - T0))
+
+    def many(self, t: float) -> Param:
+        """Evaluate the profile for every run (per-run ``T0``/``nu`` allowed).
+
+        Parameters
+        ----------
+        t : float
+            Time [s].
+
+        Returns
+        -------
+        float or numpy.ndarray
+            ``kappa``; an ``(M,)`` array when a parameter is per-run.
+        """
+        if _scalar(self.T0, self.nu):
+            return self(t)
+        with np.errstate(over="ignore"):
+            return np.where(t < self.T0, 0.0, 1.0 - np.exp(-self.nu * (t - self.T0)))
+
+    def select(self, i: int) -> Incipient:
+        """The profile of run ``i``.
+
+        Parameters
+        ----------
+        i : int
+            Run index.
+
+        Returns
+        -------
+        Incipient
+            Scalar parameters.
+        """
+        return Incipient(_at(self.T0, i), _at(self.nu, i))
 
     def __repr__(self) -> str:
         return f"Incipient(T0={self.T0!r}, nu={self.nu!r})"
@@ -172,8 +325,8 @@ class Abrupt:
 
     __slots__ = ("T0",)
 
-    def __init__(self, T0: float) -> None:
-        self.T0 = _finite(T0, "T0")
+    def __init__(self, T0: Param) -> None:
+        self.T0 = _param(T0, "T0")
 
     def __call__(self, t: float) -> float:
         """Evaluate the profile.
@@ -188,7 +341,42 @@ class Abrupt:
         float
             ``0.0`` before ``T0``, ``1.0`` from ``T0`` on.
         """
-        return 0.0 if t < self.T0 else 1.0
+        T0 = self.T0
+        if isinstance(T0, np.ndarray):
+            raise _per_run_error(self)
+        return 0.0 if t < T0 else 1.0
+
+    def many(self, t: float) -> Param:
+        """Evaluate the profile for every run (per-run ``T0`` allowed).
+
+        Parameters
+        ----------
+        t : float
+            Time [s].
+
+        Returns
+        -------
+        float or numpy.ndarray
+            ``kappa``; an ``(M,)`` array when ``T0`` is per-run.
+        """
+        if isinstance(self.T0, np.ndarray):
+            return np.where(t < self.T0, 0.0, 1.0)
+        return self(t)
+
+    def select(self, i: int) -> Abrupt:
+        """The profile of run ``i``.
+
+        Parameters
+        ----------
+        i : int
+            Run index.
+
+        Returns
+        -------
+        Abrupt
+            Scalar ``T0``.
+        """
+        return Abrupt(_at(self.T0, i))
 
     def __repr__(self) -> str:
         return f"Abrupt(T0={self.T0!r})"
@@ -209,10 +397,10 @@ class PaperChi:
 
     __slots__ = ("gain", "offset", "weight")
 
-    def __init__(self, gain: float = 5.0, weight: float = 0.3, offset: float = 5.0) -> None:
-        self.gain = _finite(gain, "gain")
-        self.weight = _finite(weight, "weight")
-        self.offset = _finite(offset, "offset")
+    def __init__(self, gain: Param = 5.0, weight: Param = 0.3, offset: Param = 5.0) -> None:
+        self.gain = _param(gain, "gain")
+        self.weight = _param(weight, "weight")
+        self.offset = _param(offset, "offset")
 
     def __call__(self, x: Sequence[float], u: float) -> float:
         """Evaluate ``chi``.
@@ -229,7 +417,43 @@ class PaperChi:
         float
             ``chi(x, u)``.
         """
-        return self.gain * (x[0] * x[1] + self.weight * math.sin(u)) + self.offset
+        g, w, o = self.gain, self.weight, self.offset
+        if isinstance(g, np.ndarray) or isinstance(w, np.ndarray) or isinstance(o, np.ndarray):
+            raise _per_run_error(self)
+        return g * (x[0] * x[1] + w * math.sin(u)) + o
+
+    def many(self, X: FloatArray, U: FloatArray) -> FloatArray:
+        """Evaluate ``chi`` for every run.
+
+        Parameters
+        ----------
+        X : numpy.ndarray
+            ``(M, n)`` plant states.
+        U : numpy.ndarray
+            ``(M,)`` inputs.
+
+        Returns
+        -------
+        numpy.ndarray
+            ``(M,)`` values.
+        """
+        out: FloatArray = self.gain * (X[:, 0] * X[:, 1] + self.weight * np.sin(U)) + self.offset
+        return out
+
+    def select(self, i: int) -> PaperChi:
+        """The fault function of run ``i``.
+
+        Parameters
+        ----------
+        i : int
+            Run index.
+
+        Returns
+        -------
+        PaperChi
+            Scalar parameters.
+        """
+        return PaperChi(_at(self.gain, i), _at(self.weight, i), _at(self.offset, i))
 
     def __repr__(self) -> str:
         return f"PaperChi(gain={self.gain!r}, weight={self.weight!r}, offset={self.offset!r})"
@@ -297,6 +521,53 @@ class AdditiveFault(_ProfiledFault):
             return u
         return u + kappa * self.chi(x, u)
 
+    def apply_many(self, t: float, X: FloatArray, U: FloatArray) -> FloatArray:
+        """Return ``U + kappa(t) chi(X, U)`` for every run (as :meth:`apply` row by row).
+
+        Parameters
+        ----------
+        t : float
+            Time [s].
+        X : numpy.ndarray
+            ``(M, n)`` plant states.
+        U : numpy.ndarray
+            ``(M,)`` commanded inputs.
+
+        Returns
+        -------
+        numpy.ndarray
+            ``(M,)`` applied inputs.
+        """
+        kappa = profile_many(self.profile, t)
+        if not isinstance(kappa, np.ndarray) and kappa == 0.0:
+            return U
+        many = getattr(self.chi, "many", None)
+        if callable(many):
+            chi = np.asarray(many(X, U), dtype=np.float64)
+        else:
+            chi = np.array(
+                [self.chi(tuple(x), u) for x, u in zip(X.tolist(), U.tolist(), strict=True)]
+            )
+        out: FloatArray = U + kappa * chi
+        if isinstance(kappa, np.ndarray):
+            out = np.where(kappa == 0.0, U, out)
+        return out
+
+    def select(self, i: int) -> AdditiveFault:
+        """The fault of run ``i``.
+
+        Parameters
+        ----------
+        i : int
+            Run index.
+
+        Returns
+        -------
+        AdditiveFault
+            Scalar parameters.
+        """
+        return AdditiveFault(select(self.profile, i), select(self.chi, i))
+
     def __repr__(self) -> str:
         return f"AdditiveFault({self.profile!r}, {self.chi!r})"
 
@@ -319,11 +590,10 @@ class LossOfEffectiveness(_ProfiledFault):
 
     __slots__ = ("rho",)
 
-    def __init__(self, profile: Callable[[float], float], rho: float) -> None:
+    def __init__(self, profile: Callable[[float], float], rho: Param) -> None:
         super().__init__(profile)
-        self.rho = _finite(rho, "rho")
-        if not 0.0 <= self.rho <= 1.0:
-            raise ConfigError(f"rho = {self.rho!r}: must lie in [0, 1]", field="rho", value=rho)
+        self.rho = _param(rho, "rho")
+        _check(self.rho, "rho", lambda v: 0.0 <= v <= 1.0, "must lie in [0, 1]")
 
     def apply(self, t: float, x: Sequence[float], u: float) -> float:
         """Return ``(1 - rho kappa(t)) u``.
@@ -342,7 +612,45 @@ class LossOfEffectiveness(_ProfiledFault):
         float
             The applied input.
         """
-        return (1.0 - self.rho * self.profile(t)) * u
+        rho = self.rho
+        if isinstance(rho, np.ndarray):
+            raise _per_run_error(self)
+        return (1.0 - rho * self.profile(t)) * u
+
+    def apply_many(self, t: float, X: FloatArray, U: FloatArray) -> FloatArray:
+        """Return ``(1 - rho kappa(t)) U`` for every run.
+
+        Parameters
+        ----------
+        t : float
+            Time [s].
+        X : numpy.ndarray
+            ``(M, n)`` plant states (unused).
+        U : numpy.ndarray
+            ``(M,)`` commanded inputs.
+
+        Returns
+        -------
+        numpy.ndarray
+            ``(M,)`` applied inputs.
+        """
+        out: FloatArray = (1.0 - self.rho * profile_many(self.profile, t)) * U
+        return out
+
+    def select(self, i: int) -> LossOfEffectiveness:
+        """The fault of run ``i``.
+
+        Parameters
+        ----------
+        i : int
+            Run index.
+
+        Returns
+        -------
+        LossOfEffectiveness
+            Scalar parameters.
+        """
+        return LossOfEffectiveness(select(self.profile, i), _at(self.rho, i))
 
     def __repr__(self) -> str:
         return f"LossOfEffectiveness({self.profile!r}, rho={self.rho!r})"
@@ -361,9 +669,9 @@ class Bias(_ProfiledFault):
 
     __slots__ = ("b",)
 
-    def __init__(self, profile: Callable[[float], float], b: float) -> None:
+    def __init__(self, profile: Callable[[float], float], b: Param) -> None:
         super().__init__(profile)
-        self.b = _finite(b, "b")
+        self.b = _param(b, "b")
 
     def apply(self, t: float, x: Sequence[float], u: float) -> float:
         """Return ``u + kappa(t) b``.
@@ -382,7 +690,45 @@ class Bias(_ProfiledFault):
         float
             The applied input.
         """
-        return u + self.profile(t) * self.b
+        b = self.b
+        if isinstance(b, np.ndarray):
+            raise _per_run_error(self)
+        return u + self.profile(t) * b
+
+    def apply_many(self, t: float, X: FloatArray, U: FloatArray) -> FloatArray:
+        """Return ``U + kappa(t) b`` for every run.
+
+        Parameters
+        ----------
+        t : float
+            Time [s].
+        X : numpy.ndarray
+            ``(M, n)`` plant states (unused).
+        U : numpy.ndarray
+            ``(M,)`` commanded inputs.
+
+        Returns
+        -------
+        numpy.ndarray
+            ``(M,)`` applied inputs.
+        """
+        out: FloatArray = U + profile_many(self.profile, t) * self.b
+        return out
+
+    def select(self, i: int) -> Bias:
+        """The fault of run ``i``.
+
+        Parameters
+        ----------
+        i : int
+            Run index.
+
+        Returns
+        -------
+        Bias
+            Scalar parameters.
+        """
+        return Bias(select(self.profile, i), _at(self.b, i))
 
     def __repr__(self) -> str:
         return f"Bias({self.profile!r}, b={self.b!r})"
@@ -401,9 +747,9 @@ class Stuck:
 
     __slots__ = ("T0", "value")
 
-    def __init__(self, T0: float, value: float) -> None:
-        self.T0 = _finite(T0, "T0")
-        self.value = _finite(value, "value")
+    def __init__(self, T0: Param, value: Param) -> None:
+        self.T0 = _param(T0, "T0")
+        self.value = _param(value, "value")
 
     @property
     def onset(self) -> float | None:
@@ -427,7 +773,45 @@ class Stuck:
         float
             The applied input.
         """
-        return u if t < self.T0 else self.value
+        T0, value = self.T0, self.value
+        if isinstance(T0, np.ndarray) or isinstance(value, np.ndarray):
+            raise _per_run_error(self)
+        return u if t < T0 else value
+
+    def apply_many(self, t: float, X: FloatArray, U: FloatArray) -> FloatArray:
+        """Return ``U`` before ``T0`` and ``value`` from ``T0`` on, for every run.
+
+        Parameters
+        ----------
+        t : float
+            Time [s].
+        X : numpy.ndarray
+            ``(M, n)`` plant states (unused).
+        U : numpy.ndarray
+            ``(M,)`` commanded inputs.
+
+        Returns
+        -------
+        numpy.ndarray
+            ``(M,)`` applied inputs.
+        """
+        out: FloatArray = np.where(t < self.T0, U, self.value)
+        return out
+
+    def select(self, i: int) -> Stuck:
+        """The fault of run ``i``.
+
+        Parameters
+        ----------
+        i : int
+            Run index.
+
+        Returns
+        -------
+        Stuck
+            Scalar parameters.
+        """
+        return Stuck(_at(self.T0, i), _at(self.value, i))
 
     def __repr__(self) -> str:
         return f"Stuck(T0={self.T0!r}, value={self.value!r})"
@@ -478,6 +862,42 @@ class CompositeFault:
             u = f.apply(t, x, u)
         return u
 
+    def apply_many(self, t: float, X: FloatArray, U: FloatArray) -> FloatArray:
+        """Apply every component fault in order, for every run.
+
+        Parameters
+        ----------
+        t : float
+            Time [s].
+        X : numpy.ndarray
+            ``(M, n)`` plant states.
+        U : numpy.ndarray
+            ``(M,)`` commanded inputs.
+
+        Returns
+        -------
+        numpy.ndarray
+            ``(M,)`` applied inputs.
+        """
+        for f in self.faults:
+            U = apply_many(f, t, X, U)
+        return U
+
+    def select(self, i: int) -> CompositeFault:
+        """The fault of run ``i``.
+
+        Parameters
+        ----------
+        i : int
+            Run index.
+
+        Returns
+        -------
+        CompositeFault
+            Components with scalar parameters.
+        """
+        return CompositeFault(*(select(f, i) for f in self.faults))
+
     def __repr__(self) -> str:
         return f"CompositeFault({', '.join(repr(f) for f in self.faults)})"
 
@@ -513,6 +933,8 @@ class FaultyPlant:
         if name in (
             "measure",
             "actuate",
+            "measure_many",
+            "actuate_many",
             "state_bounds",
             "state_names",
             "state_units",
@@ -543,6 +965,44 @@ class FaultyPlant:
         return self._rhs(t, x, self._apply(t, x, u))
 
     __call__ = rhs
+
+    def rhs_many(self, t: float, X: FloatArray, U: FloatArray) -> FloatArray:
+        """Right-hand side of every run with the faulty inputs.
+
+        The wrapped plant must have ``rhs_many``.
+
+        Parameters
+        ----------
+        t : float
+            Time [s].
+        X : numpy.ndarray
+            ``(M, n)`` plant states.
+        U : numpy.ndarray
+            ``(M,)`` commanded inputs.
+
+        Returns
+        -------
+        numpy.ndarray
+            ``(M, n)`` derivatives.
+        """
+        return np.asarray(
+            self.plant.rhs_many(t, X, apply_many(self.fault, t, X, U)), dtype=np.float64
+        )
+
+    def select(self, i: int) -> FaultyPlant:
+        """The plant of run ``i`` (the fault with scalar parameters).
+
+        Parameters
+        ----------
+        i : int
+            Run index.
+
+        Returns
+        -------
+        FaultyPlant
+            Same plant, scalar fault.
+        """
+        return FaultyPlant(select(self.plant, i), select(self.fault, i))
 
     def __repr__(self) -> str:
         return f"FaultyPlant({self.plant!r}, {self.fault!r})"

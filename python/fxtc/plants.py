@@ -13,6 +13,12 @@ Optional members used by :func:`fxtc.simulate` and the plots:
 
 The right-hand sides use plain Python floats and :mod:`math` (no per-call NumPy arrays),
 because the simulator calls them four times per sample.
+
+For :func:`fxtc.simulate_many` a plant also has the vectorised forms ``rhs_many(t, X, U)``
+(``X`` of shape ``(M, n)``, ``U`` of shape ``(M,)``, result ``(M, n)``), ``measure_many(X)``
+and ``actuate_many(U)``, computing for every row exactly what the scalar forms compute
+(the same operations in the same order), and ``select(i)``, the plant of run ``i`` when its
+fault has per-run parameters.
 """
 
 from __future__ import annotations
@@ -21,8 +27,13 @@ import math
 from collections.abc import Callable, Sequence
 from typing import Any, Protocol, runtime_checkable
 
+import numpy as np
+import numpy.typing as npt
+
 from fxtc.errors import ConfigError
-from fxtc.faults import Fault
+from fxtc.faults import Fault, apply_many, select
+
+FloatArray = npt.NDArray[np.float64]
 
 __all__ = [
     "Electromechanical",
@@ -116,6 +127,77 @@ class ExampleA:
         return (x2 + 0.1 * x1 * x1, 0.1 * x1 * x2 - 0.2 * x1 + u)
 
     __call__ = rhs
+
+    def rhs_many(self, t: float, X: FloatArray, U: FloatArray) -> FloatArray:
+        """Right-hand side of (74) for every run (row ``i`` equals ``rhs(t, X[i], U[i])``).
+
+        Parameters
+        ----------
+        t : float
+            Time [s].
+        X : numpy.ndarray
+            ``(M, 2)`` states.
+        U : numpy.ndarray
+            ``(M,)`` commanded inputs.
+
+        Returns
+        -------
+        numpy.ndarray
+            ``(M, 2)`` derivatives.
+        """
+        x1 = X[:, 0]
+        x2 = X[:, 1]
+        if self.fault is not None:
+            U = apply_many(self.fault, t, X, U)
+        out = np.empty_like(X)
+        out[:, 0] = x2 + 0.1 * x1 * x1
+        out[:, 1] = 0.1 * x1 * x2 - 0.2 * x1 + U
+        return out
+
+    def measure_many(self, X: FloatArray) -> FloatArray:
+        """Return the controller coordinates of every run (the identity).
+
+        Parameters
+        ----------
+        X : numpy.ndarray
+            ``(M, 2)`` states.
+
+        Returns
+        -------
+        numpy.ndarray
+            ``X`` itself.
+        """
+        return X
+
+    def actuate_many(self, U: FloatArray) -> FloatArray:
+        """Return the physical inputs of every run (the identity).
+
+        Parameters
+        ----------
+        U : numpy.ndarray
+            ``(M,)`` controller outputs.
+
+        Returns
+        -------
+        numpy.ndarray
+            ``U`` itself.
+        """
+        return U
+
+    def select(self, i: int) -> ExampleA:
+        """The plant of run ``i`` (its fault with scalar parameters).
+
+        Parameters
+        ----------
+        i : int
+            Run index.
+
+        Returns
+        -------
+        ExampleA
+            The same plant for one run.
+        """
+        return self if self.fault is None else ExampleA(select(self.fault, i))
 
     def measure(self, x: Sequence[float]) -> tuple[float, ...]:
         """Return the controller coordinates (the identity for this plant).
@@ -342,6 +424,91 @@ class Electromechanical:
         return (dx1, dx2, dx3)
 
     __call__ = rhs
+
+    def rhs_many(self, t: float, X: FloatArray, U: FloatArray) -> FloatArray:
+        """Right-hand side of (77) for every run (row ``i`` equals ``rhs(t, X[i], U[i])``).
+
+        Parameters
+        ----------
+        t : float
+            Time [s].
+        X : numpy.ndarray
+            ``(M, 3)`` states ``[q, q_dot, I]``.
+        U : numpy.ndarray
+            ``(M,)`` commanded voltages.
+
+        Returns
+        -------
+        numpy.ndarray
+            ``(M, 3)`` derivatives.
+        """
+        x1 = X[:, 0]
+        x2 = X[:, 1]
+        x3 = X[:, 2]
+        if self.fault is not None:
+            U = apply_many(self.fault, t, X, U)
+        out = np.empty_like(X)
+        dx2 = (x3 - self._bm * x2 - self._nm * np.sin(x1)) * self._inv_dm
+        dx3 = (U - self._kb_emf * x2 - self._r * x3) * self._inv_l
+        if self._disturbances:
+            out[:, 0] = x2 + (0.5 * np.sin(x1 * x1) + 0.01 * np.cos(0.1 * x1 * t))
+            out[:, 1] = dx2 + 0.02 * np.cos(x2 * t)
+            out[:, 2] = dx3 + 0.03 * np.sin(x3 * t)
+        else:
+            out[:, 0] = x2
+            out[:, 1] = dx2
+            out[:, 2] = dx3
+        return out
+
+    def measure_many(self, X: FloatArray) -> FloatArray:
+        """Return the controller coordinates ``[x1, x2, x3/Dm]`` of every run.
+
+        Parameters
+        ----------
+        X : numpy.ndarray
+            ``(M, 3)`` physical states.
+
+        Returns
+        -------
+        numpy.ndarray
+            ``(M, 3)`` controller coordinates.
+        """
+        out = X.copy()
+        out[:, 2] = X[:, 2] * self._inv_dm
+        return out
+
+    def actuate_many(self, U: FloatArray) -> FloatArray:
+        """Return the voltages ``V = L Dm u`` of every run.
+
+        Parameters
+        ----------
+        U : numpy.ndarray
+            ``(M,)`` controller outputs.
+
+        Returns
+        -------
+        numpy.ndarray
+            ``(M,)`` voltages [V].
+        """
+        out: FloatArray = self._l_dm * U
+        return out
+
+    def select(self, i: int) -> Electromechanical:
+        """The plant of run ``i`` (its fault with scalar parameters).
+
+        Parameters
+        ----------
+        i : int
+            Run index.
+
+        Returns
+        -------
+        Electromechanical
+            The same plant for one run.
+        """
+        if self.fault is None:
+            return self
+        return Electromechanical(select(self.fault, i), disturbances=self._disturbances, **self._p)
 
     def measure(self, x: Sequence[float]) -> tuple[float, float, float]:
         """Return the controller coordinates ``[x1, x2, x3/Dm]``.

@@ -415,6 +415,17 @@ impl PyBank {
         Ok(stopped)
     }
 
+    /// Write into the boolean array ``out`` whether each run is still going.
+    fn running(&self, mut out: PyReadwriteArray1<'_, bool>) -> PyResult<()> {
+        let out = out.as_slice_mut()?;
+        with_runs!(&self.runs, r => {
+            for (d, run) in out.iter_mut().zip(r.iter()) {
+                *d = run.status.is_running();
+            }
+        });
+        Ok(())
+    }
+
     /// Stop the runs whose entry of the boolean array ``mask`` is true, at sample ``k``.
     fn halt(&mut self, k: u64, mask: PyReadonlyArray1<'_, bool>) -> PyResult<()> {
         let mask = mask.as_slice()?;

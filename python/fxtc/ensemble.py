@@ -1,0 +1,760 @@
+"""Many closed-loop runs at compiled speed: :func:`simulate_many` and :class:`EnsembleResult`.
+
+``simulate_many`` runs ``M`` independent closed loops of one plant and one controller
+configuration (per-run initial states, per-run gain overrides, per-run fault parameters).
+The controllers are a compiled bank (``fxtc._fxtc._ControllerBank``) stepped in one call per
+sample with the GIL released; the plant is advanced for every run at once by its vectorised
+right-hand side ``rhs_many(t, X, U)``. The sampled-data semantics are those of
+:func:`fxtc.simulate` (see `docs/law.md` §8): zero-order hold, classical RK4, ``substeps``
+RK4 steps per period; run ``i`` gives the same samples, to the last bit, as ``simulate`` of
+run ``i``.
+
+Metrics are computed online (peaks, last exit from a band, margins), so memory is O(M)
+unless ``record_every`` asks for trajectories. A run that fails (barrier violation,
+numerical error, plant error) stops alone; the others go on. Runs are independent, so the
+result does not depend on the thread count or on how the runs are split into blocks.
+"""
+
+from __future__ import annotations
+
+import os
+import threading
+import warnings
+from collections.abc import Callable, Mapping
+from concurrent.futures import ThreadPoolExecutor
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import numpy.typing as npt
+
+from fxtc import _fxtc
+from fxtc.errors import ConfigError, FxtcWarning
+from fxtc.simulation import THRESHOLDS, check_memory, sample_count
+
+__all__ = ["EnsembleResult", "simulate_many"]
+
+FloatArray = npt.NDArray[np.float64]
+BoolArray = npt.NDArray[np.bool_]
+
+#: Names of the numeric configuration fields that may be overridden per run.
+SCALAR_FIELDS = ("alpha", "beta", "b")
+LIST_FIELDS = ("kb", "c1", "c2", "c3", "a", "gamma", "r", "tau", "theta0")
+
+#: Bytes of one run besides recorded trajectories (controller, metrics, NumPy work arrays),
+#: an upper estimate used by the memory check.
+_RUN_BYTES = 12_000
+
+_METRIC_COLUMNS = (
+    "max_abs_z1",
+    "max_abs_z1_1s_to_fault",
+    "max_abs_z1_after_fault",
+    *(f"t_c_{thr}" for thr in THRESHOLDS),
+    "u_min",
+    "u_max",
+    "state_margin_min",
+    "barrier_margin_min",
+    "violation",
+    "violation_stage",
+    "violation_k",
+    "finite",
+)
+
+
+@dataclass(eq=False)
+class EnsembleResult:
+    """Results of :func:`simulate_many`: one metrics row per run, trajectories on request.
+
+    Parameters
+    ----------
+    metrics : pandas.DataFrame
+        One row per run, sorted by run index, with the columns ``run``, ``x0_1..x0_n``,
+        one column per overridden entry (``c1_1``, ``alpha``, ...), ``max_abs_z1``,
+        ``max_abs_z1_1s_to_fault``, ``max_abs_z1_after_fault``, ``t_c_0.05``, ``t_c_0.02``,
+        ``t_c_0.01``, ``u_min``, ``u_max``, ``state_margin_min``, ``barrier_margin_min``,
+        ``violation`` (``None`` or the error's text), ``violation_stage``, ``violation_k``
+        and ``finite``. The definitions are those of
+        :meth:`fxtc.SimulationResult.metrics`; a figure over an empty window is NaN.
+    ok : numpy.ndarray
+        ``(M,)`` bool: the run reached ``t_end`` without an error.
+    complete : bool
+        ``False`` if the simulation was interrupted (Ctrl-C): runs still going then are
+        marked ``"interrupted ..."`` in ``violation``.
+    dt : float
+        Sampling period [s].
+    t_end : float
+        Final time [s].
+    t : numpy.ndarray or None
+        ``(K,)`` times of the recorded samples (``record_every > 0``).
+    x : numpy.ndarray or None
+        ``(M, K, n_x)`` physical states at the recorded samples (NaN after a run stopped).
+    u : numpy.ndarray or None
+        ``(M, K)`` physical inputs.
+    z : numpy.ndarray or None
+        ``(M, K, n)`` error surfaces.
+    info : dict
+        Metadata (plant, mode, substeps, threads).
+    """
+
+    metrics: Any
+    ok: BoolArray
+    complete: bool
+    dt: float
+    t_end: float
+    t: FloatArray | None = None
+    x: FloatArray | None = None
+    u: FloatArray | None = None
+    z: FloatArray | None = None
+    info: dict[str, Any] = field(default_factory=dict)
+
+    def __len__(self) -> int:
+        return int(self.ok.shape[0])
+
+    @property
+    def done(self) -> BoolArray:
+        """numpy.ndarray: ``(M,)`` bool, the run has finished (reached ``t_end`` or stopped)."""
+        if self.complete:
+            return np.ones(len(self), dtype=bool)
+        viol = self.metrics["violation"]
+        interrupted = np.array(
+            [isinstance(v, str) and v.startswith("interrupted") for v in viol], dtype=bool
+        )
+        return np.asarray(~interrupted, dtype=bool)
+
+    def save(self, path: str | Path) -> Path:
+        """Write the metrics table as Parquet (``.parquet``, ``.pq``) or CSV (``.csv``).
+
+        Parameters
+        ----------
+        path : str or pathlib.Path
+            Destination; the suffix chooses the format.
+
+        Returns
+        -------
+        pathlib.Path
+            The path written.
+
+        Raises
+        ------
+        ValueError
+            For another suffix.
+        """
+        p = Path(path)
+        suffix = p.suffix.lower()
+        if suffix in (".parquet", ".pq"):
+            self.metrics.to_parquet(p, index=False)
+        elif suffix == ".csv":
+            self.metrics.to_csv(p, index=False)
+        else:
+            raise ValueError(f"{p.name}: unknown suffix {p.suffix!r} (use .parquet or .csv)")
+        return p
+
+
+# ---------------------------------------------------------------------------------- inputs
+def _config_of(controller: Any) -> dict[str, Any]:
+    if isinstance(controller, Mapping):
+        return dict(controller)
+    to_config = getattr(controller, "to_config", None)
+    if not callable(to_config):
+        raise TypeError("controller must be a fxtc.Controller or a configuration dict")
+    cfg = to_config()
+    if not isinstance(cfg, dict):
+        raise TypeError("controller.to_config() must return a dict")
+    return cfg
+
+
+def _read_x0(x0: object) -> FloatArray:
+    try:
+        arr = np.array(x0, dtype=np.float64)
+    except (TypeError, ValueError) as err:
+        raise ConfigError(f"x0: must be an array of numbers of shape (M, n) ({err})") from err
+    if arr.ndim != 2:
+        raise ConfigError(f"x0: expected shape (M, n), got {arr.shape}", field="x0")
+    if arr.shape[0] == 0:
+        raise ConfigError("x0: M = 0 runs; at least one is needed", field="x0")
+    bad = np.argwhere(~np.isfinite(arr))
+    if bad.size:
+        i, j = (int(v) for v in bad[0])
+        raise ConfigError(f"x0[{i}, {j}] = {arr[i, j]!r}: must be finite", field="x0")
+    return arr
+
+
+def _read_overrides(
+    overrides: Mapping[str, npt.ArrayLike] | None, cfg: Mapping[str, Any], m: int
+) -> tuple[dict[str, FloatArray], dict[str, FloatArray]]:
+    """Per-run overrides: flat arrays for the bank and named columns for the table."""
+    flat: dict[str, FloatArray] = {}
+    columns: dict[str, FloatArray] = {}
+    if not overrides:
+        return flat, columns
+    for name, values in overrides.items():
+        if name in SCALAR_FIELDS:
+            width = 1
+        elif name in LIST_FIELDS:
+            width = len(cfg[name])
+        else:
+            raise ConfigError(
+                f"overrides.{name}: not a numeric configuration field "
+                f"(one of {', '.join(SCALAR_FIELDS + LIST_FIELDS)})",
+                field=str(name),
+            )
+        try:
+            arr = np.array(values, dtype=np.float64)
+        except (TypeError, ValueError) as err:
+            raise ConfigError(f"overrides.{name}: must be numbers ({err})", field=name) from err
+        expected = (m,) if width == 1 and name in SCALAR_FIELDS else (m, width)
+        if arr.shape == (m,) and name in LIST_FIELDS and width == 1:
+            arr = arr.reshape(m, 1)
+        if arr.shape != expected:
+            raise ConfigError(
+                f"overrides.{name}: expected shape {expected}, got {arr.shape}", field=name
+            )
+        flat[name] = np.ascontiguousarray(arr.reshape(-1))
+        if arr.ndim == 1:
+            columns[name] = arr
+        else:
+            for j in range(width):
+                columns[f"{name}_{j + 1}"] = arr[:, j]
+    return flat, columns
+
+
+def _per_run(value: object, m: int, name: str) -> FloatArray:
+    arr = np.array(value, dtype=np.float64)
+    if arr.ndim == 0:
+        return np.full(m, float(arr))
+    if arr.shape != (m,):
+        raise ConfigError(f"{name}: expected a number or shape ({m},), got {arr.shape}")
+    return arr
+
+
+def _onset(plant: Any) -> object | None:
+    fault = getattr(plant, "fault", None)
+    return None if fault is None else getattr(fault, "onset", None)
+
+
+class _Plant:
+    """The vectorised interface of a plant, with row-by-row fallbacks."""
+
+    def __init__(self, plant: Any) -> None:
+        self.plant = plant
+        inner = getattr(plant, "plant", None)  # a FaultyPlant forwards to its plant
+        many = getattr(plant, "rhs_many", None)
+        if callable(many) and (inner is None or callable(getattr(inner, "rhs_many", None))):
+            self.rhs: Callable[[float, FloatArray, FloatArray], Any] = many
+        else:
+            scalar = getattr(plant, "rhs", plant)
+            if not callable(scalar):
+                raise TypeError("plant must have rhs_many(t, X, U), rhs(t, x, u) or be callable")
+            warnings.warn(
+                f"{type(plant).__name__} has no rhs_many(t, X, U): simulate_many calls its "
+                "rhs row by row (slow)",
+                FxtcWarning,
+                stacklevel=3,
+            )
+
+            def rows(t: float, X: FloatArray, U: FloatArray) -> FloatArray:
+                return np.array(
+                    [scalar(t, x, u) for x, u in zip(X.tolist(), U.tolist(), strict=True)],
+                    dtype=np.float64,
+                ).reshape(X.shape)
+
+            self.rhs = rows
+        self.measure = self._vectorised(plant, "measure")
+        self.actuate = self._vectorised(plant, "actuate")
+
+    @staticmethod
+    def _vectorised(plant: Any, name: str) -> Callable[[FloatArray], FloatArray] | None:
+        many = getattr(plant, f"{name}_many", None)
+        if callable(many):
+            return many  # type: ignore[no-any-return]
+        scalar = getattr(plant, name, None)
+        if not callable(scalar):
+            return None
+        if name == "measure":
+            return lambda X: np.array([scalar(x) for x in X.tolist()], dtype=np.float64)
+        return lambda U: np.array([scalar(u) for u in U.tolist()], dtype=np.float64)
+
+
+# ---------------------------------------------------------------------------------- engine
+@dataclass
+class _Spec:
+    """Everything a block of runs needs (shared, read-only)."""
+
+    plant: _Plant
+    cfg: dict[str, Any]
+    x0: FloatArray
+    n: int
+    steps: int
+    dt: float
+    substeps: int
+    reference: Callable[[float], Any]
+    end: FloatArray
+    overrides: dict[str, FloatArray]
+    widths: dict[str, int]
+    record_every: int
+    bounds: tuple[float, ...] | None
+    stop: threading.Event
+    tick: Callable[[float], None] | None = None
+
+
+def _plant_error(err: BaseException, t: float, dt: float) -> tuple[str, str]:
+    """Message and class name of a plant failure, as :func:`fxtc.simulate` records it."""
+    if isinstance(err, ArithmeticError | ValueError):
+        return f"plant integration failed on [{t!r}, {t + dt!r}): {err}", "NumericalError"
+    return f"plant integration failed on [{t!r}, {t + dt!r}): {type(err).__name__}: {err}", (
+        "FxtcError"
+    )
+
+
+def _rk4(spec: _Spec, t: float, X: FloatArray, V: FloatArray) -> FloatArray:
+    rhs = spec.plant.rhs
+    h = spec.dt / spec.substeps
+    h2 = 0.5 * h
+    h6 = h / 6.0
+    shape = X.shape
+    for m in range(spec.substeps):
+        ts = t + m * h
+        k1 = np.asarray(rhs(ts, X, V), dtype=np.float64)
+        if k1.shape != shape:
+            raise _ShapeError(k1.shape, shape)
+        k2 = np.asarray(rhs(ts + h2, X + h2 * k1, V), dtype=np.float64)
+        if k2.shape != shape:
+            raise _ShapeError(k2.shape, shape)
+        k3 = np.asarray(rhs(ts + h2, X + h2 * k2, V), dtype=np.float64)
+        if k3.shape != shape:
+            raise _ShapeError(k3.shape, shape)
+        k4 = np.asarray(rhs(ts + h, X + h * k3, V), dtype=np.float64)
+        if k4.shape != shape:
+            raise _ShapeError(k4.shape, shape)
+        X = X + h6 * (k1 + 2.0 * (k2 + k3) + k4)
+    return X
+
+
+class _ShapeError(ValueError):
+    def __init__(self, got: tuple[int, ...], expected: tuple[int, ...]) -> None:
+        super().__init__(f"rhs_many returned shape {got}, expected {expected}")
+
+
+def _run_block(spec: _Spec, lo: int, hi: int, threads: int | None) -> dict[str, Any]:
+    """Run the runs ``lo .. hi - 1`` to the end; return their per-run results."""
+    m = hi - lo
+    n, nx, dt, steps = spec.n, spec.x0.shape[1], spec.dt, spec.steps
+    ovr = {k: v[lo * spec.widths[k] : hi * spec.widths[k]] for k, v in spec.overrides.items()}
+    bank = _fxtc._ControllerBank(spec.cfg, m, ovr or None, threads)
+    X0 = spec.x0[lo:hi]
+    X = X0.copy()
+    U = np.zeros(m)
+    end = np.ascontiguousarray(spec.end[lo:hi])
+    end_arg: float | FloatArray = float(end[0]) if np.all(end == end[0]) else end
+    alive = np.ones(m, dtype=bool)
+    dead_seen = False
+    xpeak = np.zeros((m, nx))
+    absx = np.empty((m, nx))
+    vmin = np.full(m, np.inf)
+    vmax = np.full(m, -np.inf)
+    halt_msg: dict[int, tuple[str, str]] = {}
+    every = spec.record_every
+    rec_x = rec_u = rec_z = None
+    zbuf = None
+    if every:
+        K = steps // every + 1
+        rec_x = np.full((m, K, nx), np.nan)
+        rec_u = np.full((m, K), np.nan)
+        rec_z = np.full((m, K, n), np.nan)
+        zbuf = np.zeros((m, n))
+    measure, actuate = spec.plant.measure, spec.plant.actuate
+    interrupted_at: int | None = None
+    tick_every = max(1, steps // 200)
+    k = 0
+    try:
+        for k in range(steps + 1):
+            if spec.stop.is_set():
+                interrupted_at = k
+                break
+            t = k * dt
+            try:
+                xd, xd_dot, xd_ddot = spec.reference(t)
+                XC = measure(X) if measure is not None else X
+                XC = np.ascontiguousarray(XC, dtype=np.float64)
+            except Exception as err:  # noqa: BLE001 - recorded per run, the run stops
+                msg = (f"reference or measure failed at t = {t!r}: {type(err).__name__}: {err}",)
+                bank.halt(k, alive)
+                for i in np.flatnonzero(alive).tolist():
+                    halt_msg[i] = (msg[0], "FxtcError")
+                alive[:] = False
+                break
+            rec = bool(every) and k % every == 0
+            stopped = bank.step(k, t, XC, xd, xd_dot, xd_ddot, dt, end_arg, U, zbuf if rec else None)
+            if stopped:
+                bank.running(alive)
+                dead_seen = True
+            if dead_seen:
+                U[~alive] = 0.0
+            V = actuate(U) if actuate is not None else U
+            if dead_seen:
+                np.minimum(vmin, V, out=vmin, where=alive)
+                np.maximum(vmax, V, out=vmax, where=alive)
+                np.abs(X, out=absx)
+                np.maximum(xpeak, absx, out=xpeak, where=alive[:, None])
+            else:
+                np.minimum(vmin, V, out=vmin)
+                np.maximum(vmax, V, out=vmax)
+                np.abs(X, out=absx)
+                np.maximum(xpeak, absx, out=xpeak)
+            if rec and rec_x is not None and rec_u is not None and rec_z is not None:
+                j = k // every
+                sel = alive if dead_seen else slice(None)
+                rec_x[sel, j] = X[sel]
+                rec_u[sel, j] = V[sel]
+                if zbuf is not None:
+                    rec_z[sel, j] = zbuf[sel]
+            if spec.tick is not None and k % tick_every == 0 and k:
+                spec.tick(m * tick_every / (steps + 1))
+            if k == steps or not alive.any():
+                break
+            try:
+                with np.errstate(all="ignore"):
+                    Xn = _rk4(spec, t, X, V)
+            except _ShapeError as err:
+                bank.halt(k + 1, alive)
+                for i in np.flatnonzero(alive).tolist():
+                    halt_msg[i] = _plant_error(err, t, dt)
+                alive[:] = False
+                break
+            except Exception:  # noqa: BLE001 - find the runs that fail, stop only those
+                Xn = X.copy()
+                failed = np.zeros(m, dtype=bool)
+                for i in np.flatnonzero(alive).tolist():
+                    try:
+                        with np.errstate(all="ignore"):
+                            Xn[i] = _rk4(spec, t, X[i : i + 1], V[i : i + 1])[0]
+                    except Exception as err:  # noqa: BLE001
+                        failed[i] = True
+                        halt_msg[i] = _plant_error(err, t, dt)
+                if failed.any():
+                    bank.halt(k + 1, failed)
+                    bank.running(alive)
+                    dead_seen = True
+            if dead_seen:
+                np.copyto(Xn, X0, where=~alive[:, None])  # park stopped runs at a finite state
+            X = Xn
+    except KeyboardInterrupt:
+        interrupted_at = k
+    return _collect(spec, lo, bank, halt_msg, interrupted_at, xpeak, vmin, vmax, rec_x, rec_u, rec_z)
+
+
+def _collect(
+    spec: _Spec,
+    lo: int,
+    bank: Any,
+    halt_msg: dict[int, tuple[str, str]],
+    interrupted_at: int | None,
+    xpeak: FloatArray,
+    vmin: FloatArray,
+    vmax: FloatArray,
+    rec_x: FloatArray | None,
+    rec_u: FloatArray | None,
+    rec_z: FloatArray | None,
+) -> dict[str, Any]:
+    dt = spec.dt
+    met = bank.metrics()
+    st = bank.status()
+    m = int(met["samples"].shape[0])
+    end = spec.end[lo : lo + m]
+    code, ks, stage, errs = st["code"], st["k"], st["stage"], st["error"]
+    violation: list[str | None] = []
+    kinds: list[str | None] = []
+    vk: list[int | None] = []
+    vstage: list[int | None] = []
+    for i in range(m):
+        if code[i] == 1:
+            err = errs[i]
+            violation.append(str(err))
+            kinds.append(type(err).__name__)
+            vk.append(int(ks[i]))
+            vstage.append(int(stage[i]) if stage[i] >= 0 else None)
+        elif code[i] == 2:
+            text, kind = halt_msg.get(i, ("stopped", "FxtcError"))
+            violation.append(text)
+            kinds.append(kind)
+            vk.append(int(ks[i]))
+            vstage.append(None)
+        elif interrupted_at is not None:
+            violation.append(f"interrupted at sample {interrupted_at} (t = {interrupted_at * dt!r})")
+            kinds.append("KeyboardInterrupt")
+            vk.append(interrupted_at)
+            vstage.append(None)
+        else:
+            violation.append(None)
+            kinds.append(None)
+            vk.append(None)
+            vstage.append(None)
+    samples = met["samples"]
+    has = samples > 0
+    nan = np.nan
+    out: dict[str, Any] = {}
+    out["max_abs_z1"] = np.where(has, met["max_abs_z1"], nan)
+    out["max_abs_z1_1s_to_fault"] = np.where(met["window_samples"] > 0, met["max_abs_z1_window"], nan)
+    out["max_abs_z1_after_fault"] = np.where(met["after_samples"] > 0, met["max_abs_z1_after"], nan)
+    vtime = np.array([nan if k is None else k * dt for k in vk])
+    reached = np.array([k is None for k in vk]) | (vtime >= end)
+    settle = met["settle"]
+    for b, thr in enumerate(THRESHOLDS):
+        j = settle[:, b]
+        tc = np.arange(int(j.max(initial=0)) + 1, dtype=np.float64) * dt
+        vals = np.where(j >= 0, tc[np.maximum(j, 0)], nan)
+        out[f"t_c_{thr}"] = np.where(reached, vals, nan)
+    with np.errstate(invalid="ignore"):
+        out["u_min"] = np.where(has, vmin, nan)
+        out["u_max"] = np.where(has, vmax, nan)
+        if spec.bounds is not None:
+            margins = np.asarray(spec.bounds)[None, :] - xpeak
+            smin = np.min(margins, axis=1)  # NaN if any margin is NaN
+            out["state_margin_min"] = np.where(has, smin, nan)
+        else:
+            out["state_margin_min"] = np.full(m, nan)
+        out["barrier_margin_min"] = np.where(has, np.min(met["barrier_min"], axis=1), nan)
+    finite_sig = np.isfinite(xpeak).all(axis=1) & np.isfinite(vmin) & np.isfinite(vmax)
+    bad_kind = np.array([k in ("NumericalError", "InputError") for k in kinds], dtype=bool)
+    out["violation"] = violation
+    out["violation_stage"] = vstage
+    out["violation_k"] = vk
+    out["finite"] = (~has | finite_sig) & ~bad_kind
+    out["ok"] = np.array([v is None for v in violation], dtype=bool)
+    out["rec"] = (rec_x, rec_u, rec_z)
+    return out
+
+
+# ---------------------------------------------------------------------------------- public
+def simulate_many(
+    plant: Any,
+    controller: Any,
+    x0: npt.ArrayLike,
+    t_end: float,
+    dt: float,
+    reference: Callable[[float], Any],
+    *,
+    T0: float | npt.ArrayLike | None = None,
+    overrides: Mapping[str, npt.ArrayLike] | None = None,
+    record_every: int = 0,
+    threads: int | None = None,
+    progress: bool | None = None,
+    substeps: int = 1,
+    memory_limit: float | None = None,
+) -> EnsembleResult:
+    """Run ``M`` closed loops of one plant and one controller configuration.
+
+    Parameters
+    ----------
+    plant : object
+        A plant with ``rhs_many(t, X, U) -> (M, n)`` (and ``measure_many``/
+        ``actuate_many`` when it has ``measure``/``actuate``), such as
+        :class:`fxtc.plants.ExampleA` or :class:`fxtc.plants.Electromechanical` with any
+        fault of :mod:`fxtc.faults` (whose parameters may be arrays of shape ``(M,)``). A
+        plant with only ``rhs(t, x, u)`` works row by row, slowly, with one warning.
+    controller : fxtc.Controller or dict
+        The configuration (a controller's ``to_config()``); every run starts from the
+        initial state.
+    x0 : array_like
+        ``(M, n_x)`` initial physical states.
+    t_end : float
+        Final time, an integer multiple of ``dt`` [s].
+    dt : float
+        Sampling period [s].
+    reference : callable
+        ``reference(t) -> (xd, xd_dot, xd_ddot)``, floats or ``(M,)`` arrays.
+    T0 : float or array_like, optional
+        End of the settling window (fault onset) of the metrics, scalar or ``(M,)``;
+        default: the plant's fault onset.
+    overrides : dict of str to array_like, optional
+        Per-run values of numeric configuration fields: ``(M,)`` for ``alpha``, ``beta``,
+        ``b``; ``(M, len)`` for ``kb``, ``c1``, ``c2``, ``c3``, ``a``, ``gamma``, ``r``,
+        ``tau``, ``theta0``.
+    record_every : int, optional
+        Keep every k-th sample of ``x``, ``u`` and ``z`` (0, the default: metrics only).
+    threads : int, optional
+        Worker threads (default: one per core). Results do not depend on it.
+    progress : bool or None, optional
+        One aggregate progress bar on stderr (default: only on a terminal).
+    substeps : int, optional
+        RK4 steps per sampling period.
+    memory_limit : float, optional
+        Largest memory estimate accepted [bytes]; default
+        :data:`fxtc.simulation.MEMORY_LIMIT` or half the available memory.
+
+    Returns
+    -------
+    EnsembleResult
+        The metrics table (and trajectories when asked for).
+
+    Raises
+    ------
+    fxtc.errors.ConfigError
+        Bad ``x0``, ``t_end``, ``dt``, ``substeps``, ``record_every``, ``T0``, an
+        override of the wrong shape or with an invalid value (``overrides.c1[17, 0] = -1:
+        must be > 0``), or a memory estimate above the limit. Nothing has run then.
+    """
+    cfg = _config_of(controller)
+    X0 = _read_x0(x0)
+    m, nx = X0.shape
+    steps, t_end, dt, substeps = sample_count(t_end, dt, substeps)
+    if not callable(reference):
+        raise TypeError("reference must be callable t -> (xd, xd_dot, xd_ddot)")
+    if isinstance(record_every, bool) or not isinstance(record_every, int) or record_every < 0:
+        raise ConfigError(
+            f"record_every = {record_every!r}: must be an integer >= 0", field="record_every"
+        )
+    if threads is not None and (isinstance(threads, bool) or not isinstance(threads, int)):
+        raise ConfigError(f"threads = {threads!r}: must be an integer >= 1", field="threads")
+    if threads is not None and threads < 1:
+        raise ConfigError(f"threads = {threads!r}: must be an integer >= 1", field="threads")
+    n = int(cfg.get("order", 0)) if isinstance(cfg.get("order"), int) else 0
+    wrapped = _Plant(plant)
+    flat, columns = _read_overrides(overrides, cfg, m)
+    widths = {k: (1 if k in SCALAR_FIELDS else len(cfg[k])) for k in flat}
+    onset = _onset(plant) if T0 is None else T0
+    end = np.full(m, np.inf) if onset is None else _per_run(onset, m, "T0")
+    if np.isnan(end).any():
+        raise ConfigError("T0: must not be NaN", field="T0")
+    K = steps // record_every + 1 if record_every else 0
+    record_bytes = float(m) * K * (nx + 1 + max(n, 1)) * 8.0
+    check_memory(
+        float(m) * _RUN_BYTES + record_bytes,
+        f"simulate_many: M = {m} runs, record_every = {record_every}",
+        memory_limit,
+    )
+    # Validates the configuration and every override before anything runs.
+    _fxtc._ControllerBank(cfg, m, flat or None, 1)
+    n = int(_fxtc.Controller(cfg).order)
+    bounds = getattr(plant, "state_bounds", None)
+    bounds_t = None if bounds is None else tuple(float(b) for b in bounds)
+    if bounds_t is not None and len(bounds_t) != nx:
+        bounds_t = None
+    workers = threads or os.cpu_count() or 1
+    stop = threading.Event()
+    spec = _Spec(
+        plant=wrapped,
+        cfg=cfg,
+        x0=X0,
+        n=n,
+        steps=steps,
+        dt=dt,
+        substeps=substeps,
+        reference=reference,
+        end=end,
+        overrides=flat,
+        widths=widths,
+        record_every=record_every,
+        bounds=bounds_t,
+        stop=stop,
+    )
+    bar = _progress_bar(progress, m)
+    if bar is not None:
+        lock = threading.Lock()
+
+        def tick(amount: float) -> None:
+            with lock:
+                bar.update(amount)
+
+        spec.tick = tick
+    blocks = _blocks(m, workers)
+    complete = True
+    try:
+        if len(blocks) == 1:
+            parts = [_run_block(spec, 0, m, 1)]
+        else:
+            with ThreadPoolExecutor(max_workers=len(blocks)) as pool:
+                futures = [pool.submit(_run_block, spec, lo, hi, 1) for lo, hi in blocks]
+                try:
+                    parts = [f.result() for f in futures]
+                except KeyboardInterrupt:
+                    stop.set()
+                    parts = [f.result() for f in futures]
+                    complete = False
+    finally:
+        if bar is not None:
+            bar.close()
+    return _assemble(spec, parts, columns, complete, t_end, threads, plant, cfg, substeps)
+
+
+def _blocks(m: int, workers: int) -> list[tuple[int, int]]:
+    if workers <= 1 or m < 2 * 256:
+        return [(0, m)]
+    count = workers
+    size = -(-m // count)
+    return [(lo, min(m, lo + size)) for lo in range(0, m, size)]
+
+
+def _progress_bar(progress: bool | None, m: int) -> Any:
+    from fxtc.simulation import use_progress
+
+    if not use_progress(progress):
+        return None
+    import sys
+
+    from tqdm import tqdm  # type: ignore[import-untyped]
+
+    return tqdm(total=m, unit="run", file=sys.stderr, leave=False, mininterval=0.5)
+
+
+def _assemble(
+    spec: _Spec,
+    parts: list[dict[str, Any]],
+    columns: dict[str, FloatArray],
+    complete: bool,
+    t_end: float,
+    threads: int | None,
+    plant: Any,
+    cfg: dict[str, Any],
+    substeps: int,
+) -> EnsembleResult:
+    import pandas as pd
+
+    m, nx = spec.x0.shape
+    data: dict[str, Any] = {"run": np.arange(m, dtype=np.int64)}
+    for j in range(nx):
+        data[f"x0_{j + 1}"] = spec.x0[:, j]
+    data.update(columns)
+    for name in _METRIC_COLUMNS:
+        vals: list[Any] = []
+        arrays = [p[name] for p in parts]
+        if isinstance(arrays[0], np.ndarray):
+            data[name] = np.concatenate(arrays)
+        else:
+            for a in arrays:
+                vals.extend(a)
+            data[name] = vals
+    frame = pd.DataFrame(data)
+    frame["violation_stage"] = pd.array(frame["violation_stage"], dtype="Int64")
+    frame["violation_k"] = pd.array(frame["violation_k"], dtype="Int64")
+    frame["violation"] = frame["violation"].astype(object)
+    frame["finite"] = frame["finite"].astype(bool)
+    if any(isinstance(v, str) and v.startswith("interrupted") for v in frame["violation"]):
+        complete = False
+    ok = np.concatenate([p["ok"] for p in parts])
+    t = x = u = z = None
+    if spec.record_every:
+        t = np.arange(0, spec.steps + 1, spec.record_every, dtype=np.float64) * spec.dt
+        x = np.concatenate([p["rec"][0] for p in parts])
+        u = np.concatenate([p["rec"][1] for p in parts])
+        z = np.concatenate([p["rec"][2] for p in parts])
+    info = {
+        "plant": type(plant).__name__,
+        "mode": cfg.get("mode"),
+        "substeps": substeps,
+        "threads": threads,
+        "runs": m,
+    }
+    return EnsembleResult(
+        metrics=frame,
+        ok=ok,
+        complete=complete,
+        dt=spec.dt,
+        t_end=t_end,
+        t=t,
+        x=x,
+        u=u,
+        z=z,
+        info=info,
+    )
