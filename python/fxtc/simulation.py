@@ -469,8 +469,8 @@ def simulate(
 
     def result() -> SimulationResult:
         if rec is not None:
-            data = rec.take()
             _sync_controller(controller, rec, dt)
+            data = rec.take()
         else:
             data = _stack(rows, nx, n)
         done = int(data["u"].shape[0])
