@@ -1,0 +1,183 @@
+"""The controller families compared by :mod:`fxtc.claims`, for Example A.
+
+Every family is named by a string: ``"paper"`` and ``"compensated"`` (the law,
+:func:`fxtc.presets.example_a_config`), ``"dsc"``, ``"blf"`` (:mod:`fxtc.baselines`) and
+``"integral"`` (:class:`fxtc.claims.integral.IntegralBaseline`). :func:`run_family` runs
+``M`` closed loops of one family with per-run gains, whatever its implementation (compiled
+bank or vectorised baselines).
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable, Mapping
+from typing import Any
+
+import numpy as np
+import numpy.typing as npt
+
+from fxtc.claims.batch import BaselineBank, RunTable, run_baselines, run_law
+from fxtc.claims.integral import EXAMPLE_A_INTEGRAL_GAINS
+
+__all__ = ["FAMILIES", "LAW_MODES", "default_gains", "run_family", "trajectories_z1"]
+
+#: The law's modes.
+LAW_MODES = ("paper", "compensated")
+#: Every family compared.
+FAMILIES = ("paper", "compensated", "dsc", "blf", "integral")
+
+
+def default_gains(family: str) -> dict[str, list[float]]:
+    """Return the hand-tuned Example A gains of a baseline family.
+
+    Parameters
+    ----------
+    family : {"dsc", "blf", "integral"}
+        The baseline.
+
+    Returns
+    -------
+    dict
+        Gain lists (``k``, ``tau`` and ``c``/``kb`` or ``ki``).
+    """
+    from fxtc.baselines import EXAMPLE_A_BLF_GAINS, EXAMPLE_A_DSC_GAINS
+
+    table = {"dsc": EXAMPLE_A_DSC_GAINS, "blf": EXAMPLE_A_BLF_GAINS}
+    table["integral"] = EXAMPLE_A_INTEGRAL_GAINS
+    return {k: list(v) for k, v in table[family].items()}
+
+
+def _tile(gains: Mapping[str, Any], m: int) -> dict[str, npt.NDArray[np.float64]]:
+    out = {}
+    for k, v in gains.items():
+        arr = np.asarray(v, dtype=np.float64)
+        out[k] = np.broadcast_to(arr, (m, arr.size)).copy() if arr.ndim <= 1 else arr
+    return out
+
+
+def run_family(
+    family: str,
+    plant: Any,
+    x0: npt.ArrayLike,
+    t_end: float,
+    dt: float,
+    reference: Callable[[float], Any],
+    *,
+    gains: Mapping[str, npt.ArrayLike] | None = None,
+    m: int | None = None,
+    T0: float | None = None,
+    config: Mapping[str, Any] | None = None,
+) -> RunTable:
+    """Run ``M`` closed loops of one family on Example A-like plants.
+
+    Parameters
+    ----------
+    family : str
+        One of :data:`FAMILIES`.
+    plant : object
+        Vectorised plant (``rhs_many``).
+    x0 : array_like
+        ``(n,)`` or ``(M, n)`` initial states.
+    t_end, dt : float
+        Horizon and sampling period [s].
+    reference : callable
+        ``reference(t) -> (xd, xd_dot, xd_ddot)``.
+    gains : mapping, optional
+        Per-run gains ``(M, len)`` (law: configuration fields such as ``c1``; baselines: the
+        fields of :data:`fxtc.claims.batch.KINDS`); default the hand-tuned gains.
+    m : int, optional
+        Number of runs when neither `x0` nor `gains` say it.
+    T0 : float, optional
+        Fault onset of the error windows (default: the plant's, else none).
+    config : mapping, optional
+        Base configuration of the law (default the Example A preset of the mode).
+
+    Returns
+    -------
+    RunTable
+        The metrics of every run.
+    """
+    x0a = np.asarray(x0, dtype=np.float64)
+    if family in LAW_MODES:
+        from fxtc import presets
+
+        cfg = dict(config) if config is not None else presets.example_a_config(family)
+        return run_law(plant, cfg, x0a, t_end, dt, reference, overrides=gains, m=m, T0=T0)
+    size = x0a.shape[0] if x0a.ndim == 2 else None
+    if gains is not None:
+        size = int(np.atleast_2d(np.asarray(next(iter(gains.values())))).shape[0])
+    size = size or m or 1
+    g = _tile(default_gains(family), size)
+    if gains is not None:
+        g.update(_tile(gains, size))
+    if "kb" not in g:
+        g["kb"] = _tile({"kb": [0.6, 1.0]}, size)["kb"]
+    onset = T0
+    if onset is None:
+        fault = getattr(plant, "fault", None)
+        onset = getattr(fault, "onset", None) if fault is not None else None
+    bank = BaselineBank(family, g)
+    return run_baselines(
+        plant, bank, x0a, t_end, dt, reference, T0=math.inf if onset is None else float(onset)
+    )
+
+
+def trajectories_z1(
+    family: str,
+    plant: Any,
+    x0: npt.ArrayLike,
+    t_end: float,
+    dt: float,
+    reference: Callable[[float], Any],
+    *,
+    config: Mapping[str, Any] | None = None,
+) -> tuple[npt.NDArray[np.float64], npt.NDArray[np.float64], list[str | None]]:
+    """Return the ``z_1`` trajectories of the hand-tuned family from each start.
+
+    Parameters
+    ----------
+    family : str
+        One of :data:`FAMILIES`.
+    plant : object
+        Vectorised plant.
+    x0 : array_like
+        ``(M, n)`` initial states.
+    t_end, dt : float
+        Horizon and sampling period [s].
+    reference : callable
+        ``reference(t) -> (xd, xd_dot, xd_ddot)``.
+    config : mapping, optional
+        Configuration of the law (default the preset of the mode).
+
+    Returns
+    -------
+    tuple
+        ``t`` ``(K,)``, ``z1`` ``(M, K)`` (NaN after a stop) and, per run, the time the run
+        was refused or stopped as text (``None``: it ran to the end).
+    """
+    X0 = np.atleast_2d(np.asarray(x0, dtype=np.float64))
+    if family in LAW_MODES:
+        from fxtc import presets
+        from fxtc.ensemble import simulate_many
+
+        cfg = dict(config) if config is not None else presets.example_a_config(family)
+        res = simulate_many(
+            plant, cfg, X0, t_end, dt, reference, T0=math.inf, record_every=1, progress=False
+        )
+        assert res.z is not None and res.t is not None
+        ks = res.metrics["violation_k"].tolist()
+        status = [None if k is None or k != k else f"stopped at t = {int(k) * dt:.4g} s" for k in ks]
+        return res.t, res.z[:, :, 0], status
+    g = _tile(default_gains(family), X0.shape[0])
+    if "kb" not in g:
+        g["kb"] = _tile({"kb": [0.6, 1.0]}, X0.shape[0])["kb"]
+    table = run_baselines(
+        plant, BaselineBank(family, g), X0, t_end, dt, reference, keep_z1=True
+    )
+    z1 = table.info["z1"]
+    t = table.info["t"]
+    status = []
+    for row in z1:
+        bad = np.flatnonzero(np.isnan(row))
+        status.append(None if bad.size == 0 else f"stopped at t = {bad[0] * dt:.4g} s")
+    return t, z1, status
