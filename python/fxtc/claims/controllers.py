@@ -165,8 +165,8 @@ def trajectories_z1(
             plant, cfg, X0, t_end, dt, reference, T0=math.inf, record_every=1, progress=False
         )
         assert res.z is not None and res.t is not None
-        ks = res.metrics["violation_k"].tolist()
-        status = [None if k is None or k != k else f"stopped at t = {int(k) * dt:.4g} s" for k in ks]
+        ks = res.metrics["violation_k"].to_numpy(dtype=np.float64, na_value=np.nan)
+        status = [None if np.isnan(k) else f"stopped at t = {int(k) * dt:.4g} s" for k in ks]
         return res.t, res.z[:, :, 0], status
     g = _tile(default_gains(family), X0.shape[0])
     if "kb" not in g:

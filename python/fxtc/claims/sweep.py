@@ -118,7 +118,8 @@ def initial_error_sweep(
             )  # fmt: skip
             assert res.z is not None and res.x is not None
             t, z1, xs = res.t, res.z[:, :, 0], res.x
-            ks = res.metrics["violation_k"].tolist()
+            kf = res.metrics["violation_k"].to_numpy(dtype=np.float64, na_value=np.nan)
+            ks = [None if np.isnan(v) else int(v) for v in kf]
         else:
             g = {k: np.tile(v, (len(starts), 1)) for k, v in default_gains(fam).items()}
             if "kb" not in g:
@@ -136,7 +137,7 @@ def initial_error_sweep(
         rows = []
         for i in range(len(starts)):
             k = ks[i]
-            if k is not None and k == k:
+            if k is not None:
                 status = "refused" if int(k) == 0 else "stopped"
                 rows.append({"status": status, "t_c": None, "t_stop": int(k) * dt})
                 continue

@@ -1,0 +1,489 @@
+"""Writing the result files of ``fxtc claims``, and the honest headers of the study files.
+
+:func:`table1_header` and :func:`metrics_meta` are for the study that writes ``table1.md``
+and ``metrics.json`` (``fxtc reproduce``): the first labels the paper's printed rows and
+defines every column, the second is the top-level ``"meta"`` of ``metrics.json``.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import subprocess
+from collections.abc import Mapping, Sequence
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+__all__ = [
+    "METRIC_DEFINITIONS",
+    "PAPER_TABLE_I_ROWS",
+    "git_commit",
+    "metrics_meta",
+    "table1_header",
+    "write_admissible",
+    "write_fixed_time",
+    "write_pareto",
+    "write_robustness",
+]
+
+#: The paper's Table I as printed: ``(method, max tracking error, convergence time)``.
+PAPER_TABLE_I_ROWS: tuple[tuple[str, str, str], ...] = (
+    ("[33] (as printed in the paper)", "1.25", "-"),
+    ("Ours (as printed in the paper)", "0.3", "0.43"),
+)
+
+#: Definitions of the metrics of ``metrics.json`` and ``table1.md``.
+METRIC_DEFINITIONS: dict[str, str] = {
+    "t_c": (
+        "t_c(thr): first sample time after which |z1| < thr holds until the fault onset T0 "
+        "(end of the run without fault), for thr = 0.05, 0.02, 0.01; null: never"
+    ),
+    "max_abs_z1": "max |z1| = max |x1 - xd| over the whole run (includes the initial error)",
+    "max_abs_z1_1s_to_fault": "max |z1| over 1 s <= t < T0 (steady error before the fault)",
+    "max_abs_z1_after_fault": "max |z1| over t >= T0 (error after the fault)",
+    "u_min": "min of the physical input over the run (Example A: u; EM: voltage V)",
+    "u_max": "max of the physical input over the run",
+    "state_margin": "kc_i - max_t |x_i| per state, physical units (> 0: constraint holds)",
+    "barrier_margin": "min_t (kb_i - |z_i|) per stage, controller units (> 0: barrier holds)",
+    "violation": "null, or the text of the error that stopped the run",
+    "finite": "every recorded signal is finite",
+}
+
+#: Units of the signals.
+UNITS: dict[str, dict[str, str]] = {
+    "A": {"x1": "-", "x2": "-", "u": "-", "t": "s"},
+    "electromechanical": {"x1": "rad", "x2": "rad/s", "x3": "A", "u": "V", "t": "s"},
+}
+
+
+def git_commit(root: str | Path | None = None) -> str | None:
+    """Return the git commit of the source tree, when it is a git checkout.
+
+    Parameters
+    ----------
+    root : path, optional
+        A directory inside the tree (default: this package's directory).
+
+    Returns
+    -------
+    str or None
+        The full commit hash, ``None`` if git or the repository is unavailable.
+    """
+    where = Path(root) if root is not None else Path(__file__).resolve().parent
+    try:
+        out = subprocess.run(
+            ["git", "rev-parse", "HEAD"], cwd=where, capture_output=True, text=True,
+            timeout=5, check=False,
+        )  # fmt: skip
+    except (OSError, subprocess.SubprocessError):
+        return None
+    text = out.stdout.strip()
+    return text if out.returncode == 0 and text else None
+
+
+def metrics_meta(cases: Sequence[Any]) -> dict[str, Any]:
+    """The top-level ``"meta"`` of ``metrics.json``.
+
+    Parameters
+    ----------
+    cases : sequence
+        The study's cases (objects or mappings with ``name``, ``example`` and ``dt``).
+
+    Returns
+    -------
+    dict
+        ``package_version``, ``git_commit`` (``None`` when unknown), ``dt`` (per case name),
+        ``units`` (per example), ``metrics`` (definitions), ``sampling`` (the sampled-data
+        semantics in one sentence).
+    """
+    import fxtc
+
+    def get(c: Any, key: str) -> Any:
+        return c.get(key) if isinstance(c, Mapping) else getattr(c, key, None)
+
+    return {
+        "package_version": fxtc.__version__,
+        "git_commit": git_commit(),
+        "dt": {str(get(c, "name")): get(c, "dt") for c in cases},
+        "units": {
+            str(get(c, "example")): UNITS.get(str(get(c, "example")), {}) for c in cases
+        },
+        "metrics": dict(METRIC_DEFINITIONS),
+        "sampling": (
+            "one controller call per sample, zero-order hold, one classical RK4 step of the "
+            "plant per sample"
+        ),
+    }
+
+
+def table1_header() -> str:
+    """The head of ``table1.md``: title, column definitions and the paper's printed rows.
+
+    Returns
+    -------
+    str
+        Markdown ending with the paper's rows; the study appends its own rows
+        (``| This reproduction: ... |``) to the same table.
+    """
+    lines = [
+        "# Table I: tracking performance comparison",
+        "",
+        "Columns:",
+        "",
+        "* **Method**: the rows marked *as printed in the paper* are copied from the paper's",
+        "  Table I; they were not computed here. The other rows are this reproduction.",
+        "* **Max tracking error**: max |z1| = max |x1 - xd| over the whole run. For this",
+        "  reproduction it is the initial error |x1(0) - xd(0)| = 0.2 (nothing overshoots it).",
+        "* **Error convergence time [s]**: the paper gives no definition. This reproduction",
+        "  reports t_c(thr), the first time after which |z1| < thr holds until the fault onset",
+        "  T0, for thr = 0.05 / 0.02 / 0.01 (never = not reached before T0).",
+        "",
+        "| Method | Max tracking error | Error convergence time [s] |",
+        "|---|---|---|",
+    ]
+    lines += [f"| {m} | {e} | {t} |" for m, e, t in PAPER_TABLE_I_ROWS]
+    return "\n".join(lines)
+
+
+# ---------------------------------------------------------------------------- writers
+def _clean(v: Any) -> Any:
+    if isinstance(v, dict):
+        return {str(k): _clean(x) for k, x in v.items()}
+    if isinstance(v, list | tuple):
+        return [_clean(x) for x in v]
+    if isinstance(v, np.ndarray):
+        return _clean(v.tolist())
+    if isinstance(v, np.generic):
+        return _clean(v.item())
+    if isinstance(v, float) and not math.isfinite(v):
+        return None if math.isnan(v) else ("inf" if v > 0 else "-inf")
+    return v
+
+
+def _dump(path: Path, data: Any) -> None:
+    path.write_text(json.dumps(_clean(data), indent=2) + "\n", encoding="utf-8")
+
+
+def _f(v: Any, digits: int = 3) -> str:
+    if v is None:
+        return "-"
+    if isinstance(v, str):
+        return v
+    if isinstance(v, float) and math.isinf(v):
+        return "inf"
+    return f"{v:.{digits}g}"
+
+
+def write_admissible(out: Path, sets: Mapping[str, Any]) -> dict[str, Any]:
+    """Write ``admissible.json`` and ``admissible.png``.
+
+    Parameters
+    ----------
+    out : pathlib.Path
+        Output directory.
+    sets : mapping
+        Output of :func:`fxtc.claims.admissible.admissible_sets`.
+
+    Returns
+    -------
+    dict
+        The JSON document.
+    """
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    from fxtc.feasibility import plot_admissible_set
+
+    doc: dict[str, Any] = {"example_a": {}}
+    virt = sets["virtual"]
+    for mode, (summary, _) in virt.items():
+        doc["example_a"][mode] = summary
+    if "state" in sets:
+        doc["example_a"]["filter_init_state"] = {m: s for m, (s, _) in sets["state"].items()}
+    else:
+        doc["example_a"]["filter_init_state"] = "not available in the installed core"
+    rows = len(sets)
+    fig, axes = plt.subplots(rows, 2, figsize=(10, 4.2 * rows), layout="constrained", squeeze=False)
+    for r, init in enumerate(sets):
+        for c, mode in enumerate(("paper", "compensated")):
+            summary, aset = sets[init][mode]
+            exc = summary["fraction_admissible_exceeding_x_bounds"]
+            title = (
+                f"{mode} mode, filter_init = {init}: "
+                f"{100 * summary['fraction_admissible']:.0f} % admissible"
+                + (f", {100 * exc:.0f} % of them leave the box" if exc is not None else "")
+            )
+            plot_admissible_set(aset, ax=axes[r][c], title=title)
+    fig.savefig(out / "admissible.png", dpi=110)
+    plt.close(fig)
+    _dump(out / "admissible.json", doc)
+    return doc
+
+
+def write_fixed_time(
+    out: Path, band: Mapping[str, Any], sweep: Mapping[str, Any], bound: Mapping[str, Any]
+) -> dict[str, Any]:
+    """Add the band diagnostic, the common-start sweep and the residual bound to ``fixed_time.json``.
+
+    An existing ``fixed_time.json`` (written by ``fxtc reproduce``) keeps its keys; the
+    keys ``band_diagnostic``, ``initial_error_sweep`` and ``bound`` are added or replaced.
+    Also writes ``fixed_time_bands.png`` and ``fixed_time_claims.md``.
+
+    Parameters
+    ----------
+    out : pathlib.Path
+        Output directory.
+    band : mapping
+        Output of :func:`fxtc.claims.band.band_diagnostic`.
+    sweep : mapping
+        Output of :func:`fxtc.claims.sweep.initial_error_sweep`.
+    bound : mapping
+        Per mode, output of :func:`fxtc.claims.bound.fixed_time_residual`.
+
+    Returns
+    -------
+    dict
+        The JSON document.
+    """
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    from fxtc.claims.band import first_last
+
+    path = out / "fixed_time.json"
+    doc: dict[str, Any] = {}
+    if path.exists():
+        try:
+            doc = json.loads(path.read_text(encoding="utf-8"))
+        except (OSError, ValueError):
+            doc = {}
+    doc["band_diagnostic"] = dict(band)
+    doc["initial_error_sweep"] = dict(sweep)
+    doc["bound"] = dict(bound)
+    _dump(path, doc)
+
+    fig, (a1, a2) = plt.subplots(1, 2, figsize=(10, 4), layout="constrained")
+    for name, d in band.items():
+        b = np.array(d["bands"])
+        tc = np.array([np.nan if v is None else v for v in d["t_c"]])
+        ef = np.array([np.nan if v is None else v for v in d["time_per_efold"]])
+        a1.semilogx(b, tc, "o-", ms=3, label=name)
+        mid = np.sqrt(b[:-1] * b[1:])
+        a2.loglog(mid, ef, "o-", ms=3, label=name)
+    for ax in (a1, a2):
+        ax.invert_xaxis()
+        ax.set_xlabel("band b (|z1| < b)")
+        ax.grid(True, which="both", alpha=0.3)
+    a1.set_ylabel("settling time t_c(b) [s]")
+    a2.set_ylabel("time per e-fold [s]")
+    a1.legend(fontsize=8)
+    a1.set_title("Example A, x(0) = [0.2, -0.3], dt = 1e-4", fontsize=9)
+    a2.set_title("constant: exponential; falling: finite/fixed time", fontsize=9)
+    fig.savefig(out / "fixed_time_bands.png", dpi=110)
+    plt.close(fig)
+
+    lines = [
+        "# Fixed-time evidence",
+        "",
+        "## Band diagnostic (Example A, one start, dt = 1e-4)",
+        "",
+        "t_c(b) = first time after which |z1| < b holds to the end (3 s, no fault); time per",
+        "e-fold = (t_c(b_{k+1}) - t_c(b_k)) / ln(b_k / b_{k+1}).",
+        "",
+        "| controller | first band pair | time per e-fold, first [s] | last defined [s] | floor max abs z1 (last s) |",
+        "|---|---|---|---|---|",
+    ]
+    for name, d in band.items():
+        f0, f1 = first_last(d["time_per_efold"])
+        lines.append(
+            f"| {name} | {_f(d['bands'][0])} to {_f(d['bands'][1])} | {_f(f0)} | {_f(f1)} "
+            f"| {_f(d['floor'])} |"
+        )
+    lines += [
+        "",
+        "## Initial-error sweep from common plant states",
+        "",
+        f"Starts: x1(0) = +-rho 0.6, x2(0) in {{-0.5, 0, 0.5}}, all inside the box; "
+        f"t_c({sweep['threshold']}), {sweep['t_end']} s at dt = {sweep['dt']:g}.",
+        "",
+        "| controller | refused | stopped | left the box | settled | max t_c [s] | max t_c per rho |",
+        "|---|---|---|---|---|---|---|",
+    ]
+    for name, d in sweep["controllers"].items():
+        s = d["summary"]
+        c = s["counts"]
+        per = ", ".join(f"{k}: {_f(v)}" for k, v in s["t_c_max_per_level"].items())
+        lines.append(
+            f"| {name} | {c.get('refused', 0)} | {c.get('stopped', 0)} | "
+            f"{c.get('left the box', 0)} | {c.get('settled', 0)} | {_f(s['t_c_max'])} | {per} |"
+        )
+    lines += ["", "## The bound of the analysis", ""]
+    lines += [
+        "| mode | Nbar | T_max [s] | T_max as printed (73) [s] | Delta, mu term alone | "
+        "V_inf from it | Delta at eps = Theta = 0 | V_inf | (72) bound / kb1 |",
+        "|---|---|---|---|---|---|---|---|---|",
+    ]
+    for mode, b in bound.items():
+        lines.append(
+            f"| {mode} | {', '.join(_f(v) for v in b['nbar'])} | {_f(b['t_max'], 4)} | {_f(b['t_max_paper'], 4)} | "
+            f"{_f(b['delta_mu_term'])} | {_f(b['v_inf_mu_term'])} | {_f(b['delta_floor'])} | "
+            f"{_f(b['v_inf_floor'])} | {_f(b['z1_bound_over_kb1'], 6)} |"
+        )
+    (out / "fixed_time_claims.md").write_text("\n".join(lines) + "\n", encoding="utf-8")
+    return doc
+
+
+def write_pareto(out: Path, tuning: Mapping[str, Any]) -> dict[str, Any]:
+    """Write ``pareto.json``, ``pareto.md`` and ``pareto.png``.
+
+    Parameters
+    ----------
+    out : pathlib.Path
+        Output directory.
+    tuning : mapping
+        Output of :func:`fxtc.claims.tuning.tune_all`.
+
+    Returns
+    -------
+    dict
+        The JSON document.
+    """
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    ctrls = tuning["controllers"]
+    doc = {
+        "controllers": {
+            name: {k: v for k, v in d.items() if k != "all"} for name, d in ctrls.items()
+        },
+        "u_limit": tuning["u_limit"],
+        "budget": tuning["budget"],
+        "setup": tuning["setup"],
+        "constraints": "not stopped, every state and barrier margin > 0, peak |u| <= u_limit",
+        "samples": {name: d["all"] for name, d in ctrls.items()},
+    }
+    _dump(out / "pareto.json", doc)
+    fig, (a1, a2) = plt.subplots(1, 2, figsize=(11, 4.3), layout="constrained")
+    for name, d in ctrls.items():
+        al = d["all"]
+        ok = np.array(al["feasible"], dtype=bool)
+        err = np.array([np.nan if v is None else v for v in al["error"]])
+        tv = np.array(al["total_variation"])
+        mg = np.array([np.nan if v is None else v for v in al["margin"]])
+        (line,) = a1.plot(
+            [e["total_variation"] for e in d["front"]], [e["error"] for e in d["front"]],
+            "o-", ms=3, label=f"{name} ({d['feasible']}/{d['budget']} feasible)",
+        )  # fmt: skip
+        a1.scatter(tv[ok], err[ok], s=4, alpha=0.25, color=line.get_color())
+        a2.plot(
+            [e["margin"] for e in d["front_margin"]], [e["error"] for e in d["front_margin"]],
+            "o-", ms=3, color=line.get_color(), label=name,
+        )  # fmt: skip
+        a2.scatter(mg[ok], err[ok], s=4, alpha=0.25, color=line.get_color())
+    a1.set_xscale("log")
+    a1.set_yscale("log")
+    a2.set_yscale("log")
+    a1.set_xlabel("total variation of u on [1 s, 20 s]")
+    a2.set_xlabel("minimum state margin")
+    for ax in (a1, a2):
+        ax.set_ylabel("max |z1| after the fault")
+        ax.grid(True, which="both", alpha=0.3)
+    a1.legend(fontsize=7)
+    a1.set_title(f"Pareto fronts, equal budget, |u| <= {tuning['u_limit']:g}", fontsize=9)
+    fig.savefig(out / "pareto.png", dpi=110)
+    plt.close(fig)
+
+    lines = [
+        "# Fair baselines: equal-budget tuning and Pareto fronts",
+        "",
+        f"Setup: {tuning['setup']}.",
+        f"Constraints: {doc['constraints']} (u_limit = {tuning['u_limit']:g}).",
+        "Effort three ways: peak |u| and RMS u over the whole run, total variation (TV) of u",
+        "over t >= 1 s. Error: max |z1| after the fault onset.",
+        "",
+        "| controller | budget | feasible | wall [s] | best error | its TV | its peak abs u "
+        "| its RMS u | its margin | lowest TV on the front (its error) | front sizes (TV, margin) |",
+        "|---|---|---|---|---|---|---|---|---|---|---|",
+    ]
+    for name, d in ctrls.items():
+        b = d["best"]
+        low = min(d["front"], key=lambda e: e["total_variation"]) if d["front"] else None
+        if b is None:
+            lines.append(
+                f"| {name} | {d['budget']} | 0 | {d['wall_time']:.1f} | - | - | - | - | - | - | 0, 0 |"
+            )
+            continue
+        lines.append(
+            f"| {name} | {d['budget']} | {d['feasible']} | {d['wall_time']:.1f} | {_f(b['error'])} "
+            f"| {_f(b['total_variation'])} | {_f(b['peak_u'])} | {_f(b['rms_u'])} "
+            f"| {_f(b['margin'])} | {_f(low['total_variation']) if low else '-'} "
+            f"({_f(low['error']) if low else '-'}) | {len(d['front'])}, {len(d['front_margin'])} |"
+        )
+    lines += ["", "## Fronts (error against total variation)", ""]
+    for name, d in ctrls.items():
+        lines += [f"### {name}", "", "| error | TV | peak abs u | RMS u | margin | gains |", "|---|---|---|---|---|---|"]
+        for e in d["front"]:
+            gains = "; ".join(
+                f"{k} = [" + ", ".join(f"{x:.3g}" for x in v) + "]" for k, v in e["gains"].items()
+            )
+            lines.append(
+                f"| {_f(e['error'])} | {_f(e['total_variation'])} | {_f(e['peak_u'])} "
+                f"| {_f(e['rms_u'])} | {_f(e['margin'])} | {gains} |"
+            )
+        lines.append("")
+    (out / "pareto.md").write_text("\n".join(lines), encoding="utf-8")
+    return doc
+
+
+def write_robustness(out: Path, rob: Mapping[str, Any]) -> dict[str, Any]:
+    """Write ``robustness.json`` and ``robustness.md``.
+
+    Parameters
+    ----------
+    out : pathlib.Path
+        Output directory.
+    rob : mapping
+        Output of :func:`fxtc.claims.robustness.robustness_studies`.
+
+    Returns
+    -------
+    dict
+        The JSON document.
+    """
+    _dump(out / "robustness.json", rob)
+    lines = [
+        "# Robustness",
+        "",
+        "Per study and controller: violation rate (share of runs stopped by the controller or",
+        "reaching a state bound) / median max |z1| after the onset / median total variation of",
+        "u over t >= 1 s. Setup: " + json.dumps(_clean(rob["setup"])),
+        "",
+    ]
+    for example, studies in (("Example A", rob["example_a"]), ("Electromechanical", rob["electromechanical"])):
+        lines += [f"## {example}", ""]
+        for sname, st in studies.items():
+            fams = list(st["controllers"])
+            lines += [f"### {sname}: {st.get('parameter', '')}", ""]
+            lines.append("| value | " + " | ".join(fams) + " |")
+            lines.append("|---" * (len(fams) + 1) + "|")
+            for j, val in enumerate(st["values"]):
+                cells = []
+                for fam in fams:
+                    c = st["controllers"][fam]
+                    cells.append(
+                        f"{_f(c['violation_rate'][j], 2)} / {_f(c['error_after_fault'][j])} / "
+                        f"{_f(c['total_variation'][j])}"
+                    )
+                shown = val if isinstance(val, list) else _f(float(val))
+                lines.append(f"| {shown} | " + " | ".join(cells) + " |")
+            lines.append("")
+    (out / "robustness.md").write_text("\n".join(lines), encoding="utf-8")
+    return rob

@@ -1,0 +1,355 @@
+"""Robustness studies: measurement noise, sampling period, saturation, model mismatch, faults.
+
+Every study runs the hand-tuned controllers from the usual start under a perturbation swept
+over a few magnitudes and reports, per magnitude and controller:
+
+``violation_rate``
+    Share of the runs stopped by the controller (a barrier or a non-finite value) or whose
+    state reached a constraint (``|x_i| >= kc_i``).
+``error_after_fault``, ``total_variation``, ``peak_u``
+    Medians over the runs that were not stopped (definitions in :mod:`fxtc.claims.batch`;
+    ``z_1`` is the error the controller computes, so it includes the measurement noise).
+
+Example A: the law in both modes and the three baselines, ``x(0) = [0.2, -0.3]``,
+``xd = 0.5 sin t``, 8 s with the perturbation or fault at ``T0 = 4 s``. The electromechanical
+system (EM): the law in both modes (the baselines have no EM gains), ``x(0) = [0.2, 0, 0]``,
+``dt = 1e-4``. Measurement noise is white, Gaussian, of standard deviation ``sigma`` on every
+physical state, drawn once per sample (seed 0).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Sequence
+from typing import Any
+
+import numpy as np
+import numpy.typing as npt
+
+__all__ = ["MismatchedCoordinates", "NoisyMeasurement", "robustness_studies"]
+
+FloatArray = npt.NDArray[np.float64]
+
+
+class NoisyMeasurement:
+    """A plant whose measurement carries white Gaussian noise (per-run ``sigma``).
+
+    Parameters
+    ----------
+    plant : object
+        The plant (``rhs_many``; its ``measure_many`` is applied to the noisy state).
+    sigma : float or array_like
+        Standard deviation on every physical state, scalar or ``(M,)``.
+    seed : int, optional
+        Seed of :func:`numpy.random.default_rng`.
+    """
+
+    def __init__(self, plant: Any, sigma: float | npt.ArrayLike, seed: int = 0) -> None:
+        self.plant = plant
+        self.sigma = np.asarray(sigma, dtype=np.float64)
+        self._rng = np.random.default_rng(seed)
+        self.state_bounds = getattr(plant, "state_bounds", None)
+        self.fault = getattr(plant, "fault", None)
+
+    def rhs_many(self, t: float, X: FloatArray, U: FloatArray) -> FloatArray:
+        """Right-hand side of the plant (no noise in the dynamics).
+
+        Parameters
+        ----------
+        t : float
+            Time [s].
+        X : numpy.ndarray
+            ``(M, n)`` states.
+        U : numpy.ndarray
+            ``(M,)`` inputs.
+
+        Returns
+        -------
+        numpy.ndarray
+            ``(M, n)`` derivatives.
+        """
+        out: FloatArray = self.plant.rhs_many(t, X, U)
+        return out
+
+    def measure_many(self, X: FloatArray) -> FloatArray:
+        """Noisy measurement in controller coordinates.
+
+        Parameters
+        ----------
+        X : numpy.ndarray
+            ``(M, n)`` physical states.
+
+        Returns
+        -------
+        numpy.ndarray
+            ``(M, n)`` measured states.
+        """
+        sig = self.sigma.reshape(-1, 1) if self.sigma.ndim else self.sigma
+        noisy = X + sig * self._rng.standard_normal(X.shape)
+        inner = getattr(self.plant, "measure_many", None)
+        return np.asarray(inner(noisy), dtype=np.float64) if callable(inner) else noisy
+
+    def actuate_many(self, U: FloatArray) -> FloatArray:
+        """The plant's actuation map (identity if it has none).
+
+        Parameters
+        ----------
+        U : numpy.ndarray
+            ``(M,)`` controller outputs.
+
+        Returns
+        -------
+        numpy.ndarray
+            ``(M,)`` physical inputs.
+        """
+        inner = getattr(self.plant, "actuate_many", None)
+        return np.asarray(inner(U), dtype=np.float64) if callable(inner) else U
+
+
+class MismatchedCoordinates:
+    """The electromechanical plant with its coordinate change built from wrong ``Dm`` and ``L``.
+
+    The controller sees ``[x1, x2, x3 / Dm']`` and the motor receives ``V = L' Dm' u`` with
+    ``Dm' = dm_factor Dm`` and ``L' = l_factor L`` (per run), while the dynamics keep the
+    true values.
+
+    Parameters
+    ----------
+    plant : fxtc.plants.Electromechanical
+        The true plant.
+    dm_factor, l_factor : float or array_like
+        Relative errors of the assumed ``Dm`` and ``L`` (1: exact), scalar or ``(M,)``.
+    """
+
+    def __init__(self, plant: Any, dm_factor: npt.ArrayLike, l_factor: npt.ArrayLike) -> None:
+        self.plant = plant
+        self.dm = np.asarray(dm_factor, dtype=np.float64) * plant.Dm
+        self.ll = np.asarray(l_factor, dtype=np.float64) * plant.L
+        self.state_bounds = plant.state_bounds
+        self.fault = getattr(plant, "fault", None)
+
+    def rhs_many(self, t: float, X: FloatArray, U: FloatArray) -> FloatArray:
+        """Right-hand side of the true plant.
+
+        Parameters
+        ----------
+        t : float
+            Time [s].
+        X : numpy.ndarray
+            ``(M, 3)`` states.
+        U : numpy.ndarray
+            ``(M,)`` voltages.
+
+        Returns
+        -------
+        numpy.ndarray
+            ``(M, 3)`` derivatives.
+        """
+        out: FloatArray = self.plant.rhs_many(t, X, U)
+        return out
+
+    def measure_many(self, X: FloatArray) -> FloatArray:
+        """Controller coordinates with the assumed ``Dm``.
+
+        Parameters
+        ----------
+        X : numpy.ndarray
+            ``(M, 3)`` physical states.
+
+        Returns
+        -------
+        numpy.ndarray
+            ``(M, 3)`` ``[x1, x2, x3 / Dm']``.
+        """
+        out = np.array(X, dtype=np.float64, copy=True)
+        out[:, 2] = X[:, 2] / self.dm
+        return out
+
+    def actuate_many(self, U: FloatArray) -> FloatArray:
+        """Voltage with the assumed ``L`` and ``Dm``.
+
+        Parameters
+        ----------
+        U : numpy.ndarray
+            ``(M,)`` controller outputs.
+
+        Returns
+        -------
+        numpy.ndarray
+            ``(M,)`` ``L' Dm' u``.
+        """
+        out: FloatArray = self.ll * self.dm * U
+        return out
+
+
+def _aggregate(table: Any, groups: npt.NDArray[np.int64], count: int) -> dict[str, list[Any]]:
+    stopped = table["stopped"].astype(bool)
+    with np.errstate(invalid="ignore"):
+        left = ~(table["state_margin"] > 0.0)
+    bad = stopped | left
+    out: dict[str, list[Any]] = {
+        "violation_rate": [],
+        "stopped_rate": [],
+        "error_after_fault": [],
+        "total_variation": [],
+        "peak_u": [],
+    }
+    for g in range(count):
+        sel = groups == g
+        out["violation_rate"].append(float(np.mean(bad[sel])))
+        out["stopped_rate"].append(float(np.mean(stopped[sel])))
+        keep = sel & ~stopped
+        for name in ("error_after_fault", "total_variation", "peak_u"):
+            vals = table[name][keep]
+            vals = vals[np.isfinite(vals)]
+            out[name].append(float(np.median(vals)) if vals.size else None)
+    return out
+
+
+def _study(
+    values: Sequence[float],
+    make_plant: Callable[[FloatArray], Any],
+    families: Sequence[str],
+    x0: Sequence[float],
+    t_end: float,
+    dt: float,
+    T0: float,
+    reference: Callable[[float], Any],
+    seeds: int = 1,
+    config: Callable[[str], dict[str, Any]] | None = None,
+) -> dict[str, Any]:
+    from fxtc.claims.controllers import run_family
+
+    vals = np.repeat(np.asarray(values, dtype=np.float64), seeds)
+    groups = np.repeat(np.arange(len(values)), seeds)
+    res: dict[str, Any] = {}
+    for fam in families:
+        plant = make_plant(vals)
+        X0 = np.tile(np.asarray(x0, dtype=np.float64), (vals.size, 1))
+        cfg = config(fam) if config is not None else None
+        table = run_family(fam, plant, X0, t_end, dt, reference, T0=T0, config=cfg)
+        res[fam] = _aggregate(table, groups, len(values))
+    return {"values": [float(v) for v in values], "runs_per_value": seeds, "controllers": res}
+
+
+def robustness_studies(*, quick: bool = False) -> dict[str, Any]:
+    """Run every robustness study (both examples).
+
+    Parameters
+    ----------
+    quick : bool, optional
+        Fewer magnitudes, one noise seed and shorter horizons (for tests).
+
+    Returns
+    -------
+    dict
+        ``{"example_a": {...}, "electromechanical": {...}, "setup": {...}}``; each study has
+        ``values``, ``runs_per_value`` and per controller the lists of the module docstring.
+    """
+    from fxtc import faults, plants, presets
+    from fxtc.claims.saturation import Saturation
+    from fxtc.simulation import Sine
+
+    ref = Sine(0.5, 1.0)
+    fams = ("paper", "compensated", "dsc", "blf", "integral")
+    T0, t_end, dt = (4.0, 8.0, 1e-3) if not quick else (0.5, 1.0, 1e-3)
+    x0 = (0.2, -0.3)
+    seeds = 1 if quick else 4
+    chi = faults.AdditiveFault(faults.Abrupt(T0))
+
+    def a_plant(fault: Any = None) -> Any:
+        return plants.ExampleA(fault)
+
+    sigmas = (0.0, 1e-3, 1e-2) if quick else (0.0, 1e-4, 1e-3, 3e-3, 1e-2, 3e-2)
+    ex: dict[str, Any] = {}
+    ex["noise"] = _study(
+        sigmas, lambda v: NoisyMeasurement(a_plant(chi), v), fams, x0, t_end, dt, T0, ref, seeds
+    )
+    ex["noise"]["parameter"] = "sigma (standard deviation on x1 and x2)"
+    dts = (5e-4, 1e-3, 5e-3) if quick else (2e-4, 5e-4, 1e-3, 2e-3, 5e-3, 1e-2)
+    dt_res: dict[str, Any] = {"values": list(dts), "runs_per_value": 1, "controllers": {}}
+    from fxtc.claims.controllers import run_family
+
+    for fam in fams:
+        per: dict[str, list[Any]] = {}
+        for h in dts:
+            table = run_family(fam, a_plant(chi), [list(x0)], t_end, h, ref, T0=T0)
+            agg = _aggregate(table, np.zeros(1, dtype=np.int64), 1)
+            for k, v in agg.items():
+                per.setdefault(k, []).extend(v)
+        dt_res["controllers"][fam] = per
+    dt_res["parameter"] = "dt (sampling period) [s]"
+    ex["sampling"] = dt_res
+    limits = (np.inf, 15.0, 5.0) if quick else (np.inf, 30.0, 20.0, 15.0, 10.0, 7.0, 5.0)
+    ex["saturation"] = _study(
+        limits,
+        lambda v: a_plant(faults.CompositeFault(chi, Saturation(v))),
+        fams, x0, t_end, dt, T0, ref,
+    )  # fmt: skip
+    ex["saturation"]["parameter"] = "U (|u_applied| <= U, after the paper's fault)"
+    biases = (0.0, 20.0) if quick else (0.0, 5.0, 10.0, 20.0, 40.0)
+    ex["bias"] = _study(
+        biases, lambda v: a_plant(faults.Bias(faults.Abrupt(T0), v)), fams, x0, t_end, dt, T0, ref
+    )
+    ex["bias"]["parameter"] = "b (u_applied = u + b from T0)"
+    rhos = (0.0, 0.75) if quick else (0.0, 0.25, 0.5, 0.75, 0.9)
+    ex["loss_of_effectiveness"] = _study(
+        rhos,
+        lambda v: a_plant(faults.LossOfEffectiveness(faults.Abrupt(T0), v)),
+        fams, x0, t_end, dt, T0, ref,
+    )  # fmt: skip
+    ex["loss_of_effectiveness"]["parameter"] = "rho (u_applied = (1 - rho) u from T0)"
+    stuck = (0.0, 5.0) if quick else (-5.0, -2.0, 0.0, 2.0, 5.0)
+    ex["stuck"] = _study(
+        stuck, lambda v: a_plant(faults.Stuck(T0, v)), fams, x0, t_end, dt, T0, ref
+    )
+    ex["stuck"]["parameter"] = "value (u_applied = value from T0)"
+
+    em: dict[str, Any] = {}
+    laws = ("paper", "compensated")
+    e_t_end, e_T0, e_dt = (8.0, 4.0, 1e-4) if not quick else (0.2, 0.1, 1e-4)
+    ex0 = (0.2, 0.0, 0.0)
+
+    def em_plant() -> Any:
+        return plants.Electromechanical(faults.AdditiveFault(faults.Abrupt(e_T0)))
+
+    def em_cfg(mode: str) -> dict[str, Any]:
+        return presets.electromechanical_config(mode)
+
+    factors = (0.8, 1.0, 1.2)
+    grid = [(a, b) for a in factors for b in factors]
+    if quick:
+        grid = [(1.0, 1.0), (0.8, 1.2)]
+    em_m: dict[str, Any] = {"values": [list(g) for g in grid], "controllers": {}}
+    dmf = np.array([g[0] for g in grid])
+    lf = np.array([g[1] for g in grid])
+    for fam in laws:
+        plant = MismatchedCoordinates(em_plant(), dmf, lf)
+        X0 = np.tile(ex0, (len(grid), 1))
+        table = run_family(fam, plant, X0, e_t_end, e_dt, ref, T0=e_T0, config=em_cfg(fam))
+        em_m["controllers"][fam] = _aggregate(table, np.arange(len(grid)), len(grid))
+    em_m["parameter"] = "[Dm'/Dm, L'/L] (assumed over true)"
+    em["mismatch"] = em_m
+    em_sig = (0.0, 1e-3) if quick else (0.0, 1e-4, 1e-3, 1e-2)
+    em["noise"] = _study(
+        em_sig, lambda v: NoisyMeasurement(em_plant(), v), laws, ex0, e_t_end, e_dt, e_T0, ref,
+        1, em_cfg,
+    )  # fmt: skip
+    em["noise"]["parameter"] = "sigma (standard deviation on q, q_dot and I, physical units)"
+    em_lim = (np.inf, 40.0) if quick else (np.inf, 100.0, 60.0, 40.0, 25.0)
+    em["saturation"] = _study(
+        em_lim,
+        lambda v: plants.Electromechanical(
+            faults.CompositeFault(faults.AdditiveFault(faults.Abrupt(e_T0)), Saturation(v))
+        ),
+        laws, ex0, e_t_end, e_dt, e_T0, ref, 1, em_cfg,
+    )  # fmt: skip
+    em["saturation"]["parameter"] = "U [V] (|V_applied| <= U, after the paper's fault)"
+    return {
+        "example_a": ex,
+        "electromechanical": em,
+        "setup": {
+            "example_a": {"x0": list(x0), "t_end": t_end, "T0": T0, "dt": dt, "noise_seeds": seeds},
+            "electromechanical": {"x0": list(ex0), "t_end": e_t_end, "T0": e_T0, "dt": e_dt},
+            "reference": "xd = 0.5 sin t",
+        },
+    }
