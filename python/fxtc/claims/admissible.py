@@ -31,7 +31,7 @@ def filter_init_supported() -> bool:
     cfg["filter_init"] = "state"
     try:
         ctrl = Controller(cfg)
-    except Exception:  # noqa: BLE001 - an unknown field is refused
+    except Exception:
         return False
     return bool(ctrl.to_config().get("filter_init") == "state")
 
@@ -66,8 +66,8 @@ def admissible_sets(
 
     kc = tuple(float(b) for b in ExampleA.state_bounds)
     nx, ny = grid
-    x1 = -kc[0] + (np.arange(nx) + 0.5) * (2 * kc[0] / nx)
-    x2 = -kc[1] + (np.arange(ny) + 0.5) * (2 * kc[1] / ny)
+    x1 = np.asarray(-kc[0] + (np.arange(nx) + 0.5) * (2 * kc[0] / nx), dtype=np.float64)
+    x2 = np.asarray(-kc[1] + (np.arange(ny) + 0.5) * (2 * kc[1] / ny), dtype=np.float64)
     G1, G2 = np.meshgrid(x1, x2)  # rows: x2
     X0 = np.column_stack([G1.ravel(), G2.ravel()])
     inits = ["virtual"] + (["state"] if filter_init_supported() else [])

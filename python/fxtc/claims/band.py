@@ -31,7 +31,9 @@ FloatArray = npt.NDArray[np.float64]
 DEFAULT_BANDS: tuple[float, ...] = tuple(float(b) for b in np.geomspace(0.1, 1e-3, 13))
 
 
-def settling_times(t: npt.ArrayLike, z1: npt.ArrayLike, bands: Sequence[float]) -> list[float | None]:
+def settling_times(
+    t: npt.ArrayLike, z1: npt.ArrayLike, bands: Sequence[float]
+) -> list[float | None]:
     """First time after which ``|z_1| < b`` holds until the end, for every band.
 
     Parameters

@@ -33,6 +33,7 @@ Metric definitions (every controller, every study of :mod:`fxtc.claims`):
 from __future__ import annotations
 
 import math
+import warnings
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
 from typing import Any
@@ -97,7 +98,7 @@ class RunTable:
         return self.columns[name]
 
     def feasible(self, u_limit: float) -> BoolArray:
-        """Runs that satisfy the common constraints.
+        """Return the runs that satisfy the common constraints.
 
         Parameters
         ----------
@@ -158,8 +159,8 @@ def effort(t: FloatArray, u: FloatArray) -> tuple[FloatArray, FloatArray, FloatA
         ``(M,)`` peak, RMS and total variation.
     """
     u = np.atleast_2d(np.asarray(u, dtype=np.float64))
-    with np.errstate(invalid="ignore"), np.testing.suppress_warnings() as sup:
-        sup.filter(RuntimeWarning)
+    with np.errstate(invalid="ignore"), warnings.catch_warnings():
+        warnings.simplefilter("ignore", RuntimeWarning)
         peak = np.nanmax(np.abs(u), axis=1)
         rms = np.sqrt(np.nanmean(u * u, axis=1))
     sel = np.asarray(t) >= TV_START - 1e-12
@@ -212,7 +213,7 @@ class BaselineBank:
         self.reset()
 
     def reset(self) -> None:
-        """Filters, integrators and the initialisation flag back to zero."""
+        """Set the filters, integrators and the initialisation flag back to zero."""
         self.s = np.zeros((self.m, self.n - 1))
         self.integ = np.zeros((self.m, self.n))
         self.initialised = False
@@ -389,8 +390,7 @@ def run_baselines(
             break
         with np.errstate(all="ignore"):
             Xn = _rk4(rhs, t, X, V, dt)
-        bad = ~np.isfinite(Xn).all(axis=1)
-        alive &= ~bad
+        alive &= np.isfinite(Xn).all(axis=1)
         X = np.where(alive[:, None], Xn, X0)
     if bounds is not None:
         smargin = np.min(np.asarray(bounds, dtype=np.float64)[None, :] - xpeak, axis=1)

@@ -119,7 +119,7 @@ def fixed_time_residual(
         tv = np.broadcast_to(np.asarray(th, dtype=np.float64), (n,))
         d0 = float(np.sum(0.5 * a * a + ev * ev / (4.0 * b * c3) + b * r / gamma * tv * tv))
         d0 += (n - 1) * varsigma / 2.0
-        return d0 + mu_term
+        return float(d0 + mu_term)
 
     def v_inf_of(delta: float) -> float:
         one = 1.0 - theta

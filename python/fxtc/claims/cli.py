@@ -23,7 +23,7 @@ def add_subparser(subparsers: Any) -> argparse.ArgumentParser:
     argparse.ArgumentParser
         The new sub-parser (its ``func`` default is :func:`run`).
     """
-    p = subparsers.add_parser(
+    p: argparse.ArgumentParser = subparsers.add_parser(
         "claims",
         help="test the paper's claims: feasibility, fixed time, fair baselines, robustness",
         description=(

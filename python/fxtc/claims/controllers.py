@@ -171,9 +171,7 @@ def trajectories_z1(
     g = _tile(default_gains(family), X0.shape[0])
     if "kb" not in g:
         g["kb"] = _tile({"kb": [0.6, 1.0]}, X0.shape[0])["kb"]
-    table = run_baselines(
-        plant, BaselineBank(family, g), X0, t_end, dt, reference, keep_z1=True
-    )
+    table = run_baselines(plant, BaselineBank(family, g), X0, t_end, dt, reference, keep_z1=True)
     z1 = table.info["z1"]
     t = table.info["t"]
     status = []

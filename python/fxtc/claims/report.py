@@ -84,7 +84,7 @@ def git_commit(root: str | Path | None = None) -> str | None:
 
 
 def metrics_meta(cases: Sequence[Any]) -> dict[str, Any]:
-    """The top-level ``"meta"`` of ``metrics.json``.
+    """Return the top-level ``"meta"`` of ``metrics.json``.
 
     Parameters
     ----------
@@ -107,9 +107,7 @@ def metrics_meta(cases: Sequence[Any]) -> dict[str, Any]:
         "package_version": fxtc.__version__,
         "git_commit": git_commit(),
         "dt": {str(get(c, "name")): get(c, "dt") for c in cases},
-        "units": {
-            str(get(c, "example")): UNITS.get(str(get(c, "example")), {}) for c in cases
-        },
+        "units": {str(get(c, "example")): UNITS.get(str(get(c, "example")), {}) for c in cases},
         "metrics": dict(METRIC_DEFINITIONS),
         "sampling": (
             "one controller call per sample, zero-order hold, one classical RK4 step of the "
@@ -119,7 +117,7 @@ def metrics_meta(cases: Sequence[Any]) -> dict[str, Any]:
 
 
 def table1_header() -> str:
-    """The head of ``table1.md``: title, column definitions and the paper's printed rows.
+    """Return the head of ``table1.md``: title, column definitions, the paper's rows.
 
     Returns
     -------
@@ -227,7 +225,7 @@ def write_admissible(out: Path, sets: Mapping[str, Any]) -> dict[str, Any]:
 def write_fixed_time(
     out: Path, band: Mapping[str, Any], sweep: Mapping[str, Any], bound: Mapping[str, Any]
 ) -> dict[str, Any]:
-    """Add the band diagnostic, the common-start sweep and the residual bound to ``fixed_time.json``.
+    """Add the band diagnostic, the common-start sweep and the bound to ``fixed_time.json``.
 
     An existing ``fixed_time.json`` (written by ``fxtc reproduce``) keeps its keys; the
     keys ``band_diagnostic``, ``initial_error_sweep`` and ``bound`` are added or replaced.
@@ -296,7 +294,8 @@ def write_fixed_time(
         "t_c(b) = first time after which |z1| < b holds to the end (3 s, no fault); time per",
         "e-fold = (t_c(b_{k+1}) - t_c(b_k)) / ln(b_k / b_{k+1}).",
         "",
-        "| controller | first band pair | time per e-fold, first [s] | last defined [s] | floor max abs z1 (last s) |",
+        "| controller | first band pair | time per e-fold, first [s] | last defined [s] "
+        "| floor max abs z1 (last s) |",
         "|---|---|---|---|---|",
     ]
     for name, d in band.items():
@@ -312,7 +311,8 @@ def write_fixed_time(
         f"Starts: x1(0) = +-rho 0.6, x2(0) in {{-0.5, 0, 0.5}}, all inside the box; "
         f"t_c({sweep['threshold']}), {sweep['t_end']} s at dt = {sweep['dt']:g}.",
         "",
-        "| controller | refused | stopped | left the box | settled | max t_c [s] | max t_c per rho |",
+        "| controller | refused | stopped | left the box | settled | max t_c [s] "
+        "| max t_c per rho |",
         "|---|---|---|---|---|---|---|",
     ]
     for name, d in sweep["controllers"].items():
@@ -331,7 +331,8 @@ def write_fixed_time(
     ]
     for mode, b in bound.items():
         lines.append(
-            f"| {mode} | {', '.join(_f(v) for v in b['nbar'])} | {_f(b['t_max'], 4)} | {_f(b['t_max_paper'], 4)} | "
+            f"| {mode} | {', '.join(_f(v) for v in b['nbar'])} | {_f(b['t_max'], 4)} "
+            f"| {_f(b['t_max_paper'], 4)} | "
             f"{_f(b['delta_mu_term'])} | {_f(b['v_inf_mu_term'])} | {_f(b['delta_floor'])} | "
             f"{_f(b['v_inf_floor'])} | {_f(b['z1_bound_over_kb1'], 6)} |"
         )
@@ -410,7 +411,8 @@ def write_pareto(out: Path, tuning: Mapping[str, Any]) -> dict[str, Any]:
         "over t >= 1 s. Error: max |z1| after the fault onset.",
         "",
         "| controller | budget | feasible | wall [s] | best error | its TV | its peak abs u "
-        "| its RMS u | its margin | lowest TV on the front (its error) | front sizes (TV, margin) |",
+        "| its RMS u | its margin | lowest TV on the front (its error) "
+        "| front sizes (TV, margin) |",
         "|---|---|---|---|---|---|---|---|---|---|---|",
     ]
     for name, d in ctrls.items():
@@ -418,7 +420,8 @@ def write_pareto(out: Path, tuning: Mapping[str, Any]) -> dict[str, Any]:
         low = min(d["front"], key=lambda e: e["total_variation"]) if d["front"] else None
         if b is None:
             lines.append(
-                f"| {name} | {d['budget']} | 0 | {d['wall_time']:.1f} | - | - | - | - | - | - | 0, 0 |"
+                f"| {name} | {d['budget']} | 0 | {d['wall_time']:.1f} "
+                "| - | - | - | - | - | - | 0, 0 |"
             )
             continue
         lines.append(
@@ -429,7 +432,12 @@ def write_pareto(out: Path, tuning: Mapping[str, Any]) -> dict[str, Any]:
         )
     lines += ["", "## Fronts (error against total variation)", ""]
     for name, d in ctrls.items():
-        lines += [f"### {name}", "", "| error | TV | peak abs u | RMS u | margin | gains |", "|---|---|---|---|---|---|"]
+        lines += [
+            f"### {name}",
+            "",
+            "| error | TV | peak abs u | RMS u | margin | gains |",
+            "|---|---|---|---|---|---|",
+        ]
         for e in d["front"]:
             gains = "; ".join(
                 f"{k} = [" + ", ".join(f"{x:.3g}" for x in v) + "]" for k, v in e["gains"].items()
@@ -467,7 +475,10 @@ def write_robustness(out: Path, rob: Mapping[str, Any]) -> dict[str, Any]:
         "u over t >= 1 s. Setup: " + json.dumps(_clean(rob["setup"])),
         "",
     ]
-    for example, studies in (("Example A", rob["example_a"]), ("Electromechanical", rob["electromechanical"])):
+    for example, studies in (
+        ("Example A", rob["example_a"]),
+        ("Electromechanical", rob["electromechanical"]),
+    ):
         lines += [f"## {example}", ""]
         for sname, st in studies.items():
             fams = list(st["controllers"])
@@ -486,4 +497,4 @@ def write_robustness(out: Path, rob: Mapping[str, Any]) -> dict[str, Any]:
                 lines.append(f"| {shown} | " + " | ".join(cells) + " |")
             lines.append("")
     (out / "robustness.md").write_text("\n".join(lines), encoding="utf-8")
-    return rob
+    return dict(rob)

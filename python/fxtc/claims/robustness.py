@@ -89,7 +89,7 @@ class NoisyMeasurement:
         return np.asarray(inner(noisy), dtype=np.float64) if callable(inner) else noisy
 
     def actuate_many(self, U: FloatArray) -> FloatArray:
-        """The plant's actuation map (identity if it has none).
+        """Apply the plant's actuation map (identity if it has none).
 
         Parameters
         ----------
@@ -148,7 +148,7 @@ class MismatchedCoordinates:
         return out
 
     def measure_many(self, X: FloatArray) -> FloatArray:
-        """Controller coordinates with the assumed ``Dm``.
+        """Return the controller coordinates computed with the assumed ``Dm``.
 
         Parameters
         ----------

@@ -29,7 +29,7 @@ def sweep_starts(
     kc: Sequence[float] = (0.6, 1.0),
     xd0: float = 0.0,
 ) -> list[tuple[float, float, float, int]]:
-    """The common starts: ``(x1, x2, rho, sign)`` for every level, sign and ``x_2(0)``.
+    """Return the common starts ``(x1, x2, rho, sign)``: every level, sign and ``x_2(0)``.
 
     Parameters
     ----------
@@ -91,8 +91,8 @@ def initial_error_sweep(
         over the settled runs, the largest ``t_c`` per level).
     """
     from fxtc.claims.band import settling_times
-    from fxtc.claims.controllers import LAW_MODES, default_gains
     from fxtc.claims.batch import BaselineBank, run_baselines
+    from fxtc.claims.controllers import LAW_MODES, default_gains
     from fxtc.plants import ExampleA
     from fxtc.simulation import Sine
 
@@ -146,17 +146,24 @@ def initial_error_sweep(
                 left = bool(np.any(~(peak < kc)))
             else:
                 left = not bool(margins[i] > 0.0)
+            assert t is not None
             tc = settling_times(t, z1[i], [threshold])[0]
             rows.append({"status": "left the box" if left else "settled", "t_c": tc})
         out["controllers"][fam] = {"runs": rows, "summary": _summary(rows, starts, levels)}
     return out
 
 
-def _summary(rows: list[dict[str, Any]], starts: Sequence[Any], levels: Sequence[float]) -> dict[str, Any]:
+def _summary(
+    rows: list[dict[str, Any]], starts: Sequence[Any], levels: Sequence[float]
+) -> dict[str, Any]:
     counts: dict[str, int] = {}
     for r in rows:
         counts[r["status"]] = counts.get(r["status"], 0) + 1
-    ran = [r["t_c"] for r in rows if r["status"] in ("settled", "left the box") and r["t_c"] is not None]
+    ran = [
+        r["t_c"]
+        for r in rows
+        if r["status"] in ("settled", "left the box") and r["t_c"] is not None
+    ]
     per_level: dict[str, float | None] = {}
     for rho in levels:
         vals = [

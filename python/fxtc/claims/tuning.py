@@ -89,7 +89,7 @@ def sample_gains(family: str, budget: int, seed: int = 0) -> dict[str, FloatArra
     dict
         Per searched field an array ``(budget, len)``.
     """
-    from scipy.stats import qmc
+    from scipy.stats import qmc  # type: ignore[import-untyped]
 
     space = SEARCH[family]
     dims = sum(len(v) for v in space.values())

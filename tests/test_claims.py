@@ -1,0 +1,249 @@
+"""Tests of fxtc.claims: bound, integral baseline, saturation, vectorised baselines, diagnostics."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+
+import numpy as np
+import pytest
+from fxtc import ConfigError, faults, plants, presets, simulate
+from fxtc.baselines import example_a_baseline
+from fxtc.claims import IntegralBaseline, Saturation, fixed_time_residual
+from fxtc.claims.band import settling_times, time_per_efold
+from fxtc.claims.batch import BaselineBank, effort, run_baselines, run_law
+from fxtc.claims.report import metrics_meta, table1_header
+from fxtc.claims.tuning import pareto_mask, sample_gains
+from fxtc.simulation import Sine
+
+REF = Sine(0.5, 1.0)
+
+
+# ------------------------------------------------------------------------ the bound
+def test_residual_bound_matches_the_documented_numbers() -> None:
+    # docs/law.md section 7: Delta >= 4.06 (mu term), V_inf >= 63.7, eps=0.1/Theta=1: 9.65, 98.3
+    r = fixed_time_residual(presets.example_a("paper"), [30.0], eps=0.1, theta_ideal=1.0)
+    assert r["delta_mu_term"] == pytest.approx(4.0567, abs=1e-3)
+    assert r["v_inf_mu_term"] == pytest.approx(63.69, abs=0.01)
+    assert r["delta"] == pytest.approx(9.65, abs=0.005)
+    assert r["v_inf"] == pytest.approx(98.25, abs=0.01)
+    assert r["z1_bound_over_kb1"] == 1.0  # vacuous: the barrier alone gives as much
+
+
+def test_residual_bound_agrees_with_the_compiled_t_max() -> None:
+    for mode in ("paper", "compensated"):
+        ctrl = presets.example_a(mode)
+        for nbar in (5.0, 30.0, 300.0):
+            rust = ctrl.fixed_time_bound([nbar])
+            py = fixed_time_residual(ctrl, [nbar])
+            assert py["t_max"] == pytest.approx(rust["t_max"], rel=1e-12)
+            assert py["t_max_paper"] == pytest.approx(rust["t_max_paper"], rel=1e-12)
+            assert py["lambda1"] == pytest.approx(rust["lambda1"], rel=1e-12)
+            assert py["mu"][0] == pytest.approx(float(np.asarray(rust["mu"])[0]), rel=1e-12)
+
+
+def test_residual_bound_refuses_a_wrong_nbar() -> None:
+    with pytest.raises(ValueError, match="nbar"):
+        fixed_time_residual(presets.example_a("paper"), [1.0, 2.0])
+
+
+# ------------------------------------------------------------------------ integral baseline
+def test_integral_baseline_rejects_the_constant_offset_better_than_dsc() -> None:
+    plant = plants.ExampleA(faults.Bias(faults.Abrupt(2.0), 20.0))
+    dsc = simulate(plant, example_a_baseline("dsc"), [0.2, -0.3], 4.0, 1e-3, REF, progress=False)
+    pi = IntegralBaseline([7.0, 40.0], [0.0, 200.0], [0.01])
+    res = simulate(plant, pi, [0.2, -0.3], 4.0, 1e-3, REF, progress=False)
+    e_dsc = dsc.metrics()["max_abs_z1_after_fault"]
+    e_pi = res.metrics()["max_abs_z1_after_fault"]
+    assert res.violation is None
+    assert e_pi < 0.6 * e_dsc
+
+
+def test_integral_baseline_with_zero_ki_is_dsc() -> None:
+    plant = plants.ExampleA()
+    a = simulate(plant, example_a_baseline("dsc"), [0.2, -0.3], 1.0, 1e-3, REF, progress=False)
+    b = simulate(plant, IntegralBaseline([7.0, 40.0], [0.0, 0.0], [0.01]), [0.2, -0.3], 1.0,
+                 1e-3, REF, progress=False)  # fmt: skip
+    np.testing.assert_array_equal(a.u, b.u)
+
+
+def test_integral_baseline_config_round_trip_and_errors() -> None:
+    c = IntegralBaseline([1.0, 2.0], [0.5, 0.0], [0.02], feedforward=False)
+    d = IntegralBaseline.from_config(c.to_config())
+    assert d.to_config() == c.to_config()
+    with pytest.raises(ConfigError, match=r"ki\[1\]"):
+        IntegralBaseline([1.0, 2.0], [0.5, -1.0], [0.02])
+    with pytest.raises(ConfigError, match="tau"):
+        IntegralBaseline([1.0, 2.0], [0.5, 1.0], [])
+    with pytest.raises(ValueError, match="x"):
+        c.step([0.0], 0.0, 0.0, 0.0, 1e-3)
+
+
+# ------------------------------------------------------------------------ saturation
+def test_saturation_clips_and_composes() -> None:
+    sat = Saturation(2.0)
+    assert sat.apply(0.0, (0.0, 0.0), 5.0) == 2.0
+    assert sat.apply(0.0, (0.0, 0.0), -5.0) == -2.0
+    assert sat.apply(0.0, (0.0, 0.0), 1.5) == 1.5
+    late = Saturation(1.0, T0=3.0)
+    assert late.apply(2.0, (0.0, 0.0), 5.0) == 5.0 and late.onset == 3.0
+    comp = faults.CompositeFault(faults.Bias(faults.Abrupt(0.0), 10.0), Saturation(3.0))
+    assert comp.apply(1.0, (0.0, 0.0), 0.0) == 3.0
+    many = Saturation(np.array([1.0, 2.0, np.inf]))
+    out = many.apply_many(0.0, np.zeros((3, 2)), np.array([5.0, -5.0, 7.0]))
+    np.testing.assert_array_equal(out, [1.0, -2.0, 7.0])
+    assert many.select(1).limit == 2.0
+    with pytest.raises(TypeError):
+        many.apply(0.0, (0.0, 0.0), 1.0)
+    with pytest.raises(ConfigError, match="limit"):
+        Saturation(0.0)
+    with pytest.raises(ConfigError, match=r"limit\[1\]"):
+        Saturation([1.0, -1.0])
+
+
+def test_saturation_limits_the_applied_input_in_a_closed_loop() -> None:
+    seen: list[float] = []
+
+    class Spy:
+        def apply(self, t: float, x: object, u: float) -> float:
+            seen.append(u)
+            return u
+
+    plant = plants.ExampleA(faults.CompositeFault(Saturation(5.0), Spy()))
+    simulate(plant, presets.example_a("paper"), [0.2, -0.3], 0.05, 1e-3, REF, progress=False)
+    assert max(abs(v) for v in seen) <= 5.0
+
+
+# ------------------------------------------------------------------------ vectorised runs
+@pytest.mark.parametrize("kind", ["dsc", "blf", "integral"])
+def test_baseline_bank_equals_the_scalar_controller(kind: str) -> None:
+    plant = plants.ExampleA(faults.AdditiveFault(faults.Abrupt(0.5)))
+    if kind == "integral":
+        ctrl = IntegralBaseline([7.0, 40.0], [3.0, 200.0], [0.01], kb=[0.6, 1.0])
+        gains = {"k": [[7.0, 40.0]], "ki": [[3.0, 200.0]], "tau": [[0.01]], "kb": [[0.6, 1.0]]}
+    else:
+        ctrl = example_a_baseline(kind)
+        cfg = ctrl.to_config()
+        keys = ("k", "tau", "kb", "c") if kind == "blf" else ("k", "tau", "kb")
+        gains = {k: [cfg[k]] for k in keys}
+    res = simulate(plant, ctrl, [0.2, -0.3], 1.0, 1e-3, REF, progress=False)
+    table = run_baselines(plant, BaselineBank(kind, gains), [0.2, -0.3], 1.0, 1e-3, REF,
+                          T0=0.5, keep_z1=True)  # fmt: skip
+    np.testing.assert_allclose(table.info["z1"][0], res.z[:, 0], rtol=0, atol=1e-12)
+    m = res.metrics()
+    assert table["error_after_fault"][0] == pytest.approx(m["max_abs_z1_after_fault"], abs=1e-12)
+    peak, rms, tv = effort(res.t, res.u[None, :])
+    assert table["peak_u"][0] == pytest.approx(peak[0], rel=1e-12)
+    assert table["rms_u"][0] == pytest.approx(rms[0], rel=1e-12)
+    assert table["total_variation"][0] == pytest.approx(tv[0], rel=1e-9)
+
+
+def test_baseline_bank_stops_only_the_violating_blf_run() -> None:
+    gains = {"k": [[5.0, 40.0], [5.0, 40.0]], "c": [[0.03, 0.2]] * 2,
+             "kb": [[0.6, 1.0], [0.15, 1.0]], "tau": [[0.01]] * 2}  # fmt: skip
+    table = run_baselines(plants.ExampleA(), BaselineBank("blf", gains), [0.2, -0.3], 0.2,
+                          1e-3, REF, T0=0.1)  # fmt: skip
+    assert list(table["stopped"]) == [False, True]
+    assert not table.feasible(100.0)[1] and table.feasible(100.0)[0]
+
+
+def test_run_law_matches_simulate_metrics() -> None:
+    plant = plants.ExampleA(faults.AdditiveFault(faults.Abrupt(1.0)))
+    ctrl = presets.example_a("compensated")
+    res = simulate(plant, ctrl, [0.2, -0.3], 2.0, 1e-3, REF, progress=False)
+    table = run_law(plant, presets.example_a_config("compensated"), [0.2, -0.3], 2.0, 1e-3, REF,
+                    overrides={"c1": [[2.0, 40.0], [4.0, 40.0]]})  # fmt: skip
+    m = res.metrics()
+    assert table["error_after_fault"][0] == pytest.approx(m["max_abs_z1_after_fault"], rel=1e-12)
+    _, _, tv = effort(res.t, res.u[None, :])
+    assert table["total_variation"][0] == pytest.approx(tv[0], rel=1e-9)
+    assert table["error_after_fault"][1] != table["error_after_fault"][0]
+
+
+# ------------------------------------------------------------------------ diagnostics
+def test_band_diagnostic_separates_exponential_from_finite_time() -> None:
+    t = np.linspace(0.0, 5.0, 50001)
+    expo = 0.2 * np.exp(-t / 0.5)
+    # |z|^(1-a) falls linearly: finite time at t = 1
+    fin = 0.2 * np.clip(1.0 - t, 0.0, None) ** (1.0 / 0.4)
+    bands = list(np.geomspace(0.1, 1e-3, 9))
+    e1 = time_per_efold(bands, settling_times(t, expo, bands))
+    e2 = time_per_efold(bands, settling_times(t, fin, bands))
+    assert all(v == pytest.approx(0.5, rel=0.01) for v in e1 if v is not None)
+    assert e2[-1] is not None and e2[0] is not None and e2[-1] < 0.5 * e2[0]
+
+
+def test_settling_times_never_and_nan() -> None:
+    t = np.arange(5.0)
+    assert settling_times(t, [0.5, 0.1, 0.01, 0.01, 0.2], [0.1]) == [None]
+    assert settling_times(t, [0.5, 0.1, 0.01, 0.01, 0.01], [0.1]) == [2.0]
+    assert settling_times(t, [0.0, np.nan, 0.0, 0.0, 0.0], [0.1]) == [2.0]
+    assert time_per_efold([0.1, 0.01], [1.0, None]) == [None]
+
+
+def test_pareto_mask() -> None:
+    cost = np.array([[1.0, 5.0], [2.0, 2.0], [3.0, 3.0], [5.0, 1.0], [2.0, 2.0]])
+    assert pareto_mask(cost).tolist() == [True, True, False, True, False]
+
+
+def test_sample_gains_in_range_and_deterministic() -> None:
+    g = sample_gains("blf", 16)
+    assert g["k"].shape == (16, 2) and g["c"].shape == (16, 2)
+    assert np.all(g["k"] >= np.array([1.0, 8.0]) - 1e-12)
+    assert np.all(g["k"] <= np.array([25.0, 200.0]) + 1e-12)
+    np.testing.assert_array_equal(g["k"], sample_gains("blf", 16)["k"])
+
+
+def test_table1_header_labels_the_paper_rows_and_defines_columns() -> None:
+    text = table1_header()
+    rows = [ln for ln in text.splitlines() if ln.startswith("| [33]") or ln.startswith("| Ours")]
+    assert len(rows) == 2 and all("as printed in the paper" in r for r in rows)
+    for col in ("Max tracking error", "Error convergence time"):
+        assert f"**{col}" in text
+
+
+def test_metrics_meta() -> None:
+    cases = [
+        {"name": "a", "example": "A", "dt": 1e-3},
+        {"name": "em", "example": "electromechanical", "dt": 1e-4},
+    ]
+    meta = metrics_meta(cases)
+    assert meta["dt"] == {"a": 1e-3, "em": 1e-4}
+    assert meta["units"]["electromechanical"]["u"] == "V"
+    assert "t_c" in meta["metrics"] and isinstance(meta["package_version"], str)
+    json.dumps(meta)
+
+
+def test_claims_command_quick(tmp_path: object) -> None:
+    from fxtc.claims.cli import add_subparser
+
+    parser = argparse.ArgumentParser()
+    sub = parser.add_subparsers()
+    add_subparser(sub)
+    args = parser.parse_args(["claims", "--out", str(tmp_path), "--quick"])
+    assert args.func(args) == 0
+    from pathlib import Path
+
+    out = Path(str(tmp_path))
+    adm = json.loads((out / "admissible.json").read_text())
+    for mode in ("paper", "compensated"):
+        d = adm["example_a"][mode]
+        assert 0.0 < d["fraction_admissible"] < 1.0 and d["grid"] == [9, 9]
+        assert "fraction_admissible_exceeding_x_bounds" in d
+    ft = json.loads((out / "fixed_time.json").read_text())
+    for name, d in ft["band_diagnostic"].items():
+        assert len(d["time_per_efold"]) == len(d["bands"]) - 1 == len(d["t_c"]) - 1, name
+    par = json.loads((out / "pareto.json").read_text())
+    for d in par["controllers"].values():
+        assert d["budget"] == 8
+        for e in d["front"]:
+            assert {"error", "total_variation", "margin", "gains"} <= set(e)
+            assert e["peak_u"] <= par["u_limit"] and e["margin"] > 0
+    rob = json.loads((out / "robustness.json").read_text())
+    assert set(rob["example_a"]) >= {"noise", "sampling", "saturation", "bias",
+                                     "loss_of_effectiveness", "stuck"}  # fmt: skip
+    assert set(rob["electromechanical"]) >= {"mismatch", "noise", "saturation"}
+    for f in ("admissible.png", "fixed_time_bands.png", "pareto.png", "pareto.md", "robustness.md"):
+        assert (out / f).stat().st_size > 0
+    assert not math.isnan(json.loads((out / "claims.json").read_text())["wall_time"]["total"])
