@@ -247,3 +247,21 @@ def test_claims_command_quick(tmp_path: object) -> None:
     for f in ("admissible.png", "fixed_time_bands.png", "pareto.png", "pareto.md", "robustness.md"):
         assert (out / f).stat().st_size > 0
     assert not math.isnan(json.loads((out / "claims.json").read_text())["wall_time"]["total"])
+
+
+def test_noise_and_mismatch_wrappers_are_exact_at_zero() -> None:
+    from fxtc.claims.robustness import MismatchedCoordinates, NoisyMeasurement
+
+    cfg = presets.electromechanical_config("paper")
+    em = plants.Electromechanical(faults.AdditiveFault(faults.Abrupt(0.02)))
+    x0 = [0.2, 0.0, 0.0]
+    base = run_law(em, cfg, x0, 0.05, 1e-4, REF, m=2)
+    same = run_law(MismatchedCoordinates(em, [1.0, 0.8], [1.0, 1.2]), cfg, x0, 0.05, 1e-4, REF, m=2)
+    noisy = run_law(NoisyMeasurement(em, [0.0, 1e-3]), cfg, x0, 0.05, 1e-4, REF, m=2)
+    for table in (same, noisy):
+        assert table["error_after_fault"][0] == base["error_after_fault"][0]
+        assert table["peak_u"][0] == base["peak_u"][0]
+        assert table["peak_u"][1] != base["peak_u"][0]
+    assert base["tracking_error_after_fault"][0] == pytest.approx(
+        base["error_after_fault"][0], rel=1e-12
+    )

@@ -13,7 +13,11 @@ same footing.
 Metric definitions (every controller, every study of :mod:`fxtc.claims`):
 
 ``error_after_fault``
-    ``max |z_1|`` over ``t >= T0`` (the fault onset).
+    ``max |z_1|`` over ``t >= T0`` (the fault onset), ``z_1`` as the controller computes it
+    from its measurement.
+``tracking_error_after_fault``
+    ``max |x_1 - xd|`` over ``t >= T0`` from the true state (differs from the previous one
+    only under measurement noise).
 ``error_before_fault``
     ``max |z_1|`` over ``1 s <= t < T0``.
 ``peak_u``, ``rms_u``
@@ -66,6 +70,7 @@ KINDS: dict[str, tuple[str, ...]] = {
 
 COLUMNS = (
     "error_after_fault",
+    "tracking_error_after_fault",
     "error_before_fault",
     "peak_u",
     "rms_u",
@@ -350,6 +355,7 @@ def run_baselines(
     bounds = getattr(plant, "state_bounds", None)
     alive = np.ones(m, dtype=bool)
     after = np.full(m, np.nan)
+    true_after = np.full(m, np.nan)
     before = np.full(m, np.nan)
     peak = np.zeros(m)
     sumsq = np.zeros(m)
@@ -372,6 +378,8 @@ def run_baselines(
             z1s.append(np.where(alive, Z[:, 0], np.nan))
         if t >= T0:
             after = np.where(alive, np.fmax(after, a1), after)
+            e1 = np.abs(X[:, 0] - xd)
+            true_after = np.where(alive, np.fmax(true_after, e1), true_after)
         elif t >= 1.0:
             before = np.where(alive, np.fmax(before, a1), before)
         absv = np.abs(V)
@@ -398,6 +406,7 @@ def run_baselines(
         smargin = np.full(m, np.inf)
     cols: dict[str, npt.NDArray[Any]] = {
         "error_after_fault": after,
+        "tracking_error_after_fault": true_after,
         "error_before_fault": before,
         "peak_u": peak,
         "rms_u": np.sqrt(sumsq / np.maximum(count, 1)),
@@ -483,9 +492,21 @@ def run_law(
         met = res.metrics
         assert res.u is not None and res.t is not None
         peak, rms, tv = effort(res.t, res.u)
+        assert res.x is not None
+        onset = _onset_of(plant) if T0 is None else T0
+        xd = np.array([float(np.asarray(reference(float(s))[0]).ravel()[0]) for s in res.t])
+        sel = res.t >= (math.inf if onset is None else onset)
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore", RuntimeWarning)
+            true_after = (
+                np.nanmax(np.abs(res.x[:, sel, 0] - xd[None, sel]), axis=1)
+                if sel.any()
+                else np.full(hi - lo, np.nan)
+            )
         parts.append(
             {
                 "error_after_fault": met["max_abs_z1_after_fault"].to_numpy(dtype=np.float64),
+                "tracking_error_after_fault": true_after,
                 "error_before_fault": met["max_abs_z1_1s_to_fault"].to_numpy(dtype=np.float64),
                 "peak_u": peak,
                 "rms_u": rms,
@@ -497,6 +518,12 @@ def run_law(
         )
     cols = {k: np.concatenate([p[k] for p in parts]) for k in COLUMNS}
     return RunTable(cols, {"dt": dt, "t_end": t_end, "T0": T0})
+
+
+def _onset_of(plant: Any) -> float | None:
+    fault = getattr(plant, "fault", None)
+    onset = getattr(fault, "onset", None) if fault is not None else None
+    return None if onset is None else float(onset)
 
 
 def _has_per_run(plant: Any) -> bool:

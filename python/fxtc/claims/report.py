@@ -471,8 +471,9 @@ def write_robustness(out: Path, rob: Mapping[str, Any]) -> dict[str, Any]:
         "# Robustness",
         "",
         "Per study and controller: violation rate (share of runs stopped by the controller or",
-        "reaching a state bound) / median max |z1| after the onset / median total variation of",
-        "u over t >= 1 s. Setup: " + json.dumps(_clean(rob["setup"])),
+        "reaching a state bound) / median max abs(x1 - xd) after the onset, true state / median",
+        "max abs(z1) on [1 s, onset) / median total variation of u over t >= 1 s (medians over",
+        "the runs not stopped; - : none). Setup: " + json.dumps(_clean(rob["setup"])),
         "",
     ]
     for example, studies in (
@@ -490,8 +491,9 @@ def write_robustness(out: Path, rob: Mapping[str, Any]) -> dict[str, Any]:
                 for fam in fams:
                     c = st["controllers"][fam]
                     cells.append(
-                        f"{_f(c['violation_rate'][j], 2)} / {_f(c['error_after_fault'][j])} / "
-                        f"{_f(c['total_variation'][j])}"
+                        f"{_f(c['violation_rate'][j], 2)} / "
+                        f"{_f(c['tracking_error_after_fault'][j])} / "
+                        f"{_f(c['error_before_fault'][j])} / {_f(c['total_variation'][j])}"
                     )
                 shown = val if isinstance(val, list) else _f(float(val))
                 lines.append(f"| {shown} | " + " | ".join(cells) + " |")

@@ -6,9 +6,11 @@ over a few magnitudes and reports, per magnitude and controller:
 ``violation_rate``
     Share of the runs stopped by the controller (a barrier or a non-finite value) or whose
     state reached a constraint (``|x_i| >= kc_i``).
-``error_after_fault``, ``total_variation``, ``peak_u``
-    Medians over the runs that were not stopped (definitions in :mod:`fxtc.claims.batch`;
-    ``z_1`` is the error the controller computes, so it includes the measurement noise).
+``tracking_error_after_fault``, ``error_after_fault``, ``error_before_fault``,
+``total_variation``, ``peak_u``
+    Medians over the runs that were not stopped (definitions in :mod:`fxtc.claims.batch`:
+    the first is ``max |x_1 - xd|`` from the true state, the second the ``max |z_1|`` the
+    controller computes from its noisy measurement).
 
 Example A: the law in both modes and the three baselines, ``x(0) = [0.2, -0.3]``,
 ``xd = 0.5 sin t``, 8 s with the perturbation or fault at ``T0 = 4 s``. The electromechanical
@@ -190,6 +192,8 @@ def _aggregate(table: Any, groups: npt.NDArray[np.int64], count: int) -> dict[st
         "violation_rate": [],
         "stopped_rate": [],
         "error_after_fault": [],
+        "tracking_error_after_fault": [],
+        "error_before_fault": [],
         "total_variation": [],
         "peak_u": [],
     }
@@ -198,7 +202,13 @@ def _aggregate(table: Any, groups: npt.NDArray[np.int64], count: int) -> dict[st
         out["violation_rate"].append(float(np.mean(bad[sel])))
         out["stopped_rate"].append(float(np.mean(stopped[sel])))
         keep = sel & ~stopped
-        for name in ("error_after_fault", "total_variation", "peak_u"):
+        for name in (
+            "error_after_fault",
+            "tracking_error_after_fault",
+            "error_before_fault",
+            "total_variation",
+            "peak_u",
+        ):
             vals = table[name][keep]
             vals = vals[np.isfinite(vals)]
             out[name].append(float(np.median(vals)) if vals.size else None)
@@ -282,10 +292,10 @@ def robustness_studies(*, quick: bool = False) -> dict[str, Any]:
     limits = (np.inf, 15.0, 5.0) if quick else (np.inf, 30.0, 20.0, 15.0, 10.0, 7.0, 5.0)
     ex["saturation"] = _study(
         limits,
-        lambda v: a_plant(faults.CompositeFault(chi, Saturation(v))),
+        lambda v: a_plant(faults.CompositeFault(Saturation(v), chi)),
         fams, x0, t_end, dt, T0, ref,
     )  # fmt: skip
-    ex["saturation"]["parameter"] = "U (|u_applied| <= U, after the paper's fault)"
+    ex["saturation"]["parameter"] = "U (command clipped to |u| <= U, then the paper's fault)"
     biases = (0.0, 20.0) if quick else (0.0, 5.0, 10.0, 20.0, 40.0)
     ex["bias"] = _study(
         biases, lambda v: a_plant(faults.Bias(faults.Abrupt(T0), v)), fams, x0, t_end, dt, T0, ref
@@ -339,11 +349,11 @@ def robustness_studies(*, quick: bool = False) -> dict[str, Any]:
     em["saturation"] = _study(
         em_lim,
         lambda v: plants.Electromechanical(
-            faults.CompositeFault(faults.AdditiveFault(faults.Abrupt(e_T0)), Saturation(v))
+            faults.CompositeFault(Saturation(v), faults.AdditiveFault(faults.Abrupt(e_T0)))
         ),
         laws, ex0, e_t_end, e_dt, e_T0, ref, 1, em_cfg,
     )  # fmt: skip
-    em["saturation"]["parameter"] = "U [V] (|V_applied| <= U, after the paper's fault)"
+    em["saturation"]["parameter"] = "U [V] (voltage clipped to |V| <= U, then the fault)"
     return {
         "example_a": ex,
         "electromechanical": em,
