@@ -234,6 +234,8 @@ def test_claims_command_quick(tmp_path: object) -> None:
     ft = json.loads((out / "fixed_time.json").read_text())
     for name, d in ft["band_diagnostic"].items():
         assert len(d["time_per_efold"]) == len(d["bands"]) - 1 == len(d["t_c"]) - 1, name
+        kept = [v for v in d["time_per_efold_above_floor"] if v is not None]
+        assert set(kept) <= set(d["time_per_efold"])
     par = json.loads((out / "pareto.json").read_text())
     for d in par["controllers"].values():
         assert d["budget"] == 8

@@ -27,6 +27,10 @@ __all__ = ["DEFAULT_BANDS", "band_diagnostic", "settling_times", "time_per_efold
 
 FloatArray = npt.NDArray[np.float64]
 
+#: A band pair counts as above the floor when its lower band exceeds FLOOR_FACTOR times the
+#: floor (``max |z_1|`` over the last second of the run).
+FLOOR_FACTOR = 1.2
+
 #: Bands of the diagnostic: 12 geometric steps from 0.1 to 0.001.
 DEFAULT_BANDS: tuple[float, ...] = tuple(float(b) for b in np.geomspace(0.1, 1e-3, 13))
 
@@ -121,7 +125,9 @@ def band_diagnostic(
     -------
     dict
         Per family: ``bands``, ``t_c``, ``time_per_efold``, ``floor`` (``max |z_1|`` over
-        the last second), ``status`` and the run's ``x0``, ``dt``, ``t_end``.
+        the last second), ``time_per_efold_above_floor`` (``None`` for the pairs whose lower
+        band is not above :data:`FLOOR_FACTOR` times the floor, where the time measures the
+        ripple, not the convergence), ``status`` and the run's ``x0``, ``dt``, ``t_end``.
     """
     from fxtc.claims.controllers import trajectories_z1
     from fxtc.plants import ExampleA
@@ -135,10 +141,17 @@ def band_diagnostic(
         tc = settling_times(t, row, bands)
         tail = np.abs(row[t >= t[-1] - 1.0])
         floor = float(np.nanmax(tail)) if tail.size and not np.all(np.isnan(tail)) else None
+        efold = time_per_efold(bands, tc)
+        above = [
+            v if floor is not None and bands[k + 1] > FLOOR_FACTOR * floor else None
+            for k, v in enumerate(efold)
+        ]
         out[fam] = {
             "bands": [float(b) for b in bands],
             "t_c": tc,
-            "time_per_efold": time_per_efold(bands, tc),
+            "time_per_efold": efold,
+            "time_per_efold_above_floor": above,
+            "floor_factor": FLOOR_FACTOR,
             "floor": floor,
             "status": status[0],
             "x0": list(x0),

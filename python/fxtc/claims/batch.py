@@ -384,11 +384,13 @@ def run_baselines(
             before = np.where(alive, np.fmax(before, a1), before)
         absv = np.abs(V)
         peak = np.where(alive, np.maximum(peak, absv), peak)
-        sumsq = np.where(alive, sumsq + V * V, sumsq)
+        with np.errstate(over="ignore", invalid="ignore"):
+            sumsq = np.where(alive, sumsq + V * V, sumsq)
         count += alive
         if t >= TV_START - 1e-12:
             if v_prev is not None:
-                tv = np.where(alive, tv + np.abs(V - v_prev), tv)
+                with np.errstate(over="ignore", invalid="ignore"):
+                    tv = np.where(alive, tv + np.abs(V - v_prev), tv)
             v_prev = V.copy()
         xpeak = np.where(alive[:, None], np.maximum(xpeak, np.abs(X)), xpeak)
         with np.errstate(invalid="ignore"):

@@ -211,7 +211,7 @@ def write_admissible(out: Path, sets: Mapping[str, Any]) -> dict[str, Any]:
             summary, aset = sets[init][mode]
             exc = summary["fraction_admissible_exceeding_x_bounds"]
             title = (
-                f"{mode} mode, filter_init = {init}: "
+                f"{mode} mode, filter_init = {init}:\n"
                 f"{100 * summary['fraction_admissible']:.0f} % admissible"
                 + (f", {100 * exc:.0f} % of them leave the box" if exc is not None else "")
             )
@@ -276,7 +276,7 @@ def write_fixed_time(
         a2.loglog(mid, ef, "o-", ms=3, label=name)
     for ax in (a1, a2):
         ax.invert_xaxis()
-        ax.set_xlabel("band b (|z1| < b)")
+        ax.set_xlabel("band b (abs(z1) < b)")
         ax.grid(True, which="both", alpha=0.3)
     a1.set_ylabel("settling time t_c(b) [s]")
     a2.set_ylabel("time per e-fold [s]")
@@ -292,14 +292,15 @@ def write_fixed_time(
         "## Band diagnostic (Example A, one start, dt = 1e-4)",
         "",
         "t_c(b) = first time after which |z1| < b holds to the end (3 s, no fault); time per",
-        "e-fold = (t_c(b_{k+1}) - t_c(b_k)) / ln(b_k / b_{k+1}).",
+        "e-fold = (t_c(b_{k+1}) - t_c(b_k)) / ln(b_k / b_{k+1}). First and last over the band",
+        "pairs whose lower band is above 1.2 times the floor (max abs z1 over the last second).",
         "",
-        "| controller | first band pair | time per e-fold, first [s] | last defined [s] "
+        "| controller | first band pair | time per e-fold, first [s] | last above the floor [s] "
         "| floor max abs z1 (last s) |",
         "|---|---|---|---|---|",
     ]
     for name, d in band.items():
-        f0, f1 = first_last(d["time_per_efold"])
+        f0, f1 = first_last(d["time_per_efold_above_floor"])
         lines.append(
             f"| {name} | {_f(d['bands'][0])} to {_f(d['bands'][1])} | {_f(f0)} | {_f(f1)} "
             f"| {_f(d['floor'])} |"

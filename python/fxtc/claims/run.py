@@ -97,7 +97,7 @@ def run_claims(out_dir: str | Path, *, quick: bool = False) -> dict[str, Any]:
             else None
         ),
         "time_per_efold_first_last": {
-            name: list(first_last(d["time_per_efold"])) for name, d in band.items()
+            name: list(first_last(d["time_per_efold_above_floor"])) for name, d in band.items()
         },
         "pareto_best": {
             name: (
