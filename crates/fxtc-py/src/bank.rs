@@ -214,7 +214,7 @@ fn override_error(
         .values
         .get(i * o.width + err.index.unwrap_or(0))
         .copied()
-        .unwrap_or(err.value);
+        .unwrap_or(f64::NAN);
     let message = format!(
         "overrides.{field}{position} = {}: {problem}",
         repr_f64(value)
@@ -279,19 +279,21 @@ fn as_refs<'a>(input: &'a Input<'_>) -> Refs<'a> {
 pub(crate) struct PyBank {
     runs: Runs,
     order: usize,
-    pool: rayon::ThreadPool,
+    /// Worker threads; `None` for one thread (the calling one: no hand-off per sample).
+    pool: Option<rayon::ThreadPool>,
 }
 
-fn build_pool(py: Python<'_>, threads: Option<usize>) -> PyResult<rayon::ThreadPool> {
+fn build_pool(py: Python<'_>, threads: Option<usize>) -> PyResult<Option<rayon::ThreadPool>> {
     let mut builder = rayon::ThreadPoolBuilder::new();
-    if let Some(t) = threads {
-        if t == 0 {
-            return Err(input_error(py, "threads = 0: must be >= 1", "threads"));
-        }
-        builder = builder.num_threads(t);
+    match threads {
+        Some(0) => return Err(input_error(py, "threads = 0: must be >= 1", "threads")),
+        Some(1) => return Ok(None),
+        Some(t) => builder = builder.num_threads(t),
+        None => {}
     }
     builder
         .build()
+        .map(Some)
         .map_err(|e| pyo3::exceptions::PyRuntimeError::new_err(e.to_string()))
 }
 
@@ -410,8 +412,12 @@ impl PyBank {
         };
         let pool = &self.pool;
         let runs = &mut self.runs;
-        let stopped = py
-            .detach(|| pool.install(|| with_runs!(runs, r => par_step(r, &sample, xs, us, zs, n))));
+        let stopped = py.detach(|| match pool {
+            Some(pool) if m > CHUNK => {
+                pool.install(|| with_runs!(runs, r => par_step(r, &sample, xs, us, zs, n)))
+            }
+            _ => with_runs!(runs, r => step_block(r, 0, &sample, xs, us, zs)),
+        });
         Ok(stopped)
     }
 
@@ -490,81 +496,41 @@ impl PyBank {
     /// ``settle`` ``(M, 3)`` (sample index of ``t_c`` or -1; every run treated as having
     /// reached the window end) and ``barrier_min`` ``(M, n)``.
     fn metrics<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
-        let n = self.order;
-        let m = self.runs.len();
-        let mut samples = Vec::with_capacity(m);
-        let mut peak = Vec::with_capacity(m);
-        let mut window = Vec::with_capacity(m);
-        let mut window_n = Vec::with_capacity(m);
-        let mut after = Vec::with_capacity(m);
-        let mut after_n = Vec::with_capacity(m);
-        let mut settle = Vec::with_capacity(m * BANDS);
-        let mut barrier = Vec::with_capacity(m * n);
-        fn put<const N: usize>(
-            mt: &Metrics<N>,
-            n: usize,
-            out: (
-                &mut Vec<u64>,
-                &mut Vec<f64>,
-                &mut Vec<f64>,
-                &mut Vec<u64>,
-                &mut Vec<f64>,
-                &mut Vec<u64>,
-                &mut Vec<i64>,
-                &mut Vec<f64>,
-            ),
-        ) {
-            let (s, p, w, wn, a, an, st, b) = out;
-            s.push(mt.samples);
-            p.push(mt.max_abs_z1);
-            w.push(mt.max_abs_z1_window);
-            wn.push(mt.window_samples);
-            a.push(mt.max_abs_z1_after);
-            an.push(mt.after_samples);
-            for band in 0..BANDS {
-                st.push(
-                    mt.settling_sample(band, true)
-                        .and_then(|j| i64::try_from(j).ok())
-                        .unwrap_or(-1),
-                );
-            }
-            b.extend(mt.barrier_min.iter().take(n));
-        }
-        with_runs!(&self.runs, r => {
-            for run in r {
-                put(
-                    &run.metrics,
-                    n,
-                    (
-                        &mut samples,
-                        &mut peak,
-                        &mut window,
-                        &mut window_n,
-                        &mut after,
-                        &mut after_n,
-                        &mut settle,
-                        &mut barrier,
-                    ),
-                );
-            }
-        });
-        let d = PyDict::new(py);
-        d.set_item("samples", PyArray1::from_vec(py, samples))?;
-        d.set_item("max_abs_z1", PyArray1::from_vec(py, peak))?;
-        d.set_item("max_abs_z1_window", PyArray1::from_vec(py, window))?;
-        d.set_item("window_samples", PyArray1::from_vec(py, window_n))?;
-        d.set_item("max_abs_z1_after", PyArray1::from_vec(py, after))?;
-        d.set_item("after_samples", PyArray1::from_vec(py, after_n))?;
-        d.set_item(
-            "settle",
-            PyArray1::from_vec(py, settle).reshape([m, BANDS])?,
-        )?;
-        d.set_item(
-            "barrier_min",
-            PyArray1::from_vec(py, barrier).reshape([m, n])?,
-        )?;
-        Ok(d)
+        with_runs!(&self.runs, r => metrics_dict(py, r, self.order))
     }
+}
+
+/// The metrics of every run as a dict of arrays (see `PyBank::metrics`).
+fn metrics_dict<'py, const N: usize, const L: usize, const D: usize>(
+    py: Python<'py>,
+    runs: &[Run<N, L, D>],
+    n: usize,
+) -> PyResult<Bound<'py, PyDict>> {
+    let m = runs.len();
+    let ms = || runs.iter().map(|r| &r.metrics);
+    let d = PyDict::new(py);
+    let u64s = |f: fn(&Metrics<N>) -> u64| PyArray1::from_iter(py, ms().map(f));
+    let f64s = |f: fn(&Metrics<N>) -> f64| PyArray1::from_iter(py, ms().map(f));
+    d.set_item("samples", u64s(|x| x.samples))?;
+    d.set_item("max_abs_z1", f64s(|x| x.max_abs_z1))?;
+    d.set_item("max_abs_z1_window", f64s(|x| x.max_abs_z1_window))?;
+    d.set_item("window_samples", u64s(|x| x.window_samples))?;
+    d.set_item("max_abs_z1_after", f64s(|x| x.max_abs_z1_after))?;
+    d.set_item("after_samples", u64s(|x| x.after_samples))?;
+    let settle = PyArray1::from_iter(
+        py,
+        ms().flat_map(|x| {
+            (0..BANDS).map(move |b| {
+                x.settling_sample(b, true)
+                    .and_then(|j| i64::try_from(j).ok())
+                    .unwrap_or(-1)
+            })
+        }),
+    );
+    d.set_item("settle", settle.reshape([m, BANDS])?)?;
+    let barrier = PyArray1::from_iter(py, ms().flat_map(|x| x.barrier_min.iter().take(n).copied()));
+    d.set_item("barrier_min", barrier.reshape([m, n])?)?;
+    Ok(d)
 }
 
 /// Steps all runs in chunks of [`CHUNK`] on the current rayon pool.
