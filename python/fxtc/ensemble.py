@@ -31,6 +31,7 @@ import numpy.typing as npt
 
 from fxtc import _fxtc
 from fxtc.errors import ConfigError, FxtcWarning
+from fxtc.faults import take_runs
 from fxtc.simulation import THRESHOLDS, check_memory, sample_count
 
 __all__ = ["EnsembleResult", "simulate_many"]
@@ -176,7 +177,7 @@ def _read_x0(x0: object) -> FloatArray:
     bad = np.argwhere(~np.isfinite(arr))
     if bad.size:
         i, j = (int(v) for v in bad[0])
-        raise ConfigError(f"x0[{i}, {j}] = {arr[i, j]!r}: must be finite", field="x0")
+        raise ConfigError(f"x0[{i}, {j}] = {float(arr[i, j])!r}: must be finite", field="x0")
     return arr
 
 
@@ -236,7 +237,7 @@ def _onset(plant: Any) -> object | None:
 class _Plant:
     """The vectorised interface of a plant, with row-by-row fallbacks."""
 
-    def __init__(self, plant: Any) -> None:
+    def __init__(self, plant: Any, warn: bool = True) -> None:
         self.plant = plant
         inner = getattr(plant, "plant", None)  # a FaultyPlant forwards to its plant
         many = getattr(plant, "rhs_many", None)
@@ -246,12 +247,13 @@ class _Plant:
             scalar = getattr(plant, "rhs", plant)
             if not callable(scalar):
                 raise TypeError("plant must have rhs_many(t, X, U), rhs(t, x, u) or be callable")
-            warnings.warn(
-                f"{type(plant).__name__} has no rhs_many(t, X, U): simulate_many calls its "
-                "rhs row by row (slow)",
-                FxtcWarning,
-                stacklevel=3,
-            )
+            if warn:
+                warnings.warn(
+                    f"{type(plant).__name__} has no rhs_many(t, X, U): simulate_many calls its "
+                    "rhs row by row (slow)",
+                    FxtcWarning,
+                    stacklevel=3,
+                )
 
             def rows(t: float, X: FloatArray, U: FloatArray) -> FloatArray:
                 return np.array(
@@ -282,6 +284,7 @@ class _Spec:
     """Everything a block of runs needs (shared, read-only)."""
 
     plant: _Plant
+    raw_plant: Any
     cfg: dict[str, Any]
     x0: FloatArray
     n: int
@@ -307,8 +310,8 @@ def _plant_error(err: BaseException, t: float, dt: float) -> tuple[str, str]:
     )
 
 
-def _rk4(spec: _Spec, t: float, X: FloatArray, V: FloatArray) -> FloatArray:
-    rhs = spec.plant.rhs
+def _rk4(spec: _Spec, plant: _Plant, t: float, X: FloatArray, V: FloatArray) -> FloatArray:
+    rhs = plant.rhs
     h = spec.dt / spec.substeps
     h2 = 0.5 * h
     h6 = h / 6.0
@@ -363,7 +366,16 @@ def _run_block(spec: _Spec, lo: int, hi: int, threads: int | None) -> dict[str, 
         rec_u = np.full((m, K), np.nan)
         rec_z = np.full((m, K, n), np.nan)
         zbuf = np.zeros((m, n))
-    measure, actuate = spec.plant.measure, spec.plant.actuate
+    total = spec.x0.shape[0]
+    plant = spec.plant
+    if (lo, hi) != (0, total):
+        plant = _Plant(take_runs(spec.raw_plant, lo, hi, total), warn=False)
+
+    def one(i: int) -> _Plant:
+        """The plant of the block's run ``i`` alone (to find which runs fail)."""
+        return _Plant(take_runs(spec.raw_plant, lo + i, lo + i + 1, total), warn=False)
+
+    measure, actuate = plant.measure, plant.actuate
     interrupted_at: int | None = None
     tick_every = max(1, steps // 200)
     k = 0
@@ -377,7 +389,7 @@ def _run_block(spec: _Spec, lo: int, hi: int, threads: int | None) -> dict[str, 
                 xd, xd_dot, xd_ddot = spec.reference(t)
                 XC = measure(X) if measure is not None else X
                 XC = np.ascontiguousarray(XC, dtype=np.float64)
-            except Exception as err:  # noqa: BLE001 - recorded per run, the run stops
+            except Exception as err:
                 msg = (f"reference or measure failed at t = {t!r}: {type(err).__name__}: {err}",)
                 bank.halt(k, alive)
                 for i in np.flatnonzero(alive).tolist():
@@ -385,7 +397,9 @@ def _run_block(spec: _Spec, lo: int, hi: int, threads: int | None) -> dict[str, 
                 alive[:] = False
                 break
             rec = bool(every) and k % every == 0
-            stopped = bank.step(k, t, XC, xd, xd_dot, xd_ddot, dt, end_arg, U, zbuf if rec else None)
+            stopped = bank.step(
+                k, t, XC, xd, xd_dot, xd_ddot, dt, end_arg, U, zbuf if rec else None
+            )
             if stopped:
                 bank.running(alive)
                 dead_seen = True
@@ -415,21 +429,21 @@ def _run_block(spec: _Spec, lo: int, hi: int, threads: int | None) -> dict[str, 
                 break
             try:
                 with np.errstate(all="ignore"):
-                    Xn = _rk4(spec, t, X, V)
+                    Xn = _rk4(spec, plant, t, X, V)
             except _ShapeError as err:
                 bank.halt(k + 1, alive)
                 for i in np.flatnonzero(alive).tolist():
                     halt_msg[i] = _plant_error(err, t, dt)
                 alive[:] = False
                 break
-            except Exception:  # noqa: BLE001 - find the runs that fail, stop only those
+            except Exception:
                 Xn = X.copy()
                 failed = np.zeros(m, dtype=bool)
                 for i in np.flatnonzero(alive).tolist():
                     try:
                         with np.errstate(all="ignore"):
-                            Xn[i] = _rk4(spec, t, X[i : i + 1], V[i : i + 1])[0]
-                    except Exception as err:  # noqa: BLE001
+                            Xn[i] = _rk4(spec, one(i), t, X[i : i + 1], V[i : i + 1])[0]
+                    except Exception as err:
                         failed[i] = True
                         halt_msg[i] = _plant_error(err, t, dt)
                 if failed.any():
@@ -441,7 +455,9 @@ def _run_block(spec: _Spec, lo: int, hi: int, threads: int | None) -> dict[str, 
             X = Xn
     except KeyboardInterrupt:
         interrupted_at = k
-    return _collect(spec, lo, bank, halt_msg, interrupted_at, xpeak, vmin, vmax, rec_x, rec_u, rec_z)
+    return _collect(
+        spec, lo, bank, halt_msg, interrupted_at, xpeak, vmin, vmax, rec_x, rec_u, rec_z
+    )
 
 
 def _collect(
@@ -481,7 +497,9 @@ def _collect(
             vk.append(int(ks[i]))
             vstage.append(None)
         elif interrupted_at is not None:
-            violation.append(f"interrupted at sample {interrupted_at} (t = {interrupted_at * dt!r})")
+            violation.append(
+                f"interrupted at sample {interrupted_at} (t = {interrupted_at * dt!r})"
+            )
             kinds.append("KeyboardInterrupt")
             vk.append(interrupted_at)
             vstage.append(None)
@@ -495,7 +513,9 @@ def _collect(
     nan = np.nan
     out: dict[str, Any] = {}
     out["max_abs_z1"] = np.where(has, met["max_abs_z1"], nan)
-    out["max_abs_z1_1s_to_fault"] = np.where(met["window_samples"] > 0, met["max_abs_z1_window"], nan)
+    out["max_abs_z1_1s_to_fault"] = np.where(
+        met["window_samples"] > 0, met["max_abs_z1_window"], nan
+    )
     out["max_abs_z1_after_fault"] = np.where(met["after_samples"] > 0, met["max_abs_z1_after"], nan)
     vtime = np.array([nan if k is None else k * dt for k in vk])
     reached = np.array([k is None for k in vk]) | (vtime >= end)
@@ -527,6 +547,80 @@ def _collect(
 
 
 # ---------------------------------------------------------------------------------- public
+def _prepare(
+    plant: Any,
+    controller: Any,
+    x0: npt.ArrayLike,
+    t_end: float,
+    dt: float,
+    reference: Callable[[float], Any],
+    *,
+    T0: float | npt.ArrayLike | None = None,
+    overrides: Mapping[str, npt.ArrayLike] | None = None,
+    record_every: int = 0,
+    threads: int | None = None,
+    substeps: int = 1,
+    memory_limit: float | None = None,
+) -> tuple[_Spec, dict[str, FloatArray], dict[str, Any]]:
+    """Check every input and build the shared description of the runs (nothing runs)."""
+    cfg = _config_of(controller)
+    X0 = _read_x0(x0)
+    m, nx = X0.shape
+    steps, t_end, dt, substeps = sample_count(t_end, dt, substeps)
+    if not callable(reference):
+        raise TypeError("reference must be callable t -> (xd, xd_dot, xd_ddot)")
+    if isinstance(record_every, bool) or not isinstance(record_every, int) or record_every < 0:
+        raise ConfigError(
+            f"record_every = {record_every!r}: must be an integer >= 0", field="record_every"
+        )
+    if threads is not None and (isinstance(threads, bool) or not isinstance(threads, int)):
+        raise ConfigError(f"threads = {threads!r}: must be an integer >= 1", field="threads")
+    if threads is not None and threads < 1:
+        raise ConfigError(f"threads = {threads!r}: must be an integer >= 1", field="threads")
+    n = int(cfg.get("order", 0)) if isinstance(cfg.get("order"), int) else 0
+    wrapped = _Plant(plant)
+    flat, columns = _read_overrides(overrides, cfg, m)
+    widths = {k: (1 if k in SCALAR_FIELDS else len(cfg[k])) for k in flat}
+    onset = _onset(plant) if T0 is None else T0
+    end = np.full(m, np.inf) if onset is None else _per_run(onset, m, "T0")
+    if np.isnan(end).any():
+        raise ConfigError("T0: must not be NaN", field="T0")
+    K = steps // record_every + 1 if record_every else 0
+    record_bytes = float(m) * K * (nx + 1 + max(n, 1)) * 8.0
+    check_memory(
+        float(m) * _RUN_BYTES + record_bytes,
+        f"simulate_many: M = {m} runs, record_every = {record_every}",
+        memory_limit,
+    )
+    # Validates the configuration and every override before anything runs.
+    _fxtc._ControllerBank(cfg, m, flat or None, 1)
+    n = int(_fxtc.Controller(cfg).order)
+    bounds = getattr(plant, "state_bounds", None)
+    bounds_t = None if bounds is None else tuple(float(b) for b in bounds)
+    if bounds_t is not None and len(bounds_t) != nx:
+        bounds_t = None
+    stop = threading.Event()
+    spec = _Spec(
+        plant=wrapped,
+        raw_plant=plant,
+        cfg=cfg,
+        x0=X0,
+        n=n,
+        steps=steps,
+        dt=dt,
+        substeps=substeps,
+        reference=reference,
+        end=end,
+        overrides=flat,
+        widths=widths,
+        record_every=record_every,
+        bounds=bounds_t,
+        stop=stop,
+    )
+    meta = {"t_end": t_end, "cfg": cfg, "substeps": substeps}
+    return spec, columns, meta
+
+
 def simulate_many(
     plant: Any,
     controller: Any,
@@ -595,60 +689,23 @@ def simulate_many(
         override of the wrong shape or with an invalid value (``overrides.c1[17, 0] = -1:
         must be > 0``), or a memory estimate above the limit. Nothing has run then.
     """
-    cfg = _config_of(controller)
-    X0 = _read_x0(x0)
-    m, nx = X0.shape
-    steps, t_end, dt, substeps = sample_count(t_end, dt, substeps)
-    if not callable(reference):
-        raise TypeError("reference must be callable t -> (xd, xd_dot, xd_ddot)")
-    if isinstance(record_every, bool) or not isinstance(record_every, int) or record_every < 0:
-        raise ConfigError(
-            f"record_every = {record_every!r}: must be an integer >= 0", field="record_every"
-        )
-    if threads is not None and (isinstance(threads, bool) or not isinstance(threads, int)):
-        raise ConfigError(f"threads = {threads!r}: must be an integer >= 1", field="threads")
-    if threads is not None and threads < 1:
-        raise ConfigError(f"threads = {threads!r}: must be an integer >= 1", field="threads")
-    n = int(cfg.get("order", 0)) if isinstance(cfg.get("order"), int) else 0
-    wrapped = _Plant(plant)
-    flat, columns = _read_overrides(overrides, cfg, m)
-    widths = {k: (1 if k in SCALAR_FIELDS else len(cfg[k])) for k in flat}
-    onset = _onset(plant) if T0 is None else T0
-    end = np.full(m, np.inf) if onset is None else _per_run(onset, m, "T0")
-    if np.isnan(end).any():
-        raise ConfigError("T0: must not be NaN", field="T0")
-    K = steps // record_every + 1 if record_every else 0
-    record_bytes = float(m) * K * (nx + 1 + max(n, 1)) * 8.0
-    check_memory(
-        float(m) * _RUN_BYTES + record_bytes,
-        f"simulate_many: M = {m} runs, record_every = {record_every}",
-        memory_limit,
-    )
-    # Validates the configuration and every override before anything runs.
-    _fxtc._ControllerBank(cfg, m, flat or None, 1)
-    n = int(_fxtc.Controller(cfg).order)
-    bounds = getattr(plant, "state_bounds", None)
-    bounds_t = None if bounds is None else tuple(float(b) for b in bounds)
-    if bounds_t is not None and len(bounds_t) != nx:
-        bounds_t = None
-    workers = threads or os.cpu_count() or 1
-    stop = threading.Event()
-    spec = _Spec(
-        plant=wrapped,
-        cfg=cfg,
-        x0=X0,
-        n=n,
-        steps=steps,
-        dt=dt,
-        substeps=substeps,
-        reference=reference,
-        end=end,
-        overrides=flat,
-        widths=widths,
+    spec, columns, meta = _prepare(
+        plant,
+        controller,
+        x0,
+        t_end,
+        dt,
+        reference,
+        T0=T0,
+        overrides=overrides,
         record_every=record_every,
-        bounds=bounds_t,
-        stop=stop,
+        threads=threads,
+        substeps=substeps,
+        memory_limit=memory_limit,
     )
+    m = spec.x0.shape[0]
+    workers = threads or os.cpu_count() or 1
+    stop = spec.stop
     bar = _progress_bar(progress, m)
     if bar is not None:
         lock = threading.Lock()
@@ -675,7 +732,9 @@ def simulate_many(
     finally:
         if bar is not None:
             bar.close()
-    return _assemble(spec, parts, columns, complete, t_end, threads, plant, cfg, substeps)
+    return _assemble(
+        spec, parts, columns, complete, meta["t_end"], threads, plant, meta["cfg"], meta["substeps"]
+    )
 
 
 def _blocks(m: int, workers: int) -> list[tuple[int, int]]:

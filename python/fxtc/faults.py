@@ -28,6 +28,7 @@ electromechanical plant the fault acts on the voltage, ``V_a = V + kappa chi(x, 
 
 from __future__ import annotations
 
+import copy
 import math
 import numbers
 from collections.abc import Callable, Sequence
@@ -83,7 +84,7 @@ def _param(value: object, name: str) -> Param:
     bad = np.flatnonzero(~np.isfinite(arr))
     if bad.size:
         i = int(bad[0])
-        raise ConfigError(f"{name}[{i}] = {arr[i]!r}: must be finite", field=name, value=arr[i])
+        raise ConfigError(f"{name}[{i}] = {float(arr[i])!r}: must be finite", field=name)
     arr.setflags(write=False)
     return arr
 
@@ -157,6 +158,54 @@ def apply_many(fault: Any, t: float, X: FloatArray, U: FloatArray) -> FloatArray
         [fault.apply(t, tuple(x), u) for x, u in zip(X.tolist(), U.tolist(), strict=True)],
         dtype=np.float64,
     )
+
+
+def take_runs(obj: Any, lo: int, hi: int, m: int) -> Any:
+    """The object restricted to runs ``lo .. hi - 1`` of ``m``: every per-run parameter
+    (an array of shape ``(m,)``) of an fxtc plant, fault, profile or fault function is sliced.
+
+    Parameters
+    ----------
+    obj : object
+        A plant, fault, profile or fault function (other objects are returned as they are).
+    lo : int
+        First run.
+    hi : int
+        One past the last run.
+    m : int
+        Number of runs the parameters are given for.
+
+    Returns
+    -------
+    object
+        ``obj`` itself when nothing is per-run, else a sliced copy.
+    """
+    if isinstance(obj, np.ndarray):
+        return obj[lo:hi] if obj.ndim == 1 and obj.shape[0] == m else obj
+    if isinstance(obj, tuple):
+        parts = tuple(take_runs(o, lo, hi, m) for o in obj)
+        return obj if all(a is b for a, b in zip(parts, obj, strict=True)) else parts
+    if not type(obj).__module__.startswith("fxtc."):
+        return obj
+    if isinstance(obj, FaultyPlant):
+        plant, fault = take_runs(obj.plant, lo, hi, m), take_runs(obj.fault, lo, hi, m)
+        if plant is obj.plant and fault is obj.fault:
+            return obj
+        return FaultyPlant(plant, fault)
+    names = [n for c in type(obj).__mro__ for n in getattr(c, "__slots__", ())]
+    names += [n for n in getattr(obj, "__dict__", {}) if not n.startswith("_")]
+    changed = {}
+    for name in names:
+        val = getattr(obj, name, None)
+        sub = take_runs(val, lo, hi, m)
+        if sub is not val:
+            changed[name] = sub
+    if not changed:
+        return obj
+    new = copy.copy(obj)
+    for name, val in changed.items():
+        object.__setattr__(new, name, val)
+    return new
 
 
 def select(obj: Any, i: int) -> Any:
@@ -287,8 +336,12 @@ class Incipient:
         """
         if _scalar(self.T0, self.nu):
             return self(t)
-        with np.errstate(over="ignore"):
-            return np.where(t < self.T0, 0.0, 1.0 - np.exp(-self.nu * (t - self.T0)))
+        from fxtc._fxtc import _libm_exp  # math.exp's bits (NumPy's exp may differ)
+
+        arg = np.broadcast_to(-self.nu * (t - self.T0), np.shape(self.T0 + self.nu))
+        kappa = 1.0 - _libm_exp(np.ascontiguousarray(arg, dtype=np.float64))
+        out: FloatArray = np.where(t < self.T0, 0.0, kappa)
+        return out
 
     def select(self, i: int) -> Incipient:
         """The profile of run ``i``.
@@ -838,8 +891,13 @@ class CompositeFault:
     @property
     def onset(self) -> float | None:
         """Float or None: the earliest onset of the components."""
-        onsets = [f.onset for f in self.faults if getattr(f, "onset", None) is not None]
-        return min(onsets) if onsets else None  # type: ignore[type-var]
+        onsets: list[Any] = [f.onset for f in self.faults if getattr(f, "onset", None) is not None]
+        if not onsets:
+            return None
+        if any(isinstance(o, np.ndarray) for o in onsets):
+            per_run: Any = np.min(np.broadcast_arrays(*onsets), axis=0)
+            return per_run  # type: ignore[no-any-return]
+        return min(onsets)  # type: ignore[no-any-return]
 
     def apply(self, t: float, x: Sequence[float], u: float) -> float:
         """Apply every component fault in order.

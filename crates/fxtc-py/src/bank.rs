@@ -860,3 +860,25 @@ impl PyRecorder {
         Ok(d)
     }
 }
+
+/// ``exp`` of every entry, through the platform's C library (the function behind
+/// :func:`math.exp`), so that vectorised plants and faults give the bits of the scalar ones.
+///
+/// Parameters
+/// ----------
+/// x : numpy.ndarray
+///     ``(M,)`` float64 values.
+///
+/// Returns
+/// -------
+/// numpy.ndarray
+///     ``(M,)`` values ``exp(x)``.
+#[pyfunction]
+#[pyo3(name = "_libm_exp")]
+pub(crate) fn libm_exp<'py>(
+    py: Python<'py>,
+    x: PyReadonlyArray1<'py, f64>,
+) -> PyResult<Bound<'py, PyArray1<f64>>> {
+    let values: Vec<f64> = x.as_array().iter().map(|v| v.exp()).collect();
+    Ok(PyArray1::from_vec(py, values))
+}
