@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import itertools
 import math
 import warnings
 from pathlib import Path
@@ -180,7 +181,7 @@ def test_block_split_does_not_change_a_bit() -> None:
     whole = simulate_many(plant, cfg, x0, 0.1, 1e-3, ref, threads=1)
     for split in ([0, 40], [0, 1, 17, 40], [0, 13, 26, 39, 40]):
         parts = []
-        for lo, hi in zip(split[:-1], split[1:], strict=True):
+        for lo, hi in itertools.pairwise(split):
             spec, _, _ = ensemble._prepare(plant, cfg, x0, 0.1, 1e-3, ref)
             parts.append(ensemble._run_block(spec, lo, hi, None))
         frame = ensemble._assemble(spec, parts, {}, True, 0.1, None, plant, cfg, 1).metrics

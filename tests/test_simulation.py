@@ -11,7 +11,7 @@ import numpy as np
 import pytest
 from conftest import load_vector
 from fxtc import faults, plants, presets
-from fxtc.errors import FxtcWarning, BarrierViolation, ConfigError, InputError, NumericalError
+from fxtc.errors import BarrierViolation, ConfigError, FxtcWarning, InputError, NumericalError
 from fxtc.reference import ReferenceController
 from fxtc.simulation import SimulationResult, Sine, load_npz, simulate
 

@@ -8,6 +8,8 @@ serve research use:
 * :mod:`fxtc.presets` - the gains of both examples;
 * :func:`simulate` / :class:`SimulationResult` / :class:`Sine` - sampled-data closed loops
   and their metrics;
+* :func:`simulate_many` / :class:`EnsembleResult` - many runs at compiled speed, metrics
+  computed online;
 * :mod:`fxtc.plotting` - the paper's figures (matplotlib);
 * :mod:`fxtc.reference` - a pure-NumPy implementation of the same law (test oracle);
 * :mod:`fxtc.config` - configuration validation and TOML/JSON files;
@@ -23,6 +25,7 @@ from importlib.metadata import PackageNotFoundError, version
 from fxtc import config, faults, plants, plotting, presets
 from fxtc._fxtc import Controller
 from fxtc.config import load_config
+from fxtc.ensemble import EnsembleResult, simulate_many
 from fxtc.errors import (
     BarrierViolation,
     ConfigError,
@@ -42,6 +45,7 @@ __all__ = [
     "BarrierViolation",
     "ConfigError",
     "Controller",
+    "EnsembleResult",
     "FxtcError",
     "FxtcWarning",
     "InputError",
@@ -56,4 +60,5 @@ __all__ = [
     "plotting",
     "presets",
     "simulate",
+    "simulate_many",
 ]

@@ -10,7 +10,7 @@ Errors are the classes of :mod:`fxtc.errors`: :class:`~fxtc.errors.ConfigError`,
 :class:`TypeError`. After any error the controller is exactly as it was before the call.
 """
 
-from collections.abc import Mapping
+from collections.abc import Callable, Mapping
 from typing import Any, Final, Self, final
 
 import numpy as np
@@ -374,3 +374,253 @@ class Controller:
         tuple
             ``(Controller._restore, (config, state, last))``.
         """
+
+# ------------------------------------------------------------------ many runs (internal)
+
+__all__ += ["_ControllerBank", "_Recorder", "_libm_exp"]
+
+@final
+class _ControllerBank:
+    """A bank of `M` controllers of one order (internal; used by :func:`fxtc.simulate_many`).
+
+    Parameters
+    ----------
+    cfg : dict
+        Configuration in the schema of ``docs/law.md`` §15.1.
+    m : int
+        Number of runs ``M >= 1``.
+    overrides : dict of str to numpy.ndarray, optional
+        Per-run values of numeric fields: float64 arrays of shape ``(M,)`` for ``alpha``,
+        ``beta``, ``b`` and ``(M, len)`` for the list fields.
+    threads : int, optional
+        Worker threads (default: one per core).
+    """
+
+    def __new__(
+        cls,
+        cfg: Mapping[str, Any],
+        m: int,
+        overrides: Mapping[str, npt.NDArray[np.float64]] | None = None,
+        threads: int | None = None,
+    ) -> Self:
+        """Build ``M`` controllers of ``cfg`` with per-run overrides (every value checked).
+
+        Parameters
+        ----------
+        cfg : Mapping
+            Configuration dict.
+        m : int
+            Number of runs.
+        overrides : Mapping, optional
+            Per-run values, flattened row by row.
+        threads : int, optional
+            Worker threads.
+
+        Returns
+        -------
+        _ControllerBank
+            The bank, every run at its initial state.
+        """
+
+    @property
+    def size(self) -> int:
+        """int: Number of runs ``M``."""
+
+    @property
+    def order(self) -> int:
+        """int: The order ``n``."""
+
+    def step(
+        self,
+        k: int,
+        t: float,
+        x: npt.NDArray[np.float64],
+        xd: float | npt.NDArray[np.float64],
+        xd_dot: float | npt.NDArray[np.float64],
+        xd_ddot: float | npt.NDArray[np.float64],
+        dt: float,
+        end: float | npt.NDArray[np.float64],
+        u: npt.NDArray[np.float64],
+        z: npt.NDArray[np.float64] | None = None,
+    ) -> int:
+        """Step every running run by one sample (stopped runs are skipped).
+
+        Parameters
+        ----------
+        k : int
+            Sample index.
+        t : float
+            Sample time ``t_k`` [s].
+        x : numpy.ndarray
+            ``(M, n)`` float64 measured states (C-contiguous).
+        xd : float or numpy.ndarray
+            Reference, a float or ``(M,)`` float64.
+        xd_dot : float or numpy.ndarray
+            Reference velocity.
+        xd_ddot : float or numpy.ndarray
+            Reference acceleration.
+        dt : float
+            Time to the next sample [s].
+        end : float or numpy.ndarray
+            End of the settling window of the metrics (fault onset; ``inf`` for none).
+        u : numpy.ndarray
+            ``(M,)`` float64, receives the controls of the running runs.
+        z : numpy.ndarray, optional
+            ``(M, n)`` float64, receives the error surfaces.
+
+        Returns
+        -------
+        int
+            How many runs stopped at this sample.
+        """
+
+    def running(self, out: npt.NDArray[np.bool_]) -> None:
+        """Write into ``out`` whether each run is still going.
+
+        Parameters
+        ----------
+        out : numpy.ndarray
+            ``(M,)`` bool array.
+        """
+
+    def halt(self, k: int, mask: npt.NDArray[np.bool_]) -> None:
+        """Stop runs from outside (a plant failure) at sample ``k``.
+
+        Parameters
+        ----------
+        k : int
+            Sample index recorded as the run's stop.
+        mask : numpy.ndarray
+            ``(M,)`` bool, the runs to stop (stopped runs keep their first status).
+        """
+
+    def status(self) -> dict[str, Any]:
+        """Return the status of every run.
+
+        Returns
+        -------
+        dict
+            ``code`` (0 running, 1 step error, 2 halted), ``k`` (sample of the stop or -1),
+            ``stage`` (barrier index or -1) as ``(M,)`` int64 arrays, and ``error`` (a list of
+            the step errors as exceptions, ``None`` where there is none).
+        """
+
+    def metrics(self) -> dict[str, npt.NDArray[Any]]:
+        """Return the online metrics of every run.
+
+        Returns
+        -------
+        dict
+            ``(M,)`` arrays ``samples``, ``max_abs_z1``, ``max_abs_z1_window`` (on
+            ``1 <= t < end``), ``window_samples``, ``max_abs_z1_after`` (on ``t >= end``),
+            ``after_samples``; ``settle`` ``(M, 3)`` (sample index of ``t_c`` per band, or -1)
+            and ``barrier_min`` ``(M, n)``.
+        """
+
+@final
+class _Recorder:
+    """One controller recording a closed-loop run into preallocated rows (internal).
+
+    :func:`fxtc.simulate` steps it once per sample.
+
+    Parameters
+    ----------
+    cfg : dict
+        Configuration (``Controller.to_config()``).
+    state : numpy.ndarray
+        Start state (``Controller.get_state()``).
+    capacity : int
+        Number of rows ``K``.
+    nx : int
+        Physical state dimension.
+    """
+
+    def __new__(
+        cls, cfg: Mapping[str, Any], state: npt.NDArray[np.float64], capacity: int, nx: int
+    ) -> Self:
+        """Build the controller of ``cfg`` in ``state`` and reserve ``capacity`` rows.
+
+        Parameters
+        ----------
+        cfg : Mapping
+            Configuration dict.
+        state : numpy.ndarray
+            State vector.
+        capacity : int
+            Rows.
+        nx : int
+            Physical state dimension.
+
+        Returns
+        -------
+        _Recorder
+            An empty recorder.
+        """
+
+    def step(
+        self,
+        x: Any,
+        x_ctrl: Any,
+        refs: Any,
+        dt: float,
+        actuate: Callable[[float], float] | None = None,
+    ) -> float:
+        """Step and record the next row (nothing is recorded on an error).
+
+        Parameters
+        ----------
+        x : sequence of float
+            Physical state.
+        x_ctrl : sequence of float
+            State in controller coordinates.
+        refs : tuple of float
+            ``(xd, xd_dot, xd_ddot)``.
+        dt : float
+            Sampling period [s].
+        actuate : callable, optional
+            ``actuate(u) -> v``; the identity if ``None``.
+
+        Returns
+        -------
+        float
+            The physical input ``v``.
+        """
+
+    @property
+    def rows(self) -> int:
+        """int: Number of rows recorded."""
+
+    def last_step(self) -> tuple[Any, Any, tuple[float, float, float]] | None:
+        """Return the inputs of the last recorded step.
+
+        Returns
+        -------
+        tuple or None
+            ``(state_before, x_ctrl, (xd, xd_dot, xd_ddot))``, ``None`` before any step.
+        """
+
+    def take(self) -> dict[str, npt.NDArray[np.float64]]:
+        """Hand over the recorded rows (the recorder is empty afterwards).
+
+        Returns
+        -------
+        dict
+            Arrays ``x, x_ctrl, xd, u, v, z, varrho, theta_hat, s`` with one row per sample.
+        """
+
+def _libm_exp(x: npt.NDArray[np.float64]) -> npt.NDArray[np.float64]:
+    """Return ``exp`` of every entry through the platform's C library.
+
+    This is the function behind :func:`math.exp`, so vectorised plants and faults give the
+    bits of the scalar ones (NumPy's own ``exp`` may differ in the last bit).
+
+    Parameters
+    ----------
+    x : numpy.ndarray
+        ``(M,)`` float64 values.
+
+    Returns
+    -------
+    numpy.ndarray
+        ``(M,)`` values ``exp(x)``.
+    """

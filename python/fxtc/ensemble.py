@@ -372,7 +372,7 @@ def _run_block(spec: _Spec, lo: int, hi: int, threads: int | None) -> dict[str, 
         plant = _Plant(take_runs(spec.raw_plant, lo, hi, total), warn=False)
 
     def one(i: int) -> _Plant:
-        """The plant of the block's run ``i`` alone (to find which runs fail)."""
+        """Return the plant of the block's run ``i`` alone (to find which runs fail)."""
         return _Plant(take_runs(spec.raw_plant, lo + i, lo + i + 1, total), warn=False)
 
     measure, actuate = plant.measure, plant.actuate
@@ -768,7 +768,7 @@ def _assemble(
     cfg: dict[str, Any],
     substeps: int,
 ) -> EnsembleResult:
-    import pandas as pd
+    import pandas as pd  # type: ignore[import-untyped]
 
     m, nx = spec.x0.shape
     data: dict[str, Any] = {"run": np.arange(m, dtype=np.int64)}

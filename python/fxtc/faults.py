@@ -69,7 +69,7 @@ def _finite(value: object, name: str) -> float:
 
 
 def _param(value: object, name: str) -> Param:
-    """A finite real number, or a 1-D array of them (one per run of ``simulate_many``)."""
+    """Check a finite real number, or a 1-D array of them (one per run)."""
     if not isinstance(value, np.ndarray | list | tuple):
         return _finite(value, name)
     try:
@@ -161,8 +161,10 @@ def apply_many(fault: Any, t: float, X: FloatArray, U: FloatArray) -> FloatArray
 
 
 def take_runs(obj: Any, lo: int, hi: int, m: int) -> Any:
-    """The object restricted to runs ``lo .. hi - 1`` of ``m``: every per-run parameter
-    (an array of shape ``(m,)``) of an fxtc plant, fault, profile or fault function is sliced.
+    """Restrict an object to runs ``lo .. hi - 1`` of ``m``.
+
+    Every per-run parameter (an array of shape ``(m,)``) of an fxtc plant, fault, profile
+    or fault function is sliced.
 
     Parameters
     ----------
@@ -209,7 +211,7 @@ def take_runs(obj: Any, lo: int, hi: int, m: int) -> Any:
 
 
 def select(obj: Any, i: int) -> Any:
-    """The object of run ``i``: ``obj.select(i)`` if it has per-run parameters, else ``obj``.
+    """Return the object of run ``i`` (``obj.select(i)`` when it has one, else ``obj``).
 
     Parameters
     ----------
@@ -254,8 +256,8 @@ class Fault(Protocol):
     """Protocol of an actuator fault: ``apply(t, x, u) -> u_applied``."""
 
     @property
-    def onset(self) -> float | None:
-        """Float or None: the time the fault starts acting."""
+    def onset(self) -> Param | None:
+        """Float, numpy.ndarray or None: the time the fault starts acting (per run)."""
         ...
 
     def apply(self, t: float, x: Sequence[float], u: float) -> float:
@@ -344,7 +346,7 @@ class Incipient:
         return out
 
     def select(self, i: int) -> Incipient:
-        """The profile of run ``i``.
+        """Return the profile of run ``i``.
 
         Parameters
         ----------
@@ -417,7 +419,7 @@ class Abrupt:
         return self(t)
 
     def select(self, i: int) -> Abrupt:
-        """The profile of run ``i``.
+        """Return the profile of run ``i``.
 
         Parameters
         ----------
@@ -494,7 +496,7 @@ class PaperChi:
         return out
 
     def select(self, i: int) -> PaperChi:
-        """The fault function of run ``i``.
+        """Return the fault function of run ``i``.
 
         Parameters
         ----------
@@ -523,8 +525,8 @@ class _ProfiledFault:
         self.profile = profile
 
     @property
-    def onset(self) -> float | None:
-        """Float or None: ``profile.T0`` if the profile has one."""
+    def onset(self) -> Param | None:
+        """Float, numpy.ndarray or None: ``profile.T0`` if the profile has one."""
         return getattr(self.profile, "T0", None)
 
 
@@ -607,7 +609,7 @@ class AdditiveFault(_ProfiledFault):
         return out
 
     def select(self, i: int) -> AdditiveFault:
-        """The fault of run ``i``.
+        """Return the fault of run ``i``.
 
         Parameters
         ----------
@@ -691,7 +693,7 @@ class LossOfEffectiveness(_ProfiledFault):
         return out
 
     def select(self, i: int) -> LossOfEffectiveness:
-        """The fault of run ``i``.
+        """Return the fault of run ``i``.
 
         Parameters
         ----------
@@ -769,7 +771,7 @@ class Bias(_ProfiledFault):
         return out
 
     def select(self, i: int) -> Bias:
-        """The fault of run ``i``.
+        """Return the fault of run ``i``.
 
         Parameters
         ----------
@@ -805,8 +807,8 @@ class Stuck:
         self.value = _param(value, "value")
 
     @property
-    def onset(self) -> float | None:
-        """float: ``T0``."""
+    def onset(self) -> Param | None:
+        """Float or numpy.ndarray: ``T0``."""
         return self.T0
 
     def apply(self, t: float, x: Sequence[float], u: float) -> float:
@@ -852,7 +854,7 @@ class Stuck:
         return out
 
     def select(self, i: int) -> Stuck:
-        """The fault of run ``i``.
+        """Return the fault of run ``i``.
 
         Parameters
         ----------
@@ -889,8 +891,8 @@ class CompositeFault:
         self.faults: tuple[Fault, ...] = tuple(faults)
 
     @property
-    def onset(self) -> float | None:
-        """Float or None: the earliest onset of the components."""
+    def onset(self) -> Param | None:
+        """Float, numpy.ndarray or None: the earliest onset of the components."""
         onsets: list[Any] = [f.onset for f in self.faults if getattr(f, "onset", None) is not None]
         if not onsets:
             return None
@@ -942,7 +944,7 @@ class CompositeFault:
         return U
 
     def select(self, i: int) -> CompositeFault:
-        """The fault of run ``i``.
+        """Return the fault of run ``i``.
 
         Parameters
         ----------
@@ -1048,7 +1050,7 @@ class FaultyPlant:
         )
 
     def select(self, i: int) -> FaultyPlant:
-        """The plant of run ``i`` (the fault with scalar parameters).
+        """Return the plant of run ``i`` (the fault with scalar parameters).
 
         Parameters
         ----------

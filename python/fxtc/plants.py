@@ -185,7 +185,7 @@ class ExampleA:
         return U
 
     def select(self, i: int) -> ExampleA:
-        """The plant of run ``i`` (its fault with scalar parameters).
+        """Return the plant of run ``i`` (its fault with scalar parameters).
 
         Parameters
         ----------
@@ -494,7 +494,7 @@ class Electromechanical:
         return out
 
     def select(self, i: int) -> Electromechanical:
-        """The plant of run ``i`` (its fault with scalar parameters).
+        """Return the plant of run ``i`` (its fault with scalar parameters).
 
         Parameters
         ----------

@@ -151,7 +151,7 @@ def _available_memory() -> float:
 
 
 def memory_limit(limit: float | None = None) -> float:
-    """The memory limit [bytes] of a simulation's result arrays.
+    """Return the memory limit [bytes] of a simulation's result arrays.
 
     Parameters
     ----------
@@ -282,6 +282,11 @@ def _fault_onset(plant: Any) -> float | None:
     if fault is None:
         return None
     onset = getattr(fault, "onset", None)
+    if isinstance(onset, np.ndarray):
+        raise TypeError(
+            "the plant's fault has per-run parameters: simulate plant.select(i), "
+            "or run them all with fxtc.simulate_many"
+        )
     return None if onset is None else float(onset)
 
 
@@ -453,6 +458,7 @@ def simulate(
         if val is not None:
             info[key] = list(val) if isinstance(val, tuple | list) else val
 
+    onset = _fault_onset(plant)
     advance = _stepper(rhs, nx, dt / substeps, substeps)
     fast = isinstance(controller, _fxtc.Controller)
     rec = _fxtc._Recorder(cfg, controller.get_state(), count, nx) if fast else None
@@ -488,7 +494,7 @@ def simulate(
             kb=kb,
             dt=dt,
             t_end=t_end,
-            T0=_fault_onset(plant),
+            T0=onset,
             state_bounds=bounds,
             violation=violation,
             info=info,
@@ -511,7 +517,7 @@ def simulate(
             except FxtcError as err:
                 violation = _violation(err, t, k)
                 break
-            except Exception as err:  # noqa: BLE001 - recorded, the run stops
+            except Exception as err:
                 exc = FxtcError(f"sample {k} (t = {t!r}): {type(err).__name__}: {err}")
                 exc.__cause__ = err
                 violation = Violation(t, k, exc)
@@ -522,7 +528,7 @@ def simulate(
                 break
             try:
                 x = advance(t, x, v)
-            except Exception as err:  # noqa: BLE001 - a plant failure stops the run
+            except Exception as err:
                 violation = Violation((k + 1) * dt, k + 1, _plant_failure(err, t, dt))
                 break
     except KeyboardInterrupt as exc:
@@ -585,8 +591,11 @@ def _stack(rows: dict[str, list[Any]], nx: int, n: int) -> dict[str, Any]:
 
 
 def _sync_controller(controller: Any, rec: Any, dt: float) -> None:
-    """Leave ``controller`` as if it had made the recorded steps itself: restore the state
-    before the last recorded step and replay that step (same state and last output)."""
+    """Leave ``controller`` as if it had made the recorded steps itself.
+
+    Restores the state before the last recorded step and replays that step (same state and
+    last output).
+    """
     last = rec.last_step()
     if last is None:
         return

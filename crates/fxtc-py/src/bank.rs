@@ -342,7 +342,35 @@ impl PyBank {
         self.order
     }
 
-    /// Step every running run by one sample; return how many stopped at this sample.
+    /// Step every running run by one sample (stopped runs are skipped).
+    ///
+    /// Parameters
+    /// ----------
+    /// k : int
+    ///     Sample index.
+    /// t : float
+    ///     Sample time ``t_k`` [s].
+    /// x : numpy.ndarray
+    ///     ``(M, n)`` float64 measured states (C-contiguous).
+    /// xd : float or numpy.ndarray
+    ///     Reference, a float or ``(M,)`` float64.
+    /// xd_dot : float or numpy.ndarray
+    ///     Reference velocity.
+    /// xd_ddot : float or numpy.ndarray
+    ///     Reference acceleration.
+    /// dt : float
+    ///     Time to the next sample [s].
+    /// end : float or numpy.ndarray
+    ///     End of the settling window of the metrics (fault onset; ``inf`` for none).
+    /// u : numpy.ndarray
+    ///     ``(M,)`` float64, receives the controls of the running runs.
+    /// z : numpy.ndarray, optional
+    ///     ``(M, n)`` float64, receives the error surfaces.
+    ///
+    /// Returns
+    /// -------
+    /// int
+    ///     How many runs stopped at this sample.
     #[pyo3(signature = (k, t, x, xd, xd_dot, xd_ddot, dt, end, u, z=None))]
     #[allow(clippy::too_many_arguments)]
     fn step<'py>(
@@ -421,7 +449,12 @@ impl PyBank {
         Ok(stopped)
     }
 
-    /// Write into the boolean array ``out`` whether each run is still going.
+    /// Write into ``out`` whether each run is still going.
+    ///
+    /// Parameters
+    /// ----------
+    /// out : numpy.ndarray
+    ///     ``(M,)`` bool array.
     fn running(&self, mut out: PyReadwriteArray1<'_, bool>) -> PyResult<()> {
         let out = out.as_slice_mut()?;
         with_runs!(&self.runs, r => {
@@ -432,7 +465,14 @@ impl PyBank {
         Ok(())
     }
 
-    /// Stop the runs whose entry of the boolean array ``mask`` is true, at sample ``k``.
+    /// Stop runs from outside (a plant failure) at sample ``k``.
+    ///
+    /// Parameters
+    /// ----------
+    /// k : int
+    ///     Sample index recorded as the run's stop.
+    /// mask : numpy.ndarray
+    ///     ``(M,)`` bool, the runs to stop (stopped runs keep their first status).
     fn halt(&mut self, k: u64, mask: PyReadonlyArray1<'_, bool>) -> PyResult<()> {
         let mask = mask.as_slice()?;
         with_runs!(&mut self.runs, r => {
@@ -445,8 +485,14 @@ impl PyBank {
         Ok(())
     }
 
-    /// Per-run status: a dict of ``code`` (0 running, 1 step error, 2 halted), ``k``,
-    /// ``stage`` (barrier index or -1) arrays and ``error`` (list of exceptions or None).
+    /// Return the status of every run.
+    ///
+    /// Returns
+    /// -------
+    /// dict
+    ///     ``code`` (0 running, 1 step error, 2 halted), ``k`` (sample of the stop or -1),
+    ///     ``stage`` (barrier index or -1) as ``(M,)`` int64 arrays, and ``error`` (a list of
+    ///     the step errors as exceptions, ``None`` where there is none).
     fn status<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
         let m = self.runs.len();
         let mut code = Vec::with_capacity(m);
@@ -491,10 +537,15 @@ impl PyBank {
         Ok(d)
     }
 
-    /// Online metrics as a dict of arrays: ``samples``, ``max_abs_z1``,
-    /// ``max_abs_z1_window``, ``window_samples``, ``max_abs_z1_after``, ``after_samples``,
-    /// ``settle`` ``(M, 3)`` (sample index of ``t_c`` or -1; every run treated as having
-    /// reached the window end) and ``barrier_min`` ``(M, n)``.
+    /// Return the online metrics of every run.
+    ///
+    /// Returns
+    /// -------
+    /// dict
+    ///     ``(M,)`` arrays ``samples``, ``max_abs_z1``, ``max_abs_z1_window`` (on
+    ///     ``1 <= t < end``), ``window_samples``, ``max_abs_z1_after`` (on ``t >= end``),
+    ///     ``after_samples``; ``settle`` ``(M, 3)`` (sample index of ``t_c`` per band, or -1)
+    ///     and ``barrier_min`` ``(M, n)``.
     fn metrics<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
         with_runs!(&self.runs, r => metrics_dict(py, r, self.order))
     }
@@ -606,8 +657,9 @@ impl From<Inner> for One {
     }
 }
 
-/// One controller recording a closed-loop run into preallocated rows (internal; used by
-/// :func:`fxtc.simulate`).
+/// One controller recording a closed-loop run into preallocated rows (internal).
+///
+/// :func:`fxtc.simulate` steps it once per sample.
 ///
 /// Parameters
 /// ----------
@@ -728,9 +780,25 @@ impl PyRecorder {
         })
     }
 
-    /// Step on ``x_ctrl`` with the reference tuple ``refs`` and record row ``k`` (``x``,
-    /// ``x_ctrl``, ``refs``, ``u``, ``v = actuate(u)``, ``z``, ``varrho``, ``theta_hat``, ``s``).
-    /// Return ``v``. On an error nothing is recorded.
+    /// Step and record the next row (nothing is recorded on an error).
+    ///
+    /// Parameters
+    /// ----------
+    /// x : sequence of float
+    ///     Physical state.
+    /// x_ctrl : sequence of float
+    ///     State in controller coordinates.
+    /// refs : tuple of float
+    ///     ``(xd, xd_dot, xd_ddot)``.
+    /// dt : float
+    ///     Sampling period [s].
+    /// actuate : callable, optional
+    ///     ``actuate(u) -> v``; the identity if ``None``.
+    ///
+    /// Returns
+    /// -------
+    /// float
+    ///     The physical input ``v``.
     #[pyo3(signature = (x, x_ctrl, refs, dt, actuate=None))]
     fn step(
         &mut self,
@@ -810,14 +878,18 @@ impl PyRecorder {
         Ok(v)
     }
 
-    /// int: Rows recorded.
+    /// int: Number of rows recorded.
     #[getter]
     fn rows(&self) -> usize {
         self.rows
     }
 
-    /// ``(state_before, x_ctrl, (xd, xd_dot, xd_ddot))`` of the last recorded step, or
-    /// ``None`` before any.
+    /// Return the inputs of the last recorded step.
+    ///
+    /// Returns
+    /// -------
+    /// tuple or None
+    ///     ``(state_before, x_ctrl, (xd, xd_dot, xd_ddot))``, ``None`` before any step.
     fn last_step<'py>(&self, py: Python<'py>) -> PyResult<Option<Bound<'py, PyTuple>>> {
         if self.rows == 0 {
             return Ok(None);
@@ -835,8 +907,12 @@ impl PyRecorder {
         )?))
     }
 
-    /// The recorded rows as a dict of arrays (``x, x_ctrl, xd, u, v, z, varrho, theta_hat,
-    /// s``); the recorder is empty afterwards.
+    /// Hand over the recorded rows (the recorder is empty afterwards).
+    ///
+    /// Returns
+    /// -------
+    /// dict
+    ///     Arrays ``x, x_ctrl, xd, u, v, z, varrho, theta_hat, s`` with one row per sample.
     fn take<'py>(&mut self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
         let k = self.rows;
         let d = PyDict::new(py);
@@ -861,8 +937,10 @@ impl PyRecorder {
     }
 }
 
-/// ``exp`` of every entry, through the platform's C library (the function behind
-/// :func:`math.exp`), so that vectorised plants and faults give the bits of the scalar ones.
+/// Return ``exp`` of every entry through the platform's C library.
+///
+/// This is the function behind :func:`math.exp`, so vectorised plants and faults give the
+/// bits of the scalar ones (NumPy's own ``exp`` may differ in the last bit).
 ///
 /// Parameters
 /// ----------
