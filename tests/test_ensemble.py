@@ -35,6 +35,21 @@ COLUMNS_TAIL = [
 ]
 
 
+@pytest.fixture(params=["compiled", "numpy"])
+def engine(request: pytest.FixtureRequest, monkeypatch: pytest.MonkeyPatch) -> str:
+    """Run a test through the compiled loop and through the NumPy loop (rhs_many)."""
+    from fxtc import ensemble
+
+    if request.param == "numpy":
+        monkeypatch.setattr(ensemble, "_compiled_spec", lambda plant, reference: None)
+    else:
+        real = ensemble._compiled_spec
+        monkeypatch.setattr(
+            ensemble, "_compiled_spec", lambda p, r: real(p, r) or pytest.fail("not compiled")
+        )
+    return str(request.param)
+
+
 def _none(v: Any) -> Any:
     if v is None or v is pd.NA:
         return None
@@ -85,7 +100,7 @@ def _single(plant: Any, cfg: dict[str, Any], x0: Any, t_end: float, dt: float, r
         return simulate(plant, fxtc.Controller.from_config(cfg), x0, t_end, dt, ref)
 
 
-def test_example_a_equals_simulate_with_fault_and_overrides() -> None:
+def test_example_a_equals_simulate_with_fault_and_overrides(engine: str) -> None:
     cfg = presets.example_a_config()
     rng = np.random.default_rng(1)
     m = 6
@@ -104,7 +119,7 @@ def test_example_a_equals_simulate_with_fault_and_overrides() -> None:
     assert res.metrics["violation_stage"][3] == 1
 
 
-def test_electromechanical_equals_simulate_with_faults_and_overrides() -> None:
+def test_electromechanical_equals_simulate_with_faults_and_overrides(engine: str) -> None:
     cfg = presets.electromechanical_config()
     m = 4
     x0 = np.array([[0.2, 0.0, 0.0], [0.1, 0.1, 0.0], [-0.1, 0.0, 0.5], [0.3, -0.2, 0.0]])
@@ -136,7 +151,7 @@ def test_electromechanical_equals_simulate_with_faults_and_overrides() -> None:
         _check_run(res, i, _single(plant.select(i), ci, x0[i], 1.0, 1e-3, ref))
 
 
-def test_stuck_fault_and_substeps_equal_simulate() -> None:
+def test_stuck_fault_and_substeps_equal_simulate(engine: str) -> None:
     cfg = presets.example_a_config()
     x0 = np.array([[0.2, -0.3], [0.15, -0.25]])
     plant = plants.ExampleA(faults.Stuck(np.array([0.05, 0.1]), np.array([0.0, 1.0])))
@@ -160,7 +175,7 @@ def _big_case(m: int) -> tuple[Any, dict[str, Any], Any]:
     return plant, cfg, x0
 
 
-def test_thread_count_does_not_change_a_bit() -> None:
+def test_thread_count_does_not_change_a_bit(engine: str) -> None:
     plant, cfg, x0 = _big_case(600)
     ref = Sine(0.5, 1.0)
     one = simulate_many(plant, cfg, x0, 0.2, 1e-3, ref, threads=1, record_every=7)
@@ -173,7 +188,7 @@ def test_thread_count_does_not_change_a_bit() -> None:
     assert one.metrics["violation_k"][5] == 0
 
 
-def test_block_split_does_not_change_a_bit() -> None:
+def test_block_split_does_not_change_a_bit(engine: str) -> None:
     from fxtc import ensemble
 
     plant, cfg, x0 = _big_case(40)
@@ -293,6 +308,25 @@ def test_interrupt_returns_the_partial_table_marked_incomplete() -> None:
     assert res.metrics["max_abs_z1"].notna().all()
 
 
+def test_sigint_in_the_compiled_loop_returns_the_partial_table() -> None:
+    import os
+    import signal
+    import threading
+
+    cfg = presets.example_a_config()
+    x0 = np.tile([0.2, -0.3], (2000, 1))
+    timer = threading.Timer(0.5, lambda: os.kill(os.getpid(), signal.SIGINT))
+    timer.start()
+    try:
+        res = simulate_many(plants.ExampleA(), cfg, x0, 20.0, 1e-3, Sine(0.5, 1.0))
+    finally:
+        timer.cancel()
+    assert not res.complete
+    viol = res.metrics["violation"]
+    assert all(v.startswith("interrupted at sample") for v in viol)
+    assert res.metrics["max_abs_z1"].notna().all()
+
+
 def test_save_parquet_and_csv(tmp_path: Path) -> None:
     cfg = presets.example_a_config()
     x0 = np.array([[0.2, -0.3], [0.9, 0.0]])
@@ -306,7 +340,7 @@ def test_save_parquet_and_csv(tmp_path: Path) -> None:
         res.save(tmp_path / "m.txt")
 
 
-def test_record_every_keeps_every_kth_sample() -> None:
+def test_record_every_keeps_every_kth_sample(engine: str) -> None:
     cfg = presets.example_a_config()
     x0 = np.array([[0.2, -0.3]])
     every = simulate_many(plants.ExampleA(), cfg, x0, 0.1, 1e-3, Sine(0.5, 1.0), record_every=1)

@@ -299,6 +299,7 @@ class _Spec:
     bounds: tuple[float, ...] | None
     stop: threading.Event
     tick: Callable[[float], None] | None = None
+    compiled: tuple[Any, Any, Any] | None = None
 
 
 def _plant_error(err: BaseException, t: float, dt: float) -> tuple[str, str]:
@@ -339,8 +340,132 @@ class _ShapeError(ValueError):
         super().__init__(f"rhs_many returned shape {got}, expected {expected}")
 
 
+def _param(value: Any) -> Any:
+    return np.ascontiguousarray(value, dtype=np.float64) if isinstance(value, np.ndarray) else value
+
+
+def _profile_spec(profile: Any) -> tuple[Any, ...] | None:
+    from fxtc import faults
+
+    if type(profile) is faults.Abrupt:
+        return ("abrupt", _param(profile.T0))
+    if type(profile) is faults.Incipient:
+        return ("incipient", _param(profile.T0), _param(profile.nu))
+    return None
+
+
+def _fault_spec(fault: Any) -> tuple[Any, ...] | None:
+    """The fault as a tuple tree for the compiled loop, or ``None`` if it is not compiled."""
+    from fxtc import faults
+
+    if fault is None:
+        return ("none",)
+    kind = type(fault)
+    if kind is faults.CompositeFault:
+        parts = [_fault_spec(f) for f in fault.faults]
+        return None if any(p is None for p in parts) else ("composite", parts)
+    if kind is faults.Stuck:
+        return ("stuck", _param(fault.T0), _param(fault.value))
+    prof = _profile_spec(getattr(fault, "profile", None))
+    if prof is None:
+        return None
+    if kind is faults.AdditiveFault and type(fault.chi) is faults.PaperChi:
+        chi = fault.chi
+        return ("additive", prof, _param(chi.gain), _param(chi.weight), _param(chi.offset))
+    if kind is faults.LossOfEffectiveness:
+        return ("loss", prof, _param(fault.rho))
+    if kind is faults.Bias:
+        return ("bias", prof, _param(fault.b))
+    return None
+
+
+def _compiled_spec(plant: Any, reference: Any) -> tuple[Any, Any, Any] | None:
+    """Plant, fault and reference of the compiled loop, or ``None`` for the NumPy loop.
+
+    The compiled loop covers :class:`fxtc.plants.ExampleA` and
+    :class:`fxtc.plants.Electromechanical` with any fault of :mod:`fxtc.faults` (the
+    paper's ``chi``) and a :class:`fxtc.Sine` reference, computed with the operations of
+    their Python code (same bits).
+    """
+    from fxtc import plants
+    from fxtc.simulation import Sine
+
+    if type(reference) is not Sine:
+        return None
+    if type(plant) is plants.ExampleA:
+        pspec: tuple[Any, ...] = ("example_a",)
+    elif type(plant) is plants.Electromechanical:
+        pspec = (
+            "electromechanical",
+            plant._bm,
+            plant._nm,
+            plant._inv_dm,
+            plant._inv_l,
+            plant._kb_emf,
+            plant._r,
+            plant._l_dm,
+            plant.disturbances,
+        )
+    else:
+        return None
+    fspec = _fault_spec(plant.fault)
+    if fspec is None:
+        return None
+    ref = (reference.amplitude, reference.omega, reference.phase, reference.offset)
+    return pspec, fspec, ref
+
+
+def _run_compiled(
+    spec: _Spec, lo: int, hi: int, threads: int | None, compiled: tuple[Any, Any, Any]
+) -> dict[str, Any]:
+    """Run the runs ``lo .. hi - 1`` in the compiled loop (same results as the NumPy loop)."""
+    m = hi - lo
+    dt, steps = spec.dt, spec.steps
+    ovr = {k: v[lo * spec.widths[k] : hi * spec.widths[k]] for k, v in spec.overrides.items()}
+    bank = _fxtc._ControllerBank(spec.cfg, m, ovr or None, threads)
+    pspec, fspec, ref = compiled
+    end = np.ascontiguousarray(spec.end[lo:hi])
+    x0 = np.ascontiguousarray(spec.x0[lo:hi])
+    runs = _fxtc._CompiledRuns(
+        bank, pspec, fspec, ref, x0, steps, dt, spec.substeps, end, spec.record_every
+    )
+    chunk = max(1, min(steps + 1, 2_000_000 // max(m, 1)))
+    interrupted_at: int | None = None
+    k0 = 0
+    try:
+        while k0 <= steps:
+            if spec.stop.is_set():
+                interrupted_at = k0
+                break
+            k1 = min(steps + 1, k0 + chunk)
+            runs.advance(k0, k1)
+            if spec.tick is not None:
+                spec.tick(m * (k1 - k0) / (steps + 1))
+            k0 = k1
+    except KeyboardInterrupt:
+        interrupted_at = k0
+    out = runs.finish(bank)
+    halt_msg: dict[int, tuple[str, str]] = {}
+    for i in np.flatnonzero(out["failed_at"] >= 0).tolist():
+        t = int(out["failed_at"][i]) * dt
+        text = f"plant integration failed on [{t!r}, {t + dt!r}): math domain error"
+        halt_msg[i] = (text, "NumericalError")
+    rec = (None, None, None)
+    if spec.record_every:
+        rec = (out["x"], out["v"], out["z"])
+    return _collect(
+        spec, lo, bank, halt_msg, interrupted_at, out["peak"], out["vmin"], out["vmax"], *rec
+    )
+
+
 def _run_block(spec: _Spec, lo: int, hi: int, threads: int | None) -> dict[str, Any]:
     """Run the runs ``lo .. hi - 1`` to the end; return their per-run results."""
+    total = spec.x0.shape[0]
+    if spec.compiled is not None:
+        block = take_runs(spec.raw_plant, lo, hi, total) if (lo, hi) != (0, total) else None
+        compiled = spec.compiled if block is None else _compiled_spec(block, spec.reference)
+        if compiled is not None:
+            return _run_compiled(spec, lo, hi, threads, compiled)
     m = hi - lo
     n, nx, dt, steps = spec.n, spec.x0.shape[1], spec.dt, spec.steps
     ovr = {k: v[lo * spec.widths[k] : hi * spec.widths[k]] for k, v in spec.overrides.items()}
@@ -366,7 +491,6 @@ def _run_block(spec: _Spec, lo: int, hi: int, threads: int | None) -> dict[str, 
         rec_u = np.full((m, K), np.nan)
         rec_z = np.full((m, K, n), np.nan)
         zbuf = np.zeros((m, n))
-    total = spec.x0.shape[0]
     plant = spec.plant
     if (lo, hi) != (0, total):
         plant = _Plant(take_runs(spec.raw_plant, lo, hi, total), warn=False)
@@ -616,6 +740,7 @@ def _prepare(
         record_every=record_every,
         bounds=bounds_t,
         stop=stop,
+        compiled=_compiled_spec(plant, reference),
     )
     meta = {"t_end": t_end, "cfg": cfg, "substeps": substeps}
     return spec, columns, meta
@@ -715,11 +840,13 @@ def simulate_many(
                 bar.update(amount)
 
         spec.tick = tick
-    blocks = _blocks(m, workers)
+    # The compiled loop spreads the runs over the cores itself; the NumPy loop runs blocks
+    # of runs in threads (NumPy and the bank release the GIL).
+    blocks = [(0, m)] if spec.compiled is not None else _blocks(m, workers)
     complete = True
     try:
         if len(blocks) == 1:
-            parts = [_run_block(spec, 0, m, 1)]
+            parts = [_run_block(spec, 0, m, workers if spec.compiled is not None else 1)]
         else:
             with ThreadPoolExecutor(max_workers=len(blocks)) as pool:
                 futures = [pool.submit(_run_block, spec, lo, hi, 1) for lo, hi in blocks]

@@ -193,6 +193,44 @@ impl<const N: usize, const L: usize, const D: usize> Run<N, L, D> {
         }
     }
 
+    /// Steps the run by sample `k` at time `t` (settling-window end `end`) on the measured
+    /// state `x` and records the sample in the metrics. Returns `u` and the error surfaces
+    /// (entries beyond the order are 0), or `None` if the run is stopped or stops now.
+    #[allow(clippy::too_many_arguments)]
+    #[inline]
+    pub fn step_sample(
+        &mut self,
+        k: u64,
+        t: f64,
+        end: f64,
+        x: &[f64],
+        refs: [f64; 3],
+        dt: f64,
+    ) -> Option<(f64, [f64; N])> {
+        if !self.status.is_running() {
+            return None;
+        }
+        let n = self.controller.order();
+        let [xd, xd_dot, xd_ddot] = refs;
+        match self.controller.step(x, xd, xd_dot, xd_ddot, dt) {
+            Ok(out) => {
+                let u = out.u;
+                let mut zs = [0.0; N];
+                for (d, term) in zs.iter_mut().zip(out.terms.iter()).take(n) {
+                    *d = term.z;
+                }
+                let kb = self.kb.get(..n).unwrap_or(&self.kb);
+                self.metrics
+                    .record(k, t, end, zs.get(..n).unwrap_or(&zs), kb);
+                Some((u, zs))
+            }
+            Err(error) => {
+                self.status = Status::Stopped { k, error };
+                None
+            }
+        }
+    }
+
     /// Stops the run at sample `k` from outside (for example a plant failure); a stopped
     /// run keeps its first status.
     pub fn halt(&mut self, k: u64) {
@@ -268,37 +306,26 @@ pub fn step_block<const N: usize, const L: usize, const D: usize>(
         }
         let i = first + j;
         let row = x.get(j * n..(j + 1) * n).unwrap_or(&[]);
-        let result = run.controller.step(
-            row,
+        let refs = [
             sample.xd.get(i),
             sample.xd_dot.get(i),
             sample.xd_ddot.get(i),
-            sample.dt,
-        );
-        match result {
-            Ok(out) => {
+        ];
+        match run.step_sample(sample.k, sample.t, sample.end.get(i), row, refs, sample.dt) {
+            Some((uj, zs)) => {
                 if let Some(slot) = u.get_mut(j) {
-                    *slot = out.u;
+                    *slot = uj;
                 }
-                let mut zs = [0.0; N];
-                for (d, term) in zs.iter_mut().zip(out.terms.iter()).take(n) {
-                    *d = term.z;
-                }
-                let zs = zs.get(..n).unwrap_or(&zs);
                 if let Some(dst) = z
                     .as_deref_mut()
                     .and_then(|zz| zz.get_mut(j * n..(j + 1) * n))
                 {
-                    dst.copy_from_slice(zs);
+                    for (d, v) in dst.iter_mut().zip(zs.iter()) {
+                        *d = *v;
+                    }
                 }
-                let kb = run.kb.get(..n).unwrap_or(&run.kb);
-                run.metrics
-                    .record(sample.k, sample.t, sample.end.get(i), zs, kb);
             }
-            Err(error) => {
-                run.status = Status::Stopped { k: sample.k, error };
-                stopped += 1;
-            }
+            None => stopped += 1,
         }
     }
     stopped

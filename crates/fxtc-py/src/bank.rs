@@ -960,3 +960,674 @@ pub(crate) fn libm_exp<'py>(
     let values: Vec<f64> = x.as_array().iter().map(|v| v.exp()).collect();
     Ok(PyArray1::from_vec(py, values))
 }
+
+// ------------------------------------------------------------------------ compiled plants
+
+/// A parameter of a compiled fault: one value, or one per run of the bank.
+#[derive(Clone, Debug)]
+enum Param {
+    All(f64),
+    PerRun(Vec<f64>),
+}
+
+impl Param {
+    #[inline]
+    fn at(&self, i: usize) -> f64 {
+        match self {
+            Self::All(v) => *v,
+            Self::PerRun(v) => v.get(i).copied().unwrap_or(f64::NAN),
+        }
+    }
+}
+
+/// A fault time profile.
+#[derive(Clone, Debug)]
+enum Profile {
+    Abrupt { t0: Param },
+    Incipient { t0: Param, nu: Param },
+}
+
+impl Profile {
+    /// `kappa(t)` of run `i`, as `fxtc.faults.Abrupt` / `Incipient` compute it.
+    #[inline]
+    fn kappa(&self, t: f64, i: usize) -> f64 {
+        match self {
+            Self::Abrupt { t0 } => {
+                if t < t0.at(i) {
+                    0.0
+                } else {
+                    1.0
+                }
+            }
+            Self::Incipient { t0, nu } => {
+                let t0 = t0.at(i);
+                if t < t0 {
+                    0.0
+                } else {
+                    1.0 - (-nu.at(i) * (t - t0)).exp()
+                }
+            }
+        }
+    }
+}
+
+/// A compiled actuator fault (the models of `fxtc.faults`).
+#[derive(Clone, Debug)]
+enum Fault {
+    None,
+    Additive {
+        profile: Profile,
+        gain: Param,
+        weight: Param,
+        offset: Param,
+    },
+    Loss {
+        profile: Profile,
+        rho: Param,
+    },
+    Bias {
+        profile: Profile,
+        b: Param,
+    },
+    Stuck {
+        t0: Param,
+        value: Param,
+    },
+    Composite(Vec<Fault>),
+}
+
+/// Python's `math.sin`/`math.cos` raise on an infinite argument; so does the compiled plant.
+#[inline]
+fn checked(arg: f64) -> Result<f64, ()> {
+    if arg.is_infinite() {
+        Err(())
+    } else {
+        Ok(arg)
+    }
+}
+
+impl Fault {
+    /// The applied input of run `i`, with the operations of the Python `apply`.
+    fn apply(&self, t: f64, x: &[f64], u: f64, i: usize) -> Result<f64, ()> {
+        Ok(match self {
+            Self::None => u,
+            Self::Additive {
+                profile,
+                gain,
+                weight,
+                offset,
+            } => {
+                let kappa = profile.kappa(t, i);
+                if kappa == 0.0 {
+                    u
+                } else {
+                    let x0 = x.first().copied().unwrap_or(0.0);
+                    let x1 = x.get(1).copied().unwrap_or(0.0);
+                    let chi =
+                        gain.at(i) * (x0 * x1 + weight.at(i) * checked(u)?.sin()) + offset.at(i);
+                    u + kappa * chi
+                }
+            }
+            Self::Loss { profile, rho } => (1.0 - rho.at(i) * profile.kappa(t, i)) * u,
+            Self::Bias { profile, b } => u + profile.kappa(t, i) * b.at(i),
+            Self::Stuck { t0, value } => {
+                if t < t0.at(i) {
+                    u
+                } else {
+                    value.at(i)
+                }
+            }
+            Self::Composite(parts) => {
+                let mut v = u;
+                for f in parts {
+                    v = f.apply(t, x, v, i)?;
+                }
+                v
+            }
+        })
+    }
+}
+
+/// A compiled plant (`fxtc.plants.ExampleA`, `fxtc.plants.Electromechanical`).
+#[derive(Clone, Debug)]
+enum Plant {
+    ExampleA,
+    Electro {
+        bm: f64,
+        nm: f64,
+        inv_dm: f64,
+        inv_l: f64,
+        kb_emf: f64,
+        r: f64,
+        l_dm: f64,
+        disturbances: bool,
+    },
+}
+
+impl Plant {
+    fn dim(&self) -> usize {
+        match self {
+            Self::ExampleA => 2,
+            Self::Electro { .. } => 3,
+        }
+    }
+
+    /// `rhs(t, x, u)` of the Python plant, the same operations in the same order.
+    #[inline]
+    fn rhs(&self, fault: &Fault, t: f64, x: [f64; 3], u: f64, i: usize) -> Result<[f64; 3], ()> {
+        let [x1, x2, x3] = x;
+        let n = self.dim();
+        let u = fault.apply(t, x.get(..n).unwrap_or(&x), u, i)?;
+        Ok(match self {
+            Self::ExampleA => [x2 + 0.1 * x1 * x1, 0.1 * x1 * x2 - 0.2 * x1 + u, 0.0],
+            Self::Electro {
+                bm,
+                nm,
+                inv_dm,
+                inv_l,
+                kb_emf,
+                r,
+                disturbances,
+                ..
+            } => {
+                let mut dx1 = x2;
+                let mut dx2 = (x3 - bm * x2 - nm * checked(x1)?.sin()) * inv_dm;
+                let mut dx3 = (u - kb_emf * x2 - r * x3) * inv_l;
+                if *disturbances {
+                    dx1 += 0.5 * checked(x1 * x1)?.sin() + 0.01 * checked(0.1 * x1 * t)?.cos();
+                    dx2 += 0.02 * checked(x2 * t)?.cos();
+                    dx3 += 0.03 * checked(x3 * t)?.sin();
+                }
+                [dx1, dx2, dx3]
+            }
+        })
+    }
+
+    #[inline]
+    fn measure(&self, x: [f64; 3]) -> [f64; 3] {
+        match self {
+            Self::ExampleA => x,
+            Self::Electro { inv_dm, .. } => [x[0], x[1], x[2] * inv_dm],
+        }
+    }
+
+    #[inline]
+    fn actuate(&self, u: f64) -> f64 {
+        match self {
+            Self::ExampleA => u,
+            Self::Electro { l_dm, .. } => l_dm * u,
+        }
+    }
+}
+
+/// The reference `fxtc.Sine`.
+#[derive(Clone, Copy, Debug)]
+struct SineRef {
+    amplitude: f64,
+    omega: f64,
+    phase: f64,
+    offset: f64,
+}
+
+impl SineRef {
+    #[inline]
+    fn eval(&self, t: f64) -> [f64; 3] {
+        let (a, w) = (self.amplitude, self.omega);
+        let arg = w * t + self.phase;
+        let sn = arg.sin();
+        [self.offset + a * sn, a * w * arg.cos(), -a * w * w * sn]
+    }
+}
+
+/// Everything the compiled loop needs besides the runs.
+#[derive(Clone, Debug)]
+struct Sim {
+    plant: Plant,
+    fault: Fault,
+    reference: SineRef,
+    dt: f64,
+    substeps: usize,
+    steps: u64,
+    end: Vec<f64>,
+    every: u64,
+    records: usize,
+}
+
+/// Per-run state of the compiled loop besides the controller.
+#[derive(Clone, Copy, Debug)]
+struct Lane {
+    x: [f64; 3],
+    vmin: f64,
+    vmax: f64,
+    peak: [f64; 3],
+    /// Sample whose integration failed (a math domain error in the plant).
+    failed_at: Option<u64>,
+}
+
+impl Sim {
+    /// One sampling period of RK4 (as `fxtc.simulation` computes it).
+    #[inline]
+    fn advance(&self, t: f64, x: [f64; 3], v: f64, i: usize) -> Result<[f64; 3], ()> {
+        let h = self.dt / self.substeps as f64;
+        let h2 = 0.5 * h;
+        let h6 = h / 6.0;
+        let (p, f) = (&self.plant, &self.fault);
+        let mut x = x;
+        for m in 0..self.substeps {
+            let ts = t + m as f64 * h;
+            let k1 = p.rhs(f, ts, x, v, i)?;
+            let k2 = p.rhs(
+                f,
+                ts + h2,
+                core::array::from_fn(|d| x[d] + h2 * k1[d]),
+                v,
+                i,
+            )?;
+            let k3 = p.rhs(
+                f,
+                ts + h2,
+                core::array::from_fn(|d| x[d] + h2 * k2[d]),
+                v,
+                i,
+            )?;
+            let k4 = p.rhs(f, ts + h, core::array::from_fn(|d| x[d] + h * k3[d]), v, i)?;
+            x = core::array::from_fn(|d| x[d] + h6 * (k1[d] + 2.0 * (k2[d] + k3[d]) + k4[d]));
+        }
+        Ok(x)
+    }
+
+    /// Samples `k0 .. k1` of run `i` (global index), recording into the run's rows.
+    #[allow(clippy::too_many_arguments)]
+    fn run<const N: usize, const L: usize, const D: usize>(
+        &self,
+        run: &mut Run<N, L, D>,
+        lane: &mut Lane,
+        i: usize,
+        k0: u64,
+        k1: u64,
+        rec_x: &mut [f64],
+        rec_v: &mut [f64],
+        rec_z: &mut [f64],
+    ) {
+        let nx = self.plant.dim();
+        let n = run.controller.order();
+        let end = self.end.get(i).copied().unwrap_or(f64::INFINITY);
+        for k in k0..k1.min(self.steps + 1) {
+            let t = k as f64 * self.dt;
+            let refs = self.reference.eval(t);
+            let xc = self.plant.measure(lane.x);
+            let Some((u, z)) =
+                run.step_sample(k, t, end, xc.get(..n).unwrap_or(&xc), refs, self.dt)
+            else {
+                return;
+            };
+            let v = self.plant.actuate(u);
+            lane.vmin = lane.vmin.min(v);
+            lane.vmax = lane.vmax.max(v);
+            for (p, xv) in lane.peak.iter_mut().zip(lane.x.iter()).take(nx) {
+                *p = p.max(xv.abs());
+            }
+            if self.every > 0 && k % self.every == 0 {
+                let j = usize::try_from(k / self.every).unwrap_or(usize::MAX);
+                if let Some(dst) = rec_x.get_mut(j * nx..(j + 1) * nx) {
+                    dst.copy_from_slice(lane.x.get(..nx).unwrap_or(&lane.x));
+                }
+                if let Some(dst) = rec_v.get_mut(j) {
+                    *dst = v;
+                }
+                if let Some(dst) = rec_z.get_mut(j * n..(j + 1) * n) {
+                    dst.copy_from_slice(z.get(..n).unwrap_or(&z));
+                }
+            }
+            if k == self.steps {
+                return;
+            }
+            match self.advance(t, lane.x, v, i) {
+                Ok(x) => lane.x = x,
+                Err(()) => {
+                    lane.failed_at = Some(k);
+                    run.halt(k + 1);
+                    return;
+                }
+            }
+        }
+    }
+}
+
+fn param(obj: &Bound<'_, PyAny>, m: usize) -> PyResult<Param> {
+    if let Ok(v) = obj.extract::<f64>() {
+        return Ok(Param::All(v));
+    }
+    let arr: PyReadonlyArray1<'_, f64> = obj.extract()?;
+    let v = arr.as_array().to_vec();
+    if v.len() != m {
+        return Err(input_error(
+            obj.py(),
+            &format!("fault parameter: expected shape ({m},), got ({},)", v.len()),
+            "plant",
+        ));
+    }
+    Ok(Param::PerRun(v))
+}
+
+fn profile(obj: &Bound<'_, PyAny>, m: usize) -> PyResult<Profile> {
+    let kind: String = obj.get_item(0)?.extract()?;
+    match kind.as_str() {
+        "abrupt" => Ok(Profile::Abrupt {
+            t0: param(&obj.get_item(1)?, m)?,
+        }),
+        _ => Ok(Profile::Incipient {
+            t0: param(&obj.get_item(1)?, m)?,
+            nu: param(&obj.get_item(2)?, m)?,
+        }),
+    }
+}
+
+fn fault(obj: &Bound<'_, PyAny>, m: usize) -> PyResult<Fault> {
+    let kind: String = obj.get_item(0)?.extract()?;
+    let item = |j: usize| obj.get_item(j);
+    Ok(match kind.as_str() {
+        "none" => Fault::None,
+        "additive" => Fault::Additive {
+            profile: profile(&item(1)?, m)?,
+            gain: param(&item(2)?, m)?,
+            weight: param(&item(3)?, m)?,
+            offset: param(&item(4)?, m)?,
+        },
+        "loss" => Fault::Loss {
+            profile: profile(&item(1)?, m)?,
+            rho: param(&item(2)?, m)?,
+        },
+        "bias" => Fault::Bias {
+            profile: profile(&item(1)?, m)?,
+            b: param(&item(2)?, m)?,
+        },
+        "stuck" => Fault::Stuck {
+            t0: param(&item(1)?, m)?,
+            value: param(&item(2)?, m)?,
+        },
+        _ => {
+            let parts = item(1)?;
+            let mut out = Vec::new();
+            for p in parts.try_iter()? {
+                out.push(fault(&p?, m)?);
+            }
+            Fault::Composite(out)
+        }
+    })
+}
+
+/// Many closed loops of a compiled plant (internal; used by :func:`fxtc.simulate_many`).
+///
+/// The plant, its fault and the reference are described by tuples built by
+/// ``fxtc.ensemble``; every run advances with the operations of :func:`fxtc.simulate`.
+///
+/// Parameters
+/// ----------
+/// bank : _ControllerBank
+///     The controllers (taken over: the bank is empty afterwards).
+/// plant : tuple
+///     ``("example_a",)`` or ``("electromechanical", bm, nm, inv_dm, inv_l, kb_emf, r,
+///     l_dm, disturbances)``.
+/// fault : tuple
+///     The fault tree.
+/// reference : tuple
+///     ``(amplitude, omega, phase, offset)`` of a :class:`fxtc.Sine`.
+/// x0 : numpy.ndarray
+///     ``(M, n_x)`` initial states.
+/// steps : int
+///     Number of periods ``N``.
+/// dt : float
+///     Sampling period [s].
+/// substeps : int
+///     RK4 steps per period.
+/// end : numpy.ndarray
+///     ``(M,)`` settling-window ends.
+/// every : int
+///     Record every ``every``-th sample (0: none).
+#[pyclass(name = "_CompiledRuns", module = "fxtc._fxtc")]
+pub(crate) struct PyCompiled {
+    runs: Runs,
+    lanes: Vec<Lane>,
+    sim: Sim,
+    pool: Option<rayon::ThreadPool>,
+    rec_x: Vec<f64>,
+    rec_v: Vec<f64>,
+    rec_z: Vec<f64>,
+    order: usize,
+}
+
+#[pymethods]
+impl PyCompiled {
+    #[new]
+    #[allow(clippy::too_many_arguments)]
+    fn new(
+        py: Python<'_>,
+        mut bank: PyRefMut<'_, PyBank>,
+        plant: &Bound<'_, PyAny>,
+        fault_spec: &Bound<'_, PyAny>,
+        reference: (f64, f64, f64, f64),
+        x0: PyReadonlyArray2<'_, f64>,
+        steps: u64,
+        dt: f64,
+        substeps: usize,
+        end: PyReadonlyArray1<'_, f64>,
+        every: u64,
+    ) -> PyResult<Self> {
+        let m = bank.runs.len();
+        let kind: String = plant.get_item(0)?.extract()?;
+        let plant = if kind == "example_a" {
+            Plant::ExampleA
+        } else {
+            let g = |j: usize| -> PyResult<f64> { plant.get_item(j)?.extract() };
+            Plant::Electro {
+                bm: g(1)?,
+                nm: g(2)?,
+                inv_dm: g(3)?,
+                inv_l: g(4)?,
+                kb_emf: g(5)?,
+                r: g(6)?,
+                l_dm: g(7)?,
+                disturbances: plant.get_item(8)?.extract()?,
+            }
+        };
+        let nx = plant.dim();
+        if x0.shape() != [m, nx] {
+            return Err(input_error(
+                py,
+                "x0: wrong shape for the compiled plant",
+                "x0",
+            ));
+        }
+        let xs = x0.as_array();
+        let lanes = (0..m)
+            .map(|i| Lane {
+                x: core::array::from_fn(|d| xs.get((i, d)).copied().unwrap_or(0.0)),
+                vmin: f64::INFINITY,
+                vmax: f64::NEG_INFINITY,
+                peak: [0.0; 3],
+                failed_at: None,
+            })
+            .collect();
+        let records = if every > 0 {
+            usize::try_from(steps / every + 1).unwrap_or(usize::MAX)
+        } else {
+            0
+        };
+        let order = bank.order;
+        let alloc = |len: usize| -> PyResult<Vec<f64>> {
+            let mut v = Vec::new();
+            v.try_reserve_exact(len)
+                .map_err(|_| pyo3::exceptions::PyMemoryError::new_err("record arrays"))?;
+            v.resize(len, f64::NAN);
+            Ok(v)
+        };
+        let rec_x = alloc(m.saturating_mul(records).saturating_mul(nx))?;
+        let rec_v = alloc(m.saturating_mul(records))?;
+        let rec_z = alloc(m.saturating_mul(records).saturating_mul(order))?;
+        let (a, w, ph, off) = reference;
+        Ok(Self {
+            runs: std::mem::replace(&mut bank.runs, Runs::empty(order, 0)),
+            pool: bank.pool.take(),
+            lanes,
+            sim: Sim {
+                plant,
+                fault: fault(fault_spec, m)?,
+                reference: SineRef {
+                    amplitude: a,
+                    omega: w,
+                    phase: ph,
+                    offset: off,
+                },
+                dt,
+                substeps: substeps.max(1),
+                steps,
+                end: end.as_array().to_vec(),
+                every,
+                records,
+            },
+            rec_x,
+            rec_v,
+            rec_z,
+            order,
+        })
+    }
+
+    /// Advance every run over the samples ``k0 .. k1 - 1`` (GIL released).
+    ///
+    /// Parameters
+    /// ----------
+    /// k0 : int
+    ///     First sample.
+    /// k1 : int
+    ///     One past the last sample.
+    fn advance(&mut self, py: Python<'_>, k0: u64, k1: u64) {
+        let Self {
+            runs,
+            lanes,
+            sim,
+            pool,
+            rec_x,
+            rec_v,
+            rec_z,
+            order,
+        } = self;
+        let (nx, n, k) = (sim.plant.dim(), *order, sim.records);
+        let sim = &*sim;
+        py.detach(|| {
+            with_runs!(runs, r => {
+                let work = |(i, (run, lane)): (usize, (&mut _, &mut Lane)), x: &mut [f64], v: &mut [f64], z: &mut [f64]| {
+                    sim.run(run, lane, i, k0, k1, x, v, z);
+                };
+                if k == 0 {
+                    let body = || {
+                        r.par_iter_mut()
+                            .zip(lanes.par_iter_mut())
+                            .enumerate()
+                            .with_min_len(CHUNK)
+                            .for_each(|item| work(item, &mut [], &mut [], &mut []));
+                    };
+                    match pool {
+                        Some(p) => p.install(body),
+                        None => {
+                            for (i, item) in r.iter_mut().zip(lanes.iter_mut()).enumerate() {
+                                work((i, item), &mut [], &mut [], &mut []);
+                            }
+                        }
+                    }
+                } else {
+                    let body = || {
+                        r.par_iter_mut()
+                            .zip(lanes.par_iter_mut())
+                            .zip(rec_x.par_chunks_mut(k * nx))
+                            .zip(rec_v.par_chunks_mut(k))
+                            .zip(rec_z.par_chunks_mut(k * n.max(1)))
+                            .enumerate()
+                            .with_min_len(CHUNK)
+                            .for_each(|(i, ((((run, lane), x), v), z))| work((i, (run, lane)), x, v, z));
+                    };
+                    match pool {
+                        Some(p) => p.install(body),
+                        None => {
+                            let it = r
+                                .iter_mut()
+                                .zip(lanes.iter_mut())
+                                .zip(rec_x.chunks_mut(k * nx))
+                                .zip(rec_v.chunks_mut(k))
+                                .zip(rec_z.chunks_mut(k * n.max(1)))
+                                .enumerate();
+                            for (i, ((((run, lane), x), v), z)) in it {
+                                work((i, (run, lane)), x, v, z);
+                            }
+                        }
+                    }
+                }
+            });
+        });
+    }
+
+    /// Hand back the controllers as a bank, and the per-run plant figures.
+    ///
+    /// Parameters
+    /// ----------
+    /// bank : _ControllerBank
+    ///     The bank this object was built from (it gets its runs back).
+    ///
+    /// Returns
+    /// -------
+    /// dict
+    ///     ``vmin``, ``vmax`` ``(M,)``, ``peak`` ``(M, n_x)``, ``failed_at`` ``(M,)`` (sample
+    ///     whose integration failed, or -1), and ``x``, ``v``, ``z`` records ``(M, K, .)``
+    ///     (empty without recording).
+    fn finish<'py>(
+        &mut self,
+        py: Python<'py>,
+        mut bank: PyRefMut<'_, PyBank>,
+    ) -> PyResult<Bound<'py, PyDict>> {
+        let m = self.lanes.len();
+        let nx = self.sim.plant.dim();
+        let k = self.sim.records;
+        let d = PyDict::new(py);
+        d.set_item(
+            "vmin",
+            PyArray1::from_iter(py, self.lanes.iter().map(|l| l.vmin)),
+        )?;
+        d.set_item(
+            "vmax",
+            PyArray1::from_iter(py, self.lanes.iter().map(|l| l.vmax)),
+        )?;
+        let peak = PyArray1::from_iter(
+            py,
+            self.lanes
+                .iter()
+                .flat_map(|l| l.peak.iter().take(nx).copied()),
+        );
+        d.set_item("peak", peak.reshape([m, nx])?)?;
+        d.set_item(
+            "failed_at",
+            PyArray1::from_iter(
+                py,
+                self.lanes.iter().map(|l| {
+                    l.failed_at
+                        .and_then(|k| i64::try_from(k).ok())
+                        .unwrap_or(-1)
+                }),
+            ),
+        )?;
+        let n = self.order;
+        d.set_item(
+            "x",
+            PyArray1::from_vec(py, std::mem::take(&mut self.rec_x)).reshape([m, k, nx])?,
+        )?;
+        d.set_item(
+            "v",
+            PyArray1::from_vec(py, std::mem::take(&mut self.rec_v)).reshape([m, k])?,
+        )?;
+        d.set_item(
+            "z",
+            PyArray1::from_vec(py, std::mem::take(&mut self.rec_z)).reshape([m, k, n])?,
+        )?;
+        bank.runs = std::mem::replace(&mut self.runs, Runs::empty(n, 0));
+        Ok(d)
+    }
+}

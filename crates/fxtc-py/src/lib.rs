@@ -71,6 +71,7 @@ fn _fxtc(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<controller::PyController>()?;
     m.add_class::<bank::PyBank>()?;
     m.add_class::<bank::PyRecorder>()?;
+    m.add_class::<bank::PyCompiled>()?;
     m.add_function(wrap_pyfunction!(bank::libm_exp, m)?)?;
     m.add_function(wrap_pyfunction!(noop, m)?)?;
     m.add("__version__", env!("CARGO_PKG_VERSION"))?;
