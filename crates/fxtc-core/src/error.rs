@@ -1,20 +1,26 @@
 //! Error types: all `Copy`, allocation-free, and printable through [`core::fmt::Display`].
 //!
 //! * [`ConfigError`]: an invalid configuration, found once at construction. It names the
-//!   [`Field`] of the schema (spec 15.1), the 0-based index in that field, and the value.
-//! * [`StepError`]: a step that could not be computed (spec 15.2). On every `StepError` the
-//!   controller's state is exactly what it was before the call.
-//! * [`BoundError`]: the fixed-time bound of spec section 7 does not exist for the given data.
+//!   [`Field`] of the schema (see `docs/law.md` §15.1), the 0-based index in that field, and
+//!   the value.
+//! * [`StepError`]: a step that could not be computed (see `docs/law.md` §15.2). On every
+//!   `StepError` the controller's state is exactly what it was before the call.
+//! * [`BoundError`]: the fixed-time bound (see `docs/law.md` §7) does not exist for the given
+//!   data.
 
 use core::fmt;
 
-/// A field of the configuration schema (spec 15.1), spelled as in the schema.
+use crate::repr::PyFloat;
+
+/// A field of the configuration schema (see `docs/law.md` §15.1), spelled as in the schema.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
 pub enum Field {
     /// `order`, the system order `n`.
     Order,
     /// `mode`.
     Mode,
+    /// `filter_init`, how the filters start.
+    FilterInit,
     /// `alpha`, the fractional fixed-time exponent in (0, 1).
     Alpha,
     /// `beta`, the high-order fixed-time exponent (> 1).
@@ -39,7 +45,7 @@ pub enum Field {
     Tau,
     /// `theta0`, initial adaptive estimates.
     Theta0,
-    /// `rbf[i].centers`, the RBF centres of step `i`.
+    /// `rbf[i].centers`, the RBF centres of stage `i`.
     RbfCenters,
     /// `rbf[i].width`, the RBF width `eta_i`.
     RbfWidth,
@@ -54,6 +60,7 @@ impl Field {
         match self {
             Self::Order => "order",
             Self::Mode => "mode",
+            Self::FilterInit => "filter_init",
             Self::Alpha => "alpha",
             Self::Beta => "beta",
             Self::B => "b",
@@ -113,15 +120,69 @@ pub enum Problem {
         /// Entries given.
         got: usize,
     },
+    /// A network's input dimension is not the stage's `d_1 = 3`, `d_i = i + 2`.
+    WrongDimension {
+        /// The stage's dimension.
+        expected: usize,
+        /// The network's.
+        got: usize,
+    },
     /// The value exceeds the compile-time capacity of this controller type.
     ExceedsCapacity {
         /// The capacity.
         capacity: usize,
     },
-    /// A quantity derived from the value (e.g. `kb^2`, `gamma/(2 a^2)`, `2/eta^2`) overflows.
-    DerivedNotFinite,
+    /// A constant the law derives from the value overflows (or underflows to 0 where it
+    /// divides), so that no step could ever be computed.
+    DerivedNotFinite {
+        /// The derived constant, e.g. `"1/kb^2"`, `"gamma/(2 a^2)"`, `"2/width^2"`.
+        derived: &'static str,
+    },
     /// `mode` is not one of `"paper"`, `"compensated"`.
     UnknownMode,
+    /// A required field was not given (see [`ConfigBuilder`](crate::ConfigBuilder)).
+    Missing,
+    /// The index (for example of `rbf(index, ..)`) is not below the order.
+    OutOfRange {
+        /// The order `n`.
+        order: usize,
+    },
+    /// `filter_init` is not one of `"virtual"`, `"state"`.
+    UnknownFilterInit,
+}
+
+/// The value a [`ConfigError`] is about.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum Value {
+    /// A real number of the configuration.
+    Real(f64),
+    /// A count: an order, a list length, a number of nodes or a dimension.
+    Count(usize),
+    /// No value (for example an unknown mode name, which is not kept).
+    Absent,
+}
+
+impl Value {
+    /// The value as a real number (a count converted), `None` if absent.
+    #[must_use]
+    pub const fn as_f64(self) -> Option<f64> {
+        match self {
+            Self::Real(v) => Some(v),
+            #[allow(clippy::cast_precision_loss)]
+            Self::Count(n) => Some(n as f64),
+            Self::Absent => None,
+        }
+    }
+}
+
+impl fmt::Display for Value {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match *self {
+            Self::Real(v) => write!(f, "{}", PyFloat(v)),
+            Self::Count(n) => write!(f, "{n}"),
+            Self::Absent => f.write_str("?"),
+        }
+    }
 }
 
 /// An invalid configuration: which field, which entry, which value, and what is wrong.
@@ -129,7 +190,7 @@ pub enum Problem {
 /// ```
 /// use fxtc_core::{ConfigError, Field, Problem};
 /// let e = ConfigError::new(Field::Kb, Some(1), -1.0, Problem::NotPositive);
-/// assert_eq!(e.to_string(), "kb[1] = -1: must be > 0");
+/// assert_eq!(e.to_string(), "kb[1] = -1.0: must be > 0");
 /// ```
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct ConfigError {
@@ -139,21 +200,45 @@ pub struct ConfigError {
     pub index: Option<usize>,
     /// For `rbf[i].centers`: the flat position (row * d + column) of the bad number.
     pub element: Option<usize>,
-    /// The offending value (a count for length/capacity problems, NaN where there is none).
-    pub value: f64,
+    /// The offending value: a number, a count (an order, a length, a node count), or none.
+    pub value: Value,
     /// What is wrong.
     pub problem: Problem,
 }
 
 impl ConfigError {
-    /// A new error.
+    /// A new error about the number `value`.
     #[must_use]
     pub const fn new(field: Field, index: Option<usize>, value: f64, problem: Problem) -> Self {
         Self {
             field,
             index,
             element: None,
-            value,
+            value: Value::Real(value),
+            problem,
+        }
+    }
+
+    /// A new error about a count (an order, a list length, a number of nodes).
+    #[must_use]
+    pub const fn count(field: Field, index: Option<usize>, count: usize, problem: Problem) -> Self {
+        Self {
+            field,
+            index,
+            element: None,
+            value: Value::Count(count),
+            problem,
+        }
+    }
+
+    /// A new error with no value to show (for example an unknown mode name).
+    #[must_use]
+    pub const fn without_value(field: Field, index: Option<usize>, problem: Problem) -> Self {
+        Self {
+            field,
+            index,
+            element: None,
+            value: Value::Absent,
             problem,
         }
     }
@@ -175,6 +260,7 @@ impl ConfigError {
 
 impl fmt::Display for ConfigError {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        let value = self.value;
         match (self.field.is_rbf_member(), self.index) {
             (true, Some(i)) => write!(f, "rbf[{i}].{}", self.field)?,
             (true, None) => write!(f, "rbf[?].{}", self.field)?,
@@ -188,28 +274,43 @@ impl fmt::Display for ConfigError {
             Problem::WrongLength { expected, got } => {
                 write!(f, ": expected {expected} entries, got {got}")
             }
+            Problem::WrongDimension { expected, got } => {
+                write!(f, ": expected input dimension {expected}, got {got}")
+            }
             Problem::ExceedsCapacity { capacity } => write!(
                 f,
-                " = {}: exceeds this controller type's capacity {capacity}",
-                self.value
+                " = {value}: exceeds this controller type's capacity {capacity}"
             ),
             Problem::UnknownMode => {
                 f.write_str(": unknown mode, expected \"paper\" or \"compensated\"")
             }
+            Problem::Missing => f.write_str(": missing"),
+            Problem::OutOfRange { order } => {
+                write!(f, ": index out of range for order {order}")
+            }
+            Problem::UnknownFilterInit => {
+                f.write_str(": unknown filter initialisation, expected \"virtual\" or \"state\"")
+            }
             p => {
-                write!(f, " = {}: ", self.value)?;
+                write!(f, " = {value}: ")?;
                 match p {
                     Problem::NotFinite => f.write_str("must be finite"),
                     Problem::NotPositive => f.write_str("must be > 0"),
                     Problem::Negative => f.write_str("must be >= 0"),
-                    Problem::OutsideOpen { lo, hi } => write!(f, "must lie in ({lo}, {hi})"),
-                    Problem::NotAbove { min } => write!(f, "must be > {min}"),
-                    Problem::DerivedNotFinite => {
-                        f.write_str("a constant derived from it is not finite (overflow)")
+                    Problem::OutsideOpen { lo, hi } => {
+                        write!(f, "must lie in ({}, {})", PyFloat(lo), PyFloat(hi))
+                    }
+                    Problem::NotAbove { min } => write!(f, "must be > {}", PyFloat(min)),
+                    Problem::DerivedNotFinite { derived } => {
+                        write!(f, "{derived} overflows, no step could be computed")
                     }
                     Problem::WrongLength { .. }
+                    | Problem::WrongDimension { .. }
                     | Problem::ExceedsCapacity { .. }
-                    | Problem::UnknownMode => Ok(()),
+                    | Problem::UnknownMode
+                    | Problem::Missing
+                    | Problem::OutOfRange { .. }
+                    | Problem::UnknownFilterInit => Ok(()),
                 }
             }
         }
@@ -263,6 +364,64 @@ impl fmt::Display for Quantity {
     }
 }
 
+/// Why a quantity of the law overflowed (see [`StepError::NonFinite`]).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum Cause {
+    /// `z_i` is so close to its barrier that the terms in `1/D_i` overflow.
+    Barrier {
+        /// The margin `kb_i - |z_i|` left.
+        margin: f64,
+    },
+    /// `dt` is so large that the Euler update `dt Theta_hat_i_dot` overflows.
+    LargeDt {
+        /// The `dt` given.
+        dt: f64,
+    },
+    /// The estimate `Theta_hat_i` is so large that its terms overflow.
+    LargeEstimate {
+        /// The estimate at `t_k`.
+        theta_hat: f64,
+    },
+    /// The filter error `w_i = s_i - varrho_{i-1}` (a huge virtual control or filter state)
+    /// overflows.
+    LargeFilterError {
+        /// `w_i` (possibly infinite).
+        w: f64,
+    },
+    /// One term of `varrho_i` (or their sum) overflows: a gain or a signal is too large.
+    LargeTerm {
+        /// The term, named as in [`StageTerms`](crate::StageTerms) (`"sum"` for the sum).
+        term: &'static str,
+    },
+}
+
+impl fmt::Display for Cause {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match *self {
+            Self::Barrier { margin } => write!(
+                f,
+                "too close to the barrier, kb - |z| = {}",
+                PyFloat(margin)
+            ),
+            Self::LargeDt { dt } => write!(f, "dt = {} is too large", PyFloat(dt)),
+            Self::LargeEstimate { theta_hat } => {
+                write!(f, "the estimate {} is too large", PyFloat(theta_hat))
+            }
+            Self::LargeFilterError { w } => write!(
+                f,
+                "the filter error s - varrho = {} is too large",
+                PyFloat(w)
+            ),
+            Self::LargeTerm { term } => {
+                write!(
+                    f,
+                    "the term {term} overflows: a gain or a signal is too large"
+                )
+            }
+        }
+    }
+}
+
 /// Why a step was refused. The controller state is unchanged after every variant.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub enum StepError {
@@ -287,19 +446,21 @@ pub enum StepError {
     },
     /// `|z_i| >= kb_i` or `z_i` is not finite: the barrier Lyapunov function is undefined.
     BarrierViolation {
-        /// 1-based step index `i`, as in the paper.
+        /// 1-based stage index `i`, as in the paper.
         index: usize,
         /// The error surface `z_i` that was rejected.
         z: f64,
         /// The bound `kb_i`.
         kb: f64,
     },
-    /// The law overflowed to a non-finite value (typically extremely close to a barrier).
+    /// The law overflowed to a non-finite value.
     NonFinite {
         /// Which quantity.
         quantity: Quantity,
-        /// 1-based step index `i`.
+        /// 1-based stage index `i`.
         index: usize,
+        /// Why.
+        cause: Cause,
     },
 }
 
@@ -310,17 +471,22 @@ impl fmt::Display for StepError {
                 write!(f, "x: expected shape ({expected},), got ({got},)")
             }
             Self::NonFiniteInput { input, value } => {
-                write!(f, "{input} = {value}: inputs must be finite")
+                write!(f, "{input} = {}: inputs must be finite", PyFloat(value))
             }
-            Self::InvalidDt { dt } => write!(f, "dt = {dt}: must be finite and > 0"),
+            Self::InvalidDt { dt } => write!(f, "dt = {}: must be finite and > 0", PyFloat(dt)),
             Self::BarrierViolation { index, z, kb } => write!(
                 f,
-                "barrier violated at step {index}: |z_{index}| = {} >= kb_{index} = {kb}",
-                z.abs()
+                "barrier violated at stage {index}: |z_{index}| = {} >= kb_{index} = {}",
+                PyFloat(z.abs()),
+                PyFloat(kb)
             ),
-            Self::NonFinite { quantity, index } => write!(
+            Self::NonFinite {
+                quantity,
+                index,
+                cause,
+            } => write!(
                 f,
-                "numerical overflow: {quantity}_{index} is not finite (too close to a barrier)"
+                "numerical overflow at stage {index}: {quantity}_{index} is not finite ({cause})"
             ),
         }
     }
@@ -328,20 +494,22 @@ impl fmt::Display for StepError {
 
 impl core::error::Error for StepError {}
 
-/// Why the fixed-time bound of spec section 7 does not exist.
+/// Why the fixed-time bound (see `docs/law.md` §7) does not exist.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub enum BoundError {
     /// An analysis constant is out of its range (`theta` in (0,1), `varsigma > 0`, `Vbar > 0`,
     /// `Nbar_j >= 0`, all finite).
     InvalidConstant {
-        /// Its name.
+        /// Its name (`"theta"`, `"varsigma"`, `"vbar"`, `"nbar"`).
         name: &'static str,
+        /// 0-based position for `nbar` (`nbar[j - 2]` is `Nbar_j`), `None` for the scalars.
+        index: Option<usize>,
         /// Its value.
         value: f64,
     },
     /// `r_i = 0` (no leakage): `lambda_1 = lambda_2 = 0`, no fixed-time bound.
     NoLeakage {
-        /// 1-based step index.
+        /// 1-based stage index.
         index: usize,
     },
     /// `mu_j = 1/tau_j - 1/2 - Nbar_j^2/(2 varsigma) <= 0`: filter `j` is too slow for the bound.
@@ -356,8 +524,17 @@ pub enum BoundError {
 impl fmt::Display for BoundError {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
         match *self {
-            Self::InvalidConstant { name, value } => {
-                write!(f, "{name} = {value}: out of range for the fixed-time bound")
+            Self::InvalidConstant { name, index, value } => {
+                f.write_str(name)?;
+                if let Some(i) = index {
+                    write!(f, "[{i}]")?;
+                }
+                let rule = match name {
+                    "theta" => "must lie in (0.0, 1.0)",
+                    "nbar" => "must be finite and >= 0",
+                    _ => "must be finite and > 0",
+                };
+                write!(f, " = {}: {rule} for the fixed-time bound", PyFloat(value))
             }
             Self::NoLeakage { index } => {
                 write!(
@@ -367,7 +544,8 @@ impl fmt::Display for BoundError {
             }
             Self::FilterTooSlow { index, mu } => write!(
                 f,
-                "mu_{index} = {mu} <= 0: tau_{index} too large for the given Nbar and varsigma"
+                "mu_{index} = {} <= 0: tau_{index} too large for the given nbar and varsigma",
+                PyFloat(mu)
             ),
         }
     }
@@ -384,14 +562,14 @@ mod tests {
     #[test]
     fn config_error_display_names_field_index_value() {
         let e = ConfigError::new(Field::RbfWidth, Some(2), 0.0, Problem::NotPositive);
-        assert_eq!(e.to_string(), "rbf[2].width = 0: must be > 0");
+        assert_eq!(e.to_string(), "rbf[2].width = 0.0: must be > 0");
         let e = ConfigError::new(
             Field::Alpha,
             None,
             1.5,
             Problem::OutsideOpen { lo: 0.0, hi: 1.0 },
         );
-        assert_eq!(e.to_string(), "alpha = 1.5: must lie in (0, 1)");
+        assert_eq!(e.to_string(), "alpha = 1.5: must lie in (0.0, 1.0)");
         let e = ConfigError::new(
             Field::Tau,
             None,
@@ -404,7 +582,7 @@ mod tests {
         assert_eq!(e.to_string(), "tau: expected 1 entries, got 3");
         let e =
             ConfigError::new(Field::RbfCenters, Some(0), f64::NAN, Problem::NotFinite).element(4);
-        assert_eq!(e.to_string(), "rbf[0].centers[4] = NaN: must be finite");
+        assert_eq!(e.to_string(), "rbf[0].centers[4] = nan: must be finite");
     }
 
     #[test]
@@ -416,7 +594,7 @@ mod tests {
         };
         assert_eq!(
             e.to_string(),
-            "barrier violated at step 2: |z_2| = 1.5 >= kb_2 = 1"
+            "barrier violated at stage 2: |z_2| = 1.5 >= kb_2 = 1.0"
         );
         let e = StepError::NonFiniteInput {
             input: Input::X(1),
@@ -458,10 +636,14 @@ impl fmt::Display for StateError {
                 write!(f, "state: expected shape ({expected},), got ({got},)")
             }
             Self::NonFinite { index, value } => {
-                write!(f, "state[{index}] = {value}: must be finite")
+                write!(f, "state[{index}] = {}: must be finite", PyFloat(value))
             }
             Self::Flag { value } => {
-                write!(f, "state[0] = {value}: the initialised flag must be 0 or 1")
+                write!(
+                    f,
+                    "state[0] = {}: the initialised flag must be 0 or 1",
+                    PyFloat(value)
+                )
             }
         }
     }
