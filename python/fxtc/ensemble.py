@@ -450,7 +450,7 @@ def _run_compiled(
         t = int(out["failed_at"][i]) * dt
         text = f"plant integration failed on [{t!r}, {t + dt!r}): math domain error"
         halt_msg[i] = (text, "NumericalError")
-    rec = (None, None, None)
+    rec: tuple[Any, Any, Any] = (None, None, None)
     if spec.record_every:
         rec = (out["x"], out["v"], out["z"])
     return _collect(

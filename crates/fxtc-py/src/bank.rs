@@ -1179,6 +1179,13 @@ impl SineRef {
     }
 }
 
+/// `x + s k`, component by component (as `a + h2 * b` in `fxtc.simulation`).
+#[inline]
+fn axpy(x: [f64; 3], s: f64, k: [f64; 3]) -> [f64; 3] {
+    let ([a, b, c], [p, q, r]) = (x, k);
+    [a + s * p, b + s * q, c + s * r]
+}
+
 /// Everything the compiled loop needs besides the runs.
 #[derive(Clone, Debug)]
 struct Sim {
@@ -1216,22 +1223,16 @@ impl Sim {
         for m in 0..self.substeps {
             let ts = t + m as f64 * h;
             let k1 = p.rhs(f, ts, x, v, i)?;
-            let k2 = p.rhs(
-                f,
-                ts + h2,
-                core::array::from_fn(|d| x[d] + h2 * k1[d]),
-                v,
-                i,
-            )?;
-            let k3 = p.rhs(
-                f,
-                ts + h2,
-                core::array::from_fn(|d| x[d] + h2 * k2[d]),
-                v,
-                i,
-            )?;
-            let k4 = p.rhs(f, ts + h, core::array::from_fn(|d| x[d] + h * k3[d]), v, i)?;
-            x = core::array::from_fn(|d| x[d] + h6 * (k1[d] + 2.0 * (k2[d] + k3[d]) + k4[d]));
+            let k2 = p.rhs(f, ts + h2, axpy(x, h2, k1), v, i)?;
+            let k3 = p.rhs(f, ts + h2, axpy(x, h2, k2), v, i)?;
+            let k4 = p.rhs(f, ts + h, axpy(x, h, k3), v, i)?;
+            let ([a, b, c], [p1, q1, r1], [p2, q2, r2]) = (x, k1, k2);
+            let ([p3, q3, r3], [p4, q4, r4]) = (k3, k4);
+            x = [
+                a + h6 * (p1 + 2.0 * (p2 + p3) + p4),
+                b + h6 * (q1 + 2.0 * (q2 + q3) + q4),
+                c + h6 * (r1 + 2.0 * (r2 + r3) + r4),
+            ];
         }
         Ok(x)
     }
@@ -1323,7 +1324,7 @@ fn profile(obj: &Bound<'_, PyAny>, m: usize) -> PyResult<Profile> {
     }
 }
 
-fn fault(obj: &Bound<'_, PyAny>, m: usize) -> PyResult<Fault> {
+fn fault_tree(obj: &Bound<'_, PyAny>, m: usize) -> PyResult<Fault> {
     let kind: String = obj.get_item(0)?.extract()?;
     let item = |j: usize| obj.get_item(j);
     Ok(match kind.as_str() {
@@ -1350,7 +1351,7 @@ fn fault(obj: &Bound<'_, PyAny>, m: usize) -> PyResult<Fault> {
             let parts = item(1)?;
             let mut out = Vec::new();
             for p in parts.try_iter()? {
-                out.push(fault(&p?, m)?);
+                out.push(fault_tree(&p?, m)?);
             }
             Fault::Composite(out)
         }
@@ -1405,7 +1406,7 @@ impl PyCompiled {
         py: Python<'_>,
         mut bank: PyRefMut<'_, PyBank>,
         plant: &Bound<'_, PyAny>,
-        fault_spec: &Bound<'_, PyAny>,
+        fault: &Bound<'_, PyAny>,
         reference: (f64, f64, f64, f64),
         x0: PyReadonlyArray2<'_, f64>,
         steps: u64,
@@ -1449,11 +1450,9 @@ impl PyCompiled {
                 failed_at: None,
             })
             .collect();
-        let records = if every > 0 {
-            usize::try_from(steps / every + 1).unwrap_or(usize::MAX)
-        } else {
-            0
-        };
+        let records = steps
+            .checked_div(every)
+            .map_or(0, |q| usize::try_from(q + 1).unwrap_or(usize::MAX));
         let order = bank.order;
         let alloc = |len: usize| -> PyResult<Vec<f64>> {
             let mut v = Vec::new();
@@ -1472,7 +1471,7 @@ impl PyCompiled {
             lanes,
             sim: Sim {
                 plant,
-                fault: fault(fault_spec, m)?,
+                fault: fault_tree(fault, m)?,
                 reference: SineRef {
                     amplitude: a,
                     omega: w,
