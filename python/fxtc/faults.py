@@ -28,6 +28,7 @@ electromechanical plant the fault acts on the voltage, ``V_a = V + kappa chi(x, 
 
 from __future__ import annotations
 
+import copy
 import math
 import numbers
 from collections.abc import Callable, Sequence
@@ -68,7 +69,7 @@ def _finite(value: object, name: str) -> float:
 
 
 def _param(value: object, name: str) -> Param:
-    """A finite real number, or a 1-D array of them (one per run of ``simulate_many``)."""
+    """Check a finite real number, or a 1-D array of them (one per run)."""
     if not isinstance(value, np.ndarray | list | tuple):
         return _finite(value, name)
     try:
@@ -83,7 +84,7 @@ def _param(value: object, name: str) -> Param:
     bad = np.flatnonzero(~np.isfinite(arr))
     if bad.size:
         i = int(bad[0])
-        raise ConfigError(f"{name}[{i}] = {arr[i]!r}: must be finite", field=name, value=arr[i])
+        raise ConfigError(f"{name}[{i}] = {float(arr[i])!r}: must be finite", field=name)
     arr.setflags(write=False)
     return arr
 
@@ -159,8 +160,58 @@ def apply_many(fault: Any, t: float, X: FloatArray, U: FloatArray) -> FloatArray
     )
 
 
+def take_runs(obj: Any, lo: int, hi: int, m: int) -> Any:
+    """Restrict an object to runs ``lo .. hi - 1`` of ``m``.
+
+    Every per-run parameter (an array of shape ``(m,)``) of an fxtc plant, fault, profile
+    or fault function is sliced.
+
+    Parameters
+    ----------
+    obj : object
+        A plant, fault, profile or fault function (other objects are returned as they are).
+    lo : int
+        First run.
+    hi : int
+        One past the last run.
+    m : int
+        Number of runs the parameters are given for.
+
+    Returns
+    -------
+    object
+        ``obj`` itself when nothing is per-run, else a sliced copy.
+    """
+    if isinstance(obj, np.ndarray):
+        return obj[lo:hi] if obj.ndim == 1 and obj.shape[0] == m else obj
+    if isinstance(obj, tuple):
+        parts = tuple(take_runs(o, lo, hi, m) for o in obj)
+        return obj if all(a is b for a, b in zip(parts, obj, strict=True)) else parts
+    if not type(obj).__module__.startswith("fxtc."):
+        return obj
+    if isinstance(obj, FaultyPlant):
+        plant, fault = take_runs(obj.plant, lo, hi, m), take_runs(obj.fault, lo, hi, m)
+        if plant is obj.plant and fault is obj.fault:
+            return obj
+        return FaultyPlant(plant, fault)
+    names = [n for c in type(obj).__mro__ for n in getattr(c, "__slots__", ())]
+    names += [n for n in getattr(obj, "__dict__", {}) if not n.startswith("_")]
+    changed = {}
+    for name in names:
+        val = getattr(obj, name, None)
+        sub = take_runs(val, lo, hi, m)
+        if sub is not val:
+            changed[name] = sub
+    if not changed:
+        return obj
+    new = copy.copy(obj)
+    for name, val in changed.items():
+        object.__setattr__(new, name, val)
+    return new
+
+
 def select(obj: Any, i: int) -> Any:
-    """The object of run ``i``: ``obj.select(i)`` if it has per-run parameters, else ``obj``.
+    """Return the object of run ``i`` (``obj.select(i)`` when it has one, else ``obj``).
 
     Parameters
     ----------
@@ -205,8 +256,8 @@ class Fault(Protocol):
     """Protocol of an actuator fault: ``apply(t, x, u) -> u_applied``."""
 
     @property
-    def onset(self) -> float | None:
-        """Float or None: the time the fault starts acting."""
+    def onset(self) -> Param | None:
+        """Float, numpy.ndarray or None: the time the fault starts acting (per run)."""
         ...
 
     def apply(self, t: float, x: Sequence[float], u: float) -> float:
@@ -287,11 +338,15 @@ class Incipient:
         """
         if _scalar(self.T0, self.nu):
             return self(t)
-        with np.errstate(over="ignore"):
-            return np.where(t < self.T0, 0.0, 1.0 - np.exp(-self.nu * (t - self.T0)))
+        from fxtc._fxtc import _libm_exp  # math.exp's bits (NumPy's exp may differ)
+
+        arg = np.broadcast_to(-self.nu * (t - self.T0), np.shape(self.T0 + self.nu))
+        kappa = 1.0 - _libm_exp(np.ascontiguousarray(arg, dtype=np.float64))
+        out: FloatArray = np.where(t < self.T0, 0.0, kappa)
+        return out
 
     def select(self, i: int) -> Incipient:
-        """The profile of run ``i``.
+        """Return the profile of run ``i``.
 
         Parameters
         ----------
@@ -364,7 +419,7 @@ class Abrupt:
         return self(t)
 
     def select(self, i: int) -> Abrupt:
-        """The profile of run ``i``.
+        """Return the profile of run ``i``.
 
         Parameters
         ----------
@@ -441,7 +496,7 @@ class PaperChi:
         return out
 
     def select(self, i: int) -> PaperChi:
-        """The fault function of run ``i``.
+        """Return the fault function of run ``i``.
 
         Parameters
         ----------
@@ -470,8 +525,8 @@ class _ProfiledFault:
         self.profile = profile
 
     @property
-    def onset(self) -> float | None:
-        """Float or None: ``profile.T0`` if the profile has one."""
+    def onset(self) -> Param | None:
+        """Float, numpy.ndarray or None: ``profile.T0`` if the profile has one."""
         return getattr(self.profile, "T0", None)
 
 
@@ -554,7 +609,7 @@ class AdditiveFault(_ProfiledFault):
         return out
 
     def select(self, i: int) -> AdditiveFault:
-        """The fault of run ``i``.
+        """Return the fault of run ``i``.
 
         Parameters
         ----------
@@ -638,7 +693,7 @@ class LossOfEffectiveness(_ProfiledFault):
         return out
 
     def select(self, i: int) -> LossOfEffectiveness:
-        """The fault of run ``i``.
+        """Return the fault of run ``i``.
 
         Parameters
         ----------
@@ -716,7 +771,7 @@ class Bias(_ProfiledFault):
         return out
 
     def select(self, i: int) -> Bias:
-        """The fault of run ``i``.
+        """Return the fault of run ``i``.
 
         Parameters
         ----------
@@ -752,8 +807,8 @@ class Stuck:
         self.value = _param(value, "value")
 
     @property
-    def onset(self) -> float | None:
-        """float: ``T0``."""
+    def onset(self) -> Param | None:
+        """Float or numpy.ndarray: ``T0``."""
         return self.T0
 
     def apply(self, t: float, x: Sequence[float], u: float) -> float:
@@ -799,7 +854,7 @@ class Stuck:
         return out
 
     def select(self, i: int) -> Stuck:
-        """The fault of run ``i``.
+        """Return the fault of run ``i``.
 
         Parameters
         ----------
@@ -836,10 +891,15 @@ class CompositeFault:
         self.faults: tuple[Fault, ...] = tuple(faults)
 
     @property
-    def onset(self) -> float | None:
-        """Float or None: the earliest onset of the components."""
-        onsets = [f.onset for f in self.faults if getattr(f, "onset", None) is not None]
-        return min(onsets) if onsets else None  # type: ignore[type-var]
+    def onset(self) -> Param | None:
+        """Float, numpy.ndarray or None: the earliest onset of the components."""
+        onsets: list[Any] = [f.onset for f in self.faults if getattr(f, "onset", None) is not None]
+        if not onsets:
+            return None
+        if any(isinstance(o, np.ndarray) for o in onsets):
+            per_run: Any = np.min(np.broadcast_arrays(*onsets), axis=0)
+            return per_run  # type: ignore[no-any-return]
+        return min(onsets)  # type: ignore[no-any-return]
 
     def apply(self, t: float, x: Sequence[float], u: float) -> float:
         """Apply every component fault in order.
@@ -884,7 +944,7 @@ class CompositeFault:
         return U
 
     def select(self, i: int) -> CompositeFault:
-        """The fault of run ``i``.
+        """Return the fault of run ``i``.
 
         Parameters
         ----------
@@ -990,7 +1050,7 @@ class FaultyPlant:
         )
 
     def select(self, i: int) -> FaultyPlant:
-        """The plant of run ``i`` (the fault with scalar parameters).
+        """Return the plant of run ``i`` (the fault with scalar parameters).
 
         Parameters
         ----------

@@ -214,7 +214,7 @@ fn override_error(
         .values
         .get(i * o.width + err.index.unwrap_or(0))
         .copied()
-        .unwrap_or(err.value);
+        .unwrap_or(f64::NAN);
     let message = format!(
         "overrides.{field}{position} = {}: {problem}",
         repr_f64(value)
@@ -279,19 +279,21 @@ fn as_refs<'a>(input: &'a Input<'_>) -> Refs<'a> {
 pub(crate) struct PyBank {
     runs: Runs,
     order: usize,
-    pool: rayon::ThreadPool,
+    /// Worker threads; `None` for one thread (the calling one: no hand-off per sample).
+    pool: Option<rayon::ThreadPool>,
 }
 
-fn build_pool(py: Python<'_>, threads: Option<usize>) -> PyResult<rayon::ThreadPool> {
+fn build_pool(py: Python<'_>, threads: Option<usize>) -> PyResult<Option<rayon::ThreadPool>> {
     let mut builder = rayon::ThreadPoolBuilder::new();
-    if let Some(t) = threads {
-        if t == 0 {
-            return Err(input_error(py, "threads = 0: must be >= 1", "threads"));
-        }
-        builder = builder.num_threads(t);
+    match threads {
+        Some(0) => return Err(input_error(py, "threads = 0: must be >= 1", "threads")),
+        Some(1) => return Ok(None),
+        Some(t) => builder = builder.num_threads(t),
+        None => {}
     }
     builder
         .build()
+        .map(Some)
         .map_err(|e| pyo3::exceptions::PyRuntimeError::new_err(e.to_string()))
 }
 
@@ -340,7 +342,35 @@ impl PyBank {
         self.order
     }
 
-    /// Step every running run by one sample; return how many stopped at this sample.
+    /// Step every running run by one sample (stopped runs are skipped).
+    ///
+    /// Parameters
+    /// ----------
+    /// k : int
+    ///     Sample index.
+    /// t : float
+    ///     Sample time ``t_k`` [s].
+    /// x : numpy.ndarray
+    ///     ``(M, n)`` float64 measured states (C-contiguous).
+    /// xd : float or numpy.ndarray
+    ///     Reference, a float or ``(M,)`` float64.
+    /// xd_dot : float or numpy.ndarray
+    ///     Reference velocity.
+    /// xd_ddot : float or numpy.ndarray
+    ///     Reference acceleration.
+    /// dt : float
+    ///     Time to the next sample [s].
+    /// end : float or numpy.ndarray
+    ///     End of the settling window of the metrics (fault onset; ``inf`` for none).
+    /// u : numpy.ndarray
+    ///     ``(M,)`` float64, receives the controls of the running runs.
+    /// z : numpy.ndarray, optional
+    ///     ``(M, n)`` float64, receives the error surfaces.
+    ///
+    /// Returns
+    /// -------
+    /// int
+    ///     How many runs stopped at this sample.
     #[pyo3(signature = (k, t, x, xd, xd_dot, xd_ddot, dt, end, u, z=None))]
     #[allow(clippy::too_many_arguments)]
     fn step<'py>(
@@ -410,12 +440,21 @@ impl PyBank {
         };
         let pool = &self.pool;
         let runs = &mut self.runs;
-        let stopped = py
-            .detach(|| pool.install(|| with_runs!(runs, r => par_step(r, &sample, xs, us, zs, n))));
+        let stopped = py.detach(|| match pool {
+            Some(pool) if m > CHUNK => {
+                pool.install(|| with_runs!(runs, r => par_step(r, &sample, xs, us, zs, n)))
+            }
+            _ => with_runs!(runs, r => step_block(r, 0, &sample, xs, us, zs)),
+        });
         Ok(stopped)
     }
 
-    /// Write into the boolean array ``out`` whether each run is still going.
+    /// Write into ``out`` whether each run is still going.
+    ///
+    /// Parameters
+    /// ----------
+    /// out : numpy.ndarray
+    ///     ``(M,)`` bool array.
     fn running(&self, mut out: PyReadwriteArray1<'_, bool>) -> PyResult<()> {
         let out = out.as_slice_mut()?;
         with_runs!(&self.runs, r => {
@@ -426,7 +465,14 @@ impl PyBank {
         Ok(())
     }
 
-    /// Stop the runs whose entry of the boolean array ``mask`` is true, at sample ``k``.
+    /// Stop runs from outside (a plant failure) at sample ``k``.
+    ///
+    /// Parameters
+    /// ----------
+    /// k : int
+    ///     Sample index recorded as the run's stop.
+    /// mask : numpy.ndarray
+    ///     ``(M,)`` bool, the runs to stop (stopped runs keep their first status).
     fn halt(&mut self, k: u64, mask: PyReadonlyArray1<'_, bool>) -> PyResult<()> {
         let mask = mask.as_slice()?;
         with_runs!(&mut self.runs, r => {
@@ -439,8 +485,14 @@ impl PyBank {
         Ok(())
     }
 
-    /// Per-run status: a dict of ``code`` (0 running, 1 step error, 2 halted), ``k``,
-    /// ``stage`` (barrier index or -1) arrays and ``error`` (list of exceptions or None).
+    /// Return the status of every run.
+    ///
+    /// Returns
+    /// -------
+    /// dict
+    ///     ``code`` (0 running, 1 step error, 2 halted), ``k`` (sample of the stop or -1),
+    ///     ``stage`` (barrier index or -1) as ``(M,)`` int64 arrays, and ``error`` (a list of
+    ///     the step errors as exceptions, ``None`` where there is none).
     fn status<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
         let m = self.runs.len();
         let mut code = Vec::with_capacity(m);
@@ -485,86 +537,51 @@ impl PyBank {
         Ok(d)
     }
 
-    /// Online metrics as a dict of arrays: ``samples``, ``max_abs_z1``,
-    /// ``max_abs_z1_window``, ``window_samples``, ``max_abs_z1_after``, ``after_samples``,
-    /// ``settle`` ``(M, 3)`` (sample index of ``t_c`` or -1; every run treated as having
-    /// reached the window end) and ``barrier_min`` ``(M, n)``.
+    /// Return the online metrics of every run.
+    ///
+    /// Returns
+    /// -------
+    /// dict
+    ///     ``(M,)`` arrays ``samples``, ``max_abs_z1``, ``max_abs_z1_window`` (on
+    ///     ``1 <= t < end``), ``window_samples``, ``max_abs_z1_after`` (on ``t >= end``),
+    ///     ``after_samples``; ``settle`` ``(M, 3)`` (sample index of ``t_c`` per band, or -1)
+    ///     and ``barrier_min`` ``(M, n)``.
     fn metrics<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
-        let n = self.order;
-        let m = self.runs.len();
-        let mut samples = Vec::with_capacity(m);
-        let mut peak = Vec::with_capacity(m);
-        let mut window = Vec::with_capacity(m);
-        let mut window_n = Vec::with_capacity(m);
-        let mut after = Vec::with_capacity(m);
-        let mut after_n = Vec::with_capacity(m);
-        let mut settle = Vec::with_capacity(m * BANDS);
-        let mut barrier = Vec::with_capacity(m * n);
-        fn put<const N: usize>(
-            mt: &Metrics<N>,
-            n: usize,
-            out: (
-                &mut Vec<u64>,
-                &mut Vec<f64>,
-                &mut Vec<f64>,
-                &mut Vec<u64>,
-                &mut Vec<f64>,
-                &mut Vec<u64>,
-                &mut Vec<i64>,
-                &mut Vec<f64>,
-            ),
-        ) {
-            let (s, p, w, wn, a, an, st, b) = out;
-            s.push(mt.samples);
-            p.push(mt.max_abs_z1);
-            w.push(mt.max_abs_z1_window);
-            wn.push(mt.window_samples);
-            a.push(mt.max_abs_z1_after);
-            an.push(mt.after_samples);
-            for band in 0..BANDS {
-                st.push(
-                    mt.settling_sample(band, true)
-                        .and_then(|j| i64::try_from(j).ok())
-                        .unwrap_or(-1),
-                );
-            }
-            b.extend(mt.barrier_min.iter().take(n));
-        }
-        with_runs!(&self.runs, r => {
-            for run in r {
-                put(
-                    &run.metrics,
-                    n,
-                    (
-                        &mut samples,
-                        &mut peak,
-                        &mut window,
-                        &mut window_n,
-                        &mut after,
-                        &mut after_n,
-                        &mut settle,
-                        &mut barrier,
-                    ),
-                );
-            }
-        });
-        let d = PyDict::new(py);
-        d.set_item("samples", PyArray1::from_vec(py, samples))?;
-        d.set_item("max_abs_z1", PyArray1::from_vec(py, peak))?;
-        d.set_item("max_abs_z1_window", PyArray1::from_vec(py, window))?;
-        d.set_item("window_samples", PyArray1::from_vec(py, window_n))?;
-        d.set_item("max_abs_z1_after", PyArray1::from_vec(py, after))?;
-        d.set_item("after_samples", PyArray1::from_vec(py, after_n))?;
-        d.set_item(
-            "settle",
-            PyArray1::from_vec(py, settle).reshape([m, BANDS])?,
-        )?;
-        d.set_item(
-            "barrier_min",
-            PyArray1::from_vec(py, barrier).reshape([m, n])?,
-        )?;
-        Ok(d)
+        with_runs!(&self.runs, r => metrics_dict(py, r, self.order))
     }
+}
+
+/// The metrics of every run as a dict of arrays (see `PyBank::metrics`).
+fn metrics_dict<'py, const N: usize, const L: usize, const D: usize>(
+    py: Python<'py>,
+    runs: &[Run<N, L, D>],
+    n: usize,
+) -> PyResult<Bound<'py, PyDict>> {
+    let m = runs.len();
+    let ms = || runs.iter().map(|r| &r.metrics);
+    let d = PyDict::new(py);
+    let u64s = |f: fn(&Metrics<N>) -> u64| PyArray1::from_iter(py, ms().map(f));
+    let f64s = |f: fn(&Metrics<N>) -> f64| PyArray1::from_iter(py, ms().map(f));
+    d.set_item("samples", u64s(|x| x.samples))?;
+    d.set_item("max_abs_z1", f64s(|x| x.max_abs_z1))?;
+    d.set_item("max_abs_z1_window", f64s(|x| x.max_abs_z1_window))?;
+    d.set_item("window_samples", u64s(|x| x.window_samples))?;
+    d.set_item("max_abs_z1_after", f64s(|x| x.max_abs_z1_after))?;
+    d.set_item("after_samples", u64s(|x| x.after_samples))?;
+    let settle = PyArray1::from_iter(
+        py,
+        ms().flat_map(|x| {
+            (0..BANDS).map(move |b| {
+                x.settling_sample(b, true)
+                    .and_then(|j| i64::try_from(j).ok())
+                    .unwrap_or(-1)
+            })
+        }),
+    );
+    d.set_item("settle", settle.reshape([m, BANDS])?)?;
+    let barrier = PyArray1::from_iter(py, ms().flat_map(|x| x.barrier_min.iter().take(n).copied()));
+    d.set_item("barrier_min", barrier.reshape([m, n])?)?;
+    Ok(d)
 }
 
 /// Steps all runs in chunks of [`CHUNK`] on the current rayon pool.
@@ -640,8 +657,9 @@ impl From<Inner> for One {
     }
 }
 
-/// One controller recording a closed-loop run into preallocated rows (internal; used by
-/// :func:`fxtc.simulate`).
+/// One controller recording a closed-loop run into preallocated rows (internal).
+///
+/// :func:`fxtc.simulate` steps it once per sample.
 ///
 /// Parameters
 /// ----------
@@ -762,9 +780,25 @@ impl PyRecorder {
         })
     }
 
-    /// Step on ``x_ctrl`` with the reference tuple ``refs`` and record row ``k`` (``x``,
-    /// ``x_ctrl``, ``refs``, ``u``, ``v = actuate(u)``, ``z``, ``varrho``, ``theta_hat``, ``s``).
-    /// Return ``v``. On an error nothing is recorded.
+    /// Step and record the next row (nothing is recorded on an error).
+    ///
+    /// Parameters
+    /// ----------
+    /// x : sequence of float
+    ///     Physical state.
+    /// x_ctrl : sequence of float
+    ///     State in controller coordinates.
+    /// refs : tuple of float
+    ///     ``(xd, xd_dot, xd_ddot)``.
+    /// dt : float
+    ///     Sampling period [s].
+    /// actuate : callable, optional
+    ///     ``actuate(u) -> v``; the identity if ``None``.
+    ///
+    /// Returns
+    /// -------
+    /// float
+    ///     The physical input ``v``.
     #[pyo3(signature = (x, x_ctrl, refs, dt, actuate=None))]
     fn step(
         &mut self,
@@ -844,14 +878,18 @@ impl PyRecorder {
         Ok(v)
     }
 
-    /// int: Rows recorded.
+    /// int: Number of rows recorded.
     #[getter]
     fn rows(&self) -> usize {
         self.rows
     }
 
-    /// ``(state_before, x_ctrl, (xd, xd_dot, xd_ddot))`` of the last recorded step, or
-    /// ``None`` before any.
+    /// Return the inputs of the last recorded step.
+    ///
+    /// Returns
+    /// -------
+    /// tuple or None
+    ///     ``(state_before, x_ctrl, (xd, xd_dot, xd_ddot))``, ``None`` before any step.
     fn last_step<'py>(&self, py: Python<'py>) -> PyResult<Option<Bound<'py, PyTuple>>> {
         if self.rows == 0 {
             return Ok(None);
@@ -869,8 +907,12 @@ impl PyRecorder {
         )?))
     }
 
-    /// The recorded rows as a dict of arrays (``x, x_ctrl, xd, u, v, z, varrho, theta_hat,
-    /// s``); the recorder is empty afterwards.
+    /// Hand over the recorded rows (the recorder is empty afterwards).
+    ///
+    /// Returns
+    /// -------
+    /// dict
+    ///     Arrays ``x, x_ctrl, xd, u, v, z, varrho, theta_hat, s`` with one row per sample.
     fn take<'py>(&mut self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
         let k = self.rows;
         let d = PyDict::new(py);
@@ -891,6 +933,700 @@ impl PyRecorder {
         put("theta_hat", std::mem::take(&mut self.theta), Some(self.n))?;
         put("s", std::mem::take(&mut self.s), Some(self.n - 1))?;
         self.rows = 0;
+        Ok(d)
+    }
+}
+
+/// Return ``exp`` of every entry through the platform's C library.
+///
+/// This is the function behind :func:`math.exp`, so vectorised plants and faults give the
+/// bits of the scalar ones (NumPy's own ``exp`` may differ in the last bit).
+///
+/// Parameters
+/// ----------
+/// x : numpy.ndarray
+///     ``(M,)`` float64 values.
+///
+/// Returns
+/// -------
+/// numpy.ndarray
+///     ``(M,)`` values ``exp(x)``.
+#[pyfunction]
+#[pyo3(name = "_libm_exp")]
+pub(crate) fn libm_exp<'py>(
+    py: Python<'py>,
+    x: PyReadonlyArray1<'py, f64>,
+) -> PyResult<Bound<'py, PyArray1<f64>>> {
+    let values: Vec<f64> = x.as_array().iter().map(|v| v.exp()).collect();
+    Ok(PyArray1::from_vec(py, values))
+}
+
+// ------------------------------------------------------------------------ compiled plants
+
+/// A parameter of a compiled fault: one value, or one per run of the bank.
+#[derive(Clone, Debug)]
+enum Param {
+    All(f64),
+    PerRun(Vec<f64>),
+}
+
+impl Param {
+    #[inline]
+    fn at(&self, i: usize) -> f64 {
+        match self {
+            Self::All(v) => *v,
+            Self::PerRun(v) => v.get(i).copied().unwrap_or(f64::NAN),
+        }
+    }
+}
+
+/// A fault time profile.
+#[derive(Clone, Debug)]
+enum Profile {
+    Abrupt { t0: Param },
+    Incipient { t0: Param, nu: Param },
+}
+
+impl Profile {
+    /// `kappa(t)` of run `i`, as `fxtc.faults.Abrupt` / `Incipient` compute it.
+    #[inline]
+    fn kappa(&self, t: f64, i: usize) -> f64 {
+        match self {
+            Self::Abrupt { t0 } => {
+                if t < t0.at(i) {
+                    0.0
+                } else {
+                    1.0
+                }
+            }
+            Self::Incipient { t0, nu } => {
+                let t0 = t0.at(i);
+                if t < t0 {
+                    0.0
+                } else {
+                    1.0 - (-nu.at(i) * (t - t0)).exp()
+                }
+            }
+        }
+    }
+}
+
+/// A compiled actuator fault (the models of `fxtc.faults`).
+#[derive(Clone, Debug)]
+enum Fault {
+    None,
+    Additive {
+        profile: Profile,
+        gain: Param,
+        weight: Param,
+        offset: Param,
+    },
+    Loss {
+        profile: Profile,
+        rho: Param,
+    },
+    Bias {
+        profile: Profile,
+        b: Param,
+    },
+    Stuck {
+        t0: Param,
+        value: Param,
+    },
+    Composite(Vec<Fault>),
+}
+
+/// Python's `math.sin`/`math.cos` raise on an infinite argument; so does the compiled plant.
+#[inline]
+fn checked(arg: f64) -> Result<f64, ()> {
+    if arg.is_infinite() {
+        Err(())
+    } else {
+        Ok(arg)
+    }
+}
+
+impl Fault {
+    /// The applied input of run `i`, with the operations of the Python `apply`.
+    fn apply(&self, t: f64, x: &[f64], u: f64, i: usize) -> Result<f64, ()> {
+        Ok(match self {
+            Self::None => u,
+            Self::Additive {
+                profile,
+                gain,
+                weight,
+                offset,
+            } => {
+                let kappa = profile.kappa(t, i);
+                if kappa == 0.0 {
+                    u
+                } else {
+                    let x0 = x.first().copied().unwrap_or(0.0);
+                    let x1 = x.get(1).copied().unwrap_or(0.0);
+                    let chi =
+                        gain.at(i) * (x0 * x1 + weight.at(i) * checked(u)?.sin()) + offset.at(i);
+                    u + kappa * chi
+                }
+            }
+            Self::Loss { profile, rho } => (1.0 - rho.at(i) * profile.kappa(t, i)) * u,
+            Self::Bias { profile, b } => u + profile.kappa(t, i) * b.at(i),
+            Self::Stuck { t0, value } => {
+                if t < t0.at(i) {
+                    u
+                } else {
+                    value.at(i)
+                }
+            }
+            Self::Composite(parts) => {
+                let mut v = u;
+                for f in parts {
+                    v = f.apply(t, x, v, i)?;
+                }
+                v
+            }
+        })
+    }
+}
+
+/// A compiled plant (`fxtc.plants.ExampleA`, `fxtc.plants.Electromechanical`).
+#[derive(Clone, Debug)]
+enum Plant {
+    ExampleA,
+    Electro {
+        bm: f64,
+        nm: f64,
+        inv_dm: f64,
+        inv_l: f64,
+        kb_emf: f64,
+        r: f64,
+        l_dm: f64,
+        disturbances: bool,
+    },
+}
+
+impl Plant {
+    fn dim(&self) -> usize {
+        match self {
+            Self::ExampleA => 2,
+            Self::Electro { .. } => 3,
+        }
+    }
+
+    /// `rhs(t, x, u)` of the Python plant, the same operations in the same order.
+    #[inline]
+    fn rhs(&self, fault: &Fault, t: f64, x: [f64; 3], u: f64, i: usize) -> Result<[f64; 3], ()> {
+        let [x1, x2, x3] = x;
+        let n = self.dim();
+        let u = fault.apply(t, x.get(..n).unwrap_or(&x), u, i)?;
+        Ok(match self {
+            Self::ExampleA => [x2 + 0.1 * x1 * x1, 0.1 * x1 * x2 - 0.2 * x1 + u, 0.0],
+            Self::Electro {
+                bm,
+                nm,
+                inv_dm,
+                inv_l,
+                kb_emf,
+                r,
+                disturbances,
+                ..
+            } => {
+                let mut dx1 = x2;
+                let mut dx2 = (x3 - bm * x2 - nm * checked(x1)?.sin()) * inv_dm;
+                let mut dx3 = (u - kb_emf * x2 - r * x3) * inv_l;
+                if *disturbances {
+                    dx1 += 0.5 * checked(x1 * x1)?.sin() + 0.01 * checked(0.1 * x1 * t)?.cos();
+                    dx2 += 0.02 * checked(x2 * t)?.cos();
+                    dx3 += 0.03 * checked(x3 * t)?.sin();
+                }
+                [dx1, dx2, dx3]
+            }
+        })
+    }
+
+    #[inline]
+    fn measure(&self, x: [f64; 3]) -> [f64; 3] {
+        match self {
+            Self::ExampleA => x,
+            Self::Electro { inv_dm, .. } => [x[0], x[1], x[2] * inv_dm],
+        }
+    }
+
+    #[inline]
+    fn actuate(&self, u: f64) -> f64 {
+        match self {
+            Self::ExampleA => u,
+            Self::Electro { l_dm, .. } => l_dm * u,
+        }
+    }
+}
+
+/// The reference `fxtc.Sine`.
+#[derive(Clone, Copy, Debug)]
+struct SineRef {
+    amplitude: f64,
+    omega: f64,
+    phase: f64,
+    offset: f64,
+}
+
+impl SineRef {
+    #[inline]
+    fn eval(&self, t: f64) -> [f64; 3] {
+        let (a, w) = (self.amplitude, self.omega);
+        let arg = w * t + self.phase;
+        let sn = arg.sin();
+        [self.offset + a * sn, a * w * arg.cos(), -a * w * w * sn]
+    }
+}
+
+/// `x + s k`, component by component (as `a + h2 * b` in `fxtc.simulation`).
+#[inline]
+fn axpy(x: [f64; 3], s: f64, k: [f64; 3]) -> [f64; 3] {
+    let ([a, b, c], [p, q, r]) = (x, k);
+    [a + s * p, b + s * q, c + s * r]
+}
+
+/// Everything the compiled loop needs besides the runs.
+#[derive(Clone, Debug)]
+struct Sim {
+    plant: Plant,
+    fault: Fault,
+    reference: SineRef,
+    dt: f64,
+    substeps: usize,
+    steps: u64,
+    end: Vec<f64>,
+    every: u64,
+    records: usize,
+}
+
+/// Per-run state of the compiled loop besides the controller.
+#[derive(Clone, Copy, Debug)]
+struct Lane {
+    x: [f64; 3],
+    vmin: f64,
+    vmax: f64,
+    peak: [f64; 3],
+    /// Sample whose integration failed (a math domain error in the plant).
+    failed_at: Option<u64>,
+}
+
+impl Sim {
+    /// One sampling period of RK4 (as `fxtc.simulation` computes it).
+    #[inline]
+    fn advance(&self, t: f64, x: [f64; 3], v: f64, i: usize) -> Result<[f64; 3], ()> {
+        let h = self.dt / self.substeps as f64;
+        let h2 = 0.5 * h;
+        let h6 = h / 6.0;
+        let (p, f) = (&self.plant, &self.fault);
+        let mut x = x;
+        for m in 0..self.substeps {
+            let ts = t + m as f64 * h;
+            let k1 = p.rhs(f, ts, x, v, i)?;
+            let k2 = p.rhs(f, ts + h2, axpy(x, h2, k1), v, i)?;
+            let k3 = p.rhs(f, ts + h2, axpy(x, h2, k2), v, i)?;
+            let k4 = p.rhs(f, ts + h, axpy(x, h, k3), v, i)?;
+            let ([a, b, c], [p1, q1, r1], [p2, q2, r2]) = (x, k1, k2);
+            let ([p3, q3, r3], [p4, q4, r4]) = (k3, k4);
+            x = [
+                a + h6 * (p1 + 2.0 * (p2 + p3) + p4),
+                b + h6 * (q1 + 2.0 * (q2 + q3) + q4),
+                c + h6 * (r1 + 2.0 * (r2 + r3) + r4),
+            ];
+        }
+        Ok(x)
+    }
+
+    /// Samples `k0 .. k1` of run `i` (global index), recording into the run's rows.
+    #[allow(clippy::too_many_arguments)]
+    fn run<const N: usize, const L: usize, const D: usize>(
+        &self,
+        run: &mut Run<N, L, D>,
+        lane: &mut Lane,
+        i: usize,
+        k0: u64,
+        k1: u64,
+        rec_x: &mut [f64],
+        rec_v: &mut [f64],
+        rec_z: &mut [f64],
+    ) {
+        let nx = self.plant.dim();
+        let n = run.controller.order();
+        let end = self.end.get(i).copied().unwrap_or(f64::INFINITY);
+        for k in k0..k1.min(self.steps + 1) {
+            let t = k as f64 * self.dt;
+            let refs = self.reference.eval(t);
+            let xc = self.plant.measure(lane.x);
+            let Some((u, z)) =
+                run.step_sample(k, t, end, xc.get(..n).unwrap_or(&xc), refs, self.dt)
+            else {
+                return;
+            };
+            let v = self.plant.actuate(u);
+            lane.vmin = lane.vmin.min(v);
+            lane.vmax = lane.vmax.max(v);
+            for (p, xv) in lane.peak.iter_mut().zip(lane.x.iter()).take(nx) {
+                *p = p.max(xv.abs());
+            }
+            if self.every > 0 && k % self.every == 0 {
+                let j = usize::try_from(k / self.every).unwrap_or(usize::MAX);
+                if let Some(dst) = rec_x.get_mut(j * nx..(j + 1) * nx) {
+                    dst.copy_from_slice(lane.x.get(..nx).unwrap_or(&lane.x));
+                }
+                if let Some(dst) = rec_v.get_mut(j) {
+                    *dst = v;
+                }
+                if let Some(dst) = rec_z.get_mut(j * n..(j + 1) * n) {
+                    dst.copy_from_slice(z.get(..n).unwrap_or(&z));
+                }
+            }
+            if k == self.steps {
+                return;
+            }
+            match self.advance(t, lane.x, v, i) {
+                Ok(x) => lane.x = x,
+                Err(()) => {
+                    lane.failed_at = Some(k);
+                    run.halt(k + 1);
+                    return;
+                }
+            }
+        }
+    }
+}
+
+fn param(obj: &Bound<'_, PyAny>, m: usize) -> PyResult<Param> {
+    if let Ok(v) = obj.extract::<f64>() {
+        return Ok(Param::All(v));
+    }
+    let arr: PyReadonlyArray1<'_, f64> = obj.extract()?;
+    let v = arr.as_array().to_vec();
+    if v.len() != m {
+        return Err(input_error(
+            obj.py(),
+            &format!("fault parameter: expected shape ({m},), got ({},)", v.len()),
+            "plant",
+        ));
+    }
+    Ok(Param::PerRun(v))
+}
+
+fn profile(obj: &Bound<'_, PyAny>, m: usize) -> PyResult<Profile> {
+    let kind: String = obj.get_item(0)?.extract()?;
+    match kind.as_str() {
+        "abrupt" => Ok(Profile::Abrupt {
+            t0: param(&obj.get_item(1)?, m)?,
+        }),
+        _ => Ok(Profile::Incipient {
+            t0: param(&obj.get_item(1)?, m)?,
+            nu: param(&obj.get_item(2)?, m)?,
+        }),
+    }
+}
+
+fn fault_tree(obj: &Bound<'_, PyAny>, m: usize) -> PyResult<Fault> {
+    let kind: String = obj.get_item(0)?.extract()?;
+    let item = |j: usize| obj.get_item(j);
+    Ok(match kind.as_str() {
+        "none" => Fault::None,
+        "additive" => Fault::Additive {
+            profile: profile(&item(1)?, m)?,
+            gain: param(&item(2)?, m)?,
+            weight: param(&item(3)?, m)?,
+            offset: param(&item(4)?, m)?,
+        },
+        "loss" => Fault::Loss {
+            profile: profile(&item(1)?, m)?,
+            rho: param(&item(2)?, m)?,
+        },
+        "bias" => Fault::Bias {
+            profile: profile(&item(1)?, m)?,
+            b: param(&item(2)?, m)?,
+        },
+        "stuck" => Fault::Stuck {
+            t0: param(&item(1)?, m)?,
+            value: param(&item(2)?, m)?,
+        },
+        _ => {
+            let parts = item(1)?;
+            let mut out = Vec::new();
+            for p in parts.try_iter()? {
+                out.push(fault_tree(&p?, m)?);
+            }
+            Fault::Composite(out)
+        }
+    })
+}
+
+/// Many closed loops of a compiled plant (internal; used by :func:`fxtc.simulate_many`).
+///
+/// The plant, its fault and the reference are described by tuples built by
+/// ``fxtc.ensemble``; every run advances with the operations of :func:`fxtc.simulate`.
+///
+/// Parameters
+/// ----------
+/// bank : _ControllerBank
+///     The controllers (taken over: the bank is empty afterwards).
+/// plant : tuple
+///     ``("example_a",)`` or ``("electromechanical", bm, nm, inv_dm, inv_l, kb_emf, r,
+///     l_dm, disturbances)``.
+/// fault : tuple
+///     The fault tree.
+/// reference : tuple
+///     ``(amplitude, omega, phase, offset)`` of a :class:`fxtc.Sine`.
+/// x0 : numpy.ndarray
+///     ``(M, n_x)`` initial states.
+/// steps : int
+///     Number of periods ``N``.
+/// dt : float
+///     Sampling period [s].
+/// substeps : int
+///     RK4 steps per period.
+/// end : numpy.ndarray
+///     ``(M,)`` settling-window ends.
+/// every : int
+///     Record every ``every``-th sample (0: none).
+#[pyclass(name = "_CompiledRuns", module = "fxtc._fxtc")]
+pub(crate) struct PyCompiled {
+    runs: Runs,
+    lanes: Vec<Lane>,
+    sim: Sim,
+    pool: Option<rayon::ThreadPool>,
+    rec_x: Vec<f64>,
+    rec_v: Vec<f64>,
+    rec_z: Vec<f64>,
+    order: usize,
+}
+
+#[pymethods]
+impl PyCompiled {
+    #[new]
+    #[allow(clippy::too_many_arguments)]
+    fn new(
+        py: Python<'_>,
+        mut bank: PyRefMut<'_, PyBank>,
+        plant: &Bound<'_, PyAny>,
+        fault: &Bound<'_, PyAny>,
+        reference: (f64, f64, f64, f64),
+        x0: PyReadonlyArray2<'_, f64>,
+        steps: u64,
+        dt: f64,
+        substeps: usize,
+        end: PyReadonlyArray1<'_, f64>,
+        every: u64,
+    ) -> PyResult<Self> {
+        let m = bank.runs.len();
+        let kind: String = plant.get_item(0)?.extract()?;
+        let plant = if kind == "example_a" {
+            Plant::ExampleA
+        } else {
+            let g = |j: usize| -> PyResult<f64> { plant.get_item(j)?.extract() };
+            Plant::Electro {
+                bm: g(1)?,
+                nm: g(2)?,
+                inv_dm: g(3)?,
+                inv_l: g(4)?,
+                kb_emf: g(5)?,
+                r: g(6)?,
+                l_dm: g(7)?,
+                disturbances: plant.get_item(8)?.extract()?,
+            }
+        };
+        let nx = plant.dim();
+        if x0.shape() != [m, nx] {
+            return Err(input_error(
+                py,
+                "x0: wrong shape for the compiled plant",
+                "x0",
+            ));
+        }
+        let xs = x0.as_array();
+        let lanes = (0..m)
+            .map(|i| Lane {
+                x: core::array::from_fn(|d| xs.get((i, d)).copied().unwrap_or(0.0)),
+                vmin: f64::INFINITY,
+                vmax: f64::NEG_INFINITY,
+                peak: [0.0; 3],
+                failed_at: None,
+            })
+            .collect();
+        let records = steps
+            .checked_div(every)
+            .map_or(0, |q| usize::try_from(q + 1).unwrap_or(usize::MAX));
+        let order = bank.order;
+        let alloc = |len: usize| -> PyResult<Vec<f64>> {
+            let mut v = Vec::new();
+            v.try_reserve_exact(len)
+                .map_err(|_| pyo3::exceptions::PyMemoryError::new_err("record arrays"))?;
+            v.resize(len, f64::NAN);
+            Ok(v)
+        };
+        let rec_x = alloc(m.saturating_mul(records).saturating_mul(nx))?;
+        let rec_v = alloc(m.saturating_mul(records))?;
+        let rec_z = alloc(m.saturating_mul(records).saturating_mul(order))?;
+        let (a, w, ph, off) = reference;
+        Ok(Self {
+            runs: std::mem::replace(&mut bank.runs, Runs::empty(order, 0)),
+            pool: bank.pool.take(),
+            lanes,
+            sim: Sim {
+                plant,
+                fault: fault_tree(fault, m)?,
+                reference: SineRef {
+                    amplitude: a,
+                    omega: w,
+                    phase: ph,
+                    offset: off,
+                },
+                dt,
+                substeps: substeps.max(1),
+                steps,
+                end: end.as_array().to_vec(),
+                every,
+                records,
+            },
+            rec_x,
+            rec_v,
+            rec_z,
+            order,
+        })
+    }
+
+    /// Advance every run over the samples ``k0 .. k1 - 1`` (GIL released).
+    ///
+    /// Parameters
+    /// ----------
+    /// k0 : int
+    ///     First sample.
+    /// k1 : int
+    ///     One past the last sample.
+    fn advance(&mut self, py: Python<'_>, k0: u64, k1: u64) {
+        let Self {
+            runs,
+            lanes,
+            sim,
+            pool,
+            rec_x,
+            rec_v,
+            rec_z,
+            order,
+        } = self;
+        let (nx, n, k) = (sim.plant.dim(), *order, sim.records);
+        let sim = &*sim;
+        py.detach(|| {
+            with_runs!(runs, r => {
+                let work = |(i, (run, lane)): (usize, (&mut _, &mut Lane)), x: &mut [f64], v: &mut [f64], z: &mut [f64]| {
+                    sim.run(run, lane, i, k0, k1, x, v, z);
+                };
+                if k == 0 {
+                    let body = || {
+                        r.par_iter_mut()
+                            .zip(lanes.par_iter_mut())
+                            .enumerate()
+                            .with_min_len(CHUNK)
+                            .for_each(|item| work(item, &mut [], &mut [], &mut []));
+                    };
+                    match pool {
+                        Some(p) => p.install(body),
+                        None => {
+                            for (i, item) in r.iter_mut().zip(lanes.iter_mut()).enumerate() {
+                                work((i, item), &mut [], &mut [], &mut []);
+                            }
+                        }
+                    }
+                } else {
+                    let body = || {
+                        r.par_iter_mut()
+                            .zip(lanes.par_iter_mut())
+                            .zip(rec_x.par_chunks_mut(k * nx))
+                            .zip(rec_v.par_chunks_mut(k))
+                            .zip(rec_z.par_chunks_mut(k * n.max(1)))
+                            .enumerate()
+                            .with_min_len(CHUNK)
+                            .for_each(|(i, ((((run, lane), x), v), z))| work((i, (run, lane)), x, v, z));
+                    };
+                    match pool {
+                        Some(p) => p.install(body),
+                        None => {
+                            let it = r
+                                .iter_mut()
+                                .zip(lanes.iter_mut())
+                                .zip(rec_x.chunks_mut(k * nx))
+                                .zip(rec_v.chunks_mut(k))
+                                .zip(rec_z.chunks_mut(k * n.max(1)))
+                                .enumerate();
+                            for (i, ((((run, lane), x), v), z)) in it {
+                                work((i, (run, lane)), x, v, z);
+                            }
+                        }
+                    }
+                }
+            });
+        });
+    }
+
+    /// Hand back the controllers as a bank, and the per-run plant figures.
+    ///
+    /// Parameters
+    /// ----------
+    /// bank : _ControllerBank
+    ///     The bank this object was built from (it gets its runs back).
+    ///
+    /// Returns
+    /// -------
+    /// dict
+    ///     ``vmin``, ``vmax`` ``(M,)``, ``peak`` ``(M, n_x)``, ``failed_at`` ``(M,)`` (sample
+    ///     whose integration failed, or -1), and ``x``, ``v``, ``z`` records ``(M, K, .)``
+    ///     (empty without recording).
+    fn finish<'py>(
+        &mut self,
+        py: Python<'py>,
+        mut bank: PyRefMut<'_, PyBank>,
+    ) -> PyResult<Bound<'py, PyDict>> {
+        let m = self.lanes.len();
+        let nx = self.sim.plant.dim();
+        let k = self.sim.records;
+        let d = PyDict::new(py);
+        d.set_item(
+            "vmin",
+            PyArray1::from_iter(py, self.lanes.iter().map(|l| l.vmin)),
+        )?;
+        d.set_item(
+            "vmax",
+            PyArray1::from_iter(py, self.lanes.iter().map(|l| l.vmax)),
+        )?;
+        let peak = PyArray1::from_iter(
+            py,
+            self.lanes
+                .iter()
+                .flat_map(|l| l.peak.iter().take(nx).copied()),
+        );
+        d.set_item("peak", peak.reshape([m, nx])?)?;
+        d.set_item(
+            "failed_at",
+            PyArray1::from_iter(
+                py,
+                self.lanes.iter().map(|l| {
+                    l.failed_at
+                        .and_then(|k| i64::try_from(k).ok())
+                        .unwrap_or(-1)
+                }),
+            ),
+        )?;
+        let n = self.order;
+        d.set_item(
+            "x",
+            PyArray1::from_vec(py, std::mem::take(&mut self.rec_x)).reshape([m, k, nx])?,
+        )?;
+        d.set_item(
+            "v",
+            PyArray1::from_vec(py, std::mem::take(&mut self.rec_v)).reshape([m, k])?,
+        )?;
+        d.set_item(
+            "z",
+            PyArray1::from_vec(py, std::mem::take(&mut self.rec_z)).reshape([m, k, n])?,
+        )?;
+        bank.runs = std::mem::replace(&mut self.runs, Runs::empty(n, 0));
         Ok(d)
     }
 }
