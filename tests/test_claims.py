@@ -267,3 +267,16 @@ def test_noise_and_mismatch_wrappers_are_exact_at_zero() -> None:
     assert base["tracking_error_after_fault"][0] == pytest.approx(
         base["error_after_fault"][0], rel=1e-12
     )
+
+
+def test_admissible_sets_agree_with_the_feasibility_module() -> None:
+    from fxtc.claims.admissible import admissible_sets
+    from fxtc.feasibility import example_a_admissible
+
+    ours = admissible_sets((9, 7), horizon=0.3)["virtual"]
+    ref = example_a_admissible((9, 7), horizon=0.3)
+    for mode in ("paper", "compensated"):
+        _, aset = ours[mode]
+        np.testing.assert_array_equal(aset.admissible, ref[mode].admissible)
+        np.testing.assert_array_equal(aset.exceeds, ref[mode].exceeds)
+        np.testing.assert_array_equal(aset.violated, ref[mode].violated)
