@@ -13,7 +13,7 @@ from fxtc.baselines import example_a_baseline
 from fxtc.claims import IntegralBaseline, Saturation, fixed_time_residual
 from fxtc.claims.band import settling_times, time_per_efold
 from fxtc.claims.batch import BaselineBank, effort, run_baselines, run_law
-from fxtc.claims.report import metrics_meta, table1_header
+from fxtc.claims.report import metrics_columns, metrics_meta, table1_header
 from fxtc.claims.tuning import pareto_mask, sample_gains
 from fxtc.simulation import Sine
 
@@ -201,6 +201,9 @@ def test_table1_header_labels_the_paper_rows_and_defines_columns() -> None:
     assert len(rows) == 2 and all("as printed in the paper" in r for r in rows)
     for col in ("Max tracking error", "Error convergence time"):
         assert f"**{col}" in text
+    cols = metrics_columns()
+    for col in ("t_c(0.05)", "1 s..T0", "after T0", "u range", "state margin", "finite"):
+        assert col in cols
 
 
 def test_metrics_meta() -> None:

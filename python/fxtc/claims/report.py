@@ -20,6 +20,7 @@ __all__ = [
     "METRIC_DEFINITIONS",
     "PAPER_TABLE_I_ROWS",
     "git_commit",
+    "metrics_columns",
     "metrics_meta",
     "table1_header",
     "write_admissible",
@@ -143,6 +144,39 @@ def table1_header() -> str:
     ]
     lines += [f"| {m} | {e} | {t} |" for m, e, t in PAPER_TABLE_I_ROWS]
     return "\n".join(lines)
+
+
+def metrics_columns() -> str:
+    """Return the definitions of the columns of the all-cases table of ``table1.md``.
+
+    Returns
+    -------
+    str
+        A Markdown bullet list, one item per column of the table
+        ``| case | mode | t_c(0.05) | ... | violation | finite |``.
+    """
+    items = [
+        ("case", "example (A or EM), fault profile and onset T0, initial state of EM"),
+        ("mode", "the law's mode, paper or compensated (`docs/law.md` §9)"),
+        (
+            "t_c(0.05), t_c(0.02), t_c(0.01)",
+            "first sample time [s] after which abs(z1) < thr holds until T0; never: not "
+            "reached before T0",
+        ),
+        ("max abs z1", "max abs(x1 - xd) over the whole run (the initial error included)"),
+        ("1 s..T0", "max abs(z1) over 1 s <= t < T0, the steady error before the fault"),
+        ("after T0", "max abs(z1) over t >= T0, the error after the fault"),
+        ("u range", "[min, max] of the physical input over the run (Example A: u; EM: V in V)"),
+        (
+            "state margin",
+            "kc_i - max_t abs(x_i) per state, physical units (EM: rad, rad/s, A); > 0: the "
+            "state constraint holds",
+        ),
+        ("barrier margin", "min_t (kb_i - abs(z_i)) per stage; > 0: no barrier was reached"),
+        ("violation", "no, or the error that stopped the run"),
+        ("finite", "every recorded signal is finite"),
+    ]
+    return "\n".join(f"* **{name}**: {text}." for name, text in items)
 
 
 # ---------------------------------------------------------------------------- writers
