@@ -16,7 +16,7 @@ Metric definitions (every controller, every study of :mod:`fxtc.claims`):
     ``max |z_1|`` over ``t >= T0`` (the fault onset), ``z_1`` as the controller computes it
     from its measurement.
 ``tracking_error_after_fault``
-    ``max |x_1 - xd|`` over ``t >= T0`` from the true state (differs from the previous one
+    ``max |x_1 - xd|`` over ``t >= T0`` from the true state (differs from ``error_after_fault``
     only under measurement noise).
 ``error_before_fault``
     ``max |z_1|`` over ``1 s <= t < T0``.
