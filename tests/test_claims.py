@@ -248,7 +248,7 @@ def test_claims_command_quick(tmp_path: object) -> None:
     rob = json.loads((out / "robustness.json").read_text())
     assert set(rob["example_a"]) >= {"noise", "sampling", "saturation", "bias",
                                      "loss_of_effectiveness", "stuck"}  # fmt: skip
-    assert set(rob["electromechanical"]) >= {"mismatch", "noise", "saturation"}
+    assert set(rob["electromechanical"]) >= {"mismatch", "noise", "saturation", "sampling"}
     for f in ("admissible.png", "fixed_time_bands.png", "pareto.png", "pareto.md", "robustness.md"):
         assert (out / f).stat().st_size > 0
     assert not math.isnan(json.loads((out / "claims.json").read_text())["wall_time"]["total"])

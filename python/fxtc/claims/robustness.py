@@ -345,6 +345,19 @@ def robustness_studies(*, quick: bool = False) -> dict[str, Any]:
         1, em_cfg,
     )  # fmt: skip
     em["noise"]["parameter"] = "sigma (standard deviation on q, q_dot and I, physical units)"
+    em_dts = (1e-4, 2e-4) if quick else (1e-4, 2e-4, 5e-4, 1e-3)
+    em_dt: dict[str, Any] = {"values": list(em_dts), "runs_per_value": 1, "controllers": {}}
+    for fam in laws:
+        per_em: dict[str, list[Any]] = {}
+        for h in em_dts:
+            table = run_family(fam, em_plant(), [list(ex0)], e_t_end, h, ref, T0=e_T0,
+                               config=em_cfg(fam))  # fmt: skip
+            agg = _aggregate(table, np.zeros(1, dtype=np.int64), 1)
+            for k, v in agg.items():
+                per_em.setdefault(k, []).extend(v)
+        em_dt["controllers"][fam] = per_em
+    em_dt["parameter"] = "dt (sampling period) [s]"
+    em["sampling"] = em_dt
     em_lim = (np.inf, 40.0) if quick else (np.inf, 100.0, 60.0, 40.0, 25.0)
     em["saturation"] = _study(
         em_lim,
