@@ -234,6 +234,11 @@ def test_claims_command_quick(tmp_path: object) -> None:
         d = adm["example_a"][mode]
         assert 0.0 < d["fraction_admissible"] < 1.0 and d["grid"] == [9, 9]
         assert "fraction_admissible_exceeding_x_bounds" in d
+    from fxtc.claims.admissible import filter_init_supported
+
+    if filter_init_supported():  # s_i(0) = x_i(0): every start inside the box is accepted
+        for mode in ("paper", "compensated"):
+            assert adm["example_a"]["filter_init_state"][mode]["fraction_admissible"] == 1.0
     ft = json.loads((out / "fixed_time.json").read_text())
     for name, d in ft["band_diagnostic"].items():
         assert len(d["time_per_efold"]) == len(d["bands"]) - 1 == len(d["t_c"]) - 1, name

@@ -56,7 +56,9 @@ def admissible_sets(
         ``{"<filter_init>": {"<mode>": (summary dict, fxtc.feasibility.AdmissibleSet)}}``;
         the summary has ``fraction_admissible``, ``fraction_admissible_exceeding_x_bounds``,
         ``fraction_admissible_violated``, ``grid``, ``box``, ``horizon``, ``dt``,
-        ``filter_init``, ``peak_u_max`` and ``peak_u_median`` (over the admissible starts).
+        ``filter_init``, ``fraction_feasible`` (share of the grid that starts, is never
+        stopped and stays inside the box), ``peak_u_max`` and ``peak_u_median`` (over the
+        admissible starts).
     """
     from fxtc import presets
     from fxtc.ensemble import simulate_many
@@ -105,6 +107,7 @@ def admissible_sets(
             )
             summary = aset.to_dict()
             summary["filter_init"] = init
+            summary["fraction_feasible"] = float(np.mean(adm & ~violated & ~exceeds))
             pk = peak[adm & np.isfinite(peak)]
             summary["peak_u_max"] = float(pk.max()) if pk.size else None
             summary["peak_u_median"] = float(np.median(pk)) if pk.size else None
