@@ -1,10 +1,15 @@
 """The paper's figures for a :class:`fxtc.SimulationResult` (matplotlib).
 
-Every function returns a new :class:`matplotlib.figure.Figure` built without
+Every function returns a :class:`matplotlib.figure.Figure` built without
 :mod:`matplotlib.pyplot`: nothing is shown, no backend is selected and no global figure
 registry is touched, so the functions work under any backend (including Agg) and in worker
 processes. Save a figure with ``fig.savefig(path)``, or all of them with
-:func:`save_figures`.
+:func:`save_figures`. The functions that draw a single axes accept ``ax=`` to draw into an
+axes of the caller's figure (and then return that figure).
+
+A result without samples (a start refused at the first sample) cannot be plotted: every
+function, :func:`save_figures` included, raises :class:`fxtc.errors.InputError` before it
+draws or writes anything.
 
 Long runs are drawn from a min/max envelope of at most ``max_points`` samples per line,
 which keeps every peak visible.
@@ -22,11 +27,14 @@ function                   paper figure
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from pathlib import Path
-from typing import TYPE_CHECKING, Any
+from typing import TYPE_CHECKING, Any, TypeVar
 
 import numpy as np
 import numpy.typing as npt
+
+from fxtc.errors import InputError
 
 if TYPE_CHECKING:
     from matplotlib.axes import Axes
@@ -37,6 +45,7 @@ if TYPE_CHECKING:
 __all__ = [
     "FIGURES",
     "envelope",
+    "figure_of",
     "plot_all",
     "plot_control_input",
     "plot_states",
@@ -47,6 +56,8 @@ __all__ = [
 ]
 
 _MAX_POINTS = 4000
+
+_Plot = TypeVar("_Plot", bound=Callable[..., Any])
 
 
 def envelope(
@@ -87,10 +98,49 @@ def envelope(
     return tt[idx], yy[idx]
 
 
-def _new_figure(rows: int = 1, figsize: tuple[float, float] | None = None) -> tuple[Figure, Any]:
+def _check_result(result: SimulationResult) -> None:
+    """Refuse a result without samples (nothing to draw)."""
+    if len(result) == 0:
+        why = "" if result.violation is None else f": stopped at sample 0 ({result.violation.kind})"
+        raise InputError(f"result: no sample to plot{why}", argument="result")
+
+
+def figure_of(ax: Axes) -> Figure:
+    """Return the figure that holds an axes.
+
+    Parameters
+    ----------
+    ax : matplotlib.axes.Axes
+        An axes of the caller's.
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+        Its (root) figure.
+
+    Raises
+    ------
+    fxtc.errors.InputError
+        If the axes belongs to no figure.
+    """
+    fig = ax.get_figure(root=True)
+    if fig is None:
+        raise InputError("ax: belongs to no figure", argument="ax")
+    return fig
+
+
+def _new_figure(
+    result: SimulationResult, rows: int = 1, ax: Axes | None = None
+) -> tuple[Figure, Any]:
+    """Check the result; return a new figure with ``rows`` axes, or the figure of ``ax``."""
+    _check_result(result)
+    if ax is not None:
+        if rows != 1:
+            raise InputError(f"ax: this figure needs {rows} axes", argument="ax")
+        return figure_of(ax), [ax]
     from matplotlib.figure import Figure
 
-    fig = Figure(figsize=figsize or (7.0, 2.6 + 1.9 * rows), layout="constrained")
+    fig = Figure(figsize=(7.0, 2.6 + 1.9 * rows), layout="constrained")
     axes = fig.subplots(rows, 1, sharex=True, squeeze=False)[:, 0]
     return fig, axes
 
@@ -131,146 +181,147 @@ def _finish(fig: Figure, axes: Any, title: str | None) -> Figure:
         if ax.get_legend_handles_labels()[0]:
             ax.legend(loc="best", fontsize="small")
     if title:
-        fig.suptitle(title)
+        if len(axes) == 1 and fig.axes != list(axes):
+            axes[0].set_title(title)  # the caller's figure: title the axes only
+        else:
+            fig.suptitle(title)
     return fig
 
 
-def plot_tracking_error(result: SimulationResult, title: str | None = None) -> Figure:
-    """Tracking error ``z_1 = x_1 - xd`` over time (paper Figs. 1 and 6).
-
+_SECTIONS = """
     Parameters
     ----------
     result : SimulationResult
         A closed-loop run.
     title : str, optional
         Figure title.
+    ax : matplotlib.axes.Axes, optional
+        Draw into this axes instead of a new figure{ax_note}.
 
     Returns
     -------
     matplotlib.figure.Figure
-        One axes with ``z_1`` and the fault onset (the barrier ``kb_1`` is usually far
-        outside the range of ``z_1``; :func:`plot_states` draws the state bounds).
-    """
-    fig, axes = _new_figure(1)
-    ax = axes[0]
-    ax.plot(*envelope(result.t, result.z[:, 0]), label="z1", linewidth=1.0)
-    _mark_fault(ax, result)
-    _mark_violation(ax, result)
-    ax.set_ylabel("tracking error z1")
+        {returns}
+
+    Raises
+    ------
+    fxtc.errors.InputError
+        The result has no sample{raises_note}.
+"""
+
+
+def _documented(returns: str, ax_note: str = "", raises_note: str = "") -> Callable[[_Plot], _Plot]:
+    """Append the sections shared by the figure functions to a one-line docstring."""
+
+    def decorate(fn: _Plot) -> _Plot:
+        extra = _SECTIONS.format(returns=returns, ax_note=ax_note, raises_note=raises_note)
+        fn.__doc__ = (fn.__doc__ or "").rstrip() + "\n" + extra
+        return fn
+
+    return decorate
+
+
+def _single_axes(
+    result: SimulationResult,
+    title: str | None,
+    ax: Axes | None,
+    ylabel: str,
+    draw: Callable[[Axes], object],
+) -> Figure:
+    """Draw one axes: the curves of ``draw``, the fault onset, a violation, the labels."""
+    fig, axes = _new_figure(result, 1, ax)
+    draw(axes[0])
+    _mark_fault(axes[0], result)
+    _mark_violation(axes[0], result)
+    axes[0].set_ylabel(ylabel)
     return _finish(fig, axes, title)
 
 
-def plot_control_input(result: SimulationResult, title: str | None = None) -> Figure:
-    """Physical control input over time (paper Figs. 2 and 7).
-
-    Parameters
-    ----------
-    result : SimulationResult
-        A closed-loop run.
-    title : str, optional
-        Figure title.
-
-    Returns
-    -------
-    matplotlib.figure.Figure
-        One axes with the input applied by the zero-order hold.
-    """
-    fig, axes = _new_figure(1)
-    ax = axes[0]
-    name = result.info.get("input_name", "u")
-    unit = result.info.get("input_unit", "")
-    ax.plot(*envelope(result.t, result.v), label=name, linewidth=1.0, drawstyle="steps-post")
-    _mark_fault(ax, result)
-    _mark_violation(ax, result)
-    ax.set_ylabel(f"control input {name}" + (f" [{unit}]" if unit else ""))
-    return _finish(fig, axes, title)
-
-
-def plot_tracking(result: SimulationResult, title: str | None = None) -> Figure:
-    """State ``x_1`` against the reference ``xd`` and the constraint (paper Figs. 3 and 8).
-
-    Parameters
-    ----------
-    result : SimulationResult
-        A closed-loop run.
-    title : str, optional
-        Figure title.
-
-    Returns
-    -------
-    matplotlib.figure.Figure
-        One axes with ``x_1``, ``xd`` and ``+-kc_1`` (when the plant has state bounds).
-    """
-    fig, axes = _new_figure(1)
-    ax = axes[0]
-    ax.plot(*envelope(result.t, result.xd[:, 0]), "--", label="xd", linewidth=1.0)
-    ax.plot(*envelope(result.t, result.x[:, 0]), label=_label(result, 0), linewidth=1.0)
+def _bounds(ax: Axes, result: SimulationResult, i: int) -> None:
+    """Draw ``+-kc_i`` when the plant has state bounds."""
     if result.state_bounds is not None:
-        kc = result.state_bounds[0]
+        kc = result.state_bounds[i]
         ax.axhline(kc, color="k", linewidth=0.8, linestyle="--", label=f"bound +-{kc:g}")
         ax.axhline(-kc, color="k", linewidth=0.8, linestyle="--")
-    _mark_fault(ax, result)
-    _mark_violation(ax, result)
-    ax.set_ylabel(_label(result, 0))
-    return _finish(fig, axes, title)
 
 
-def plot_states(result: SimulationResult, title: str | None = None) -> Figure:
-    """States ``x_2 .. x_n`` with their constraints (paper Figs. 4 and 9).
+@_documented(
+    "One axes with ``z_1`` and the fault onset (the barrier ``kb_1`` is usually far outside\n"
+    "        the range of ``z_1``; :func:`plot_states` draws the state bounds)."
+)
+def plot_tracking_error(
+    result: SimulationResult, title: str | None = None, *, ax: Axes | None = None
+) -> Figure:
+    """Tracking error ``z_1 = x_1 - xd`` over time (paper Figs. 1 and 6)."""
 
-    Parameters
-    ----------
-    result : SimulationResult
-        A closed-loop run.
-    title : str, optional
-        Figure title.
+    def draw(a: Axes) -> None:
+        a.plot(*envelope(result.t, result.z[:, 0]), label="z1", linewidth=1.0)
 
-    Returns
-    -------
-    matplotlib.figure.Figure
-        One axes per state ``x_i``, ``i >= 2`` (physical units), with ``+-kc_i``.
-    """
+    return _single_axes(result, title, ax, "tracking error z1", draw)
+
+
+@_documented("One axes with the input applied by the zero-order hold.")
+def plot_control_input(
+    result: SimulationResult, title: str | None = None, *, ax: Axes | None = None
+) -> Figure:
+    """Physical control input over time (paper Figs. 2 and 7)."""
+    name = result.info.get("input_name", "u")
+    unit = result.info.get("input_unit", "")
+
+    def draw(a: Axes) -> None:
+        a.plot(*envelope(result.t, result.v), label=name, linewidth=1.0, drawstyle="steps-post")
+
+    ylabel = f"control input {name}" + (f" [{unit}]" if unit else "")
+    return _single_axes(result, title, ax, ylabel, draw)
+
+
+@_documented("One axes with ``x_1``, ``xd`` and ``+-kc_1`` (when the plant has state bounds).")
+def plot_tracking(
+    result: SimulationResult, title: str | None = None, *, ax: Axes | None = None
+) -> Figure:
+    """State ``x_1`` against the reference ``xd`` and the constraint (paper Figs. 3 and 8)."""
+
+    def draw(a: Axes) -> None:
+        a.plot(*envelope(result.t, result.xd[:, 0]), "--", label="xd", linewidth=1.0)
+        a.plot(*envelope(result.t, result.x[:, 0]), label=_label(result, 0), linewidth=1.0)
+        _bounds(a, result, 0)
+
+    return _single_axes(result, title, ax, _label(result, 0), draw)
+
+
+@_documented(
+    "One axes per state ``x_i``, ``i >= 2`` (physical units), with ``+-kc_i``.",
+    ax_note="; only for a second-order plant (one axes)",
+    raises_note=", or ``ax`` is given for a plant of order 3 or more",
+)
+def plot_states(
+    result: SimulationResult, title: str | None = None, *, ax: Axes | None = None
+) -> Figure:
+    """States ``x_2 .. x_n`` with their constraints (paper Figs. 4 and 9)."""
     nx = result.x.shape[1]
-    rows = max(nx - 1, 1)
-    fig, axes = _new_figure(rows)
+    fig, axes = _new_figure(result, max(nx - 1, 1), ax)
     for row, i in enumerate(range(1, nx)):
-        ax = axes[row]
-        ax.plot(*envelope(result.t, result.x[:, i]), label=_label(result, i), linewidth=1.0)
-        if result.state_bounds is not None:
-            kc = result.state_bounds[i]
-            ax.axhline(kc, color="k", linewidth=0.8, linestyle="--", label=f"bound +-{kc:g}")
-            ax.axhline(-kc, color="k", linewidth=0.8, linestyle="--")
-        _mark_fault(ax, result)
-        _mark_violation(ax, result)
-        ax.set_ylabel(_label(result, i))
+        a = axes[row]
+        a.plot(*envelope(result.t, result.x[:, i]), label=_label(result, i), linewidth=1.0)
+        _bounds(a, result, i)
+        _mark_fault(a, result)
+        _mark_violation(a, result)
+        a.set_ylabel(_label(result, i))
     return _finish(fig, axes, title)
 
 
-def plot_theta_hat(result: SimulationResult, title: str | None = None) -> Figure:
-    """Adaptive estimates ``Theta_hat_i`` over time (paper Figs. 5 and 10).
+@_documented("One axes with every ``Theta_hat_i``.")
+def plot_theta_hat(
+    result: SimulationResult, title: str | None = None, *, ax: Axes | None = None
+) -> Figure:
+    """Adaptive estimates ``Theta_hat_i`` over time (paper Figs. 5 and 10)."""
 
-    Parameters
-    ----------
-    result : SimulationResult
-        A closed-loop run.
-    title : str, optional
-        Figure title.
+    def draw(a: Axes) -> None:
+        for i in range(result.theta_hat.shape[1]):
+            line = envelope(result.t, result.theta_hat[:, i])
+            a.plot(*line, label=f"Theta_hat{i + 1}", linewidth=1.0)
 
-    Returns
-    -------
-    matplotlib.figure.Figure
-        One axes with every ``Theta_hat_i``.
-    """
-    fig, axes = _new_figure(1)
-    ax = axes[0]
-    for i in range(result.theta_hat.shape[1]):
-        ax.plot(
-            *envelope(result.t, result.theta_hat[:, i]), label=f"Theta_hat{i + 1}", linewidth=1.0
-        )
-    _mark_fault(ax, result)
-    _mark_violation(ax, result)
-    ax.set_ylabel("adaptive estimates")
-    return _finish(fig, axes, title)
+    return _single_axes(result, title, ax, "adaptive estimates", draw)
 
 
 #: Figure name -> plotting function, in the paper's order.
@@ -330,7 +381,13 @@ def save_figures(
     -------
     list of pathlib.Path
         The files written.
+
+    Raises
+    ------
+    fxtc.errors.InputError
+        If the result has no sample (nothing is written).
     """
+    _check_result(result)
     out = Path(directory)
     out.mkdir(parents=True, exist_ok=True)
     paths = []
