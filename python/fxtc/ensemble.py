@@ -355,7 +355,7 @@ def _profile_spec(profile: Any) -> tuple[Any, ...] | None:
 
 
 def _fault_spec(fault: Any) -> tuple[Any, ...] | None:
-    """The fault as a tuple tree for the compiled loop, or ``None`` if it is not compiled."""
+    """Describe the fault as a tuple tree for the compiled loop (``None``: not compiled)."""
     from fxtc import faults
 
     if fault is None:

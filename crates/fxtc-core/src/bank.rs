@@ -15,7 +15,7 @@
 //! use fxtc_core::bank::{step_block, Refs, Run, Sample};
 //! use fxtc_core::{presets, Controller, Mode};
 //!
-//! let ctrl = Controller::<2, 16, 4>::new(presets::example_a(Mode::Paper)?)?;
+//! let ctrl = Controller::<2, 11, 4>::new(presets::example_a(Mode::Paper)?)?;
 //! let mut runs = [Run::new(ctrl), Run::new(ctrl)];
 //! let x = [0.2, -0.3, 0.7, 0.0]; // run 1 starts outside the barrier |z_1| < 0.6
 //! let mut u = [0.0; 2];
