@@ -245,9 +245,9 @@ impl<const N: usize, const L: usize, const D: usize> Run<N, L, D> {
 pub struct Sample<'a> {
     /// Sample index `k`.
     pub k: u64,
-    /// Sample time `t_k` [s].
+    /// Sample time `t_k` (s).
     pub t: f64,
-    /// Time to the next sample [s].
+    /// Time to the next sample (s).
     pub dt: f64,
     /// Reference `xd(t_k)`.
     pub xd: Refs<'a>,
