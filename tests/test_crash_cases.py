@@ -123,7 +123,9 @@ def _child(expression: str, expected: str) -> str:
     )
 
 
-@pytest.mark.parametrize(("expression", "expected"), [c[1:] for c in CASES], ids=[c[0] for c in CASES])
+@pytest.mark.parametrize(
+    ("expression", "expected"), [c[1:] for c in CASES], ids=[c[0] for c in CASES]
+)
 def test_crash_case_is_a_clean_exception(expression: str, expected: str) -> None:
     proc = subprocess.run(
         [sys.executable, "-c", _child(expression, expected)],

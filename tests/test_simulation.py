@@ -295,3 +295,129 @@ def test_sine_reference() -> None:
     with pytest.raises(ConfigError, match="omega"):
         Sine(1.0, math.inf)
     assert fxtc.Sine is Sine and fxtc.simulate is simulate
+
+
+# ------------------------------------------------------------------ nothing lost, bounded
+class _Failing:
+    """Example A whose rhs raises ``exc`` (or returns ``value``) from t >= 0.05 on."""
+
+    def __init__(self, exc: BaseException | None = None, value: Any = None) -> None:
+        self.exc = exc
+        self.value = value
+        self.inner = plants.ExampleA()
+
+    def rhs(self, t: float, x: Any, u: float) -> Any:
+        if t >= 0.05:
+            if self.exc is not None:
+                raise self.exc
+            return self.value
+        return self.inner.rhs(t, x, u)
+
+
+@pytest.mark.parametrize(
+    ("plant", "kind"),
+    [
+        (_Failing(RuntimeError("boom")), "FxtcError"),
+        (_Failing(TypeError("bad")), "FxtcError"),
+        (_Failing(KeyError("k")), "FxtcError"),
+        (_Failing(value=None), "FxtcError"),
+        (_Failing(value=3.0), "FxtcError"),
+        (_Failing(value=("a", "b")), "FxtcError"),
+        (_Failing(ZeroDivisionError("z")), "NumericalError"),
+    ],
+)
+def test_any_plant_exception_is_recorded_and_the_samples_kept(plant: Any, kind: str) -> None:
+    ctrl = fxtc.Controller.from_config(presets.example_a_config())
+    res = simulate(plant, ctrl, (0.2, -0.3), 1.0, 1e-3, Sine(0.5, 1.0))
+    assert res.violation is not None and res.violation.kind == kind
+    assert res.violation.k == 50 and len(res) == 50
+    assert "plant integration failed on [0.049, 0.05)" in str(res.violation.error)
+    assert res.violation.error.__cause__ is not None
+
+
+@pytest.mark.parametrize("bad", [RuntimeError("ref"), "wrong arity"])
+def test_a_failing_reference_is_recorded(bad: Any) -> None:
+    base = Sine(0.5, 1.0)
+
+    def ref(t: float) -> Any:
+        if t >= 0.01:
+            if isinstance(bad, BaseException):
+                raise bad
+            return (0.0, 0.0)
+        return base(t)
+
+    ctrl = fxtc.Controller.from_config(presets.example_a_config())
+    res = simulate(plants.ExampleA(), ctrl, (0.2, -0.3), 1.0, 1e-3, ref)
+    assert res.violation is not None and res.violation.k == 10 and len(res) == 10
+    text = str(res.violation.error)
+    if isinstance(bad, BaseException):
+        assert text == "sample 10 (t = 0.01): RuntimeError: ref"
+        assert res.violation.error.__cause__ is bad
+    else:
+        assert text == "reference: expected 3 numbers"
+
+
+def test_keyboard_interrupt_propagates_with_the_partial_result() -> None:
+    ctrl = fxtc.Controller.from_config(presets.example_a_config())
+    with pytest.raises(KeyboardInterrupt) as info:
+        simulate(_Failing(KeyboardInterrupt()), ctrl, (0.2, -0.3), 1.0, 1e-3, Sine(0.5, 1.0))
+    partial = info.value.partial  # type: ignore[attr-defined]
+    assert isinstance(partial, SimulationResult) and len(partial) == 50
+    assert partial.x.shape == (50, 2)
+
+
+@pytest.mark.parametrize(
+    ("kwargs", "match"),
+    [
+        ({"dt": 1e-300}, r"t_end / dt = .* samples \(t_end = 1\.0, dt = 1e-300\)"),
+        ({"dt": 1e-12}, r"t_end = 1\.0, dt = 1e-12, substeps = 1 .*about 131 TiB"),
+        ({"substeps": 10**30}, r"substeps = 10{30}: must be an integer in \[1, 10000\]"),
+        ({"substeps": 0}, r"substeps = 0: must be an integer in \[1, 10000\]"),
+    ],
+)
+def test_unbounded_runs_are_refused(kwargs: dict[str, Any], match: str) -> None:
+    args: dict[str, Any] = {"t_end": 1.0, "dt": 1e-3, "substeps": 1}
+    args.update(kwargs)
+    ctrl = fxtc.Controller.from_config(presets.example_a_config())
+    with pytest.raises(ConfigError, match=match):
+        simulate(plants.ExampleA(), ctrl, (0.2, -0.3), reference=Sine(0.5, 1.0), **args)
+
+
+def test_result_arrays_beyond_the_memory_limit_are_refused_before_allocating() -> None:
+    ctrl = fxtc.Controller.from_config(presets.example_a_config())
+    with pytest.raises(ConfigError) as info:
+        simulate(plants.ExampleA(), ctrl, (0.2, -0.3), 2e5, 1e-3, Sine(0.5, 1.0))
+    text = str(info.value)
+    assert "t_end = 200000.0, dt = 0.001, substeps = 1" in text and "GiB" in text
+    with pytest.raises(ConfigError, match=r"about 1\.37 MiB, above the limit of 1 MiB"):
+        simulate(
+            plants.ExampleA(), ctrl, (0.2, -0.3), 10.0, 1e-3, Sine(0.5, 1.0), memory_limit=2**20
+        )
+    import fxtc.simulation as sim
+
+    old = sim.MEMORY_LIMIT
+    sim.MEMORY_LIMIT = 2**20
+    try:
+        with pytest.raises(ConfigError, match="above the limit of 1 MiB"):
+            simulate(plants.ExampleA(), ctrl, (0.2, -0.3), 10.0, 1e-3, Sine(0.5, 1.0))
+    finally:
+        sim.MEMORY_LIMIT = old
+    assert len(simulate(plants.ExampleA(), ctrl, (0.2, -0.3), 0.01, 1e-3, Sine(0.5, 1.0))) == 11
+
+
+@pytest.mark.parametrize("x0", [(0.2, -0.3), (0.55, 0.9)])
+def test_controller_ends_as_after_a_hand_written_loop(x0: tuple[float, float]) -> None:
+    plant = plants.ExampleA(faults.AdditiveFault(faults.Abrupt(0.2)))
+    ref = Sine(0.5, 1.0)
+    used = fxtc.Controller.from_config(presets.example_a_config())
+    used.step([0.1, 0.0], 0.0, 0.0, 0.0, 1e-3)  # not reset by simulate
+    twin = used.__copy__()
+    res = simulate(plant, used, x0, 0.5, 1e-3, ref)
+    for k in range(len(res)):
+        twin.step(res.x_ctrl[k], *res.xd[k], 1e-3)
+    np.testing.assert_array_equal(used.get_state(), twin.get_state())
+    np.testing.assert_array_equal(used.z, twin.z)
+    np.testing.assert_array_equal(used.varrho, twin.varrho)
+    terms, expected = used.terms(), twin.terms()
+    for key, value in expected.items():
+        np.testing.assert_array_equal(terms[key], value)

@@ -36,7 +36,9 @@ TERMS = [
 ]
 
 
-@pytest.mark.parametrize("name", ["example_a_paper", "example_a_compensated", "electromechanical_paper"])
+@pytest.mark.parametrize(
+    "name", ["example_a_paper", "example_a_compensated", "electromechanical_paper"]
+)
 def test_record_equals_the_controller_views(name: str) -> None:
     inputs = vector_inputs(name)[:200]
     a = fxtc.Controller.from_config(vector(name)["config"])
