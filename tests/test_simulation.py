@@ -418,6 +418,5 @@ def test_controller_ends_as_after_a_hand_written_loop(x0: tuple[float, float]) -
     np.testing.assert_array_equal(used.get_state(), twin.get_state())
     np.testing.assert_array_equal(used.z, twin.z)
     np.testing.assert_array_equal(used.varrho, twin.varrho)
-    terms, expected = used.terms(), twin.terms()
-    for key, value in expected.items():
-        np.testing.assert_array_equal(terms[key], value)
+    np.testing.assert_array_equal(used.theta_hat, twin.theta_hat)
+    np.testing.assert_array_equal(used.filter_state, twin.filter_state)
