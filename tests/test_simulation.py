@@ -405,6 +405,7 @@ def test_result_arrays_beyond_the_memory_limit_are_refused_before_allocating() -
     assert len(simulate(plants.ExampleA(), ctrl, (0.2, -0.3), 0.01, 1e-3, Sine(0.5, 1.0))) == 11
 
 
+@pytest.mark.filterwarnings("ignore::fxtc.errors.FxtcWarning")
 @pytest.mark.parametrize("x0", [(0.2, -0.3), (0.55, 0.9)])
 def test_controller_ends_as_after_a_hand_written_loop(x0: tuple[float, float]) -> None:
     plant = plants.ExampleA(faults.AdditiveFault(faults.Abrupt(0.2)))
