@@ -30,10 +30,15 @@ from typing import Any, Protocol, runtime_checkable
 import numpy as np
 import numpy.typing as npt
 
+from fxtc import _fxtc
 from fxtc.errors import ConfigError
 from fxtc.faults import Fault, apply_many, select
 
 FloatArray = npt.NDArray[np.float64]
+
+#: The paper's motor constants (the defaults of :class:`Electromechanical`), defined once in
+#: the compiled core.
+_MOTOR: dict[str, float] = dict(_fxtc.ELECTROMECHANICAL)
 
 __all__ = [
     "Electromechanical",
@@ -296,7 +301,7 @@ class Electromechanical:
 
     order = 3
     #: State constraints ``|q| < 1.2 rad``, ``|q_dot| < 5 rad/s``, ``|I| < 20 A``.
-    state_bounds = (1.2, 5.0, 20.0)
+    state_bounds = (1.2, 5.0, _MOTOR["I_max"])
     state_names = ("q", "q_dot", "I")
     state_units = ("rad", "rad/s", "A")
     input_name = "V"
@@ -309,17 +314,17 @@ class Electromechanical:
         fault: Fault | None = None,
         *,
         disturbances: bool = True,
-        J: float = 1.625e-3,
-        m: float = 0.506,
-        M0: float = 0.434,
-        L0: float = 0.305,
-        R0: float = 0.023,
-        B0: float = 16.25e-3,
-        L: float = 25.0e-3,
-        R: float = 5.0,
-        Kt: float = 0.90,
-        KB: float = 0.90,
-        G: float = 9.8,
+        J: float = _MOTOR["J"],
+        m: float = _MOTOR["m"],
+        M0: float = _MOTOR["M0"],
+        L0: float = _MOTOR["L0"],
+        R0: float = _MOTOR["R0"],
+        B0: float = _MOTOR["B0"],
+        L: float = _MOTOR["L"],
+        R: float = _MOTOR["R"],
+        Kt: float = _MOTOR["Kt"],
+        KB: float = _MOTOR["KB"],
+        G: float = _MOTOR["G"],
     ) -> None:
         self.fault = _check_fault(fault)
         self._disturbances = bool(disturbances)
