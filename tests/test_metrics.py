@@ -1,4 +1,4 @@
-"""Metrics (spec 14 / 11 #25) on synthetic signals with known answers."""
+"""Metrics (docs/law.md §14, §11 item 25) on synthetic signals with known answers."""
 
 from __future__ import annotations
 

@@ -12,7 +12,7 @@ A *fault* is any object with ``apply(t, x, u) -> u_applied``: it maps the comman
 =========================  =================================================================
 class                      applied input
 =========================  =================================================================
-:class:`AdditiveFault`     ``u + kappa(t) chi(x, u)`` (the paper's fault, spec section 1)
+:class:`AdditiveFault`     ``u + kappa(t) chi(x, u)`` (the paper's fault, ``docs/law.md`` §1)
 :class:`LossOfEffectiveness` ``(1 - rho kappa(t)) u``
 :class:`Bias`              ``u + kappa(t) b``
 :class:`Stuck`             ``u`` before ``T0``, a constant ``value`` from ``T0`` on
@@ -22,7 +22,7 @@ class                      applied input
 For a plant in the strict-feedback form (1) with unit input gain, substituting the applied
 input for ``u`` gives exactly ``x_n_dot = u + f_n(x) + kappa chi(x, u)``. For the
 electromechanical plant the fault acts on the voltage, ``V_a = V + kappa chi(x, V)``
-(spec 11 #19). :func:`with_fault` wraps any plant; :class:`fxtc.plants.ExampleA` and
+(``docs/law.md`` §11 item 19). :func:`with_fault` wraps any plant; :class:`fxtc.plants.ExampleA` and
 :class:`fxtc.plants.Electromechanical` also accept ``fault=`` directly.
 """
 
@@ -531,7 +531,7 @@ class _ProfiledFault:
 
 
 class AdditiveFault(_ProfiledFault):
-    """Additive actuator fault: ``u_applied = u + kappa(t) chi(x, u)`` (spec section 1).
+    """Additive actuator fault: ``u_applied = u + kappa(t) chi(x, u)`` (``docs/law.md`` §1).
 
     Parameters
     ----------
