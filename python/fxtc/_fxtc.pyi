@@ -641,7 +641,7 @@ class StepRecord:
 
     @property
     def compensation(self) -> npt.NDArray[np.float64]:
-        """numpy.ndarray: ``(n,)`` compensation ``ydot_i - [i<n] xi_i/2`` (0 in ``"paper"`` mode)."""
+        """numpy.ndarray: ``(n,)`` compensation ``ydot_i - [i<n] xi_i/2`` (0 in paper mode)."""
 
 # ------------------------------------------------------------------ many runs (internal)
 

@@ -15,7 +15,7 @@
 //! use fxtc_core::bank::{step_block, Refs, Run, Sample};
 //! use fxtc_core::{presets, Controller, Mode};
 //!
-//! let ctrl = Controller::<2, 16, 4>::new(presets::example_a(Mode::Paper)?)?;
+//! let ctrl = Controller::<2, 11, 4>::new(presets::example_a(Mode::Paper)?)?;
 //! let mut runs = [Run::new(ctrl), Run::new(ctrl)];
 //! let x = [0.2, -0.3, 0.7, 0.0]; // run 1 starts outside the barrier |z_1| < 0.6
 //! let mut u = [0.0; 2];
@@ -245,9 +245,9 @@ impl<const N: usize, const L: usize, const D: usize> Run<N, L, D> {
 pub struct Sample<'a> {
     /// Sample index `k`.
     pub k: u64,
-    /// Sample time `t_k` [s].
+    /// Sample time `t_k` (s).
     pub t: f64,
-    /// Time to the next sample [s].
+    /// Time to the next sample (s).
     pub dt: f64,
     /// Reference `xd(t_k)`.
     pub xd: Refs<'a>,
