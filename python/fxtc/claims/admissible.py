@@ -14,6 +14,12 @@ from typing import Any
 
 import numpy as np
 
+from fxtc import Controller, presets
+from fxtc.ensemble import simulate_many
+from fxtc.feasibility import AdmissibleSet
+from fxtc.plants import ExampleA
+from fxtc.simulation import Sine
+
 __all__ = ["admissible_sets", "filter_init_supported"]
 
 
@@ -25,8 +31,6 @@ def filter_init_supported() -> bool:
     bool
         ``True`` if a configuration with ``filter_init = "state"`` builds.
     """
-    from fxtc import Controller, presets
-
     cfg = presets.example_a_config("paper")
     cfg["filter_init"] = "state"
     try:
@@ -60,12 +64,6 @@ def admissible_sets(
         stopped and stays inside the box), ``peak_u_max`` and ``peak_u_median`` (over the
         admissible starts).
     """
-    from fxtc import presets
-    from fxtc.ensemble import simulate_many
-    from fxtc.feasibility import AdmissibleSet
-    from fxtc.plants import ExampleA
-    from fxtc.simulation import Sine
-
     kc = tuple(float(b) for b in ExampleA.state_bounds)
     nx, ny = grid
     x1 = np.asarray(-kc[0] + (np.arange(nx) + 0.5) * (2 * kc[0] / nx), dtype=np.float64)

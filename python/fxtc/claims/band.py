@@ -23,6 +23,10 @@ from typing import Any
 import numpy as np
 import numpy.typing as npt
 
+from fxtc.claims.controllers import trajectories_z1
+from fxtc.plants import ExampleA
+from fxtc.simulation import Sine
+
 __all__ = ["DEFAULT_BANDS", "band_diagnostic", "settling_times", "time_per_efold"]
 
 FloatArray = npt.NDArray[np.float64]
@@ -129,10 +133,6 @@ def band_diagnostic(
         band is not above :data:`FLOOR_FACTOR` times the floor, where the time measures the
         ripple, not the convergence), ``status`` and the run's ``x0``, ``dt``, ``t_end``.
     """
-    from fxtc.claims.controllers import trajectories_z1
-    from fxtc.plants import ExampleA
-    from fxtc.simulation import Sine
-
     ref = reference or Sine(0.5, 1.0)
     out: dict[str, dict[str, Any]] = {}
     for fam in families:

@@ -45,6 +45,8 @@ from typing import Any
 import numpy as np
 import numpy.typing as npt
 
+from fxtc.ensemble import simulate_many
+
 __all__ = [
     "KINDS",
     "TV_START",
@@ -469,8 +471,6 @@ def run_law(
     RunTable
         The metrics of every run, in the columns of :func:`run_baselines`.
     """
-    from fxtc.ensemble import simulate_many
-
     x0a = np.asarray(x0, dtype=np.float64)
     ovr = {k: np.asarray(v, dtype=np.float64) for k, v in (overrides or {}).items()}
     if x0a.ndim == 2:

@@ -7,6 +7,8 @@ import sys
 import time
 from typing import Any
 
+from fxtc.claims.run import run_claims
+
 __all__ = ["add_subparser", "run"]
 
 
@@ -52,8 +54,6 @@ def run(args: argparse.Namespace) -> int:
     int
         Exit code (0 on success, 1 on an error, reported on one line).
     """
-    from fxtc.claims.run import run_claims
-
     start = time.perf_counter()
     try:
         doc = run_claims(args.out, quick=bool(getattr(args, "quick", False)))

@@ -16,8 +16,11 @@ from typing import Any
 import numpy as np
 import numpy.typing as npt
 
+from fxtc import presets
+from fxtc.baselines import EXAMPLE_A_BLF_GAINS, EXAMPLE_A_DSC_GAINS
 from fxtc.claims.batch import BaselineBank, RunTable, run_baselines, run_law
 from fxtc.claims.integral import EXAMPLE_A_INTEGRAL_GAINS
+from fxtc.ensemble import simulate_many
 
 __all__ = ["FAMILIES", "LAW_MODES", "default_gains", "run_family", "trajectories_z1"]
 
@@ -40,8 +43,6 @@ def default_gains(family: str) -> dict[str, list[float]]:
     dict
         Gain lists (``k``, ``tau`` and ``c``/``kb`` or ``ki``).
     """
-    from fxtc.baselines import EXAMPLE_A_BLF_GAINS, EXAMPLE_A_DSC_GAINS
-
     table = {"dsc": EXAMPLE_A_DSC_GAINS, "blf": EXAMPLE_A_BLF_GAINS}
     table["integral"] = EXAMPLE_A_INTEGRAL_GAINS
     return {k: list(v) for k, v in table[family].items()}
@@ -99,8 +100,6 @@ def run_family(
     """
     x0a = np.asarray(x0, dtype=np.float64)
     if family in LAW_MODES:
-        from fxtc import presets
-
         cfg = dict(config) if config is not None else presets.example_a_config(family)
         return run_law(plant, cfg, x0a, t_end, dt, reference, overrides=gains, m=m, T0=T0)
     size = x0a.shape[0] if x0a.ndim == 2 else None
@@ -157,9 +156,6 @@ def trajectories_z1(
     """
     X0 = np.atleast_2d(np.asarray(x0, dtype=np.float64))
     if family in LAW_MODES:
-        from fxtc import presets
-        from fxtc.ensemble import simulate_many
-
         cfg = dict(config) if config is not None else presets.example_a_config(family)
         res = simulate_many(
             plant, cfg, X0, t_end, dt, reference, T0=math.inf, record_every=1, progress=False

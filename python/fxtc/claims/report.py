@@ -16,6 +16,10 @@ from typing import Any
 
 import numpy as np
 
+import fxtc
+from fxtc.claims.band import first_last
+from fxtc.feasibility import plot_admissible_set
+
 __all__ = [
     "METRIC_DEFINITIONS",
     "PAPER_TABLE_I_ROWS",
@@ -99,7 +103,6 @@ def metrics_meta(cases: Sequence[Any]) -> dict[str, Any]:
         ``units`` (per example), ``metrics`` (definitions), ``sampling`` (the sampled-data
         semantics in one sentence).
     """
-    import fxtc
 
     def get(c: Any, key: str) -> Any:
         return c.get(key) if isinstance(c, Mapping) else getattr(c, key, None)
@@ -228,8 +231,6 @@ def write_admissible(out: Path, sets: Mapping[str, Any]) -> dict[str, Any]:
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    from fxtc.feasibility import plot_admissible_set
-
     doc: dict[str, Any] = {"example_a": {}}
     virt = sets["virtual"]
     for mode, (summary, _) in virt.items():
@@ -285,8 +286,6 @@ def write_fixed_time(
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
-
-    from fxtc.claims.band import first_last
 
     path = out / "fixed_time.json"
     doc: dict[str, Any] = {}

@@ -27,6 +27,11 @@ from typing import Any
 import numpy as np
 import numpy.typing as npt
 
+from fxtc import faults, plants, presets
+from fxtc.claims.controllers import run_family
+from fxtc.claims.saturation import Saturation
+from fxtc.simulation import Sine
+
 __all__ = ["MismatchedCoordinates", "NoisyMeasurement", "robustness_studies"]
 
 FloatArray = npt.NDArray[np.float64]
@@ -227,7 +232,6 @@ def _study(
     seeds: int = 1,
     config: Callable[[str], dict[str, Any]] | None = None,
 ) -> dict[str, Any]:
-    from fxtc.claims.controllers import run_family
 
     vals = np.repeat(np.asarray(values, dtype=np.float64), seeds)
     groups = np.repeat(np.arange(len(values)), seeds)
@@ -255,10 +259,6 @@ def robustness_studies(*, quick: bool = False) -> dict[str, Any]:
         ``{"example_a": {...}, "electromechanical": {...}, "setup": {...}}``; each study has
         ``values``, ``runs_per_value`` and per controller the lists of the module docstring.
     """
-    from fxtc import faults, plants, presets
-    from fxtc.claims.saturation import Saturation
-    from fxtc.simulation import Sine
-
     ref = Sine(0.5, 1.0)
     fams = ("paper", "compensated", "dsc", "blf", "integral")
     T0, t_end, dt = (4.0, 8.0, 1e-3) if not quick else (0.5, 1.0, 1e-3)
@@ -277,7 +277,6 @@ def robustness_studies(*, quick: bool = False) -> dict[str, Any]:
     ex["noise"]["parameter"] = "sigma (standard deviation on x1 and x2)"
     dts = (5e-4, 1e-3, 5e-3) if quick else (2e-4, 5e-4, 1e-3, 2e-3, 5e-3, 1e-2)
     dt_res: dict[str, Any] = {"values": list(dts), "runs_per_value": 1, "controllers": {}}
-    from fxtc.claims.controllers import run_family
 
     for fam in fams:
         per: dict[str, list[Any]] = {}

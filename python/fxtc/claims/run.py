@@ -7,6 +7,15 @@ import time
 from pathlib import Path
 from typing import Any
 
+from fxtc import presets
+from fxtc.claims import report
+from fxtc.claims.admissible import admissible_sets
+from fxtc.claims.band import band_diagnostic, first_last
+from fxtc.claims.bound import fixed_time_residual
+from fxtc.claims.robustness import robustness_studies
+from fxtc.claims.sweep import initial_error_sweep
+from fxtc.claims.tuning import tune_all
+
 __all__ = ["BUDGET", "run_claims"]
 
 #: Configurations per controller family in the tuning study (``quick``: 8).
@@ -35,15 +44,6 @@ def run_claims(out_dir: str | Path, *, quick: bool = False) -> dict[str, Any]:
         The content of ``claims.json``: ``headline`` and ``wall_time`` (seconds per study
         and ``total``), ``quick``.
     """
-    from fxtc import presets
-    from fxtc.claims import report
-    from fxtc.claims.admissible import admissible_sets
-    from fxtc.claims.band import band_diagnostic, first_last
-    from fxtc.claims.bound import fixed_time_residual
-    from fxtc.claims.robustness import robustness_studies
-    from fxtc.claims.sweep import initial_error_sweep
-    from fxtc.claims.tuning import tune_all
-
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     wall: dict[str, float] = {}

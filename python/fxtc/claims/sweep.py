@@ -15,6 +15,14 @@ from typing import Any
 
 import numpy as np
 
+from fxtc import presets
+from fxtc.claims.band import settling_times
+from fxtc.claims.batch import BaselineBank, run_baselines
+from fxtc.claims.controllers import LAW_MODES, default_gains
+from fxtc.ensemble import simulate_many
+from fxtc.plants import ExampleA
+from fxtc.simulation import Sine
+
 __all__ = ["DEFAULT_LEVELS", "initial_error_sweep", "sweep_starts"]
 
 #: Levels ``rho = |x_1(0) - xd(0)| / kc_1``.
@@ -90,12 +98,6 @@ def initial_error_sweep(
         order of the starts, and a ``summary`` (counts per status, ``t_c`` max and median
         over the settled runs, the largest ``t_c`` per level).
     """
-    from fxtc.claims.band import settling_times
-    from fxtc.claims.batch import BaselineBank, run_baselines
-    from fxtc.claims.controllers import LAW_MODES, default_gains
-    from fxtc.plants import ExampleA
-    from fxtc.simulation import Sine
-
     ref = reference or Sine(0.5, 1.0)
     starts = sweep_starts(levels, x2_values, ExampleA.state_bounds, float(ref(0.0)[0]))
     X0 = np.array([[s[0], s[1]] for s in starts])
@@ -109,9 +111,6 @@ def initial_error_sweep(
     }
     for fam in families:
         if fam in LAW_MODES:
-            from fxtc import presets
-            from fxtc.ensemble import simulate_many
-
             res = simulate_many(
                 ExampleA(), presets.example_a_config(fam), X0, t_end, dt, ref,
                 T0=float("inf"), record_every=1, progress=False,

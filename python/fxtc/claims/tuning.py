@@ -24,6 +24,10 @@ from typing import Any
 import numpy as np
 import numpy.typing as npt
 
+from fxtc import faults, plants
+from fxtc.claims.controllers import run_family
+from fxtc.simulation import Sine
+
 __all__ = ["SEARCH", "SPAN", "U_LIMIT", "pareto_mask", "tune_all", "tune_family"]
 
 FloatArray = npt.NDArray[np.float64]
@@ -149,10 +153,6 @@ def tune_family(
         "peak_u", "rms_u", "gains"}`` sorted by error), ``best`` (the lowest error) and
         ``all`` (every configuration's error, total variation, margin, peak, feasibility).
     """
-    from fxtc import faults, plants
-    from fxtc.claims.controllers import run_family
-    from fxtc.simulation import Sine
-
     ref = reference or Sine(0.5, 1.0)
     plant = plants.ExampleA(faults.AdditiveFault(faults.Abrupt(T0)))
     gains = sample_gains(family, budget, seed)
