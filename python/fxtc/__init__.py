@@ -8,6 +8,8 @@ serve research use:
 * :mod:`fxtc.presets` - the gains of both examples;
 * :func:`simulate` / :class:`SimulationResult` / :class:`Sine` - sampled-data closed loops
   and their metrics;
+* :func:`simulate_many` / :class:`EnsembleResult` - many runs at compiled speed, metrics
+  computed online;
 * :mod:`fxtc.plotting` - the paper's figures (matplotlib);
 * :mod:`fxtc.reference` - a pure-NumPy implementation of the same law (test oracle);
 * :mod:`fxtc.config` - the configuration schema and its TOML/JSON files (validated by the
@@ -27,6 +29,7 @@ from fxtc import config, faults, plants, plotting, presets
 from fxtc import _fxtc
 from fxtc._fxtc import Controller, StepRecord
 from fxtc.config import load_config
+from fxtc.ensemble import EnsembleResult, simulate_many
 from fxtc.errors import (
     BarrierViolation,
     ConfigError,
@@ -45,6 +48,7 @@ __all__ = [
     "BarrierViolation",
     "ConfigError",
     "Controller",
+    "EnsembleResult",
     "FxtcError",
     "FxtcWarning",
     "InputError",
@@ -61,6 +65,7 @@ __all__ = [
     "plotting",
     "presets",
     "simulate",
+    "simulate_many",
 ]
 
 # Feasibility of a start (fxtc.feasibility).

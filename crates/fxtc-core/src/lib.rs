@@ -97,6 +97,7 @@
 #![deny(missing_docs)]
 
 pub mod adaptive;
+pub mod bank;
 pub mod barrier;
 pub mod bound;
 pub mod builder;

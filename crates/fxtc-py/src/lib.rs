@@ -30,6 +30,7 @@ macro_rules! stub_doc {
     };
 }
 
+mod bank;
 mod batch;
 mod config;
 mod controller;
@@ -126,6 +127,10 @@ fn _fxtc(m: &Bound<'_, PyModule>) -> PyResult<()> {
     let py = m.py();
     m.add_class::<controller::PyController>()?;
     m.add_class::<record::PyStepRecord>()?;
+    m.add_class::<bank::PyBank>()?;
+    m.add_class::<bank::PyRecorder>()?;
+    m.add_class::<bank::PyCompiled>()?;
+    m.add_function(wrap_pyfunction!(bank::libm_exp, m)?)?;
     m.add_function(wrap_pyfunction!(noop, m)?)?;
     m.add_function(wrap_pyfunction!(validate_config, m)?)?;
     m.add_function(wrap_pyfunction!(preset_config, m)?)?;
