@@ -170,6 +170,7 @@ def test_simulate_scenario(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -
     assert "A, incipient nu=8, T0=0.2" in capsys.readouterr().out
 
 
+@pytest.mark.filterwarnings("ignore::fxtc.errors.FxtcWarning")
 def test_simulate_reports_a_stopped_run(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
     scn = tmp_path / "bad_start.toml"
     scn.write_text('name = "bad"\n[plant]\nx0 = [0.59, 0.0]\n[simulation]\nt_end = 0.1\n')

@@ -89,6 +89,7 @@ def test_envelope_keeps_extrema_and_bounds_size() -> None:
         plotting.envelope(t, y, max_points=2)
 
 
+@pytest.mark.filterwarnings("ignore::fxtc.errors.FxtcWarning")
 def test_truncated_result_plots(tmp_path: Path) -> None:
     plant = plants.ExampleA()
     ctrl = ReferenceController.from_config(presets.example_a_config())

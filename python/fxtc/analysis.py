@@ -33,6 +33,7 @@ from __future__ import annotations
 
 import math
 import multiprocessing
+import warnings
 from collections.abc import Callable, Mapping, Sequence
 from concurrent.futures import ProcessPoolExecutor
 from dataclasses import dataclass, field
@@ -41,7 +42,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 import numpy.typing as npt
 
-from fxtc.errors import BarrierViolation, ConfigError, FxtcError, InputError
+from fxtc.errors import BarrierViolation, ConfigError, FxtcError, FxtcWarning, InputError
 from fxtc.plants import plant_measure
 from fxtc.simulation import Sine, convergence_time, simulate
 
@@ -297,7 +298,10 @@ def simulate_start(
     ref = _default_reference(reference)
     plant = plant_factory()
     ctrl = controller_factory()
-    res = simulate(plant, ctrl, x0, t_end, dt, ref, progress=False)
+    with warnings.catch_warnings():
+        # An inadmissible start is an outcome here (classified below), not a warning.
+        warnings.simplefilter("ignore", FxtcWarning)
+        res = simulate(plant, ctrl, x0, t_end, dt, ref, progress=False)
     measure = plant_measure(plant)
     xs = [float(v) for v in x0]
     xc = measure(xs) if measure is not None else xs
