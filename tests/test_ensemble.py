@@ -429,3 +429,18 @@ def test_controller_object_is_used_from_its_initial_state() -> None:
     a = simulate_many(plants.ExampleA(), ctrl, x0, 0.1, 1e-3, Sine(0.5, 1.0), record_every=1)
     b = simulate_many(plants.ExampleA(), cfg, x0, 0.1, 1e-3, Sine(0.5, 1.0), record_every=1)
     np.testing.assert_array_equal(a.x, b.x)
+
+
+@pytest.mark.parametrize("compiled", [True, False])
+def test_one_aggregate_progress_bar(
+    compiled: bool, capsys: pytest.CaptureFixture[str], monkeypatch: pytest.MonkeyPatch
+) -> None:
+    from fxtc import ensemble
+
+    if not compiled:
+        monkeypatch.setattr(ensemble, "_compiled_spec", lambda plant, reference: None)
+    cfg = presets.example_a_config()
+    x0 = np.tile([0.2, -0.3], (3, 1))
+    res = simulate_many(plants.ExampleA(), cfg, x0, 0.5, 1e-3, Sine(0.5, 1.0), progress=True)
+    err = capsys.readouterr().err
+    assert res.ok.all() and "run" in err and err.count("/3 ") >= 1
