@@ -336,7 +336,7 @@ def test_ctrl_c_saves_the_partial_result(
 
 def test_ctrl_c_in_a_real_process_exits_130(tmp_path: Path) -> None:
     scn = tmp_path / "long.toml"
-    scn.write_text("[simulation]\nt_end = 100000.0\n", encoding="utf-8")
+    scn.write_text("[simulation]\nt_end = 10000.0\n", encoding="utf-8")  # 1.3 GiB: below the limit
     env = {**os.environ, "PYTHONUNBUFFERED": "1"}
     cmd = [
         sys.executable,
