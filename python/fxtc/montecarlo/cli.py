@@ -1,0 +1,213 @@
+"""The ``fxtc montecarlo`` sub-command.
+
+``fxtc montecarlo SPEC.toml [--out DIR] [--threads N] [--scheduler ADDRESS] [--resume]
+[--overwrite] [--no-figures]`` runs the sweep of a sweep file (see
+:mod:`fxtc.montecarlo.spec` and ``examples/montecarlo_example_a.toml``) and writes into
+``DIR`` (default ``out/montecarlo/NAME``): the finished blocks as they complete
+(``blocks/``), the table ``runs.parquet`` and ``runs.csv`` (one row per run, in run order),
+``summary.md``, ``settling_times.png``, ``starts.png`` and ``margins.png``, and
+``manifest.json`` (spec hash and status).
+
+Without ``--scheduler`` the runs stay in this process, on ``--threads`` threads (default:
+all cores). With ``--scheduler ADDRESS`` the blocks run on the workers of that dask
+scheduler. The table is the same either way, to the last bit.
+
+Exit status: 0 when the sweep is complete (or stopped by its stop rule), 1 if a block failed,
+2 on invalid input (the sweep file, the options, an ``--out`` that holds another sweep, an
+unreachable scheduler), 130 on Ctrl-C (the finished blocks are saved, marked incomplete).
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from collections.abc import Sequence
+from pathlib import Path
+from typing import Any
+
+from fxtc.errors import ConfigError
+
+__all__ = ["add_subparser", "build_parser", "main", "run"]
+
+_PROG = "fxtc montecarlo"
+
+
+def _configure(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("spec", type=Path, help="sweep file (.toml or .json)")
+    parser.add_argument(
+        "--out", default=None, help="output directory (default: out/montecarlo/NAME)"
+    )
+    parser.add_argument(
+        "--threads",
+        type=int,
+        default=None,
+        help="threads per block (default: all cores; 1 per task on a cluster)",
+    )
+    parser.add_argument(
+        "--scheduler",
+        default=None,
+        metavar="ADDRESS",
+        help="run on this dask scheduler (tcp://host:8786)",
+    )
+    parser.add_argument(
+        "--connect-timeout",
+        type=float,
+        default=10.0,
+        metavar="S",
+        help="give up reaching the scheduler after S seconds (default 10)",
+    )
+    parser.add_argument("--resume", action="store_true", help="keep the finished blocks in --out")
+    parser.add_argument(
+        "--overwrite", action="store_true", help="delete a previous sweep in --out first"
+    )
+    parser.add_argument("--no-figures", action="store_true", help="do not write PNG figures")
+    parser.add_argument(
+        "--no-progress", action="store_true", help="no progress bar (default: on a terminal)"
+    )
+
+
+def add_subparser(subparsers: Any) -> argparse.ArgumentParser:
+    """Add the ``montecarlo`` sub-command to the ``fxtc`` parser.
+
+    Parameters
+    ----------
+    subparsers : argparse._SubParsersAction
+        The object returned by ``parser.add_subparsers()``.
+
+    Returns
+    -------
+    argparse.ArgumentParser
+        The sub-parser (its ``func`` default is :func:`run`).
+    """
+    sub: argparse.ArgumentParser = subparsers.add_parser(
+        "montecarlo", help="run a Monte Carlo sweep or a grid of runs"
+    )
+    _configure(sub)
+    sub.set_defaults(func=run)
+    return sub
+
+
+def build_parser() -> argparse.ArgumentParser:
+    """Build a stand-alone parser of the sub-command.
+
+    Returns
+    -------
+    argparse.ArgumentParser
+        Parser of ``fxtc montecarlo`` arguments.
+    """
+    parser = argparse.ArgumentParser(prog=_PROG, description="Monte Carlo sweeps of fxtc")
+    _configure(parser)
+    return parser
+
+
+def _error(message: str) -> int:
+    print(f"{_PROG}: error: {message.splitlines()[0] if message else message}", file=sys.stderr)
+    return 2
+
+
+def run(args: argparse.Namespace) -> int:
+    """Run the sub-command.
+
+    Parameters
+    ----------
+    args : argparse.Namespace
+        Parsed arguments (see :func:`add_subparser`).
+
+    Returns
+    -------
+    int
+        Exit status (0 complete, 1 a block failed, 2 invalid input, 130 Ctrl-C).
+    """
+    from fxtc.montecarlo.distributed import SchedulerUnreachable, connect
+    from fxtc.montecarlo.report import write_report
+    from fxtc.montecarlo.runner import SweepFailed, run_sweep
+    from fxtc.montecarlo.spec import load_spec
+    from fxtc.montecarlo.store import BlockStore, write_table
+
+    client = None
+    try:
+        spec = load_spec(args.spec)
+        if args.threads is not None and args.threads < 1:
+            raise ConfigError(f"--threads = {args.threads}: must be >= 1", field="threads")
+        if args.resume and args.overwrite:
+            raise ConfigError("--resume and --overwrite exclude each other", field="resume")
+        out = (
+            Path(args.out)
+            if args.out is not None
+            else Path("out") / "montecarlo" / spec.scenario().name
+        )
+        if args.scheduler is not None:
+            if not args.connect_timeout > 0:
+                raise ConfigError(
+                    f"--connect-timeout = {args.connect_timeout}: must be > 0",
+                    field="connect-timeout",
+                )
+            client = connect(args.scheduler, timeout=args.connect_timeout)
+        store = BlockStore(out, spec, resume=args.resume, overwrite=args.overwrite)
+        done = store.load() if args.resume else {}
+    except (ConfigError, SchedulerUnreachable) as err:
+        if client is not None:
+            client.close()
+        return _error(str(err))
+    except KeyboardInterrupt:
+        if client is not None:
+            client.close()
+        return 130
+
+    failure = None
+    try:
+        try:
+            result = run_sweep(
+                spec,
+                threads=args.threads,
+                client=client,
+                progress=False if args.no_progress else None,
+                done=done,
+                on_block=store.write_block,
+                on_failure=store.record_failure,
+            )
+        except SweepFailed as err:
+            result = err.result
+            failure = str(err)
+    finally:
+        if client is not None:
+            client.close()
+    status = result.status
+    write_table(result.table, out, spec, status)
+    store.write_manifest(
+        status, runs=len(result.table), interrupted=result.interrupted, stopped=result.stopped
+    )
+    write_report(result, out, figures=not args.no_figures)
+    print(
+        f"{_PROG}: {status}: {len(result.table)} of {spec.n_runs} runs in "
+        f"{result.elapsed:.2f} s -> {out}",
+        file=sys.stderr,
+    )
+    if result.interrupted:
+        print(f"{_PROG}: interrupted: partial table saved, marked incomplete", file=sys.stderr)
+        return 130
+    if failure is not None or result.failed:
+        for b, msg in sorted(result.failed.items()):
+            print(f"{_PROG}: block {b}: {msg}", file=sys.stderr)
+        return 1
+    return 0
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Entry point of the sub-command on its own (``python -m fxtc.montecarlo.cli``).
+
+    Parameters
+    ----------
+    argv : sequence of str, optional
+        Arguments after ``montecarlo`` (default: ``sys.argv[1:]``).
+
+    Returns
+    -------
+    int
+        Exit status.
+    """
+    return run(build_parser().parse_args(argv))
+
+
+if __name__ == "__main__":  # pragma: no cover
+    sys.exit(main())

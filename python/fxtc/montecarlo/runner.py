@@ -1,0 +1,553 @@
+"""Run a sweep in blocks: on local threads, or over a dask.distributed cluster.
+
+The runs of a sweep are cut into consecutive blocks of ``block_size`` runs (block ``b`` holds
+runs ``b * block_size ..``). A block is the unit of work, of progress, of early stopping, of
+resuming and of failure:
+
+* :func:`run_block` runs one block from the sweep and its rows of the design, rebuilding the
+  plant and the controller (on a cluster, inside the worker) and calling
+  :func:`fxtc.simulate_many` once;
+* :func:`run_sweep` runs the blocks not yet done, locally one after the other (each block
+  uses ``threads`` threads) or, with ``client=``, as dask tasks (see
+  :mod:`fxtc.montecarlo.distributed`), and assembles one row per run in run order.
+
+Results do not depend on where or how the runs are split: every run is computed from its
+own row, and the engine gives the same bits whatever the block size or the thread count.
+
+``stop_when(table)`` is evaluated between blocks on the finished blocks ``0..j`` in run
+order, and the sweep keeps exactly the blocks ``0..j`` of the first ``j`` where it holds, so
+the stopping point does not depend on the order in which blocks finish. A block that takes
+longer than ``timeout`` seconds stops at its next check and counts as failed; with
+``continue_on_error`` a failed block is reported and the others go on. Ctrl-C returns the
+finished blocks, marked incomplete.
+"""
+
+from __future__ import annotations
+
+import math
+import sys
+import time
+from collections.abc import Callable, Iterator, Mapping
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+import pandas as pd
+
+from fxtc.errors import FxtcError
+from fxtc.montecarlo.design import sample_design
+from fxtc.montecarlo.spec import MonteCarloSpec
+
+__all__ = [
+    "METRIC_COLUMNS",
+    "BlockFailure",
+    "BlockTimeout",
+    "SweepFailed",
+    "SweepResult",
+    "block_rows",
+    "run_block",
+    "run_sweep",
+]
+
+#: Metric columns of every row (after ``run``, the ``x0_i`` and the override columns).
+METRIC_COLUMNS = (
+    "max_abs_z1",
+    "max_abs_z1_1s_to_fault",
+    "max_abs_z1_after_fault",
+    "t_c_0.05",
+    "t_c_0.02",
+    "t_c_0.01",
+    "u_min",
+    "u_max",
+    "state_margin_min",
+    "barrier_margin_min",
+    "violation",
+    "violation_stage",
+    "violation_k",
+    "finite",
+)
+
+StopFn = Callable[[pd.DataFrame], bool]
+
+
+class BlockTimeout(FxtcError, TimeoutError):
+    """A block ran longer than the sweep's ``timeout``."""
+
+
+class SweepFailed(FxtcError, RuntimeError):
+    """A block failed and ``continue_on_error`` is off.
+
+    Parameters
+    ----------
+    message : str
+        What failed.
+    result : SweepResult
+        The blocks finished before the failure (``complete`` is ``False``).
+    """
+
+    def __init__(self, message: str, result: SweepResult) -> None:
+        super().__init__(message)
+        self.result = result
+
+
+@dataclass(frozen=True)
+class BlockFailure:
+    """The outcome of a block that did not finish.
+
+    Parameters
+    ----------
+    block : int
+        Block index.
+    message : str
+        Why (one line).
+    """
+
+    block: int
+    message: str
+
+
+@dataclass
+class SweepResult:
+    """The finished runs of a sweep.
+
+    Parameters
+    ----------
+    spec : MonteCarloSpec
+        The sweep.
+    table : pandas.DataFrame
+        One row per finished run, in run order: ``run``, ``seed``, the design columns that
+        the engine does not report itself (such as ``fault.T0``), then the engine's columns
+        (``x0_1..x0_n``, override columns such as ``c1_1``, and :data:`METRIC_COLUMNS`).
+    blocks : tuple of int
+        The blocks in ``table``.
+    failed : dict
+        Block index -> message of the blocks that failed or timed out.
+    stopped : bool
+        ``stop_when`` ended the sweep early.
+    interrupted : bool
+        Ctrl-C ended the sweep early.
+    elapsed : float
+        Wall time [s] of this call (not of resumed blocks).
+    """
+
+    spec: MonteCarloSpec
+    table: pd.DataFrame
+    blocks: tuple[int, ...]
+    failed: dict[int, str] = field(default_factory=dict)
+    stopped: bool = False
+    interrupted: bool = False
+    elapsed: float = 0.0
+
+    @property
+    def complete(self) -> bool:
+        """bool: Every run of the sweep is in the table."""
+        return len(self.blocks) == self.spec.n_blocks and not self.failed
+
+    @property
+    def status(self) -> str:
+        """str: ``"complete"``, ``"stopped"`` (by ``stop_when``) or ``"incomplete"``."""
+        if self.complete:
+            return "complete"
+        if self.stopped and not self.failed and not self.interrupted:
+            return "stopped"
+        return "incomplete"
+
+
+# ---------------------------------------------------------------------------- one block
+def block_rows(spec: MonteCarloSpec, design: pd.DataFrame, block: int) -> pd.DataFrame:
+    """Return the design rows of one block.
+
+    Parameters
+    ----------
+    spec : MonteCarloSpec
+        The sweep.
+    design : pandas.DataFrame
+        Output of :func:`fxtc.montecarlo.sample_design`.
+    block : int
+        Block index.
+
+    Returns
+    -------
+    pandas.DataFrame
+        The rows of runs ``block_range(block)``, index reset.
+    """
+    start, stop = spec.block_range(block)
+    return design.iloc[start:stop].reset_index(drop=True)
+
+
+def _engine() -> Callable[..., Any] | None:
+    import fxtc
+
+    fn = getattr(fxtc, "simulate_many", None)
+    return fn if callable(fn) else None
+
+
+def _override_columns(spec: MonteCarloSpec, base: Mapping[str, Any]) -> list[tuple[str, str]]:
+    """(field, column) of every overridden controller entry, in config order."""
+    fields: list[str] = []
+    for var in spec.variables:
+        if var.kind != "controller":
+            continue
+        head = var.name if var.name in ("alpha", "beta", "b") else var.name.rpartition("_")[0]
+        if head not in fields:
+            fields.append(head)
+    out: list[tuple[str, str]] = []
+    for f in fields:
+        value = base[f]
+        if isinstance(value, list | tuple):
+            out += [(f, f"{f}_{j + 1}") for j in range(len(value))]
+        else:
+            out.append((f, f))
+    return out
+
+
+def _overrides(
+    spec: MonteCarloSpec, rows: pd.DataFrame, base: Mapping[str, Any]
+) -> dict[str, np.ndarray]:
+    m = len(rows)
+    out: dict[str, np.ndarray] = {}
+    for f, _ in _override_columns(spec, base):
+        if f in out:
+            continue
+        value = base[f]
+        if isinstance(value, list | tuple):
+            arr = np.tile(np.asarray(value, dtype=np.float64), (m, 1))
+            for j in range(arr.shape[1]):
+                col = f"{f}_{j + 1}"
+                if col in rows.columns:
+                    arr[:, j] = rows[col].to_numpy(dtype=np.float64)
+        else:
+            arr = np.full(m, float(value))
+            if f in rows.columns:
+                arr = rows[f].to_numpy(dtype=np.float64).copy()
+        out[f] = arr
+    return out
+
+
+def _check_deadline(deadline: float | None, block: int, timeout: float | None) -> None:
+    if deadline is not None and time.monotonic() > deadline:
+        raise BlockTimeout(f"block {block} ran longer than the timeout of {timeout:g} s")
+
+
+def _row_from_simulation(result: Any) -> dict[str, Any]:
+    m = result.metrics()
+    v = result.violation
+    sm = m["state_margin"]
+    bm = m["barrier_margin"]
+    return {
+        "max_abs_z1": m["max_abs_z1"],
+        "max_abs_z1_1s_to_fault": m["max_abs_z1_1s_to_fault"],
+        "max_abs_z1_after_fault": m["max_abs_z1_after_fault"],
+        "t_c_0.05": m["t_c"]["0.05"],
+        "t_c_0.02": m["t_c"]["0.02"],
+        "t_c_0.01": m["t_c"]["0.01"],
+        "u_min": m["u_min"],
+        "u_max": m["u_max"],
+        "state_margin_min": None if sm is None or None in sm else min(sm),
+        "barrier_margin_min": None if None in bm else min(bm),
+        "violation": None if v is None else str(v.error),
+        "violation_stage": None if v is None else v.index,
+        "violation_k": None if v is None else v.k,
+        "finite": m["finite"],
+    }
+
+
+def _fallback_block(
+    spec: MonteCarloSpec, rows: pd.DataFrame, deadline: float | None, block: int
+) -> pd.DataFrame:
+    """One :func:`fxtc.simulate` per run (plants the engine cannot take as a bank)."""
+    from fxtc._fxtc import Controller
+    from fxtc.simulation import simulate
+
+    base = spec.scenario()
+    cols = list(spec.columns)
+    over = _override_columns(spec, base.controller)
+    records: list[dict[str, Any]] = []
+    for i in range(len(rows)):
+        _check_deadline(deadline, block, spec.timeout)
+        values = {c: float(rows[c].iat[i]) for c in cols}
+        scn = spec.scenario_for(values)
+        res = simulate(
+            scn.plant,
+            Controller.from_config(scn.controller),
+            scn.x0,
+            scn.t_end,
+            scn.dt,
+            scn.reference,
+            substeps=scn.substeps,
+            progress=False,
+        )
+        rec: dict[str, Any] = {"run": int(rows["run"].iat[i])}
+        rec.update({f"x0_{j + 1}": float(x) for j, x in enumerate(scn.x0)})
+        for f, col in over:
+            value = scn.controller[f]
+            rec[col] = float(value[int(col.rpartition("_")[2]) - 1] if col != f else value)
+        rec.update(_row_from_simulation(res))
+        records.append(rec)
+    table = pd.DataFrame.from_records(records)
+    for col in ("violation_stage", "violation_k"):
+        table[col] = table[col].astype("Int64")
+    table["finite"] = table["finite"].astype(bool)
+    table["violation"] = table["violation"].astype(object)
+    for col in METRIC_COLUMNS:
+        if col not in ("violation", "violation_stage", "violation_k", "finite"):
+            table[col] = table[col].astype("float64")
+    return table
+
+
+def _engine_block(
+    engine: Callable[..., Any],
+    spec: MonteCarloSpec,
+    rows: pd.DataFrame,
+    threads: int | None,
+) -> pd.DataFrame:
+    base = spec.scenario()
+    m = len(rows)
+    n = len(base.x0)
+    x0 = np.tile(np.asarray(base.x0, dtype=np.float64), (m, 1))
+    for j in range(n):
+        col = f"x0_{j + 1}"
+        if col in rows.columns:
+            x0[:, j] = rows[col].to_numpy(dtype=np.float64)
+    overrides = _overrides(spec, rows, base.controller)
+    result = engine(
+        base.plant,
+        base.controller,
+        x0,
+        base.t_end,
+        base.dt,
+        base.reference,
+        T0=base.T0,
+        overrides=overrides or None,
+        threads=threads,
+        progress=False,
+    )
+    table = result.metrics.copy()
+    table["run"] = rows["run"].to_numpy(dtype=np.int64)
+    return table
+
+
+def _uses_engine(spec: MonteCarloSpec) -> bool:
+    """Tell whether the engine takes the sweep as one bank (one plant and fault for all)."""
+    if any(v.kind == "fault" for v in spec.variables):
+        return False
+    sim = spec.doc.get("simulation", {})
+    return not (isinstance(sim, Mapping) and sim.get("substeps", 1) != 1)
+
+
+def run_block(
+    spec: MonteCarloSpec,
+    rows: pd.DataFrame,
+    *,
+    block: int = 0,
+    threads: int | None = None,
+) -> pd.DataFrame:
+    """Run the runs of one block.
+
+    Parameters
+    ----------
+    spec : MonteCarloSpec
+        The sweep (plant, controller, fault, reference and horizon are rebuilt from it).
+    rows : pandas.DataFrame
+        The block's rows of the design (``run``, ``seed`` and the design columns).
+    block : int, optional
+        Block index (for messages).
+    threads : int or None, optional
+        Threads of the engine (default: its own default).
+
+    Returns
+    -------
+    pandas.DataFrame
+        One row per run, in the order of ``rows`` (columns of :attr:`SweepResult.table`).
+
+    Raises
+    ------
+    BlockTimeout
+        If the block exceeds ``spec.timeout`` (checked between runs where the engine is not
+        used).
+    """
+    deadline = None if spec.timeout is None else time.monotonic() + spec.timeout
+    engine = _engine()
+    if engine is not None and _uses_engine(spec):
+        metrics = _engine_block(engine, spec, rows, threads)
+        _check_deadline(deadline, block, spec.timeout)
+    else:
+        metrics = _fallback_block(spec, rows, deadline, block)
+    extra = [c for c in spec.columns if c not in metrics.columns]
+    head = pd.DataFrame({"run": rows["run"].to_numpy(dtype=np.int64)})
+    head["seed"] = rows["seed"].to_numpy(dtype=np.int64)
+    for c in extra:
+        head[c] = rows[c].to_numpy(dtype=np.float64)
+    return pd.concat([head, metrics.drop(columns=["run"]).reset_index(drop=True)], axis=1)
+
+
+# ---------------------------------------------------------------------------- the sweep
+def _local_blocks(
+    spec: MonteCarloSpec,
+    design: pd.DataFrame,
+    todo: list[int],
+    threads: int | None,
+) -> Iterator[tuple[int, pd.DataFrame | BlockFailure]]:
+    for b in todo:
+        try:
+            yield b, run_block(spec, block_rows(spec, design, b), block=b, threads=threads)
+        except BlockTimeout as err:
+            yield b, BlockFailure(b, str(err))
+        except (FxtcError, ArithmeticError, ValueError, MemoryError) as err:
+            yield b, BlockFailure(b, f"block {b} failed: {type(err).__name__}: {err}")
+
+
+def _progress_bar(total: int, initial: int, progress: bool | None) -> Any:
+    show = progress
+    if show is None:
+        isatty = getattr(sys.stderr, "isatty", None)
+        show = bool(isatty and isatty())
+    if not show:
+        return None
+    from tqdm import tqdm  # type: ignore[import-untyped]
+
+    return tqdm(total=total, initial=initial, unit="run", file=sys.stderr, desc="fxtc montecarlo")
+
+
+def _concat(parts: Mapping[int, pd.DataFrame], blocks: list[int]) -> pd.DataFrame:
+    if not blocks:
+        return pd.DataFrame()
+    return pd.concat([parts[b] for b in blocks], ignore_index=True)
+
+
+def run_sweep(
+    spec: MonteCarloSpec,
+    *,
+    threads: int | None = None,
+    client: Any = None,
+    stop_when: StopFn | None = None,
+    progress: bool | None = None,
+    done: Mapping[int, pd.DataFrame] | None = None,
+    on_block: Callable[[int, pd.DataFrame], None] | None = None,
+    on_failure: Callable[[int, str], None] | None = None,
+) -> SweepResult:
+    """Run a sweep.
+
+    Parameters
+    ----------
+    spec : MonteCarloSpec
+        The sweep.
+    threads : int or None, optional
+        Locally: engine threads per block (default: the engine's default, all cores). On a
+        cluster: threads per block task (default 1: a worker with ``k`` slots runs ``k``
+        blocks at a time, one thread each).
+    client : distributed.Client, optional
+        Shard the blocks over this cluster's workers; ``None`` runs them here.
+    stop_when : callable, optional
+        ``stop_when(table) -> bool`` on the finished blocks ``0..j``; default
+        ``spec.stop_when``.
+    progress : bool or None, optional
+        One aggregate progress bar on stderr (runs done out of the total); ``None`` shows
+        it only on a terminal.
+    done : Mapping, optional
+        Blocks already finished (block index -> table), e.g. read back to resume.
+    on_block : callable, optional
+        ``on_block(block, table)`` after each new block (e.g. to write it to disk).
+    on_failure : callable, optional
+        ``on_failure(block, message)`` after each failed block.
+
+    Returns
+    -------
+    SweepResult
+        The finished runs in run order.
+
+    Raises
+    ------
+    SweepFailed
+        If a block fails and ``spec.continue_on_error`` is off; ``.result`` holds the
+        blocks finished before.
+    """
+    t_start = time.perf_counter()
+    stop = stop_when if stop_when is not None else spec.stop_when
+    design = sample_design(spec)
+    parts: dict[int, pd.DataFrame] = dict(done or {})
+    todo = [b for b in range(spec.n_blocks) if b not in parts]
+    failed: dict[int, str] = {}
+    initial = sum(len(t) for t in parts.values())
+    bar = _progress_bar(spec.n_runs, initial, progress)
+    prefix = 0  # blocks 0..prefix-1 are finished and were tested by stop_when
+    stopped_at: int | None = None
+    interrupted = False
+    failure: str | None = None
+
+    def test_prefix() -> int | None:
+        nonlocal prefix
+        while prefix < spec.n_blocks and prefix in parts:
+            prefix += 1
+            if stop is not None and stop(_concat(parts, list(range(prefix)))):
+                return prefix - 1
+        return None
+
+    if client is not None:
+        from fxtc.montecarlo.distributed import iter_blocks
+
+        source = iter_blocks(client, spec, design, todo, threads)
+    else:
+        source = _local_blocks(spec, design, todo, threads)
+    try:
+        stopped_at = test_prefix()
+        for b, outcome in source if stopped_at is None else ():
+            if isinstance(outcome, BlockFailure):
+                failed[b] = outcome.message
+                if on_failure is not None:
+                    on_failure(b, outcome.message)
+                if not spec.continue_on_error:
+                    failure = outcome.message
+                    break
+                continue
+            parts[b] = outcome
+            if on_block is not None:
+                on_block(b, outcome)
+            if bar is not None:
+                bar.update(len(outcome))
+            stopped_at = test_prefix()
+            if stopped_at is not None:
+                break
+    except KeyboardInterrupt:
+        interrupted = True
+    finally:
+        close = getattr(source, "close", None)
+        if close is not None:
+            close()
+        if bar is not None:
+            bar.close()
+    if stopped_at is not None:
+        blocks = list(range(stopped_at + 1))
+    else:
+        blocks = sorted(parts)
+    result = SweepResult(
+        spec=spec,
+        table=_concat(parts, blocks),
+        blocks=tuple(blocks),
+        failed=failed,
+        stopped=stopped_at is not None,
+        interrupted=interrupted,
+        elapsed=time.perf_counter() - t_start,
+    )
+    if failure is not None:
+        raise SweepFailed(failure, result)
+    return result
+
+
+def standard_error(values: Any) -> float:
+    """Return the standard error of the mean of the finite values.
+
+    Parameters
+    ----------
+    values : array_like
+        Samples (NaN and missing values are skipped).
+
+    Returns
+    -------
+    float
+        ``std / sqrt(count)`` (NaN with fewer than two values).
+    """
+    v = pd.Series(values, dtype="float64").dropna()
+    if v.shape[0] < 2:
+        return math.nan
+    return float(v.std(ddof=1)) / math.sqrt(v.shape[0])

@@ -1,0 +1,274 @@
+"""The output directory of a sweep: finished blocks as they complete, and the final table.
+
+Layout of ``DIR``::
+
+    manifest.json            spec hash, sizes, status ("running", "complete", "stopped",
+                             "incomplete"), failed blocks
+    blocks/block_000000.parquet ...   one file per finished block (written atomically, with
+                             the spec hash and the block index in the Parquet metadata)
+    runs.parquet, runs.csv   the table (see :func:`write_table`)
+
+A directory that already holds a sweep is only reused with ``resume=True`` (the spec's hash
+must match: finished blocks are kept and skipped) or ``overwrite=True`` (its sweep files are
+deleted first), so old and new rows are never mixed silently.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import json
+import os
+from pathlib import Path
+from typing import Any
+
+import pandas as pd
+import pyarrow as pa
+import pyarrow.parquet as pq
+
+from fxtc.errors import ConfigError
+from fxtc.montecarlo.spec import MonteCarloSpec
+
+__all__ = ["OUTPUT_FILES", "BlockStore", "read_table", "write_table"]
+
+#: Files of a sweep directory besides ``blocks/``.
+OUTPUT_FILES = (
+    "manifest.json",
+    "runs.parquet",
+    "runs.csv",
+    "summary.md",
+    "settling_times.png",
+    "starts.png",
+    "margins.png",
+)
+_META_HASH = b"fxtc.spec_hash"
+_META_BLOCK = b"fxtc.block"
+_META_STATUS = b"fxtc.status"
+
+
+def _atomic_parquet(table: pd.DataFrame, path: Path, meta: dict[bytes, bytes]) -> None:
+    arrow = pa.Table.from_pandas(table, preserve_index=False)
+    arrow = arrow.replace_schema_metadata({**(arrow.schema.metadata or {}), **meta})
+    tmp = path.with_name(path.name + ".tmp")
+    pq.write_table(arrow, tmp)
+    os.replace(tmp, path)
+
+
+def write_table(table: pd.DataFrame, out: Path, spec: MonteCarloSpec, status: str) -> list[Path]:
+    """Write ``runs.parquet`` and ``runs.csv``.
+
+    Parameters
+    ----------
+    table : pandas.DataFrame
+        The runs, in run order.
+    out : pathlib.Path
+        The sweep directory.
+    spec : MonteCarloSpec
+        The sweep (its hash goes into the Parquet metadata).
+    status : str
+        ``"complete"``, ``"stopped"`` or ``"incomplete"`` (Parquet metadata
+        ``fxtc.status``; the manifest and the summary say it too).
+
+    Returns
+    -------
+    list of pathlib.Path
+        The files written.
+    """
+    meta = {_META_HASH: spec.hash.encode(), _META_STATUS: status.encode()}
+    pq_path = out / "runs.parquet"
+    _atomic_parquet(table, pq_path, meta)
+    csv_path = out / "runs.csv"
+    tmp = csv_path.with_name("runs.csv.tmp")
+    table.to_csv(tmp, index=False, float_format="%.17g")
+    os.replace(tmp, csv_path)
+    return [pq_path, csv_path]
+
+
+def read_table(path: str | Path) -> tuple[pd.DataFrame, dict[str, str]]:
+    """Read a ``runs.parquet`` with its fxtc metadata.
+
+    Parameters
+    ----------
+    path : str or pathlib.Path
+        The Parquet file.
+
+    Returns
+    -------
+    table : pandas.DataFrame
+        The runs.
+    meta : dict
+        ``spec_hash`` and ``status``.
+    """
+    arrow = pq.read_table(path)
+    raw = arrow.schema.metadata or {}
+    meta = {
+        "spec_hash": raw.get(_META_HASH, b"").decode(),
+        "status": raw.get(_META_STATUS, b"").decode(),
+    }
+    return arrow.to_pandas(), meta
+
+
+class BlockStore:
+    """Finished blocks of one sweep in a directory.
+
+    Parameters
+    ----------
+    out : str or pathlib.Path
+        The sweep directory (created if missing).
+    spec : MonteCarloSpec
+        The sweep.
+    resume : bool, optional
+        Keep the blocks of a previous run of the same sweep.
+    overwrite : bool, optional
+        Delete the files of a previous sweep in ``out``.
+
+    Raises
+    ------
+    fxtc.errors.ConfigError
+        If ``out`` holds another sweep (or the same one without ``resume``/``overwrite``),
+        or a block file that does not belong to this sweep.
+    """
+
+    def __init__(
+        self,
+        out: str | Path,
+        spec: MonteCarloSpec,
+        *,
+        resume: bool = False,
+        overwrite: bool = False,
+    ) -> None:
+        self.out = Path(out)
+        self.spec = spec
+        self.blocks_dir = self.out / "blocks"
+        manifest = self.out / "manifest.json"
+        old = self._read_manifest(manifest)
+        leftovers = [p.name for p in (self.out / f for f in OUTPUT_FILES[1:3]) if p.exists()] + (
+            [self.blocks_dir.name] if self.blocks_dir.exists() else []
+        )
+        if overwrite:
+            self._clear()
+        elif old is not None or leftovers:
+            old_hash = None if old is None else old.get("spec_hash")
+            if not resume:
+                raise ConfigError(
+                    f"--out {self.out}: holds a sweep already (spec hash {old_hash}, status "
+                    f"{None if old is None else old.get('status')}); use --resume or --overwrite",
+                    field="out",
+                )
+            if old_hash != spec.hash:
+                raise ConfigError(
+                    f"--resume: {self.out} holds another sweep (spec hash {old_hash}, this "
+                    f"spec {spec.hash}); use another --out or --overwrite",
+                    field="out",
+                )
+        self.blocks_dir.mkdir(parents=True, exist_ok=True)
+        self.failed: dict[int, str] = {}
+        self.write_manifest("running")
+
+    @staticmethod
+    def _read_manifest(path: Path) -> dict[str, Any] | None:
+        if not path.exists():
+            return None
+        try:
+            doc = json.loads(path.read_text(encoding="utf-8"))
+        except (OSError, ValueError) as err:
+            raise ConfigError(f"{path}: unreadable manifest: {err}", field="out") from err
+        return doc if isinstance(doc, dict) else None
+
+    def _clear(self) -> None:
+        for name in OUTPUT_FILES:
+            with contextlib.suppress(FileNotFoundError):
+                (self.out / name).unlink()
+        if self.blocks_dir.exists():
+            for p in self.blocks_dir.glob("block_*.parquet*"):
+                p.unlink()
+
+    def _path(self, block: int) -> Path:
+        return self.blocks_dir / f"block_{block:06d}.parquet"
+
+    def load(self) -> dict[int, pd.DataFrame]:
+        """Read the finished blocks.
+
+        Returns
+        -------
+        dict
+            Block index -> table.
+
+        Raises
+        ------
+        fxtc.errors.ConfigError
+            If a block file belongs to another sweep or has the wrong runs.
+        """
+        out: dict[int, pd.DataFrame] = {}
+        for b in range(self.spec.n_blocks):
+            path = self._path(b)
+            if not path.exists():
+                continue
+            arrow = pq.read_table(path)
+            meta = arrow.schema.metadata or {}
+            start, stop = self.spec.block_range(b)
+            table = arrow.to_pandas()
+            runs = table["run"].tolist() if "run" in table.columns else []
+            if meta.get(_META_HASH, b"").decode() != self.spec.hash or runs != list(
+                range(start, stop)
+            ):
+                raise ConfigError(
+                    f"--resume: {path} does not belong to this sweep (spec hash {self.spec.hash})",
+                    field="out",
+                )
+            out[b] = table
+        return out
+
+    def write_block(self, block: int, table: pd.DataFrame) -> None:
+        """Write one finished block atomically.
+
+        Parameters
+        ----------
+        block : int
+            Block index.
+        table : pandas.DataFrame
+            Its runs.
+        """
+        meta = {_META_HASH: self.spec.hash.encode(), _META_BLOCK: str(block).encode()}
+        _atomic_parquet(table, self._path(block), meta)
+
+    def record_failure(self, block: int, message: str) -> None:
+        """Note a failed block in the manifest.
+
+        Parameters
+        ----------
+        block : int
+            Block index.
+        message : str
+            Why it failed.
+        """
+        self.failed[block] = message
+        self.write_manifest("running")
+
+    def write_manifest(self, status: str, **extra: Any) -> None:
+        """Write ``manifest.json``.
+
+        Parameters
+        ----------
+        status : str
+            ``"running"``, ``"complete"``, ``"stopped"`` or ``"incomplete"``.
+        **extra
+            More JSON-serialisable entries.
+        """
+        spec = self.spec
+        doc = {
+            "spec_hash": spec.hash,
+            "source": spec.source,
+            "method": spec.method,
+            "seed": spec.seed,
+            "n_runs": spec.n_runs,
+            "block_size": spec.block_size,
+            "n_blocks": spec.n_blocks,
+            "status": status,
+            "failed": {str(k): v for k, v in sorted(self.failed.items())},
+            **extra,
+        }
+        self.out.mkdir(parents=True, exist_ok=True)
+        path = self.out / "manifest.json"
+        tmp = path.with_name("manifest.json.tmp")
+        tmp.write_text(json.dumps(doc, indent=2) + "\n", encoding="utf-8")
+        os.replace(tmp, path)
