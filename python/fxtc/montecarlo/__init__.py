@@ -23,7 +23,7 @@ from collections.abc import Callable, Mapping
 from pathlib import Path
 from typing import Any
 
-import pandas as pd
+import pandas as pd  # type: ignore[import-untyped, unused-ignore]
 
 from fxtc.montecarlo.design import run_seed, sample_design, unit_design
 from fxtc.montecarlo.report import classify, format_summary, summarize, write_report

@@ -29,7 +29,7 @@ from typing import Any
 
 import numpy as np
 import numpy.typing as npt
-import pandas as pd
+import pandas as pd  # type: ignore[import-untyped, unused-ignore]
 
 from fxtc.errors import FxtcWarning
 from fxtc.montecarlo.spec import MonteCarloSpec, Variable
@@ -105,7 +105,7 @@ def unit_design(spec: MonteCarloSpec) -> FloatArray:
     fxtc.errors.FxtcWarning
         For a Sobol' design whose ``n`` is not a power of 2.
     """
-    from scipy.stats import qmc
+    from scipy.stats import qmc  # type: ignore[import-untyped, unused-ignore]
 
     d = (spec.x0.dims if spec.x0 is not None else 0) + len(spec.variables)
     n = spec.n_runs
@@ -132,7 +132,7 @@ def unit_design(spec: MonteCarloSpec) -> FloatArray:
 
 
 def _ppf(u: FloatArray) -> FloatArray:
-    from scipy.special import ndtri
+    from scipy.special import ndtri  # type: ignore[import-untyped, unused-ignore]
 
     return np.asarray(ndtri(np.clip(u, _TINY, 1.0 - _TINY)), dtype=np.float64)
 

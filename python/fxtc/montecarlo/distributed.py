@@ -20,7 +20,7 @@ from __future__ import annotations
 from collections.abc import Iterator, Sequence
 from typing import Any
 
-import pandas as pd
+import pandas as pd  # type: ignore[import-untyped, unused-ignore]
 
 from fxtc.errors import FxtcError
 from fxtc.montecarlo.runner import BlockFailure, BlockTimeout, block_rows, run_block
@@ -65,7 +65,7 @@ def connect(address: str, timeout: float = CONNECT_TIMEOUT) -> Any:
             'a dask scheduler needs dask.distributed: pip install "fxtc[distributed]"'
         ) from err
     try:
-        return Client(address, timeout=timeout, set_as_default=False)
+        return Client(address, timeout=timeout, set_as_default=False)  # type: ignore[no-untyped-call, unused-ignore]
     except (OSError, TimeoutError, ValueError) as err:
         raise SchedulerUnreachable(
             f"cannot reach the dask scheduler at {address!r} within {timeout:g} s: "
@@ -148,7 +148,7 @@ def iter_blocks(
     index = {f.key: b for f, b in zip(futures, todo, strict=True)}
     pending = set(futures)
     try:
-        for fut in as_completed(futures):
+        for fut in as_completed(futures):  # type: ignore[no-untyped-call, unused-ignore]
             pending.discard(fut)
             b = index[fut.key]
             if fut.status == "finished":

@@ -32,7 +32,7 @@ from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
-import pandas as pd
+import pandas as pd  # type: ignore[import-untyped, unused-ignore]
 
 from fxtc.errors import FxtcError
 from fxtc.montecarlo.design import sample_design
@@ -45,6 +45,7 @@ __all__ = [
     "SweepFailed",
     "SweepResult",
     "block_rows",
+    "normalize_table",
     "run_block",
     "run_sweep",
 ]
@@ -154,6 +155,25 @@ class SweepResult:
 
 
 # ---------------------------------------------------------------------------- one block
+def normalize_table(table: pd.DataFrame) -> pd.DataFrame:
+    """Give a block's table the dtypes it has in memory, whether fresh or read from Parquet.
+
+    Parameters
+    ----------
+    table : pandas.DataFrame
+        A block's runs.
+
+    Returns
+    -------
+    pandas.DataFrame
+        The same table with ``violation`` as objects (``None`` or the error's text).
+    """
+    if "violation" in table.columns:
+        v = table["violation"].astype(object)
+        table["violation"] = v.where(v.notna(), None)
+    return table
+
+
 def block_rows(spec: MonteCarloSpec, design: pd.DataFrame, block: int) -> pd.DataFrame:
     """Return the design rows of one block.
 
@@ -378,7 +398,8 @@ def run_block(
     head["seed"] = rows["seed"].to_numpy(dtype=np.int64)
     for c in extra:
         head[c] = rows[c].to_numpy(dtype=np.float64)
-    return pd.concat([head, metrics.drop(columns=["run"]).reset_index(drop=True)], axis=1)
+    table = pd.concat([head, metrics.drop(columns=["run"]).reset_index(drop=True)], axis=1)
+    return normalize_table(table)
 
 
 # ---------------------------------------------------------------------------- the sweep

@@ -95,8 +95,8 @@ _VECTOR_FIELDS = ("kb", "c1", "c2", "c3", "a", "gamma", "r", "theta0", "tau")
 _SCALAR_FIELDS = ("alpha", "beta", "b")
 _FAULT_NUMBERS = ("T0", "nu", "gain", "weight", "offset", "rho", "b", "value")
 #: Default block size bounds (runs).
-_MIN_BLOCK = 64
-_MAX_BLOCK = 2000
+_MIN_BLOCK = 256
+_MAX_BLOCK = 4096
 
 
 def _err(key: str, message: str) -> ConfigError:

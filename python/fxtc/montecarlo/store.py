@@ -21,11 +21,12 @@ import os
 from pathlib import Path
 from typing import Any
 
-import pandas as pd
-import pyarrow as pa
-import pyarrow.parquet as pq
+import pandas as pd  # type: ignore[import-untyped, unused-ignore]
+import pyarrow as pa  # type: ignore[import-untyped, unused-ignore]
+import pyarrow.parquet as pq  # type: ignore[import-untyped, unused-ignore]
 
 from fxtc.errors import ConfigError
+from fxtc.montecarlo.runner import normalize_table
 from fxtc.montecarlo.spec import MonteCarloSpec
 
 __all__ = ["OUTPUT_FILES", "BlockStore", "read_table", "write_table"]
@@ -104,7 +105,7 @@ def read_table(path: str | Path) -> tuple[pd.DataFrame, dict[str, str]]:
         "spec_hash": raw.get(_META_HASH, b"").decode(),
         "status": raw.get(_META_STATUS, b"").decode(),
     }
-    return arrow.to_pandas(), meta
+    return normalize_table(arrow.to_pandas()), meta
 
 
 class BlockStore:
@@ -215,7 +216,7 @@ class BlockStore:
                     f"--resume: {path} does not belong to this sweep (spec hash {self.spec.hash})",
                     field="out",
                 )
-            out[b] = table
+            out[b] = normalize_table(table)
         return out
 
     def write_block(self, block: int, table: pd.DataFrame) -> None:
