@@ -62,10 +62,16 @@ def test_table_layout_and_run_order() -> None:
     assert set(classes) <= {"admissible", "inadmissible", "violated"}
 
 
+@pytest.mark.filterwarnings("ignore:x0 = .* is not admissible")
 def test_run_i_equals_simulate_of_run_i() -> None:
-    spec = mc.spec_from_dict(doc(n=3, variables={"c1_1": {"min": 1.5, "max": 2.5}}))
+    spec = mc.spec_from_dict(
+        doc(
+            n=4,
+            variables={"c1_1": {"min": 1.5, "max": 2.5}, "fault.T0": {"min": 0.1, "max": 0.2}},
+        )
+    )
     t = mc.run(spec, progress=False).table
-    for i in range(3):
+    for i in range(4):
         scn = spec.scenario_for({c: float(t.loc[i, c]) for c in spec.columns})
         r = fxtc.simulate(
             scn.plant,
@@ -81,6 +87,7 @@ def test_run_i_equals_simulate_of_run_i() -> None:
         for key in ("max_abs_z1", "u_min", "max_abs_z1_after_fault"):
             got, want = t.loc[i, key], m[key]
             assert (want is None and math.isnan(got)) or got == want, key
+        assert t.loc[i, "t_c_0.02"] == m["t_c"]["0.02"] or m["t_c"]["0.02"] is None
         assert t.loc[i, "finite"] == m["finite"]
 
 

@@ -195,13 +195,6 @@ def block_rows(spec: MonteCarloSpec, design: pd.DataFrame, block: int) -> pd.Dat
     return design.iloc[start:stop].reset_index(drop=True)
 
 
-def _engine() -> Callable[..., Any] | None:
-    import fxtc
-
-    fn = getattr(fxtc, "simulate_many", None)
-    return fn if callable(fn) else None
-
-
 def _override_columns(spec: MonteCarloSpec, base: Mapping[str, Any]) -> list[tuple[str, str]]:
     """(field, column) of every overridden controller entry, in config order."""
     fields: list[str] = []
@@ -244,115 +237,52 @@ def _overrides(
     return out
 
 
-def _check_deadline(deadline: float | None, block: int, timeout: float | None) -> None:
-    if deadline is not None and time.monotonic() > deadline:
-        raise BlockTimeout(f"block {block} ran longer than the timeout of {timeout:g} s")
+class _Deadline:
+    """A reference that raises :class:`BlockTimeout` once the block's time is up.
+
+    The engine calls the reference once per sample; an error there stops every run of the
+    block at once, which is how a block that runs too long is cut short.
+    """
+
+    __slots__ = ("deadline", "message", "reference")
+
+    def __init__(self, reference: Callable[[float], Any], deadline: float, message: str) -> None:
+        self.reference = reference
+        self.deadline = deadline
+        self.message = message
+
+    def __call__(self, t: float) -> Any:
+        if time.monotonic() > self.deadline:
+            raise BlockTimeout(self.message)
+        return self.reference(t)
 
 
-def _row_from_simulation(result: Any) -> dict[str, Any]:
-    m = result.metrics()
-    v = result.violation
-    sm = m["state_margin"]
-    bm = m["barrier_margin"]
-    return {
-        "max_abs_z1": m["max_abs_z1"],
-        "max_abs_z1_1s_to_fault": m["max_abs_z1_1s_to_fault"],
-        "max_abs_z1_after_fault": m["max_abs_z1_after_fault"],
-        "t_c_0.05": m["t_c"]["0.05"],
-        "t_c_0.02": m["t_c"]["0.02"],
-        "t_c_0.01": m["t_c"]["0.01"],
-        "u_min": m["u_min"],
-        "u_max": m["u_max"],
-        "state_margin_min": None if sm is None or None in sm else min(sm),
-        "barrier_margin_min": None if None in bm else min(bm),
-        "violation": None if v is None else str(v.error),
-        "violation_stage": None if v is None else v.index,
-        "violation_k": None if v is None else v.k,
-        "finite": m["finite"],
-    }
+def _array_fault(fault: Any, params: Mapping[str, np.ndarray]) -> Any:
+    """Rebuild a fault of :mod:`fxtc.faults` with per-run parameters (arrays of shape (M,))."""
+    from fxtc import faults as F
 
+    def profile(p: Any) -> Any:
+        t0 = params.get("T0", p.T0)
+        if isinstance(p, F.Incipient):
+            return F.Incipient(t0, params.get("nu", p.nu))
+        return F.Abrupt(t0)
 
-def _fallback_block(
-    spec: MonteCarloSpec, rows: pd.DataFrame, deadline: float | None, block: int
-) -> pd.DataFrame:
-    """One :func:`fxtc.simulate` per run (plants the engine cannot take as a bank)."""
-    from fxtc._fxtc import Controller
-    from fxtc.simulation import simulate
-
-    base = spec.scenario()
-    cols = list(spec.columns)
-    over = _override_columns(spec, base.controller)
-    records: list[dict[str, Any]] = []
-    for i in range(len(rows)):
-        _check_deadline(deadline, block, spec.timeout)
-        values = {c: float(rows[c].iat[i]) for c in cols}
-        scn = spec.scenario_for(values)
-        res = simulate(
-            scn.plant,
-            Controller.from_config(scn.controller),
-            scn.x0,
-            scn.t_end,
-            scn.dt,
-            scn.reference,
-            substeps=scn.substeps,
-            progress=False,
-        )
-        rec: dict[str, Any] = {"run": int(rows["run"].iat[i])}
-        rec.update({f"x0_{j + 1}": float(x) for j, x in enumerate(scn.x0)})
-        for f, col in over:
-            value = scn.controller[f]
-            rec[col] = float(value[int(col.rpartition("_")[2]) - 1] if col != f else value)
-        rec.update(_row_from_simulation(res))
-        records.append(rec)
-    table = pd.DataFrame.from_records(records)
-    for col in ("violation_stage", "violation_k"):
-        table[col] = table[col].astype("Int64")
-    table["finite"] = table["finite"].astype(bool)
-    table["violation"] = table["violation"].astype(object)
-    for col in METRIC_COLUMNS:
-        if col not in ("violation", "violation_stage", "violation_k", "finite"):
-            table[col] = table[col].astype("float64")
-    return table
-
-
-def _engine_block(
-    engine: Callable[..., Any],
-    spec: MonteCarloSpec,
-    rows: pd.DataFrame,
-    threads: int | None,
-) -> pd.DataFrame:
-    base = spec.scenario()
-    m = len(rows)
-    n = len(base.x0)
-    x0 = np.tile(np.asarray(base.x0, dtype=np.float64), (m, 1))
-    for j in range(n):
-        col = f"x0_{j + 1}"
-        if col in rows.columns:
-            x0[:, j] = rows[col].to_numpy(dtype=np.float64)
-    overrides = _overrides(spec, rows, base.controller)
-    result = engine(
-        base.plant,
-        base.controller,
-        x0,
-        base.t_end,
-        base.dt,
-        base.reference,
-        T0=base.T0,
-        overrides=overrides or None,
-        threads=threads,
-        progress=False,
-    )
-    table = result.metrics.copy()
-    table["run"] = rows["run"].to_numpy(dtype=np.int64)
-    return table
-
-
-def _uses_engine(spec: MonteCarloSpec) -> bool:
-    """Tell whether the engine takes the sweep as one bank (one plant and fault for all)."""
-    if any(v.kind == "fault" for v in spec.variables):
-        return False
-    sim = spec.doc.get("simulation", {})
-    return not (isinstance(sim, Mapping) and sim.get("substeps", 1) != 1)
+    if isinstance(fault, F.AdditiveFault):
+        chi = fault.chi
+        if isinstance(chi, F.PaperChi):
+            chi = F.PaperChi(
+                params.get("gain", chi.gain),
+                params.get("weight", chi.weight),
+                params.get("offset", chi.offset),
+            )
+        return F.AdditiveFault(profile(fault.profile), chi)
+    if isinstance(fault, F.LossOfEffectiveness):
+        return F.LossOfEffectiveness(profile(fault.profile), params.get("rho", fault.rho))
+    if isinstance(fault, F.Bias):
+        return F.Bias(profile(fault.profile), params.get("b", fault.b))
+    if isinstance(fault, F.Stuck):
+        return F.Stuck(params.get("T0", fault.T0), params.get("value", fault.value))
+    raise TypeError(f"cannot sweep the parameters of {fault!r}")
 
 
 def run_block(
@@ -362,7 +292,7 @@ def run_block(
     block: int = 0,
     threads: int | None = None,
 ) -> pd.DataFrame:
-    """Run the runs of one block.
+    """Run the runs of one block through :func:`fxtc.simulate_many`.
 
     Parameters
     ----------
@@ -383,16 +313,59 @@ def run_block(
     Raises
     ------
     BlockTimeout
-        If the block exceeds ``spec.timeout`` (checked between runs where the engine is not
-        used).
+        If the block exceeds ``spec.timeout``.
+    KeyboardInterrupt
+        On Ctrl-C (the block's partial runs are dropped).
     """
-    deadline = None if spec.timeout is None else time.monotonic() + spec.timeout
-    engine = _engine()
-    if engine is not None and _uses_engine(spec):
-        metrics = _engine_block(engine, spec, rows, threads)
-        _check_deadline(deadline, block, spec.timeout)
-    else:
-        metrics = _fallback_block(spec, rows, deadline, block)
+    import copy
+
+    from fxtc.ensemble import simulate_many
+
+    base = spec.scenario()
+    m = len(rows)
+    x0 = np.tile(np.asarray(base.x0, dtype=np.float64), (m, 1))
+    for j in range(x0.shape[1]):
+        col = f"x0_{j + 1}"
+        if col in rows.columns:
+            x0[:, j] = rows[col].to_numpy(dtype=np.float64)
+    overrides = _overrides(spec, rows, base.controller)
+    fault_params = {
+        v.name[6:]: rows[v.name].to_numpy(dtype=np.float64)
+        for v in spec.variables
+        if v.kind == "fault"
+    }
+    plant = base.plant
+    T0: Any = base.T0
+    if fault_params:
+        plant = copy.copy(base.plant)
+        plant.fault = _array_fault(base.plant.fault, fault_params)
+        T0 = fault_params.get("T0", T0)
+    reference: Callable[[float], Any] = base.reference
+    if spec.timeout is not None:
+        message = f"block {block} ran longer than the timeout of {spec.timeout:g} s"
+        reference = _Deadline(reference, time.monotonic() + spec.timeout, message)
+    result = simulate_many(
+        plant,
+        base.controller,
+        x0,
+        base.t_end,
+        base.dt,
+        reference,
+        T0=T0,
+        overrides=overrides or None,
+        threads=threads,
+        progress=False,
+        substeps=base.substeps,
+    )
+    if not result.complete:
+        raise KeyboardInterrupt
+    metrics = result.metrics
+    if spec.timeout is not None:
+        text = metrics["violation"].astype(str)
+        if text.str.contains("BlockTimeout", regex=False).any():
+            raise BlockTimeout(f"block {block} ran longer than the timeout of {spec.timeout:g} s")
+    metrics = metrics.copy()
+    metrics["run"] = rows["run"].to_numpy(dtype=np.int64)
     extra = [c for c in spec.columns if c not in metrics.columns]
     head = pd.DataFrame({"run": rows["run"].to_numpy(dtype=np.int64)})
     head["seed"] = rows["seed"].to_numpy(dtype=np.int64)

@@ -139,32 +139,27 @@ def monte_carlo_starts(
     """
     from fxtc import plants, presets
     from fxtc.analysis import MonteCarloResult
+    from fxtc.ensemble import simulate_many
     from fxtc.errors import ConfigError
-    from fxtc.montecarlo.runner import _engine, _row_from_simulation
-    from fxtc.simulation import Sine, simulate
+    from fxtc.simulation import Sine
 
     if threshold not in _BANDS:
         raise ConfigError(f"threshold = {threshold!r}: must be 0.05, 0.02 or 0.01", "threshold")
     starts = np.asarray(x0, dtype=np.float64)
     if starts.ndim != 2 or starts.shape[1] != 2 or starts.shape[0] < 1:
         raise ConfigError(f"x0 has shape {starts.shape}: expected (M, 2), M >= 1", "x0")
-    cfg = presets.example_a_config(mode)
     ref = Sine(0.5, 1.0)
-    engine = _engine()
-    if engine is not None:
-        table = engine(
-            plants.ExampleA(), cfg, starts, t_end, dt, ref, threads=threads, progress=False
-        ).metrics
-    else:
-        from fxtc._fxtc import Controller
-
-        recs = []
-        for i, row in enumerate(starts):
-            res = simulate(
-                plants.ExampleA(), Controller.from_config(cfg), row, t_end, dt, ref, progress=False
-            )
-            recs.append({"run": i, "x0_1": row[0], "x0_2": row[1], **_row_from_simulation(res)})
-        table = pd.DataFrame.from_records(recs)
+    result = simulate_many(
+        plants.ExampleA(),
+        presets.example_a_config(mode),
+        starts,
+        t_end,
+        dt,
+        ref,
+        threads=threads,
+        progress=False,
+    )
+    table = result.metrics
     outcomes = outcomes_from_table(table, threshold, ref(0.0)[0], dt)
     meta = {"state_bounds": list(plants.ExampleA.state_bounds), **dict(info or {})}
     return MonteCarloResult.from_outcomes(outcomes, threshold, t_end, dt, meta)

@@ -1,0 +1,143 @@
+"""Sweeps on a dask.distributed cluster: identity with local runs, a lost worker, no hang."""
+
+from __future__ import annotations
+
+import json
+import os
+import signal
+from collections.abc import Iterator
+from pathlib import Path
+from typing import Any
+
+import pandas as pd
+import pytest
+from fxtc import montecarlo as mc
+from fxtc.montecarlo.cli import main
+from fxtc.montecarlo.distributed import SchedulerUnreachable, block_key, connect
+from fxtc.montecarlo.runner import run_sweep
+from fxtc.montecarlo.store import read_table
+
+distributed = pytest.importorskip("distributed")
+
+pytestmark = pytest.mark.timeout(180)
+
+
+def doc(**sweep: Any) -> dict[str, Any]:
+    base: dict[str, Any] = {
+        "name": "mc_dask",
+        "simulation": {"t_end": 0.3},
+        "fault": {"type": "abrupt", "T0": 0.2},
+        "sweep": {
+            "method": "lhs",
+            "n": 24,
+            "seed": 5,
+            "block_size": 4,
+            "x0": {"half_width": [0.3, 0.6]},
+            "variables": {"c1_1": {"min": 1.5, "max": 2.5}, "fault.T0": {"min": 0.1, "max": 0.25}},
+        },
+    }
+    base["sweep"].update(sweep)
+    return base
+
+
+def cluster(**kw: Any) -> Any:
+    return distributed.LocalCluster(
+        n_workers=2,
+        threads_per_worker=1,
+        processes=True,
+        dashboard_address=":0",
+        silence_logs=50,
+        **kw,
+    )
+
+
+@pytest.fixture(scope="module")
+def client() -> Iterator[Any]:
+    with cluster() as c, distributed.Client(c) as cl:
+        yield cl
+
+
+def test_cluster_table_identical_to_local(client: Any) -> None:
+    spec = mc.spec_from_dict(doc())
+    local = mc.run(spec, threads=1, progress=False).table
+    remote = mc.run(spec, client=client, progress=False)
+    assert remote.complete
+    pd.testing.assert_frame_equal(local, remote.table, check_exact=True)
+    assert list(remote.table["run"]) == list(range(24))
+    # Two threads per task, other block size: still the same bits.
+    other = mc.run(mc.spec_from_dict(doc(block_size=7)), client=client, threads=2)
+    pd.testing.assert_frame_equal(local, other.table, check_exact=True)
+
+
+def test_keys_are_deterministic() -> None:
+    a = mc.spec_from_dict(doc())
+    b = mc.spec_from_dict(doc())
+    assert block_key(a, 3) == block_key(b, 3) == f"fxtc-montecarlo-{a.hash}-000003"
+    assert block_key(a, 3) != block_key(mc.spec_from_dict(doc(seed=6)), 3)
+
+
+def test_stop_when_on_a_cluster_keeps_a_prefix(client: Any) -> None:
+    spec = mc.spec_from_dict(doc())
+    res = mc.run(spec, client=client, stop_when=lambda t: len(t) >= 8)
+    assert res.stopped
+    assert list(res.table["run"]) == list(range(8))
+    pd.testing.assert_frame_equal(res.table, mc.run(spec).table.iloc[:8], check_exact=True)
+
+
+def test_cli_with_scheduler(client: Any, tmp_path: Path) -> None:
+    spec = tmp_path / "s.json"
+    spec.write_text(json.dumps(doc()), encoding="utf-8")
+    address = client.scheduler.address
+    assert main([str(spec), "--out", str(tmp_path / "a"), "--no-figures"]) == 0
+    rc = main([str(spec), "--out", str(tmp_path / "b"), "--scheduler", address, "--no-figures"])
+    assert rc == 0
+    a, _ = read_table(tmp_path / "a" / "runs.parquet")
+    b, meta = read_table(tmp_path / "b" / "runs.parquet")
+    assert meta["status"] == "complete"
+    pd.testing.assert_frame_equal(a, b, check_exact=True)
+
+
+@pytest.mark.timeout(60)
+def test_unreachable_scheduler_is_a_clear_error(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    with pytest.raises(SchedulerUnreachable, match="cannot reach the dask scheduler"):
+        connect("tcp://127.0.0.1:9", timeout=2.0)
+    spec = tmp_path / "s.json"
+    spec.write_text(json.dumps(doc()), encoding="utf-8")
+    rc = main(
+        [
+            str(spec),
+            "--scheduler",
+            "tcp://127.0.0.1:9",
+            "--connect-timeout",
+            "2",
+            "--out",
+            str(tmp_path / "o"),
+        ]
+    )
+    assert rc == 2
+    err = capsys.readouterr().err
+    assert "cannot reach the dask scheduler at 'tcp://127.0.0.1:9' within 2 s" in err
+    assert not (tmp_path / "o").exists()
+
+
+def test_lost_worker_blocks_run_again_elsewhere() -> None:
+    # Blocks long enough (a few tenths of a second) that a worker dies while busy.
+    spec = mc.spec_from_dict(doc(n=16, block_size=2, method="random"))
+    spec = mc.spec_from_dict({**spec.doc, "simulation": {"t_end": 3.0}})
+    local = mc.run(spec, progress=False).table
+    killed: list[int] = []
+    with cluster() as c, distributed.Client(c) as cl:
+        pids = cl.run(os.getpid)
+        victim = sorted(pids.values())[0]
+
+        def on_block(block: int, table: pd.DataFrame) -> None:
+            if not killed:
+                os.kill(victim, signal.SIGKILL)
+                killed.append(block)
+
+        res = run_sweep(spec, client=cl, on_block=on_block)
+    assert killed
+    assert res.complete and not res.failed
+    pd.testing.assert_frame_equal(local, res.table, check_exact=True)
