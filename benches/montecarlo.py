@@ -4,8 +4,8 @@ The sweep: Example A starts uniform in ``[0.2, -0.3] +- 0.05``, 20 s at ``dt = 1
 paper's abrupt fault at ``T0 = 10 s``, metrics only. Measured in one run of this script:
 
 * ``simulate_many`` on the same starts, bare (the engine's figure);
-* the sweep on local threads (``fxtc.montecarlo.run``), without and with writing the
-  output directory (table, summary, figures: what ``fxtc montecarlo`` does);
+* the sweep on local threads (``fxtc.montecarlo.run``), then the writing of the output
+  directory (table, summary, figures: the rest of what ``fxtc montecarlo`` does);
 * the same sweep on a ``LocalCluster(n_workers=2, threads_per_worker=1, processes=True)``
   (cluster start-up reported apart), and its overhead against local threads.
 
@@ -23,12 +23,15 @@ import platform
 import sys
 import tempfile
 import time
+from pathlib import Path
 from typing import Any
 
 import fxtc
 import numpy as np
 import pandas as pd
 from fxtc import montecarlo as mc
+from fxtc.ensemble import simulate_many
+from fxtc.montecarlo.store import write_table
 
 
 def sweep_doc(runs: int, t_end: float, block_size: int | None) -> dict[str, Any]:
@@ -74,7 +77,7 @@ def main(argv: list[str] | None = None) -> int:
     scn = spec.scenario()
     x0 = design[["x0_1", "x0_2"]].to_numpy()
     t = time.perf_counter()
-    bare = fxtc.simulate_many(
+    bare = simulate_many(
         scn.plant,
         scn.controller,
         x0,
@@ -89,15 +92,15 @@ def main(argv: list[str] | None = None) -> int:
     t = time.perf_counter()
     local = mc.run(spec, threads=args.threads, progress=False)
     rows.append(("montecarlo.run, local threads", time.perf_counter() - t))
+    with tempfile.TemporaryDirectory() as tmp:
+        t = time.perf_counter()
+        write_table(local.table, Path(tmp), spec, local.status)
+        mc.write_report(local, tmp)
+        rows.append(("writing DIR: Parquet, CSV, summary, 3 figures", time.perf_counter() - t))
     same = bare.metrics.drop(columns=["run"]).reset_index(drop=True)
     np.testing.assert_array_equal(
         local.table["max_abs_z1"].to_numpy(), same["max_abs_z1"].to_numpy()
     )
-
-    with tempfile.TemporaryDirectory() as tmp:
-        t = time.perf_counter()
-        mc.run(spec, threads=args.threads, progress=False, out=tmp)
-        rows.append(("montecarlo.run, local, writing DIR (as the CLI)", time.perf_counter() - t))
 
     if not args.no_cluster:
         from distributed import Client, LocalCluster
@@ -120,7 +123,7 @@ def main(argv: list[str] | None = None) -> int:
     print("| what | wall [s] | runs/s |")
     print("|---|---:|---:|")
     for name, secs in rows:
-        rate = "" if "start-up" in name else f"{spec.n_runs / secs:.0f}"
+        rate = "" if "start-up" in name or "writing" in name else f"{spec.n_runs / secs:.0f}"
         print(f"| {name} | {secs:.2f} | {rate} |")
     figures = dict(rows)
     loc = figures["montecarlo.run, local threads"]

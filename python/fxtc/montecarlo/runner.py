@@ -24,10 +24,14 @@ finished blocks, marked incomplete.
 
 from __future__ import annotations
 
+import functools
 import math
+import os
 import sys
+import threading
 import time
 from collections.abc import Callable, Iterator, Mapping
+from concurrent.futures import FIRST_COMPLETED, Future, ThreadPoolExecutor, wait
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -237,23 +241,35 @@ def _overrides(
     return out
 
 
-class _Deadline:
-    """A reference that raises :class:`BlockTimeout` once the block's time is up.
+class _Cancelled(Exception):
+    """The block was cancelled (Ctrl-C or an early stop while it ran)."""
+
+
+class _Guard:
+    """A reference that stops the block once its time is up or it is cancelled.
 
     The engine calls the reference once per sample; an error there stops every run of the
-    block at once, which is how a block that runs too long is cut short.
+    block at once, which is how a block that runs too long, or is no longer wanted, is cut
+    short.
     """
 
-    __slots__ = ("deadline", "message", "reference")
+    __slots__ = ("cancel", "deadline", "reference")
 
-    def __init__(self, reference: Callable[[float], Any], deadline: float, message: str) -> None:
+    def __init__(
+        self,
+        reference: Callable[[float], Any],
+        deadline: float | None,
+        cancel: threading.Event | None,
+    ) -> None:
         self.reference = reference
         self.deadline = deadline
-        self.message = message
+        self.cancel = cancel
 
     def __call__(self, t: float) -> Any:
-        if time.monotonic() > self.deadline:
-            raise BlockTimeout(self.message)
+        if self.cancel is not None and self.cancel.is_set():
+            raise _Cancelled("cancelled")
+        if self.deadline is not None and time.monotonic() > self.deadline:
+            raise BlockTimeout("timeout")
         return self.reference(t)
 
 
@@ -291,6 +307,7 @@ def run_block(
     *,
     block: int = 0,
     threads: int | None = None,
+    cancel: threading.Event | None = None,
 ) -> pd.DataFrame:
     """Run the runs of one block through :func:`fxtc.simulate_many`.
 
@@ -304,6 +321,8 @@ def run_block(
         Block index (for messages).
     threads : int or None, optional
         Threads of the engine (default: its own default).
+    cancel : threading.Event, optional
+        Setting it stops the block at its next sample.
 
     Returns
     -------
@@ -315,7 +334,7 @@ def run_block(
     BlockTimeout
         If the block exceeds ``spec.timeout``.
     KeyboardInterrupt
-        On Ctrl-C (the block's partial runs are dropped).
+        On Ctrl-C or when ``cancel`` is set (the block's partial runs are dropped).
     """
     import copy
 
@@ -341,9 +360,9 @@ def run_block(
         plant.fault = _array_fault(base.plant.fault, fault_params)
         T0 = fault_params.get("T0", T0)
     reference: Callable[[float], Any] = base.reference
-    if spec.timeout is not None:
-        message = f"block {block} ran longer than the timeout of {spec.timeout:g} s"
-        reference = _Deadline(reference, time.monotonic() + spec.timeout, message)
+    if spec.timeout is not None or cancel is not None:
+        deadline = None if spec.timeout is None else time.monotonic() + spec.timeout
+        reference = _Guard(reference, deadline, cancel)
     result = simulate_many(
         plant,
         base.controller,
@@ -360,8 +379,10 @@ def run_block(
     if not result.complete:
         raise KeyboardInterrupt
     metrics = result.metrics
-    if spec.timeout is not None:
+    if isinstance(reference, _Guard):
         text = metrics["violation"].astype(str)
+        if text.str.contains("_Cancelled", regex=False).any():
+            raise KeyboardInterrupt
         if text.str.contains("BlockTimeout", regex=False).any():
             raise BlockTimeout(f"block {block} ran longer than the timeout of {spec.timeout:g} s")
     metrics = metrics.copy()
@@ -382,13 +403,52 @@ def _local_blocks(
     todo: list[int],
     threads: int | None,
 ) -> Iterator[tuple[int, pd.DataFrame | BlockFailure]]:
-    for b in todo:
+    """Run blocks on local threads, ``threads`` blocks at a time with one engine thread each.
+
+    Blocks are started in run order and yielded as they finish. A lone block gets every
+    thread. Closing the iterator (early stop, Ctrl-C) cancels the blocks still running.
+    """
+    workers = threads if threads is not None else (os.cpu_count() or 1)
+
+    def outcome(b: int, call: Callable[[], pd.DataFrame]) -> pd.DataFrame | BlockFailure:
         try:
-            yield b, run_block(spec, block_rows(spec, design, b), block=b, threads=threads)
+            return call()
         except BlockTimeout as err:
-            yield b, BlockFailure(b, str(err))
-        except (FxtcError, ArithmeticError, ValueError, MemoryError) as err:
-            yield b, BlockFailure(b, f"block {b} failed: {type(err).__name__}: {err}")
+            return BlockFailure(b, str(err))
+        except (FxtcError, ArithmeticError, ValueError, TypeError, MemoryError) as err:
+            return BlockFailure(b, f"block {b} failed: {type(err).__name__}: {err}")
+
+    if workers <= 1 or len(todo) <= 1:
+        for b in todo:
+            call = functools.partial(
+                run_block, spec, block_rows(spec, design, b), block=b, threads=threads
+            )
+            yield b, outcome(b, call)
+        return
+    cancel = threading.Event()
+    pending: dict[Future[pd.DataFrame | BlockFailure], int] = {}
+    queue = iter(todo)
+    with ThreadPoolExecutor(max_workers=workers, thread_name_prefix="fxtc-montecarlo") as pool:
+
+        def submit() -> None:
+            b = next(queue, None)
+            if b is None:
+                return
+            rows = block_rows(spec, design, b)
+            call = functools.partial(run_block, spec, rows, block=b, threads=1, cancel=cancel)
+            pending[pool.submit(outcome, b, call)] = b
+
+        for _ in range(workers):
+            submit()
+        try:
+            while pending:
+                finished, _ = wait(list(pending), return_when=FIRST_COMPLETED)
+                for fut in sorted(finished, key=lambda f: pending[f]):
+                    b = pending.pop(fut)
+                    submit()
+                    yield b, fut.result()
+        finally:
+            cancel.set()
 
 
 def _progress_bar(total: int, initial: int, progress: bool | None) -> Any:

@@ -580,7 +580,7 @@ def _tail(message: str) -> str:
 
 
 def _default_block(n_runs: int) -> int:
-    return max(1, min(n_runs, max(_MIN_BLOCK, min(_MAX_BLOCK, -(-n_runs // 16)))))
+    return max(1, min(n_runs, max(_MIN_BLOCK, min(_MAX_BLOCK, -(-n_runs // 8)))))
 
 
 def spec_hash(doc: Mapping[str, Any]) -> str:
