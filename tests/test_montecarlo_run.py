@@ -264,3 +264,14 @@ def test_cli_ctrl_c_saves_partial_table(tmp_path: Path) -> None:
     assert "INCOMPLETE" in (out / "summary.md").read_text(encoding="utf-8")
     assert "interrupted" in err
     assert math.isfinite(float(table["x0_1"].iloc[0]))
+
+
+def test_one_aggregate_progress_bar(capsys: pytest.CaptureFixture[str]) -> None:
+    res = mc.run(doc(n=20, block_size=5), progress=True)
+    assert res.complete
+    err = capsys.readouterr().err
+    assert "20/20 runs" in err
+    assert "fxtc montecarlo:" in err
+    assert "/5 runs" not in err  # no bar per block, nor per run
+    mc.run(doc(n=4), progress=False)
+    assert capsys.readouterr().err == ""

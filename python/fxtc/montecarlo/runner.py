@@ -250,26 +250,37 @@ class _Guard:
 
     The engine calls the reference once per sample; an error there stops every run of the
     block at once, which is how a block that runs too long, or is no longer wanted, is cut
-    short.
+    short. Every ``every`` calls it also reports ``amount`` runs of progress.
     """
 
-    __slots__ = ("cancel", "deadline", "reference")
+    __slots__ = ("amount", "calls", "cancel", "deadline", "every", "reference", "tick")
 
     def __init__(
         self,
         reference: Callable[[float], Any],
         deadline: float | None,
         cancel: threading.Event | None,
+        tick: Callable[[float], None] | None = None,
+        every: int = 1,
+        amount: float = 0.0,
     ) -> None:
         self.reference = reference
         self.deadline = deadline
         self.cancel = cancel
+        self.tick = tick
+        self.every = max(1, every)
+        self.amount = amount
+        self.calls = 0
 
     def __call__(self, t: float) -> Any:
         if self.cancel is not None and self.cancel.is_set():
             raise _Cancelled("cancelled")
         if self.deadline is not None and time.monotonic() > self.deadline:
             raise BlockTimeout("timeout")
+        if self.tick is not None:
+            self.calls += 1
+            if self.calls % self.every == 0:
+                self.tick(self.amount)
         return self.reference(t)
 
 
@@ -308,6 +319,7 @@ def run_block(
     block: int = 0,
     threads: int | None = None,
     cancel: threading.Event | None = None,
+    on_progress: Callable[[float], None] | None = None,
 ) -> pd.DataFrame:
     """Run the runs of one block through :func:`fxtc.simulate_many`.
 
@@ -323,6 +335,9 @@ def run_block(
         Threads of the engine (default: its own default).
     cancel : threading.Event, optional
         Setting it stops the block at its next sample.
+    on_progress : callable, optional
+        ``on_progress(runs)`` about a hundred times per block, with the fraction of the
+        block's runs advanced since the last call (exact with one engine thread).
 
     Returns
     -------
@@ -360,9 +375,11 @@ def run_block(
         plant.fault = _array_fault(base.plant.fault, fault_params)
         T0 = fault_params.get("T0", T0)
     reference: Callable[[float], Any] = base.reference
-    if spec.timeout is not None or cancel is not None:
+    if spec.timeout is not None or cancel is not None or on_progress is not None:
         deadline = None if spec.timeout is None else time.monotonic() + spec.timeout
-        reference = _Guard(reference, deadline, cancel)
+        samples = round(base.t_end / base.dt) + 1
+        every = max(1, samples // 100)
+        reference = _Guard(reference, deadline, cancel, on_progress, every, m * every / samples)
     result = simulate_many(
         plant,
         base.controller,
@@ -402,6 +419,7 @@ def _local_blocks(
     design: pd.DataFrame,
     todo: list[int],
     threads: int | None,
+    progress: Callable[[int], Callable[[float], None]] | None = None,
 ) -> Iterator[tuple[int, pd.DataFrame | BlockFailure]]:
     """Run blocks on local threads, ``threads`` blocks at a time with one engine thread each.
 
@@ -421,7 +439,12 @@ def _local_blocks(
     if workers <= 1 or len(todo) <= 1:
         for b in todo:
             call = functools.partial(
-                run_block, spec, block_rows(spec, design, b), block=b, threads=threads
+                run_block,
+                spec,
+                block_rows(spec, design, b),
+                block=b,
+                threads=threads,
+                on_progress=None if progress is None else progress(b),
             )
             yield b, outcome(b, call)
         return
@@ -435,7 +458,15 @@ def _local_blocks(
             if b is None:
                 return
             rows = block_rows(spec, design, b)
-            call = functools.partial(run_block, spec, rows, block=b, threads=1, cancel=cancel)
+            call = functools.partial(
+                run_block,
+                spec,
+                rows,
+                block=b,
+                threads=1,
+                cancel=cancel,
+                on_progress=None if progress is None else progress(b),
+            )
             pending[pool.submit(outcome, b, call)] = b
 
         for _ in range(workers):
@@ -451,6 +482,38 @@ def _local_blocks(
             cancel.set()
 
 
+class _Progress:
+    """One aggregate bar: runs done out of the total, fed by blocks as they advance."""
+
+    def __init__(self, bar: Any, sizes: Mapping[int, int]) -> None:
+        self.bar = bar
+        self.sizes = sizes
+        self.shown: dict[int, float] = {}
+        self.lock = threading.Lock()
+
+    def for_block(self, block: int) -> Callable[[float], None]:
+        def advance(amount: float) -> None:
+            with self.lock:
+                seen = self.shown.get(block, 0.0)
+                step = min(amount, self.sizes[block] - seen)
+                if step > 0.0:
+                    self.shown[block] = seen + step
+                    self._update(step)
+
+        return advance
+
+    def finish(self, block: int) -> None:
+        with self.lock:
+            rest = self.sizes[block] - self.shown.get(block, 0.0)
+            self.shown[block] = float(self.sizes[block])
+            if rest > 0.0:
+                self._update(rest)
+
+    def _update(self, amount: float) -> None:
+        self.bar.n = min(float(self.bar.total), self.bar.n + amount)
+        self.bar.update(0)
+
+
 def _progress_bar(total: int, initial: int, progress: bool | None) -> Any:
     show = progress
     if show is None:
@@ -460,7 +523,15 @@ def _progress_bar(total: int, initial: int, progress: bool | None) -> Any:
         return None
     from tqdm import tqdm  # type: ignore[import-untyped]
 
-    return tqdm(total=total, initial=initial, unit="run", file=sys.stderr, desc="fxtc montecarlo")
+    return tqdm(
+        total=total,
+        initial=initial,
+        unit="run",
+        file=sys.stderr,
+        desc="fxtc montecarlo",
+        mininterval=0.5,
+        bar_format="{desc}: {percentage:3.0f}%|{bar}| {n:.0f}/{total} runs [{elapsed}<{remaining}]",
+    )
 
 
 def _concat(parts: Mapping[int, pd.DataFrame], blocks: list[int]) -> pd.DataFrame:
@@ -524,6 +595,8 @@ def run_sweep(
     failed: dict[int, str] = {}
     initial = sum(len(t) for t in parts.values())
     bar = _progress_bar(spec.n_runs, initial, progress)
+    sizes = {b: spec.block_range(b)[1] - spec.block_range(b)[0] for b in todo}
+    meter = None if bar is None else _Progress(bar, sizes)
     prefix = 0  # blocks 0..prefix-1 are finished and were tested by stop_when
     stopped_at: int | None = None
     interrupted = False
@@ -542,7 +615,9 @@ def run_sweep(
 
         source = iter_blocks(client, spec, design, todo, threads)
     else:
-        source = _local_blocks(spec, design, todo, threads)
+        source = _local_blocks(
+            spec, design, todo, threads, None if meter is None else meter.for_block
+        )
     try:
         stopped_at = test_prefix()
         for b, outcome in source if stopped_at is None else ():
@@ -557,8 +632,8 @@ def run_sweep(
             parts[b] = outcome
             if on_block is not None:
                 on_block(b, outcome)
-            if bar is not None:
-                bar.update(len(outcome))
+            if meter is not None:
+                meter.finish(b)
             stopped_at = test_prefix()
             if stopped_at is not None:
                 break
