@@ -141,3 +141,24 @@ def test_lost_worker_blocks_run_again_elsewhere() -> None:
     assert killed
     assert res.complete and not res.failed
     pd.testing.assert_frame_equal(local, res.table, check_exact=True)
+
+
+def test_simulate_many_on_a_cluster_equals_local(client: Any) -> None:
+    import numpy as np
+    from fxtc import faults, plants, presets
+    from fxtc.ensemble import simulate_many
+    from fxtc.montecarlo.distributed import simulate_many_on
+    from fxtc.simulation import Sine
+
+    m = 10
+    rng = np.random.default_rng(0)
+    x0 = np.array([0.2, -0.3]) + rng.uniform(-0.05, 0.05, (m, 2))
+    t0 = np.linspace(0.1, 0.25, m)
+    plant = plants.ExampleA(faults.AdditiveFault(faults.Abrupt(t0)))
+    cfg = presets.example_a_config()
+    c1 = np.tile(cfg["c1"], (m, 1))
+    c1[:, 0] = np.linspace(1.5, 2.5, m)
+    kw: dict[str, Any] = {"T0": t0, "overrides": {"c1": c1}}
+    local = simulate_many(plant, cfg, x0, 0.3, 1e-3, Sine(0.5, 1.0), progress=False, **kw)
+    remote = simulate_many_on(client, plant, cfg, x0, 0.3, 1e-3, Sine(0.5, 1.0), block_size=3, **kw)
+    pd.testing.assert_frame_equal(local.metrics, remote, check_exact=True)
