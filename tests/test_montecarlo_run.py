@@ -141,15 +141,27 @@ def test_block_timeout_with_continue_on_error() -> None:
     assert sorted(info.value.result.failed) == [0]
 
 
-def test_study_function_runs_full_length() -> None:
-    from fxtc.analysis import MonteCarloResult
+@pytest.mark.filterwarnings("ignore:x0 = .* is not admissible")
+def test_study_function_matches_the_analysis() -> None:
+    import functools
 
-    res = mc.monte_carlo_starts([[0.2, -0.3], [0.59, 0.99]], t_end=0.5, info={"seed": 0})
-    assert isinstance(res, MonteCarloResult)
-    assert list(res.status) == ["admissible", "inadmissible"]
+    from fxtc import analysis, plants, presets
+
+    starts = [[0.2, -0.3], [0.59, 0.99], [0.1, 0.2]]
+    res = mc.monte_carlo_starts(starts, t_end=0.5, info={"seed": 0})
+    assert isinstance(res, analysis.MonteCarloResult)
     assert res.t_end == 0.5
+    factory = functools.partial(presets.example_a, "paper")
+    for i, x0 in enumerate(starts):
+        want = analysis.simulate_start(factory, plants.ExampleA, x0, 0.5, 1e-3, 0.05)
+        assert res.status[i] == want.status
+        assert res.violation_index[i] == (want.violation_index or 0)
+        if want.settling_time is not None:
+            assert res.settling_time[i] == want.settling_time
+        if want.max_abs_x is not None:
+            np.testing.assert_array_equal(res.max_abs_x[i], want.max_abs_x)
     s = res.summary()
-    assert s["n_admissible"] == 1 and s["seed"] == 0
+    assert s["seed"] == 0 and s["n_samples"] == 3
 
 
 # ---------------------------------------------------------------------------- the CLI

@@ -2,13 +2,14 @@
 
 :func:`monte_carlo_starts` runs full-length Example A runs (no fault) from given starts
 through the engine and returns an :class:`fxtc.analysis.MonteCarloResult`, the type the
-study's Monte Carlo section reads. The engine computes metrics online, so the per-state
-peaks ``max_abs_x`` and the filter slopes ``nbar`` are not available (NaN); whether a state
-bound was reached comes from the worst state margin.
+study's Monte Carlo section reads. The per-state peaks ``max_abs_x`` come from the recorded
+states; the filter slopes ``nbar`` are not available (NaN), since the engine does not keep
+the virtual controls.
 """
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from collections.abc import Mapping
 from typing import Any
@@ -105,6 +106,7 @@ def monte_carlo_starts(
     threshold: float = 0.05,
     threads: int | None = None,
     info: Mapping[str, Any] | None = None,
+    peaks: bool = True,
 ) -> Any:
     """Full-length Example A runs from given starts (the study's Monte Carlo).
 
@@ -125,12 +127,16 @@ def monte_carlo_starts(
     info : Mapping, optional
         Metadata stored in the result (e.g. ``box``, ``seed``); ``state_bounds`` defaults to
         Example A's.
+    peaks : bool, optional
+        Record every sample of ``x`` to give the exact per-state peaks ``max_abs_x``
+        (default; memory ``16 M (t_end/dt)`` bytes per state). Otherwise ``max_abs_x`` is
+        NaN.
 
     Returns
     -------
     fxtc.analysis.MonteCarloResult
-        Per-start classes, settling times and violations, in the order of ``x0``
-        (``max_abs_x`` and ``nbar`` are NaN).
+        Per-start classes, settling times, violations and peaks, in the order of ``x0``
+        (``nbar`` is NaN: the engine does not keep the virtual controls).
 
     Raises
     ------
@@ -158,8 +164,15 @@ def monte_carlo_starts(
         ref,
         threads=threads,
         progress=False,
+        record_every=1 if peaks else 0,
     )
     table = result.metrics
     outcomes = outcomes_from_table(table, threshold, ref(0.0)[0], dt)
+    if peaks and result.x is not None:
+        peak = np.fmax.reduce(np.abs(result.x), axis=1)  # NaN only where nothing was recorded
+        outcomes = [
+            o if np.isnan(p).all() else dataclasses.replace(o, max_abs_x=tuple(map(float, p)))
+            for o, p in zip(outcomes, peak, strict=True)
+        ]
     meta = {"state_bounds": list(plants.ExampleA.state_bounds), **dict(info or {})}
     return MonteCarloResult.from_outcomes(outcomes, threshold, t_end, dt, meta)
