@@ -89,8 +89,8 @@ def run(
     spec : MonteCarloSpec, Mapping, str or pathlib.Path
         A validated sweep, a sweep document, or the path of a sweep file.
     threads : int or None, optional
-        Locally: engine threads (default: all cores). On a cluster: threads per block task
-        (default 1, one per worker slot).
+        Locally: threads, one block each (default: one per core). On a cluster: engine
+        threads per block task (default 1, one per worker slot).
     client : distributed.Client, optional
         Shard the blocks over this cluster; ``None`` (default) runs here on local threads.
     stop_when : callable, optional

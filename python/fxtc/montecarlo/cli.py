@@ -9,8 +9,9 @@
 ``manifest.json`` (spec hash and status).
 
 Without ``--scheduler`` the runs stay in this process, on ``--threads`` threads (default:
-all cores). With ``--scheduler ADDRESS`` the blocks run on the workers of that dask
-scheduler. The table is the same either way, to the last bit.
+one per core), one block per thread. With ``--scheduler ADDRESS`` the blocks run on the
+workers of that dask scheduler, one block per worker slot. The table is the same either
+way, to the last bit.
 
 Exit status: 0 when the sweep is complete (or stopped by its stop rule), 1 if a block failed,
 2 on invalid input (the sweep file, the options, an ``--out`` that holds another sweep, an
@@ -41,7 +42,7 @@ def _configure(parser: argparse.ArgumentParser) -> None:
         "--threads",
         type=int,
         default=None,
-        help="threads per block (default: all cores; 1 per task on a cluster)",
+        help="local threads (default: one per core); with --scheduler: threads per task (1)",
     )
     parser.add_argument(
         "--scheduler",

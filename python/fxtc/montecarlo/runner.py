@@ -7,9 +7,10 @@ resuming and of failure:
 * :func:`run_block` runs one block from the sweep and its rows of the design, rebuilding the
   plant and the controller (on a cluster, inside the worker) and calling
   :func:`fxtc.simulate_many` once;
-* :func:`run_sweep` runs the blocks not yet done, locally one after the other (each block
-  uses ``threads`` threads) or, with ``client=``, as dask tasks (see
-  :mod:`fxtc.montecarlo.distributed`), and assembles one row per run in run order.
+* :func:`run_sweep` runs the blocks not yet done, locally on ``threads`` threads (that many
+  blocks at a time, one engine thread each, started in run order; a lone block gets every
+  thread) or, with ``client=``, as dask tasks (see :mod:`fxtc.montecarlo.distributed`), and
+  assembles one row per run in run order.
 
 Results do not depend on where or how the runs are split: every run is computed from its
 own row, and the engine gives the same bits whatever the block size or the thread count.
@@ -558,9 +559,9 @@ def run_sweep(
     spec : MonteCarloSpec
         The sweep.
     threads : int or None, optional
-        Locally: engine threads per block (default: the engine's default, all cores). On a
-        cluster: threads per block task (default 1: a worker with ``k`` slots runs ``k``
-        blocks at a time, one thread each).
+        Locally: threads, that is blocks at a time with one engine thread each (default:
+        one per core). On a cluster: engine threads per block task (default 1: a worker
+        with ``k`` slots runs ``k`` blocks at a time, one thread each).
     client : distributed.Client, optional
         Shard the blocks over this cluster's workers; ``None`` runs them here.
     stop_when : callable, optional
