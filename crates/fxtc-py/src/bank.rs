@@ -214,7 +214,7 @@ fn override_error(
         .values
         .get(i * o.width + err.index.unwrap_or(0))
         .copied()
-        .unwrap_or(err.value);
+        .unwrap_or(f64::NAN);
     let message = format!(
         "overrides.{field}{position} = {}: {problem}",
         repr_f64(value)
@@ -279,19 +279,21 @@ fn as_refs<'a>(input: &'a Input<'_>) -> Refs<'a> {
 pub(crate) struct PyBank {
     runs: Runs,
     order: usize,
-    pool: rayon::ThreadPool,
+    /// Worker threads; `None` for one thread (the calling one: no hand-off per sample).
+    pool: Option<rayon::ThreadPool>,
 }
 
-fn build_pool(py: Python<'_>, threads: Option<usize>) -> PyResult<rayon::ThreadPool> {
+fn build_pool(py: Python<'_>, threads: Option<usize>) -> PyResult<Option<rayon::ThreadPool>> {
     let mut builder = rayon::ThreadPoolBuilder::new();
-    if let Some(t) = threads {
-        if t == 0 {
-            return Err(input_error(py, "threads = 0: must be >= 1", "threads"));
-        }
-        builder = builder.num_threads(t);
+    match threads {
+        Some(0) => return Err(input_error(py, "threads = 0: must be >= 1", "threads")),
+        Some(1) => return Ok(None),
+        Some(t) => builder = builder.num_threads(t),
+        None => {}
     }
     builder
         .build()
+        .map(Some)
         .map_err(|e| pyo3::exceptions::PyRuntimeError::new_err(e.to_string()))
 }
 
@@ -340,7 +342,35 @@ impl PyBank {
         self.order
     }
 
-    /// Step every running run by one sample; return how many stopped at this sample.
+    /// Step every running run by one sample (stopped runs are skipped).
+    ///
+    /// Parameters
+    /// ----------
+    /// k : int
+    ///     Sample index.
+    /// t : float
+    ///     Sample time ``t_k`` [s].
+    /// x : numpy.ndarray
+    ///     ``(M, n)`` float64 measured states (C-contiguous).
+    /// xd : float or numpy.ndarray
+    ///     Reference, a float or ``(M,)`` float64.
+    /// xd_dot : float or numpy.ndarray
+    ///     Reference velocity.
+    /// xd_ddot : float or numpy.ndarray
+    ///     Reference acceleration.
+    /// dt : float
+    ///     Time to the next sample [s].
+    /// end : float or numpy.ndarray
+    ///     End of the settling window of the metrics (fault onset; ``inf`` for none).
+    /// u : numpy.ndarray
+    ///     ``(M,)`` float64, receives the controls of the running runs.
+    /// z : numpy.ndarray, optional
+    ///     ``(M, n)`` float64, receives the error surfaces.
+    ///
+    /// Returns
+    /// -------
+    /// int
+    ///     How many runs stopped at this sample.
     #[pyo3(signature = (k, t, x, xd, xd_dot, xd_ddot, dt, end, u, z=None))]
     #[allow(clippy::too_many_arguments)]
     fn step<'py>(
@@ -410,12 +440,21 @@ impl PyBank {
         };
         let pool = &self.pool;
         let runs = &mut self.runs;
-        let stopped = py
-            .detach(|| pool.install(|| with_runs!(runs, r => par_step(r, &sample, xs, us, zs, n))));
+        let stopped = py.detach(|| match pool {
+            Some(pool) if m > CHUNK => {
+                pool.install(|| with_runs!(runs, r => par_step(r, &sample, xs, us, zs, n)))
+            }
+            _ => with_runs!(runs, r => step_block(r, 0, &sample, xs, us, zs)),
+        });
         Ok(stopped)
     }
 
-    /// Write into the boolean array ``out`` whether each run is still going.
+    /// Write into ``out`` whether each run is still going.
+    ///
+    /// Parameters
+    /// ----------
+    /// out : numpy.ndarray
+    ///     ``(M,)`` bool array.
     fn running(&self, mut out: PyReadwriteArray1<'_, bool>) -> PyResult<()> {
         let out = out.as_slice_mut()?;
         with_runs!(&self.runs, r => {
@@ -426,7 +465,14 @@ impl PyBank {
         Ok(())
     }
 
-    /// Stop the runs whose entry of the boolean array ``mask`` is true, at sample ``k``.
+    /// Stop runs from outside (a plant failure) at sample ``k``.
+    ///
+    /// Parameters
+    /// ----------
+    /// k : int
+    ///     Sample index recorded as the run's stop.
+    /// mask : numpy.ndarray
+    ///     ``(M,)`` bool, the runs to stop (stopped runs keep their first status).
     fn halt(&mut self, k: u64, mask: PyReadonlyArray1<'_, bool>) -> PyResult<()> {
         let mask = mask.as_slice()?;
         with_runs!(&mut self.runs, r => {
@@ -439,8 +485,14 @@ impl PyBank {
         Ok(())
     }
 
-    /// Per-run status: a dict of ``code`` (0 running, 1 step error, 2 halted), ``k``,
-    /// ``stage`` (barrier index or -1) arrays and ``error`` (list of exceptions or None).
+    /// Return the status of every run.
+    ///
+    /// Returns
+    /// -------
+    /// dict
+    ///     ``code`` (0 running, 1 step error, 2 halted), ``k`` (sample of the stop or -1),
+    ///     ``stage`` (barrier index or -1) as ``(M,)`` int64 arrays, and ``error`` (a list of
+    ///     the step errors as exceptions, ``None`` where there is none).
     fn status<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
         let m = self.runs.len();
         let mut code = Vec::with_capacity(m);
@@ -485,86 +537,51 @@ impl PyBank {
         Ok(d)
     }
 
-    /// Online metrics as a dict of arrays: ``samples``, ``max_abs_z1``,
-    /// ``max_abs_z1_window``, ``window_samples``, ``max_abs_z1_after``, ``after_samples``,
-    /// ``settle`` ``(M, 3)`` (sample index of ``t_c`` or -1; every run treated as having
-    /// reached the window end) and ``barrier_min`` ``(M, n)``.
+    /// Return the online metrics of every run.
+    ///
+    /// Returns
+    /// -------
+    /// dict
+    ///     ``(M,)`` arrays ``samples``, ``max_abs_z1``, ``max_abs_z1_window`` (on
+    ///     ``1 <= t < end``), ``window_samples``, ``max_abs_z1_after`` (on ``t >= end``),
+    ///     ``after_samples``; ``settle`` ``(M, 3)`` (sample index of ``t_c`` per band, or -1)
+    ///     and ``barrier_min`` ``(M, n)``.
     fn metrics<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
-        let n = self.order;
-        let m = self.runs.len();
-        let mut samples = Vec::with_capacity(m);
-        let mut peak = Vec::with_capacity(m);
-        let mut window = Vec::with_capacity(m);
-        let mut window_n = Vec::with_capacity(m);
-        let mut after = Vec::with_capacity(m);
-        let mut after_n = Vec::with_capacity(m);
-        let mut settle = Vec::with_capacity(m * BANDS);
-        let mut barrier = Vec::with_capacity(m * n);
-        fn put<const N: usize>(
-            mt: &Metrics<N>,
-            n: usize,
-            out: (
-                &mut Vec<u64>,
-                &mut Vec<f64>,
-                &mut Vec<f64>,
-                &mut Vec<u64>,
-                &mut Vec<f64>,
-                &mut Vec<u64>,
-                &mut Vec<i64>,
-                &mut Vec<f64>,
-            ),
-        ) {
-            let (s, p, w, wn, a, an, st, b) = out;
-            s.push(mt.samples);
-            p.push(mt.max_abs_z1);
-            w.push(mt.max_abs_z1_window);
-            wn.push(mt.window_samples);
-            a.push(mt.max_abs_z1_after);
-            an.push(mt.after_samples);
-            for band in 0..BANDS {
-                st.push(
-                    mt.settling_sample(band, true)
-                        .and_then(|j| i64::try_from(j).ok())
-                        .unwrap_or(-1),
-                );
-            }
-            b.extend(mt.barrier_min.iter().take(n));
-        }
-        with_runs!(&self.runs, r => {
-            for run in r {
-                put(
-                    &run.metrics,
-                    n,
-                    (
-                        &mut samples,
-                        &mut peak,
-                        &mut window,
-                        &mut window_n,
-                        &mut after,
-                        &mut after_n,
-                        &mut settle,
-                        &mut barrier,
-                    ),
-                );
-            }
-        });
-        let d = PyDict::new(py);
-        d.set_item("samples", PyArray1::from_vec(py, samples))?;
-        d.set_item("max_abs_z1", PyArray1::from_vec(py, peak))?;
-        d.set_item("max_abs_z1_window", PyArray1::from_vec(py, window))?;
-        d.set_item("window_samples", PyArray1::from_vec(py, window_n))?;
-        d.set_item("max_abs_z1_after", PyArray1::from_vec(py, after))?;
-        d.set_item("after_samples", PyArray1::from_vec(py, after_n))?;
-        d.set_item(
-            "settle",
-            PyArray1::from_vec(py, settle).reshape([m, BANDS])?,
-        )?;
-        d.set_item(
-            "barrier_min",
-            PyArray1::from_vec(py, barrier).reshape([m, n])?,
-        )?;
-        Ok(d)
+        with_runs!(&self.runs, r => metrics_dict(py, r, self.order))
     }
+}
+
+/// The metrics of every run as a dict of arrays (see `PyBank::metrics`).
+fn metrics_dict<'py, const N: usize, const L: usize, const D: usize>(
+    py: Python<'py>,
+    runs: &[Run<N, L, D>],
+    n: usize,
+) -> PyResult<Bound<'py, PyDict>> {
+    let m = runs.len();
+    let ms = || runs.iter().map(|r| &r.metrics);
+    let d = PyDict::new(py);
+    let u64s = |f: fn(&Metrics<N>) -> u64| PyArray1::from_iter(py, ms().map(f));
+    let f64s = |f: fn(&Metrics<N>) -> f64| PyArray1::from_iter(py, ms().map(f));
+    d.set_item("samples", u64s(|x| x.samples))?;
+    d.set_item("max_abs_z1", f64s(|x| x.max_abs_z1))?;
+    d.set_item("max_abs_z1_window", f64s(|x| x.max_abs_z1_window))?;
+    d.set_item("window_samples", u64s(|x| x.window_samples))?;
+    d.set_item("max_abs_z1_after", f64s(|x| x.max_abs_z1_after))?;
+    d.set_item("after_samples", u64s(|x| x.after_samples))?;
+    let settle = PyArray1::from_iter(
+        py,
+        ms().flat_map(|x| {
+            (0..BANDS).map(move |b| {
+                x.settling_sample(b, true)
+                    .and_then(|j| i64::try_from(j).ok())
+                    .unwrap_or(-1)
+            })
+        }),
+    );
+    d.set_item("settle", settle.reshape([m, BANDS])?)?;
+    let barrier = PyArray1::from_iter(py, ms().flat_map(|x| x.barrier_min.iter().take(n).copied()));
+    d.set_item("barrier_min", barrier.reshape([m, n])?)?;
+    Ok(d)
 }
 
 /// Steps all runs in chunks of [`CHUNK`] on the current rayon pool.
@@ -640,8 +657,9 @@ impl From<Inner> for One {
     }
 }
 
-/// One controller recording a closed-loop run into preallocated rows (internal; used by
-/// :func:`fxtc.simulate`).
+/// One controller recording a closed-loop run into preallocated rows (internal).
+///
+/// :func:`fxtc.simulate` steps it once per sample.
 ///
 /// Parameters
 /// ----------
@@ -762,9 +780,25 @@ impl PyRecorder {
         })
     }
 
-    /// Step on ``x_ctrl`` with the reference tuple ``refs`` and record row ``k`` (``x``,
-    /// ``x_ctrl``, ``refs``, ``u``, ``v = actuate(u)``, ``z``, ``varrho``, ``theta_hat``, ``s``).
-    /// Return ``v``. On an error nothing is recorded.
+    /// Step and record the next row (nothing is recorded on an error).
+    ///
+    /// Parameters
+    /// ----------
+    /// x : sequence of float
+    ///     Physical state.
+    /// x_ctrl : sequence of float
+    ///     State in controller coordinates.
+    /// refs : tuple of float
+    ///     ``(xd, xd_dot, xd_ddot)``.
+    /// dt : float
+    ///     Sampling period [s].
+    /// actuate : callable, optional
+    ///     ``actuate(u) -> v``; the identity if ``None``.
+    ///
+    /// Returns
+    /// -------
+    /// float
+    ///     The physical input ``v``.
     #[pyo3(signature = (x, x_ctrl, refs, dt, actuate=None))]
     fn step(
         &mut self,
@@ -844,14 +878,18 @@ impl PyRecorder {
         Ok(v)
     }
 
-    /// int: Rows recorded.
+    /// int: Number of rows recorded.
     #[getter]
     fn rows(&self) -> usize {
         self.rows
     }
 
-    /// ``(state_before, x_ctrl, (xd, xd_dot, xd_ddot))`` of the last recorded step, or
-    /// ``None`` before any.
+    /// Return the inputs of the last recorded step.
+    ///
+    /// Returns
+    /// -------
+    /// tuple or None
+    ///     ``(state_before, x_ctrl, (xd, xd_dot, xd_ddot))``, ``None`` before any step.
     fn last_step<'py>(&self, py: Python<'py>) -> PyResult<Option<Bound<'py, PyTuple>>> {
         if self.rows == 0 {
             return Ok(None);
@@ -869,8 +907,12 @@ impl PyRecorder {
         )?))
     }
 
-    /// The recorded rows as a dict of arrays (``x, x_ctrl, xd, u, v, z, varrho, theta_hat,
-    /// s``); the recorder is empty afterwards.
+    /// Hand over the recorded rows (the recorder is empty afterwards).
+    ///
+    /// Returns
+    /// -------
+    /// dict
+    ///     Arrays ``x, x_ctrl, xd, u, v, z, varrho, theta_hat, s`` with one row per sample.
     fn take<'py>(&mut self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
         let k = self.rows;
         let d = PyDict::new(py);
@@ -893,4 +935,28 @@ impl PyRecorder {
         self.rows = 0;
         Ok(d)
     }
+}
+
+/// Return ``exp`` of every entry through the platform's C library.
+///
+/// This is the function behind :func:`math.exp`, so vectorised plants and faults give the
+/// bits of the scalar ones (NumPy's own ``exp`` may differ in the last bit).
+///
+/// Parameters
+/// ----------
+/// x : numpy.ndarray
+///     ``(M,)`` float64 values.
+///
+/// Returns
+/// -------
+/// numpy.ndarray
+///     ``(M,)`` values ``exp(x)``.
+#[pyfunction]
+#[pyo3(name = "_libm_exp")]
+pub(crate) fn libm_exp<'py>(
+    py: Python<'py>,
+    x: PyReadonlyArray1<'py, f64>,
+) -> PyResult<Bound<'py, PyArray1<f64>>> {
+    let values: Vec<f64> = x.as_array().iter().map(|v| v.exp()).collect();
+    Ok(PyArray1::from_vec(py, values))
 }
