@@ -137,7 +137,11 @@ def test_block_timeout_with_continue_on_error() -> None:
     assert sorted(res.failed) == [0, 1, 2]
     assert "timeout" in res.failed[0]
     with pytest.raises(mc.SweepFailed) as info:
-        mc.run(doc(timeout=1e-9), progress=False)
+        mc.run(doc(timeout=1e-9), threads=2, progress=False)
+    failed = info.value.result.failed
+    assert len(failed) == 1 and set(failed) <= {0, 1}  # the first to fail of the running two
+    with pytest.raises(mc.SweepFailed) as info:
+        mc.run(doc(timeout=1e-9), threads=1, progress=False)
     assert sorted(info.value.result.failed) == [0]
 
 
