@@ -1,8 +1,8 @@
-//! Controller configuration (spec 15.1) and its validation.
+//! Controller configuration (see `docs/law.md` §15.1) and its validation.
 //!
-//! Sizes: a [`Config<N, L, D>`] holds up to `N` steps (the order capacity), up to `L` RBF
-//! nodes per step, and NN inputs of dimension up to `D`. Step `i` (1-based) has NN input
-//! dimension `d_1 = 3`, `d_i = i + 2` (spec section 4), so `D >= max(3, n + 2)`. The run-time
+//! Sizes: a [`Config<N, L, D>`] holds up to `N` stages (the order capacity), up to `L` RBF
+//! nodes per stage, and NN inputs of dimension up to `D`. Stage `i` (1-based) has NN input
+//! dimension `d_1 = 3`, `d_i = i + 2` (see `docs/law.md` §4), so `D >= max(3, n + 2)`. The run-time
 //! order `n = order <= N` selects how many entries are used: a Rust user fixes `N = n` at
 //! compile time, a binding picks a capacity and a run-time `n`.
 //!
@@ -12,13 +12,13 @@
 use crate::error::{ConfigError, Field, Problem};
 use crate::rbf::Rbf;
 
-/// Which version of the law (spec sections 6 and 9).
+/// Which version of the law (see `docs/law.md` §6 and §9).
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, Default)]
 pub enum Mode {
     /// The paper's law verbatim: the known terms `ydot_i` and `xi_i/2` are left to the NN.
     #[default]
     Paper,
-    /// Adds `ydot_i - [i<n] xi_i/2` to every `varrho_i` (spec section 9).
+    /// Adds `ydot_i - [i<n] xi_i/2` to every `varrho_i` (see `docs/law.md` §9).
     Compensated,
 }
 
@@ -40,17 +40,59 @@ impl Mode {
         match name {
             "paper" => Ok(Self::Paper),
             "compensated" => Ok(Self::Compensated),
-            _ => Err(ConfigError::new(
+            _ => Err(ConfigError::without_value(
                 Field::Mode,
                 None,
-                f64::NAN,
                 Problem::UnknownMode,
             )),
         }
     }
 }
 
-/// NN input dimension of step `k` (0-based): `d_1 = 3`, `d_i = i + 2`.
+/// How the command filters `s_2..s_n` start, at the first step after construction or
+/// [`reset`](crate::Controller::reset) (see `docs/law.md` §3).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, Default)]
+pub enum FilterInit {
+    /// `s_i(0) = varrho_{i-1}(0)`: no initial filter error (`w_i(0) = 0`), so
+    /// `z_i(0) = x_i(0) - varrho_{i-1}(0)`, which must lie inside its barrier: this restricts
+    /// the admissible `x(0)`.
+    #[default]
+    Virtual,
+    /// `s_i(0) = x_i(0)`: every `z_i(0) = 0` for `i >= 2`, so any `x(0)` with `|z_1(0)| < kb_1`
+    /// can start; the filter error `w_i(0) = x_i(0) - varrho_{i-1}(0)` then decays with the
+    /// time constant `tau_i`.
+    State,
+}
+
+impl FilterInit {
+    /// The schema name: `"virtual"` or `"state"`.
+    #[must_use]
+    pub const fn name(self) -> &'static str {
+        match self {
+            Self::Virtual => "virtual",
+            Self::State => "state",
+        }
+    }
+
+    /// Parses a schema name.
+    ///
+    /// # Errors
+    /// [`Field::FilterInit`] / [`Problem::UnknownFilterInit`] for anything but `"virtual"`,
+    /// `"state"`.
+    pub fn from_name(name: &str) -> Result<Self, ConfigError> {
+        match name {
+            "virtual" => Ok(Self::Virtual),
+            "state" => Ok(Self::State),
+            _ => Err(ConfigError::without_value(
+                Field::FilterInit,
+                None,
+                Problem::UnknownFilterInit,
+            )),
+        }
+    }
+}
+
+/// NN input dimension of stage `k` (0-based): `d_1 = 3`, `d_i = i + 2`.
 #[must_use]
 pub const fn input_dim(k: usize) -> usize {
     if k == 0 {
@@ -60,24 +102,27 @@ pub const fn input_dim(k: usize) -> usize {
     }
 }
 
-/// The design parameters of the law (spec 15.1), for up to `N` steps.
+/// The design parameters of the law (see `docs/law.md` §15.1), for up to `N` stages.
 ///
-/// Per-step arrays hold step `i` at index `i - 1`; only the first `order` entries are used.
-/// `tau[j]` is the time constant of the filter of `s_{j+2}` (so `tau` has `order - 1` used
-/// entries and its last entry is always ignored). Build it with [`Config::from_slices`]
-/// (lengths checked) or fill the fields directly; either way [`Config::validate`] runs when a
-/// [`Controller`](crate::Controller) is constructed.
+/// Per-stage arrays hold stage `i` at index `i - 1`; only the first `order` entries are used.
+/// `tau[j]` is the time constant of the filter of `s_{j+2}`: `tau` takes `n - 1` numbers
+/// everywhere they are given ([`Config::builder`], [`Config::from_slices`]), and
+/// [`Config::tau()`](Config::tau()) reads them back. Build a configuration with the builder
+/// (named setters, lengths checked) or fill the fields directly; either way
+/// [`Config::validate`] runs when a [`Controller`](crate::Controller) is constructed.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Config<const N: usize, const L: usize, const D: usize> {
     /// System order `n` (`1 <= n <= N`).
     pub order: usize,
     /// Law variant.
     pub mode: Mode,
+    /// How the filters start (default [`FilterInit::Virtual`]).
+    pub filter_init: FilterInit,
     /// Fractional exponent `alpha` in (0, 1).
     pub alpha: f64,
     /// High-order exponent `beta > 1`.
     pub beta: f64,
-    /// MLP normalising constant `b > 0` (spec 11 #2).
+    /// MLP normalising constant `b > 0` (see `docs/law.md` §11 item 2).
     pub b: f64,
     /// Barrier bounds `kb_i > 0` of `|z_i|`.
     pub kb: [f64; N],
@@ -93,15 +138,17 @@ pub struct Config<const N: usize, const L: usize, const D: usize> {
     pub gamma: [f64; N],
     /// Leakage rates `r_i >= 0`.
     pub r: [f64; N],
-    /// Filter time constants `tau_2..tau_n > 0` (index `j` is `tau_{j+2}`).
+    /// Filter time constants `tau_2..tau_n > 0` (index `j` is `tau_{j+2}`): `order - 1`
+    /// entries are used, as [`Config::tau()`](Config::tau()) returns them; the rest of the array is
+    /// storage and ignored (the builder and [`Config::from_slices`] take `n - 1` entries).
     pub tau: [f64; N],
     /// Initial estimates `Theta_hat_i(0) >= 0`.
     pub theta0: [f64; N],
-    /// One RBF network per step.
+    /// One RBF network per stage.
     pub rbf: [Rbf<L, D>; N],
 }
 
-/// The per-step number lists of a configuration, as slices (lengths checked by
+/// The per-stage number lists of a configuration, as slices (lengths checked by
 /// [`Config::from_slices`]).
 #[derive(Clone, Copy, Debug)]
 pub struct Gains<'a> {
@@ -132,10 +179,10 @@ fn copy_into<const N: usize>(
     expected: usize,
 ) -> Result<(), ConfigError> {
     if src.len() != expected {
-        return Err(ConfigError::new(
+        return Err(ConfigError::count(
             field,
             None,
-            src.len() as f64,
+            src.len(),
             Problem::WrongLength {
                 expected,
                 got: src.len(),
@@ -165,20 +212,20 @@ impl<const N: usize, const L: usize, const D: usize> Config<N, L, D> {
         rbf: &[Rbf<L, D>],
     ) -> Result<Self, ConfigError> {
         Self::check_order(order)?;
-        let first = rbf.first().copied().ok_or(ConfigError::new(
+        let first = rbf.first().copied().ok_or(ConfigError::count(
             Field::Rbf,
             None,
-            0.0,
+            0,
             Problem::WrongLength {
                 expected: order,
                 got: 0,
             },
         ))?;
         if rbf.len() < order {
-            return Err(ConfigError::new(
+            return Err(ConfigError::count(
                 Field::Rbf,
                 None,
-                rbf.len() as f64,
+                rbf.len(),
                 Problem::WrongLength {
                     expected: order,
                     got: rbf.len(),
@@ -188,6 +235,7 @@ impl<const N: usize, const L: usize, const D: usize> Config<N, L, D> {
         let mut cfg = Self {
             order,
             mode,
+            filter_init: FilterInit::Virtual,
             alpha,
             beta,
             b,
@@ -218,28 +266,28 @@ impl<const N: usize, const L: usize, const D: usize> Config<N, L, D> {
         Ok(cfg)
     }
 
-    fn check_order(order: usize) -> Result<(), ConfigError> {
+    pub(crate) fn check_order(order: usize) -> Result<(), ConfigError> {
         if order == 0 {
-            return Err(ConfigError::new(
+            return Err(ConfigError::count(
                 Field::Order,
                 None,
-                0.0,
+                0,
                 Problem::NotPositive,
             ));
         }
         if order > N {
-            return Err(ConfigError::new(
+            return Err(ConfigError::count(
                 Field::Order,
                 None,
-                order as f64,
+                order,
                 Problem::ExceedsCapacity { capacity: N },
             ));
         }
         if input_dim(order - 1) > D {
-            return Err(ConfigError::new(
+            return Err(ConfigError::count(
                 Field::Order,
                 None,
-                order as f64,
+                order,
                 Problem::ExceedsCapacity {
                     capacity: D.saturating_sub(2),
                 },
@@ -248,14 +296,35 @@ impl<const N: usize, const L: usize, const D: usize> Config<N, L, D> {
         Ok(())
     }
 
-    /// Checks every rule of spec 15.1: `1 <= order <= N` (and `order + 2 <= D`), `alpha` in
+    /// Checks every rule of `docs/law.md` §15.1: `1 <= order <= N` (and `order + 2 <= D`), `alpha` in
     /// (0, 1), `beta > 1`, `b > 0`; `kb, c1, c2, c3, a, gamma > 0`, `r >= 0`, `tau > 0`,
     /// `theta0 >= 0` entry by entry; every network has input dimension `d_i` and a width
-    /// `> 0`; every number finite, and the constants the step derives from them (`kb^2`,
-    /// `b c3`, `b/(2 a^2)`, `gamma/(2 a^2)`, `1/tau`, `2 beta - 1`) finite too.
+    /// `> 0`; every number finite; and the constants the law derives from them finite, so
+    /// that a state on the reference (every `z_i = 0`) can always be stepped: `kb^2` and
+    /// `1/kb^2`, `1/(2 a^2)`, `b c3`, `b/(2 a^2)`, `gamma/(2 a^2)`, `2 r`, `2 r theta0`,
+    /// `b theta0/(2 a^2)`, `1/tau`, `2 beta - 1` (and `2/width^2`, checked by [`Rbf`]).
+    ///
+    /// This is the single source of the value rules: the binding and every file format go
+    /// through it.
     ///
     /// # Errors
-    /// The first rule broken, naming the field, the index and the value.
+    /// The first rule broken, naming the field the user wrote (for an overflowing product,
+    /// the factor of larger magnitude), its index and its value.
+    ///
+    /// ```
+    /// use fxtc_core::{presets, Mode};
+    /// let mut cfg = presets::example_a(Mode::Paper)?;
+    /// cfg.kb[0] = 1e-160; // 1/kb^2 overflows: the controller could never step
+    /// let err = cfg.validate().unwrap_err();
+    /// assert_eq!(err.to_string(), "kb[0] = 1e-160: 1/kb^2 overflows, no step could be computed");
+    /// let mut cfg = presets::example_a(Mode::Paper)?;
+    /// (cfg.gamma[0], cfg.a[0]) = (1e308, 0.5); // gamma/(2 a^2) = 2e308 overflows
+    /// assert_eq!(
+    ///     cfg.validate().unwrap_err().to_string(),
+    ///     "gamma[0] = 1e+308: gamma/(2 a^2) overflows, no step could be computed"
+    /// );
+    /// # Ok::<(), fxtc_core::ConfigError>(())
+    /// ```
     pub fn validate(&self) -> Result<(), ConfigError> {
         Self::check_order(self.order)?;
         let n = self.order;
@@ -284,11 +353,11 @@ impl<const N: usize, const L: usize, const D: usize> Config<N, L, D> {
         for (k, net) in self.rbf.iter().take(n).enumerate() {
             let expected = input_dim(k);
             if net.dim() != expected {
-                return Err(ConfigError::new(
+                return Err(ConfigError::count(
                     Field::RbfCenters,
                     Some(k),
-                    net.dim() as f64,
-                    Problem::WrongLength {
+                    net.dim(),
+                    Problem::WrongDimension {
                         expected,
                         got: net.dim(),
                     },
@@ -305,21 +374,51 @@ impl<const N: usize, const L: usize, const D: usize> Config<N, L, D> {
                 ));
             }
         }
-        // Derived constants of the step must be finite (no overflow hidden in the hot path).
+        // Derived constants of the step must be finite (no overflow hidden in the hot path),
+        // and so must their products with theta0 that the first step on the reference forms.
+        let b = Factor::new(Field::B, None, self.b);
         for k in 0..n {
             let get = |arr: &[f64; N]| arr.get(k).copied().unwrap_or(f64::NAN);
-            let (kb, c3, a, gamma) = (get(&self.kb), get(&self.c3), get(&self.a), get(&self.gamma));
-            derived(Field::Kb, k, kb, kb * kb)?;
-            derived(Field::C3, k, c3, self.b * c3)?;
-            derived(Field::A, k, a, self.b / (2.0 * a * a))?;
-            derived(Field::A, k, a, gamma / (2.0 * a * a))?;
+            let i = Some(k);
+            let kb = get(&self.kb);
+            derived(Field::Kb, i, kb, kb * kb, "kb^2")?;
+            derived(Field::Kb, i, kb, 1.0 / (kb * kb), "1/kb^2")?;
+            let a = get(&self.a);
+            let inv_2a2 = 1.0 / (2.0 * a * a);
+            derived(Field::A, i, a, inv_2a2, "1/(2 a^2)")?;
+            let a = Factor::with_magnitude(Field::A, i, a, inv_2a2);
+            let c3 = Factor::new(Field::C3, i, get(&self.c3));
+            let gamma = Factor::new(Field::Gamma, i, get(&self.gamma));
+            let r = get(&self.r);
+            derived(Field::R, i, r, 2.0 * r, "2 r")?;
+            let r = Factor::with_magnitude(Field::R, i, r, 2.0 * r);
+            let theta0 = Factor::new(Field::Theta0, i, get(&self.theta0));
+            let nn_gain = product(b, a, "b/(2 a^2)")?;
+            product(b, c3, "b c3")?;
+            product(gamma, a, "gamma/(2 a^2)")?;
+            product(theta0, r, "2 r theta0")?;
+            product(theta0, nn_gain, "b theta0/(2 a^2)")?;
             if k + 1 < n {
                 let tau = get(&self.tau);
-                derived(Field::Tau, k, tau, 1.0 / tau)?;
+                derived(Field::Tau, i, tau, 1.0 / tau, "1/tau")?;
             }
         }
-        derived(Field::Beta, usize::MAX, self.beta, 2.0 * self.beta - 1.0)?;
+        derived(
+            Field::Beta,
+            None,
+            self.beta,
+            2.0 * self.beta - 1.0,
+            "2 beta - 1",
+        )?;
         Ok(())
+    }
+
+    /// The `n - 1` filter time constants `tau_2..tau_n` in use (the array [`Config::tau`]
+    /// has room for `N`; entries from `order - 1` on are ignored).
+    #[must_use]
+    pub fn tau(&self) -> &[f64] {
+        let filters = self.order.saturating_sub(1);
+        self.tau.get(..filters).unwrap_or(&self.tau)
     }
 
     /// `true` if `alpha < 0.6`, outside the range of the paper's Remark 4 (allowed, but a
@@ -369,16 +468,74 @@ fn non_negative(field: Field, arr: &[f64], n: usize) -> Result<(), ConfigError> 
     Ok(())
 }
 
-fn derived(field: Field, k: usize, value: f64, derived: f64) -> Result<(), ConfigError> {
+fn derived(
+    field: Field,
+    index: Option<usize>,
+    value: f64,
+    derived: f64,
+    name: &'static str,
+) -> Result<(), ConfigError> {
     if derived.is_finite() {
         Ok(())
     } else {
-        let index = if k == usize::MAX { None } else { Some(k) };
         Err(ConfigError::new(
             field,
             index,
             value,
-            Problem::DerivedNotFinite,
+            Problem::DerivedNotFinite { derived: name },
         ))
     }
+}
+
+/// A factor of a derived product: the field the user wrote, its value, and the magnitude it
+/// enters the product with (`1/(2 a^2)` for `a`).
+#[derive(Clone, Copy)]
+struct Factor {
+    field: Field,
+    index: Option<usize>,
+    value: f64,
+    magnitude: f64,
+}
+
+impl Factor {
+    const fn new(field: Field, index: Option<usize>, value: f64) -> Self {
+        Self::with_magnitude(field, index, value, value)
+    }
+
+    const fn with_magnitude(
+        field: Field,
+        index: Option<usize>,
+        value: f64,
+        magnitude: f64,
+    ) -> Self {
+        Self {
+            field,
+            index,
+            value,
+            magnitude,
+        }
+    }
+}
+
+/// The product of two factors, which must be finite; otherwise the factor of larger
+/// magnitude (in decades) is the one reported. The result is a factor attributed the same
+/// way, for a further product.
+fn product(x: Factor, y: Factor, name: &'static str) -> Result<Factor, ConfigError> {
+    let value = x.magnitude * y.magnitude;
+    let decades = |f: &Factor| libm::fabs(libm::log10(libm::fabs(f.magnitude)));
+    let culprit = if decades(&x) >= decades(&y) { x } else { y };
+    if !value.is_finite() {
+        return Err(ConfigError::new(
+            culprit.field,
+            culprit.index,
+            culprit.value,
+            Problem::DerivedNotFinite { derived: name },
+        ));
+    }
+    Ok(Factor::with_magnitude(
+        culprit.field,
+        culprit.index,
+        culprit.value,
+        value,
+    ))
 }

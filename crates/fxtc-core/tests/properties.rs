@@ -49,7 +49,7 @@ proptest! {
         let out = ctrl.step(&x, xd, xd_dot, xd_ddot, dt);
         let out = out.map_err(|e| TestCaseError::fail(format!("{e} for x = {x:?}")))?;
         prop_assert!(out.u.is_finite());
-        for t in out.steps() {
+        for t in out.stages() {
             prop_assert!(t.barrier_margin > 0.0);
             prop_assert!(t.varrho.is_finite() && t.xi.is_finite() && t.p.is_finite());
         }
@@ -117,7 +117,7 @@ proptest! {
 pub fn order_n_config(n: usize) -> fxtc_core::DynConfig {
     use fxtc_core::{input_dim, Config, Gains, Rbf};
     let rbf: Vec<Rbf<64, 10>> = (0..n)
-        .map(|k| Rbf::diagonal(11, input_dim(k), -5.0, 5.0, 2.0).unwrap())
+        .map(|k| Rbf::diagonal(input_dim(k), -5.0, 5.0, 11, 2.0).unwrap())
         .collect();
     let ones = vec![1.0; n];
     let kb = vec![100.0; n];
@@ -164,7 +164,7 @@ fn every_order_from_1_to_8_steps() {
         }
         let out = *ctrl.last_output().unwrap();
         assert!(out.u != 0.0, "order {n}");
-        assert_eq!(out.steps().len(), n);
+        assert_eq!(out.stages().len(), n);
         assert_eq!(ctrl.state_len(), 2 * n);
         assert!(ctrl.step(&x[..n - 1], 0.0, 0.0, 0.0, 1e-3).is_err());
     }
@@ -179,10 +179,25 @@ fn controller_types_are_send_sync_copy() {
     assert_traits::<fxtc_core::ConfigError>();
 }
 
+/// FNV-1a over 64-bit words: a checksum that does not depend on the standard library's
+/// hasher, so its value can be pinned.
+struct Fnv(u64);
+
+impl Fnv {
+    fn write_u64(&mut self, v: u64) {
+        for b in v.to_le_bytes() {
+            self.0 = (self.0 ^ u64::from(b)).wrapping_mul(0x0100_0000_01b3);
+        }
+    }
+    fn finish(&self) -> u64 {
+        self.0
+    }
+}
+
+/// Checksum of 20,000 closed-loop samples of Example A (u, z_i and Theta_hat_i bit by bit).
 fn trajectory_hash(mode: Mode) -> u64 {
-    use std::hash::{DefaultHasher, Hasher};
     let mut ctrl = example(mode);
-    let mut h = DefaultHasher::new();
+    let mut h = Fnv(0xcbf2_9ce4_8422_2325);
     let f = |x: [f64; 2], u: f64| [x[1] + 0.1 * x[0] * x[0], 0.1 * x[0] * x[1] - 0.2 * x[0] + u];
     let (dt, mut x) = (1e-3, [0.2, -0.3]);
     for k in 0..20_000 {
@@ -195,7 +210,7 @@ fn trajectory_hash(mode: Mode) -> u64 {
         };
         let out = *ctrl.step_inputs(&inputs, dt).unwrap();
         h.write_u64(out.u.to_bits());
-        for t in out.steps() {
+        for t in out.stages() {
             h.write_u64(t.z.to_bits());
             h.write_u64(t.theta_hat.to_bits());
         }
@@ -217,4 +232,12 @@ fn bit_identical_run_after_run() {
         trajectory_hash(Mode::Paper),
         trajectory_hash(Mode::Compensated)
     );
+}
+
+/// The closed-loop trajectory is pinned bit for bit: a refactoring of the law that changes
+/// any rounding changes these values (a deliberate change of the numerics updates them).
+#[test]
+fn closed_loop_checksum_is_pinned() {
+    assert_eq!(trajectory_hash(Mode::Paper), 0x7049_97d7_3e6c_51f1);
+    assert_eq!(trajectory_hash(Mode::Compensated), 0x0feb_8316_8be3_4456);
 }
