@@ -17,10 +17,16 @@ own row, and the engine gives the same bits whatever the block size or the threa
 
 ``stop_when(table)`` is evaluated between blocks on the finished blocks ``0..j`` in run
 order, and the sweep keeps exactly the blocks ``0..j`` of the first ``j`` where it holds, so
-the stopping point does not depend on the order in which blocks finish. A block that takes
-longer than ``timeout`` seconds stops at its next check and counts as failed; with
-``continue_on_error`` a failed block is reported and the others go on. Ctrl-C returns the
-finished blocks, marked incomplete.
+the stopping point does not depend on the order in which blocks finish. With ``continue_on_error``
+a failed block is reported and the others go on. Ctrl-C returns the finished blocks, marked
+incomplete (the running blocks are dropped).
+
+A sweep with a ``timeout`` watches every sample of its blocks: the reference is wrapped in a
+check of the clock, so a block that runs too long stops within one sample and counts as
+failed, and a cancelled block (Ctrl-C, early stop) stops at once. The wrapped reference
+takes the engine's NumPy loop instead of its compiled loop (which only takes a plain
+:class:`fxtc.Sine`), so such sweeps are slower. Without a timeout the blocks run in the
+compiled loop: progress then moves block by block, and Ctrl-C waits for the running blocks.
 """
 
 from __future__ import annotations
@@ -335,10 +341,11 @@ def run_block(
     threads : int or None, optional
         Threads of the engine (default: its own default).
     cancel : threading.Event, optional
-        Setting it stops the block at its next sample.
+        Setting it stops the block at its next sample (only with a ``timeout``, see the
+        module docstring).
     on_progress : callable, optional
         ``on_progress(runs)`` about a hundred times per block, with the fraction of the
-        block's runs advanced since the last call (exact with one engine thread).
+        block's runs advanced since the last call (only with a ``timeout``).
 
     Returns
     -------
@@ -376,8 +383,8 @@ def run_block(
         plant.fault = _array_fault(base.plant.fault, fault_params)
         T0 = fault_params.get("T0", T0)
     reference: Callable[[float], Any] = base.reference
-    if spec.timeout is not None or cancel is not None or on_progress is not None:
-        deadline = None if spec.timeout is None else time.monotonic() + spec.timeout
+    if spec.timeout is not None:
+        deadline = time.monotonic() + spec.timeout
         samples = round(base.t_end / base.dt) + 1
         every = max(1, samples // 100)
         reference = _Guard(reference, deadline, cancel, on_progress, every, m * every / samples)

@@ -9,7 +9,7 @@ one more table describing what varies from run to run::
     n = 1024                    # runs (grid: points per variable)
     seed = 0                    # root seed of the design
     block_size = 256            # runs per block (optional)
-    timeout = 600.0             # seconds per block (optional)
+    timeout = 600.0             # seconds per block (optional; checked at every sample)
     continue_on_error = false   # a failed block does not stop the sweep
     retries = 2                 # dask: retries of a failed block
 
@@ -580,7 +580,7 @@ def _tail(message: str) -> str:
 
 
 def _default_block(n_runs: int) -> int:
-    return max(1, min(n_runs, max(_MIN_BLOCK, min(_MAX_BLOCK, -(-n_runs // 8)))))
+    return max(1, min(n_runs, max(_MIN_BLOCK, min(_MAX_BLOCK, -(-n_runs // 32)))))
 
 
 def spec_hash(doc: Mapping[str, Any]) -> str:
