@@ -1,19 +1,56 @@
 //! Template for embedding the controller in a fixed-rate loop.
 //!
 //! Runs the paper's Example A (74) with the incipient actuator fault (75)-(76)
-//! (`nu = 8`, `T0 = 10 s`) for 20 s at 1 kHz: at each sample the controller reads the
-//! measured state, computes `u`, and `u` is held while the plant advances by one RK4 step
-//! (zero-order hold), exactly like a sampled-data implementation on hardware. Prints the
-//! tracking error once per second and a summary.
+//! (`nu = 8`, `T0 = 10 s`) at 1 kHz, paced in real time: every sample has a deadline
+//! `start + k dt` on the monotonic clock (`std::time::Instant`); the loop sleeps until shortly
+//! before it and spins the rest of the way, then the controller reads the measured state,
+//! computes `u`, and `u` is held while the plant advances by one RK4 step (zero-order hold),
+//! as a sampled-data implementation on hardware does. It prints the tracking error once per
+//! second, then the timing of the loop: the wake-up lateness against each deadline (the
+//! jitter), the time of each controller step, and the count of missed deadlines.
 //!
 //! ```text
-//! cargo run --release -p fxtc-core --example embedded_loop [-- compensated]
+//! cargo run --release -p fxtc-core --example embedded_loop [-- [compensated] [--seconds S] [--unpaced]]
 //! ```
 //!
+//! `--seconds` sets the horizon (default 20 s of real time); `--unpaced` runs the same loop
+//! as fast as possible (simulated time only).
+//!
 //! On a microcontroller, replace `plant_step` by "write u to the actuator, wait for the next
-//! tick, read the sensors"; the controller itself needs no heap and no `std`.
+//! tick, read the sensors"; the controller itself needs no heap and no `std` (the timing
+//! statistics here use `std` and a `Vec`, outside the controller).
+
+use std::time::{Duration, Instant};
 
 use fxtc_core::{presets, Controller, Mode, StepError};
+
+/// How long before a deadline the loop stops sleeping and starts spinning: the OS wakes a
+/// sleeping thread late by tens of microseconds, so the last stretch is spun.
+const SPIN: Duration = Duration::from_micros(200);
+
+/// Waits until `deadline` (sleep, then spin) and returns the lateness of the wake-up.
+fn wait_until(deadline: Instant) -> Duration {
+    let now = Instant::now();
+    if deadline > now + SPIN {
+        std::thread::sleep(deadline - now - SPIN);
+    }
+    while Instant::now() < deadline {
+        std::hint::spin_loop();
+    }
+    Instant::now().saturating_duration_since(deadline)
+}
+
+/// Median, 99th percentile and maximum of `samples` (sorted in place), in microseconds.
+fn summary(samples: &mut [Duration]) -> (f64, f64, f64) {
+    samples.sort_unstable();
+    let at = |q: f64| {
+        let last = samples.len().saturating_sub(1);
+        // Nearest-rank quantile; the index is within bounds by construction.
+        let i = ((q * last as f64).round() as usize).min(last);
+        samples.get(i).map_or(f64::NAN, |d| d.as_secs_f64() * 1e6)
+    };
+    (at(0.5), at(0.99), at(1.0))
+}
 
 /// Example A with the fault `kappa(t - T0) chi(x, u)` of (75)-(76).
 fn plant(t: f64, x: [f64; 2], u: f64) -> [f64; 2] {
@@ -46,22 +83,58 @@ fn plant_step(t: f64, x: [f64; 2], u: f64, h: f64) -> [f64; 2] {
 }
 
 fn main() -> Result<(), Box<dyn std::error::Error>> {
-    let mode = match std::env::args().nth(1).as_deref() {
-        Some("compensated") => Mode::Compensated,
-        _ => Mode::Paper,
+    let args: Vec<String> = std::env::args().skip(1).collect();
+    let mode = if args.iter().any(|a| a == "compensated") {
+        Mode::Compensated
+    } else {
+        Mode::Paper
     };
+    let paced = !args.iter().any(|a| a == "--unpaced");
+    let seconds: f64 = match args.iter().position(|a| a == "--seconds") {
+        Some(i) => args.get(i + 1).ok_or("--seconds needs a value")?.parse()?,
+        None => 20.0,
+    };
+    if !(seconds > 0.0 && seconds <= 3600.0) {
+        return Err(format!("--seconds = {seconds}: must be in (0, 3600]").into());
+    }
     // Construction validates the configuration once; a `ConfigError` names the bad field.
     let mut ctrl = Controller::new(presets::example_a(mode)?)?;
 
     let dt = 1e-3; // 1 kHz
+    let period = Duration::from_secs_f64(dt);
+    let samples = (seconds / dt).round() as u32;
+    let mut lateness = Vec::with_capacity(samples as usize + 1);
+    let mut step_time = Vec::with_capacity(samples as usize + 1);
+    let mut missed = 0_u32;
     let mut x = [0.2, -0.3];
     let (mut max_after_1s, mut u_min, mut u_max) = (0.0_f64, f64::INFINITY, f64::NEG_INFINITY);
-    println!("mode = {}", mode.name());
+    println!(
+        "mode = {}, {} s, {}",
+        mode.name(),
+        seconds,
+        if paced {
+            "paced in real time"
+        } else {
+            "unpaced"
+        }
+    );
     println!("{:>6} {:>12} {:>10} {:>10}", "t [s]", "z1", "u", "theta_1");
-    for k in 0..=20_000u32 {
+    let start = Instant::now();
+    for k in 0..=samples {
         let t = f64::from(k) * dt;
+        let deadline = start + period * k;
+        if paced {
+            lateness.push(wait_until(deadline));
+        }
         let (xd, xd_dot, xd_ddot) = (0.5 * t.sin(), 0.5 * t.cos(), -0.5 * t.sin());
-        let u = match ctrl.step(&x, xd, xd_dot, xd_ddot, dt) {
+        let began = Instant::now();
+        let result = ctrl.step(&x, xd, xd_dot, xd_ddot, dt);
+        let done = Instant::now();
+        step_time.push(done - began);
+        if paced && done > deadline + period {
+            missed += 1;
+        }
+        let u = match result {
             Ok(out) => {
                 let z1 = out.terms[0].z;
                 if k % 1000 == 0 {
@@ -87,6 +160,13 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         u_max = u_max.max(u);
         x = plant_step(t, x, u, dt);
     }
-    println!("max |z1| on [1 s, 20 s] = {max_after_1s:.3e}, u in [{u_min:.2}, {u_max:.2}]");
+    println!("max |z1| on [1 s, {seconds} s] = {max_after_1s:.3e}, u in [{u_min:.2}, {u_max:.2}]");
+    let (med, p99, max) = summary(&mut step_time);
+    println!("controller step [us]: median {med:.3}, p99 {p99:.3}, max {max:.3}");
+    if paced {
+        let (med, p99, max) = summary(&mut lateness);
+        println!("wake-up lateness (jitter) [us]: median {med:.3}, p99 {p99:.3}, max {max:.3}");
+        println!("missed deadlines: {missed} of {}", samples + 1);
+    }
     Ok(())
 }
