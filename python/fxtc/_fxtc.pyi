@@ -69,7 +69,8 @@ def validate_config(cfg: Mapping[str, Any]) -> dict[str, Any]:
     -------
     dict
         ``Controller.from_config(cfg).to_config()``: keys in canonical order, numbers as
-        ``float`` (``order`` an ``int``), lists as ``list``, ``mode`` filled in.
+        ``float`` (``order`` an ``int``), lists as ``list``, ``mode`` filled in, every RBF
+        network with its explicit ``centers`` (a compact entry is expanded).
 
     Raises
     ------
@@ -186,8 +187,11 @@ class Controller:
             ``kb, c1, c2, c3, a, gamma`` (``n`` numbers > 0), ``r`` and ``theta0`` (``n``
             numbers >= 0), ``tau`` (``n - 1`` numbers > 0) and ``rbf``: ``n`` mappings
             ``{"centers": l_i rows of d_i numbers, "width": > 0}`` with ``d_1 = 3``,
-            ``d_i = i + 2`` and ``l_i <= MAX_NODES``. Lists may be lists, tuples or NumPy
-            arrays. Unknown keys are refused.
+            ``d_i = i + 2`` and ``l_i <= MAX_NODES``, or in the compact form
+            ``{"nodes": l_i, "low": lo, "high": hi, "width": > 0}`` (``l_i`` centres
+            ``c_j [1, ..., 1]``, ``c_j`` evenly spaced from ``lo`` to ``hi``), or one compact
+            mapping for every stage. Lists may be lists, tuples or NumPy arrays. Unknown keys
+            are refused.
 
         Returns
         -------
@@ -406,8 +410,9 @@ class Controller:
         -------
         dict
             Keys in canonical order, numbers as ``float`` (``order`` an ``int``), lists as
-            ``list``, centres as lists of rows. ``Controller.from_config(c.to_config())``
-            builds an identical controller.
+            ``list``, centres as lists of rows (the explicit form, also for a controller
+            built from the compact ``{nodes, low, high, width}`` form).
+            ``Controller.from_config(c.to_config())`` builds an identical controller.
         """
 
     def get_state(self) -> npt.NDArray[np.float64]:

@@ -21,8 +21,15 @@ key         meaning
 ``tau``     ``n - 1`` filter time constants ``tau_i > 0`` of ``s_2 .. s_n`` [s]
 ``theta0``  ``n`` initial estimates ``Theta_hat_i(0) >= 0``
 ``rbf``     ``n`` objects ``{"centers": l_i rows of d_i numbers, "width": eta_i > 0}``
-            with ``d_1 = 3`` and ``d_i = i + 2``
+            with ``d_1 = 3`` and ``d_i = i + 2``; or, in the compact form, ``n``
+            objects ``{"nodes": l_i, "low": lo, "high": hi, "width": eta_i}`` (a
+            diagonal grid of ``l_i`` centres from ``lo`` to ``hi`` in every input
+            dimension, :func:`fxtc.presets.diagonal_centers`), or one such object for
+            every stage
 ==========  ==========================================================================
+
+The normalised copy (and :func:`dump_config`, and ``Controller.to_config``) always writes
+the explicit centres, whichever form was given.
 
 The value rules live in one place, the compiled core: :func:`validate_config` hands the
 mapping to it and returns its normalised copy, or raises the core's
@@ -50,6 +57,10 @@ TOML layout of a controller configuration (the ``rbf`` list is an array of table
     [[rbf]]
     width = 2.0
     centers = [[-5.0, -5.0, -5.0], [0.0, 0.0, 0.0], [5.0, 5.0, 5.0]]
+
+or, with the compact form, one line for every stage::
+
+    rbf = { nodes = 11, low = -5.0, high = 5.0, width = 2.0 }
 """
 
 from __future__ import annotations
@@ -106,7 +117,8 @@ def validate_config(cfg: Mapping[str, Any], *, source: str | None = None) -> dic
     -------
     dict
         A new dict with the keys in canonical order, every number a Python ``float``
-        (``order`` an ``int``) and every vector a ``list``.
+        (``order`` an ``int``) and every vector a ``list``; RBF networks with their
+        explicit ``centers`` (a compact ``{nodes, low, high, width}`` entry is expanded).
 
     Raises
     ------

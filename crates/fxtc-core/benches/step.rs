@@ -131,7 +131,7 @@ fn bench_floor<const N: usize, const D: usize>(
 fn benches(c: &mut Criterion) {
     let dt_a = 1e-3;
     for mode in [Mode::Paper, Mode::Compensated] {
-        let cfg = presets::example_a(mode).unwrap();
+        let cfg = presets::example_a_config(mode).unwrap();
         let data = record(
             Controller::new(cfg).unwrap(),
             [0.2, -0.3],
@@ -164,7 +164,7 @@ fn benches(c: &mut Criterion) {
     }
     let dt_em = 1e-4;
     for mode in [Mode::Paper, Mode::Compensated] {
-        let cfg = presets::electromechanical(mode).unwrap();
+        let cfg = presets::electromechanical_config(mode).unwrap();
         let data = record(
             Controller::new(cfg).unwrap(),
             [0.2, 0.0, 0.0],
@@ -185,7 +185,7 @@ fn benches(c: &mut Criterion) {
     }
     c.bench_function("construct/example_a", |b| {
         b.iter_batched(
-            || presets::example_a(Mode::Paper).unwrap(),
+            || presets::example_a_config(Mode::Paper).unwrap(),
             |cfg| Controller::new(black_box(cfg)).map(|c| c.order()),
             BatchSize::SmallInput,
         );

@@ -51,7 +51,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         _ => Mode::Paper,
     };
     // Construction validates the configuration once; a `ConfigError` names the bad field.
-    let mut ctrl = Controller::new(presets::example_a(mode)?)?;
+    let mut ctrl = Controller::new(presets::example_a_config(mode)?)?;
 
     let dt = 1e-3; // 1 kHz
     let mut x = [0.2, -0.3];

@@ -88,7 +88,7 @@ fn main() {
     let n: usize = std::env::args()
         .nth(2)
         .map_or(20_000, |s| s.parse().expect("a count"));
-    let cfg = presets::example_a(Mode::Paper).unwrap();
+    let cfg = presets::example_a_config(Mode::Paper).unwrap();
     let mut ctrl = Controller::new(cfg).unwrap();
     let dt = 1e-3;
     let data = record(&mut ctrl, dt);

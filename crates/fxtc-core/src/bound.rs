@@ -99,7 +99,7 @@ impl<const N: usize> FixedTimeBound<N> {
     ///
     /// ```
     /// use fxtc_core::{presets, AnalysisConstants, FixedTimeBound, Mode};
-    /// let cfg = presets::example_a(Mode::Paper)?;
+    /// let cfg = presets::example_a_config(Mode::Paper)?;
     /// let consts = AnalysisConstants::recipe(&cfg, [30.0, 0.0]);
     /// let bound = FixedTimeBound::new(&cfg, &consts)?;
     /// // lambda_1 = lambda_2 = r = 0.01: T_max = 1000 + 5/0.005 = 2000 s.

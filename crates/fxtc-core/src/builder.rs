@@ -19,7 +19,7 @@
 //!     .tau(&[0.01]) // n - 1 entries: tau_2..tau_n
 //!     .rbf_diagonal(-5.0, 5.0, 11, 2.0) // every stage: 11 nodes on the diagonal
 //!     .build()?;
-//! assert_eq!(cfg, fxtc_core::presets::example_a(Mode::Compensated)?);
+//! assert_eq!(cfg, fxtc_core::presets::example_a_config(Mode::Compensated)?);
 //! let mut ctrl = Controller::new(cfg)?;
 //! assert!(ctrl.step(&[0.2, -0.3], 0.0, 0.5, 0.0, 1e-3)?.u.is_finite());
 //! # Ok::<(), Box<dyn std::error::Error>>(())

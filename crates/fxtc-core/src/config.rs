@@ -313,11 +313,11 @@ impl<const N: usize, const L: usize, const D: usize> Config<N, L, D> {
     ///
     /// ```
     /// use fxtc_core::{presets, Mode};
-    /// let mut cfg = presets::example_a(Mode::Paper)?;
+    /// let mut cfg = presets::example_a_config(Mode::Paper)?;
     /// cfg.kb[0] = 1e-160; // 1/kb^2 overflows: the controller could never step
     /// let err = cfg.validate().unwrap_err();
     /// assert_eq!(err.to_string(), "kb[0] = 1e-160: 1/kb^2 overflows, no step could be computed");
-    /// let mut cfg = presets::example_a(Mode::Paper)?;
+    /// let mut cfg = presets::example_a_config(Mode::Paper)?;
     /// (cfg.gamma[0], cfg.a[0]) = (1e308, 0.5); // gamma/(2 a^2) = 2e308 overflows
     /// assert_eq!(
     ///     cfg.validate().unwrap_err().to_string(),

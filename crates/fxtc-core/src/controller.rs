@@ -20,7 +20,7 @@ pub use crate::state::{Inputs, State};
 ///
 /// ```
 /// use fxtc_core::{presets, Controller, Mode};
-/// let mut ctrl = Controller::new(presets::example_a(Mode::Paper)?)?;
+/// let mut ctrl = Controller::new(presets::example_a_config(Mode::Paper)?)?;
 /// // First sample of Example A: x(0) = [0.2, -0.3], xd = 0.5 sin t at t = 0.
 /// let out = ctrl.step(&[0.2, -0.3], 0.0, 0.5, 0.0, 1e-3)?;
 /// assert!((out.u - (-23.29451550453554)).abs() < 1e-9);
@@ -230,6 +230,7 @@ impl<const N: usize, const L: usize, const D: usize> Controller<N, L, D> {
     ///
     /// # Errors
     /// * [`StepError::NonFiniteInput`], [`StepError::InvalidDt`]: bad inputs;
+    /// * [`StepError::DtTooLarge`]: `2 r_i dt > 1`, which would take `Theta_hat_i` below 0;
     /// * [`StepError::BarrierViolation`]: `|z_i| >= kb_i` or `z_i` not finite;
     /// * [`StepError::NonFinite`]: overflow to a non-finite `varrho_i`, `Theta_hat_i`, `s_i`.
     pub fn update(

@@ -51,6 +51,12 @@ pub enum Field {
     RbfWidth,
     /// `rbf`, the list of networks itself.
     Rbf,
+    /// `rbf[i].nodes`, the number of nodes of a diagonal grid (the compact form).
+    RbfNodes,
+    /// `rbf[i].low`, the first centre coordinate of a diagonal grid.
+    RbfLow,
+    /// `rbf[i].high`, the last centre coordinate of a diagonal grid.
+    RbfHigh,
 }
 
 impl Field {
@@ -76,13 +82,19 @@ impl Field {
             Self::RbfCenters => "centers",
             Self::RbfWidth => "width",
             Self::Rbf => "rbf",
+            Self::RbfNodes => "nodes",
+            Self::RbfLow => "low",
+            Self::RbfHigh => "high",
         }
     }
 
     /// Whether the field lives inside an element of `rbf` (printed as `rbf[i].name`).
     #[must_use]
     pub const fn is_rbf_member(self) -> bool {
-        matches!(self, Self::RbfCenters | Self::RbfWidth)
+        matches!(
+            self,
+            Self::RbfCenters | Self::RbfWidth | Self::RbfNodes | Self::RbfLow | Self::RbfHigh
+        )
     }
 }
 
@@ -444,6 +456,17 @@ pub enum StepError {
         /// The value given.
         dt: f64,
     },
+    /// `2 r_i dt > 1`: the explicit Euler step of the estimate (see `docs/law.md` §8) would
+    /// take `Theta_hat_i` below 0, the invariant `Theta_hat_i >= 0` that `theta0` and
+    /// `import_state` enforce. The largest admissible step is `dt_max = 1/(2 max_i r_i)`.
+    DtTooLarge {
+        /// The value given.
+        dt: f64,
+        /// 1-based index `i` of the stage with the largest leakage `r_i`.
+        index: usize,
+        /// `1/(2 r_i)`, the largest `dt` the estimate of that stage admits.
+        dt_max: f64,
+    },
     /// `|z_i| >= kb_i` or `z_i` is not finite: the barrier Lyapunov function is undefined.
     BarrierViolation {
         /// 1-based stage index `i`, as in the paper.
@@ -474,6 +497,13 @@ impl fmt::Display for StepError {
                 write!(f, "{input} = {}: inputs must be finite", PyFloat(value))
             }
             Self::InvalidDt { dt } => write!(f, "dt = {}: must be finite and > 0", PyFloat(dt)),
+            Self::DtTooLarge { dt, index, dt_max } => write!(
+                f,
+                "dt = {}: too large for the leakage r_{index}, must be <= 1/(2 r_{index}) = {} \
+                 (a larger step drives theta_hat_{index} negative)",
+                PyFloat(dt),
+                PyFloat(dt_max)
+            ),
             Self::BarrierViolation { index, z, kb } => write!(
                 f,
                 "barrier violated at stage {index}: |z_{index}| = {} >= kb_{index} = {}",

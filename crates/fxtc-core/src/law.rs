@@ -60,6 +60,11 @@ pub(crate) struct Law<const N: usize, const L: usize, const D: usize> {
     pub(crate) config: Config<N, L, D>,
     params: [StageParams; N],
     beta_exp: Exponent,
+    /// `max_i 2 r_i` (0 without leakage): a step is admitted only if `dt max_leak <= 1`, so
+    /// that the explicit Euler step keeps every `Theta_hat_i >= 0`.
+    max_leak: f64,
+    /// 1-based stage of [`Law::max_leak`] (the first one on a tie).
+    max_leak_stage: usize,
 }
 
 impl<const N: usize, const L: usize, const D: usize> Law<N, L, D> {
@@ -84,10 +89,18 @@ impl<const N: usize, const L: usize, const D: usize> Law<N, L, D> {
                 },
             };
         }
+        let (mut max_leak, mut max_leak_stage) = (0.0, 1);
+        for (k, p) in params.iter().enumerate().take(config.order) {
+            if p.leak > max_leak {
+                (max_leak, max_leak_stage) = (p.leak, k + 1);
+            }
+        }
         Self {
             config,
             params,
             beta_exp: Exponent::new(2.0 * config.beta - 1.0),
+            max_leak,
+            max_leak_stage,
         }
     }
 
@@ -160,7 +173,7 @@ impl<const N: usize, const L: usize, const D: usize> Law<N, L, D> {
                 got: inputs.x.len(),
             });
         };
-        check_inputs(x, &inputs, dt)?;
+        check_inputs(x, &inputs, dt, self.max_leak, self.max_leak_stage)?;
 
         next.initialized = true;
         out.order = n;
@@ -323,8 +336,10 @@ impl<const N: usize, const L: usize, const D: usize> Law<N, L, D> {
         let theta_hat_dot = adaptive::theta_hat_dot(sp.adapt_gain, sp.leak, bar.xi, p, th);
         let th_new = adaptive::euler(th, theta_hat_dot, dt);
         // One test for the three results (`s_new` is 0 for stage 1); the culprit, in the
-        // order varrho_i, Theta_hat_i, s_i, is found only on failure.
-        if !math::all_finite([varrho, th_new, pre.s_new]) {
+        // order varrho_i, Theta_hat_i, s_i, is found only on failure. `dt 2 r_i <= 1` (checked
+        // with the inputs) keeps `Theta_hat_i >= 0`; the sign test catches the rounding at
+        // `dt 2 r_i = 1` exactly.
+        if !math::all_finite([varrho, th_new, pre.s_new]) | (th_new < 0.0) {
             return Err(diagnose(&Overflow {
                 index,
                 kb: sp.kb,
@@ -333,6 +348,7 @@ impl<const N: usize, const L: usize, const D: usize> Law<N, L, D> {
                 r: bar.r,
                 p,
                 adapt_gain: sp.adapt_gain,
+                leak: sp.leak,
                 th,
                 dt,
                 w: pre.w,
@@ -367,6 +383,8 @@ struct Overflow {
     r: f64,
     p: f64,
     adapt_gain: f64,
+    /// `2 r_i`.
+    leak: f64,
     th: f64,
     dt: f64,
     w: f64,
@@ -416,6 +434,12 @@ fn diagnose(o: &Overflow) -> StepError {
             None => Cause::LargeTerm { term: "sum" },
         };
         (Quantity::Varrho, cause)
+    } else if o.th_new < 0.0 {
+        return StepError::DtTooLarge {
+            dt: o.dt,
+            index: o.index,
+            dt_max: 1.0 / (2.0 * o.leak),
+        };
     } else if !o.th_new.is_finite() {
         let learn = o.adapt_gain * o.xi * o.xi * o.p;
         let cause = if o.theta_hat_dot.is_finite() {
@@ -468,23 +492,43 @@ struct Surface {
     s_new: f64,
 }
 
-/// The `docs/law.md` §15.2 input checks: finite `x_1..x_n`, `xd`, `xd_dot`, `xd_ddot`; `dt` finite and `> 0`.
+/// The `docs/law.md` §15.2 input checks: finite `x_1..x_n`, `xd`, `xd_dot`, `xd_ddot`; `dt` finite,
+/// `> 0` and at most `1/max_leak` (`max_leak = max_i 2 r_i`, stage `leak_stage`).
 /// One combined test on the usual path; the offending input is located only on failure.
 #[inline(always)]
-fn check_inputs(x: &[f64], inputs: &Sample<'_>, dt: f64) -> Result<(), StepError> {
+fn check_inputs(
+    x: &[f64],
+    inputs: &Sample<'_>,
+    dt: f64,
+    max_leak: f64,
+    leak_stage: usize,
+) -> Result<(), StepError> {
     if math::all_finite_slice(x)
         & math::all_finite([inputs.xd, inputs.xd_dot, inputs.xd_ddot, dt])
         & (dt > 0.0)
+        & (dt * max_leak <= 1.0)
     {
         return Ok(());
     }
-    locate_input_error(x, [inputs.xd, inputs.xd_dot, inputs.xd_ddot], dt)
+    locate_input_error(
+        x,
+        [inputs.xd, inputs.xd_dot, inputs.xd_ddot],
+        dt,
+        max_leak,
+        leak_stage,
+    )
 }
 
 /// The first bad input, in the order `x_1..x_n, xd, xd_dot, xd_ddot, dt`.
 #[cold]
 #[inline(never)]
-fn locate_input_error(x: &[f64], reference: [f64; 3], dt: f64) -> Result<(), StepError> {
+fn locate_input_error(
+    x: &[f64],
+    reference: [f64; 3],
+    dt: f64,
+    max_leak: f64,
+    leak_stage: usize,
+) -> Result<(), StepError> {
     for (i, &v) in x.iter().enumerate() {
         if !v.is_finite() {
             return Err(StepError::NonFiniteInput {
@@ -500,6 +544,13 @@ fn locate_input_error(x: &[f64], reference: [f64; 3], dt: f64) -> Result<(), Ste
         if !v.is_finite() {
             return Err(StepError::NonFiniteInput { input, value: v });
         }
+    }
+    if dt.is_finite() && dt > 0.0 {
+        return Err(StepError::DtTooLarge {
+            dt,
+            index: leak_stage,
+            dt_max: 1.0 / max_leak,
+        });
     }
     Err(StepError::InvalidDt { dt })
 }

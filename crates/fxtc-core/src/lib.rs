@@ -41,7 +41,7 @@
 //!     [0, 1].map(|i| x[i] + h / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i]))
 //! }
 //!
-//! let mut ctrl = Controller::new(presets::example_a(Mode::Compensated)?)?;
+//! let mut ctrl = Controller::new(presets::example_a_config(Mode::Compensated)?)?;
 //! let (dt, mut x) = (1e-3, [0.2, -0.3]);
 //! let mut worst_after_1s: f64 = 0.0;
 //! for k in 0..3000 {
@@ -66,13 +66,13 @@
 //! ```
 //! use fxtc_core::{presets, Controller, Field, Mode, StepError};
 //!
-//! let mut cfg = presets::example_a(Mode::Paper)?;
+//! let mut cfg = presets::example_a_config(Mode::Paper)?;
 //! cfg.kb[1] = -1.0;
 //! let err = Controller::new(cfg).unwrap_err();
 //! assert_eq!(err.field, Field::Kb);
 //! assert_eq!(err.to_string(), "kb[1] = -1.0: must be > 0");
 //!
-//! let mut ctrl = Controller::new(presets::example_a(Mode::Paper)?)?;
+//! let mut ctrl = Controller::new(presets::example_a_config(Mode::Paper)?)?;
 //! let err = ctrl.step(&[0.7, 0.0], 0.0, 0.5, 0.0, 1e-3).unwrap_err();
 //! assert_eq!(err, StepError::BarrierViolation { index: 1, z: 0.7, kb: 0.6 });
 //! assert_eq!(*ctrl.state(), ctrl.initial_state());

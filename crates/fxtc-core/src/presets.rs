@@ -1,8 +1,23 @@
 //! The paper's two examples with the gains of `docs/law.md` §13.
 //!
-//! * [`example_a`]: the second-order example (74), `n = 2`, 11 nodes per network.
-//! * [`electromechanical`]: the single-link DC-motor system (77) in controller coordinates
-//!   `[x_1, x_2, x_3/Dm]` (see `docs/law.md` §10.2), `n = 3`; the motor voltage is `V = L Dm u`.
+//! * [`example_a_config`]: the second-order example (74), `n = 2`, 11 nodes per network.
+//! * [`electromechanical_config`]: the single-link DC-motor system (77) in controller
+//!   coordinates `[x_1, x_2, x_3/Dm]` (see `docs/law.md` §10.2), `n = 3`; the motor voltage is
+//!   `V = L Dm u`.
+//!
+//! Each returns a validated [`Config`], not a controller (the Python
+//! `fxtc.presets.example_a_config` returns the same configuration as a dict, and
+//! `fxtc.presets.example_a` a controller). Build the controller with
+//! [`crate::Controller::new`]:
+//!
+//! ```
+//! use fxtc_core::{presets, Controller, Mode};
+//! let ctrl = Controller::new(presets::example_a_config(Mode::Paper)?)?;
+//! assert_eq!(ctrl.order(), 2);
+//! # Ok::<(), fxtc_core::ConfigError>(())
+//! ```
+//!
+//! [`example_a`] and [`electromechanical`] are the same functions under their older names.
 
 use crate::config::{Config, Gains, Mode};
 use crate::error::ConfigError;
@@ -48,11 +63,11 @@ pub mod motor {
     pub const I_MAX: f64 = 20.0;
 }
 
-/// Example A (74) with the gains of `docs/law.md` §13.
+/// The configuration of Example A (74) with the gains of `docs/law.md` §13.
 ///
 /// # Errors
 /// Never for these constants; the `Result` is kept so the construction path is the checked one.
-pub fn example_a(mode: Mode) -> Result<Config<2, 11, 4>, ConfigError> {
+pub fn example_a_config(mode: Mode) -> Result<Config<2, 11, 4>, ConfigError> {
     let rbf = [
         Rbf::diagonal(3, -5.0, 5.0, 11, 2.0).map_err(|e| e.at(0))?,
         Rbf::diagonal(4, -5.0, 5.0, 11, 2.0).map_err(|e| e.at(1))?,
@@ -78,11 +93,12 @@ pub fn example_a(mode: Mode) -> Result<Config<2, 11, 4>, ConfigError> {
     )
 }
 
-/// The electromechanical example (77) in controller coordinates, gains of `docs/law.md` §13.
+/// The configuration of the electromechanical example (77) in controller coordinates, gains
+/// of `docs/law.md` §13.
 ///
 /// # Errors
 /// Never for these constants.
-pub fn electromechanical(mode: Mode) -> Result<Config<3, 11, 5>, ConfigError> {
+pub fn electromechanical_config(mode: Mode) -> Result<Config<3, 11, 5>, ConfigError> {
     let rbf = [
         Rbf::diagonal(3, -5.0, 5.0, 11, 2.0).map_err(|e| e.at(0))?,
         Rbf::diagonal(4, -5.0, 5.0, 11, 2.0).map_err(|e| e.at(1))?,
@@ -109,6 +125,27 @@ pub fn electromechanical(mode: Mode) -> Result<Config<3, 11, 5>, ConfigError> {
     )
 }
 
+/// The configuration of Example A: the same as [`example_a_config`] (it returns a [`Config`],
+/// not a controller), under its older name.
+///
+/// # Errors
+/// Never for these constants.
+#[inline]
+pub fn example_a(mode: Mode) -> Result<Config<2, 11, 4>, ConfigError> {
+    example_a_config(mode)
+}
+
+/// The configuration of the electromechanical example: the same as
+/// [`electromechanical_config`] (it returns a [`Config`], not a controller), under its older
+/// name.
+///
+/// # Errors
+/// Never for these constants.
+#[inline]
+pub fn electromechanical(mode: Mode) -> Result<Config<3, 11, 5>, ConfigError> {
+    electromechanical_config(mode)
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -122,7 +159,15 @@ mod tests {
 
     #[test]
     fn presets_validate() {
-        assert!(example_a(Mode::Paper).is_ok());
-        assert!(electromechanical(Mode::Compensated).is_ok());
+        assert!(example_a_config(Mode::Paper).is_ok());
+        assert!(electromechanical_config(Mode::Compensated).is_ok());
+        assert_eq!(
+            example_a(Mode::Compensated),
+            example_a_config(Mode::Compensated)
+        );
+        assert_eq!(
+            electromechanical(Mode::Paper),
+            electromechanical_config(Mode::Paper)
+        );
     }
 }

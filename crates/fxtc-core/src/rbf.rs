@@ -100,10 +100,26 @@ impl<const L: usize, const D: usize> Rbf<L, D> {
     /// `count` centres `c_j [1, ..., 1]` in `R^dim` with `c_j` evenly spaced in
     /// `[low, high]` (`c_1 = low`, `c_count = high`; a single node sits at `low`), all of
     /// width `width`. The arguments are in the order of the Python helper
-    /// `fxtc.presets.diagonal_centers(dim, low, high, count)`, plus the width.
+    /// `fxtc.presets.diagonal_centers(dim, low, high, count)`, plus the width; the compact
+    /// form `rbf = { nodes, low, high, width }` of the configuration builds its networks
+    /// with this function.
+    ///
+    /// ```
+    /// use fxtc_core::{Field, Problem, Rbf};
+    /// let net: Rbf<11, 4> = Rbf::diagonal(4, -5.0, 5.0, 11, 2.0)?;
+    /// assert_eq!((net.nodes(), net.dim()), (11, 4));
+    /// assert_eq!(net.centers()[1].as_slice(), &[-4.0; 4]);
+    /// let err = Rbf::<11, 4>::diagonal(4, -5.0, 5.0, 12, 2.0).unwrap_err();
+    /// assert_eq!(err.field, Field::RbfNodes);
+    /// assert_eq!(err.at(1).to_string(), "rbf[1].nodes = 12: exceeds this controller type's capacity 11");
+    /// # Ok::<(), fxtc_core::ConfigError>(())
+    /// ```
     ///
     /// # Errors
-    /// As [`Rbf::from_flat`]; also if `low`/`high` are not finite.
+    /// [`Field::RbfNodes`] if `count` is 0 or above the capacity `L`; [`Field::RbfLow`] or
+    /// [`Field::RbfHigh`] if `low` or `high` is not finite or `high - low` overflows;
+    /// [`Field::RbfCenters`] if `dim` is 0 or above `D`; [`Field::RbfWidth`] as in
+    /// [`Rbf::from_flat`].
     pub fn diagonal(
         dim: usize,
         low: f64,
@@ -120,27 +136,30 @@ impl<const L: usize, const D: usize> Rbf<L, D> {
                 Problem::ExceedsCapacity { capacity: D },
             ));
         }
-        if l == 0 || l > L {
+        if l == 0 {
             return Err(ConfigError::count(
-                Field::RbfCenters,
+                Field::RbfNodes,
+                None,
+                l,
+                Problem::NotPositive,
+            ));
+        }
+        if l > L {
+            return Err(ConfigError::count(
+                Field::RbfNodes,
                 None,
                 l,
                 Problem::ExceedsCapacity { capacity: L },
             ));
         }
-        for v in [lo, hi] {
+        for (field, v) in [(Field::RbfLow, lo), (Field::RbfHigh, hi)] {
             if !v.is_finite() {
-                return Err(ConfigError::new(
-                    Field::RbfCenters,
-                    None,
-                    v,
-                    Problem::NotFinite,
-                ));
+                return Err(ConfigError::new(field, None, v, Problem::NotFinite));
             }
         }
         if !(hi - lo).is_finite() {
             return Err(ConfigError::new(
-                Field::RbfCenters,
+                Field::RbfHigh,
                 None,
                 hi,
                 Problem::DerivedNotFinite {
@@ -290,6 +309,37 @@ mod tests {
         assert_eq!(c[0].as_slice(), &[-5.0, -5.0, -5.0, 0.0]);
         assert_eq!(c[10].as_slice(), &[5.0, 5.0, 5.0, 0.0]);
         assert_eq!(c[5].as_slice(), &[0.0, 0.0, 0.0, 0.0]);
+    }
+
+    #[test]
+    fn diagonal_errors_name_the_compact_fields() {
+        extern crate std;
+        use std::string::ToString;
+        let field = |r: Result<Rbf<4, 3>, ConfigError>| r.unwrap_err().field;
+        assert_eq!(field(Rbf::diagonal(3, 0.0, 1.0, 0, 1.0)), Field::RbfNodes);
+        assert_eq!(field(Rbf::diagonal(3, 0.0, 1.0, 5, 1.0)), Field::RbfNodes);
+        assert_eq!(
+            field(Rbf::diagonal(3, f64::NAN, 1.0, 2, 1.0)),
+            Field::RbfLow
+        );
+        assert_eq!(
+            field(Rbf::diagonal(3, 0.0, f64::INFINITY, 2, 1.0)),
+            Field::RbfHigh
+        );
+        assert_eq!(
+            field(Rbf::diagonal(3, -f64::MAX, f64::MAX, 2, 1.0)),
+            Field::RbfHigh
+        );
+        assert_eq!(field(Rbf::diagonal(3, 0.0, 1.0, 2, 0.0)), Field::RbfWidth);
+        assert_eq!(field(Rbf::diagonal(4, 0.0, 1.0, 2, 1.0)), Field::RbfCenters);
+        let e = Rbf::<4, 3>::diagonal(3, 0.0, 1.0, 0, 1.0)
+            .unwrap_err()
+            .at(2);
+        assert_eq!(e.to_string(), "rbf[2].nodes = 0: must be > 0");
+        let e = Rbf::<4, 3>::diagonal(3, f64::NAN, 1.0, 2, 1.0)
+            .unwrap_err()
+            .at(0);
+        assert!(e.to_string().starts_with("rbf[0].low = nan"), "{e}");
     }
 
     #[test]

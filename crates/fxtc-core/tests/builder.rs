@@ -34,7 +34,7 @@ fn electromechanical(mode: Mode) -> ConfigBuilder<3, 11, 5> {
 fn builds_the_presets() {
     for mode in [Mode::Paper, Mode::Compensated] {
         let cfg: Em = electromechanical(mode).build().unwrap();
-        assert_eq!(cfg, presets::electromechanical(mode).unwrap());
+        assert_eq!(cfg, presets::electromechanical_config(mode).unwrap());
         assert_eq!(cfg.tau(), &[0.01, 0.002]);
         let cfg: Em = electromechanical(mode)
             .filter_init(FilterInit::State)
@@ -153,6 +153,10 @@ fn the_first_error_is_kept_and_values_are_validated() {
         .rbf_diagonal(-5.0, 5.0, 12, 2.0)
         .build()
         .unwrap_err();
-    assert_eq!(e.field, Field::RbfCenters);
+    assert_eq!(e.field, Field::RbfNodes);
     assert_eq!(e.index, Some(0));
+    assert_eq!(
+        e.to_string(),
+        "rbf[0].nodes = 12: exceeds this controller type's capacity 11"
+    );
 }

@@ -34,22 +34,22 @@ fn every_vector_conforms_with_the_run_time_sized_controller() {
 fn presets_equal_the_vector_configs_and_conform() {
     let a = file("example_a_paper");
     assert_eq!(
-        presets::example_a(Mode::Paper).unwrap(),
+        presets::example_a_config(Mode::Paper).unwrap(),
         config_from_json(&a["config"])
     );
-    let mut c = Controller::new(presets::example_a(Mode::Paper).unwrap()).unwrap();
+    let mut c = Controller::new(presets::example_a_config(Mode::Paper).unwrap()).unwrap();
     replay(&mut c, &a);
 
     let ac = file("example_a_compensated");
     assert_eq!(
-        presets::example_a(Mode::Compensated).unwrap(),
+        presets::example_a_config(Mode::Compensated).unwrap(),
         config_from_json(&ac["config"])
     );
-    let mut c = Controller::new(presets::example_a(Mode::Compensated).unwrap()).unwrap();
+    let mut c = Controller::new(presets::example_a_config(Mode::Compensated).unwrap()).unwrap();
     replay(&mut c, &ac);
 
     let em = file("electromechanical_paper");
-    let cfg = presets::electromechanical(Mode::Paper).unwrap();
+    let cfg = presets::electromechanical_config(Mode::Paper).unwrap();
     assert_eq!(cfg, config_from_json(&em["config"]));
     let mut c = Controller::new(cfg).unwrap();
     replay(&mut c, &em);

@@ -15,11 +15,11 @@ fn the_default_is_virtual_and_names_round_trip() {
     assert_eq!(FilterInit::default(), FilterInit::Virtual);
     for mode in [Mode::Paper, Mode::Compensated] {
         assert_eq!(
-            presets::example_a(mode).unwrap().filter_init,
+            presets::example_a_config(mode).unwrap().filter_init,
             FilterInit::Virtual
         );
         assert_eq!(
-            presets::electromechanical(mode).unwrap().filter_init,
+            presets::electromechanical_config(mode).unwrap().filter_init,
             FilterInit::Virtual
         );
     }
@@ -39,7 +39,7 @@ fn the_default_is_virtual_and_names_round_trip() {
 
 #[test]
 fn virtual_starts_the_filter_at_the_virtual_control() {
-    let mut ctrl = Controller::new(presets::example_a(Mode::Paper).unwrap()).unwrap();
+    let mut ctrl = Controller::new(presets::example_a_config(Mode::Paper).unwrap()).unwrap();
     let out = *ctrl.step(&[0.2, -0.3], 0.0, 0.5, 0.0, 1e-3).unwrap();
     let [t1, t2] = [out.stages()[0], out.stages()[1]];
     assert_eq!(t2.s, t1.varrho);
@@ -50,7 +50,7 @@ fn virtual_starts_the_filter_at_the_virtual_control() {
 #[test]
 fn state_starts_the_filter_at_the_measured_state() {
     for mode in [Mode::Paper, Mode::Compensated] {
-        let mut cfg = presets::electromechanical(mode).unwrap();
+        let mut cfg = presets::electromechanical_config(mode).unwrap();
         cfg.filter_init = FilterInit::State;
         let mut ctrl = Controller::new(cfg).unwrap();
         let x = [0.2, 0.1, -0.4];
@@ -80,7 +80,7 @@ fn state_starts_the_filter_at_the_measured_state() {
 #[test]
 fn state_admits_a_start_that_virtual_refuses() {
     let x0 = [0.5, 0.0];
-    let cfg = presets::example_a(Mode::Paper).unwrap();
+    let cfg = presets::example_a_config(Mode::Paper).unwrap();
     let mut virt = Controller::new(cfg).unwrap();
     let err = virt.step(&x0, 0.0, 0.5, 0.0, 1e-3).unwrap_err();
     assert!(
@@ -99,7 +99,7 @@ fn state_admits_a_start_that_virtual_refuses() {
 
 #[test]
 fn a_refused_first_step_leaves_the_filters_uninitialised() {
-    let mut cfg = presets::example_a(Mode::Compensated).unwrap();
+    let mut cfg = presets::example_a_config(Mode::Compensated).unwrap();
     cfg.filter_init = FilterInit::State;
     let mut ctrl = Controller::new(cfg).unwrap();
     let before = *ctrl.state();

@@ -22,7 +22,7 @@ type Case = (fn(&mut Cfg), Field, Option<usize>, &'static str);
 type Setter = (Field, fn(&mut Cfg, f64));
 
 fn example(mode: Mode) -> ExampleA {
-    Controller::new(presets::example_a(mode).unwrap()).unwrap()
+    Controller::new(presets::example_a_config(mode).unwrap()).unwrap()
 }
 
 /// Steps once on the reference (`xd = xd_dot = 0`, `x = 0`: every `z_i = 0`).
@@ -34,7 +34,7 @@ fn step_on_reference(cfg: Cfg) -> Result<f64, StepError> {
 #[test]
 fn tiny_kb_that_could_never_step_is_refused_by_name() {
     for (k, v) in [(0, 1e-200), (0, 1e-160), (1, 1e-160), (1, 5e-324)] {
-        let mut cfg = presets::example_a(Mode::Paper).unwrap();
+        let mut cfg = presets::example_a_config(Mode::Paper).unwrap();
         cfg.kb[k] = v;
         let e = Controller::new(cfg).unwrap_err();
         assert_eq!(
@@ -48,7 +48,7 @@ fn tiny_kb_that_could_never_step_is_refused_by_name() {
             "{msg}"
         );
     }
-    let mut cfg = presets::example_a(Mode::Paper).unwrap();
+    let mut cfg = presets::example_a_config(Mode::Paper).unwrap();
     cfg.kb[0] = 1e-160;
     assert_eq!(
         Controller::new(cfg).unwrap_err().to_string(),
@@ -62,7 +62,7 @@ fn the_smallest_accepted_kb_steps_on_the_reference() {
     for mode in [Mode::Paper, Mode::Compensated] {
         for k in 0..2 {
             let mut kb = 7.4e-155;
-            let mut cfg = presets::example_a(mode).unwrap();
+            let mut cfg = presets::example_a_config(mode).unwrap();
             cfg.kb[k] = kb;
             assert!(Controller::new(cfg).is_err());
             while Controller::new(cfg).is_err() {
@@ -128,7 +128,7 @@ fn an_overflowing_product_blames_the_field_written() {
         ),
     ];
     for (set, field, index, msg) in cases {
-        let mut cfg = presets::example_a(Mode::Paper).unwrap();
+        let mut cfg = presets::example_a_config(Mode::Paper).unwrap();
         set(&mut cfg);
         let e = cfg.validate().unwrap_err();
         assert_eq!((e.field, e.index), (field, index), "{e}");
@@ -138,7 +138,7 @@ fn an_overflowing_product_blames_the_field_written() {
 
 #[test]
 fn counts_are_integers() {
-    let mut cfg = presets::example_a(Mode::Paper).unwrap();
+    let mut cfg = presets::example_a_config(Mode::Paper).unwrap();
     cfg.order = 3;
     let e = Controller::new(cfg).unwrap_err();
     assert_eq!(e.value, Value::Count(3));
@@ -182,7 +182,7 @@ fn every_config_message_is_short_and_names_field_index_and_value() {
     let mut refused = 0;
     for (field, set) in setters {
         for v in extremes {
-            let mut cfg = presets::example_a(Mode::Paper).unwrap();
+            let mut cfg = presets::example_a_config(Mode::Paper).unwrap();
             set(&mut cfg, v);
             let Err(e) = cfg.validate() else { continue };
             refused += 1;
@@ -218,7 +218,18 @@ fn step_messages_use_python_repr() {
 
 #[test]
 fn a_huge_dt_far_from_the_barrier_is_blamed_on_dt() {
+    // With leakage, the rule `2 r_i dt <= 1` refuses it before the law runs.
     let mut ctrl = example(Mode::Paper);
+    let e = ctrl.step(&[0.2, -0.3], 0.0, 0.5, 0.0, 1e308).unwrap_err();
+    assert_eq!(
+        e.to_string(),
+        "dt = 1e+308: too large for the leakage r_1, must be <= 1/(2 r_1) = 50.0 \
+         (a larger step drives theta_hat_1 negative)"
+    );
+    // Without leakage the estimate overflows, and the overflow is blamed on dt.
+    let mut cfg = presets::example_a_config(Mode::Paper).unwrap();
+    cfg.r = [0.0, 0.0];
+    let mut ctrl: ExampleA = Controller::new(cfg).unwrap();
     let before = *ctrl.state();
     let e = ctrl.step(&[0.2, -0.3], 0.0, 0.5, 0.0, 1e308).unwrap_err();
     assert_eq!(
@@ -260,7 +271,7 @@ fn a_huge_estimate_is_blamed_on_the_estimate() {
 
 #[test]
 fn an_overflow_next_to_a_tiny_barrier_is_blamed_on_the_barrier() {
-    let mut cfg = presets::example_a(Mode::Paper).unwrap();
+    let mut cfg = presets::example_a_config(Mode::Paper).unwrap();
     cfg.kb[0] = 1e-150;
     let mut ctrl = Controller::new(cfg).unwrap();
     let x1 = 1e-150 * (1.0 - 1e-15);
@@ -281,7 +292,7 @@ fn an_overflow_next_to_a_tiny_barrier_is_blamed_on_the_barrier() {
 
 #[test]
 fn fixed_time_bound_blames_an_infinite_nbar() {
-    let cfg = presets::example_a(Mode::Paper).unwrap();
+    let cfg = presets::example_a_config(Mode::Paper).unwrap();
     let consts = AnalysisConstants::recipe(&cfg, [f64::INFINITY, 0.0]);
     let e = FixedTimeBound::new(&cfg, &consts).unwrap_err();
     assert_eq!(

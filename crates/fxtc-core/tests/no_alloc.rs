@@ -52,7 +52,7 @@ fn run<const N: usize, const L: usize, const D: usize>(ctrl: &mut Controller<N, 
 fn main() {
     // Build outside the region (construction does not allocate either, but it is not the
     // property under test).
-    let mut fixed = Controller::new(presets::example_a(Mode::Paper).unwrap()).unwrap();
+    let mut fixed = Controller::new(presets::example_a_config(Mode::Paper).unwrap()).unwrap();
     let v: serde_json::Value = serde_json::from_str(VECTORS[1].1).unwrap();
     let mut dynamic = Box::new(DynController::new(config_from_json(&v["config"])).unwrap());
 

@@ -14,7 +14,7 @@ use fxtc_core::{Controller, DynController, Inputs, Mode, State, StepError};
 use proptest::prelude::*;
 
 fn example(mode: Mode) -> ExampleA {
-    Controller::new(presets::example_a(mode).unwrap()).unwrap()
+    Controller::new(presets::example_a_config(mode).unwrap()).unwrap()
 }
 
 fn mode_strategy() -> impl Strategy<Value = Mode> {

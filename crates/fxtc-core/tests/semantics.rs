@@ -13,7 +13,7 @@ use fxtc_core::{
 };
 
 fn example(mode: Mode) -> ExampleA {
-    Controller::new(presets::example_a(mode).unwrap()).unwrap()
+    Controller::new(presets::example_a_config(mode).unwrap()).unwrap()
 }
 
 /// The filter state s_2 the first call will use (varrho_1(0)), found by probing with a
@@ -171,6 +171,77 @@ fn input_errors_name_the_input_and_change_nothing() {
     assert_eq!(ctrl, before, "state, last output and config unchanged");
 }
 
+/// A `dt` with `2 r_i dt > 1` would make the explicit Euler step of the estimate negative,
+/// which `import_state` (and `theta0`) forbid: the step is refused, naming `dt`, and the state
+/// is untouched; at `dt = 1/(2 r)` exactly the estimates stay `>= 0` and the exported state
+/// imports again.
+#[test]
+fn a_dt_that_would_drive_the_estimate_negative_is_refused() {
+    let mut ctrl = example(Mode::Paper);
+    // A few ordinary steps, so that Theta_hat > 0 (leakage then acts).
+    for k in 0..20 {
+        ctrl.step(&[0.2, -0.3], 0.0, 0.5, 0.0, 1e-3)
+            .unwrap_or_else(|e| panic!("step {k}: {e}"));
+    }
+    assert!(ctrl.state().theta_hat[0] > 0.0);
+    let before = ctrl;
+    // r = [0.01, 0.01]: dt_max = 1/(2 * 0.01) = 50.
+    for dt in [50.0 * (1.0 + 1e-15), 51.0, 1e3, 1e300, f64::MAX] {
+        let err = ctrl.step(&[0.2, -0.3], 0.0, 0.5, 0.0, dt).unwrap_err();
+        assert_eq!(
+            err,
+            StepError::DtTooLarge {
+                dt,
+                index: 1,
+                dt_max: 50.0
+            },
+            "dt = {dt}"
+        );
+        let msg = err.to_string();
+        assert!(msg.starts_with("dt = "), "{msg}");
+        assert!(msg.contains("r_1") && msg.contains("50.0"), "{msg}");
+        assert!(msg.len() < 200, "{msg}");
+        assert_eq!(ctrl, before, "dt = {dt}: state unchanged");
+        // The pure form refuses it the same way.
+        let inputs = fxtc_core::Inputs {
+            x: [0.2, -0.3],
+            xd: 0.0,
+            xd_dot: 0.5,
+            xd_ddot: 0.0,
+        };
+        assert_eq!(ctrl.update(ctrl.state(), &inputs, dt).unwrap_err(), err);
+    }
+    // The largest admitted step keeps every estimate >= 0, so its state can be imported.
+    // (Far from the barrier with a small z the learning term is small; the estimate may
+    // land anywhere in [0, ...) but never below 0.)
+    let mut edge = ctrl;
+    if edge.step(&[0.2, -0.3], 0.0, 0.5, 0.0, 50.0).is_ok() {
+        assert!(edge.state().theta_hat.iter().all(|&t| t >= 0.0));
+        let mut buf = [0.0; 4];
+        edge.export_state(&mut buf).unwrap();
+        let mut other = example(Mode::Paper);
+        other.import_state(&buf).unwrap();
+    }
+    // Without leakage every finite dt is admitted by this rule.
+    let mut cfg = presets::example_a_config(Mode::Paper).unwrap();
+    cfg.r = [0.0, 0.0];
+    let mut no_leak = Controller::new(cfg).unwrap();
+    let res = no_leak.step(&[0.2, -0.3], 0.0, 0.5, 0.0, 1e3);
+    assert!(!matches!(res, Err(StepError::DtTooLarge { .. })), "{res:?}");
+    // The stage named is the one with the largest leakage.
+    let mut cfg = presets::example_a_config(Mode::Paper).unwrap();
+    cfg.r = [0.01, 0.25];
+    let mut second = Controller::new(cfg).unwrap();
+    assert_eq!(
+        second.step(&[0.2, -0.3], 0.0, 0.5, 0.0, 3.0).unwrap_err(),
+        StepError::DtTooLarge {
+            dt: 3.0,
+            index: 2,
+            dt_max: 2.0
+        }
+    );
+}
+
 /// Fault injection: a NaN at sample k is refused, the state is bit-equal to before, and after
 /// clean inputs resume the trajectory equals the un-faulted run exactly.
 #[test]
@@ -240,7 +311,7 @@ fn varrho_is_the_sum_of_its_terms() {
 
 #[test]
 fn first_order_controller() {
-    let full = presets::example_a(Mode::Paper).unwrap();
+    let full = presets::example_a_config(Mode::Paper).unwrap();
     let rbf = [Rbf::<11, 4>::diagonal(3, -5.0, 5.0, 11, 2.0).unwrap()];
     let cfg = Config::<1, 11, 4>::from_slices(
         1,
@@ -330,7 +401,7 @@ fn validation_table() {
     let (mut tried, mut rejected) = (0, 0);
     for (field, set, zero_ok) in per_step {
         for v in bad {
-            let mut cfg = presets::example_a(Mode::Paper).unwrap();
+            let mut cfg = presets::example_a_config(Mode::Paper).unwrap();
             set(&mut cfg, v);
             tried += 1;
             match Controller::new(cfg) {
@@ -373,7 +444,7 @@ fn validation_table() {
     ];
     for (field, set, values) in scalars {
         for &v in values {
-            let mut cfg = presets::example_a(Mode::Paper).unwrap();
+            let mut cfg = presets::example_a_config(Mode::Paper).unwrap();
             set(&mut cfg, v);
             tried += 1;
             let e = Controller::new(cfg).unwrap_err();
@@ -382,17 +453,17 @@ fn validation_table() {
         }
     }
     // Derived constants that overflow.
-    let mut cfg = presets::example_a(Mode::Paper).unwrap();
+    let mut cfg = presets::example_a_config(Mode::Paper).unwrap();
     cfg.kb[0] = 1e200;
     assert_eq!(
         Controller::new(cfg).unwrap_err().problem,
         Problem::DerivedNotFinite { derived: "kb^2" }
     );
-    let mut cfg = presets::example_a(Mode::Paper).unwrap();
+    let mut cfg = presets::example_a_config(Mode::Paper).unwrap();
     cfg.a[1] = 1e-200;
     assert_eq!(Controller::new(cfg).unwrap_err().field, Field::A);
     // Order and RBF shape.
-    let mut cfg = presets::example_a(Mode::Paper).unwrap();
+    let mut cfg = presets::example_a_config(Mode::Paper).unwrap();
     cfg.order = 3;
     assert!(matches!(
         Controller::new(cfg).unwrap_err().problem,
@@ -400,7 +471,7 @@ fn validation_table() {
     ));
     cfg.order = 0;
     assert_eq!(Controller::new(cfg).unwrap_err().field, Field::Order);
-    let mut cfg = presets::example_a(Mode::Paper).unwrap();
+    let mut cfg = presets::example_a_config(Mode::Paper).unwrap();
     cfg.rbf[1] = Rbf::diagonal(3, -5.0, 5.0, 11, 2.0).unwrap();
     let e = Controller::new(cfg).unwrap_err();
     assert_eq!((e.field, e.index), (Field::RbfCenters, Some(1)));
@@ -414,7 +485,7 @@ fn validation_table() {
 
 #[test]
 fn fixed_time_bound_matches_the_reference_figures() {
-    let cfg = presets::example_a(Mode::Paper).unwrap();
+    let cfg = presets::example_a_config(Mode::Paper).unwrap();
     let consts = AnalysisConstants::recipe(&cfg, [30.0, 0.0]);
     assert_eq!(consts.varsigma, 30.0 * 30.0 * 0.01);
     let b = FixedTimeBound::new(&cfg, &consts).unwrap();

@@ -333,50 +333,166 @@ pub(crate) fn step_batch<'py>(
     }
 }
 
-/// `Controller.fixed_time_bound(nbar, theta, varsigma, vbar)`.
+/// The arguments of `Controller.fixed_time_bound` after conversion.
+pub(crate) struct BoundArgs {
+    /// `Nbar_j`, `n - 1` entries.
+    nbar: Vec<f64>,
+    /// `theta` of Lemma 2.
+    theta: f64,
+    /// `varsigma`, or the recipe's.
+    varsigma: Option<f64>,
+    /// `Vbar`.
+    vbar: f64,
+    /// Assumed NN error bounds `eps_i`, `n` entries.
+    eps: Vec<f64>,
+    /// Assumed ideal parameters `Theta_i`, `n` entries.
+    theta_ideal: Vec<f64>,
+}
+
+/// An optional scalar argument (the real-number rules of [`crate::convert`]), or `default`.
+fn opt_scalar(
+    py: Python<'_>,
+    obj: Option<&Bound<'_, PyAny>>,
+    name: &'static str,
+    default: f64,
+) -> PyResult<f64> {
+    match obj {
+        None => Ok(default),
+        Some(o) => scalar(o, name).map_err(|e| e.into_pyerr(py, &[])),
+    }
+}
+
+/// `eps` or `theta_ideal`: one real number for every stage, or `n` of them; each finite
+/// and `>= 0`.
+fn per_stage(
+    py: Python<'_>,
+    obj: Option<&Bound<'_, PyAny>>,
+    name: &'static str,
+    n: usize,
+) -> PyResult<Vec<f64>> {
+    let values = match obj {
+        None => vec![0.0; n],
+        Some(o) => {
+            let list_like = match o.cast::<PyUntypedArray>() {
+                Ok(arr) => arr.ndim() > 0,
+                Err(_) => !is_text(o) && o.cast::<PySequence>().is_ok(),
+            };
+            if list_like {
+                let v = vector_capped(o, name, n).map_err(|e| e.into_pyerr(py, &[n]))?;
+                if v.len() != n {
+                    return Err(ArgError::Shape {
+                        argument: name,
+                        shape: vec![v.len()],
+                    }
+                    .into_pyerr(py, &[n]));
+                }
+                v
+            } else {
+                vec![scalar(o, name).map_err(|e| e.into_pyerr(py, &[]))?; n]
+            }
+        }
+    };
+    if let Some((i, v)) = values
+        .iter()
+        .enumerate()
+        .find(|(_, v)| !(v.is_finite() && **v >= 0.0))
+    {
+        return Err(errors::input_error(
+            py,
+            &format!(
+                "{name}[{i}] = {}: must be finite and >= 0 for the fixed-time bound",
+                fxtc_core::repr::PyFloat(*v)
+            ),
+            name,
+        ));
+    }
+    Ok(values)
+}
+
+impl BoundArgs {
+    /// Converts the arguments of `fixed_time_bound` for a controller of order `n`.
+    #[allow(clippy::too_many_arguments)]
+    pub(crate) fn read(
+        py: Python<'_>,
+        n: usize,
+        nbar: &Bound<'_, PyAny>,
+        theta: Option<&Bound<'_, PyAny>>,
+        varsigma: Option<&Bound<'_, PyAny>>,
+        vbar: Option<&Bound<'_, PyAny>>,
+        eps: Option<&Bound<'_, PyAny>>,
+        theta_ideal: Option<&Bound<'_, PyAny>>,
+    ) -> PyResult<Self> {
+        let filters = n.saturating_sub(1);
+        let nbar =
+            vector_capped(nbar, "nbar", filters).map_err(|e| e.into_pyerr(py, &[filters]))?;
+        if nbar.len() != filters {
+            return Err(ArgError::Shape {
+                argument: "nbar",
+                shape: vec![nbar.len()],
+            }
+            .into_pyerr(py, &[filters]));
+        }
+        let theta = opt_scalar(py, theta, "theta", 0.5)?;
+        let varsigma = match varsigma {
+            None => None,
+            Some(o) if o.is_none() => None,
+            Some(o) => Some(scalar(o, "varsigma").map_err(|e| e.into_pyerr(py, &[]))?),
+        };
+        let vbar = opt_scalar(py, vbar, "vbar", 1.0)?;
+        let eps = per_stage(py, eps, "eps", n)?;
+        let theta_ideal = per_stage(py, theta_ideal, "theta_ideal", n)?;
+        Ok(Self {
+            nbar,
+            theta,
+            varsigma,
+            vbar,
+            eps,
+            theta_ideal,
+        })
+    }
+}
+
+/// `Controller.fixed_time_bound(nbar, theta, varsigma, vbar, *, eps, theta_ideal)`.
 pub(crate) fn fixed_time_bound<'py>(
     c: &PyController,
     py: Python<'py>,
-    nbar: &Bound<'py, PyAny>,
-    theta: f64,
-    varsigma: Option<f64>,
-    vbar: f64,
+    args: &BoundArgs,
 ) -> PyResult<Bound<'py, PyDict>> {
-    let filters = c.n().saturating_sub(1);
-    let nbar = vector_capped(nbar, "nbar", filters).map_err(|e| e.into_pyerr(py, &[filters]))?;
-    if nbar.len() != filters {
-        return Err(ArgError::Shape {
-            argument: "nbar",
-            shape: vec![nbar.len()],
-        }
-        .into_pyerr(py, &[filters]));
+    with_controller!(&c.inner, c => bound_dict(py, &**c, args))
+}
+
+/// Copies `src` into an array of capacity `N` (zeros beyond).
+fn padded<const N: usize>(src: &[f64]) -> [f64; N] {
+    let mut out = [0.0; N];
+    for (d, s) in out.iter_mut().zip(src) {
+        *d = *s;
     }
-    with_controller!(&c.inner, c => bound_dict(py, &**c, &nbar, theta, varsigma, vbar))
+    out
 }
 
 /// The fixed-time bound as a dict (see `fixed_time_bound`).
 fn bound_dict<'py, const N: usize, const L: usize, const D: usize>(
     py: Python<'py>,
     c: &Controller<N, L, D>,
-    nbar: &[f64],
-    theta: f64,
-    varsigma: Option<f64>,
-    vbar: f64,
+    args: &BoundArgs,
 ) -> PyResult<Bound<'py, PyDict>> {
     let cfg = c.config();
-    let filters = cfg.order.saturating_sub(1);
-    let mut nb = [0.0; N];
-    for (d, s) in nb.iter_mut().zip(nbar) {
-        *d = *s;
-    }
-    let mut consts = AnalysisConstants::recipe(cfg, nb);
-    consts.theta = theta;
-    consts.vbar = vbar;
-    if let Some(v) = varsigma {
+    let n = cfg.order;
+    let filters = n.saturating_sub(1);
+    let mut consts = AnalysisConstants::recipe(cfg, padded::<N>(&args.nbar));
+    consts.theta = args.theta;
+    consts.vbar = args.vbar;
+    if let Some(v) = args.varsigma {
         consts.varsigma = v;
     }
     let bound = FixedTimeBound::new(cfg, &consts)
         .map_err(|e| errors::from_bound_error(py, &e, cfg.tau.get(..filters).unwrap_or(&[])))?;
+    let eps = padded::<N>(&args.eps);
+    let theta_ideal = padded::<N>(&args.theta_ideal);
+    let delta = bound.delta(cfg, &consts, &eps, &theta_ideal);
+    let v_inf = bound.v_inf(delta);
+    let kb1 = cfg.kb.first().copied().unwrap_or(f64::NAN);
+    let z1_bound = FixedTimeBound::<N>::z1_bound(kb1, v_inf);
     let dict = PyDict::new(py);
     dict.set_item("t_max", bound.t_max)?;
     dict.set_item("t_max_paper", bound.t_max_paper)?;
@@ -388,9 +504,14 @@ fn bound_dict<'py, const N: usize, const L: usize, const D: usize>(
     )?;
     dict.set_item("p", bound.p)?;
     dict.set_item("k", bound.k)?;
+    dict.set_item("delta", delta)?;
+    dict.set_item("v_inf", v_inf)?;
+    dict.set_item("z1_bound", z1_bound)?;
     dict.set_item("theta", consts.theta)?;
     dict.set_item("varsigma", consts.varsigma)?;
     dict.set_item("vbar", consts.vbar)?;
-    dict.set_item("nbar", PyArray1::from_slice(py, nbar))?;
+    dict.set_item("nbar", PyArray1::from_slice(py, &args.nbar))?;
+    dict.set_item("eps", PyArray1::from_slice(py, &args.eps))?;
+    dict.set_item("theta_ideal", PyArray1::from_slice(py, &args.theta_ideal))?;
     Ok(dict)
 }

@@ -5,6 +5,12 @@
 //! numbers where numbers belong, rows of `d_i` numbers in each centre matrix) and leaves every
 //! *value* rule (finite, positive, lengths, capacities, derived constants) to the core's
 //! validation, so the messages of value errors are the core's.
+//!
+//! A network is given either with explicit centres, `{"centers": rows, "width": w}`, or in
+//! the compact form `{"nodes": l, "low": lo, "high": hi, "width": w}`: a diagonal grid of `l`
+//! centres from `lo` to `hi` in every input dimension of the stage, built by the core's
+//! `Rbf::diagonal`. `rbf` is a list of `n` networks, or one compact network for every stage.
+//! Writing back ([`to_dict`]) always gives the explicit centres.
 
 use fxtc_core::config::Config;
 use fxtc_core::{input_dim, ConfigError, Field, FilterInit, Mode, Problem, MAX_NODES, MAX_ORDER};
@@ -36,16 +42,41 @@ pub(crate) const KEYS: [&str; 16] = [
     "rbf",
 ];
 
-/// One RBF network as read from the dict: centres row by row, flattened.
+/// The centres of one RBF network as read from the dict.
+#[derive(Clone, Debug, PartialEq)]
+pub(crate) enum Centers {
+    /// `l_i * d_i` numbers, row by row (`{"centers": [[...], ...], "width": ...}`).
+    Rows(Vec<f64>),
+    /// The compact form `{"nodes": l, "low": lo, "high": hi, "width": ...}`: `l` centres
+    /// `c_j [1, ..., 1]` with `c_j` evenly spaced in `[lo, hi]`, built by the core's
+    /// `Rbf::diagonal`.
+    Diagonal {
+        /// Number of nodes (at most `MAX_NODES`, checked by the parser).
+        nodes: usize,
+        /// First centre coordinate.
+        low: f64,
+        /// Last centre coordinate.
+        high: f64,
+    },
+}
+
+/// One RBF network as read from the dict.
 #[derive(Clone, Debug, PartialEq)]
 pub(crate) struct ParsedRbf {
     /// Input dimension `d_i` (every row has this many numbers).
     pub dim: usize,
-    /// `l_i * d_i` numbers.
-    pub flat: Vec<f64>,
+    /// The centres, explicit or as a diagonal grid.
+    pub centers: Centers,
     /// Width `eta_i`.
     pub width: f64,
 }
+
+/// The keys of a network in the explicit form.
+const ROWS_KEYS: [&str; 2] = ["centers", "width"];
+/// The keys of a network in the compact form.
+const GRID_KEYS: [&str; 4] = ["nodes", "low", "high", "width"];
+/// What a network must be, for messages.
+const NETWORK: &str = "an object {centers, width} or {nodes, low, high, width}";
 
 /// A configuration dict whose structure has been checked; values are checked by the core.
 #[derive(Clone, Debug, PartialEq)]
@@ -201,7 +232,7 @@ fn number_list(obj: &Bound<'_, PyAny>, field: Field, expected: usize) -> PyResul
         .collect()
 }
 
-/// Network `i` of the `rbf` list.
+/// Network `i` of the `rbf` list, in the explicit or the compact form.
 fn network(obj: &Bound<'_, PyAny>, i: usize) -> PyResult<ParsedRbf> {
     let py = obj.py();
     let Ok(map) = obj.cast::<PyMapping>() else {
@@ -211,7 +242,7 @@ fn network(obj: &Bound<'_, PyAny>, i: usize) -> PyResult<ParsedRbf> {
             "rbf",
             Some(i),
             obj,
-            "an object with 'centers' and 'width'",
+            NETWORK,
         ));
     };
     let mut keys: Vec<String> = Vec::new();
@@ -219,10 +250,25 @@ fn network(obj: &Bound<'_, PyAny>, i: usize) -> PyResult<ParsedRbf> {
         keys.push(key.str().map_or_else(|_| repr(&key), |s| s.to_string()));
     }
     keys.sort();
-    if let Some(unknown) = keys.iter().find(|k| *k != "centers" && *k != "width") {
+    let compact = keys
+        .iter()
+        .any(|k| k == "nodes" || k == "low" || k == "high");
+    if compact && keys.iter().any(|k| k == "centers") {
         return Err(config_error(
             py,
-            &format!("rbf[{i}]: unknown key '{unknown}' (expected 'centers' and 'width')"),
+            &format!(
+                "rbf[{i}]: 'centers' and 'nodes'/'low'/'high' exclude each other (give {NETWORK})"
+            ),
+            Some(&format!("rbf[{i}].centers")),
+            Some(i),
+            None,
+        ));
+    }
+    let allowed: &[&str] = if compact { &GRID_KEYS } else { &ROWS_KEYS };
+    if let Some(unknown) = keys.iter().find(|k| !allowed.contains(&k.as_str())) {
+        return Err(config_error(
+            py,
+            &format!("rbf[{i}]: unknown key '{unknown}' (expected {NETWORK})"),
             Some(&format!("rbf[{i}].{unknown}")),
             Some(i),
             None,
@@ -241,10 +287,27 @@ fn network(obj: &Bound<'_, PyAny>, i: usize) -> PyResult<ParsedRbf> {
             ))
         }
     };
+    let dim = input_dim(i);
+    let member = |key: &str, obj: &Bound<'_, PyAny>| -> PyResult<f64> {
+        let location = format!("rbf[{i}].{key}");
+        number(obj, &location, &location, Some(i))
+    };
+    if compact {
+        let (nodes_obj, low_obj, high_obj, width_obj) =
+            (get("nodes")?, get("low")?, get("high")?, get("width")?);
+        let nodes = node_count(&nodes_obj, i)?;
+        let low = member("low", &low_obj)?;
+        let high = member("high", &high_obj)?;
+        let width = member("width", &width_obj)?;
+        return Ok(ParsedRbf {
+            dim,
+            centers: Centers::Diagonal { nodes, low, high },
+            width,
+        });
+    }
     let centers = get("centers")?;
     let width_obj = get("width")?;
     let field_c = format!("rbf[{i}].centers");
-    let dim = input_dim(i);
     let not_rows = |value: &Bound<'_, PyAny>| {
         wrong_type(
             py,
@@ -306,13 +369,82 @@ fn network(obj: &Bound<'_, PyAny>, i: usize) -> PyResult<ParsedRbf> {
             )?);
         }
     }
-    let width = number(
-        &width_obj,
-        &format!("rbf[{i}].width"),
-        &format!("rbf[{i}].width"),
+    let width = member("width", &width_obj)?;
+    Ok(ParsedRbf {
+        dim,
+        centers: Centers::Rows(flat),
+        width,
+    })
+}
+
+/// `rbf[i].nodes` of the compact form: an `int` (not `bool`) in `1..=MAX_NODES`. A larger
+/// value is refused from the integer itself, whatever its size, before anything is built.
+fn node_count(obj: &Bound<'_, PyAny>, i: usize) -> PyResult<usize> {
+    let py = obj.py();
+    let location = format!("rbf[{i}].nodes");
+    let not_int = || wrong_type(py, &location, &location, Some(i), obj, "an integer");
+    if obj.is_instance_of::<PyBool>() || obj.is_instance_of::<PyFloat>() || is_text(obj) {
+        return Err(not_int());
+    }
+    let count = ConfigError::count;
+    match obj.extract::<i64>() {
+        Ok(n) if n <= 0 => Err(config_error(
+            py,
+            &format!("{location} = {n}: must be > 0"),
+            Some(&location),
+            Some(i),
+            Some(obj),
+        )),
+        Ok(n) => match usize::try_from(n) {
+            Ok(n) if n <= MAX_NODES => Ok(n),
+            Ok(n) => Err(from_config_error(
+                py,
+                &count(
+                    Field::RbfNodes,
+                    Some(i),
+                    n,
+                    Problem::ExceedsCapacity {
+                        capacity: MAX_NODES,
+                    },
+                ),
+            )),
+            Err(_) => Err(too_many_nodes(py, &location, i, obj)),
+        },
+        Err(e) if e.is_instance_of::<PyOverflowError>(py) => {
+            if obj.lt(0).unwrap_or(false) {
+                Err(config_error(
+                    py,
+                    &format!("{location} = {}: must be > 0", repr(obj)),
+                    Some(&location),
+                    Some(i),
+                    Some(obj),
+                ))
+            } else {
+                Err(too_many_nodes(py, &location, i, obj))
+            }
+        }
+        Err(e) if is_fatal(py, &e) => Err(e),
+        Err(e) if e.is_instance_of::<PyTypeError>(py) => Err(not_int()),
+        Err(e) => {
+            let err = not_int();
+            err.set_cause(py, Some(e));
+            Err(err)
+        }
+    }
+}
+
+/// The capacity error for a node count too large for a machine integer.
+fn too_many_nodes(py: Python<'_>, location: &str, i: usize, obj: &Bound<'_, PyAny>) -> PyErr {
+    config_error(
+        py,
+        &format!(
+            "{location} = {}: exceeds this controller type's capacity {MAX_NODES}",
+            repr(obj)
+        ),
+        Some(location),
         Some(i),
-    )?;
-    Ok(ParsedRbf { dim, flat, width })
+        Some(obj),
+    )
 }
 
 /// The order: an `int` (not `bool`) in `1..=MAX_ORDER`.
@@ -479,23 +611,43 @@ pub(crate) fn parse(cfg: &Bound<'_, PyAny>) -> PyResult<Parsed> {
     let beta = scalar("beta")?;
     let b = scalar("b")?;
 
+    // `rbf` is a list of `order` networks, or one compact network for every stage.
     let rbf_obj = map.get_item("rbf")?;
-    let Some(count) = length(&rbf_obj)? else {
-        return Err(wrong_type(
-            py,
-            "rbf",
-            "rbf",
-            None,
-            &rbf_obj,
-            "a list of objects with 'centers' and 'width'",
-        ));
+    let shared = rbf_obj.cast::<PyMapping>().is_ok();
+    let count = if shared {
+        let has_centers = rbf_obj
+            .cast::<PyMapping>()
+            .map_or(Ok(false), |m| m.contains("centers"))?;
+        if has_centers {
+            return Err(config_error(
+                py,
+                "rbf: a single object for every stage must be the compact form \
+                 {nodes, low, high, width} (give a list of n objects for explicit centres)",
+                Some("rbf"),
+                None,
+                None,
+            ));
+        }
+        order
+    } else {
+        let Some(count) = length(&rbf_obj)? else {
+            return Err(wrong_type(
+                py,
+                "rbf",
+                "rbf",
+                None,
+                &rbf_obj,
+                "a list of n network objects or one {nodes, low, high, width}",
+            ));
+        };
+        if count != order {
+            return Err(from_config_error(
+                py,
+                &wrong_length(Field::Rbf, order, count),
+            ));
+        }
+        count
     };
-    if count != order {
-        return Err(from_config_error(
-            py,
-            &wrong_length(Field::Rbf, order, count),
-        ));
-    }
     let mut lists: [Vec<f64>; 9] = Default::default();
     for (slot, field) in lists.iter_mut().zip(LISTS) {
         let expected = if field == Field::Tau {
@@ -506,11 +658,18 @@ pub(crate) fn parse(cfg: &Bound<'_, PyAny>) -> PyResult<Parsed> {
         *slot = number_list(&map.get_item(field.name())?, field, expected)?;
     }
 
-    let rbf = take(&rbf_obj, count)?
-        .iter()
-        .enumerate()
-        .map(|(i, net)| network(net, i))
-        .collect::<PyResult<Vec<_>>>()?;
+    let rbf = if shared {
+        // The same grid for every stage, each in the stage's input dimension.
+        (0..count)
+            .map(|i| network(&rbf_obj, i))
+            .collect::<PyResult<Vec<_>>>()?
+    } else {
+        take(&rbf_obj, count)?
+            .iter()
+            .enumerate()
+            .map(|(i, net)| network(net, i))
+            .collect::<PyResult<Vec<_>>>()?
+    };
 
     Ok(Parsed {
         order,

@@ -267,16 +267,24 @@ impl PyController {
     }
 
     #[doc = stub_doc!("Controller.fixed_time_bound")]
-    #[pyo3(signature = (nbar, theta = 0.5, varsigma = None, vbar = 1.0))]
+    #[pyo3(
+        signature = (nbar, theta = None, varsigma = None, vbar = None, *, eps = None, theta_ideal = None),
+        text_signature = "($self, nbar, theta=0.5, varsigma=None, vbar=1.0, *, eps=0.0, theta_ideal=0.0)"
+    )]
+    #[allow(clippy::too_many_arguments)]
     fn fixed_time_bound<'py>(
         &self,
         py: Python<'py>,
         nbar: &Bound<'py, PyAny>,
-        theta: f64,
-        varsigma: Option<f64>,
-        vbar: f64,
+        theta: Option<&Bound<'py, PyAny>>,
+        varsigma: Option<&Bound<'py, PyAny>>,
+        vbar: Option<&Bound<'py, PyAny>>,
+        eps: Option<&Bound<'py, PyAny>>,
+        theta_ideal: Option<&Bound<'py, PyAny>>,
     ) -> PyResult<Bound<'py, PyDict>> {
-        batch::fixed_time_bound(self, py, nbar, theta, varsigma, vbar)
+        let args =
+            batch::BoundArgs::read(py, self.n(), nbar, theta, varsigma, vbar, eps, theta_ideal)?;
+        batch::fixed_time_bound(self, py, &args)
     }
 
     #[doc = stub_doc!("Controller.__copy__")]

@@ -18,7 +18,7 @@ use fxtc_core::{Controller, Gains, Rbf, StageTerms, StepError, StepOutput, MAX_N
 
 use pyo3::prelude::*;
 
-use crate::config::Parsed;
+use crate::config::{Centers, Parsed};
 use crate::convert::{scalar, vector, ArgError};
 use crate::errors;
 
@@ -67,7 +67,13 @@ fn build<const N: usize, const D: usize>(
 ) -> Result<Box<Controller<N, MAX_NODES, D>>, fxtc_core::ConfigError> {
     let mut nets: Vec<Rbf<MAX_NODES, D>> = Vec::with_capacity(p.rbf.len());
     for (i, net) in p.rbf.iter().enumerate() {
-        nets.push(Rbf::from_flat(net.dim, &net.flat, net.width).map_err(|e| e.at(i))?);
+        let built = match net.centers {
+            Centers::Rows(ref flat) => Rbf::from_flat(net.dim, flat, net.width),
+            Centers::Diagonal { nodes, low, high } => {
+                Rbf::diagonal(net.dim, low, high, nodes, net.width)
+            }
+        };
+        nets.push(built.map_err(|e| e.at(i))?);
     }
     let [kb, c1, c2, c3, a, gamma, r, tau, theta0] = &p.lists;
     let gains = Gains {

@@ -8,7 +8,7 @@
 //! | core error                                   | Python exception                          |
 //! |----------------------------------------------|-------------------------------------------|
 //! | `ConfigError`                                | `ConfigError(message, field, index, value)` |
-//! | `StepError::InputLength/NonFiniteInput/InvalidDt` | `InputError(message, argument)`      |
+//! | `StepError::InputLength/NonFiniteInput/InvalidDt/DtTooLarge` | `InputError(message, argument)` |
 //! | `StepError::BarrierViolation`                | `BarrierViolation(index, z, kb)`          |
 //! | `StepError::NonFinite`                       | `NumericalError(message)`                 |
 //! | `StateError`                                 | `InputError(message, "state")`            |
@@ -126,7 +126,9 @@ pub(crate) fn from_step_error(py: Python<'_>, err: &StepError) -> PyErr {
             };
             input_error(py, &err.to_string(), argument)
         }
-        StepError::InvalidDt { .. } => input_error(py, &err.to_string(), "dt"),
+        StepError::InvalidDt { .. } | StepError::DtTooLarge { .. } => {
+            input_error(py, &err.to_string(), "dt")
+        }
         StepError::BarrierViolation { index, z, kb } => {
             raise(py, &BARRIER_VIOLATION, "BarrierViolation", (index, z, kb))
         }

@@ -75,12 +75,13 @@ fn preset_config<'py>(py: Python<'py>, name: &str, mode: &str) -> PyResult<Bound
     let mode = Mode::from_name(mode).map_err(|e| errors::from_config_error(py, &e))?;
     match name {
         "example_a" => {
-            let cfg = presets::example_a(mode).map_err(|e| errors::from_config_error(py, &e))?;
+            let cfg =
+                presets::example_a_config(mode).map_err(|e| errors::from_config_error(py, &e))?;
             config::to_dict(py, &cfg)
         }
         "electromechanical" => {
-            let cfg =
-                presets::electromechanical(mode).map_err(|e| errors::from_config_error(py, &e))?;
+            let cfg = presets::electromechanical_config(mode)
+                .map_err(|e| errors::from_config_error(py, &e))?;
             config::to_dict(py, &cfg)
         }
         other => Err(errors::config_error(
