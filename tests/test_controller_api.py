@@ -562,3 +562,99 @@ def test_fixed_time_bound_order_one() -> None:
     c = fxtc.Controller.from_config(generated_config(1))
     b = c.fixed_time_bound([])
     assert b["k"] == 2 and b["mu"].shape == (0,) and math.isfinite(b["t_max"])
+
+
+def test_fixed_time_bound_residual_set_example_a() -> None:
+    # docs/law.md section 7: Delta >= 4.06 at eps = Theta = 0 (the mu term and the Young
+    # constants); with eps = 0.1 and Theta = 1: Delta = 9.65, V_inf = 98.3; (72) is vacuous.
+    c = ctrl()
+    floor = c.fixed_time_bound([30.0])
+    assert floor["delta"] >= 4.06
+    assert floor["v_inf"] >= 63.7
+    assert floor["z1_bound"] == pytest.approx(0.6, rel=1e-12)  # kb_1: says nothing
+    b = c.fixed_time_bound([30.0], eps=0.1, theta_ideal=1.0)
+    assert b["delta"] == pytest.approx(9.65, abs=0.005)
+    assert b["v_inf"] == pytest.approx(98.25, abs=0.01)
+    assert b["eps"].tolist() == [0.1, 0.1] and b["theta_ideal"].tolist() == [1.0, 1.0]
+    per_stage = c.fixed_time_bound([30.0], eps=[0.1, 0.1], theta_ideal=np.array([1.0, 1.0]))
+    assert per_stage["delta"] == b["delta"]
+    assert b["t_max"] == floor["t_max"]  # eps and Theta do not enter T_max
+
+
+def test_fixed_time_bound_matches_the_python_residual() -> None:
+    from fxtc.claims import fixed_time_residual
+
+    for mode in ("paper", "compensated"):
+        c = ctrl(mode)
+        for nbar, eps, th in ((5.0, 0.0, 0.0), (30.0, 0.1, 1.0), (300.0, [0.2, 0.05], [2.0, 0.5])):
+            rust = c.fixed_time_bound([nbar], eps=eps, theta_ideal=th)
+            py = fixed_time_residual(c, [nbar], eps=eps, theta_ideal=th)
+            for key in ("t_max", "delta", "v_inf", "z1_bound"):
+                assert rust[key] == pytest.approx(py[key], rel=1e-12), (mode, nbar, key)
+
+
+def test_fixed_time_bound_a_small_residual_is_informative() -> None:
+    # With no filter (n = 1) and a strong leakage the residual set is small: (72) < kb_1.
+    cfg = generated_config(1)
+    cfg["r"] = [5.0]
+    b = fxtc.Controller.from_config(cfg).fixed_time_bound([])
+    assert 0.0 < b["z1_bound"] < cfg["kb"][0]
+    v = b["v_inf"]
+    assert b["z1_bound"] == pytest.approx(cfg["kb"][0] * math.sqrt(1 - math.exp(-2 * v)))
+
+
+@pytest.mark.parametrize("name", ["theta", "varsigma", "vbar"])
+@pytest.mark.parametrize("value", [True, "0.5", np.array(0.5), 1j])
+def test_fixed_time_bound_constants_follow_the_real_number_rules(name: str, value: Any) -> None:
+    from decimal import Decimal
+
+    c = ctrl()
+    for bad in (value, Decimal("0.5")):
+        with pytest.raises(TypeError, match=f"{name}: expected a real number"):
+            c.fixed_time_bound([30.0], **{name: bad})
+    # What the rules accept: floats, ints, NumPy real scalars.
+    ok = {"theta": 0.25, "varsigma": 9, "vbar": np.float32(2.0)}[name]
+    assert math.isfinite(c.fixed_time_bound([30.0], **{name: ok})["t_max"])
+
+
+def test_fixed_time_bound_eps_and_theta_ideal_errors() -> None:
+    c = ctrl()
+    with pytest.raises(InputError, match=r"eps: expected shape \(2,\), got \(1,\)"):
+        c.fixed_time_bound([30.0], eps=[0.1])
+    with pytest.raises(InputError, match=r"theta_ideal\[1\] = nan: must be finite and >= 0"):
+        c.fixed_time_bound([30.0], theta_ideal=[1.0, math.nan])
+    with pytest.raises(InputError, match=r"eps\[0\] = -1.0") as e:
+        c.fixed_time_bound([30.0], eps=-1.0)
+    assert e.value.argument == "eps"
+    with pytest.raises(TypeError, match="eps"):
+        c.fixed_time_bound([30.0], eps="0.1")
+    with pytest.raises(InputError, match="eps"):
+        c.fixed_time_bound([30.0], eps=np.broadcast_to(1.0, (2**40,)))
+
+
+# --- a dt too large for the leakage --------------------------------------------------------
+
+
+def test_a_dt_that_would_make_an_estimate_negative_is_refused() -> None:
+    c = ctrl()
+    for _ in range(20):
+        c.step([0.2, -0.3], 0.0, 0.5, 0.0, 1e-3)
+    before = c.get_state()
+    assert before[1] > 0.0
+    # r = [0.01, 0.01]: 2 r dt <= 1 needs dt <= 50.
+    for dt in (50.000001, 1e3, 1e300):
+        with pytest.raises(InputError, match=r"dt = .*: too large for the leakage r_1") as e:
+            c.step([0.2, -0.3], 0.0, 0.5, 0.0, dt)
+        assert e.value.argument == "dt"
+        assert len(str(e.value)) < 200
+        np.testing.assert_array_equal(c.get_state(), before)
+    # Whatever step is accepted leaves a state that set_state accepts.
+    probe = c.__copy__()
+    try:
+        probe.step([0.2, -0.3], 0.0, 0.5, 0.0, 50.0)
+    except (ArithmeticError, ValueError):
+        pass
+    else:
+        state = probe.get_state()
+        assert (state[1:3] >= 0.0).all()
+        fxtc.Controller.from_config(example_a()).set_state(state)

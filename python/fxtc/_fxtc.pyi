@@ -236,7 +236,8 @@ class Controller:
         xd_ddot : float
             Reference acceleration (checked, not used by the law).
         dt : float
-            Time to the next sample, finite and ``> 0`` [s].
+            Time to the next sample, finite, ``> 0`` and at most ``1/(2 max_i r_i)`` [s]
+            (a longer explicit Euler step would take an estimate below 0).
         out : StepRecord, optional
             A record made for this controller's order, filled in place with every term of
             the step and the state after it (no allocation).
@@ -449,8 +450,18 @@ class Controller:
         theta: float = 0.5,
         varsigma: float | None = None,
         vbar: float = 1.0,
+        *,
+        eps: float | npt.ArrayLike = 0.0,
+        theta_ideal: float | npt.ArrayLike = 0.0,
     ) -> dict[str, Any]:
-        """Compute the fixed-time bound ``T_max`` of ``docs/law.md`` §7 (a guarantee).
+        """Compute the fixed-time bound (73) and the residual set (70)-(72) (``docs/law.md`` §7).
+
+        ``T_max`` (73), ``Delta`` (70), ``V_inf`` (71) and the tracking bound (72).
+
+        The core's ``FixedTimeBound`` computes every figure; ``Delta`` and what follows from
+        it need assumed values of the unknown NN error bounds ``eps_i`` and ideal parameters
+        ``Theta_i`` (both 0 by default, which gives the part of ``Delta`` that holds whatever
+        they are).
 
         Parameters
         ----------
@@ -463,21 +474,36 @@ class Controller:
             Young constant ``varsigma > 0``; default ``max_j Nbar_j^2 tau_j``.
         vbar : float, optional
             Bound ``Vbar > 0`` of each estimate and filter component (default 1).
+        eps : float or array_like, optional
+            Assumed NN error bounds ``eps_i >= 0``: one number for every stage or ``n``
+            numbers (default 0).
+        theta_ideal : float or array_like, optional
+            Assumed ideal parameters ``Theta_i >= 0``, one or ``n`` numbers (default 0).
+
+        ``theta``, ``varsigma``, ``vbar`` and a scalar ``eps`` or ``theta_ideal`` follow the
+        real-number rules of :meth:`step`: ``bool``, ``Decimal``, ``str`` and 0-d arrays are
+        a ``TypeError``.
 
         Returns
         -------
         dict
             ``t_max``, ``t_max_paper`` (the paper's printed (73)), ``lambda1``, ``lambda2``,
-            ``mu`` (``(n-1,)`` array), ``p``, ``k`` (int), and the constants used: ``theta``,
-            ``varsigma``, ``vbar``, ``nbar``.
+            ``mu`` (``(n-1,)`` array), ``p``, ``k`` (int), ``delta`` (``Delta`` of (70)),
+            ``v_inf`` (``V_inf`` of (71)), ``z1_bound`` (the bound
+            ``kb_1 sqrt(1 - exp(-2 V_inf))`` of (72) on ``|z_1|`` after ``T_max``; equal to
+            ``kb_1`` when the bound says nothing), and the constants used: ``theta``,
+            ``varsigma``, ``vbar``, ``nbar``, ``eps`` and ``theta_ideal`` (``(n,)`` arrays).
 
         Raises
         ------
         fxtc.errors.InputError
-            A constant out of range (``argument`` names it) or `nbar` of the wrong length.
+            A constant out of range (``argument`` names it), `nbar`, `eps` or `theta_ideal`
+            of the wrong length, or a negative or non-finite `eps`/`theta_ideal` entry.
         fxtc.errors.ConfigError
             ``r_i = 0`` (no leakage, field ``"r"``) or a filter too slow for the bound
             (``mu_j <= 0``, field ``"tau"``).
+        TypeError
+            An argument that is not a real number (or a sequence of them).
         """
 
     def __copy__(self) -> Controller:

@@ -61,6 +61,10 @@ def rbf_input_dim(i: int) -> int:
 def diagonal_centers(dim: int, low: float, high: float, count: int = 11) -> list[list[float]]:
     """Centres ``c_j [1, ..., 1]`` with ``c_j`` evenly spaced in ``[low, high]``.
 
+    The grid of the compact configuration form ``{"nodes": count, "low": low, "high": high,
+    "width": ...}`` and of the core's ``Rbf::diagonal(dim, low, high, count, width)``, equal
+    to it bit for bit.
+
     Parameters
     ----------
     dim : int
@@ -81,7 +85,9 @@ def diagonal_centers(dim: int, low: float, high: float, count: int = 11) -> list
         raise ValueError(f"count = {count}: must be >= 1")
     if count == 1:
         return [[float(low)] * dim]
-    return [[low + (high - low) * j / (count - 1)] * dim for j in range(count)]
+    # The arithmetic of the core's Rbf::diagonal, so that the grids are equal bit for bit.
+    step = (high - low) / (count - 1)
+    return [[float(low + step * j)] * dim for j in range(count)]
 
 
 def example_a_config(mode: str = "paper") -> dict[str, Any]:
