@@ -7,7 +7,9 @@
 //! `Theta_hat_i` estimates `Theta_i = ||W_i||^2 / b` (minimal learning parameter, Remark 2).
 //! The step integrates it by explicit Euler, `Theta_hat <- Theta_hat + dt Theta_hat_dot`.
 //! In continuous time the estimate stays `>= 0`; with explicit Euler this also holds as long
-//! as `2 r_i dt <= 1` (the learning term is never negative).
+//! as `2 r_i dt <= 1` (the learning term is never negative), so the step refuses a longer `dt`
+//! with [`crate::StepError::DtTooLarge`], and `Theta_hat_i >= 0` holds after every step as it
+//! does for `theta0` and an imported state.
 
 /// `Theta_hat_dot` given `adapt_gain = gamma/(2 a^2)` and `leak = 2 r`.
 ///
