@@ -98,7 +98,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         return Err(format!("--seconds = {seconds}: must be in (0, 3600]").into());
     }
     // Construction validates the configuration once; a `ConfigError` names the bad field.
-    let mut ctrl = Controller::new(presets::example_a(mode)?)?;
+    let mut ctrl = Controller::new(presets::example_a_config(mode)?)?;
 
     let dt = 1e-3; // 1 kHz
     let period = Duration::from_secs_f64(dt);
