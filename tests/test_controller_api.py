@@ -25,6 +25,7 @@ from controller_cases import (
     vector_inputs,
 )
 from fxtc.errors import BarrierViolation, ConfigError, FxtcWarning, InputError
+from fxtc.reference import ReferenceController
 
 TERM_NAMES = (
     "z",
@@ -172,10 +173,9 @@ def test_alpha_below_remark_4_warns() -> None:
 
 @pytest.mark.parametrize("order", range(1, 9))
 def test_every_order_builds_steps_and_matches_the_reference(order: int) -> None:
-    reference = pytest.importorskip("fxtc.reference")
     cfg = generated_config(order)
     c = fxtc.Controller.from_config(cfg)
-    r = reference.ReferenceController.from_config(cfg)
+    r = ReferenceController.from_config(cfg)
     assert c.order == order and c.nodes == (5,) * order
     assert c.z.shape == (order,) and c.filter_state.shape == (order - 1,)
     assert c.get_state().shape == (2 * order,)
