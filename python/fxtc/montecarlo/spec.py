@@ -54,7 +54,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from fxtc.config import CONFIG_KEYS, Scenario, read_document, scenario_from_dict, validate_config
+from fxtc.config import CONFIG_KEYS, read_document, validate_config
 from fxtc.errors import ConfigError
 
 __all__ = [
@@ -328,7 +328,7 @@ class MonteCarloSpec:
 
         Returns
         -------
-        fxtc.config.Scenario
+        Scenario
             Plant, controller configuration, reference, ``x0``, ``dt``, ``t_end``.
         """
         return scenario_from_dict(_scenario_doc(self.doc), source=self.source)
@@ -343,10 +343,80 @@ class MonteCarloSpec:
 
         Returns
         -------
-        fxtc.config.Scenario
+        Scenario
             The base scenario with the values applied.
         """
         return scenario_from_dict(_apply(self.doc, values), source=self.source)
+
+
+@dataclass(frozen=True)
+class Scenario:
+    """The parts of one run of a sweep, built from a scenario document.
+
+    Parameters
+    ----------
+    name, example, fault : str
+        Case name, ``"A"`` or ``"electromechanical"``, fault type.
+    plant : object
+        The plant with its fault.
+    T0 : float or None
+        Fault onset [s].
+    controller : dict
+        The validated controller configuration.
+    reference : callable
+        ``t -> (xd, xd_dot, xd_ddot)``.
+    x0 : tuple of float
+        Initial physical state.
+    dt, t_end : float
+        Sampling period and final time [s].
+    substeps : int
+        RK4 steps per sample.
+    """
+
+    name: str
+    example: str
+    plant: Any
+    fault: str
+    T0: float | None
+    controller: dict[str, Any]
+    reference: Any
+    x0: tuple[float, ...]
+    dt: float
+    t_end: float
+    substeps: int = 1
+
+
+def scenario_from_dict(doc: Mapping[str, Any], source: str = "<scenario>") -> Scenario:
+    """Build the :class:`Scenario` of a scenario document (via :mod:`fxtc.scenario`).
+
+    Parameters
+    ----------
+    doc : Mapping
+        The scenario document (no ``[sweep]``).
+    source : str, optional
+        Name used in error messages.
+
+    Returns
+    -------
+    Scenario
+        Plant, controller configuration, reference, ``x0``, ``dt``, ``t_end``.
+    """
+    from fxtc.scenario import scenario_from_dict as case_from_dict
+
+    case = case_from_dict(doc, source=source)
+    return Scenario(
+        name=case.name,
+        example=case.example,
+        plant=case.make_plant(),
+        fault=case.fault,
+        T0=case.T0,
+        controller=case.controller_config(),
+        reference=case.make_reference(),
+        x0=case.x0,
+        dt=case.dt,
+        t_end=case.t_end,
+        substeps=case.substeps,
+    )
 
 
 def _scenario_doc(doc: Mapping[str, Any]) -> dict[str, Any]:
