@@ -1,4 +1,4 @@
-"""Command-line interface: ``fxtc reproduce``, ``fxtc simulate`` and ``fxtc --version``.
+"""Command-line interface: ``fxtc reproduce``, ``simulate``, ``montecarlo``, ``claims``, ``--version``.
 
 ``fxtc reproduce [--out DIR] [--t-end T] [--jobs N] [--controller {compiled,reference}]
 [--rest-start] [--no-figures] [--save-data] [--extras | --no-extras] [--mc-samples N]``
@@ -13,9 +13,15 @@ one case described by a scenario file (see ``examples/scenario_example_a.toml`` 
 ``{name}.npz`` (and ``{name}.csv`` with ``--csv``). Interrupted with Ctrl-C, it writes the
 samples computed so far.
 
+``fxtc montecarlo SPEC.toml [--out DIR] [--threads N] [--scheduler ADDRESS] [--resume]
+[--overwrite] [--no-figures] [--no-progress]`` runs a sweep file on local threads or on a
+dask scheduler (:mod:`fxtc.montecarlo.cli`). ``fxtc claims [--out DIR] [--quick]`` runs the
+studies of the paper's claims: feasibility, the band-width fixed-time diagnostic, the tuned
+baselines and robustness (:mod:`fxtc.claims.cli`), beside the files of ``fxtc reproduce``.
+
 Exit status (:data:`EXIT_CODES`): 0 on success; 1 if a case reports a violation (a run
 stopped early by a barrier violation or another error, or a state constraint was
-exceeded); 2 on a user error (invalid arguments, configuration or scenario, an output that
+exceeded), a block of ``fxtc montecarlo`` failed or a study of ``fxtc claims`` failed; 2 on a user error (invalid arguments, configuration or scenario, an output that
 cannot be written, a run too large for the memory), reported on one line ``fxtc: error:
 ...``; 130 on Ctrl-C; 3 on an internal error (one line; set ``FXTC_TRACEBACK=1`` to see
 the traceback).
@@ -35,7 +41,9 @@ from typing import Any, NoReturn
 
 import fxtc
 from fxtc.case import CONTROLLERS, Case, metrics_row
+from fxtc.claims import cli as claims_cli
 from fxtc.errors import FxtcError
+from fxtc.montecarlo import cli as montecarlo_cli
 from fxtc.plotting import save_figures
 from fxtc.scenario import load_scenario
 from fxtc.simulation import SimulationResult, simulate
@@ -66,7 +74,8 @@ def build_parser() -> argparse.ArgumentParser:
     Returns
     -------
     argparse.ArgumentParser
-        Parser with ``--version`` and the ``reproduce`` and ``simulate`` sub-commands.
+        Parser with ``--version`` and the ``reproduce``, ``simulate``, ``montecarlo`` and
+        ``claims`` sub-commands.
     """
     parser = _Parser(
         prog="fxtc",
@@ -118,6 +127,12 @@ def build_parser() -> argparse.ArgumentParser:
     )
     sim.add_argument("--csv", action="store_true", help="also write the signals as CSV")
     sim.add_argument("--no-figures", action="store_true", help="do not write PNG figures")
+    sim.set_defaults(func=_simulate)
+    rep.set_defaults(func=_reproduce)
+    for extra, func in ((montecarlo_cli, _montecarlo), (claims_cli, _claims)):
+        added = extra.add_subparser(sub)
+        added.allow_abbrev = False
+        added.set_defaults(func=func)
     return parser
 
 
@@ -179,6 +194,15 @@ def _reproduce(args: argparse.Namespace) -> int:
     return EXIT_CODES["violation"] if any(r["violation"] for r in rows) else EXIT_CODES["ok"]
 
 
+def _montecarlo(args: argparse.Namespace) -> int:
+    return int(montecarlo_cli.run(args))
+
+
+def _claims(args: argparse.Namespace) -> int:
+    output_directory(args.out)  # an unusable --out is a user error (exit 2)
+    return EXIT_CODES["ok"] if claims_cli.run(args) == 0 else EXIT_CODES["violation"]
+
+
 def _show_warning(
     message: Warning | str,
     category: type[Warning],
@@ -218,7 +242,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         with warnings.catch_warnings():
             warnings.simplefilter("default")
             warnings.showwarning = _show_warning
-            return _reproduce(args) if args.command == "reproduce" else _simulate(args)
+            return int(args.func(args))
     except KeyboardInterrupt:
         print("fxtc: interrupted", file=sys.stderr)
         return EXIT_CODES["interrupted"]
