@@ -1,4 +1,4 @@
-"""Command-line interface: ``fxtc reproduce``, ``simulate``, ``montecarlo``, ``claims``, ``--version``.
+"""Command-line interface: ``fxtc reproduce``, ``simulate``, ``montecarlo``, ``claims``.
 
 ``fxtc reproduce [--out DIR] [--t-end T] [--jobs N] [--controller {compiled,reference}]
 [--rest-start] [--no-figures] [--save-data] [--extras | --no-extras] [--mc-samples N]``
@@ -21,10 +21,11 @@ baselines and robustness (:mod:`fxtc.claims.cli`), beside the files of ``fxtc re
 
 Exit status (:data:`EXIT_CODES`): 0 on success; 1 if a case reports a violation (a run
 stopped early by a barrier violation or another error, or a state constraint was
-exceeded), a block of ``fxtc montecarlo`` failed or a study of ``fxtc claims`` failed; 2 on a user error (invalid arguments, configuration or scenario, an output that
-cannot be written, a run too large for the memory), reported on one line ``fxtc: error:
-...``; 130 on Ctrl-C; 3 on an internal error (one line; set ``FXTC_TRACEBACK=1`` to see
-the traceback).
+exceeded), a block of ``fxtc montecarlo`` failed or a study of ``fxtc claims`` failed; 2
+on a user error (invalid arguments, configuration, scenario or sweep file, an output that
+cannot be written, a run too large for the memory, an unreachable scheduler), reported on
+one line ``fxtc: error: ...``; 130 on Ctrl-C; 3 on an internal error (one line; set
+``FXTC_TRACEBACK=1`` to see the traceback). ``fxtc --version`` prints the version.
 """
 
 from __future__ import annotations

@@ -13,15 +13,17 @@ from fxtc.case import CONTROLLERS, METRIC_KEYS, Case, controller_class, metrics_
 from fxtc.study.cases import (
     BASELINE_VARIANTS,
     EXTRA_OUTPUTS,
-    EXTRAS_T_END,
     EXTRAS_THRESHOLD,
+    FT_BASELINE_T_END,
     FT_CONTROLLERS,
     FT_DT,
     FT_LEVELS,
     MC_BOX,
     MC_DT,
     MC_SAMPLES,
+    NBAR_T_END,
     baseline_cases,
+    baseline_gains,
     default_cases,
     extras_factory,
     law_controller,
@@ -33,7 +35,7 @@ from fxtc.study.report import (
     format_metrics_table,
     format_table1,
 )
-from fxtc.study.run import MAX_T_END, reproduce, run_case
+from fxtc.study.run import CLAIMS_COMMAND, MAX_T_END, reproduce, run_case
 
 #: Every name above (the names of this module are those of its sources).
 __all__ = sorted(name for name in dir() if not name.startswith("_") and name != "annotations")

@@ -24,15 +24,17 @@ from fxtc.case import Case, controller_class
 __all__ = [
     "BASELINE_VARIANTS",
     "EXTRAS_THRESHOLD",
-    "EXTRAS_T_END",
     "EXTRA_OUTPUTS",
+    "FT_BASELINE_T_END",
     "FT_CONTROLLERS",
     "FT_DT",
     "FT_LEVELS",
     "MC_BOX",
     "MC_DT",
     "MC_SAMPLES",
+    "NBAR_T_END",
     "baseline_cases",
+    "baseline_gains",
     "default_cases",
     "extras_factory",
     "law_controller",
@@ -53,8 +55,11 @@ MC_DT = 1e-3
 FT_LEVELS = (0.1, 0.2, 0.3, 0.4, 0.5, 0.6, 0.7, 0.8, 0.9, 0.95, 0.99)
 FT_DT = 1e-4
 FT_CONTROLLERS = ("paper", "compensated", "blf")
-#: Horizon of the Monte Carlo and fixed-time runs [s] (shorter if ``t_end`` is shorter).
-EXTRAS_T_END = 2.0
+#: The Monte Carlo and the law's fixed-time runs last ``t_end`` (20 s), through the engine.
+#: Window of the ``Nbar`` estimate of the fixed-time sweep [s] (its first seconds).
+NBAR_T_END = 2.0
+#: Longest fixed-time run of a baseline [s]: the baselines are plain NumPy, not the engine.
+FT_BASELINE_T_END = 2.0
 #: Settling band of the extras.
 EXTRAS_THRESHOLD = 0.05
 #: Files written by the extras.
@@ -173,6 +178,23 @@ def law_controller(controller: str, mode: str) -> Any:
         A new controller.
     """
     return controller_class(controller).from_config(presets.example_a_config(mode))
+
+
+def baseline_gains(name: str) -> dict[str, list[float]]:
+    """Return the Example A gains of a baseline of the extras.
+
+    Parameters
+    ----------
+    name : {"dsc", "blf"}
+        The baseline.
+
+    Returns
+    -------
+    dict
+        ``k`` and ``tau`` (and ``c``, ``kb`` for ``"blf"``), lists of floats.
+    """
+    gains = baselines.EXAMPLE_A_BLF_GAINS if name == "blf" else baselines.EXAMPLE_A_DSC_GAINS
+    return {k: [float(x) for x in v] for k, v in gains.items()}
 
 
 def extras_factory(name: str, controller: str = "compiled") -> Any:

@@ -15,7 +15,8 @@ from typing import Any
 from fxtc.baselines import EXAMPLE_A_BLF_GAINS as BLF
 from fxtc.baselines import EXAMPLE_A_DSC_GAINS as DSC
 from fxtc.case import Case
-from fxtc.study.cases import FT_DT, MC_DT
+from fxtc.claims.report import PAPER_TABLE_I_ROWS, metrics_columns, table1_header
+from fxtc.study.cases import FT_DT, MC_DT, NBAR_T_END
 
 __all__ = [
     "PAPER_TABLE_I",
@@ -24,14 +25,15 @@ __all__ = [
     "format_baselines",
     "format_fixed_time",
     "format_metrics_table",
+    "format_readme",
     "format_table1",
     "input_range",
     "template",
     "window",
 ]
 
-#: Table I of the paper: method -> (max tracking error, error convergence time [s]).
-PAPER_TABLE_I = (("[33]", "1.25", "—"), ("Ours (paper)", "0.3", "0.43"))
+#: Table I of the paper as printed: (method, max tracking error, convergence time [s]).
+PAPER_TABLE_I = PAPER_TABLE_I_ROWS
 
 
 def template(name: str, **values: object) -> list[str]:
@@ -156,6 +158,10 @@ def format_metrics_table(rows: Sequence[dict[str, Any]], cases: Sequence[Case]) 
 def format_table1(rows: Sequence[dict[str, Any]], cases: Sequence[Case]) -> str:
     """Format the paper's Table I next to our Example A results, then all metrics.
 
+    The head (:func:`fxtc.claims.report.table1_header`) defines every column and labels the
+    paper's printed rows "as printed in the paper"; the all-cases table follows with the
+    definitions of its columns (:func:`fxtc.claims.report.metrics_columns`).
+
     Parameters
     ----------
     rows : sequence of dict
@@ -168,9 +174,7 @@ def format_table1(rows: Sequence[dict[str, Any]], cases: Sequence[Case]) -> str:
     str
         A Markdown document.
     """
-    lines = template("table1.md")
-    for method, err, tc in PAPER_TABLE_I:
-        lines.append(f"| {method} | {err} | {tc} |")
+    lines = table1_header().split("\n")
     for row, case in zip(rows, cases, strict=True):
         if case.example != "A":
             continue
@@ -180,7 +184,8 @@ def format_table1(rows: Sequence[dict[str, Any]], cases: Sequence[Case]) -> str:
             f"| {window(row['max_abs_z1'])} "
             f"| {fmt(tc['0.05'])} / {fmt(tc['0.02'])} / {fmt(tc['0.01'])} |"
         )
-    lines += ["", "## All cases", "", format_metrics_table(rows, cases), ""]
+    lines += ["", "## All cases", "", "Columns:", "", metrics_columns(), ""]
+    lines += [format_metrics_table(rows, cases), ""]
     return "\n".join(lines)
 
 
@@ -268,6 +273,7 @@ def format_fixed_time(
     ft: Mapping[str, dict[str, Any]],
     mc_samples: int,
     horizon: float,
+    baseline_horizon: float | None = None,
 ) -> str:
     """Format ``fixed_time.md``: the Monte Carlo and the fixed-time check.
 
@@ -280,14 +286,17 @@ def format_fixed_time(
     mc_samples : int
         Samples per mode.
     horizon : float
-        Length of each run [s].
+        Length of each run of the law [s] (the Monte Carlo and the sweep).
+    baseline_horizon : float, optional
+        Length of each sweep run of a baseline [s] (default `horizon`).
 
     Returns
     -------
     str
         A Markdown document.
     """
-    lines = template("fixed_time.md", horizon=f"{horizon:g}")
+    b_horizon = horizon if baseline_horizon is None else baseline_horizon
+    lines = template("fixed_time.md", horizon=f"{horizon:g}", baseline_horizon=f"{b_horizon:g}")
     if mc:
         lines += template("fixed_time_monte_carlo.md", mc_samples=mc_samples, mc_dt=f"{MC_DT:g}")
         lines += [
@@ -303,7 +312,7 @@ def format_fixed_time(
                 f"| {s['fraction_admissible']:.0%} | {fmt_time(s['settling_time_max'])} "
                 f"| {fmt_time(s['settling_time_median'])} "
                 f"| {'-' if exc is None else f'{exc:.0%}'} | {fmt(s['max_abs_x'])} "
-                f"| {fmt(s['nbar'])} |"
+                f"| {window(s['nbar'])} |"
             )
         lines.append("")
     labels = list(ft)
@@ -325,7 +334,7 @@ def format_fixed_time(
                 cell = f"barrier hit at {fmt_time(first)} s" + ("" if not tcs else f"; {cell}")
             cells.append(cell)
         lines.append(f"| {rho:g} | " + " | ".join(cells) + " |")
-    lines += template("fixed_time_bound.md")
+    lines += template("fixed_time_bound.md", nbar_window=f"{min(horizon, NBAR_T_END):g}")
     lines += [
         "| controller | sup observed t_c [s] | Nbar (est.) | T_max [s] | paper (73) [s] "
         "| T_max / observed | lambda1 | lambda2 | mu |",
@@ -364,3 +373,30 @@ def format_fixed_time(
     notes += template("fixed_time_notes.md")
     lines += notes
     return "\n".join(lines)
+
+
+def format_readme(out: Any, extras: bool, figures: bool) -> str:
+    """Format the ``README.md`` of a results directory: the files and the next command.
+
+    Parameters
+    ----------
+    out : str or pathlib.Path
+        The results directory (as given to ``fxtc reproduce --out``).
+    extras : bool
+        Whether the extras were written.
+    figures : bool
+        Whether the figures were written.
+
+    Returns
+    -------
+    str
+        A Markdown document.
+    """
+    import shlex
+
+    lines = template("results_readme.md", claims=f"fxtc claims --out {shlex.quote(str(out))}")
+    if not extras:
+        lines += ["", "The extras were skipped (`--no-extras`)."]
+    if not figures:
+        lines += ["", "The figures were skipped (`--no-figures`)."]
+    return "\n".join(lines) + "\n"

@@ -4,24 +4,34 @@
 baselines, the Monte Carlo and the fixed-time sweep) in one pool of worker processes, the
 most expensive first, and writes::
 
-    metrics.json  {"cases": [{"name", "example": "A" | "electromechanical",
+    metrics.json  {"meta": {"package_version", "git_commit", "dt": {name: s},
+                            "units": {example: {...}}, "metrics": {key: definition},
+                            "sampling"},
+                   "cases": [{"name", "example": "A" | "electromechanical",
                    "fault": "incipient" | "abrupt", "mode", "dt", "T0",
                    "t_c": {"0.05": s, "0.02": s, "0.01": s} (null = never),
                    "max_abs_z1", "max_abs_z1_1s_to_fault", "max_abs_z1_after_fault",
                    "u_min", "u_max", "state_margin": [...], "barrier_margin": [...],
                    "violation": bool, "finite": bool}, ...]}
     cases.json    the cases (:class:`fxtc.case.Case` as dicts)
-    table1.md     the paper's Table I next to ours, and the full metric table
+    table1.md     the paper's Table I (its printed rows labelled as such, every column
+                  defined) next to ours, and the full metric table
+    README.md     what each file is, and the one extra command, ``fxtc claims``
     {name}_*.png  the figures of :mod:`fxtc.plotting` (unless ``figures=False``)
 
 and, with ``extras``, ``baselines.md``, ``baselines.json``, ``fixed_time.md``,
-``fixed_time.json`` and ``fixed_time.png``.
+``fixed_time.json`` and ``fixed_time.png``. The Monte Carlo and the law's fixed-time sweep
+run ``t_end`` (20 s) through the ensemble engine (:mod:`fxtc.study.engine`), whatever
+``controller`` says; the cases and the baselines run through :func:`fxtc.simulate`.
+The claims studies (:mod:`fxtc.claims`) are one more command, ``fxtc claims --out DIR``,
+that adds its files to the same directory.
 """
 
 from __future__ import annotations
 
 import json
 import os
+import shlex
 import sys
 import time
 from collections.abc import Mapping, Sequence
@@ -30,26 +40,32 @@ from dataclasses import asdict, dataclass
 from pathlib import Path
 from typing import IO, Any
 
-from fxtc import _checks, analysis, plants
+from fxtc import _checks, analysis
 from fxtc.analysis.runs import worker_pool
 from fxtc.case import CONTROLLERS, Case, json_safe, metrics_row
+from fxtc.claims.report import metrics_meta
 from fxtc.errors import ConfigError
 from fxtc.plotting import save_figures
 from fxtc.simulation import simulate
 from fxtc.study import cases as plan
+from fxtc.study import engine
 from fxtc.study.report import (
     fmt,
     fmt_time,
     format_baselines,
     format_fixed_time,
+    format_readme,
     format_table1,
     window,
 )
 
-__all__ = ["MAX_T_END", "output_directory", "reproduce", "run_case"]
+__all__ = ["CLAIMS_COMMAND", "MAX_T_END", "output_directory", "reproduce", "run_case"]
 
 #: Longest horizon of :func:`reproduce` [s] (a day of simulated time).
 MAX_T_END = 86400.0
+
+#: The one extra command of the study: the claims studies (:mod:`fxtc.claims`).
+CLAIMS_COMMAND = "fxtc claims --out {out}"
 
 
 def run_case(
@@ -130,44 +146,37 @@ def _chunks(items: Sequence[Any], count: int) -> list[list[Any]]:
 
 
 def _extras_tasks(
-    horizon: float, controller: str, mc_samples: int
+    horizon: float, mc_samples: int, threads: int | None
 ) -> tuple[list[_Task], list[Case], dict[str, list[dict[str, Any]]]]:
     """Build the tasks of the extras; return them, the baseline cases and the FT starts."""
     tasks: list[_Task] = []
     bcases = plan.baseline_cases(horizon)
     for j, bc in enumerate(bcases):
-        tasks.append(_Task(bc.samples * 1.5e-5, ("baseline", j), run_case, (bc,)))
-    t_x = min(horizon, plan.EXTRAS_T_END)
-    slow = 1.0 if controller == "compiled" else 3.0
+        tasks.append(_Task(bc.samples * 3.6e-5, ("baseline", j), run_case, (bc,)))
     if mc_samples > 0:
+        steps = round(horizon / plan.MC_DT) + 1
+        starts = analysis.sample_box(mc_samples, plan.MC_BOX, seed=0).tolist()
         for mode in ("paper", "compensated"):
-            starts = analysis.sample_box(mc_samples, plan.MC_BOX, seed=0).tolist()
-            factory = plan.extras_factory(mode, controller)
-            steps = round(t_x / plan.MC_DT) + 1
-            for j, chunk in enumerate(_chunks(starts, 4)):
-                args = (
-                    factory,
-                    plants.ExampleA,
-                    chunk,
-                    t_x,
-                    plan.MC_DT,
-                    plan.EXTRAS_THRESHOLD,
-                    None,
-                )
-                cost = len(chunk) * steps * 0.45e-5 * slow
-                tasks.append(_Task(cost, ("mc", mode, j), analysis.simulate_starts, args))
+            args = (mode, starts, horizon, threads)
+            cost = mc_samples * steps * 2.9e-7
+            tasks.append(_Task(cost, ("mc", mode), engine.monte_carlo, args))
     ft_starts: dict[str, list[dict[str, Any]]] = {}
-    steps = round(t_x / plan.FT_DT) + 1
     for name in plan.FT_CONTROLLERS:
-        factory = plan.extras_factory(name, controller)
-        starts = analysis.fixed_time_starts(factory, plan.FT_LEVELS, dt=plan.FT_DT)
+        # The starts depend on the configuration only: the compiled law finds them.
+        starts = analysis.fixed_time_starts(
+            plan.extras_factory(name), plan.FT_LEVELS, dt=plan.FT_DT
+        )
         ft_starts[name] = starts
-        per_step = 1.5e-5 if name not in ("paper", "compensated") else 1e-5 * slow
-        for j, chunk in enumerate(_chunks(starts, 4)):
-            x0s = [s["x0"] for s in chunk]
-            args = (factory, plants.ExampleA, x0s, t_x, plan.FT_DT, plan.EXTRAS_THRESHOLD, None)
-            cost = len(chunk) * steps * per_step
-            tasks.append(_Task(cost, ("ft", name, j), analysis.simulate_starts, args))
+        x0s = [s["x0"] for s in starts]
+        if name in ("paper", "compensated"):
+            cost = len(x0s) * (round(horizon / plan.FT_DT) + 1) * 3.2e-7
+            task = _Task(cost, ("ft", name), engine.law_sweep, (name, x0s, horizon, threads))
+        else:
+            t_b = min(horizon, plan.FT_BASELINE_T_END)
+            gains = plan.baseline_gains(name)
+            cost = (round(t_b / plan.FT_DT) + 1) * 1e-4
+            task = _Task(cost, ("ft", name), engine.baseline_sweep, (name, gains, x0s, t_b))
+        tasks.append(task)
     return tasks, bcases, ft_starts
 
 
@@ -190,8 +199,9 @@ def reproduce(
     claim with :mod:`fxtc.analysis` (``fixed_time.md``, ``fixed_time.json`` and, with
     ``figures``, ``fixed_time.png``): a Monte Carlo over ``x(0)`` (``mc_samples`` per
     mode, :data:`fxtc.study.cases.MC_DT`) and the sweep of ``z_1(0)`` toward the barrier
-    (:data:`fxtc.study.cases.FT_DT`), each run ``min(t_end, 2)`` s long. Every run shares
-    one pool of worker processes.
+    (:data:`fxtc.study.cases.FT_DT`). The law's runs last ``t_end`` and go through the
+    ensemble engine; the baseline's sweep runs last
+    ``min(t_end, FT_BASELINE_T_END)``. Every task shares one pool of worker processes.
 
     Parameters
     ----------
@@ -244,7 +254,7 @@ def reproduce(
     start = time.perf_counter()
     tasks = [
         _Task(
-            c.samples * 1e-5 + (0.6 if figures else 0.0),
+            c.samples * 6e-6 + (0.65 if figures else 0.0),
             ("case", i),
             run_case,
             (c, out, controller, figures, save_data),
@@ -254,7 +264,9 @@ def reproduce(
     bcases: list[Case] = []
     ft_starts: dict[str, list[dict[str, Any]]] = {}
     if extras:
-        more, bcases, ft_starts = _extras_tasks(horizon, controller, mc_samples)
+        # One engine thread per worker process; every core when the study runs in this one.
+        threads = None if jobs == 1 else 1
+        more, bcases, ft_starts = _extras_tasks(horizon, mc_samples, threads)
         tasks += more
     ncpu = os.cpu_count() or 1
     workers = min(ncpu, len(tasks)) if jobs is None else jobs
@@ -273,7 +285,8 @@ def reproduce(
         else:
             note = ""
             kind = "Monte Carlo" if task.key[0] == "mc" else "fixed-time sweep"
-            what = f"{kind} {task.key[1]} part {task.key[2] + 1}: {len(res)} runs"
+            runs = len(res.status) if task.key[0] == "mc" else len(res)
+            what = f"{kind} {task.key[1]}: {runs} runs"
         print(f"[{len(results)}/{len(tasks)}] {what}{note}", file=sys.stderr, flush=True)
 
     if workers == 1:
@@ -290,7 +303,7 @@ def reproduce(
                 raise
 
     rows = [results[("case", i)]["row"] for i in range(len(cases))]
-    doc = {"cases": rows}
+    doc = {"meta": metrics_meta(cases), "cases": rows}
     (out / "metrics.json").write_text(
         json.dumps(doc, indent=2, allow_nan=False) + "\n", encoding="utf-8"
     )
@@ -309,13 +322,19 @@ def reproduce(
             bcases,
             ft_starts,
             results,
-            controller,
             horizon,
             mc_samples,
             figures,
             printed,
         )
         print("Also written: " + ", ".join(str(out / name) for name in written), file=printed)
+    (out / "README.md").write_text(format_readme(out, extras, figures), encoding="utf-8")
+    claims = CLAIMS_COMMAND.format(out=shlex.quote(str(out)))
+    print(
+        f"The claims studies (feasibility, band-width diagnostic, fair baselines, robustness) "
+        f"are one more command: {claims}",
+        file=printed,
+    )
     print(
         f"total wall time {time.perf_counter() - start:.1f} s ({workers} workers)", file=sys.stderr
     )
@@ -329,14 +348,14 @@ def _write_extras(
     bcases: Sequence[Case],
     ft_starts: Mapping[str, list[dict[str, Any]]],
     results: Mapping[tuple[Any, ...], Any],
-    controller: str,
     horizon: float,
     mc_samples: int,
     figures: bool,
     printed: IO[str],
 ) -> list[str]:
     """Assemble the extras from the task results, write their files, print a summary."""
-    t_x = min(horizon, plan.EXTRAS_T_END)
+    t_ft = engine.horizon_of(horizon, plan.FT_DT)
+    t_b = engine.horizon_of(min(horizon, plan.FT_BASELINE_T_END), plan.FT_DT)
     # Baselines.
     ours = []
     for case, row in zip(cases, rows, strict=True):
@@ -352,38 +371,27 @@ def _write_extras(
     mc: dict[str, dict[str, Any]] = {}
     if mc_samples > 0:
         for mode in ("paper", "compensated"):
-            parts = sorted(k for k in results if k[0] == "mc" and k[1] == mode)
-            outcomes = [o for k in parts for o in results[k]]
-            info = {
-                "box": [list(b) for b in plan.MC_BOX],
-                "seed": 0,
-                "state_bounds": [0.6, 1.0],
-            }
-            res = analysis.MonteCarloResult.from_outcomes(
-                outcomes, plan.EXTRAS_THRESHOLD, t_x, plan.MC_DT, info
-            )
-            mc[mode] = json_safe(res.summary())
+            mc[mode] = json_safe(results[("mc", mode)].summary())
     # Fixed-time sweep.
     ft_results: dict[str, analysis.FixedTimeResult] = {}
     for name, starts in ft_starts.items():
-        parts = sorted(k for k in results if k[0] == "ft" and k[1] == name)
-        outcomes = [o for k in parts for o in results[k]]
         ft_results[name] = analysis.FixedTimeResult.from_outcomes(
             name,
-            plan.extras_factory(name, controller),
+            plan.extras_factory(name),
             starts,
-            outcomes,
+            results[("ft", name)],
             plan.EXTRAS_THRESHOLD,
-            t_x,
+            t_ft if name in ("paper", "compensated") else t_b,
             plan.FT_DT,
-            bound_factory=plan.extras_factory(name, "compiled"),
         )
     ft = {name: json_safe(r.to_dict()) for name, r in ft_results.items()}
     (out / "fixed_time.json").write_text(
         json.dumps({"monte_carlo": mc, "fixed_time": ft}, indent=2, allow_nan=False) + "\n",
         encoding="utf-8",
     )
-    (out / "fixed_time.md").write_text(format_fixed_time(mc, ft, mc_samples, t_x), encoding="utf-8")
+    (out / "fixed_time.md").write_text(
+        format_fixed_time(mc, ft, mc_samples, t_ft, t_b), encoding="utf-8"
+    )
     written = list(plan.EXTRA_OUTPUTS)
     if figures:
         fig = analysis.plot_fixed_time(

@@ -1,0 +1,208 @@
+"""Engine-backed runs of the extras of the study: the Monte Carlo and the fixed-time sweep.
+
+Each function is a unit of work of :func:`fxtc.study.run.reproduce` (picklable arguments,
+run in a worker process or in this one):
+
+* :func:`monte_carlo` - full-length Example A runs from the Monte Carlo starts, through
+  :func:`fxtc.montecarlo.study.monte_carlo_starts`;
+* :func:`law_sweep` - the fixed-time sweep of the law through :func:`fxtc.simulate_many`,
+  full length, plus a recorded run over the first :data:`fxtc.study.cases.NBAR_T_END`
+  seconds to estimate ``Nbar`` (``varrho_1`` is recovered from the recorded filter state
+  ``s_2 = x_2 - z_2``, exactly, by inverting the filter update of ``docs/law.md`` §8);
+* :func:`baseline_sweep` - the fixed-time sweep of a baseline through the vectorised bank
+  :class:`fxtc.claims.batch.BaselineBank` (plain NumPy, so over
+  :data:`fxtc.study.cases.FT_BASELINE_T_END` seconds at most).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from collections.abc import Mapping, Sequence
+from typing import Any
+
+import numpy as np
+import numpy.typing as npt
+
+from fxtc import plants, presets
+from fxtc.analysis import ADMISSIBLE, INADMISSIBLE, VIOLATED, StartOutcome
+from fxtc.ensemble import simulate_many
+from fxtc.montecarlo.study import monte_carlo_starts, outcomes_from_table
+from fxtc.result import convergence_time
+from fxtc.simulation import Sine
+from fxtc.study import cases as plan
+
+__all__ = ["baseline_sweep", "horizon_of", "law_sweep", "monte_carlo"]
+
+#: The reference of Example A.
+_REFERENCE = Sine(0.5, 1.0)
+
+
+def horizon_of(t_end: float, dt: float) -> float:
+    """Return ``t_end`` rounded to a whole number of samples (at least one).
+
+    Parameters
+    ----------
+    t_end : float
+        Requested horizon [s].
+    dt : float
+        Sampling period [s].
+
+    Returns
+    -------
+    float
+        ``max(1, round(t_end / dt)) * dt``.
+    """
+    return max(1, round(t_end / dt)) * dt
+
+
+def monte_carlo(
+    mode: str, starts: Sequence[Sequence[float]], t_end: float, threads: int | None
+) -> Any:
+    """Run the Monte Carlo of one mode (full-length runs through the engine).
+
+    Parameters
+    ----------
+    mode : {"paper", "compensated"}
+        Mode of the law.
+    starts : sequence of sequence of float
+        ``(M, 2)`` initial states.
+    t_end : float
+        Length of every run [s].
+    threads : int or None
+        Engine threads.
+
+    Returns
+    -------
+    fxtc.analysis.MonteCarloResult
+        One entry per start, in order.
+    """
+    info = {"box": [list(b) for b in plan.MC_BOX], "seed": 0, "state_bounds": [0.6, 1.0]}
+    return monte_carlo_starts(
+        np.asarray(starts, dtype=np.float64),
+        mode=mode,
+        t_end=horizon_of(t_end, plan.MC_DT),
+        dt=plan.MC_DT,
+        threshold=plan.EXTRAS_THRESHOLD,
+        threads=threads,
+        info=info,
+        peaks=True,
+    )
+
+
+def _nbar(x: npt.NDArray[np.float64], z: npt.NDArray[np.float64], tau: float, dt: float) -> Any:
+    """``sup |d varrho_1/dt|`` per run by finite differences, from recorded ``x`` and ``z``."""
+    s = x[:, :, 1] - z[:, :, 1]  # s_2, the filter state used at each sample
+    e = math.exp(-dt / tau)
+    # s_{k+1} = varrho_k + (s_k - varrho_k) e  =>  varrho_k = (s_{k+1} - e s_k) / (1 - e)
+    varrho = (s[:, 1:] - e * s[:, :-1]) / (1.0 - e)
+    with np.errstate(invalid="ignore"):
+        slope = np.abs(np.diff(varrho, axis=1)) / dt
+    out = []
+    for row in slope:
+        ok = row[np.isfinite(row)]
+        out.append(None if ok.size == 0 else (float(ok.max()),))
+    return out
+
+
+def law_sweep(
+    mode: str, starts: Sequence[Sequence[float]], t_end: float, threads: int | None
+) -> list[StartOutcome]:
+    """Run the fixed-time sweep of the law (full-length runs through the engine).
+
+    Parameters
+    ----------
+    mode : {"paper", "compensated"}
+        Mode of the law.
+    starts : sequence of sequence of float
+        ``(M, 2)`` initial states (:func:`fxtc.analysis.fixed_time_starts`).
+    t_end : float
+        Length of every run [s].
+    threads : int or None
+        Engine threads.
+
+    Returns
+    -------
+    list of fxtc.analysis.StartOutcome
+        One per start; ``nbar`` is estimated over the first ``min(t_end, NBAR_T_END)`` s.
+    """
+    cfg = presets.example_a_config(mode)
+    x0 = np.asarray(starts, dtype=np.float64)
+    dt = plan.FT_DT
+    full = simulate_many(
+        plants.ExampleA(), cfg, x0, horizon_of(t_end, dt), dt, _REFERENCE,
+        threads=threads, progress=False,
+    )  # fmt: skip
+    outcomes = outcomes_from_table(full.metrics, plan.EXTRAS_THRESHOLD, _REFERENCE(0.0)[0], dt)
+    early = simulate_many(
+        plants.ExampleA(), cfg, x0, horizon_of(min(t_end, plan.NBAR_T_END), dt), dt,
+        _REFERENCE, threads=threads, progress=False, record_every=1,
+    )  # fmt: skip
+    assert early.x is not None and early.z is not None
+    nbars = _nbar(early.x, early.z, float(cfg["tau"][0]), dt)
+    return [dataclasses.replace(o, nbar=nb) for o, nb in zip(outcomes, nbars, strict=True)]
+
+
+def baseline_sweep(
+    kind: str, gains: Mapping[str, Sequence[float]], starts: Sequence[Sequence[float]],
+    t_end: float,
+) -> list[StartOutcome]:  # fmt: skip
+    """Run the fixed-time sweep of a baseline (the vectorised bank, all starts at once).
+
+    Parameters
+    ----------
+    kind : {"dsc", "blf"}
+        The baseline.
+    gains : Mapping
+        Its gains (``k``, ``tau``, and ``c``, ``kb`` for ``"blf"``).
+    starts : sequence of sequence of float
+        ``(M, 2)`` initial states.
+    t_end : float
+        Length of every run [s].
+
+    Returns
+    -------
+    list of fxtc.analysis.StartOutcome
+        One per start (``violation_index`` is not known to the bank: ``None``).
+    """
+    from fxtc.claims.batch import BaselineBank, run_baselines
+
+    x0 = np.asarray(starts, dtype=np.float64)
+    m = x0.shape[0]
+    bank = BaselineBank(
+        kind, {k: np.tile(np.asarray(v, dtype=np.float64), (m, 1)) for k, v in gains.items()}
+    )
+    dt = plan.FT_DT
+    table = run_baselines(
+        plants.ExampleA(), bank, x0, horizon_of(t_end, dt), dt, _REFERENCE, keep_z1=True
+    )
+    t = np.asarray(table.info["t"], dtype=np.float64)
+    z1 = np.asarray(table.info["z1"], dtype=np.float64)
+    xd0 = float(_REFERENCE(0.0)[0])
+    bounds = plants.ExampleA.state_bounds
+    out = []
+    for i in range(m):
+        stopped = bool(table["stopped"][i])
+        lost = np.flatnonzero(~np.isfinite(z1[i]))
+        k = int(lost[0]) if lost.size else None
+        status = ADMISSIBLE if not stopped else (INADMISSIBLE if k == 0 else VIOLATED)
+        margin = float(table["state_margin"][i])
+        out.append(
+            StartOutcome(
+                x0=tuple(float(v) for v in x0[i]),
+                z1_0=float(x0[i, 0]) - xd0,
+                status=status,
+                error_kind=None if not stopped else "BarrierViolation",
+                violation_index=None,
+                violation_time=None if k is None else float(t[k]),
+                settling_time=(
+                    convergence_time(t, z1[i], plan.EXTRAS_THRESHOLD)
+                    if status == ADMISSIBLE
+                    else None
+                ),
+                max_abs_x=None,
+                state_exceeded=bool(bounds is not None and not margin > 0.0),
+                nbar=None,
+            )
+        )
+    return out
