@@ -1,4 +1,4 @@
-"""End-to-end command line: ``fxtc reproduce`` and ``fxtc simulate``."""
+"""End-to-end command line: ``fxtc reproduce``, ``simulate``, ``montecarlo`` and ``claims``."""
 
 from __future__ import annotations
 
@@ -11,11 +11,13 @@ import sys
 import time
 from pathlib import Path
 
+import fxtc
 import pytest
 from fxtc import cli
 from fxtc.reproduce import (
     BASELINE_VARIANTS,
     EXTRA_OUTPUTS,
+    FT_BASELINE_T_END,
     FT_CONTROLLERS,
     FT_LEVELS,
     METRIC_KEYS,
@@ -49,7 +51,11 @@ def test_reproduce_short_run(tmp_path: Path, capsys: pytest.CaptureFixture[str])
     )
     assert rc == 0
     doc = json.loads((out / "metrics.json").read_text())
-    assert list(doc) == ["cases"]
+    assert list(doc) == ["meta", "cases"]
+    meta = doc["meta"]
+    assert meta["package_version"] == fxtc.__version__
+    assert meta["dt"] == {c.name: c.dt for c in default_cases(0.5)}
+    assert set(meta["units"]) == {"A", "electromechanical"} and "t_c" in meta["metrics"]
     cases = doc["cases"]
     assert [c["name"] for c in cases] == [c.name for c in default_cases(0.5)]
     assert len(cases) == 10
@@ -72,14 +78,18 @@ def test_reproduce_short_run(tmp_path: Path, capsys: pytest.CaptureFixture[str])
     assert a_comp["t_c"]["0.01"] == pytest.approx(0.259)
     assert a_paper["u_min"] == pytest.approx(-23.29, abs=0.01)
     table = (out / "table1.md").read_text()
-    assert "| [33] | 1.25 | — |" in table and "| Ours (paper) | 0.3 | 0.43 |" in table
+    assert "| [33] (as printed in the paper) | 1.25 | - |" in table
+    assert "| Ours (as printed in the paper) | 0.3 | 0.43 |" in table
     assert "0.119 / never / never" in table and "0.152 / 0.218 / 0.259" in table
-    assert "## All cases" in table
+    assert "## All cases" in table and "* **barrier margin**:" in table
+    assert "* **Max tracking error**:" in table
     pngs = sorted(p.name for p in out.glob("*.png"))
     assert len(pngs) == 10 * 5 + 1 and "fixed_time.png" in pngs
     assert "EM_abrupt_T0-10_paper_states.png" in pngs
     printed = capsys.readouterr().out
     assert "Table I" in printed and "EM, abrupt, T0=10" in printed
+    assert f"one more command: fxtc claims --out {out}" in printed
+    assert f"fxtc claims --out {out}" in (out / "README.md").read_text()
     for name in EXTRA_OUTPUTS:
         assert (out / name).exists(), name
         assert str(out / name) in printed
@@ -103,12 +113,13 @@ def _check_extras(out: Path, horizon: float, mc_samples: int) -> None:
     assert list(doc) == ["monte_carlo", "fixed_time"]
     assert list(doc["monte_carlo"]) == ["paper", "compensated"]
     for s in doc["monte_carlo"].values():
-        assert s["n_samples"] == mc_samples and s["t_end"] == min(horizon, 2.0)
+        assert s["n_samples"] == mc_samples and s["t_end"] == pytest.approx(horizon)
         assert s["n_inadmissible"] + s["n_violated"] + s["n_admissible"] == mc_samples
     assert list(doc["fixed_time"]) == list(FT_CONTROLLERS)
     for name, ft in doc["fixed_time"].items():
         assert len(ft["starts"]) == 2 * len(FT_LEVELS)
-        assert ft["summary"]["t_end"] == min(horizon, 2.0) and ft["summary"]["dt"] == 1e-4
+        t_end = min(horizon, FT_BASELINE_T_END) if name == "blf" else horizon
+        assert ft["summary"]["t_end"] == pytest.approx(t_end) and ft["summary"]["dt"] == 1e-4
         if name == "blf":
             assert ft["bound"] is None
         else:
@@ -118,7 +129,7 @@ def _check_extras(out: Path, horizon: float, mc_samples: int) -> None:
     assert paper[0.99]["status"] == "violated" and paper[0.99]["violation_index"] == 2
     md = (out / "fixed_time.md").read_text()
     assert "## Monte Carlo over initial states" in md and "| 0.99 |" in md
-    assert "T_max = 2000 s" in md
+    assert "T_max = 2000 s" in md and "fxtc claims" in md
 
 
 def test_reproduce_in_worker_processes(tmp_path: Path) -> None:
@@ -371,7 +382,7 @@ def test_ctrl_c_during_reproduce_with_workers_exits_130(tmp_path: Path) -> None:
         "2",
         "--no-figures",
         "--t-end",
-        "2",
+        "20",
     ]
     # Its own process group, signalled as a whole: what Ctrl-C in a terminal does.
     proc = subprocess.Popen(
@@ -383,3 +394,84 @@ def test_ctrl_c_during_reproduce_with_workers_exits_130(tmp_path: Path) -> None:
     _, err = proc.communicate(timeout=120)
     assert proc.returncode == 130, err[-2000:]
     assert b"Traceback" not in err and b"fxtc: interrupted" in err
+
+
+# ------------------------------------------------------------------ montecarlo and claims
+
+
+def test_help_lists_every_command(capsys: pytest.CaptureFixture[str]) -> None:
+    assert cli.main(["--help"]) == 0
+    text = capsys.readouterr().out
+    for command in ("reproduce", "simulate", "montecarlo", "claims"):
+        assert command in text
+    assert cli.main(["montecarlo", "--help"]) == 0
+    assert "--scheduler" in capsys.readouterr().out
+    assert cli.main(["claims", "--help"]) == 0
+    assert "--quick" in capsys.readouterr().out
+
+
+def _small_sweep(tmp_path: Path, n: int = 8) -> Path:
+    text = (EXAMPLES / "montecarlo_example_a.toml").read_text(encoding="utf-8")
+    text = text.replace("t_end = 20.0", "t_end = 0.2").replace("T0 = 10.0", "T0 = 0.1")
+    text = text.replace("n = 1024", f"n = {n}")
+    spec = tmp_path / "sweep.toml"
+    spec.write_text(text, encoding="utf-8")
+    return spec
+
+
+def test_montecarlo_end_to_end(tmp_path: Path) -> None:
+    spec = _small_sweep(tmp_path)
+    out = tmp_path / "mc"
+    argv = ["montecarlo", str(spec), "--out", str(out), "--threads", "2", "--no-progress"]
+    assert cli.main(argv) == 0
+    for name in ("runs.parquet", "runs.csv", "summary.md", "manifest.json", "starts.png"):
+        assert (out / name).exists(), name
+    rows = (out / "runs.csv").read_text(encoding="utf-8").splitlines()
+    assert len(rows) == 1 + 8
+    # The same --out holds this sweep: refused without --resume or --overwrite.
+    assert cli.main(argv) == 2
+    assert cli.main([*argv, "--overwrite", "--no-figures"]) == 0
+    assert (out / "runs.csv").read_text(encoding="utf-8").splitlines() == rows
+
+
+@pytest.mark.parametrize(
+    ("change", "pattern"),
+    [(("n = 8", "n = 0"), "sweep.n"), (("half_width = 0.05", "half_width = -1.0"), "half_width")],
+)
+def test_montecarlo_bad_sweep_exits_2(
+    tmp_path: Path, change: tuple[str, str], pattern: str, capsys: pytest.CaptureFixture[str]
+) -> None:
+    spec = _small_sweep(tmp_path)
+    spec.write_text(spec.read_text(encoding="utf-8").replace(*change), encoding="utf-8")
+    assert cli.main(["montecarlo", str(spec), "--out", str(tmp_path / "o")]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and pattern in err[0], err
+
+
+def test_montecarlo_unreachable_scheduler_exits_2(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    pytest.importorskip("distributed")
+    spec = _small_sweep(tmp_path)
+    argv = ["montecarlo", str(spec), "--out", str(tmp_path / "o"), "--no-progress"]
+    start = time.perf_counter()
+    rc = cli.main([*argv, "--scheduler", "tcp://127.0.0.1:9", "--connect-timeout", "2"])
+    assert rc == 2 and time.perf_counter() - start < 60
+    assert "error" in capsys.readouterr().err
+
+
+def test_claims_quick(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    out = tmp_path / "claims"
+    assert cli.main(["claims", "--quick", "--out", str(out)]) == 0
+    doc = json.loads((out / "claims.json").read_text(encoding="utf-8"))
+    assert doc["quick"] is True and "admissible_fraction" in doc["headline"]
+    for name in ("admissible.json", "pareto.json", "robustness.json", "fixed_time.json"):
+        assert (out / name).exists(), name
+    assert f"wrote {out}" in capsys.readouterr().out
+
+
+def test_claims_unusable_out_exits_2(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    blocker = tmp_path / "file"
+    blocker.write_text("x", encoding="utf-8")
+    assert cli.main(["claims", "--quick", "--out", str(blocker)]) == 2
+    assert "output directory" in _one_error_line(capsys)
