@@ -1,15 +1,17 @@
-"""The examples gallery: every script runs with a short horizon."""
+"""The examples gallery and the README: every script and Python block runs (short horizons)."""
 
 from __future__ import annotations
 
 import os
+import re
 import subprocess
 import sys
 from pathlib import Path
 
 import pytest
 
-EXAMPLES = Path(__file__).resolve().parent.parent / "examples"
+ROOT = Path(__file__).resolve().parent.parent
+EXAMPLES = ROOT / "examples"
 
 
 def _run(*args: str, env: dict[str, str] | None = None) -> subprocess.CompletedProcess[str]:
@@ -51,3 +53,44 @@ def test_python_control() -> None:
     out = _run(str(EXAMPLES / "python_control.py"), "--t-end", "0.4")
     assert out.returncode == 0, out.stdout + out.stderr
     assert "401 samples" in out.stdout
+
+
+def test_hil_loop() -> None:
+    out = _run(str(EXAMPLES / "hil_loop.py"), "--t-end", "0.2", "--warmup", "20")
+    assert out.returncode == 0, out.stdout + out.stderr
+    assert "200 ticks at 1000 Hz" in out.stdout
+    assert re.search(r"step\(\): median [0-9.]+ us, p99 [0-9.]+ us", out.stdout)
+    assert "tick lateness: median" in out.stdout
+
+
+def test_hil_loop_horizon_from_the_environment() -> None:
+    out = _run(str(EXAMPLES / "hil_loop.py"), "--rate", "500", env={"FXTC_EXAMPLE_T_END": "0.1"})
+    assert out.returncode == 0, out.stdout + out.stderr
+    assert "50 ticks at 500 Hz" in out.stdout
+
+
+def test_monte_carlo(tmp_path: Path) -> None:
+    out_dir = tmp_path / "mc"
+    out = _run(
+        str(EXAMPLES / "monte_carlo.py"), "--t-end", "0.3", "--n", "40", "--out", str(out_dir)
+    )
+    assert out.returncode == 0, out.stdout + out.stderr
+    assert "simulate_many: 40 runs of 0.3 s" in out.stdout
+    assert "fxtc.montecarlo: 64 runs (complete)" in out.stdout
+    assert (out_dir / "runs.parquet").exists() and (out_dir / "summary.md").exists()
+
+
+def readme_python_blocks() -> list[str]:
+    """Return the README's fenced Python blocks, in order."""
+    text = (ROOT / "README.md").read_text(encoding="utf-8")
+    return re.findall(r"^```python\n(.*?)^```", text, flags=re.S | re.M)
+
+
+def test_readme_python_blocks_run(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    blocks = readme_python_blocks()
+    assert len(blocks) >= 3 and any("simulate_many" in b for b in blocks)
+    monkeypatch.chdir(tmp_path)  # the blocks may write files
+    namespace: dict[str, object] = {"__name__": "readme"}
+    for i, block in enumerate(blocks):
+        exec(compile(block, f"README.md python block {i + 1}", "exec"), namespace)
+    assert (tmp_path / "runs.parquet").exists()
