@@ -2,7 +2,8 @@
 
 :func:`reproduce` runs the paper's cases and writes ``metrics.json``, ``table1.md``, the
 figures and (with ``extras``) the comparison with the baselines and the fixed-time check;
-see :mod:`fxtc.study.run` for the files and their schema.
+see :mod:`fxtc.study.run` for the files and their schema. The claims studies are one more
+command, ``fxtc claims`` (:data:`CLAIMS_COMMAND`).
 """
 
 # ruff: noqa: F401 - every import is a re-export, listed in __all__ below
