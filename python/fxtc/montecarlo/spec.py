@@ -56,6 +56,7 @@ from typing import Any
 
 from fxtc.config import CONFIG_KEYS, read_document, validate_config
 from fxtc.errors import ConfigError
+from fxtc.scenario import scenario_from_dict as case_from_dict
 
 __all__ = [
     "DISTRIBUTIONS",
@@ -401,8 +402,6 @@ def scenario_from_dict(doc: Mapping[str, Any], source: str = "<scenario>") -> Sc
     Scenario
         Plant, controller configuration, reference, ``x0``, ``dt``, ``t_end``.
     """
-    from fxtc.scenario import scenario_from_dict as case_from_dict
-
     case = case_from_dict(doc, source=source)
     return Scenario(
         name=case.name,

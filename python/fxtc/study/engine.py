@@ -26,6 +26,7 @@ import numpy.typing as npt
 
 from fxtc import plants, presets
 from fxtc.analysis import ADMISSIBLE, INADMISSIBLE, VIOLATED, StartOutcome
+from fxtc.claims.batch import BaselineBank, run_baselines
 from fxtc.ensemble import simulate_many
 from fxtc.montecarlo.study import monte_carlo_starts, outcomes_from_table
 from fxtc.result import convergence_time
@@ -165,8 +166,6 @@ def baseline_sweep(
     list of fxtc.analysis.StartOutcome
         One per start (``violation_index`` is not known to the bank: ``None``).
     """
-    from fxtc.claims.batch import BaselineBank, run_baselines
-
     x0 = np.asarray(starts, dtype=np.float64)
     m = x0.shape[0]
     bank = BaselineBank(

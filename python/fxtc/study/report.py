@@ -7,6 +7,7 @@ Tables are built here; the prose around them is in Markdown templates, package d
 
 from __future__ import annotations
 
+import shlex
 from collections.abc import Mapping, Sequence
 from importlib import resources
 from string import Template
@@ -392,8 +393,6 @@ def format_readme(out: Any, extras: bool, figures: bool) -> str:
     str
         A Markdown document.
     """
-    import shlex
-
     lines = template("results_readme.md", claims=f"fxtc claims --out {shlex.quote(str(out))}")
     if not extras:
         lines += ["", "The extras were skipped (`--no-extras`)."]
