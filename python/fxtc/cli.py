@@ -86,7 +86,12 @@ def build_parser() -> argparse.ArgumentParser:
     parser.add_argument("--version", action="version", version=f"fxtc {fxtc.__version__}")
     sub = parser.add_subparsers(dest="command", required=True, parser_class=_Parser)
 
-    rep = sub.add_parser("reproduce", help="run the paper's simulation study", allow_abbrev=False)
+    rep = sub.add_parser(
+        "reproduce",
+        help="run the paper's simulation study",
+        epilog="The studies of the paper's claims are one more command: fxtc claims --out DIR.",
+        allow_abbrev=False,
+    )
     rep.add_argument("--out", default="results", help="output directory (default: results)")
     rep.add_argument("--t-end", type=float, default=None, help="final time of every case [s]")
     rep.add_argument("--jobs", type=int, default=None, help="worker processes (default: CPUs)")
