@@ -21,14 +21,6 @@ LAZY_IMPORTS = (
     *("control", "dask", "distributed", "numba"),
 )
 
-#: Files of the package that other work still has to bring in line (empty when done).
-PENDING: dict[str, str] = {
-    "simulation.py": "the simulation module is being split into simulation and result",
-    "ensemble.py": "the ensemble module is to be split and its imports lifted",
-    "feasibility.py": "the feasibility module is to be split and its imports lifted",
-}
-
-
 def _modules() -> dict[str, Path]:
     out = {}
     for path in sorted(PACKAGE.rglob("*.py")):
@@ -42,10 +34,6 @@ MODULES = _modules()
 
 #: Compiled modules of the package (leaves of the import graph).
 EXTENSIONS = {"fxtc._fxtc"}
-
-
-def _pending(path: Path) -> bool:
-    return str(path.relative_to(PACKAGE)) in PENDING
 
 
 def _module_level_imports(name: str, path: Path) -> set[str]:
@@ -132,8 +120,6 @@ def test_every_module_imports_in_a_fresh_interpreter(name: str) -> None:
 @pytest.mark.parametrize("name", sorted(MODULES), ids=sorted(MODULES))
 def test_no_file_is_longer_than_600_lines(name: str) -> None:
     path = MODULES[name]
-    if _pending(path):
-        pytest.skip(PENDING[str(path.relative_to(PACKAGE))])
     lines = len(path.read_text(encoding="utf-8").splitlines())
     assert lines <= MAX_LINES, f"{path.name}: {lines} lines"
 
@@ -141,8 +127,6 @@ def test_no_file_is_longer_than_600_lines(name: str) -> None:
 @pytest.mark.parametrize("name", sorted(MODULES), ids=sorted(MODULES))
 def test_imports_inside_functions_are_for_lazy_dependencies_only(name: str) -> None:
     path = MODULES[name]
-    if _pending(path):
-        pytest.skip(PENDING[str(path.relative_to(PACKAGE))])
     tree = ast.parse(path.read_text(encoding="utf-8"))
     bad = []
     for fn in ast.walk(tree):

@@ -222,7 +222,6 @@ def test_argument_validation() -> None:
         ({"t_end": -1.0}, "t_end"),
         ({"t_end": 0.0105}, "multiple"),
         ({"substeps": 0}, "substeps"),
-        ({"substeps": 1.5}, "substeps"),
         ({"x0": [0.2]}, "x0"),
         ({"x0": [0.2, math.nan]}, "x0"),
         ({"x0": ["a", "b"]}, "x0"),
@@ -232,6 +231,10 @@ def test_argument_validation() -> None:
         args.update(kwargs)
         with pytest.raises(ConfigError, match=pattern):
             simulate(plant, ctrl, args["x0"], args["t_end"], args["dt"], ref, args["substeps"])
+    with pytest.raises(TypeError, match=r"^substeps: expected an integer, got float$"):
+        simulate(plant, ctrl, [0.2, -0.3], 0.01, 1e-3, ref, 1.5)  # type: ignore[arg-type]
+    with pytest.raises(TypeError, match=r"^dt: expected a real number, got str$"):
+        simulate(plant, ctrl, [0.2, -0.3], 0.01, "1e-3", ref)  # type: ignore[arg-type]
     with pytest.raises(TypeError):
         simulate(plant, ctrl, [0.2, -0.3], 0.01, 1e-3, 0.5)  # type: ignore[arg-type]
     with pytest.raises(TypeError):
@@ -371,8 +374,8 @@ def test_keyboard_interrupt_propagates_with_the_partial_result() -> None:
     [
         ({"dt": 1e-300}, r"t_end / dt = .* samples \(t_end = 1\.0, dt = 1e-300\)"),
         ({"dt": 1e-12}, r"t_end = 1\.0, dt = 1e-12, substeps = 1 .*about 131 TiB"),
-        ({"substeps": 10**30}, r"substeps = 10{30}: must be an integer in \[1, 10000\]"),
-        ({"substeps": 0}, r"substeps = 0: must be an integer in \[1, 10000\]"),
+        ({"substeps": 10**30}, r"substeps = 10{30}: must be <= 10000"),
+        ({"substeps": 0}, r"substeps = 0: must be >= 1"),
     ],
 )
 def test_unbounded_runs_are_refused(kwargs: dict[str, Any], match: str) -> None:

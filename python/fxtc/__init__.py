@@ -6,8 +6,10 @@ serve research use:
 * :mod:`fxtc.plants` - the paper's example plants (Example A, the electromechanical system);
 * :mod:`fxtc.faults` - actuator-fault profiles and models, :func:`fxtc.faults.with_fault`;
 * :mod:`fxtc.presets` - the gains of both examples;
-* :func:`simulate` / :class:`SimulationResult` / :class:`Sine` - sampled-data closed loops
-  and their metrics;
+* :func:`simulate` / :class:`SimulationResult` - sampled-data closed loops and their metrics;
+* :mod:`fxtc.references` - reference signals (:class:`Sine` and the others);
+* :func:`admissibility` / :func:`admissible_start` - which starts the barriers accept
+  (:mod:`fxtc.feasibility`);
 * :func:`simulate_many` / :class:`EnsembleResult` - many runs at compiled speed, metrics
   computed online;
 * :mod:`fxtc.plotting` - the paper's figures (matplotlib);
@@ -25,8 +27,7 @@ serve research use:
 
 from __future__ import annotations
 
-from fxtc import config, faults, plants, plotting, presets
-from fxtc import _fxtc
+from fxtc import _fxtc, config, faults, plants, plotting, presets
 from fxtc._fxtc import Controller, StepRecord
 from fxtc.config import load_config
 from fxtc.ensemble import EnsembleResult, simulate_many
@@ -38,8 +39,10 @@ from fxtc.errors import (
     InputError,
     NumericalError,
 )
+from fxtc.feasibility import admissibility, admissible_start
 from fxtc.protocol import StepController
-from fxtc.simulation import SimulationResult, Sine, simulate
+from fxtc.references import Sine
+from fxtc.simulation import SimulationResult, simulate
 
 #: The package version: the crate version of the workspace ``Cargo.toml``, its single source.
 __version__: str = _fxtc.__version__
@@ -54,10 +57,12 @@ __all__ = [
     "InputError",
     "NumericalError",
     "SimulationResult",
-    "StepRecord",
     "Sine",
     "StepController",
+    "StepRecord",
     "__version__",
+    "admissibility",
+    "admissible_start",
     "config",
     "faults",
     "load_config",
@@ -67,7 +72,3 @@ __all__ = [
     "simulate",
     "simulate_many",
 ]
-
-# Feasibility of a start (fxtc.feasibility).
-from fxtc.feasibility import admissibility as admissibility
-from fxtc.feasibility import admissible_start as admissible_start

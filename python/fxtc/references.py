@@ -20,7 +20,9 @@ class                  signal
 =====================  ===================================================================
 
 :func:`from_spec` builds one of them from a mapping (a ``[reference]`` table of a scenario
-file). :class:`Sine` computes exactly what :class:`fxtc.simulation.Sine` computes, bit for bit.
+file). :class:`Sine` is also
+``fxtc.Sine`` and ``fxtc.simulation.Sine``, and the compiled loop of :func:`fxtc.simulate_many`
+recognises it.
 """
 
 from __future__ import annotations
@@ -31,6 +33,7 @@ import numbers
 from collections.abc import Callable, Mapping, Sequence
 from typing import Any
 
+from fxtc import _checks
 from fxtc.errors import ConfigError
 
 __all__ = [
@@ -51,31 +54,14 @@ Reference = Callable[[float], tuple[float, float, float]]
 
 def _real(value: object, name: str) -> float:
     """Return a finite real (``TypeError`` for a wrong type, ``ConfigError`` if not finite)."""
-    if isinstance(value, bool) or not isinstance(value, numbers.Real):
-        raise TypeError(f"{name} = {value!r}: must be a real number, not {type(value).__name__}")
-    v = float(value)
-    if not math.isfinite(v):
-        raise ConfigError(f"{name} = {v!r}: must be finite", field=name, value=v)
-    return v
+    return _checks.finite(value, name)
 
 
 def _reals(values: object, name: str) -> tuple[float, ...]:
     """Return a non-empty sequence of finite real numbers."""
-    if isinstance(values, str | bytes | Mapping) or not hasattr(values, "__iter__"):
-        raise TypeError(
-            f"{name} = {values!r}: must be a sequence of numbers, not {type(values).__name__}"
-        )
-    values = list(values)
-    if len(values) == 0:
-        raise ConfigError(f"{name} = []: must hold at least one number", field=name, value=[])
-    out = []
-    for i, v in enumerate(values):
-        if isinstance(v, bool) or not isinstance(v, numbers.Real):
-            raise TypeError(f"{name}[{i}] = {v!r}: must be a real number, not {type(v).__name__}")
-        f = float(v)
-        if not math.isfinite(f):
-            raise ConfigError(f"{name}[{i}] = {f!r}: must be finite", field=name, index=i, value=f)
-        out.append(f)
+    out = _checks.vector(values, name)
+    if not out:
+        raise _checks.fail(name, [], "must hold at least one number")
     return tuple(out)
 
 
@@ -121,8 +107,6 @@ class Constant:
 
 class Sine:
     """Sinusoidal reference ``xd = offset + amplitude sin(omega t + phase)``.
-
-    The arithmetic is that of :class:`fxtc.simulation.Sine`, so both give identical floats.
 
     Parameters
     ----------

@@ -25,7 +25,6 @@ The result classes and metrics live in :mod:`fxtc.result` and are re-exported he
 from __future__ import annotations
 
 import math
-import numbers
 import os
 import sys
 import warnings
@@ -34,9 +33,10 @@ from typing import Any
 
 import numpy as np
 
-from fxtc import _fxtc
+from fxtc import _checks, _fxtc
 from fxtc.errors import BarrierViolation, ConfigError, FxtcError, FxtcWarning, NumericalError
 from fxtc.plants import plant_actuate, plant_measure, plant_rhs
+from fxtc.references import Sine
 from fxtc.result import (
     THRESHOLDS,
     SimulationResult,
@@ -70,71 +70,6 @@ MAX_SUBSTEPS = 10_000
 
 #: Largest number of samples of one run (``t_end / dt``).
 MAX_SAMPLES = 10**12
-
-
-class Sine:
-    """Sinusoidal reference ``xd = offset + amplitude sin(omega t + phase)``.
-
-    Parameters
-    ----------
-    amplitude : float
-        Amplitude (Example A: 0.5, electromechanical: 1).
-    omega : float
-        Angular frequency [rad/s].
-    phase : float, optional
-        Phase [rad].
-    offset : float, optional
-        Constant offset.
-
-    Raises
-    ------
-    fxtc.errors.ConfigError
-        If a parameter is not a finite real number.
-    """
-
-    __slots__ = ("amplitude", "offset", "omega", "phase")
-
-    def __init__(
-        self, amplitude: float, omega: float, phase: float = 0.0, offset: float = 0.0
-    ) -> None:
-        for name, value in (
-            ("amplitude", amplitude),
-            ("omega", omega),
-            ("phase", phase),
-            ("offset", offset),
-        ):
-            if isinstance(value, bool) or not isinstance(value, numbers.Real):
-                raise ConfigError(f"{name} = {value!r}: must be a real number", field=name)
-            if not math.isfinite(float(value)):
-                raise ConfigError(f"{name} = {value!r}: must be finite", field=name)
-        self.amplitude = float(amplitude)
-        self.omega = float(omega)
-        self.phase = float(phase)
-        self.offset = float(offset)
-
-    def __call__(self, t: float) -> tuple[float, float, float]:
-        """Evaluate the reference and its first two derivatives.
-
-        Parameters
-        ----------
-        t : float
-            Time [s].
-
-        Returns
-        -------
-        tuple of float
-            ``(xd, xd_dot, xd_ddot)``.
-        """
-        a, w = self.amplitude, self.omega
-        arg = w * t + self.phase
-        sn = math.sin(arg)
-        return (self.offset + a * sn, a * w * math.cos(arg), -a * w * w * sn)
-
-    def __repr__(self) -> str:
-        return (
-            f"Sine(amplitude={self.amplitude!r}, omega={self.omega!r}, "
-            f"phase={self.phase!r}, offset={self.offset!r})"
-        )
 
 
 def _available_memory() -> float:
@@ -205,15 +140,6 @@ def check_memory(estimate: float, what: str, limit: float | None = None) -> None
         )
 
 
-def _positive_real(value: object, name: str) -> float:
-    if isinstance(value, bool) or not isinstance(value, numbers.Real):
-        raise ConfigError(f"{name} = {value!r}: must be a real number", field=name, value=value)
-    v = float(value)
-    if not (math.isfinite(v) and v > 0.0):
-        raise ConfigError(f"{name} = {v!r}: must be finite and > 0", field=name, value=v)
-    return v
-
-
 def sample_count(t_end: object, dt: object, substeps: object) -> tuple[int, float, float, int]:
     """Check ``t_end``, ``dt`` and ``substeps``; return ``(N, t_end, dt, substeps)``.
 
@@ -233,18 +159,14 @@ def sample_count(t_end: object, dt: object, substeps: object) -> tuple[int, floa
 
     Raises
     ------
+    TypeError
+        If ``t_end`` or ``dt`` is not a real number, or ``substeps`` not an integer.
     fxtc.errors.ConfigError
-        If a value is invalid or ``N`` exceeds :data:`MAX_SAMPLES`.
+        If a value is out of range or ``N`` exceeds :data:`MAX_SAMPLES`.
     """
-    t = _positive_real(t_end, "t_end")
-    h = _positive_real(dt, "dt")
-    if isinstance(substeps, bool) or not isinstance(substeps, numbers.Integral):
-        raise ConfigError(f"substeps = {substeps!r}: must be an integer >= 1", field="substeps")
-    sub = int(substeps)
-    if not 1 <= sub <= MAX_SUBSTEPS:
-        raise ConfigError(
-            f"substeps = {sub}: must be an integer in [1, {MAX_SUBSTEPS}]", field="substeps"
-        )
+    t = _checks.positive(t_end, "t_end")
+    h = _checks.positive(dt, "dt")
+    sub = _checks.integer(substeps, "substeps", minimum=1, maximum=MAX_SUBSTEPS)
     ratio = t / h
     if not ratio <= MAX_SAMPLES:
         raise ConfigError(

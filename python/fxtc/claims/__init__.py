@@ -2,7 +2,8 @@
 
 ``fxtc claims --out DIR`` (:func:`fxtc.claims.run.run_claims`) writes every result file;
 `docs/analysis.md` explains them and `docs/results.md` sorts the claims into supported,
-vacuous and refuted. The modules:
+vacuous and refuted. :class:`Saturation`, the fault model ``|u| <= U`` the robustness study uses,
+is :class:`fxtc.faults.Saturation`, re-exported here. The modules:
 
 * :mod:`~fxtc.claims.bound` - ``Delta``, ``V_inf`` and the bound (72) beside ``T_max``;
 * :mod:`~fxtc.claims.band` - the band-width diagnostic (time per e-fold);
@@ -10,7 +11,6 @@ vacuous and refuted. The modules:
 * :mod:`~fxtc.claims.tuning` - the equal-budget gain search and the Pareto fronts;
 * :mod:`~fxtc.claims.robustness` - noise, sampling, saturation, mismatch, fault sweeps;
 * :mod:`~fxtc.claims.integral` - :class:`IntegralBaseline`, a baseline with integral action;
-* :mod:`~fxtc.claims.saturation` - :class:`Saturation`, the fault model ``|u| <= U``;
 * :mod:`~fxtc.claims.batch` - many runs of every family, and the metric definitions.
 """
 
@@ -18,6 +18,6 @@ from __future__ import annotations
 
 from fxtc.claims.bound import fixed_time_residual
 from fxtc.claims.integral import IntegralBaseline
-from fxtc.claims.saturation import Saturation
+from fxtc.faults import Saturation
 
 __all__ = ["IntegralBaseline", "Saturation", "fixed_time_residual"]

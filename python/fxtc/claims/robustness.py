@@ -29,7 +29,7 @@ import numpy.typing as npt
 
 from fxtc import faults, plants, presets
 from fxtc.claims.controllers import run_family
-from fxtc.claims.saturation import Saturation
+from fxtc.faults import Saturation
 from fxtc.simulation import Sine
 
 __all__ = ["MismatchedCoordinates", "NoisyMeasurement", "robustness_studies"]

@@ -1,56 +1,31 @@
-"""Feasibility of a start: which initial states the barrier law accepts, and why.
-
-The law is defined only inside its barriers, ``|z_i| < kb_i`` for every stage ``i``. At the
-first sample the filters start at ``s_i(0) = varrho_{i-1}(0)``, so ``z_1(0) = x_1(0) - xd(0)``
-and ``z_i(0) = x_i(0) - varrho_{i-1}(0)`` for ``i >= 2`` (see ``docs/law.md`` §3 and §8). A start
-inside the state constraints ``|x_i| < kc_i`` may still be refused, because ``varrho_1(0)``
-can be large; and an accepted start may later leave the state constraints, because the
-barriers bound the errors ``z_i``, not the states ``x_i`` for ``i >= 2``.
-
-* :func:`admissibility` reports, for one state, ``z_i(0)``, ``kb_i``, the margin
-  ``kb_i - |z_i(0)|`` per stage, whether the first sample is accepted, and a nearby start
-  that is;
-* :func:`admissible_start` builds a start with a prescribed ``z_1(0)`` and ``z_i(0)`` (from
-  :func:`fxtc.analysis.surface_start`) and checks it;
-* :func:`admissible_set` maps the accepted starts of Example A over the ``(x1, x2)`` plane
-  at ``t = 0``, with the share of accepted starts that later leave the constraint box;
-  :func:`plot_admissible_set` draws it;
-* :func:`barriers_from_state_bounds` derives ``kb_i`` from state bounds ``kc_i`` where that
-  can be done, and says when the full-state guarantee cannot hold.
-
-Every function works on a copy of the controller: the caller's controller is never changed.
-"""
+"""Whether the barrier law accepts one start, and starts built to be accepted."""
 
 from __future__ import annotations
 
 import copy
 import math
-import numbers
 import warnings
 from collections.abc import Callable, Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
 import numpy.typing as npt
 
+from fxtc import _checks
+from fxtc.analysis import surface_start
 from fxtc.errors import BarrierViolation, ConfigError, FxtcError, FxtcWarning, InputError
+from fxtc.references import Sine
 
 if TYPE_CHECKING:
-    from matplotlib.axes import Axes
-    from matplotlib.figure import Figure
+    pass
+
 
 __all__ = [
     "Admissibility",
-    "AdmissibleSet",
     "admissibility",
-    "admissible_document",
-    "admissible_set",
     "admissible_start",
     "barriers_from_state_bounds",
-    "example_a_admissible",
-    "plot_admissible_set",
-    "plot_admissible_sets",
     "varrho_bounds",
 ]
 
@@ -59,12 +34,7 @@ Reference = Callable[[float], tuple[float, float, float]]
 
 
 def _real(value: object, name: str) -> float:
-    if isinstance(value, bool) or not isinstance(value, numbers.Real):
-        raise TypeError(f"{name} = {value!r}: must be a real number")
-    v = float(value)
-    if not math.isfinite(v):
-        raise ConfigError(f"{name} = {v!r}: must be finite", field=name, value=v)
-    return v
+    return _checks.finite(value, name)
 
 
 @dataclass(frozen=True)
@@ -303,8 +273,6 @@ def admissible_start(
     TypeError
         If ``z1_0`` is not a number.
     """
-    from fxtc.analysis import surface_start
-
     z1 = _real(z1_0, "z1_0")
     kb = _kb(controller)
     if not abs(z1) < kb[0]:
@@ -322,8 +290,6 @@ def admissible_start(
             )
     ref = reference
     if ref is None:
-        from fxtc.simulation import Sine
-
         ref = Sine(0.5, 1.0)
     x = surface_start(copy.copy(controller), z1, ref, offsets, dt)
     rep = admissibility(controller, x, *ref(0.0), dt=dt)
@@ -455,327 +421,3 @@ def barriers_from_state_bounds(
             )
         kb.append(c - b)
     return kb
-
-
-@dataclass
-class AdmissibleSet:
-    """The admissible starts of Example A on an ``(x1, x2)`` grid at ``t = 0``.
-
-    Parameters
-    ----------
-    mode : str
-        Control-law mode.
-    x1 : numpy.ndarray
-        ``(nx,)`` grid values of ``x_1`` (cell centres of the box).
-    x2 : numpy.ndarray
-        ``(ny,)`` grid values of ``x_2``.
-    admissible : numpy.ndarray
-        ``(ny, nx)`` bool, the first sample is accepted (row ``j`` is ``x2[j]``).
-    exceeds : numpy.ndarray
-        ``(ny, nx)`` bool, an admissible start whose run reaches ``|x_i| >= kc_i``.
-    violated : numpy.ndarray
-        ``(ny, nx)`` bool, an admissible start whose run is stopped later by the law.
-    state_bounds : tuple of float
-        The constraint box ``kc``.
-    horizon : float
-        Length of the runs [s] (0: no run).
-    dt : float
-        Sampling period of the runs [s].
-    info : dict, optional
-        Free-form metadata.
-    """
-
-    mode: str
-    x1: FloatArray
-    x2: FloatArray
-    admissible: npt.NDArray[np.bool_]
-    exceeds: npt.NDArray[np.bool_]
-    violated: npt.NDArray[np.bool_]
-    state_bounds: tuple[float, ...]
-    horizon: float
-    dt: float
-    info: dict[str, Any] = field(default_factory=dict)
-
-    @property
-    def fraction_admissible(self) -> float:
-        """float: Share of the grid points whose first sample is accepted."""
-        return float(np.mean(self.admissible))
-
-    @property
-    def fraction_admissible_exceeding_x_bounds(self) -> float | None:
-        """Share of the admissible starts that reach ``|x_i| >= kc_i`` later (``None``: no run)."""
-        count = int(np.sum(self.admissible))
-        if count == 0 or self.horizon <= 0.0:
-            return None
-        return float(np.sum(self.exceeds)) / count
-
-    @property
-    def fraction_admissible_violated(self) -> float | None:
-        """Share of the admissible starts stopped later by the law (``None``: no run)."""
-        count = int(np.sum(self.admissible))
-        if count == 0 or self.horizon <= 0.0:
-            return None
-        return float(np.sum(self.violated)) / count
-
-    def to_dict(self) -> dict[str, Any]:
-        """Return the summary for ``results/admissible.json`` (one mode).
-
-        Returns
-        -------
-        dict
-            ``fraction_admissible``, ``fraction_admissible_exceeding_x_bounds``,
-            ``fraction_admissible_violated``, ``grid`` (``[nx, ny]``), ``box``
-            (``[[x1_lo, x1_hi], [x2_lo, x2_hi]]``), ``state_bounds``, ``horizon``, ``dt``.
-        """
-        h1 = 0.5 * (self.x1[1] - self.x1[0]) if self.x1.size > 1 else 0.0
-        h2 = 0.5 * (self.x2[1] - self.x2[0]) if self.x2.size > 1 else 0.0
-        return {
-            "fraction_admissible": self.fraction_admissible,
-            "fraction_admissible_exceeding_x_bounds": self.fraction_admissible_exceeding_x_bounds,
-            "fraction_admissible_violated": self.fraction_admissible_violated,
-            "grid": [int(self.x1.size), int(self.x2.size)],
-            "box": [
-                [float(self.x1[0] - h1), float(self.x1[-1] + h1)],
-                [float(self.x2[0] - h2), float(self.x2[-1] + h2)],
-            ],
-            "state_bounds": list(self.state_bounds),
-            "horizon": self.horizon,
-            "dt": self.dt,
-        }
-
-
-def _centres(lo: float, hi: float, count: int) -> FloatArray:
-    step = (hi - lo) / count
-    return lo + (np.arange(count, dtype=np.float64) + 0.5) * step
-
-
-def admissible_set(
-    mode: str = "paper",
-    grid: tuple[int, int] = (41, 41),
-    *,
-    box: tuple[tuple[float, float], tuple[float, float]] | None = None,
-    horizon: float = 2.0,
-    dt: float = 1e-3,
-    reference: Reference | None = None,
-    controller_factory: Callable[[], Any] | None = None,
-) -> AdmissibleSet:
-    """Map the admissible starts of Example A over the ``(x1, x2)`` plane at ``t = 0``.
-
-    Each cell centre of the box is checked with :func:`admissibility`; each admissible one is
-    then run for ``horizon`` seconds (:func:`fxtc.simulate`, the plant
-    :class:`fxtc.plants.ExampleA` without fault) to see whether it stays inside the
-    constraint box.
-
-    Parameters
-    ----------
-    mode : {"paper", "compensated"}, optional
-        Control-law mode of :func:`fxtc.presets.example_a`.
-    grid : tuple of int, optional
-        ``(nx, ny)`` cells (default 41 x 41).
-    box : tuple, optional
-        ``((x1_lo, x1_hi), (x2_lo, x2_hi))``; default the constraint box
-        ``|x1| < 0.6, |x2| < 1``.
-    horizon : float, optional
-        Length of each run [s] (default 2; 0 skips the runs and the exceedance figure).
-    dt : float, optional
-        Sampling period [s] (default 1e-3).
-    reference : callable, optional
-        Default ``Sine(0.5, 1.0)``.
-    controller_factory : callable, optional
-        Returns the controller to examine; default ``fxtc.presets.example_a(mode)``.
-
-    Returns
-    -------
-    AdmissibleSet
-        The masks and the fractions.
-
-    Raises
-    ------
-    fxtc.errors.ConfigError
-        For a bad ``mode``, ``grid``, ``box``, ``horizon`` or ``dt``.
-    """
-    from fxtc import presets
-    from fxtc.plants import ExampleA
-    from fxtc.simulation import Sine, simulate
-
-    if len(grid) != 2 or any(
-        isinstance(g, bool) or not isinstance(g, numbers.Integral) or int(g) < 1 for g in grid
-    ):
-        raise ConfigError(f"grid = {grid!r}: must be two integers >= 1", field="grid")
-    if not (isinstance(horizon, int | float) and math.isfinite(horizon) and horizon >= 0.0):
-        raise ConfigError(f"horizon = {horizon!r}: must be finite and >= 0", field="horizon")
-    if not (isinstance(dt, int | float) and math.isfinite(dt) and dt > 0.0):
-        raise ConfigError(f"dt = {dt!r}: must be finite and > 0", field="dt")
-    factory = controller_factory or (lambda: presets.example_a(mode))
-    ref = reference or Sine(0.5, 1.0)
-    kc = tuple(float(b) for b in ExampleA.state_bounds)
-    (a1, b1), (a2, b2) = box if box is not None else ((-kc[0], kc[0]), (-kc[1], kc[1]))
-    if not (a1 < b1 and a2 < b2):
-        raise ConfigError(f"box = {box!r}: each range must be (low, high), low < high", "box")
-    x1 = _centres(float(a1), float(b1), int(grid[0]))
-    x2 = _centres(float(a2), float(b2), int(grid[1]))
-    ctrl = factory()
-    r0 = ref(0.0)
-    adm = np.zeros((x2.size, x1.size), dtype=bool)
-    exc = np.zeros_like(adm)
-    vio = np.zeros_like(adm)
-    for j, v2 in enumerate(x2.tolist()):
-        for i, v1 in enumerate(x1.tolist()):
-            adm[j, i] = admissibility(ctrl, [v1, v2], *r0, dt=dt).admissible
-    if horizon > 0.0:
-        steps = max(1, round(horizon / dt))
-        t_end = steps * dt
-        for j, i in zip(*np.nonzero(adm), strict=True):
-            start = [float(x1[i]), float(x2[j])]
-            res = simulate(ExampleA(), factory(), start, t_end, dt, ref, progress=False)
-            if len(res):
-                peak = np.max(np.abs(res.x), axis=0)
-                exc[j, i] = bool(np.any(~(peak < np.asarray(kc))))
-            vio[j, i] = res.violation is not None
-    return AdmissibleSet(
-        mode=str(mode),
-        x1=x1,
-        x2=x2,
-        admissible=adm,
-        exceeds=exc,
-        violated=vio,
-        state_bounds=kc,
-        horizon=float(round(horizon / dt) * dt) if horizon > 0.0 else 0.0,
-        dt=float(dt),
-    )
-
-
-def plot_admissible_set(
-    result: AdmissibleSet, *, ax: Axes | None = None, title: str | None = None
-) -> Figure:
-    """Draw an admissible set with the constraint box.
-
-    Cells: refused at the first sample (white), admissible and staying in the box (green),
-    admissible but leaving the box later (orange). The dashed rectangle is the constraint box
-    ``|x_1| < kc_1, |x_2| < kc_2``.
-
-    Parameters
-    ----------
-    result : AdmissibleSet
-        Output of :func:`admissible_set`.
-    ax : matplotlib.axes.Axes, optional
-        Axes to draw into; default a new figure.
-    title : str, optional
-        Axes title; default the mode and the fractions.
-
-    Returns
-    -------
-    matplotlib.figure.Figure
-        The figure holding the axes.
-    """
-    import matplotlib.pyplot as plt
-    from matplotlib.colors import ListedColormap
-    from matplotlib.patches import Patch, Rectangle
-
-    if ax is None:
-        _, ax = plt.subplots(figsize=(5.0, 4.2), layout="constrained")
-    figure = ax.get_figure()
-    assert figure is not None
-    code = result.admissible.astype(np.int8) + (result.admissible & result.exceeds)
-    cmap = ListedColormap(["#ffffff", "#4caf50", "#ff9800"])
-    h1 = 0.5 * (result.x1[1] - result.x1[0]) if result.x1.size > 1 else 0.5
-    h2 = 0.5 * (result.x2[1] - result.x2[0]) if result.x2.size > 1 else 0.5
-    extent = (
-        float(result.x1[0] - h1),
-        float(result.x1[-1] + h1),
-        float(result.x2[0] - h2),
-        float(result.x2[-1] + h2),
-    )
-    ax.imshow(
-        code, origin="lower", extent=extent, cmap=cmap, vmin=0, vmax=2, aspect="auto",
-        interpolation="nearest",
-    )  # fmt: skip
-    kc1, kc2 = result.state_bounds[0], result.state_bounds[1]
-    ax.add_patch(Rectangle((-kc1, -kc2), 2 * kc1, 2 * kc2, fill=False, ls="--", lw=1.2, color="k"))
-    ax.set_xlabel("$x_1(0)$")
-    ax.set_ylabel("$x_2(0)$")
-    exceed = result.fraction_admissible_exceeding_x_bounds
-    if title is None:
-        title = (
-            f"Example A, {result.mode} mode: {100 * result.fraction_admissible:.0f} % admissible"
-        )
-        if exceed is not None:
-            title += f", {100 * exceed:.0f} % of them leave the box"
-    ax.set_title(title, fontsize=9)
-    ax.legend(
-        handles=[
-            Patch(facecolor="#ffffff", edgecolor="0.5", label="refused at t = 0"),
-            Patch(facecolor="#4caf50", label="admissible"),
-            Patch(facecolor="#ff9800", label="admissible, leaves the box"),
-            Patch(fill=False, ls="--", edgecolor="k", label="constraint box"),
-        ],
-        loc="lower left",
-        fontsize=7,
-    )
-    return figure  # type: ignore[return-value]
-
-
-def example_a_admissible(
-    grid: tuple[int, int] = (41, 41), *, horizon: float = 2.0, dt: float = 1e-3
-) -> dict[str, AdmissibleSet]:
-    """Compute the admissible set of Example A in both modes (:func:`admissible_set`).
-
-    Parameters
-    ----------
-    grid : tuple of int, optional
-        ``(nx, ny)`` cells of the constraint box (default 41 x 41).
-    horizon : float, optional
-        Length of each run [s] (default 2).
-    dt : float, optional
-        Sampling period [s] (default 1e-3).
-
-    Returns
-    -------
-    dict of str to AdmissibleSet
-        ``{"paper": ..., "compensated": ...}``.
-    """
-    return {
-        mode: admissible_set(mode, grid, horizon=horizon, dt=dt)
-        for mode in ("paper", "compensated")
-    }
-
-
-def admissible_document(sets: dict[str, AdmissibleSet]) -> dict[str, Any]:
-    """Return the JSON document of the admissible sets of Example A.
-
-    Parameters
-    ----------
-    sets : dict of str to AdmissibleSet
-        Output of :func:`example_a_admissible` (mode -> set).
-
-    Returns
-    -------
-    dict
-        ``{"example_a": {"paper": {...}, "compensated": {...}}}``, each mode as
-        :meth:`AdmissibleSet.to_dict` (``fraction_admissible``,
-        ``fraction_admissible_exceeding_x_bounds``, ``grid``, ...).
-    """
-    return {"example_a": {mode: result.to_dict() for mode, result in sets.items()}}
-
-
-def plot_admissible_sets(sets: dict[str, AdmissibleSet]) -> Figure:
-    """Draw several admissible sets side by side (:func:`plot_admissible_set`).
-
-    Parameters
-    ----------
-    sets : dict of str to AdmissibleSet
-        Mode -> set, e.g. the output of :func:`example_a_admissible`.
-
-    Returns
-    -------
-    matplotlib.figure.Figure
-        One axes per set.
-    """
-    import matplotlib.pyplot as plt
-
-    fig, axes = plt.subplots(
-        1, len(sets), figsize=(5.0 * len(sets), 4.2), layout="constrained", squeeze=False
-    )
-    for ax, result in zip(axes[0], sets.values(), strict=True):
-        plot_admissible_set(result, ax=ax)
-    return fig

@@ -1,250 +1,24 @@
-"""Plant models of the paper's examples.
-
-A *plant* is anything with a right-hand side ``dx/dt = f(t, x, u)``: either a callable
-``f(t, x, u)`` or an object with a method ``rhs(t, x, u)``. ``x`` is the physical state (a
-sequence of floats), ``u`` the physical input, and the return value a sequence of floats.
-Optional members used by :func:`fxtc.simulate` and the plots:
-
-* ``measure(x)``: physical state -> controller coordinates (identity if absent);
-* ``actuate(u)``: controller output -> physical input (identity if absent);
-* ``state_bounds``: the state constraints ``|x_i| < kc_i`` (physical units);
-* ``state_names``, ``state_units``, ``input_name``, ``input_unit``: labels;
-* ``x0``: a default initial state.
-
-The right-hand sides use plain Python floats and :mod:`math` (no per-call NumPy arrays),
-because the simulator calls them four times per sample.
-
-For :func:`fxtc.simulate_many` a plant also has the vectorised forms ``rhs_many(t, X, U)``
-(``X`` of shape ``(M, n)``, ``U`` of shape ``(M,)``, result ``(M, n)``), ``measure_many(X)``
-and ``actuate_many(U)``, computing for every row exactly what the scalar forms compute
-(the same operations in the same order), and ``select(i)``, the plant of run ``i`` when its
-fault has per-run parameters.
-"""
+"""The electromechanical example (a DC motor driving a link), ``docs/law.md`` §10.2."""
 
 from __future__ import annotations
 
 import math
-from collections.abc import Callable, Sequence
-from typing import Any, Protocol, runtime_checkable
+from collections.abc import Sequence
 
 import numpy as np
 import numpy.typing as npt
 
-from fxtc import _fxtc
-from fxtc.errors import ConfigError
+from fxtc import _checks, _fxtc
 from fxtc.faults import Fault, apply_many, select
+from fxtc.plants.protocol import check_fault
 
 FloatArray = npt.NDArray[np.float64]
+
 
 #: The paper's motor constants (the defaults of :class:`Electromechanical`), defined once in
 #: the compiled core.
 _MOTOR: dict[str, float] = dict(_fxtc.ELECTROMECHANICAL)
-
-__all__ = [
-    "Electromechanical",
-    "ExampleA",
-    "Plant",
-    "plant_actuate",
-    "plant_measure",
-    "plant_rhs",
-]
-
-
-@runtime_checkable
-class Plant(Protocol):
-    """Protocol of a plant object: ``rhs(t, x, u) -> dx/dt``."""
-
-    def rhs(self, t: float, x: Sequence[float], u: float) -> Sequence[float]:
-        """Return the state derivative.
-
-        Parameters
-        ----------
-        t : float
-            Time [s].
-        x : sequence of float
-            Physical state.
-        u : float
-            Physical input (held by the zero-order hold).
-
-        Returns
-        -------
-        sequence of float
-            ``dx/dt``.
-        """
-        ...
-
-
-def _check_fault(fault: object) -> Fault | None:
-    if fault is None:
-        return None
-    if not callable(getattr(fault, "apply", None)):
-        raise TypeError(f"fault must have an apply(t, x, u) method, got {fault!r}")
-    return fault  # type: ignore[return-value]
-
-
-class ExampleA:
-    """The paper's numerical example (74)-(76), a second-order strict-feedback system.
-
-    ``x1_dot = x2 + 0.1 x1^2``, ``x2_dot = 0.1 x1 x2 - 0.2 x1 + u_a`` with the applied input
-    ``u_a = fault.apply(t, x, u)`` (``u_a = u + kappa(t - T0) chi(x, u)`` for the paper's
-    :class:`fxtc.faults.AdditiveFault`). Controller coordinates are the physical ones.
-
-    Parameters
-    ----------
-    fault : Fault, optional
-        Actuator fault (object with ``apply(t, x, u)``); ``None`` for a healthy actuator.
-    """
-
-    #: Number of states.
-    order = 2
-    #: State constraints ``|x_1| < 0.6``, ``|x_2| < 1``.
-    state_bounds = (0.6, 1.0)
-    state_names = ("x1", "x2")
-    state_units = ("", "")
-    input_name = "u"
-    input_unit = ""
-    #: The paper's initial state.
-    x0 = (0.2, -0.3)
-
-    def __init__(self, fault: Fault | None = None) -> None:
-        self.fault = _check_fault(fault)
-
-    def rhs(self, t: float, x: Sequence[float], u: float) -> tuple[float, float]:
-        """Right-hand side of (74).
-
-        Parameters
-        ----------
-        t : float
-            Time [s].
-        x : sequence of float
-            State ``[x1, x2]``.
-        u : float
-            Commanded input (before the fault).
-
-        Returns
-        -------
-        tuple of float
-            ``(x1_dot, x2_dot)``.
-        """
-        x1, x2 = x
-        if self.fault is not None:
-            u = self.fault.apply(t, x, u)
-        return (x2 + 0.1 * x1 * x1, 0.1 * x1 * x2 - 0.2 * x1 + u)
-
-    __call__ = rhs
-
-    def rhs_many(self, t: float, X: FloatArray, U: FloatArray) -> FloatArray:
-        """Right-hand side of (74) for every run (row ``i`` equals ``rhs(t, X[i], U[i])``).
-
-        Parameters
-        ----------
-        t : float
-            Time [s].
-        X : numpy.ndarray
-            ``(M, 2)`` states.
-        U : numpy.ndarray
-            ``(M,)`` commanded inputs.
-
-        Returns
-        -------
-        numpy.ndarray
-            ``(M, 2)`` derivatives.
-        """
-        x1 = X[:, 0]
-        x2 = X[:, 1]
-        if self.fault is not None:
-            U = apply_many(self.fault, t, X, U)
-        out = np.empty_like(X)
-        out[:, 0] = x2 + 0.1 * x1 * x1
-        out[:, 1] = 0.1 * x1 * x2 - 0.2 * x1 + U
-        return out
-
-    def measure_many(self, X: FloatArray) -> FloatArray:
-        """Return the controller coordinates of every run (the identity).
-
-        Parameters
-        ----------
-        X : numpy.ndarray
-            ``(M, 2)`` states.
-
-        Returns
-        -------
-        numpy.ndarray
-            ``X`` itself.
-        """
-        return X
-
-    def actuate_many(self, U: FloatArray) -> FloatArray:
-        """Return the physical inputs of every run (the identity).
-
-        Parameters
-        ----------
-        U : numpy.ndarray
-            ``(M,)`` controller outputs.
-
-        Returns
-        -------
-        numpy.ndarray
-            ``U`` itself.
-        """
-        return U
-
-    def select(self, i: int) -> ExampleA:
-        """Return the plant of run ``i`` (its fault with scalar parameters).
-
-        Parameters
-        ----------
-        i : int
-            Run index.
-
-        Returns
-        -------
-        ExampleA
-            The same plant for one run.
-        """
-        return self if self.fault is None else ExampleA(select(self.fault, i))
-
-    def measure(self, x: Sequence[float]) -> tuple[float, ...]:
-        """Return the controller coordinates (the identity for this plant).
-
-        Parameters
-        ----------
-        x : sequence of float
-            Physical state.
-
-        Returns
-        -------
-        tuple of float
-            The same values.
-        """
-        return tuple(x)
-
-    def actuate(self, u: float) -> float:
-        """Return the physical input for a controller output (the identity here).
-
-        Parameters
-        ----------
-        u : float
-            Controller output.
-
-        Returns
-        -------
-        float
-            ``u``.
-        """
-        return u
-
-    def __repr__(self) -> str:
-        return f"ExampleA(fault={self.fault!r})"
-
-
-def _positive(value: object, name: str) -> float:
-    if isinstance(value, bool) or not isinstance(value, int | float):
-        raise ConfigError(f"{name} = {value!r}: must be a real number", field=name, value=value)
-    v = float(value)
-    if not (math.isfinite(v) and v > 0.0):
-        raise ConfigError(f"{name} = {v!r}: must be finite and > 0", field=name, value=v)
-    return v
+__all__ = ["Electromechanical"]
 
 
 class Electromechanical:
@@ -326,10 +100,10 @@ class Electromechanical:
         KB: float = _MOTOR["KB"],
         G: float = _MOTOR["G"],
     ) -> None:
-        self.fault = _check_fault(fault)
+        self.fault = check_fault(fault)
         self._disturbances = bool(disturbances)
         self._p = {
-            name: _positive(value, name)
+            name: _checks.positive(value, name)
             for name, value in (
                 ("J", J),
                 ("m", m),
@@ -547,63 +321,3 @@ class Electromechanical:
 
     def __repr__(self) -> str:
         return f"Electromechanical(fault={self.fault!r}, disturbances={self._disturbances!r})"
-
-
-def plant_rhs(plant: Any) -> Callable[[float, Sequence[float], float], Sequence[float]]:
-    """Return the right-hand-side callable of a plant.
-
-    Parameters
-    ----------
-    plant : object
-        An object with ``rhs(t, x, u)`` or a callable ``f(t, x, u)``.
-
-    Returns
-    -------
-    callable
-        ``f(t, x, u) -> dx/dt``.
-
-    Raises
-    ------
-    TypeError
-        If ``plant`` is neither.
-    """
-    rhs = getattr(plant, "rhs", None)
-    if callable(rhs):
-        return rhs  # type: ignore[no-any-return]
-    if callable(plant):
-        return plant  # type: ignore[no-any-return]
-    raise TypeError(f"plant must be callable or have an rhs(t, x, u) method, got {plant!r}")
-
-
-def plant_measure(plant: Any) -> Callable[[Sequence[float]], Sequence[float]] | None:
-    """Return the plant's ``measure`` method, or ``None`` for the identity.
-
-    Parameters
-    ----------
-    plant : object
-        Any plant.
-
-    Returns
-    -------
-    callable or None
-        ``measure(x) -> controller coordinates``.
-    """
-    f = getattr(plant, "measure", None)
-    return f if callable(f) else None
-
-
-def plant_actuate(plant: Any) -> Callable[[float], float] | None:
-    """Return the plant's ``actuate`` method, or ``None`` for the identity.
-
-    Parameters
-    ----------
-    plant : object
-        Any plant.
-
-    Returns
-    -------
-    callable or None
-        ``actuate(u) -> physical input``.
-    """
-    f = getattr(plant, "actuate", None)
-    return f if callable(f) else None

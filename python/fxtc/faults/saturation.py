@@ -1,14 +1,15 @@
 """Actuator saturation ``|u_applied| <= U`` as a plant-side fault model.
 
-:class:`Saturation` has the interface of the models of :mod:`fxtc.faults` (``apply``,
-``apply_many``, ``onset``, ``select``), so it composes with them through
+:class:`Saturation` is a fault model like the others of :mod:`fxtc.faults` (``apply``,
+``apply_many``, ``onset``, ``select``, per-run limits), so it composes with them through
 :class:`fxtc.faults.CompositeFault` and :func:`fxtc.faults.with_fault`. Placed last in a
 composite, it limits what the actuator delivers after the other faults::
 
     from fxtc import faults, plants
-    from fxtc.claims.saturation import Saturation
 
-    fault = faults.CompositeFault(faults.AdditiveFault(faults.Abrupt(10.0)), Saturation(15.0))
+    fault = faults.CompositeFault(
+        faults.AdditiveFault(faults.Abrupt(10.0)), faults.Saturation(15.0)
+    )
     plant = plants.ExampleA(fault)
 
 The controller is not told about the limit: its command is clipped by the plant.
@@ -24,11 +25,9 @@ import numpy as np
 import numpy.typing as npt
 
 from fxtc.errors import ConfigError
+from fxtc.faults._params import FloatArray, Param
 
 __all__ = ["Saturation"]
-
-FloatArray = npt.NDArray[np.float64]
-Param = float | FloatArray
 
 
 def _limit(value: object) -> Param:

@@ -1,0 +1,139 @@
+"""Fault parameters that hold one value for every run or one per run, and run selection."""
+
+from __future__ import annotations
+
+import math
+import numbers
+from collections.abc import Callable
+from typing import Any
+
+import numpy as np
+import numpy.typing as npt
+
+from fxtc.errors import ConfigError
+
+__all__ = ["FloatArray", "Param", "apply_many", "profile_many", "select"]
+
+FloatArray = npt.NDArray[np.float64]
+#: A fault parameter: one value for every run, or one per run (shape ``(M,)``).
+Param = float | FloatArray
+
+
+def _finite(value: object, name: str) -> float:
+    if isinstance(value, bool) or not isinstance(value, numbers.Real):
+        raise ConfigError(f"{name} = {value!r}: must be a real number", field=name, value=value)
+    v = float(value)
+    if not math.isfinite(v):
+        raise ConfigError(f"{name} = {v!r}: must be finite", field=name, value=v)
+    return v
+
+
+def _param(value: object, name: str) -> Param:
+    """Check a finite real number, or a 1-D array of them (one per run)."""
+    if not isinstance(value, np.ndarray | list | tuple):
+        return _finite(value, name)
+    try:
+        arr = np.array(value, dtype=np.float64)
+    except (TypeError, ValueError) as err:
+        raise ConfigError(f"{name}: must be real numbers ({err})", field=name) from err
+    if arr.ndim != 1 or arr.size == 0:
+        raise ConfigError(
+            f"{name}: expected a number or an array of shape (M,), got shape {arr.shape}",
+            field=name,
+        )
+    bad = np.flatnonzero(~np.isfinite(arr))
+    if bad.size:
+        i = int(bad[0])
+        raise ConfigError(f"{name}[{i}] = {float(arr[i])!r}: must be finite", field=name)
+    arr.setflags(write=False)
+    return arr
+
+
+def _check(value: Param, name: str, ok: Callable[[float], bool], rule: str) -> None:
+    flat = np.atleast_1d(value)
+    for i, v in enumerate(flat.tolist()):
+        if not ok(v):
+            where = name if flat.ndim == 1 and np.ndim(value) == 0 else f"{name}[{i}]"
+            raise ConfigError(f"{where} = {v!r}: {rule}", field=name, value=v)
+
+
+def _at(value: Param, i: int) -> float:
+    return float(value[i]) if isinstance(value, np.ndarray) else value
+
+
+def _scalar(*values: Param) -> bool:
+    return not any(isinstance(v, np.ndarray) for v in values)
+
+
+def _per_run_error(obj: object) -> TypeError:
+    return TypeError(
+        f"{obj!r} has per-run parameters: call select(i) for run i, or use rhs_many/apply_many"
+    )
+
+
+def profile_many(profile: Callable[[float], float], t: float) -> Param:
+    """Evaluate a time profile for every run: ``profile.many(t)`` if it has one.
+
+    Parameters
+    ----------
+    profile : callable
+        A profile ``kappa(t)``.
+    t : float
+        Time [s].
+
+    Returns
+    -------
+    float or numpy.ndarray
+        A float for a profile with scalar parameters, else ``(M,)`` values.
+    """
+    many = getattr(profile, "many", None)
+    if callable(many):
+        return many(t)  # type: ignore[no-any-return]
+    return float(profile(t))
+
+
+def apply_many(fault: Any, t: float, X: FloatArray, U: FloatArray) -> FloatArray:
+    """Apply a fault to every run: ``fault.apply_many`` if it has one, else row by row.
+
+    Parameters
+    ----------
+    fault : Fault
+        Object with ``apply(t, x, u)`` and optionally ``apply_many(t, X, U)``.
+    t : float
+        Time [s].
+    X : numpy.ndarray
+        ``(M, n)`` plant states.
+    U : numpy.ndarray
+        ``(M,)`` commanded inputs.
+
+    Returns
+    -------
+    numpy.ndarray
+        ``(M,)`` applied inputs.
+    """
+    many = getattr(fault, "apply_many", None)
+    if callable(many):
+        return np.asarray(many(t, X, U), dtype=np.float64)
+    return np.array(
+        [fault.apply(t, tuple(x), u) for x, u in zip(X.tolist(), U.tolist(), strict=True)],
+        dtype=np.float64,
+    )
+
+
+def select(obj: Any, i: int) -> Any:
+    """Return the object of run ``i`` (``obj.select(i)`` when it has one, else ``obj``).
+
+    Parameters
+    ----------
+    obj : object
+        A profile, fault, fault function or plant.
+    i : int
+        Run index.
+
+    Returns
+    -------
+    object
+        An equivalent object with scalar parameters.
+    """
+    f = getattr(obj, "select", None)
+    return f(i) if callable(f) else obj

@@ -1,0 +1,486 @@
+"""Fault models: the input the plant receives, given the commanded one."""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable, Sequence
+from typing import Protocol, runtime_checkable
+
+import numpy as np
+
+from fxtc.faults._params import (
+    FloatArray,
+    Param,
+    _at,
+    _check,
+    _param,
+    _per_run_error,
+    profile_many,
+    select,
+)
+
+__all__ = ["AdditiveFault", "Bias", "Fault", "LossOfEffectiveness", "PaperChi", "Stuck"]
+
+
+@runtime_checkable
+class Fault(Protocol):
+    """Protocol of an actuator fault: ``apply(t, x, u) -> u_applied``."""
+
+    @property
+    def onset(self) -> Param | None:
+        """Float, numpy.ndarray or None: the time the fault starts acting (per run)."""
+        ...
+
+    def apply(self, t: float, x: Sequence[float], u: float) -> float:
+        """Return the input the plant receives.
+
+        Parameters
+        ----------
+        t : float
+            Time [s] (an RK4 stage time).
+        x : sequence of float
+            Plant state at that stage.
+        u : float
+            Commanded (held) input.
+
+        Returns
+        -------
+        float
+            The applied input.
+        """
+        ...
+
+
+class PaperChi:
+    """The paper's fault function (75): ``chi(x, u) = gain (x_1 x_2 + weight sin u) + offset``.
+
+    Parameters
+    ----------
+    gain : float, optional
+        Multiplier of the bracket (paper: 5).
+    weight : float, optional
+        Weight of ``sin u`` (paper: 0.3).
+    offset : float, optional
+        Constant part (paper: 5).
+    """
+
+    __slots__ = ("gain", "offset", "weight")
+
+    def __init__(self, gain: Param = 5.0, weight: Param = 0.3, offset: Param = 5.0) -> None:
+        self.gain = _param(gain, "gain")
+        self.weight = _param(weight, "weight")
+        self.offset = _param(offset, "offset")
+
+    def __call__(self, x: Sequence[float], u: float) -> float:
+        """Evaluate ``chi``.
+
+        Parameters
+        ----------
+        x : sequence of float
+            Plant state; only ``x[0]`` and ``x[1]`` are used.
+        u : float
+            Input entering the fault (the held command).
+
+        Returns
+        -------
+        float
+            ``chi(x, u)``.
+        """
+        g, w, o = self.gain, self.weight, self.offset
+        if isinstance(g, np.ndarray) or isinstance(w, np.ndarray) or isinstance(o, np.ndarray):
+            raise _per_run_error(self)
+        return g * (x[0] * x[1] + w * math.sin(u)) + o
+
+    def many(self, X: FloatArray, U: FloatArray) -> FloatArray:
+        """Evaluate ``chi`` for every run.
+
+        Parameters
+        ----------
+        X : numpy.ndarray
+            ``(M, n)`` plant states.
+        U : numpy.ndarray
+            ``(M,)`` inputs.
+
+        Returns
+        -------
+        numpy.ndarray
+            ``(M,)`` values.
+        """
+        out: FloatArray = self.gain * (X[:, 0] * X[:, 1] + self.weight * np.sin(U)) + self.offset
+        return out
+
+    def select(self, i: int) -> PaperChi:
+        """Return the fault function of run ``i``.
+
+        Parameters
+        ----------
+        i : int
+            Run index.
+
+        Returns
+        -------
+        PaperChi
+            Scalar parameters.
+        """
+        return PaperChi(_at(self.gain, i), _at(self.weight, i), _at(self.offset, i))
+
+    def __repr__(self) -> str:
+        return f"PaperChi(gain={self.gain!r}, weight={self.weight!r}, offset={self.offset!r})"
+
+
+class _ProfiledFault:
+    """Common part of the faults driven by a time profile ``kappa(t)``."""
+
+    __slots__ = ("profile",)
+
+    def __init__(self, profile: Callable[[float], float]) -> None:
+        if not callable(profile):
+            raise TypeError(f"profile must be callable, got {type(profile).__name__}")
+        self.profile = profile
+
+    @property
+    def onset(self) -> Param | None:
+        """Float, numpy.ndarray or None: ``profile.T0`` if the profile has one."""
+        return getattr(self.profile, "T0", None)
+
+
+class AdditiveFault(_ProfiledFault):
+    """Additive actuator fault: ``u_applied = u + kappa(t) chi(x, u)`` (``docs/law.md`` §1).
+
+    Parameters
+    ----------
+    profile : callable
+        Time profile ``kappa(t)`` (e.g. :class:`Incipient`, :class:`Abrupt`); its ``T0``
+        attribute, when present, is reported as :attr:`onset`.
+    chi : callable, optional
+        Fault function ``chi(x, u)``; default :class:`PaperChi`.
+    """
+
+    __slots__ = ("chi",)
+
+    def __init__(
+        self,
+        profile: Callable[[float], float],
+        chi: Callable[[Sequence[float], float], float] | None = None,
+    ) -> None:
+        super().__init__(profile)
+        self.chi = PaperChi() if chi is None else chi
+        if not callable(self.chi):
+            raise TypeError(f"chi must be callable, got {type(self.chi).__name__}")
+
+    def apply(self, t: float, x: Sequence[float], u: float) -> float:
+        """Return ``u + kappa(t) chi(x, u)``.
+
+        Parameters
+        ----------
+        t : float
+            Time [s].
+        x : sequence of float
+            Plant state.
+        u : float
+            Commanded input.
+
+        Returns
+        -------
+        float
+            The applied input.
+        """
+        kappa = self.profile(t)
+        if kappa == 0.0:
+            return u
+        return u + kappa * self.chi(x, u)
+
+    def apply_many(self, t: float, X: FloatArray, U: FloatArray) -> FloatArray:
+        """Return ``U + kappa(t) chi(X, U)`` for every run (as :meth:`apply` row by row).
+
+        Parameters
+        ----------
+        t : float
+            Time [s].
+        X : numpy.ndarray
+            ``(M, n)`` plant states.
+        U : numpy.ndarray
+            ``(M,)`` commanded inputs.
+
+        Returns
+        -------
+        numpy.ndarray
+            ``(M,)`` applied inputs.
+        """
+        kappa = profile_many(self.profile, t)
+        if not isinstance(kappa, np.ndarray) and kappa == 0.0:
+            return U
+        many = getattr(self.chi, "many", None)
+        if callable(many):
+            chi = np.asarray(many(X, U), dtype=np.float64)
+        else:
+            chi = np.array(
+                [self.chi(tuple(x), u) for x, u in zip(X.tolist(), U.tolist(), strict=True)]
+            )
+        out: FloatArray = U + kappa * chi
+        if isinstance(kappa, np.ndarray):
+            out = np.where(kappa == 0.0, U, out)
+        return out
+
+    def select(self, i: int) -> AdditiveFault:
+        """Return the fault of run ``i``.
+
+        Parameters
+        ----------
+        i : int
+            Run index.
+
+        Returns
+        -------
+        AdditiveFault
+            Scalar parameters.
+        """
+        return AdditiveFault(select(self.profile, i), select(self.chi, i))
+
+    def __repr__(self) -> str:
+        return f"AdditiveFault({self.profile!r}, {self.chi!r})"
+
+
+class LossOfEffectiveness(_ProfiledFault):
+    """Partial loss of actuator effectiveness: ``u_applied = (1 - rho kappa(t)) u``.
+
+    Parameters
+    ----------
+    profile : callable
+        Time profile ``kappa(t)``.
+    rho : float
+        Fraction of effectiveness lost once the fault is fully developed, in ``[0, 1]``.
+
+    Raises
+    ------
+    fxtc.errors.ConfigError
+        If ``rho`` is not in ``[0, 1]``.
+    """
+
+    __slots__ = ("rho",)
+
+    def __init__(self, profile: Callable[[float], float], rho: Param) -> None:
+        super().__init__(profile)
+        self.rho = _param(rho, "rho")
+        _check(self.rho, "rho", lambda v: 0.0 <= v <= 1.0, "must lie in [0, 1]")
+
+    def apply(self, t: float, x: Sequence[float], u: float) -> float:
+        """Return ``(1 - rho kappa(t)) u``.
+
+        Parameters
+        ----------
+        t : float
+            Time [s].
+        x : sequence of float
+            Plant state (unused).
+        u : float
+            Commanded input.
+
+        Returns
+        -------
+        float
+            The applied input.
+        """
+        rho = self.rho
+        if isinstance(rho, np.ndarray):
+            raise _per_run_error(self)
+        return (1.0 - rho * self.profile(t)) * u
+
+    def apply_many(self, t: float, X: FloatArray, U: FloatArray) -> FloatArray:
+        """Return ``(1 - rho kappa(t)) U`` for every run.
+
+        Parameters
+        ----------
+        t : float
+            Time [s].
+        X : numpy.ndarray
+            ``(M, n)`` plant states (unused).
+        U : numpy.ndarray
+            ``(M,)`` commanded inputs.
+
+        Returns
+        -------
+        numpy.ndarray
+            ``(M,)`` applied inputs.
+        """
+        out: FloatArray = (1.0 - self.rho * profile_many(self.profile, t)) * U
+        return out
+
+    def select(self, i: int) -> LossOfEffectiveness:
+        """Return the fault of run ``i``.
+
+        Parameters
+        ----------
+        i : int
+            Run index.
+
+        Returns
+        -------
+        LossOfEffectiveness
+            Scalar parameters.
+        """
+        return LossOfEffectiveness(select(self.profile, i), _at(self.rho, i))
+
+    def __repr__(self) -> str:
+        return f"LossOfEffectiveness({self.profile!r}, rho={self.rho!r})"
+
+
+class Bias(_ProfiledFault):
+    """Actuator bias: ``u_applied = u + kappa(t) b``.
+
+    Parameters
+    ----------
+    profile : callable
+        Time profile ``kappa(t)``.
+    b : float
+        Bias once the fault is fully developed (input units).
+    """
+
+    __slots__ = ("b",)
+
+    def __init__(self, profile: Callable[[float], float], b: Param) -> None:
+        super().__init__(profile)
+        self.b = _param(b, "b")
+
+    def apply(self, t: float, x: Sequence[float], u: float) -> float:
+        """Return ``u + kappa(t) b``.
+
+        Parameters
+        ----------
+        t : float
+            Time [s].
+        x : sequence of float
+            Plant state (unused).
+        u : float
+            Commanded input.
+
+        Returns
+        -------
+        float
+            The applied input.
+        """
+        b = self.b
+        if isinstance(b, np.ndarray):
+            raise _per_run_error(self)
+        return u + self.profile(t) * b
+
+    def apply_many(self, t: float, X: FloatArray, U: FloatArray) -> FloatArray:
+        """Return ``U + kappa(t) b`` for every run.
+
+        Parameters
+        ----------
+        t : float
+            Time [s].
+        X : numpy.ndarray
+            ``(M, n)`` plant states (unused).
+        U : numpy.ndarray
+            ``(M,)`` commanded inputs.
+
+        Returns
+        -------
+        numpy.ndarray
+            ``(M,)`` applied inputs.
+        """
+        out: FloatArray = U + profile_many(self.profile, t) * self.b
+        return out
+
+    def select(self, i: int) -> Bias:
+        """Return the fault of run ``i``.
+
+        Parameters
+        ----------
+        i : int
+            Run index.
+
+        Returns
+        -------
+        Bias
+            Scalar parameters.
+        """
+        return Bias(select(self.profile, i), _at(self.b, i))
+
+    def __repr__(self) -> str:
+        return f"Bias({self.profile!r}, b={self.b!r})"
+
+
+class Stuck:
+    """Stuck actuator: the applied input is ``value`` from ``T0`` on, ``u`` before.
+
+    Parameters
+    ----------
+    T0 : float
+        Time the actuator gets stuck [s].
+    value : float
+        The stuck input (input units).
+    """
+
+    __slots__ = ("T0", "value")
+
+    def __init__(self, T0: Param, value: Param) -> None:
+        self.T0 = _param(T0, "T0")
+        self.value = _param(value, "value")
+
+    @property
+    def onset(self) -> Param | None:
+        """Float or numpy.ndarray: ``T0``."""
+        return self.T0
+
+    def apply(self, t: float, x: Sequence[float], u: float) -> float:
+        """Return ``u`` before ``T0`` and ``value`` from ``T0`` on.
+
+        Parameters
+        ----------
+        t : float
+            Time [s].
+        x : sequence of float
+            Plant state (unused).
+        u : float
+            Commanded input.
+
+        Returns
+        -------
+        float
+            The applied input.
+        """
+        T0, value = self.T0, self.value
+        if isinstance(T0, np.ndarray) or isinstance(value, np.ndarray):
+            raise _per_run_error(self)
+        return u if t < T0 else value
+
+    def apply_many(self, t: float, X: FloatArray, U: FloatArray) -> FloatArray:
+        """Return ``U`` before ``T0`` and ``value`` from ``T0`` on, for every run.
+
+        Parameters
+        ----------
+        t : float
+            Time [s].
+        X : numpy.ndarray
+            ``(M, n)`` plant states (unused).
+        U : numpy.ndarray
+            ``(M,)`` commanded inputs.
+
+        Returns
+        -------
+        numpy.ndarray
+            ``(M,)`` applied inputs.
+        """
+        out: FloatArray = np.where(t < self.T0, U, self.value)
+        return out
+
+    def select(self, i: int) -> Stuck:
+        """Return the fault of run ``i``.
+
+        Parameters
+        ----------
+        i : int
+            Run index.
+
+        Returns
+        -------
+        Stuck
+            Scalar parameters.
+        """
+        return Stuck(_at(self.T0, i), _at(self.value, i))
+
+    def __repr__(self) -> str:
+        return f"Stuck(T0={self.T0!r}, value={self.value!r})"

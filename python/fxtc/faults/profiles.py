@@ -1,0 +1,190 @@
+"""Fault time profiles ``kappa(t)``: :class:`Incipient` and :class:`Abrupt`."""
+
+from __future__ import annotations
+
+import math
+from typing import Protocol, runtime_checkable
+
+import numpy as np
+
+from fxtc._fxtc import _libm_exp  # math.exp's bits (NumPy's exp may differ)
+from fxtc.faults._params import FloatArray, Param, _at, _check, _param, _per_run_error, _scalar
+
+__all__ = ["Abrupt", "Incipient", "Profile"]
+
+
+@runtime_checkable
+class Profile(Protocol):
+    """Protocol of a fault time profile ``kappa(t)`` with onset ``T0``."""
+
+    T0: float
+
+    def __call__(self, t: float) -> float:
+        """Return ``kappa(t - T0)``.
+
+        Parameters
+        ----------
+        t : float
+            Time [s].
+
+        Returns
+        -------
+        float
+            The profile value in ``[0, 1]``.
+        """
+        ...
+
+
+class Incipient:
+    """Incipient fault profile ``kappa = 1 - exp(-nu (t - T0))`` for ``t >= T0``, else 0.
+
+    Parameters
+    ----------
+    T0 : float
+        Onset time [s].
+    nu : float
+        Evolution rate ``> 0`` [1/s] (the paper uses ``nu = 8``).
+
+    Raises
+    ------
+    fxtc.errors.ConfigError
+        If ``T0`` is not finite or ``nu`` is not finite and ``> 0``.
+    """
+
+    __slots__ = ("T0", "nu")
+
+    def __init__(self, T0: Param, nu: Param) -> None:
+        self.T0 = _param(T0, "T0")
+        self.nu = _param(nu, "nu")
+        _check(self.nu, "nu", lambda v: v > 0.0, "must be > 0")
+
+    def __call__(self, t: float) -> float:
+        """Evaluate the profile.
+
+        Parameters
+        ----------
+        t : float
+            Time [s].
+
+        Returns
+        -------
+        float
+            ``kappa(t - T0)`` in ``[0, 1)``.
+        """
+        T0, nu = self.T0, self.nu
+        if isinstance(T0, np.ndarray) or isinstance(nu, np.ndarray):
+            raise _per_run_error(self)
+        if t < T0:
+            return 0.0
+        return 1.0 - math.exp(-nu * (t - T0))
+
+    def many(self, t: float) -> Param:
+        """Evaluate the profile for every run (per-run ``T0``/``nu`` allowed).
+
+        Parameters
+        ----------
+        t : float
+            Time [s].
+
+        Returns
+        -------
+        float or numpy.ndarray
+            ``kappa``; an ``(M,)`` array when a parameter is per-run.
+        """
+        if _scalar(self.T0, self.nu):
+            return self(t)
+        arg = np.broadcast_to(-self.nu * (t - self.T0), np.shape(self.T0 + self.nu))
+        kappa = 1.0 - _libm_exp(np.ascontiguousarray(arg, dtype=np.float64))
+        out: FloatArray = np.where(t < self.T0, 0.0, kappa)
+        return out
+
+    def select(self, i: int) -> Incipient:
+        """Return the profile of run ``i``.
+
+        Parameters
+        ----------
+        i : int
+            Run index.
+
+        Returns
+        -------
+        Incipient
+            Scalar parameters.
+        """
+        return Incipient(_at(self.T0, i), _at(self.nu, i))
+
+    def __repr__(self) -> str:
+        return f"Incipient(T0={self.T0!r}, nu={self.nu!r})"
+
+
+class Abrupt:
+    """Abrupt fault profile: the exact unit step ``kappa = 1`` for ``t >= T0``, else 0.
+
+    Parameters
+    ----------
+    T0 : float
+        Onset time [s].
+
+    Raises
+    ------
+    fxtc.errors.ConfigError
+        If ``T0`` is not finite.
+    """
+
+    __slots__ = ("T0",)
+
+    def __init__(self, T0: Param) -> None:
+        self.T0 = _param(T0, "T0")
+
+    def __call__(self, t: float) -> float:
+        """Evaluate the profile.
+
+        Parameters
+        ----------
+        t : float
+            Time [s].
+
+        Returns
+        -------
+        float
+            ``0.0`` before ``T0``, ``1.0`` from ``T0`` on.
+        """
+        T0 = self.T0
+        if isinstance(T0, np.ndarray):
+            raise _per_run_error(self)
+        return 0.0 if t < T0 else 1.0
+
+    def many(self, t: float) -> Param:
+        """Evaluate the profile for every run (per-run ``T0`` allowed).
+
+        Parameters
+        ----------
+        t : float
+            Time [s].
+
+        Returns
+        -------
+        float or numpy.ndarray
+            ``kappa``; an ``(M,)`` array when ``T0`` is per-run.
+        """
+        if isinstance(self.T0, np.ndarray):
+            return np.where(t < self.T0, 0.0, 1.0)
+        return self(t)
+
+    def select(self, i: int) -> Abrupt:
+        """Return the profile of run ``i``.
+
+        Parameters
+        ----------
+        i : int
+            Run index.
+
+        Returns
+        -------
+        Abrupt
+            Scalar ``T0``.
+        """
+        return Abrupt(_at(self.T0, i))
+
+    def __repr__(self) -> str:
+        return f"Abrupt(T0={self.T0!r})"
