@@ -444,3 +444,41 @@ def test_one_aggregate_progress_bar(
     res = simulate_many(plants.ExampleA(), cfg, x0, 0.5, 1e-3, Sine(0.5, 1.0), progress=True)
     err = capsys.readouterr().err
     assert res.ok.all() and "run" in err and err.count("/3 ") >= 1
+
+
+def test_a_client_records_no_trajectories_and_nothing_is_sent() -> None:
+    class _Unreachable:
+        def map(self, *args: Any, **kwargs: Any) -> Any:
+            raise AssertionError("nothing may be sent")
+
+    cfg = presets.example_a_config()
+    x0 = np.tile([0.2, -0.3], (2, 1))
+    with pytest.raises(ConfigError, match=r"^record_every = 1: trajectories are recorded"):
+        simulate_many(
+            plants.ExampleA(), cfg, x0, 0.1, 1e-3, Sine(0.5, 1.0), record_every=1,
+            client=_Unreachable(),
+        )  # fmt: skip
+    with pytest.raises(ConfigError, match="dt"):
+        simulate_many(plants.ExampleA(), cfg, x0, 0.1, -1e-3, Sine(0.5, 1.0), client=_Unreachable())
+
+
+def test_the_one_sine_takes_the_compiled_loop(monkeypatch: pytest.MonkeyPatch) -> None:
+    from fxtc import ensemble_loop, references
+    from fxtc import simulation as sim
+
+    assert fxtc.Sine is references.Sine is sim.Sine
+    calls: list[int] = []
+    real = ensemble_loop._run_compiled
+
+    def counted(*args: Any, **kwargs: Any) -> Any:
+        calls.append(1)
+        return real(*args, **kwargs)
+
+    monkeypatch.setattr(ensemble_loop, "_run_compiled", counted)
+    cfg = presets.example_a_config()
+    x0 = np.tile([0.2, -0.3], (3, 1))
+    res = simulate_many(plants.ExampleA(), cfg, x0, 0.2, 1e-3, references.Sine(0.5, 1.0))
+    assert res.ok.all() and calls == [1]
+    # Another reference type goes through the NumPy loop, with the same metrics shape.
+    res2 = simulate_many(plants.ExampleA(), cfg, x0, 0.2, 1e-3, references.Constant(0.1))
+    assert calls == [1] and res2.metrics.shape == res.metrics.shape

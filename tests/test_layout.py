@@ -21,6 +21,7 @@ LAZY_IMPORTS = (
     *("control", "dask", "distributed", "numba"),
 )
 
+
 def _modules() -> dict[str, Path]:
     out = {}
     for path in sorted(PACKAGE.rglob("*.py")):

@@ -162,3 +162,23 @@ def test_simulate_many_on_a_cluster_equals_local(client: Any) -> None:
     local = simulate_many(plant, cfg, x0, 0.3, 1e-3, Sine(0.5, 1.0), progress=False, **kw)
     remote = simulate_many_on(client, plant, cfg, x0, 0.3, 1e-3, Sine(0.5, 1.0), block_size=3, **kw)
     pd.testing.assert_frame_equal(local.metrics, remote, check_exact=True)
+
+
+def test_simulate_many_with_a_client_equals_local(client: Any) -> None:
+    import fxtc
+    import numpy as np
+    from fxtc import faults, plants, presets
+
+    m = 7
+    x0 = np.array([0.2, -0.3]) + np.linspace(-0.04, 0.04, m)[:, None]
+    t0 = np.linspace(0.1, 0.25, m)
+    plant = plants.ExampleA(faults.CompositeFault(faults.Bias(faults.Abrupt(t0), 0.5)))
+    cfg = presets.example_a_config()
+    kw: dict[str, Any] = {"T0": t0, "overrides": {"alpha": np.linspace(0.6, 0.8, m)}}
+    local = fxtc.simulate_many(plant, cfg, x0, 0.3, 1e-3, fxtc.Sine(0.5, 1.0), **kw)
+    remote = fxtc.simulate_many(
+        plant, cfg, x0, 0.3, 1e-3, fxtc.Sine(0.5, 1.0), client=client, progress=False, **kw
+    )
+    pd.testing.assert_frame_equal(local.metrics, remote.metrics, check_exact=True)
+    assert (remote.ok == local.ok).all() and remote.complete and remote.info["client"]
+    assert remote.x is None

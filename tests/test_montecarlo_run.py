@@ -74,16 +74,16 @@ def test_run_i_equals_simulate_of_run_i() -> None:
     for i in range(4):
         scn = spec.scenario_for({c: float(t.loc[i, c]) for c in spec.columns})
         r = fxtc.simulate(
-            scn.plant,
-            fxtc.Controller.from_config(scn.controller),
+            scn.make_plant(),
+            fxtc.Controller.from_config(scn.controller_config()),
             scn.x0,
             scn.t_end,
             scn.dt,
-            scn.reference,
+            scn.make_reference(),
             progress=False,
         )
         m = r.metrics()
-        assert t.loc[i, "c1_1"] == scn.controller["c1"][0]
+        assert t.loc[i, "c1_1"] == scn.controller_config()["c1"][0]
         for key in ("max_abs_z1", "u_min", "max_abs_z1_after_fault"):
             got, want = t.loc[i, key], m[key]
             assert (want is None and math.isnan(got)) or got == want, key

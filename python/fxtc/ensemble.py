@@ -30,6 +30,7 @@ import numpy as np
 import numpy.typing as npt
 
 from fxtc import _fxtc
+from fxtc.ensemble_cluster import shard
 from fxtc.ensemble_loop import PlantView as _Plant
 from fxtc.ensemble_loop import Spec as _Spec
 from fxtc.ensemble_loop import compiled_spec as _compiled_spec
@@ -328,8 +329,15 @@ def simulate_many(
     progress: bool | None = None,
     substeps: int = 1,
     memory_limit: float | None = None,
+    client: Any = None,
 ) -> EnsembleResult:
     """Run ``M`` closed loops of one plant and one controller configuration.
+
+    With ``client`` (a ``distributed.Client``) the runs are cut into blocks, one dask task
+    per block, and each block runs this function inside a worker
+    (:func:`fxtc.montecarlo.distributed.simulate_many_on` runs the same code): the metrics
+    table is the local one to the last bit and in run order. Every input is checked here
+    before anything is sent.
 
     Parameters
     ----------
@@ -368,6 +376,10 @@ def simulate_many(
     memory_limit : float, optional
         Largest memory estimate accepted [bytes]; default
         :data:`fxtc.simulation.MEMORY_LIMIT` or half the available memory.
+    client : distributed.Client, optional
+        Run the blocks on this dask cluster (``threads`` is then the engine threads of each
+        task, default 1); ``None`` (the default) runs here on local threads. dask is an
+        optional dependency: ``pip install "fxtc[distributed]"``.
 
     Returns
     -------
@@ -379,8 +391,15 @@ def simulate_many(
     fxtc.errors.ConfigError
         Bad ``x0``, ``t_end``, ``dt``, ``substeps``, ``record_every``, ``T0``, an
         override of the wrong shape or with an invalid value (``overrides.c1[17, 0] = -1:
-        must be > 0``), or a memory estimate above the limit. Nothing has run then.
+        must be > 0``), or a memory estimate above the limit, or ``record_every`` with a
+        ``client`` (trajectories stay local). Nothing has run then.
     """
+    if client is not None and record_every:
+        raise ConfigError(
+            f"record_every = {record_every!r}: trajectories are recorded locally only "
+            "(client= runs metrics only)",
+            field="record_every",
+        )
     spec, columns, meta = _prepare(
         plant,
         controller,
@@ -395,6 +414,8 @@ def simulate_many(
         substeps=substeps,
         memory_limit=memory_limit,
     )
+    if client is not None:
+        return _on_cluster(client, spec, threads, plant, meta, T0, overrides)
     m = spec.x0.shape[0]
     workers = threads or os.cpu_count() or 1
     stop = spec.stop
@@ -428,6 +449,48 @@ def simulate_many(
             bar.close()
     return _assemble(
         spec, parts, columns, complete, meta["t_end"], threads, plant, meta["cfg"], meta["substeps"]
+    )
+
+
+def _on_cluster(
+    client: Any,
+    spec: _Spec,
+    threads: int | None,
+    plant: Any,
+    meta: dict[str, Any],
+    T0: float | npt.ArrayLike | None,
+    overrides: Mapping[str, npt.ArrayLike] | None,
+) -> EnsembleResult:
+    """Run the checked runs of ``spec`` on a dask cluster (metrics only)."""
+    frame = shard(
+        simulate_many,
+        client,
+        plant,
+        meta["cfg"],
+        spec.x0,
+        meta["t_end"],
+        spec.dt,
+        spec.reference,
+        T0=T0,
+        overrides=overrides,
+        substeps=spec.substeps,
+        threads=threads or 1,
+    )
+    info = {
+        "plant": type(plant).__name__,
+        "mode": meta["cfg"].get("mode"),
+        "substeps": spec.substeps,
+        "threads": threads,
+        "runs": int(spec.x0.shape[0]),
+        "client": True,
+    }
+    return EnsembleResult(
+        metrics=frame,
+        ok=frame["violation"].isna().to_numpy(dtype=bool),
+        complete=True,
+        dt=spec.dt,
+        t_end=meta["t_end"],
+        info=info,
     )
 
 

@@ -43,6 +43,7 @@ from fxtc.montecarlo.spec import (
     load_spec,
     spec_from_dict,
 )
+from fxtc.montecarlo.store import BlockStore, write_table
 from fxtc.montecarlo.study import monte_carlo_starts
 
 __all__ = [
@@ -120,8 +121,6 @@ def run(
     SweepFailed
         If a block fails and ``continue_on_error`` is off (``.result`` holds the rest).
     """
-    from fxtc.montecarlo.store import BlockStore, write_table
-
     if isinstance(spec, str | Path):
         spec = load_spec(spec)
     elif not isinstance(spec, MonteCarloSpec):

@@ -27,6 +27,11 @@ from pathlib import Path
 from typing import Any
 
 from fxtc.errors import ConfigError
+from fxtc.montecarlo.distributed import SchedulerUnreachable, connect
+from fxtc.montecarlo.report import write_report
+from fxtc.montecarlo.runner import SweepFailed, run_sweep
+from fxtc.montecarlo.spec import load_spec
+from fxtc.montecarlo.store import BlockStore, write_table
 
 __all__ = ["add_subparser", "build_parser", "main", "run"]
 
@@ -119,12 +124,6 @@ def run(args: argparse.Namespace) -> int:
     int
         Exit status (0 complete, 1 a block failed, 2 invalid input, 130 Ctrl-C).
     """
-    from fxtc.montecarlo.distributed import SchedulerUnreachable, connect
-    from fxtc.montecarlo.report import write_report
-    from fxtc.montecarlo.runner import SweepFailed, run_sweep
-    from fxtc.montecarlo.spec import load_spec
-    from fxtc.montecarlo.store import BlockStore, write_table
-
     client = None
     try:
         spec = load_spec(args.spec)

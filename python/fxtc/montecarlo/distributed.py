@@ -17,18 +17,16 @@ no more.
 
 from __future__ import annotations
 
-import copy
-import hashlib
-import pickle
 from collections.abc import Callable, Iterator, Mapping, Sequence
 from typing import Any
 
-import numpy as np
 import numpy.typing as npt
 import pandas as pd  # type: ignore[import-untyped, unused-ignore]
 
+from fxtc.ensemble import simulate_many
+from fxtc.ensemble_cluster import shard
 from fxtc.errors import FxtcError
-from fxtc.montecarlo.runner import BlockFailure, BlockTimeout, block_rows, run_block
+from fxtc.montecarlo.blocks import BlockFailure, BlockTimeout, block_rows, run_block
 from fxtc.montecarlo.spec import MonteCarloSpec
 
 __all__ = ["SchedulerUnreachable", "block_key", "connect", "iter_blocks", "simulate_many_on"]
@@ -169,41 +167,6 @@ def iter_blocks(
 
 
 # ---------------------------------------------------------------------------- simulate_many
-def _slice_runs(obj: Any, lo: int, hi: int, m: int, depth: int = 0) -> Any:
-    """Cut the per-run arrays (leading dimension ``m``) of a fault object to ``lo:hi``."""
-    if isinstance(obj, np.ndarray):
-        return obj[lo:hi] if obj.ndim >= 1 and obj.shape[0] == m else obj
-    if isinstance(obj, tuple | list):
-        return type(obj)(_slice_runs(v, lo, hi, m, depth + 1) for v in obj)
-    if depth > 4 or not type(obj).__module__.startswith("fxtc."):
-        return obj
-    names = [n for k in type(obj).__mro__ for n in getattr(k, "__slots__", ())]
-    names += list(getattr(obj, "__dict__", {}))
-    out = copy.copy(obj)
-    for name in dict.fromkeys(names):
-        if not hasattr(obj, name):
-            continue
-        value = getattr(obj, name)
-        cut = _slice_runs(value, lo, hi, m, depth + 1)
-        if cut is not value:
-            object.__setattr__(out, name, cut)
-    return out
-
-
-def _simulate_slice(kwargs: dict[str, Any]) -> pd.DataFrame:
-    from fxtc.ensemble import simulate_many
-
-    args = dict(kwargs)
-    lo = args.pop("lo")
-    result = simulate_many(**args)
-    if not result.complete:
-        raise RuntimeError("simulate_many was interrupted in a worker")
-    table = result.metrics
-    table["run"] = table["run"].to_numpy() + lo
-    out: pd.DataFrame = table
-    return out
-
-
 def simulate_many_on(
     client: Any,
     plant: Any,
@@ -226,6 +189,7 @@ def simulate_many_on(
     key, ``retries``) that calls :func:`fxtc.simulate_many` on its rows inside a worker.
     Per-run arrays (``x0``, ``overrides``, ``T0`` and the fault parameters of the plant) are
     cut to the block. The plant, the configuration and the reference must be picklable.
+    ``fxtc.simulate_many(..., client=client)`` runs the same code.
 
     Parameters
     ----------
@@ -251,41 +215,20 @@ def simulate_many_on(
     fxtc.errors.ConfigError
         For an ``x0`` that is not ``(M, n)`` or a ``block_size`` below 1.
     """
-    from fxtc.errors import ConfigError
-
-    X0 = np.asarray(x0, dtype=np.float64)
-    if X0.ndim != 2 or X0.shape[0] < 1:
-        raise ConfigError(f"x0 has shape {X0.shape}: expected (M, n) with M >= 1", field="x0")
-    if isinstance(block_size, bool) or not isinstance(block_size, int) or block_size < 1:
-        raise ConfigError(f"block_size = {block_size!r}: must be an integer >= 1", "block_size")
-    cfg = controller.to_config() if hasattr(controller, "to_config") else dict(controller)
-    m = X0.shape[0]
-    over = {k: np.asarray(v) for k, v in (overrides or {}).items()}
-    t0 = None if T0 is None else np.asarray(T0, dtype=np.float64)
-    payloads = []
-    for lo in range(0, m, block_size):
-        hi = min(m, lo + block_size)
-        payloads.append(
-            {
-                "lo": lo,
-                "plant": _slice_runs(plant, lo, hi, m),
-                "controller": cfg,
-                "x0": X0[lo:hi],
-                "t_end": t_end,
-                "dt": dt,
-                "reference": reference,
-                "T0": None if t0 is None else (t0[lo:hi] if t0.ndim else float(t0)),
-                "overrides": {k: v[lo:hi] for k, v in over.items()} or None,
-                "substeps": substeps,
-                "threads": threads,
-                "progress": False,
-            }
-        )
-    digest = hashlib.sha256(pickle.dumps(payloads)).hexdigest()[:16]
-    keys = [f"fxtc-simulate-many-{digest}-{j:06d}" for j in range(len(payloads))]
-    futures = client.map(_simulate_slice, payloads, key=keys, retries=retries, pure=False)
-    try:
-        parts = client.gather(futures)
-    finally:
-        client.cancel(futures)
-    return pd.concat(parts, ignore_index=True)
+    table: pd.DataFrame = shard(
+        simulate_many,
+        client,
+        plant,
+        controller,
+        x0,
+        t_end,
+        dt,
+        reference,
+        T0=T0,
+        overrides=overrides,
+        substeps=substeps,
+        block_size=block_size,
+        threads=threads,
+        retries=retries,
+    )
+    return table

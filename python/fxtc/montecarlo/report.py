@@ -169,7 +169,7 @@ def format_summary(result: SweepResult) -> str:
         f"in blocks of {spec.block_size}",
         f"- plant `{scn.example}`, fault `{scn.fault}`"
         + (f" at T0 = {scn.T0:g} s" if scn.T0 is not None else "")
-        + f", mode `{scn.controller['mode']}`, dt = {scn.dt:g} s, t_end = {scn.t_end:g} s",
+        + f", mode `{scn.mode}`, dt = {scn.dt:g} s, t_end = {scn.t_end:g} s",
     ]
     if spec.x0 is not None:
         d = spec.x0

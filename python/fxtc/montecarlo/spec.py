@@ -48,14 +48,32 @@ import copy
 import hashlib
 import json
 import math
-import numbers
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from fxtc.config import CONFIG_KEYS, Scenario, read_document, scenario_from_dict, validate_config
+from fxtc._fxtc import __version__
+from fxtc.case import Case
+from fxtc.config import read_document, validate_config
 from fxtc.errors import ConfigError
+from fxtc.montecarlo.variables import (
+    DISTRIBUTIONS,
+    SCALAR_FIELDS,
+    StopWhen,
+    Variable,
+    X0Domain,
+    check_name,
+    flatten,
+    key_error,
+    no_unknown,
+    read_int,
+    read_real,
+    read_table,
+    read_variable,
+    read_x0_domain,
+)
+from fxtc.scenario import scenario_from_dict
 
 __all__ = [
     "DISTRIBUTIONS",
@@ -71,8 +89,6 @@ __all__ = [
 
 #: Sampling methods of ``[sweep] method``.
 METHODS = ("grid", "random", "lhs", "sobol")
-#: Distributions of a variable.
-DISTRIBUTIONS = ("uniform", "loguniform", "normal")
 #: Largest number of runs of one sweep (checked before anything is allocated).
 MAX_RUNS = 10_000_000
 
@@ -88,154 +104,10 @@ _SWEEP_KEYS = (
     "variables",
     "stop_when",
 )
-_X0_KEYS = ("domain", "center", "half_width", "min", "max", "radius", "points")
-_VAR_KEYS = ("dist", "min", "max", "mean", "std", "points")
 _STOP_KEYS = ("metric", "stderr", "min_runs")
-_VECTOR_FIELDS = ("kb", "c1", "c2", "c3", "a", "gamma", "r", "theta0", "tau")
-_SCALAR_FIELDS = ("alpha", "beta", "b")
-_FAULT_NUMBERS = ("T0", "nu", "gain", "weight", "offset", "rho", "b", "value")
 #: Default block size bounds (runs).
 _MIN_BLOCK = 256
 _MAX_BLOCK = 4096
-
-
-def _err(key: str, message: str) -> ConfigError:
-    return ConfigError(f"{key}: {message}", field=key)
-
-
-def _real(value: object, key: str) -> float:
-    if isinstance(value, bool) or not isinstance(value, numbers.Real):
-        raise ConfigError(f"{key} = {value!r}: must be a number", field=key, value=value)
-    v = float(value)
-    if not math.isfinite(v):
-        raise ConfigError(f"{key} = {v!r}: must be finite", field=key, value=v)
-    return v
-
-
-def _int(value: object, key: str, low: int) -> int:
-    if isinstance(value, bool) or not isinstance(value, numbers.Integral) or int(value) < low:
-        raise ConfigError(f"{key} = {value!r}: must be an integer >= {low}", field=key, value=value)
-    return int(value)
-
-
-def _table(value: object, key: str) -> dict[str, Any]:
-    if not isinstance(value, Mapping):
-        raise ConfigError(f"{key}: must be a table", field=key)
-    return dict(value)
-
-
-def _no_unknown(table: Mapping[str, Any], allowed: Sequence[str], section: str) -> None:
-    for key in table:
-        if key not in allowed:
-            raise _err(f"{section}.{key}", f"unknown key (expected one of {', '.join(allowed)})")
-
-
-@dataclass(frozen=True)
-class Variable:
-    """One swept quantity.
-
-    Parameters
-    ----------
-    name : str
-        Column name (``x0_1``, ``c1_2``, ``alpha``, ``fault.T0``, ...).
-    dist : str
-        ``"uniform"``, ``"loguniform"`` or ``"normal"``.
-    a : float
-        ``min`` (uniform, loguniform) or ``mean`` (normal).
-    b : float
-        ``max`` (uniform, loguniform) or ``std`` (normal).
-    points : int
-        Grid points of this variable (grid method only).
-    """
-
-    name: str
-    dist: str
-    a: float
-    b: float
-    points: int = 1
-
-    @property
-    def kind(self) -> str:
-        """str: ``"x0"``, ``"controller"`` or ``"fault"``."""
-        if self.name.startswith("fault."):
-            return "fault"
-        if self.name.startswith("x0_"):
-            return "x0"
-        return "controller"
-
-
-@dataclass(frozen=True)
-class X0Domain:
-    """Initial states in a box or a ball.
-
-    Parameters
-    ----------
-    domain : str
-        ``"box"`` or ``"ball"``.
-    center : tuple of float
-        Centre (physical units).
-    half_width : tuple of float
-        Box half-widths per state (``> 0``); unused for a ball.
-    radius : float
-        Ball radius ``> 0``; unused for a box.
-    points : int
-        Grid points per state (grid method, box only).
-    """
-
-    domain: str
-    center: tuple[float, ...]
-    half_width: tuple[float, ...] = ()
-    radius: float = 0.0
-    points: int = 1
-
-    @property
-    def dims(self) -> int:
-        """int: Number of unit-cube coordinates the domain consumes (``n`` box, ``n + 1`` ball)."""
-        n = len(self.center)
-        return n + 1 if self.domain == "ball" else n
-
-
-@dataclass(frozen=True)
-class StopWhen:
-    """Stop once the standard error of a metric's mean falls below a tolerance.
-
-    The test is made between blocks, on the finished blocks ``0..j`` in run order, so that
-    where a sweep stops does not depend on the order in which blocks finish.
-
-    Parameters
-    ----------
-    metric : str
-        A column of the result table (e.g. ``"t_c_0.02"``); missing values are skipped.
-    stderr : float
-        Tolerance ``> 0`` of ``std(metric) / sqrt(count)``.
-    min_runs : int, optional
-        Never stop before this many values are available (default 30).
-    """
-
-    metric: str
-    stderr: float
-    min_runs: int = 30
-
-    def __call__(self, table: Any) -> bool:
-        """Evaluate the test on a table.
-
-        Parameters
-        ----------
-        table : pandas.DataFrame
-            The finished runs.
-
-        Returns
-        -------
-        bool
-            ``True`` when the sweep may stop.
-        """
-        if self.metric not in table.columns:
-            return False
-        values = table[self.metric].astype("float64").dropna()
-        count = int(values.shape[0])
-        if count < max(self.min_runs, 2):
-            return False
-        return bool(float(values.std(ddof=1)) / math.sqrt(count) < self.stderr)
 
 
 @dataclass(frozen=True)
@@ -323,17 +195,17 @@ class MonteCarloSpec:
         names += [v.name for v in self.variables]
         return tuple(names)
 
-    def scenario(self) -> Scenario:
+    def scenario(self) -> Case:
         """Build the base scenario (no variable applied).
 
         Returns
         -------
-        fxtc.config.Scenario
+        fxtc.case.Case
             Plant, controller configuration, reference, ``x0``, ``dt``, ``t_end``.
         """
         return scenario_from_dict(_scenario_doc(self.doc), source=self.source)
 
-    def scenario_for(self, values: Mapping[str, float]) -> Scenario:
+    def scenario_for(self, values: Mapping[str, float]) -> Case:
         """Build the scenario of one run.
 
         Parameters
@@ -343,7 +215,7 @@ class MonteCarloSpec:
 
         Returns
         -------
-        fxtc.config.Scenario
+        fxtc.case.Case
             The base scenario with the values applied.
         """
         return scenario_from_dict(_apply(self.doc, values), source=self.source)
@@ -386,174 +258,14 @@ def _apply(doc: Mapping[str, Any], values: Mapping[str, float]) -> dict[str, Any
 
 def _base_scenario(doc: Mapping[str, Any]) -> dict[str, Any]:
     scn = scenario_from_dict(_scenario_doc(doc))
-    return {"x0": list(scn.x0), "controller": scn.controller}
+    return {"x0": list(scn.x0), "controller": scn.controller_config()}
 
 
 def _split_gain(name: str) -> tuple[str, int | None]:
-    if name in _SCALAR_FIELDS:
+    if name in SCALAR_FIELDS:
         return name, None
     head, _, tail = name.rpartition("_")
     return head, int(tail) - 1
-
-
-# ---------------------------------------------------------------------------- parsing
-def _x0_domain(table: Mapping[str, Any], center0: Sequence[float], grid: bool, n: int) -> X0Domain:
-    key = "sweep.x0"
-    _no_unknown(table, _X0_KEYS, key)
-    domain = table.get("domain", "box")
-    if domain not in ("box", "ball"):
-        raise ConfigError(
-            f"{key}.domain = {domain!r}: expected 'box' or 'ball'", field=f"{key}.domain"
-        )
-    nx = len(center0)
-
-    def vector(name: str, value: object) -> tuple[float, ...]:
-        if isinstance(value, numbers.Real) and not isinstance(value, bool):
-            return (_real(value, f"{key}.{name}"),) * nx
-        if isinstance(value, str) or not isinstance(value, Sequence) or len(value) != nx:
-            raise ConfigError(
-                f"{key}.{name} = {value!r}: must be a number or a list of {nx} numbers",
-                field=f"{key}.{name}",
-            )
-        return tuple(_real(v, f"{key}.{name}[{i}]") for i, v in enumerate(value))
-
-    points = _int(table.get("points", n), f"{key}.points", 1)
-    if domain == "ball":
-        for bad in ("half_width", "min", "max"):
-            if bad in table:
-                raise _err(f"{key}.{bad}", "only for domain = 'box'")
-        if grid:
-            raise _err(f"{key}.domain", "a ball cannot be sampled on a grid (use a box)")
-        if "radius" not in table:
-            raise _err(f"{key}.radius", "missing (the radius of the ball)")
-        radius = _real(table["radius"], f"{key}.radius")
-        if not radius > 0.0:
-            raise ConfigError(f"{key}.radius = {radius!r}: must be > 0", field=f"{key}.radius")
-        center = vector("center", table.get("center", list(center0)))
-        return X0Domain("ball", center, radius=radius)
-    if "radius" in table:
-        raise _err(f"{key}.radius", "only for domain = 'ball'")
-    if "min" in table or "max" in table:
-        if "center" in table or "half_width" in table:
-            raise _err(f"{key}.min", "give either min and max or center and half_width")
-        if "min" not in table or "max" not in table:
-            raise _err(f"{key}.{'max' if 'min' in table else 'min'}", "missing")
-        lo = vector("min", table["min"])
-        hi = vector("max", table["max"])
-        for i, (a, b) in enumerate(zip(lo, hi, strict=True)):
-            if not a < b:
-                raise ConfigError(
-                    f"{key}.min[{i}] = {a!r} >= max[{i}] = {b!r}: the box is empty",
-                    field=f"{key}.min",
-                    index=i,
-                )
-        center = tuple(0.5 * (a + b) for a, b in zip(lo, hi, strict=True))
-        half = tuple(0.5 * (b - a) for a, b in zip(lo, hi, strict=True))
-        return X0Domain("box", center, half_width=half, points=points)
-    if "half_width" not in table:
-        raise _err(f"{key}.half_width", "missing (or give min and max)")
-    center = vector("center", table.get("center", list(center0)))
-    half = vector("half_width", table["half_width"])
-    for i, h in enumerate(half):
-        if not h > 0.0:
-            raise ConfigError(
-                f"{key}.half_width[{i}] = {h!r}: must be > 0 (the box is empty)",
-                field=f"{key}.half_width",
-                index=i,
-            )
-    return X0Domain("box", center, half_width=half, points=points)
-
-
-def _flatten(table: Mapping[str, Any], prefix: str = "") -> dict[str, Any]:
-    """Flatten dotted TOML keys (``fault.T0 = {...}``) into ``"fault.T0"``."""
-    out: dict[str, Any] = {}
-    for key, value in table.items():
-        name = f"{prefix}{key}"
-        if isinstance(value, Mapping) and value and not (set(value) & set(_VAR_KEYS)):
-            out.update(_flatten(value, f"{name}."))
-        else:
-            out[name] = value
-    return out
-
-
-def _check_name(name: str, order: int, fault_keys: Sequence[str], x0_domain: bool) -> None:
-    key = f"sweep.variables.{name}"
-    known = (
-        f"x0_1..x0_{order}, <gain>_<i> for {', '.join(_VECTOR_FIELDS)}, "
-        f"{', '.join(_SCALAR_FIELDS)}, fault.<key>"
-    )
-    if name.startswith("fault."):
-        sub = name[6:]
-        if sub not in _FAULT_NUMBERS:
-            raise _err(key, f"unknown field to sweep (a fault accepts {', '.join(_FAULT_NUMBERS)})")
-        if sub not in fault_keys:
-            raise _err(key, f"the fault type does not use {sub!r}")
-        return
-    if name.startswith("x0_"):
-        if x0_domain:
-            raise _err(key, "x0 is already sampled by [sweep.x0]")
-        tail = name[3:]
-        if not (tail.isdigit() and 1 <= int(tail) <= order):
-            raise _err(key, f"unknown field to sweep (states are x0_1..x0_{order})")
-        return
-    if name in _SCALAR_FIELDS:
-        return
-    head, _, tail = name.rpartition("_")
-    if head in _VECTOR_FIELDS and tail.isdigit():
-        length = order - 1 if head == "tau" else order
-        if 1 <= int(tail) <= length:
-            return
-        raise _err(key, f"unknown field to sweep ({head} has entries {head}_1..{head}_{length})")
-    if name in CONFIG_KEYS:
-        raise _err(key, f"unknown field to sweep (name one entry, e.g. {name}_1)")
-    raise _err(key, f"unknown field to sweep (expected {known})")
-
-
-def _variable(name: str, entry: object, grid: bool, n: int) -> Variable:
-    key = f"sweep.variables.{name}"
-    if not isinstance(entry, Mapping):
-        raise ConfigError(f"{key}: must be a table {{dist, min, max}}", field=key)
-    _no_unknown(entry, _VAR_KEYS, key)
-    dist = entry.get("dist", "uniform")
-    if dist not in DISTRIBUTIONS:
-        raise ConfigError(
-            f"{key}.dist = {dist!r}: expected one of {', '.join(DISTRIBUTIONS)}",
-            field=f"{key}.dist",
-        )
-    points = _int(entry.get("points", n), f"{key}.points", 1)
-    if "points" in entry and not grid:
-        raise _err(f"{key}.points", "only for method = 'grid'")
-    if dist == "normal":
-        if grid:
-            raise _err(f"{key}.dist", "a normal distribution cannot be sampled on a grid")
-        for bad in ("min", "max"):
-            if bad in entry:
-                raise _err(f"{key}.{bad}", "a normal distribution takes mean and std")
-        for req in ("mean", "std"):
-            if req not in entry:
-                raise _err(f"{key}.{req}", "missing")
-        mean = _real(entry["mean"], f"{key}.mean")
-        std = _real(entry["std"], f"{key}.std")
-        if not std > 0.0:
-            raise ConfigError(f"{key}.std = {std!r}: must be > 0", field=f"{key}.std")
-        return Variable(name, dist, mean, std, points)
-    for bad in ("mean", "std"):
-        if bad in entry:
-            raise _err(f"{key}.{bad}", f"a {dist} distribution takes min and max")
-    for req in ("min", "max"):
-        if req not in entry:
-            raise _err(f"{key}.{req}", "missing")
-    lo = _real(entry["min"], f"{key}.min")
-    hi = _real(entry["max"], f"{key}.max")
-    if not lo < hi:
-        raise ConfigError(
-            f"{key}: min = {lo!r} >= max = {hi!r}: the range is empty", field=f"{key}.min"
-        )
-    if dist == "loguniform" and not lo > 0.0:
-        raise ConfigError(
-            f"{key}.min = {lo!r}: must be > 0 for a loguniform distribution", field=f"{key}.min"
-        )
-    return Variable(name, dist, lo, hi, points)
 
 
 def _check_ranges(doc: Mapping[str, Any], variables: Sequence[Variable], source: str) -> None:
@@ -567,7 +279,7 @@ def _check_ranges(doc: Mapping[str, Any], variables: Sequence[Variable], source:
                     _apply(doc, {var.name: value}), source=f"{source}: sweep.variables"
                 )
                 if var.kind == "controller":
-                    validate_config(scn.controller)
+                    validate_config(scn.controller_config())
             except ConfigError as err:
                 raise ConfigError(
                     f"sweep.variables.{var.name}.{end} = {value!r}: {_tail(str(err))}",
@@ -596,9 +308,7 @@ def spec_hash(doc: Mapping[str, Any]) -> str:
     str
         The first 16 hex digits of the SHA-256 of the canonical JSON and the version.
     """
-    import fxtc
-
-    text = json.dumps({"doc": doc, "fxtc": fxtc.__version__}, sort_keys=True, allow_nan=False)
+    text = json.dumps({"doc": doc, "fxtc": __version__}, sort_keys=True, allow_nan=False)
     return hashlib.sha256(text.encode("utf-8")).hexdigest()[:16]
 
 
@@ -634,11 +344,11 @@ def spec_from_dict(doc: Mapping[str, Any], source: str = "<sweep>") -> MonteCarl
 def _spec_from_dict(doc: Mapping[str, Any], source: str) -> MonteCarloSpec:
     doc = dict(doc)
     if "sweep" not in doc:
-        raise _err("sweep", "missing (a sweep file needs a [sweep] table)")
-    sweep = _table(doc["sweep"], "sweep")
-    _no_unknown(sweep, _SWEEP_KEYS, "sweep")
+        raise key_error("sweep", "missing (a sweep file needs a [sweep] table)")
+    sweep = read_table(doc["sweep"], "sweep")
+    no_unknown(sweep, _SWEEP_KEYS, "sweep")
     base = scenario_from_dict(_scenario_doc(doc), source=source)
-    order = len(base.controller["kb"])
+    order = len(base.controller_config()["kb"])
     method = sweep.get("method", "random")
     if method not in METHODS:
         raise ConfigError(
@@ -647,12 +357,12 @@ def _spec_from_dict(doc: Mapping[str, Any], source: str) -> MonteCarloSpec:
         )
     grid = method == "grid"
     if "n" not in sweep:
-        raise _err("sweep.n", "missing (the number of runs)")
-    n = _int(sweep["n"], "sweep.n", 1)
-    seed = _int(sweep.get("seed", 0), "sweep.seed", 0)
+        raise key_error("sweep.n", "missing (the number of runs)")
+    n = read_int(sweep["n"], "sweep.n", 1)
+    seed = read_int(sweep.get("seed", 0), "sweep.seed", 0)
     x0 = None
     if "x0" in sweep:
-        x0 = _x0_domain(_table(sweep["x0"], "sweep.x0"), base.x0, grid, n)
+        x0 = read_x0_domain(read_table(sweep["x0"], "sweep.x0"), base.x0, grid, n)
     fault_t = _scenario_doc(doc).get("fault", {})
     ftype = fault_t.get("type", "none") if isinstance(fault_t, Mapping) else "none"
     fault_keys = {
@@ -663,13 +373,15 @@ def _spec_from_dict(doc: Mapping[str, Any], source: str) -> MonteCarloSpec:
         "bias": ("T0", "nu", "b"),
         "stuck": ("T0", "value"),
     }.get(str(ftype), ())
-    raw_vars = _flatten(_table(sweep.get("variables", {}), "sweep.variables"))
+    raw_vars = flatten(read_table(sweep.get("variables", {}), "sweep.variables"))
     variables = []
     for name, entry in raw_vars.items():
-        _check_name(name, order, fault_keys, x0 is not None)
-        variables.append(_variable(name, entry, grid, n))
+        check_name(name, order, fault_keys, x0 is not None)
+        variables.append(read_variable(name, entry, grid, n))
     if x0 is None and not variables:
-        raise _err("sweep.variables", "nothing to sweep (give [sweep.x0] or [sweep.variables])")
+        raise key_error(
+            "sweep.variables", "nothing to sweep (give [sweep.x0] or [sweep.variables])"
+        )
     _check_ranges(doc, variables, source)
     if grid:
         counts = [x0.points] * len(x0.center) if x0 is not None else []
@@ -678,12 +390,12 @@ def _spec_from_dict(doc: Mapping[str, Any], source: str) -> MonteCarloSpec:
     else:
         n_runs = n
     if n_runs > MAX_RUNS:
-        raise _err("sweep.n", f"{n_runs} runs: at most {MAX_RUNS} in one sweep")
-    block_size = _int(sweep.get("block_size", _default_block(n_runs)), "sweep.block_size", 1)
+        raise key_error("sweep.n", f"{n_runs} runs: at most {MAX_RUNS} in one sweep")
+    block_size = read_int(sweep.get("block_size", _default_block(n_runs)), "sweep.block_size", 1)
     block_size = min(block_size, n_runs)
     timeout = None
     if "timeout" in sweep:
-        timeout = _real(sweep["timeout"], "sweep.timeout")
+        timeout = read_real(sweep["timeout"], "sweep.timeout")
         if not timeout > 0.0:
             raise ConfigError(f"sweep.timeout = {timeout!r}: must be > 0", field="sweep.timeout")
     coe = sweep.get("continue_on_error", False)
@@ -692,21 +404,21 @@ def _spec_from_dict(doc: Mapping[str, Any], source: str) -> MonteCarloSpec:
             f"sweep.continue_on_error = {coe!r}: must be true or false",
             field="sweep.continue_on_error",
         )
-    retries = _int(sweep.get("retries", 2), "sweep.retries", 0)
+    retries = read_int(sweep.get("retries", 2), "sweep.retries", 0)
     stop = None
     if "stop_when" in sweep:
-        st = _table(sweep["stop_when"], "sweep.stop_when")
-        _no_unknown(st, _STOP_KEYS, "sweep.stop_when")
+        st = read_table(sweep["stop_when"], "sweep.stop_when")
+        no_unknown(st, _STOP_KEYS, "sweep.stop_when")
         for req in ("metric", "stderr"):
             if req not in st:
-                raise _err(f"sweep.stop_when.{req}", "missing")
+                raise key_error(f"sweep.stop_when.{req}", "missing")
         if not isinstance(st["metric"], str):
-            raise _err("sweep.stop_when.metric", "must be a column name")
-        tol = _real(st["stderr"], "sweep.stop_when.stderr")
+            raise key_error("sweep.stop_when.metric", "must be a column name")
+        tol = read_real(st["stderr"], "sweep.stop_when.stderr")
         if not tol > 0.0:
-            raise _err("sweep.stop_when.stderr", f"{tol!r}: must be > 0")
+            raise key_error("sweep.stop_when.stderr", f"{tol!r}: must be > 0")
         stop = StopWhen(
-            st["metric"], tol, _int(st.get("min_runs", 30), "sweep.stop_when.min_runs", 2)
+            st["metric"], tol, read_int(st.get("min_runs", 30), "sweep.stop_when.min_runs", 2)
         )
     return MonteCarloSpec(
         doc=doc,

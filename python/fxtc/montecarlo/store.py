@@ -26,7 +26,7 @@ import pyarrow as pa  # type: ignore[import-untyped, unused-ignore]
 import pyarrow.parquet as pq  # type: ignore[import-untyped, unused-ignore]
 
 from fxtc.errors import ConfigError
-from fxtc.montecarlo.runner import normalize_table
+from fxtc.montecarlo.blocks import normalize_table
 from fxtc.montecarlo.spec import MonteCarloSpec
 
 __all__ = ["OUTPUT_FILES", "BlockStore", "read_table", "write_table"]

@@ -18,6 +18,12 @@ import numpy as np
 import numpy.typing as npt
 import pandas as pd  # type: ignore[import-untyped, unused-ignore]
 
+from fxtc import plants, presets
+from fxtc.analysis import ADMISSIBLE, INADMISSIBLE, VIOLATED, MonteCarloResult, StartOutcome
+from fxtc.ensemble import simulate_many
+from fxtc.errors import ConfigError
+from fxtc.references import Sine
+
 __all__ = ["monte_carlo_starts", "outcomes_from_table"]
 
 _BANDS = (0.05, 0.02, 0.01)
@@ -43,8 +49,6 @@ def outcomes_from_table(table: pd.DataFrame, threshold: float, xd0: float, dt: f
     list of fxtc.analysis.StartOutcome
         One per row (``max_abs_x`` and ``nbar`` are ``None``).
     """
-    from fxtc.analysis import ADMISSIBLE, INADMISSIBLE, VIOLATED, StartOutcome
-
     tc_col = f"t_c_{threshold}"
     xcols = sorted(
         (c for c in table.columns if c.startswith("x0_") and c[3:].isdigit()),
@@ -143,12 +147,6 @@ def monte_carlo_starts(
     fxtc.errors.ConfigError
         For a band other than 0.05, 0.02 or 0.01, or an ``x0`` that is not ``(M, 2)``.
     """
-    from fxtc import plants, presets
-    from fxtc.analysis import MonteCarloResult
-    from fxtc.ensemble import simulate_many
-    from fxtc.errors import ConfigError
-    from fxtc.simulation import Sine
-
     if threshold not in _BANDS:
         raise ConfigError(f"threshold = {threshold!r}: must be 0.05, 0.02 or 0.01", "threshold")
     starts = np.asarray(x0, dtype=np.float64)

@@ -1,0 +1,131 @@
+"""The runs of :func:`fxtc.simulate_many` sharded over a dask.distributed cluster.
+
+:func:`shard` cuts the runs into blocks of ``block_size``; each block is one task (a
+deterministic key, ``retries``) that calls the local engine on its runs inside a worker.
+The per-run arrays (``x0``, ``overrides``, ``T0`` and the per-run parameters of the plant's
+fault) are cut to the block (:func:`fxtc.faults.take_runs`); the plant, the configuration and
+the reference travel by pickle. Every run is computed from its own row, so the table is the
+local one to the last bit and in run order.
+
+dask is an optional dependency (``pip install "fxtc[distributed]"``): nothing here imports
+it, the caller hands in a ``distributed.Client``.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import pickle
+from collections.abc import Callable, Mapping
+from typing import Any
+
+import numpy as np
+import numpy.typing as npt
+
+from fxtc import _checks
+from fxtc.errors import ConfigError
+from fxtc.faults import take_runs
+
+__all__ = ["shard"]
+
+
+def _run_slice(payload: dict[str, Any]) -> Any:
+    """Run one block in a worker; return its metrics table with global run numbers."""
+    args = dict(payload)
+    run = args.pop("run")
+    lo = args.pop("lo")
+    result = run(**args)
+    if not result.complete:
+        raise RuntimeError("simulate_many was interrupted in a worker")
+    table = result.metrics
+    table["run"] = table["run"].to_numpy() + lo
+    return table
+
+
+def shard(
+    run: Callable[..., Any],
+    client: Any,
+    plant: Any,
+    controller: Any,
+    x0: npt.ArrayLike,
+    t_end: float,
+    dt: float,
+    reference: Callable[[float], Any],
+    *,
+    T0: float | npt.ArrayLike | None = None,
+    overrides: Mapping[str, npt.ArrayLike] | None = None,
+    substeps: int = 1,
+    block_size: int = 1024,
+    threads: int = 1,
+    retries: int = 2,
+) -> Any:
+    """Run ``run`` (the local :func:`fxtc.simulate_many`) block by block on a cluster.
+
+    Parameters
+    ----------
+    run : callable
+        The local engine, :func:`fxtc.simulate_many` (picklable by reference).
+    client : distributed.Client
+        The cluster.
+    plant, controller, x0, t_end, dt, reference, T0, overrides, substeps
+        As for :func:`fxtc.simulate_many`.
+    block_size : int, optional
+        Runs per task (default 1024).
+    threads : int, optional
+        Engine threads per task (default 1, one per worker slot).
+    retries : int, optional
+        Retries of a failed task (a lost worker's blocks run again elsewhere).
+
+    Returns
+    -------
+    pandas.DataFrame
+        The metrics table, identical to a local call, in run order.
+
+    Raises
+    ------
+    fxtc.errors.ConfigError
+        For an ``x0`` that is not ``(M, n)``, or a ``block_size``, ``threads`` or
+        ``retries`` out of range.
+    """
+    import pandas as pd  # type: ignore[import-untyped]
+
+    X0 = np.asarray(x0, dtype=np.float64)
+    if X0.ndim != 2 or X0.shape[0] < 1:
+        raise ConfigError(f"x0 has shape {X0.shape}: expected (M, n) with M >= 1", field="x0")
+    try:
+        block_size = _checks.integer(block_size, "block_size", minimum=1)
+        threads = _checks.integer(threads, "threads", minimum=1)
+        retries = _checks.integer(retries, "retries", minimum=0)
+    except TypeError as err:
+        raise ConfigError(str(err)) from None
+    cfg = controller.to_config() if hasattr(controller, "to_config") else dict(controller)
+    m = X0.shape[0]
+    over = {k: np.asarray(v) for k, v in (overrides or {}).items()}
+    t0 = None if T0 is None else np.asarray(T0, dtype=np.float64)
+    payloads = []
+    for lo in range(0, m, block_size):
+        hi = min(m, lo + block_size)
+        payloads.append(
+            {
+                "run": run,
+                "lo": lo,
+                "plant": take_runs(plant, lo, hi, m),
+                "controller": cfg,
+                "x0": X0[lo:hi],
+                "t_end": t_end,
+                "dt": dt,
+                "reference": reference,
+                "T0": None if t0 is None else (t0[lo:hi] if t0.ndim else float(t0)),
+                "overrides": {k: v[lo:hi] for k, v in over.items()} or None,
+                "substeps": substeps,
+                "threads": threads,
+                "progress": False,
+            }
+        )
+    digest = hashlib.sha256(pickle.dumps(payloads)).hexdigest()[:16]
+    keys = [f"fxtc-simulate-many-{digest}-{j:06d}" for j in range(len(payloads))]
+    futures = client.map(_run_slice, payloads, key=keys, retries=retries, pure=False)
+    try:
+        parts = client.gather(futures)
+    finally:
+        client.cancel(futures)
+    return pd.concat(parts, ignore_index=True)
