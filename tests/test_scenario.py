@@ -4,11 +4,14 @@ from __future__ import annotations
 
 import copy
 import math
+import pickle
 from pathlib import Path
 from typing import Any
 
+import fxtc
 import pytest
 from fxtc import faults, plants, presets
+from fxtc import references as R
 from fxtc.case import Case
 from fxtc.config import validate_config
 from fxtc.errors import ConfigError
@@ -124,3 +127,62 @@ def test_unknown_mode_message_is_the_cores() -> None:
     with pytest.raises(ConfigError) as ours:
         scenario_from_dict({"controller": {"mode": "x"}}, source="s.toml")
     assert str(ours.value) == f"s.toml: controller.{core.value}"
+
+
+REFERENCE_TABLES = {
+    "constant": ("value = 0.1", R.Constant(0.1)),
+    "sine": ("amplitude = 0.4\nomega = 2.0\nphase = 0.5", Sine(0.4, 2.0, 0.5)),
+    "sum_of_sines": (
+        "amplitudes = [0.3, 0.1]\nomegas = [1.0, 3.0]\nphases = [0.0, 0.2]\noffset = 0.05",
+        R.SumOfSines([0.3, 0.1], [1.0, 3.0], [0.0, 0.2], 0.05),
+    ),
+    "polynomial": ("coefficients = [0.1, 0.02, -0.001]", R.Polynomial([0.1, 0.02, -0.001])),
+    "smooth_step": (
+        "initial = 0.0\nfinal = 0.3\nstart = 0.5\nduration = 2.0",
+        R.SmoothStep(0.0, 0.3, 0.5, 2.0),
+    ),
+    "python": ('function = "my_refs:ramp"', R.PythonReference(lambda t: (0.01 * t, 0.01, 0.0))),
+}
+
+
+@pytest.mark.parametrize("kind", sorted(REFERENCE_TABLES))
+def test_every_reference_type_through_a_scenario_file(
+    kind: str, tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    (tmp_path / "my_refs.py").write_text(
+        "def ramp(t):\n    return (0.01 * t, 0.01, 0.0)\n", encoding="utf-8"
+    )
+    monkeypatch.syspath_prepend(str(tmp_path))
+    body, expected = REFERENCE_TABLES[kind]
+    path = tmp_path / "s.toml"
+    path.write_text(
+        f'name = "ref"\n[reference]\ntype = "{kind}"\n{body}\n[simulation]\nt_end = 0.05\n',
+        encoding="utf-8",
+    )
+    case = load_scenario(path)
+    ref = case.make_reference()
+    for t in (0.0, 0.3, 1.7, 4.0):
+        assert ref(t) == expected(t)
+    plant, ctrl, ref2 = case.build()
+    res = fxtc.simulate(plant, ctrl, case.x0, case.t_end, case.dt, ref2, progress=False)
+    assert len(res) == 51 and tuple(res.xd[-1]) == expected(0.05)
+    assert pickle.loads(pickle.dumps(case)).make_reference()(1.0) == expected(1.0)
+
+
+@pytest.mark.parametrize(
+    ("table", "pattern"),
+    [
+        ({"type": "sum_of_sines", "amplitudes": [0.3], "omegas": [1.0, 2.0]}, r"omegas"),
+        ({"type": "sum_of_sines", "amplitudes": [0.3]}, r"reference\.omegas: missing"),
+        ({"type": "constant", "value": "high"}, r"reference\.value"),
+        ({"type": "constant", "value": 0.1, "omega": 1.0}, r"reference\.omega: unknown key"),
+        ({"type": "polynomial", "coefficients": []}, r"reference\.coefficients"),
+        ({"type": "smooth_step", "initial": 0.0, "final": 1.0, "duration": 0.0}, "duration"),
+        ({"type": "python", "function": "no_such_module_xyz:f"}, r"reference\.function"),
+        ({"type": "sine", "amplitude": 1.0, "omega": 1.0, "value": 2.0}, r"reference\.value"),
+    ],
+)
+def test_bad_reference_tables_name_file_and_entry(table: dict[str, Any], pattern: str) -> None:
+    with pytest.raises(ConfigError, match=pattern) as info:
+        scenario_from_dict({"reference": table}, source="my.toml")
+    assert str(info.value).startswith("my.toml: ") and "\n" not in str(info.value)

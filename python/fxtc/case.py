@@ -25,7 +25,7 @@ from fxtc.config import MODES, validate_config
 from fxtc.errors import ConfigError
 from fxtc.protocol import StepController
 from fxtc.reference import ReferenceController
-from fxtc.simulation import Sine
+from fxtc.references import Reference, Sine, from_spec
 
 __all__ = [
     "BASELINE_MODES",
@@ -231,14 +231,20 @@ class Case:
             return plants.ExampleA(fault)
         return plants.Electromechanical(fault, **self.plant_params)
 
-    def make_reference(self) -> Sine:
-        """Build the sine reference (the example's, updated with :attr:`reference`).
+    def make_reference(self) -> Reference:
+        """Build the reference of the case.
+
+        A sine (the example's, updated with :attr:`reference`), or the signal
+        :attr:`reference` describes when it names another ``type``.
 
         Returns
         -------
-        fxtc.Sine
-            ``offset + amplitude sin(omega t + phase)``.
+        callable
+            ``t -> (xd, xd_dot, xd_ddot)``: a :class:`fxtc.Sine`, or any type of
+            :func:`fxtc.references.from_spec`.
         """
+        if self.reference.get("type", "sine") != "sine":
+            return from_spec(self.reference)
         amplitude, omega = _REFERENCES.get(self.example, (0.5, 1.0))
         r = self.reference
         return Sine(
@@ -291,7 +297,7 @@ class Case:
         ctrl: StepController = cls.from_config(self.controller_config())
         return ctrl
 
-    def build(self, implementation: str = "compiled") -> tuple[Any, StepController, Sine]:
+    def build(self, implementation: str = "compiled") -> tuple[Any, StepController, Reference]:
         """Build the plant, a fresh controller and the reference.
 
         Parameters
@@ -305,7 +311,7 @@ class Case:
             The plant with its fault.
         controller : StepController
             The controller.
-        reference : fxtc.Sine
+        reference : callable
             The reference.
         """
         return self.make_plant(), self.make_controller(implementation), self.make_reference()

@@ -20,6 +20,7 @@ from fxtc import _checks
 from fxtc.case import FAULT_TYPES, Case
 from fxtc.config import CONFIG_KEYS, read_document
 from fxtc.errors import ConfigError, FxtcError
+from fxtc.references import REFERENCE_TYPES, from_spec
 
 __all__ = ["load_scenario", "scenario_from_dict"]
 
@@ -91,6 +92,27 @@ class _Reader:
         return {k: self.number(table, k, section) for k in keys if k in table}
 
 
+def _reference(rd: _Reader, doc: Mapping[str, Any]) -> dict[str, Any]:
+    """Read ``[reference]``: a sine's numbers, or another type's whole table (checked now).
+
+    A sine keeps its numbers only (the example's defaults fill the rest); any other type of
+    :func:`fxtc.references.from_spec` is kept as its table.
+    """
+    ref_t = doc.get("reference", {})
+    if not isinstance(ref_t, Mapping):
+        raise ConfigError(f"{rd.source}: [reference] must be a table", field="reference")
+    kinds = ("sine", *(k for k in REFERENCE_TYPES if k != "sine"))  # "sine" is the default
+    kind = rd.choice(ref_t, "type", "reference", kinds)
+    if kind == "sine":
+        rd.known(ref_t, _REFERENCE_KEYS, "reference")
+        return rd.numbers(ref_t, _REFERENCE_KEYS[1:], "reference")
+    try:
+        from_spec(ref_t)
+    except (TypeError, ConfigError) as err:
+        raise rd.error(err) from err
+    return dict(ref_t)
+
+
 def scenario_from_dict(doc: Mapping[str, Any], source: str = "<scenario>") -> Case:
     """Build the :class:`~fxtc.case.Case` of a parsed scenario document.
 
@@ -157,8 +179,7 @@ def scenario_from_dict(doc: Mapping[str, Any], source: str = "<scenario>") -> Ca
             raise ConfigError(f"{source}: fault.{key}: missing", field=f"fault.{key}")
 
     ctrl_t = rd.table(doc, "controller", [k for k in CONFIG_KEYS if k != "order"])
-    ref_t = rd.table(doc, "reference", _REFERENCE_KEYS)
-    rd.choice(ref_t, "type", "reference", ("sine",))
+    reference = _reference(rd, doc)
     sim_t = rd.table(doc, "simulation", _SIMULATION_KEYS)
     dt = (
         rd.number(sim_t, "dt", "simulation", positive=True)
@@ -190,7 +211,7 @@ def scenario_from_dict(doc: Mapping[str, Any], source: str = "<scenario>") -> Ca
         substeps=substeps,
         fault_params=fault_params,
         plant_params=plant_params,
-        reference=rd.numbers(ref_t, _REFERENCE_KEYS[1:], "reference"),
+        reference=reference,
         controller={k: v for k, v in ctrl_t.items() if k != "mode"},
     )
     try:
