@@ -47,7 +47,8 @@ import control as ct  # type: ignore[import-untyped]
 import numpy as np
 import numpy.typing as npt
 
-from fxtc.errors import ConfigError, FxtcError
+from fxtc import _checks
+from fxtc.errors import FxtcError
 from fxtc.plants import plant_actuate, plant_measure, plant_rhs
 
 __all__ = [
@@ -62,40 +63,17 @@ OnError = Literal["nan", "raise"]
 _INPUTS = ["xd", "xd_dot", "xd_ddot"]
 
 
-def _positive(value: object, name: str) -> float:
-    if isinstance(value, bool) or not isinstance(value, numbers.Real):
-        raise TypeError(f"{name} = {value!r}: must be a real number")
-    v = float(value)
-    if not (math.isfinite(v) and v > 0.0):
-        raise ConfigError(f"{name} = {v!r}: must be finite and > 0", field=name, value=v)
-    return v
-
-
 def _substeps(value: object) -> int:
-    if isinstance(value, bool) or not isinstance(value, numbers.Integral):
-        raise TypeError(f"substeps = {value!r}: must be an integer")
-    if int(value) < 1:
-        raise ConfigError(f"substeps = {value!r}: must be >= 1", field="substeps", value=value)
-    return int(value)
+    return _checks.integer(value, "substeps", minimum=1)
 
 
 def _on_error(value: object) -> OnError:
-    if value == "nan":
-        return "nan"
-    if value == "raise":
-        return "raise"
-    raise ConfigError(f"on_error = {value!r}: must be 'nan' or 'raise'", field="on_error")
+    return "nan" if _checks.choice(value, "on_error", ("nan", "raise")) == "nan" else "raise"
 
 
 def _plant_order(plant: Any, nstates: int | None) -> int:
     if nstates is not None:
-        if (
-            isinstance(nstates, bool)
-            or not isinstance(nstates, numbers.Integral)
-            or int(nstates) < 1
-        ):
-            raise ConfigError(f"nstates = {nstates!r}: must be an integer >= 1", field="nstates")
-        return int(nstates)
+        return _checks.integer(nstates, "nstates", minimum=1)
     order = getattr(plant, "order", None)
     if isinstance(order, numbers.Integral) and not isinstance(order, bool) and int(order) >= 1:
         return int(order)
@@ -285,7 +263,7 @@ def closed_loop(
     >>> resp.outputs.shape
     (3, 101)
     """
-    dt = _positive(dt, "dt")
+    dt = _checks.positive(dt, "dt")
     substeps = _substeps(substeps)
     mode = _on_error(on_error)
     nx = _plant_order(plant, nstates)
@@ -353,7 +331,7 @@ def controller_system(
     fxtc.errors.ConfigError
         If ``dt`` or ``on_error`` is invalid.
     """
-    dt = _positive(dt, "dt")
+    dt = _checks.positive(dt, "dt")
     law = _Law(controller, dt, _on_error(on_error))
     n = law.n
 
@@ -453,7 +431,7 @@ def plant_system(
             deriv, output, inputs=["u"], outputs=outputs, states=states, dt=0, name=name
         )
 
-    period = _positive(dt, "dt")
+    period = _checks.positive(dt, "dt")
     rk4 = _Rk4(plant, period, _substeps(substeps))
 
     def update(t: float, X: FloatArray, U: FloatArray, params: Any) -> FloatArray:

@@ -29,7 +29,7 @@ from typing import Any
 import numpy as np
 import numpy.typing as npt
 
-from fxtc import _fxtc
+from fxtc import _checks, _fxtc
 from fxtc.ensemble_cluster import shard
 from fxtc.ensemble_loop import PlantView as _Plant
 from fxtc.ensemble_loop import Spec as _Spec
@@ -181,7 +181,8 @@ def _read_x0(x0: object) -> FloatArray:
     bad = np.argwhere(~np.isfinite(arr))
     if bad.size:
         i, j = (int(v) for v in bad[0])
-        raise ConfigError(f"x0[{i}, {j}] = {float(arr[i, j])!r}: must be finite", field="x0")
+        v = float(arr[i, j])
+        raise ConfigError(f"x0[{i}, {j}] = {_checks.show(v)}: must be finite", field="x0", value=v)
     return arr
 
 
@@ -261,14 +262,9 @@ def _prepare(
     steps, t_end, dt, substeps = sample_count(t_end, dt, substeps)
     if not callable(reference):
         raise TypeError("reference must be callable t -> (xd, xd_dot, xd_ddot)")
-    if isinstance(record_every, bool) or not isinstance(record_every, int) or record_every < 0:
-        raise ConfigError(
-            f"record_every = {record_every!r}: must be an integer >= 0", field="record_every"
-        )
-    if threads is not None and (isinstance(threads, bool) or not isinstance(threads, int)):
-        raise ConfigError(f"threads = {threads!r}: must be an integer >= 1", field="threads")
-    if threads is not None and threads < 1:
-        raise ConfigError(f"threads = {threads!r}: must be an integer >= 1", field="threads")
+    record_every = _checks.integer(record_every, "record_every", minimum=0)
+    if threads is not None:
+        threads = _checks.integer(threads, "threads", minimum=1)
     n = int(cfg.get("order", 0)) if isinstance(cfg.get("order"), int) else 0
     wrapped = _Plant(plant)
     flat, columns = _read_overrides(overrides, cfg, m)

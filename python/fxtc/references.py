@@ -52,11 +52,6 @@ __all__ = [
 Reference = Callable[[float], tuple[float, float, float]]
 
 
-def _real(value: object, name: str) -> float:
-    """Return a finite real (``TypeError`` for a wrong type, ``ConfigError`` if not finite)."""
-    return _checks.finite(value, name)
-
-
 def _reals(values: object, name: str) -> tuple[float, ...]:
     """Return a non-empty sequence of finite real numbers."""
     out = _checks.vector(values, name)
@@ -84,7 +79,7 @@ class Constant:
     __slots__ = ("value",)
 
     def __init__(self, value: float) -> None:
-        self.value = _real(value, "value")
+        self.value = _checks.finite(value, "value")
 
     def __call__(self, t: float) -> tuple[float, float, float]:
         """Evaluate the reference.
@@ -132,10 +127,10 @@ class Sine:
     def __init__(
         self, amplitude: float, omega: float, phase: float = 0.0, offset: float = 0.0
     ) -> None:
-        self.amplitude = _real(amplitude, "amplitude")
-        self.omega = _real(omega, "omega")
-        self.phase = _real(phase, "phase")
-        self.offset = _real(offset, "offset")
+        self.amplitude = _checks.finite(amplitude, "amplitude")
+        self.omega = _checks.finite(omega, "omega")
+        self.phase = _checks.finite(phase, "phase")
+        self.offset = _checks.finite(offset, "offset")
 
     def __call__(self, t: float) -> tuple[float, float, float]:
         """Evaluate the reference and its first two derivatives.
@@ -205,7 +200,7 @@ class SumOfSines:
                     field=name,
                     value=list(vals),
                 )
-        self.offset = _real(offset, "offset")
+        self.offset = _checks.finite(offset, "offset")
 
     def __call__(self, t: float) -> tuple[float, float, float]:
         """Evaluate the reference and its first two derivatives.
@@ -317,10 +312,10 @@ class SmoothStep:
     def __init__(
         self, initial: float, final: float, start: float = 0.0, duration: float = 1.0
     ) -> None:
-        self.initial = _real(initial, "initial")
-        self.final = _real(final, "final")
-        self.start = _real(start, "start")
-        self.duration = _real(duration, "duration")
+        self.initial = _checks.finite(initial, "initial")
+        self.final = _checks.finite(final, "final")
+        self.start = _checks.finite(start, "start")
+        self.duration = _checks.finite(duration, "duration")
         if self.duration <= 0.0:
             raise ConfigError(
                 f"duration = {self.duration!r}: must be > 0", field="duration", value=duration

@@ -2,8 +2,6 @@
 
 from __future__ import annotations
 
-import math
-import numbers
 from collections.abc import Callable
 from dataclasses import dataclass, field
 from typing import TYPE_CHECKING, Any
@@ -11,7 +9,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 import numpy.typing as npt
 
-from fxtc import presets
+from fxtc import _checks, presets
 from fxtc.errors import ConfigError
 from fxtc.feasibility.start import Reference, admissibility
 from fxtc.plants import ExampleA
@@ -169,25 +167,26 @@ def admissible_set(
 
     Raises
     ------
+    TypeError
+        A ``grid`` entry that is not an integer, or a ``horizon`` or ``dt`` that is not a
+        real number.
     fxtc.errors.ConfigError
         For a bad ``mode``, ``grid``, ``box``, ``horizon`` or ``dt``.
     """
-    if len(grid) != 2 or any(
-        isinstance(g, bool) or not isinstance(g, numbers.Integral) or int(g) < 1 for g in grid
-    ):
-        raise ConfigError(f"grid = {grid!r}: must be two integers >= 1", field="grid")
-    if not (isinstance(horizon, int | float) and math.isfinite(horizon) and horizon >= 0.0):
-        raise ConfigError(f"horizon = {horizon!r}: must be finite and >= 0", field="horizon")
-    if not (isinstance(dt, int | float) and math.isfinite(dt) and dt > 0.0):
-        raise ConfigError(f"dt = {dt!r}: must be finite and > 0", field="dt")
+    cells = _checks.items(grid, "grid", length=2)
+    n1, n2 = (_checks.integer(g, "grid", index=i, minimum=1) for i, g in enumerate(cells))
+    horizon = _checks.finite(horizon, "horizon")
+    if not horizon >= 0.0:
+        raise _checks.fail("horizon", horizon, "must be >= 0")
+    dt = _checks.positive(dt, "dt")
     factory = controller_factory or (lambda: presets.example_a(mode))
     ref = reference or Sine(0.5, 1.0)
     kc = tuple(float(b) for b in ExampleA.state_bounds)
     (a1, b1), (a2, b2) = box if box is not None else ((-kc[0], kc[0]), (-kc[1], kc[1]))
     if not (a1 < b1 and a2 < b2):
         raise ConfigError(f"box = {box!r}: each range must be (low, high), low < high", "box")
-    x1 = _centres(float(a1), float(b1), int(grid[0]))
-    x2 = _centres(float(a2), float(b2), int(grid[1]))
+    x1 = _centres(float(a1), float(b1), n1)
+    x2 = _centres(float(a2), float(b2), n2)
     ctrl = factory()
     r0 = ref(0.0)
     adm = np.zeros((x2.size, x1.size), dtype=bool)

@@ -33,10 +33,6 @@ FloatArray = npt.NDArray[np.float64]
 Reference = Callable[[float], tuple[float, float, float]]
 
 
-def _real(value: object, name: str) -> float:
-    return _checks.finite(value, name)
-
-
 @dataclass(frozen=True)
 class Admissibility:
     """Whether a state can start the law, stage by stage.
@@ -273,7 +269,7 @@ def admissible_start(
     TypeError
         If ``z1_0`` is not a number.
     """
-    z1 = _real(z1_0, "z1_0")
+    z1 = _checks.finite(z1_0, "z1_0")
     kb = _kb(controller)
     if not abs(z1) < kb[0]:
         raise ConfigError(
@@ -370,7 +366,7 @@ def barriers_from_state_bounds(
     >>> barriers_from_state_bounds([1.5, 5.0], 1.0, [3.0])
     [0.5, 2.0]
     """
-    kc = [_real(v, f"state_bounds[{i}]") for i, v in enumerate(state_bounds)]
+    kc = [_checks.finite(v, f"state_bounds[{i}]") for i, v in enumerate(state_bounds)]
     n = len(kc)
     if n == 0:
         raise ConfigError("state_bounds: at least one bound needed", field="state_bounds")
@@ -379,7 +375,7 @@ def barriers_from_state_bounds(
             raise ConfigError(
                 f"state_bounds[{i}] = {v!r}: must be > 0", field="state_bounds", index=i
             )
-    xd_sup = _real(reference_bound, "reference_bound")
+    xd_sup = _checks.finite(reference_bound, "reference_bound")
     if xd_sup < 0.0:
         raise ConfigError(f"reference_bound = {xd_sup!r}: must be >= 0", field="reference_bound")
     kb: list[float | None] = [kc[0] - xd_sup]
@@ -402,7 +398,7 @@ def barriers_from_state_bounds(
             raise ConfigError(msg, field="varrho_bounds")
         warnings.warn(msg, FxtcWarning, stacklevel=2)
         return kb + [None] * (n - 1)
-    vb = [_real(v, f"varrho_bounds[{i}]") for i, v in enumerate(varrho_bounds)]
+    vb = [_checks.finite(v, f"varrho_bounds[{i}]") for i, v in enumerate(varrho_bounds)]
     if len(vb) != n - 1:
         raise ConfigError(
             f"varrho_bounds: expected {n - 1} numbers, got {len(vb)}", field="varrho_bounds"
