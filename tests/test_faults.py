@@ -5,6 +5,7 @@ from __future__ import annotations
 import itertools
 import math
 
+import numpy as np
 import pytest
 from fxtc import faults, plants
 from fxtc.errors import ConfigError
@@ -121,3 +122,46 @@ def test_fault_equivalence_plant_argument_vs_wrapper() -> None:
     wrapped = faults.with_fault(plants.ExampleA(), fault)
     for t in (0.0, 0.5, 0.75, 3.0):
         assert direct.rhs(t, (0.2, -0.3), 1.5) == wrapped.rhs(t, (0.2, -0.3), 1.5)
+
+
+def test_saturation_is_a_fault_model_with_per_run_parameters() -> None:
+    from fxtc import claims
+
+    assert claims.Saturation is faults.Saturation
+    sat = faults.Saturation([1.0, 2.0, math.inf], T0=[0.0, 1.0, 0.0])
+    assert isinstance(sat, faults.Fault)
+    U = np.array([5.0, -5.0, 7.0])
+    np.testing.assert_array_equal(sat.apply_many(0.5, np.zeros((3, 2)), U), [1.0, -5.0, 7.0])
+    np.testing.assert_array_equal(sat.apply_many(1.0, np.zeros((3, 2)), U), [1.0, -2.0, 7.0])
+    for t in (0.5, 1.0):
+        rows = [sat.select(i).apply(t, (0.0, 0.0), u) for i, u in enumerate(U.tolist())]
+        np.testing.assert_array_equal(sat.apply_many(t, np.zeros((3, 2)), U), rows)
+    np.testing.assert_array_equal(sat.onset, [0.0, 1.0, 0.0])  # type: ignore[arg-type]
+    with pytest.raises(TypeError, match="per-run"):
+        sat.apply(0.0, (0.0, 0.0), 1.0)
+    with pytest.raises(ConfigError, match=r"^limit = nan: must be finite"):
+        faults.Saturation(math.nan)
+    with pytest.raises(ConfigError, match=r"^T0\[1\] = inf: must be finite"):
+        faults.Saturation(1.0, T0=[0.0, math.inf])
+    with pytest.raises(ConfigError, match=r"^limit = '1': must be a real number"):
+        faults.Saturation("1")  # type: ignore[arg-type]
+
+
+def test_saturated_runs_of_simulate_many_equal_simulate() -> None:
+    from fxtc import Sine, presets, simulate, simulate_many
+
+    limits = np.array([3.0, 8.0, math.inf])
+    plant = plants.ExampleA(
+        faults.CompositeFault(faults.AdditiveFault(faults.Abrupt(0.1)), faults.Saturation(limits))
+    )
+    cfg = presets.example_a_config()
+    x0 = np.tile([0.2, -0.3], (3, 1))
+    many = simulate_many(plant, cfg, x0, 0.3, 1e-3, Sine(0.5, 1.0), record_every=1)
+    for i in range(3):
+        one = simulate(
+            plant.select(i), presets.example_a(), x0[i], 0.3, 1e-3, Sine(0.5, 1.0), progress=False
+        )
+        np.testing.assert_array_equal(many.x[i][: len(one)], one.x)  # type: ignore[index]
+        assert isinstance(many.metrics.loc[i, "violation"], str) == (one.violation is not None)
+    assert np.nanmax(np.abs(many.u[1])) > 8.0  # the command is not clipped, the applied input is
+    assert isinstance(many.metrics.loc[0, "violation"], str)  # a tight limit loses the barrier

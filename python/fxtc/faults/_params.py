@@ -3,13 +3,13 @@
 from __future__ import annotations
 
 import math
-import numbers
 from collections.abc import Callable
 from typing import Any
 
 import numpy as np
 import numpy.typing as npt
 
+from fxtc import _checks
 from fxtc.errors import ConfigError
 
 __all__ = ["FloatArray", "Param", "apply_many", "profile_many", "select"]
@@ -19,19 +19,21 @@ FloatArray = npt.NDArray[np.float64]
 Param = float | FloatArray
 
 
-def _finite(value: object, name: str) -> float:
-    if isinstance(value, bool) or not isinstance(value, numbers.Real):
-        raise ConfigError(f"{name} = {value!r}: must be a real number", field=name, value=value)
-    v = float(value)
-    if not math.isfinite(v):
-        raise ConfigError(f"{name} = {v!r}: must be finite", field=name, value=v)
+def _finite(value: object, name: str, *, allow_inf: bool = False) -> float:
+    """Check a real number; a value of the wrong type is a parameter error too."""
+    try:
+        v = _checks.real(value, name)
+    except TypeError:
+        raise _checks.fail(name, value, "must be a real number") from None
+    if not (math.isfinite(v) or (allow_inf and math.isinf(v))):
+        raise _checks.fail(name, v, "must be finite")
     return v
 
 
-def _param(value: object, name: str) -> Param:
+def _param(value: object, name: str, *, allow_inf: bool = False) -> Param:
     """Check a finite real number, or a 1-D array of them (one per run)."""
     if not isinstance(value, np.ndarray | list | tuple):
-        return _finite(value, name)
+        return _finite(value, name, allow_inf=allow_inf)
     try:
         arr = np.array(value, dtype=np.float64)
     except (TypeError, ValueError) as err:
@@ -41,20 +43,19 @@ def _param(value: object, name: str) -> Param:
             f"{name}: expected a number or an array of shape (M,), got shape {arr.shape}",
             field=name,
         )
-    bad = np.flatnonzero(~np.isfinite(arr))
+    bad = np.flatnonzero(np.isnan(arr) if allow_inf else ~np.isfinite(arr))
     if bad.size:
         i = int(bad[0])
-        raise ConfigError(f"{name}[{i}] = {float(arr[i])!r}: must be finite", field=name)
+        raise _checks.fail(name, float(arr[i]), "must be finite", index=i)
     arr.setflags(write=False)
     return arr
 
 
 def _check(value: Param, name: str, ok: Callable[[float], bool], rule: str) -> None:
-    flat = np.atleast_1d(value)
-    for i, v in enumerate(flat.tolist()):
+    per_run = isinstance(value, np.ndarray)
+    for i, v in enumerate(np.atleast_1d(value).tolist()):
         if not ok(v):
-            where = name if flat.ndim == 1 and np.ndim(value) == 0 else f"{name}[{i}]"
-            raise ConfigError(f"{where} = {v!r}: {rule}", field=name, value=v)
+            raise _checks.fail(name, v, rule, index=i if per_run else None)
 
 
 def _at(value: Param, i: int) -> float:

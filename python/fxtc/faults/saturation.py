@@ -17,36 +17,15 @@ The controller is not told about the limit: its command is clipped by the plant.
 
 from __future__ import annotations
 
-import math
 from collections.abc import Sequence
 from typing import Any
 
 import numpy as np
 import numpy.typing as npt
 
-from fxtc.errors import ConfigError
-from fxtc.faults._params import FloatArray, Param
+from fxtc.faults._params import FloatArray, Param, _at, _check, _param, _per_run_error
 
 __all__ = ["Saturation"]
-
-
-def _limit(value: object) -> Param:
-    if isinstance(value, np.ndarray | list | tuple):
-        arr = np.asarray(value, dtype=np.float64)
-        if arr.ndim != 1 or arr.size == 0:
-            raise ConfigError(f"limit: expected a number or a 1-D array, got shape {arr.shape}")
-        bad = np.flatnonzero(~(arr > 0.0))
-        if bad.size:
-            i = int(bad[0])
-            raise ConfigError(f"limit[{i}] = {arr[i]!r}: must be > 0", field="limit", index=i)
-        return arr
-    try:
-        f = float(value)  # type: ignore[arg-type]
-    except (TypeError, ValueError):
-        raise ConfigError(f"limit = {value!r}: must be a number", field="limit") from None
-    if not f > 0.0:
-        raise ConfigError(f"limit = {value!r}: must be > 0 (inf: no limit)", field="limit")
-    return f
 
 
 class Saturation:
@@ -56,27 +35,29 @@ class Saturation:
     ----------
     limit : float or array_like
         The bound ``U > 0`` on ``|u_applied|`` (input units; ``inf`` for none), or an ``(M,)``
-        array of per-run bounds for :func:`fxtc.ensemble.simulate_many`.
-    T0 : float, optional
-        Time the limit starts to act [s]; default ``None``: always (no onset).
+        array of per-run bounds for :func:`fxtc.simulate_many`.
+    T0 : float or array_like, optional
+        Time the limit starts to act [s], one for all runs or ``(M,)``; default ``None``:
+        always (no onset).
 
     Raises
     ------
     fxtc.errors.ConfigError
-        A limit that is not ``> 0`` or a non-finite `T0`.
+        A limit that is not ``> 0`` (or NaN), or a non-finite ``T0``.
     """
 
     __slots__ = ("T0", "limit")
 
-    def __init__(self, limit: float | npt.ArrayLike, T0: float | None = None) -> None:
-        self.limit = _limit(limit)
-        if T0 is not None and not (isinstance(T0, int | float) and math.isfinite(T0)):
-            raise ConfigError(f"T0 = {T0!r}: must be a finite number or None", field="T0")
-        self.T0 = None if T0 is None else float(T0)
+    def __init__(
+        self, limit: Param | npt.ArrayLike, T0: Param | npt.ArrayLike | None = None
+    ) -> None:
+        self.limit = _param(limit, "limit", allow_inf=True)
+        _check(self.limit, "limit", lambda v: v > 0.0, "must be > 0 (inf: no limit)")
+        self.T0 = None if T0 is None else _param(T0, "T0")
 
     @property
-    def onset(self) -> float | None:
-        """Float or None: ``T0`` (``None``: the limit always acts and is no fault onset)."""
+    def onset(self) -> Param | None:
+        """Float, numpy.ndarray or None: ``T0`` (``None``: the limit always acts)."""
         return self.T0
 
     def apply(self, t: float, x: Sequence[float], u: float) -> float:
@@ -101,11 +82,11 @@ class Saturation:
         TypeError
             If the limit holds per-run values (use :meth:`select` or :meth:`apply_many`).
         """
-        if isinstance(self.limit, np.ndarray):
-            raise TypeError("Saturation has per-run limits: use apply_many or select(i)")
-        if self.T0 is not None and t < self.T0:
+        lim, T0 = self.limit, self.T0
+        if isinstance(lim, np.ndarray) or isinstance(T0, np.ndarray):
+            raise _per_run_error(self)
+        if T0 is not None and t < T0:
             return u
-        lim = self.limit
         return max(-lim, min(lim, u))
 
     def apply_many(self, t: float, X: FloatArray, U: FloatArray) -> FloatArray:
@@ -125,14 +106,14 @@ class Saturation:
         numpy.ndarray
             ``(M,)`` applied inputs.
         """
-        if self.T0 is not None and t < self.T0:
-            return np.asarray(U, dtype=np.float64)
-        lim = self.limit
-        out: FloatArray = np.clip(U, -lim, lim)
-        return out
+        U = np.asarray(U, dtype=np.float64)
+        out: FloatArray = np.clip(U, -self.limit, self.limit)
+        if self.T0 is None:
+            return out
+        return np.where(t < self.T0, U, out)
 
     def select(self, i: int) -> Saturation:
-        """Return the saturation of run ``i`` (scalar limit).
+        """Return the saturation of run ``i`` (scalar parameters).
 
         Parameters
         ----------
@@ -142,10 +123,9 @@ class Saturation:
         Returns
         -------
         Saturation
-            The same model with ``limit[i]``.
+            The same model with ``limit[i]`` and ``T0[i]``.
         """
-        lim = self.limit
-        return Saturation(float(lim[i]) if isinstance(lim, np.ndarray) else lim, self.T0)
+        return Saturation(_at(self.limit, i), None if self.T0 is None else _at(self.T0, i))
 
     def __repr__(self) -> str:
         lim: Any = self.limit
