@@ -28,6 +28,7 @@ import numpy as np
 import numpy.typing as npt
 
 from fxtc import faults, plants, presets
+from fxtc._docs import documented
 from fxtc.claims.controllers import run_family
 from fxtc.faults import Saturation
 from fxtc.simulation import Sine
@@ -57,57 +58,23 @@ class NoisyMeasurement:
         self.state_bounds = getattr(plant, "state_bounds", None)
         self.fault = getattr(plant, "fault", None)
 
+    @documented
     def rhs_many(self, t: float, X: FloatArray, U: FloatArray) -> FloatArray:
-        """Right-hand side of the plant (no noise in the dynamics).
-
-        Parameters
-        ----------
-        t : float
-            Time [s].
-        X : numpy.ndarray
-            ``(M, n)`` states.
-        U : numpy.ndarray
-            ``(M,)`` inputs.
-
-        Returns
-        -------
-        numpy.ndarray
-            ``(M, n)`` derivatives.
-        """
+        """Right-hand side of the plant (no noise in the dynamics)."""
         out: FloatArray = self.plant.rhs_many(t, X, U)
         return out
 
+    @documented
     def measure_many(self, X: FloatArray) -> FloatArray:
-        """Noisy measurement in controller coordinates.
-
-        Parameters
-        ----------
-        X : numpy.ndarray
-            ``(M, n)`` physical states.
-
-        Returns
-        -------
-        numpy.ndarray
-            ``(M, n)`` measured states.
-        """
+        """Noisy measurement in controller coordinates."""
         sig = self.sigma.reshape(-1, 1) if self.sigma.ndim else self.sigma
         noisy = X + sig * self._rng.standard_normal(X.shape)
         inner = getattr(self.plant, "measure_many", None)
         return np.asarray(inner(noisy), dtype=np.float64) if callable(inner) else noisy
 
+    @documented
     def actuate_many(self, U: FloatArray) -> FloatArray:
-        """Apply the plant's actuation map (identity if it has none).
-
-        Parameters
-        ----------
-        U : numpy.ndarray
-            ``(M,)`` controller outputs.
-
-        Returns
-        -------
-        numpy.ndarray
-            ``(M,)`` physical inputs.
-        """
+        """Apply the plant's actuation map (identity if it has none)."""
         inner = getattr(self.plant, "actuate_many", None)
         return np.asarray(inner(U), dtype=np.float64) if callable(inner) else U
 
@@ -134,56 +101,22 @@ class MismatchedCoordinates:
         self.state_bounds = plant.state_bounds
         self.fault = getattr(plant, "fault", None)
 
+    @documented
     def rhs_many(self, t: float, X: FloatArray, U: FloatArray) -> FloatArray:
-        """Right-hand side of the true plant.
-
-        Parameters
-        ----------
-        t : float
-            Time [s].
-        X : numpy.ndarray
-            ``(M, 3)`` states.
-        U : numpy.ndarray
-            ``(M,)`` voltages.
-
-        Returns
-        -------
-        numpy.ndarray
-            ``(M, 3)`` derivatives.
-        """
+        """Right-hand side of the true plant."""
         out: FloatArray = self.plant.rhs_many(t, X, U)
         return out
 
+    @documented
     def measure_many(self, X: FloatArray) -> FloatArray:
-        """Return the controller coordinates computed with the assumed ``Dm``.
-
-        Parameters
-        ----------
-        X : numpy.ndarray
-            ``(M, 3)`` physical states.
-
-        Returns
-        -------
-        numpy.ndarray
-            ``(M, 3)`` ``[x1, x2, x3 / Dm']``.
-        """
+        """Return the controller coordinates computed with the assumed ``Dm``."""
         out = np.array(X, dtype=np.float64, copy=True)
         out[:, 2] = X[:, 2] / self.dm
         return out
 
+    @documented
     def actuate_many(self, U: FloatArray) -> FloatArray:
-        """Voltage with the assumed ``L`` and ``Dm``.
-
-        Parameters
-        ----------
-        U : numpy.ndarray
-            ``(M,)`` controller outputs.
-
-        Returns
-        -------
-        numpy.ndarray
-            ``(M,)`` ``L' Dm' u``.
-        """
+        """Voltage with the assumed ``L`` and ``Dm``."""
         out: FloatArray = self.ll * self.dm * U
         return out
 

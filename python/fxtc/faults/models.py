@@ -8,6 +8,7 @@ from typing import Protocol, runtime_checkable
 
 import numpy as np
 
+from fxtc._docs import documented
 from fxtc.faults._params import (
     FloatArray,
     Param,
@@ -31,23 +32,9 @@ class Fault(Protocol):
         """Float, numpy.ndarray or None: the time the fault starts acting (per run)."""
         ...
 
+    @documented
     def apply(self, t: float, x: Sequence[float], u: float) -> float:
-        """Return the input the plant receives.
-
-        Parameters
-        ----------
-        t : float
-            Time [s] (an RK4 stage time).
-        x : sequence of float
-            Plant state at that stage.
-        u : float
-            Commanded (held) input.
-
-        Returns
-        -------
-        float
-            The applied input.
-        """
+        """Return the input the plant receives."""
         ...
 
 
@@ -109,19 +96,9 @@ class PaperChi:
         out: FloatArray = self.gain * (X[:, 0] * X[:, 1] + self.weight * np.sin(U)) + self.offset
         return out
 
+    @documented
     def select(self, i: int) -> PaperChi:
-        """Return the fault function of run ``i``.
-
-        Parameters
-        ----------
-        i : int
-            Run index.
-
-        Returns
-        -------
-        PaperChi
-            Scalar parameters.
-        """
+        """Return the fault function of run ``i``."""
         return PaperChi(_at(self.gain, i), _at(self.weight, i), _at(self.offset, i))
 
     def __repr__(self) -> str:
@@ -168,45 +145,17 @@ class AdditiveFault(_ProfiledFault):
         if not callable(self.chi):
             raise TypeError(f"chi must be callable, got {type(self.chi).__name__}")
 
+    @documented
     def apply(self, t: float, x: Sequence[float], u: float) -> float:
-        """Return ``u + kappa(t) chi(x, u)``.
-
-        Parameters
-        ----------
-        t : float
-            Time [s].
-        x : sequence of float
-            Plant state.
-        u : float
-            Commanded input.
-
-        Returns
-        -------
-        float
-            The applied input.
-        """
+        """Return ``u + kappa(t) chi(x, u)``."""
         kappa = self.profile(t)
         if kappa == 0.0:
             return u
         return u + kappa * self.chi(x, u)
 
+    @documented
     def apply_many(self, t: float, X: FloatArray, U: FloatArray) -> FloatArray:
-        """Return ``U + kappa(t) chi(X, U)`` for every run (as :meth:`apply` row by row).
-
-        Parameters
-        ----------
-        t : float
-            Time [s].
-        X : numpy.ndarray
-            ``(M, n)`` plant states.
-        U : numpy.ndarray
-            ``(M,)`` commanded inputs.
-
-        Returns
-        -------
-        numpy.ndarray
-            ``(M,)`` applied inputs.
-        """
+        """Return ``U + kappa(t) chi(X, U)`` for every run (as :meth:`apply` row by row)."""
         kappa = profile_many(self.profile, t)
         if not isinstance(kappa, np.ndarray) and kappa == 0.0:
             return U
@@ -222,19 +171,9 @@ class AdditiveFault(_ProfiledFault):
             out = np.where(kappa == 0.0, U, out)
         return out
 
+    @documented
     def select(self, i: int) -> AdditiveFault:
-        """Return the fault of run ``i``.
-
-        Parameters
-        ----------
-        i : int
-            Run index.
-
-        Returns
-        -------
-        AdditiveFault
-            Scalar parameters.
-        """
+        """Return the fault of run ``i``."""
         return AdditiveFault(select(self.profile, i), select(self.chi, i))
 
     def __repr__(self) -> str:
@@ -264,61 +203,23 @@ class LossOfEffectiveness(_ProfiledFault):
         self.rho = _param(rho, "rho")
         _check(self.rho, "rho", lambda v: 0.0 <= v <= 1.0, "must lie in [0, 1]")
 
+    @documented
     def apply(self, t: float, x: Sequence[float], u: float) -> float:
-        """Return ``(1 - rho kappa(t)) u``.
-
-        Parameters
-        ----------
-        t : float
-            Time [s].
-        x : sequence of float
-            Plant state (unused).
-        u : float
-            Commanded input.
-
-        Returns
-        -------
-        float
-            The applied input.
-        """
+        """Return ``(1 - rho kappa(t)) u``."""
         rho = self.rho
         if isinstance(rho, np.ndarray):
             raise _per_run_error(self)
         return (1.0 - rho * self.profile(t)) * u
 
+    @documented
     def apply_many(self, t: float, X: FloatArray, U: FloatArray) -> FloatArray:
-        """Return ``(1 - rho kappa(t)) U`` for every run.
-
-        Parameters
-        ----------
-        t : float
-            Time [s].
-        X : numpy.ndarray
-            ``(M, n)`` plant states (unused).
-        U : numpy.ndarray
-            ``(M,)`` commanded inputs.
-
-        Returns
-        -------
-        numpy.ndarray
-            ``(M,)`` applied inputs.
-        """
+        """Return ``(1 - rho kappa(t)) U`` for every run."""
         out: FloatArray = (1.0 - self.rho * profile_many(self.profile, t)) * U
         return out
 
+    @documented
     def select(self, i: int) -> LossOfEffectiveness:
-        """Return the fault of run ``i``.
-
-        Parameters
-        ----------
-        i : int
-            Run index.
-
-        Returns
-        -------
-        LossOfEffectiveness
-            Scalar parameters.
-        """
+        """Return the fault of run ``i``."""
         return LossOfEffectiveness(select(self.profile, i), _at(self.rho, i))
 
     def __repr__(self) -> str:
@@ -342,61 +243,23 @@ class Bias(_ProfiledFault):
         super().__init__(profile)
         self.b = _param(b, "b")
 
+    @documented
     def apply(self, t: float, x: Sequence[float], u: float) -> float:
-        """Return ``u + kappa(t) b``.
-
-        Parameters
-        ----------
-        t : float
-            Time [s].
-        x : sequence of float
-            Plant state (unused).
-        u : float
-            Commanded input.
-
-        Returns
-        -------
-        float
-            The applied input.
-        """
+        """Return ``u + kappa(t) b``."""
         b = self.b
         if isinstance(b, np.ndarray):
             raise _per_run_error(self)
         return u + self.profile(t) * b
 
+    @documented
     def apply_many(self, t: float, X: FloatArray, U: FloatArray) -> FloatArray:
-        """Return ``U + kappa(t) b`` for every run.
-
-        Parameters
-        ----------
-        t : float
-            Time [s].
-        X : numpy.ndarray
-            ``(M, n)`` plant states (unused).
-        U : numpy.ndarray
-            ``(M,)`` commanded inputs.
-
-        Returns
-        -------
-        numpy.ndarray
-            ``(M,)`` applied inputs.
-        """
+        """Return ``U + kappa(t) b`` for every run."""
         out: FloatArray = U + profile_many(self.profile, t) * self.b
         return out
 
+    @documented
     def select(self, i: int) -> Bias:
-        """Return the fault of run ``i``.
-
-        Parameters
-        ----------
-        i : int
-            Run index.
-
-        Returns
-        -------
-        Bias
-            Scalar parameters.
-        """
+        """Return the fault of run ``i``."""
         return Bias(select(self.profile, i), _at(self.b, i))
 
     def __repr__(self) -> str:
@@ -425,61 +288,23 @@ class Stuck:
         """Float or numpy.ndarray: ``T0``."""
         return self.T0
 
+    @documented
     def apply(self, t: float, x: Sequence[float], u: float) -> float:
-        """Return ``u`` before ``T0`` and ``value`` from ``T0`` on.
-
-        Parameters
-        ----------
-        t : float
-            Time [s].
-        x : sequence of float
-            Plant state (unused).
-        u : float
-            Commanded input.
-
-        Returns
-        -------
-        float
-            The applied input.
-        """
+        """Return ``u`` before ``T0`` and ``value`` from ``T0`` on."""
         T0, value = self.T0, self.value
         if isinstance(T0, np.ndarray) or isinstance(value, np.ndarray):
             raise _per_run_error(self)
         return u if t < T0 else value
 
+    @documented
     def apply_many(self, t: float, X: FloatArray, U: FloatArray) -> FloatArray:
-        """Return ``U`` before ``T0`` and ``value`` from ``T0`` on, for every run.
-
-        Parameters
-        ----------
-        t : float
-            Time [s].
-        X : numpy.ndarray
-            ``(M, n)`` plant states (unused).
-        U : numpy.ndarray
-            ``(M,)`` commanded inputs.
-
-        Returns
-        -------
-        numpy.ndarray
-            ``(M,)`` applied inputs.
-        """
+        """Return ``U`` before ``T0`` and ``value`` from ``T0`` on, for every run."""
         out: FloatArray = np.where(t < self.T0, U, self.value)
         return out
 
+    @documented
     def select(self, i: int) -> Stuck:
-        """Return the fault of run ``i``.
-
-        Parameters
-        ----------
-        i : int
-            Run index.
-
-        Returns
-        -------
-        Stuck
-            Scalar parameters.
-        """
+        """Return the fault of run ``i``."""
         return Stuck(_at(self.T0, i), _at(self.value, i))
 
     def __repr__(self) -> str:

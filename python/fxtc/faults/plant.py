@@ -8,6 +8,7 @@ from typing import Any
 
 import numpy as np
 
+from fxtc._docs import documented
 from fxtc.faults._params import FloatArray, Param, apply_many, select
 from fxtc.faults.models import Fault
 
@@ -43,61 +44,23 @@ class CompositeFault:
             return per_run  # type: ignore[no-any-return]
         return min(onsets)  # type: ignore[no-any-return]
 
+    @documented
     def apply(self, t: float, x: Sequence[float], u: float) -> float:
-        """Apply every component fault in order.
-
-        Parameters
-        ----------
-        t : float
-            Time [s].
-        x : sequence of float
-            Plant state.
-        u : float
-            Commanded input.
-
-        Returns
-        -------
-        float
-            The applied input.
-        """
+        """Apply every component fault in order."""
         for f in self.faults:
             u = f.apply(t, x, u)
         return u
 
+    @documented
     def apply_many(self, t: float, X: FloatArray, U: FloatArray) -> FloatArray:
-        """Apply every component fault in order, for every run.
-
-        Parameters
-        ----------
-        t : float
-            Time [s].
-        X : numpy.ndarray
-            ``(M, n)`` plant states.
-        U : numpy.ndarray
-            ``(M,)`` commanded inputs.
-
-        Returns
-        -------
-        numpy.ndarray
-            ``(M,)`` applied inputs.
-        """
+        """Apply every component fault in order, for every run."""
         for f in self.faults:
             U = apply_many(f, t, X, U)
         return U
 
+    @documented
     def select(self, i: int) -> CompositeFault:
-        """Return the fault of run ``i``.
-
-        Parameters
-        ----------
-        i : int
-            Run index.
-
-        Returns
-        -------
-        CompositeFault
-            Components with scalar parameters.
-        """
+        """Return the fault of run ``i``."""
         return CompositeFault(*(select(f, i) for f in self.faults))
 
     def __repr__(self) -> str:
@@ -147,63 +110,23 @@ class FaultyPlant:
             return getattr(self.__dict__["plant"], name)
         raise AttributeError(name)
 
+    @documented
     def rhs(self, t: float, x: Sequence[float], u: float) -> Sequence[float]:
-        """Right-hand side with the faulty input.
-
-        Parameters
-        ----------
-        t : float
-            Time [s].
-        x : sequence of float
-            Plant state.
-        u : float
-            Commanded input.
-
-        Returns
-        -------
-        sequence of float
-            ``dx/dt``.
-        """
+        """Right-hand side with the faulty input."""
         return self._rhs(t, x, self._apply(t, x, u))
 
     __call__ = rhs
 
+    @documented
     def rhs_many(self, t: float, X: FloatArray, U: FloatArray) -> FloatArray:
-        """Right-hand side of every run with the faulty inputs.
-
-        The wrapped plant must have ``rhs_many``.
-
-        Parameters
-        ----------
-        t : float
-            Time [s].
-        X : numpy.ndarray
-            ``(M, n)`` plant states.
-        U : numpy.ndarray
-            ``(M,)`` commanded inputs.
-
-        Returns
-        -------
-        numpy.ndarray
-            ``(M, n)`` derivatives.
-        """
+        """Right-hand side of every run with the faulty inputs."""
         return np.asarray(
             self.plant.rhs_many(t, X, apply_many(self.fault, t, X, U)), dtype=np.float64
         )
 
+    @documented
     def select(self, i: int) -> FaultyPlant:
-        """Return the plant of run ``i`` (the fault with scalar parameters).
-
-        Parameters
-        ----------
-        i : int
-            Run index.
-
-        Returns
-        -------
-        FaultyPlant
-            Same plant, scalar fault.
-        """
+        """Return the plant of run ``i`` (the fault with scalar parameters)."""
         return FaultyPlant(select(self.plant, i), select(self.fault, i))
 
     def __repr__(self) -> str:

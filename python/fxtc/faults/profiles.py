@@ -7,6 +7,7 @@ from typing import Protocol, runtime_checkable
 
 import numpy as np
 
+from fxtc._docs import documented
 from fxtc._fxtc import _libm_exp  # math.exp's bits (NumPy's exp may differ)
 from fxtc.faults._params import FloatArray, Param, _at, _check, _param, _per_run_error, _scalar
 
@@ -78,19 +79,9 @@ class Incipient:
             return 0.0
         return 1.0 - math.exp(-nu * (t - T0))
 
+    @documented
     def many(self, t: float) -> Param:
-        """Evaluate the profile for every run (per-run ``T0``/``nu`` allowed).
-
-        Parameters
-        ----------
-        t : float
-            Time [s].
-
-        Returns
-        -------
-        float or numpy.ndarray
-            ``kappa``; an ``(M,)`` array when a parameter is per-run.
-        """
+        """Evaluate the profile for every run (per-run ``T0``/``nu`` allowed)."""
         if _scalar(self.T0, self.nu):
             return self(t)
         arg = np.broadcast_to(-self.nu * (t - self.T0), np.shape(self.T0 + self.nu))
@@ -98,19 +89,9 @@ class Incipient:
         out: FloatArray = np.where(t < self.T0, 0.0, kappa)
         return out
 
+    @documented
     def select(self, i: int) -> Incipient:
-        """Return the profile of run ``i``.
-
-        Parameters
-        ----------
-        i : int
-            Run index.
-
-        Returns
-        -------
-        Incipient
-            Scalar parameters.
-        """
+        """Return the profile of run ``i``."""
         return Incipient(_at(self.T0, i), _at(self.nu, i))
 
     def __repr__(self) -> str:
@@ -154,36 +135,16 @@ class Abrupt:
             raise _per_run_error(self)
         return 0.0 if t < T0 else 1.0
 
+    @documented
     def many(self, t: float) -> Param:
-        """Evaluate the profile for every run (per-run ``T0`` allowed).
-
-        Parameters
-        ----------
-        t : float
-            Time [s].
-
-        Returns
-        -------
-        float or numpy.ndarray
-            ``kappa``; an ``(M,)`` array when ``T0`` is per-run.
-        """
+        """Evaluate the profile for every run (per-run ``T0`` allowed)."""
         if isinstance(self.T0, np.ndarray):
             return np.where(t < self.T0, 0.0, 1.0)
         return self(t)
 
+    @documented
     def select(self, i: int) -> Abrupt:
-        """Return the profile of run ``i``.
-
-        Parameters
-        ----------
-        i : int
-            Run index.
-
-        Returns
-        -------
-        Abrupt
-            Scalar ``T0``.
-        """
+        """Return the profile of run ``i``."""
         return Abrupt(_at(self.T0, i))
 
     def __repr__(self) -> str:

@@ -23,6 +23,7 @@ from typing import Any
 import numpy as np
 import numpy.typing as npt
 
+from fxtc._docs import documented
 from fxtc.faults._params import FloatArray, Param, _at, _check, _param, _per_run_error
 
 __all__ = ["Saturation"]
@@ -60,28 +61,9 @@ class Saturation:
         """Float, numpy.ndarray or None: ``T0`` (``None``: the limit always acts)."""
         return self.T0
 
+    @documented
     def apply(self, t: float, x: Sequence[float], u: float) -> float:
-        """Return the applied input of one run.
-
-        Parameters
-        ----------
-        t : float
-            Time [s].
-        x : sequence of float
-            Plant state (unused).
-        u : float
-            Commanded input.
-
-        Returns
-        -------
-        float
-            ``clip(u, -limit, limit)`` (``u`` before ``T0``).
-
-        Raises
-        ------
-        TypeError
-            If the limit holds per-run values (use :meth:`select` or :meth:`apply_many`).
-        """
+        """Return the applied input of one run."""
         lim, T0 = self.limit, self.T0
         if isinstance(lim, np.ndarray) or isinstance(T0, np.ndarray):
             raise _per_run_error(self)
@@ -89,42 +71,18 @@ class Saturation:
             return u
         return max(-lim, min(lim, u))
 
+    @documented
     def apply_many(self, t: float, X: FloatArray, U: FloatArray) -> FloatArray:
-        """Return the applied inputs of every run.
-
-        Parameters
-        ----------
-        t : float
-            Time [s].
-        X : numpy.ndarray
-            ``(M, n)`` plant states (unused).
-        U : numpy.ndarray
-            ``(M,)`` commanded inputs.
-
-        Returns
-        -------
-        numpy.ndarray
-            ``(M,)`` applied inputs.
-        """
+        """Return the applied inputs of every run."""
         U = np.asarray(U, dtype=np.float64)
         out: FloatArray = np.clip(U, -self.limit, self.limit)
         if self.T0 is None:
             return out
         return np.where(t < self.T0, U, out)
 
+    @documented
     def select(self, i: int) -> Saturation:
-        """Return the saturation of run ``i`` (scalar parameters).
-
-        Parameters
-        ----------
-        i : int
-            Run index.
-
-        Returns
-        -------
-        Saturation
-            The same model with ``limit[i]`` and ``T0[i]``.
-        """
+        """Return the saturation of run ``i`` (scalar parameters)."""
         return Saturation(_at(self.limit, i), None if self.T0 is None else _at(self.T0, i))
 
     def __repr__(self) -> str:

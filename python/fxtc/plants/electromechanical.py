@@ -9,6 +9,7 @@ import numpy as np
 import numpy.typing as npt
 
 from fxtc import _checks, _fxtc
+from fxtc._docs import documented
 from fxtc.faults import Fault, apply_many, select
 from fxtc.plants.protocol import check_fault
 
@@ -173,23 +174,9 @@ class Electromechanical:
         """float: The current bound 20 A in controller units, ``20/Dm`` (= ``kb_3``)."""
         return self.state_bounds[2] / self.Dm
 
+    @documented
     def rhs(self, t: float, x: Sequence[float], u: float) -> tuple[float, float, float]:
-        """Right-hand side of (77) in physical units.
-
-        Parameters
-        ----------
-        t : float
-            Time [s].
-        x : sequence of float
-            State ``[q, q_dot, I]``.
-        u : float
-            Commanded voltage ``V`` [V] (before the fault).
-
-        Returns
-        -------
-        tuple of float
-            ``(q_dot, q_ddot, I_dot)``.
-        """
+        """Right-hand side of (77) in physical units."""
         x1, x2, x3 = x
         if self.fault is not None:
             u = self.fault.apply(t, x, u)
@@ -204,23 +191,9 @@ class Electromechanical:
 
     __call__ = rhs
 
+    @documented
     def rhs_many(self, t: float, X: FloatArray, U: FloatArray) -> FloatArray:
-        """Right-hand side of (77) for every run (row ``i`` equals ``rhs(t, X[i], U[i])``).
-
-        Parameters
-        ----------
-        t : float
-            Time [s].
-        X : numpy.ndarray
-            ``(M, 3)`` states ``[q, q_dot, I]``.
-        U : numpy.ndarray
-            ``(M,)`` commanded voltages.
-
-        Returns
-        -------
-        numpy.ndarray
-            ``(M, 3)`` derivatives.
-        """
+        """Right-hand side of (77) for every run (row ``i`` equals ``rhs(t, X[i], U[i])``)."""
         x1 = X[:, 0]
         x2 = X[:, 1]
         x3 = X[:, 2]
@@ -239,84 +212,34 @@ class Electromechanical:
             out[:, 2] = dx3
         return out
 
+    @documented
     def measure_many(self, X: FloatArray) -> FloatArray:
-        """Return the controller coordinates ``[x1, x2, x3/Dm]`` of every run.
-
-        Parameters
-        ----------
-        X : numpy.ndarray
-            ``(M, 3)`` physical states.
-
-        Returns
-        -------
-        numpy.ndarray
-            ``(M, 3)`` controller coordinates.
-        """
+        """Return the controller coordinates ``[x1, x2, x3/Dm]`` of every run."""
         out = X.copy()
         out[:, 2] = X[:, 2] * self._inv_dm
         return out
 
+    @documented
     def actuate_many(self, U: FloatArray) -> FloatArray:
-        """Return the voltages ``V = L Dm u`` of every run.
-
-        Parameters
-        ----------
-        U : numpy.ndarray
-            ``(M,)`` controller outputs.
-
-        Returns
-        -------
-        numpy.ndarray
-            ``(M,)`` voltages [V].
-        """
+        """Return the voltages ``V = L Dm u`` of every run."""
         out: FloatArray = self._l_dm * U
         return out
 
+    @documented
     def select(self, i: int) -> Electromechanical:
-        """Return the plant of run ``i`` (its fault with scalar parameters).
-
-        Parameters
-        ----------
-        i : int
-            Run index.
-
-        Returns
-        -------
-        Electromechanical
-            The same plant for one run.
-        """
+        """Return the plant of run ``i`` (its fault with scalar parameters)."""
         if self.fault is None:
             return self
         return Electromechanical(select(self.fault, i), disturbances=self._disturbances, **self._p)
 
+    @documented
     def measure(self, x: Sequence[float]) -> tuple[float, float, float]:
-        """Return the controller coordinates ``[x1, x2, x3/Dm]``.
-
-        Parameters
-        ----------
-        x : sequence of float
-            Physical state ``[q, q_dot, I]``.
-
-        Returns
-        -------
-        tuple of float
-            ``(q, q_dot, I/Dm)``.
-        """
+        """Return the controller coordinates ``[x1, x2, x3/Dm]``."""
         return (x[0], x[1], x[2] * self._inv_dm)
 
+    @documented
     def actuate(self, u: float) -> float:
-        """Return the physical voltage for a controller output: ``V = L Dm u``.
-
-        Parameters
-        ----------
-        u : float
-            Controller output (unit-gain coordinates).
-
-        Returns
-        -------
-        float
-            Voltage ``V`` [V].
-        """
+        """Return the physical voltage for a controller output: ``V = L Dm u``."""
         return self._l_dm * u
 
     def __repr__(self) -> str:

@@ -7,6 +7,7 @@ from collections.abc import Sequence
 import numpy as np
 import numpy.typing as npt
 
+from fxtc._docs import documented
 from fxtc.faults import Fault, apply_many, select
 from fxtc.plants.protocol import check_fault
 
@@ -42,23 +43,9 @@ class ExampleA:
     def __init__(self, fault: Fault | None = None) -> None:
         self.fault = check_fault(fault)
 
+    @documented
     def rhs(self, t: float, x: Sequence[float], u: float) -> tuple[float, float]:
-        """Right-hand side of (74).
-
-        Parameters
-        ----------
-        t : float
-            Time [s].
-        x : sequence of float
-            State ``[x1, x2]``.
-        u : float
-            Commanded input (before the fault).
-
-        Returns
-        -------
-        tuple of float
-            ``(x1_dot, x2_dot)``.
-        """
+        """Right-hand side of (74)."""
         x1, x2 = x
         if self.fault is not None:
             u = self.fault.apply(t, x, u)
@@ -66,23 +53,9 @@ class ExampleA:
 
     __call__ = rhs
 
+    @documented
     def rhs_many(self, t: float, X: FloatArray, U: FloatArray) -> FloatArray:
-        """Right-hand side of (74) for every run (row ``i`` equals ``rhs(t, X[i], U[i])``).
-
-        Parameters
-        ----------
-        t : float
-            Time [s].
-        X : numpy.ndarray
-            ``(M, 2)`` states.
-        U : numpy.ndarray
-            ``(M,)`` commanded inputs.
-
-        Returns
-        -------
-        numpy.ndarray
-            ``(M, 2)`` derivatives.
-        """
+        """Right-hand side of (74) for every run (row ``i`` equals ``rhs(t, X[i], U[i])``)."""
         x1 = X[:, 0]
         x2 = X[:, 1]
         if self.fault is not None:
@@ -92,79 +65,29 @@ class ExampleA:
         out[:, 1] = 0.1 * x1 * x2 - 0.2 * x1 + U
         return out
 
+    @documented
     def measure_many(self, X: FloatArray) -> FloatArray:
-        """Return the controller coordinates of every run (the identity).
-
-        Parameters
-        ----------
-        X : numpy.ndarray
-            ``(M, 2)`` states.
-
-        Returns
-        -------
-        numpy.ndarray
-            ``X`` itself.
-        """
+        """Return the controller coordinates of every run (the identity)."""
         return X
 
+    @documented
     def actuate_many(self, U: FloatArray) -> FloatArray:
-        """Return the physical inputs of every run (the identity).
-
-        Parameters
-        ----------
-        U : numpy.ndarray
-            ``(M,)`` controller outputs.
-
-        Returns
-        -------
-        numpy.ndarray
-            ``U`` itself.
-        """
+        """Return the physical inputs of every run (the identity)."""
         return U
 
+    @documented
     def select(self, i: int) -> ExampleA:
-        """Return the plant of run ``i`` (its fault with scalar parameters).
-
-        Parameters
-        ----------
-        i : int
-            Run index.
-
-        Returns
-        -------
-        ExampleA
-            The same plant for one run.
-        """
+        """Return the plant of run ``i`` (its fault with scalar parameters)."""
         return self if self.fault is None else ExampleA(select(self.fault, i))
 
+    @documented
     def measure(self, x: Sequence[float]) -> tuple[float, ...]:
-        """Return the controller coordinates (the identity for this plant).
-
-        Parameters
-        ----------
-        x : sequence of float
-            Physical state.
-
-        Returns
-        -------
-        tuple of float
-            The same values.
-        """
+        """Return the controller coordinates (the identity for this plant)."""
         return tuple(x)
 
+    @documented
     def actuate(self, u: float) -> float:
-        """Return the physical input for a controller output (the identity here).
-
-        Parameters
-        ----------
-        u : float
-            Controller output.
-
-        Returns
-        -------
-        float
-            ``u``.
-        """
+        """Return the physical input for a controller output (the identity here)."""
         return u
 
     def __repr__(self) -> str:
