@@ -11,7 +11,7 @@ from __future__ import annotations
 from collections.abc import Callable
 from typing import Any, TypeVar
 
-__all__ = ["documented"]
+__all__ = ["documented", "documented_as"]
 
 _SECTIONS = {
     "apply": """
@@ -59,6 +59,33 @@ _SECTIONS = {
         -------
         float or numpy.ndarray
             ``kappa``; an ``(M,)`` array when a parameter is per-run.
+        """,
+    "profile": """
+        Parameters
+        ----------
+        t : float
+            Time [s].
+
+        Returns
+        -------
+        float
+            ``kappa(t - T0)`` in ``[0, 1]``.
+
+        Raises
+        ------
+        TypeError
+            If a parameter holds per-run values (use ``select(i)`` or ``many``).
+        """,
+    "reference": """
+        Parameters
+        ----------
+        t : float
+            Time [s].
+
+        Returns
+        -------
+        tuple of float
+            ``(xd, xd_dot, xd_ddot)``.
         """,
     "select": """
         Parameters
@@ -164,5 +191,26 @@ def documented(fn: _F) -> _F:
     callable
         ``fn`` itself, its ``__doc__`` completed.
     """
-    fn.__doc__ = (fn.__doc__ or "").rstrip() + "\n" + _SECTIONS[fn.__name__].rstrip() + "\n"
-    return fn
+    return documented_as(fn.__name__)(fn)
+
+
+def documented_as(role: str) -> Callable[[_F], _F]:
+    """Like :func:`documented`, with the sections of a role other than the method's name.
+
+    Parameters
+    ----------
+    role : str
+        ``"profile"`` (a fault profile's ``__call__``), ``"reference"`` (a reference's
+        ``__call__``) or a method name of :func:`documented`.
+
+    Returns
+    -------
+    callable
+        The decorator.
+    """
+
+    def decorate(fn: _F) -> _F:
+        fn.__doc__ = (fn.__doc__ or "").rstrip() + "\n" + _SECTIONS[role].rstrip() + "\n"
+        return fn
+
+    return decorate

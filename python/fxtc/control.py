@@ -50,6 +50,7 @@ import numpy.typing as npt
 from fxtc import _checks
 from fxtc.errors import FxtcError
 from fxtc.plants import plant_actuate, plant_measure, plant_rhs
+from fxtc.rk4 import stepper
 
 __all__ = [
     "closed_loop",
@@ -160,36 +161,18 @@ class _Law:
         return value
 
 
-class _Rk4:
+def _rk4(plant: Any, n: int, dt: float, substeps: int) -> Callable[[float, Any, float], Any]:
     """``substeps`` classical RK4 steps over one sample, the arithmetic of :func:`fxtc.simulate`."""
-
-    def __init__(self, plant: Any, dt: float, substeps: int) -> None:
-        self.rhs = plant_rhs(plant)
-        self.substeps = substeps
-        self.h = dt / substeps
-        self.h2 = 0.5 * self.h
-        self.h6 = self.h / 6.0
-
-    def __call__(self, t: float, x: list[float], v: float) -> list[float]:
-        rhs, h, h2, h6 = self.rhs, self.h, self.h2, self.h6
-        for m in range(self.substeps):
-            ts = t + m * h
-            k1 = rhs(ts, x, v)
-            k2 = rhs(ts + h2, [a + h2 * b for a, b in zip(x, k1, strict=True)], v)
-            k3 = rhs(ts + h2, [a + h2 * b for a, b in zip(x, k2, strict=True)], v)
-            k4 = rhs(ts + h, [a + h * b for a, b in zip(x, k3, strict=True)], v)
-            x = [
-                a + h6 * (b1 + 2.0 * (b2 + b3) + b4)
-                for a, b1, b2, b3, b4 in zip(x, k1, k2, k3, k4, strict=True)
-            ]
-        return x
+    return stepper(plant_rhs(plant), n, dt / substeps, substeps)
 
 
-def _advance(rk4: _Rk4, t: float, x: list[float], v: float, on_error: OnError) -> list[float]:
+def _advance(
+    rk4: Callable[[float, Any, float], Any], t: float, x: list[float], v: float, on_error: OnError
+) -> list[float]:
     if not math.isfinite(v):  # the law refused the sample: nothing to integrate
         return [math.nan] * len(x)
     try:
-        return rk4(float(t), x, v)
+        return list(rk4(float(t), x, v))
     except (ArithmeticError, ValueError):
         if on_error == "raise":
             raise
@@ -268,7 +251,7 @@ def closed_loop(
     mode = _on_error(on_error)
     nx = _plant_order(plant, nstates)
     law = _Law(controller, dt, mode)
-    rk4 = _Rk4(plant, dt, substeps)
+    rk4 = _rk4(plant, nx, dt, substeps)
     measure = plant_measure(plant)
     actuate = plant_actuate(plant)
 
@@ -432,7 +415,7 @@ def plant_system(
         )
 
     period = _checks.positive(dt, "dt")
-    rk4 = _Rk4(plant, period, _substeps(substeps))
+    rk4 = _rk4(plant, nx, period, _substeps(substeps))
 
     def update(t: float, X: FloatArray, U: FloatArray, params: Any) -> FloatArray:
         return np.array(_advance(rk4, t, X.tolist(), physical(float(U[0])), mode))

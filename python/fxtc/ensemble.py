@@ -38,7 +38,7 @@ from fxtc.ensemble_loop import run_block as _run_block
 from fxtc.errors import ConfigError
 from fxtc.simulation import THRESHOLDS, check_memory, sample_count, use_progress
 
-__all__ = ["EnsembleResult", "simulate_many"]
+__all__ = ["METRIC_COLUMNS", "EnsembleResult", "simulate_many"]
 
 FloatArray = npt.NDArray[np.float64]
 BoolArray = npt.NDArray[np.bool_]
@@ -51,7 +51,9 @@ LIST_FIELDS = ("kb", "c1", "c2", "c3", "a", "gamma", "r", "tau", "theta0")
 #: an upper estimate used by the memory check.
 _RUN_BYTES = 12_000
 
-_METRIC_COLUMNS = (
+#: The metric columns of :attr:`EnsembleResult.metrics`, after ``run``, the ``x0_i`` and the
+#: override columns.
+METRIC_COLUMNS = (
     "max_abs_z1",
     "max_abs_z1_1s_to_fault",
     "max_abs_z1_after_fault",
@@ -524,7 +526,7 @@ def _assemble(
     for j in range(nx):
         data[f"x0_{j + 1}"] = spec.x0[:, j]
     data.update(columns)
-    for name in _METRIC_COLUMNS:
+    for name in METRIC_COLUMNS:
         vals: list[Any] = []
         arrays = [p[name] for p in parts]
         if isinstance(arrays[0], np.ndarray):

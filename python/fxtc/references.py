@@ -34,6 +34,7 @@ from collections.abc import Callable, Mapping, Sequence
 from typing import Any
 
 from fxtc import _checks
+from fxtc._docs import documented_as
 from fxtc.errors import ConfigError
 
 __all__ = [
@@ -81,19 +82,9 @@ class Constant:
     def __init__(self, value: float) -> None:
         self.value = _checks.finite(value, "value")
 
+    @documented_as("reference")
     def __call__(self, t: float) -> tuple[float, float, float]:
-        """Evaluate the reference.
-
-        Parameters
-        ----------
-        t : float
-            Time [s] (unused).
-
-        Returns
-        -------
-        tuple of float
-            ``(value, 0.0, 0.0)``.
-        """
+        """Evaluate the reference."""
         return (self.value, 0.0, 0.0)
 
     def __repr__(self) -> str:
@@ -132,19 +123,9 @@ class Sine:
         self.phase = _checks.finite(phase, "phase")
         self.offset = _checks.finite(offset, "offset")
 
+    @documented_as("reference")
     def __call__(self, t: float) -> tuple[float, float, float]:
-        """Evaluate the reference and its first two derivatives.
-
-        Parameters
-        ----------
-        t : float
-            Time [s].
-
-        Returns
-        -------
-        tuple of float
-            ``(xd, xd_dot, xd_ddot)``.
-        """
+        """Evaluate the reference and its first two derivatives."""
         a, w = self.amplitude, self.omega
         arg = w * t + self.phase
         sn = math.sin(arg)
@@ -202,19 +183,9 @@ class SumOfSines:
                 )
         self.offset = _checks.finite(offset, "offset")
 
+    @documented_as("reference")
     def __call__(self, t: float) -> tuple[float, float, float]:
-        """Evaluate the reference and its first two derivatives.
-
-        Parameters
-        ----------
-        t : float
-            Time [s].
-
-        Returns
-        -------
-        tuple of float
-            ``(xd, xd_dot, xd_ddot)``.
-        """
+        """Evaluate the reference and its first two derivatives."""
         x, xdot, xddot = self.offset, 0.0, 0.0
         for a, w, p in zip(self.amplitudes, self.omegas, self.phases, strict=True):
             arg = w * t + p
@@ -257,19 +228,9 @@ class Polynomial:
     def __init__(self, coefficients: Sequence[float]) -> None:
         self.coefficients = _reals(coefficients, "coefficients")
 
+    @documented_as("reference")
     def __call__(self, t: float) -> tuple[float, float, float]:
-        """Evaluate the polynomial and its first two derivatives (Horner's scheme).
-
-        Parameters
-        ----------
-        t : float
-            Time [s].
-
-        Returns
-        -------
-        tuple of float
-            ``(xd, xd_dot, xd_ddot)``.
-        """
+        """Evaluate the polynomial and its first two derivatives (Horner's scheme)."""
         p, dp, ddp = 0.0, 0.0, 0.0
         for c in reversed(self.coefficients):
             ddp = ddp * t + 2.0 * dp
@@ -321,19 +282,9 @@ class SmoothStep:
                 f"duration = {self.duration!r}: must be > 0", field="duration", value=duration
             )
 
+    @documented_as("reference")
     def __call__(self, t: float) -> tuple[float, float, float]:
-        """Evaluate the reference and its first two derivatives.
-
-        Parameters
-        ----------
-        t : float
-            Time [s].
-
-        Returns
-        -------
-        tuple of float
-            ``(xd, xd_dot, xd_ddot)``.
-        """
+        """Evaluate the reference and its first two derivatives."""
         s = (t - self.start) / self.duration
         if s <= 0.0:
             return (self.initial, 0.0, 0.0)

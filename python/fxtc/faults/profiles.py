@@ -7,7 +7,7 @@ from typing import Protocol, runtime_checkable
 
 import numpy as np
 
-from fxtc._docs import documented
+from fxtc._docs import documented, documented_as
 from fxtc._fxtc import _libm_exp  # math.exp's bits (NumPy's exp may differ)
 from fxtc.faults._params import FloatArray, Param, _at, _check, _param, _per_run_error, _scalar
 
@@ -20,19 +20,9 @@ class Profile(Protocol):
 
     T0: float
 
+    @documented_as("profile")
     def __call__(self, t: float) -> float:
-        """Return ``kappa(t - T0)``.
-
-        Parameters
-        ----------
-        t : float
-            Time [s].
-
-        Returns
-        -------
-        float
-            The profile value in ``[0, 1]``.
-        """
+        """Return ``kappa(t - T0)``."""
         ...
 
 
@@ -59,19 +49,9 @@ class Incipient:
         self.nu = _param(nu, "nu")
         _check(self.nu, "nu", lambda v: v > 0.0, "must be > 0")
 
+    @documented_as("profile")
     def __call__(self, t: float) -> float:
-        """Evaluate the profile.
-
-        Parameters
-        ----------
-        t : float
-            Time [s].
-
-        Returns
-        -------
-        float
-            ``kappa(t - T0)`` in ``[0, 1)``.
-        """
+        """Evaluate the profile."""
         T0, nu = self.T0, self.nu
         if isinstance(T0, np.ndarray) or isinstance(nu, np.ndarray):
             raise _per_run_error(self)
@@ -117,19 +97,9 @@ class Abrupt:
     def __init__(self, T0: Param) -> None:
         self.T0 = _param(T0, "T0")
 
+    @documented_as("profile")
     def __call__(self, t: float) -> float:
-        """Evaluate the profile.
-
-        Parameters
-        ----------
-        t : float
-            Time [s].
-
-        Returns
-        -------
-        float
-            ``0.0`` before ``T0``, ``1.0`` from ``T0`` on.
-        """
+        """Evaluate the profile."""
         T0 = self.T0
         if isinstance(T0, np.ndarray):
             raise _per_run_error(self)

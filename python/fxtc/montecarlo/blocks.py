@@ -18,7 +18,7 @@ import numpy as np
 import pandas as pd  # type: ignore[import-untyped, unused-ignore]
 
 from fxtc import faults as F
-from fxtc.ensemble import simulate_many
+from fxtc.ensemble import METRIC_COLUMNS, simulate_many
 from fxtc.errors import FxtcError
 from fxtc.montecarlo.spec import MonteCarloSpec
 
@@ -30,24 +30,6 @@ __all__ = [
     "normalize_table",
     "run_block",
 ]
-
-#: Metric columns of every row (after ``run``, the ``x0_i`` and the override columns).
-METRIC_COLUMNS = (
-    "max_abs_z1",
-    "max_abs_z1_1s_to_fault",
-    "max_abs_z1_after_fault",
-    "t_c_0.05",
-    "t_c_0.02",
-    "t_c_0.01",
-    "u_min",
-    "u_max",
-    "state_margin_min",
-    "barrier_margin_min",
-    "violation",
-    "violation_stage",
-    "violation_k",
-    "finite",
-)
 
 
 class BlockTimeout(FxtcError, TimeoutError):

@@ -17,10 +17,9 @@ no more.
 
 from __future__ import annotations
 
-from collections.abc import Callable, Iterator, Mapping, Sequence
+from collections.abc import Iterator, Sequence
 from typing import Any
 
-import numpy.typing as npt
 import pandas as pd  # type: ignore[import-untyped, unused-ignore]
 
 from fxtc.ensemble import simulate_many
@@ -167,68 +166,28 @@ def iter_blocks(
 
 
 # ---------------------------------------------------------------------------- simulate_many
-def simulate_many_on(
-    client: Any,
-    plant: Any,
-    controller: Any,
-    x0: npt.ArrayLike,
-    t_end: float,
-    dt: float,
-    reference: Callable[[float], Any],
-    *,
-    T0: float | npt.ArrayLike | None = None,
-    overrides: Mapping[str, npt.ArrayLike] | None = None,
-    substeps: int = 1,
-    block_size: int = 1024,
-    threads: int = 1,
-    retries: int = 2,
-) -> pd.DataFrame:
+def simulate_many_on(client: Any, *args: Any, **kwargs: Any) -> pd.DataFrame:
     """:func:`fxtc.simulate_many` sharded over a dask.distributed cluster (metrics only).
 
-    The runs are cut into blocks of ``block_size``; each block is one task (deterministic
-    key, ``retries``) that calls :func:`fxtc.simulate_many` on its rows inside a worker.
-    Per-run arrays (``x0``, ``overrides``, ``T0`` and the fault parameters of the plant) are
-    cut to the block. The plant, the configuration and the reference must be picklable.
-    ``fxtc.simulate_many(..., client=client)`` runs the same code.
+    ``simulate_many_on(client, plant, controller, x0, t_end, dt, reference, *, T0,
+    overrides, substeps, block_size=1024, threads=1, retries=2)``: the runs are cut into
+    blocks of ``block_size``, one task each (deterministic key, ``retries``) calling
+    :func:`fxtc.simulate_many` inside a worker; the plant, the configuration and the
+    reference must be picklable. ``fxtc.simulate_many(..., client=client)`` runs the same
+    code, :func:`fxtc.ensemble_cluster.shard`.
 
     Parameters
     ----------
     client : distributed.Client
         The cluster.
-    plant, controller, x0, t_end, dt, reference, T0, overrides, substeps
-        As for :func:`fxtc.simulate_many`.
-    block_size : int, optional
-        Runs per task (default 1024).
-    threads : int, optional
-        Engine threads per task (default 1, one per worker slot).
-    retries : int, optional
-        Retries of a failed task.
+    *args, **kwargs
+        The arguments of :func:`fxtc.ensemble_cluster.shard` after ``run`` and ``client``.
 
     Returns
     -------
     pandas.DataFrame
         The metrics table of :func:`fxtc.simulate_many`, identical to a local call, in run
         order.
-
-    Raises
-    ------
-    fxtc.errors.ConfigError
-        For an ``x0`` that is not ``(M, n)`` or a ``block_size`` below 1.
     """
-    table: pd.DataFrame = shard(
-        simulate_many,
-        client,
-        plant,
-        controller,
-        x0,
-        t_end,
-        dt,
-        reference,
-        T0=T0,
-        overrides=overrides,
-        substeps=substeps,
-        block_size=block_size,
-        threads=threads,
-        retries=retries,
-    )
+    table: pd.DataFrame = shard(simulate_many, client, *args, **kwargs)
     return table
