@@ -366,26 +366,9 @@ class PythonReference:
         self.function: Callable[[float], Sequence[float]] = obj
         self.name = name
 
+    @documented_as("checked_reference")
     def __call__(self, t: float) -> tuple[float, float, float]:
-        """Evaluate the user's function.
-
-        Parameters
-        ----------
-        t : float
-            Time [s].
-
-        Returns
-        -------
-        tuple of float
-            ``(xd, xd_dot, xd_ddot)``.
-
-        Raises
-        ------
-        TypeError
-            If the function did not return three real numbers.
-        ValueError
-            If one of them is not finite.
-        """
+        """Evaluate the user's function."""
         out = self.function(t)
         try:
             xd, xd_dot, xd_ddot = out

@@ -5,6 +5,7 @@ from __future__ import annotations
 from collections.abc import Callable, Sequence
 from typing import Any, Protocol, runtime_checkable
 
+from fxtc._docs import documented
 from fxtc.faults import Fault
 
 __all__ = ["Plant", "check_fault", "plant_actuate", "plant_measure", "plant_rhs"]
@@ -14,23 +15,9 @@ __all__ = ["Plant", "check_fault", "plant_actuate", "plant_measure", "plant_rhs"
 class Plant(Protocol):
     """Protocol of a plant object: ``rhs(t, x, u) -> dx/dt``."""
 
+    @documented
     def rhs(self, t: float, x: Sequence[float], u: float) -> Sequence[float]:
-        """Return the state derivative.
-
-        Parameters
-        ----------
-        t : float
-            Time [s].
-        x : sequence of float
-            Physical state.
-        u : float
-            Physical input (held by the zero-order hold).
-
-        Returns
-        -------
-        sequence of float
-            ``dx/dt``.
-        """
+        """Return the state derivative."""
         ...
 
 
