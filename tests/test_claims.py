@@ -288,3 +288,23 @@ def test_admissible_sets_agree_with_the_feasibility_module() -> None:
         np.testing.assert_array_equal(aset.admissible, ref[mode].admissible)
         np.testing.assert_array_equal(aset.exceeds, ref[mode].exceeds)
         np.testing.assert_array_equal(aset.violated, ref[mode].violated)
+
+
+def test_integral_baseline_raises_what_every_controller_raises() -> None:
+    from fxtc.errors import InputError
+    from fxtc.protocol import PythonController, StepController
+
+    pi = IntegralBaseline([7.0, 40.0], [0.0, 200.0], [0.01])
+    assert isinstance(pi, PythonController) and isinstance(pi, StepController)
+    ctrl = presets.example_a()
+    for bad, error in (
+        ((["a", 0.0], 0.0, 0.0, 0.0, 1e-3), TypeError),
+        (([0.1, 0.0, 0.0], 0.0, 0.0, 0.0, 1e-3), InputError),
+        (([0.1, 0.0], math.nan, 0.0, 0.0, 1e-3), InputError),
+        (([0.1, 0.0], 0.0, 0.0, 0.0, 0.0), InputError),
+    ):
+        with pytest.raises(error):
+            ctrl.step(*bad)
+        with pytest.raises(error):
+            pi.step(*bad)
+    assert not pi.initialized and pi.z.tolist() == [0.0, 0.0]

@@ -24,7 +24,8 @@ from typing import Any
 import numpy as np
 import numpy.typing as npt
 
-from fxtc.errors import ConfigError, InputError, NumericalError
+from fxtc.errors import ConfigError, NumericalError
+from fxtc.protocol import PythonController
 
 __all__ = ["EXAMPLE_A_INTEGRAL_GAINS", "IntegralBaseline"]
 
@@ -60,17 +61,7 @@ def _vector(value: object, field: str, length: int, *, allow_zero: bool) -> list
     return out
 
 
-def _scalar(value: object, name: str) -> float:
-    try:
-        f = float(value)  # type: ignore[arg-type]
-    except (TypeError, ValueError):
-        raise InputError(f"{name} = {value!r}: must be a number", argument=name) from None
-    if not math.isfinite(f):
-        raise InputError(f"{name} = {value!r}: must be finite", argument=name)
-    return f
-
-
-class IntegralBaseline:
+class IntegralBaseline(PythonController):
     """Dynamic-surface backstepping with an integral term on every stage.
 
     Parameters
@@ -128,11 +119,6 @@ class IntegralBaseline:
         self._varrho = [0.0] * n
 
     @property
-    def order(self) -> int:
-        """int: The system order ``n``."""
-        return self._n
-
-    @property
     def mode(self) -> str:
         """str: The baseline's name, ``"integral"``."""
         return self.kind
@@ -143,29 +129,9 @@ class IntegralBaseline:
         return self._ff
 
     @property
-    def initialized(self) -> bool:
-        """bool: Whether a first step has initialised the filters ``s_i``."""
-        return self._initialised
-
-    @property
-    def z(self) -> FloatArray:
-        """numpy.ndarray: ``(n,)`` error surfaces ``z_i`` of the last successful step."""
-        return np.array(self._z, dtype=np.float64)
-
-    @property
-    def varrho(self) -> FloatArray:
-        """numpy.ndarray: ``(n,)`` virtual controls ``varrho_i`` of the last successful step."""
-        return np.array(self._varrho, dtype=np.float64)
-
-    @property
     def theta_hat(self) -> FloatArray:
         """numpy.ndarray: ``(n,)`` zeros (no adaptive estimate)."""
         return np.zeros(self._n, dtype=np.float64)
-
-    @property
-    def filter_state(self) -> FloatArray:
-        """numpy.ndarray: ``(n-1,)`` filter states ``s_2 .. s_n`` after the last step."""
-        return np.array(self._s, dtype=np.float64)
 
     @property
     def integral(self) -> FloatArray:
@@ -195,29 +161,15 @@ class IntegralBaseline:
 
         Raises
         ------
+        TypeError
+            An argument that is not a number, or ``x`` not a sequence or array of numbers.
         fxtc.errors.InputError
             `x` of the wrong shape, a non-finite input or an invalid `dt`; nothing changes.
         fxtc.errors.NumericalError
             The law produced a non-finite value; nothing changes.
         """
         n = self._n
-        if isinstance(x, str | bytes):
-            raise InputError(f"x: expected {n} numbers, got a string", argument="x")
-        try:
-            arr = np.asarray(x, dtype=np.float64)
-        except (TypeError, ValueError) as err:
-            raise InputError(f"x: cannot convert to floats ({err})", argument="x") from err
-        if arr.shape != (n,):
-            raise InputError(f"x: expected shape ({n},), got {arr.shape}", argument="x")
-        xs = arr.tolist()
-        if not all(math.isfinite(v) for v in xs):
-            raise InputError(f"x = {xs!r}: inputs must be finite", argument="x")
-        xd = _scalar(xd, "xd")
-        xd_dot = _scalar(xd_dot, "xd_dot")
-        _scalar(xd_ddot, "xd_ddot")
-        dt = _scalar(dt, "dt")
-        if not dt > 0.0:
-            raise InputError(f"dt = {dt!r}: must be finite and > 0", argument="dt")
+        xs, xd, xd_dot, dt = self._inputs(x, xd, xd_dot, xd_ddot, dt)
         s = list(self._s)
         z = [0.0] * n
         varrho = [0.0] * n
