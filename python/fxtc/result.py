@@ -464,17 +464,5 @@ class SimulationResult:
         return p
 
 
-def load_npz(path: str | Path) -> SimulationResult:
-    """Read a result written by :meth:`SimulationResult.save_npz`.
-
-    Parameters
-    ----------
-    path : str or pathlib.Path
-        The ``.npz`` file.
-
-    Returns
-    -------
-    SimulationResult
-        The stored result.
-    """
-    return SimulationResult.load_npz(path)
+#: Read a result written by :meth:`SimulationResult.save_npz` (:meth:`SimulationResult.load_npz`).
+load_npz = SimulationResult.load_npz

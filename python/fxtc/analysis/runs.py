@@ -34,7 +34,8 @@ import numpy.typing as npt
 from fxtc import _checks
 from fxtc.errors import ConfigError, FxtcWarning, InputError
 from fxtc.plants import plant_measure
-from fxtc.simulation import Sine, convergence_time, simulate
+from fxtc.references import Reference, Sine
+from fxtc.simulation import convergence_time, simulate
 
 __all__ = [
     "ADMISSIBLE",
@@ -53,7 +54,6 @@ __all__ = [
 ]
 
 FloatArray = npt.NDArray[np.float64]
-Reference = Callable[[float], tuple[float, float, float]]
 Factory = Callable[[], Any]
 
 #: The first sample was refused: the law is undefined at this initial state.

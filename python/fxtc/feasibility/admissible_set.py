@@ -11,9 +11,9 @@ import numpy.typing as npt
 
 from fxtc import _checks, presets
 from fxtc.errors import ConfigError
-from fxtc.feasibility.start import Reference, admissibility
+from fxtc.feasibility.start import admissibility
 from fxtc.plants import ExampleA
-from fxtc.references import Sine
+from fxtc.references import Reference, Sine
 from fxtc.simulation import simulate
 
 if TYPE_CHECKING:

@@ -5,7 +5,7 @@ from __future__ import annotations
 import copy
 import math
 import warnings
-from collections.abc import Callable, Sequence
+from collections.abc import Sequence
 from dataclasses import dataclass
 from typing import TYPE_CHECKING, Any
 
@@ -15,7 +15,7 @@ import numpy.typing as npt
 from fxtc import _checks
 from fxtc.analysis import surface_start
 from fxtc.errors import BarrierViolation, ConfigError, FxtcError, FxtcWarning, InputError
-from fxtc.references import Sine
+from fxtc.references import Reference, Sine
 
 if TYPE_CHECKING:
     pass
@@ -30,7 +30,6 @@ __all__ = [
 ]
 
 FloatArray = npt.NDArray[np.float64]
-Reference = Callable[[float], tuple[float, float, float]]
 
 
 @dataclass(frozen=True)
