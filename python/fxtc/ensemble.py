@@ -460,20 +460,9 @@ def _on_cluster(
     overrides: Mapping[str, npt.ArrayLike] | None,
 ) -> EnsembleResult:
     """Run the checked runs of ``spec`` on a dask cluster (metrics only)."""
-    frame = shard(
-        simulate_many,
-        client,
-        plant,
-        meta["cfg"],
-        spec.x0,
-        meta["t_end"],
-        spec.dt,
-        spec.reference,
-        T0=T0,
-        overrides=overrides,
-        substeps=spec.substeps,
-        threads=threads or 1,
-    )
+    arguments = {"plant": plant, "controller": meta["cfg"], "t_end": meta["t_end"], "dt": spec.dt}
+    arguments.update(reference=spec.reference, T0=T0, overrides=overrides, substeps=spec.substeps)
+    frame = shard(simulate_many, client, spec.x0, arguments, threads=threads or 1)
     info = {
         "plant": type(plant).__name__,
         "mode": meta["cfg"].get("mode"),

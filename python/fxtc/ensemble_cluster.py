@@ -44,16 +44,9 @@ def _run_slice(payload: dict[str, Any]) -> Any:
 def shard(
     run: Callable[..., Any],
     client: Any,
-    plant: Any,
-    controller: Any,
     x0: npt.ArrayLike,
-    t_end: float,
-    dt: float,
-    reference: Callable[[float], Any],
+    arguments: Mapping[str, Any],
     *,
-    T0: float | npt.ArrayLike | None = None,
-    overrides: Mapping[str, npt.ArrayLike] | None = None,
-    substeps: int = 1,
     block_size: int = 1024,
     threads: int = 1,
     retries: int = 2,
@@ -66,8 +59,11 @@ def shard(
         The local engine, :func:`fxtc.simulate_many` (picklable by reference).
     client : distributed.Client
         The cluster.
-    plant, controller, x0, t_end, dt, reference, T0, overrides, substeps
-        As for :func:`fxtc.simulate_many`.
+    x0 : array_like
+        ``(M, n)`` initial states.
+    arguments : Mapping
+        The other arguments of :func:`fxtc.simulate_many`: ``plant``, ``controller``,
+        ``t_end``, ``dt``, ``reference`` and optionally ``T0``, ``overrides``, ``substeps``.
     block_size : int, optional
         Runs per task (default 1024).
     threads : int, optional
@@ -97,26 +93,26 @@ def shard(
         retries = _checks.integer(retries, "retries", minimum=0)
     except TypeError as err:
         raise ConfigError(str(err)) from None
+    args = dict(arguments)
+    plant, controller = args.pop("plant"), args.pop("controller")
     cfg = controller.to_config() if hasattr(controller, "to_config") else dict(controller)
     m = X0.shape[0]
-    over = {k: np.asarray(v) for k, v in (overrides or {}).items()}
+    over = {k: np.asarray(v) for k, v in (args.pop("overrides", None) or {}).items()}
+    T0 = args.pop("T0", None)
     t0 = None if T0 is None else np.asarray(T0, dtype=np.float64)
     payloads = []
     for lo in range(0, m, block_size):
         hi = min(m, lo + block_size)
         payloads.append(
             {
+                **args,
                 "run": run,
                 "lo": lo,
                 "plant": take_runs(plant, lo, hi, m),
                 "controller": cfg,
                 "x0": X0[lo:hi],
-                "t_end": t_end,
-                "dt": dt,
-                "reference": reference,
                 "T0": None if t0 is None else (t0[lo:hi] if t0.ndim else float(t0)),
                 "overrides": {k: v[lo:hi] for k, v in over.items()} or None,
-                "substeps": substeps,
                 "threads": threads,
                 "progress": False,
             }

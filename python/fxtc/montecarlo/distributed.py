@@ -17,9 +17,10 @@ no more.
 
 from __future__ import annotations
 
-from collections.abc import Iterator, Sequence
+from collections.abc import Callable, Iterator, Sequence
 from typing import Any
 
+import numpy.typing as npt
 import pandas as pd  # type: ignore[import-untyped, unused-ignore]
 
 from fxtc.ensemble import simulate_many
@@ -166,22 +167,37 @@ def iter_blocks(
 
 
 # ---------------------------------------------------------------------------- simulate_many
-def simulate_many_on(client: Any, *args: Any, **kwargs: Any) -> pd.DataFrame:
+def simulate_many_on(
+    client: Any,
+    plant: Any,
+    controller: Any,
+    x0: npt.ArrayLike,
+    t_end: float,
+    dt: float,
+    reference: Callable[[float], Any],
+    *,
+    block_size: int = 1024,
+    threads: int = 1,
+    retries: int = 2,
+    **options: Any,
+) -> pd.DataFrame:
     """:func:`fxtc.simulate_many` sharded over a dask.distributed cluster (metrics only).
 
-    ``simulate_many_on(client, plant, controller, x0, t_end, dt, reference, *, T0,
-    overrides, substeps, block_size=1024, threads=1, retries=2)``: the runs are cut into
-    blocks of ``block_size``, one task each (deterministic key, ``retries``) calling
-    :func:`fxtc.simulate_many` inside a worker; the plant, the configuration and the
-    reference must be picklable. ``fxtc.simulate_many(..., client=client)`` runs the same
-    code, :func:`fxtc.ensemble_cluster.shard`.
+    The runs are cut into blocks of ``block_size``, one task each (deterministic key,
+    ``retries``) calling :func:`fxtc.simulate_many` inside a worker; the plant, the
+    configuration and the reference must be picklable. ``fxtc.simulate_many(...,
+    client=client)`` runs the same code, :func:`fxtc.ensemble_cluster.shard`.
 
     Parameters
     ----------
     client : distributed.Client
         The cluster.
-    *args, **kwargs
-        The arguments of :func:`fxtc.ensemble_cluster.shard` after ``run`` and ``client``.
+    plant, controller, x0, t_end, dt, reference
+        As for :func:`fxtc.simulate_many`.
+    block_size, threads, retries
+        Runs per task, engine threads per task, retries of a failed task.
+    **options
+        ``T0``, ``overrides``, ``substeps``, as for :func:`fxtc.simulate_many`.
 
     Returns
     -------
@@ -189,5 +205,15 @@ def simulate_many_on(client: Any, *args: Any, **kwargs: Any) -> pd.DataFrame:
         The metrics table of :func:`fxtc.simulate_many`, identical to a local call, in run
         order.
     """
-    table: pd.DataFrame = shard(simulate_many, client, *args, **kwargs)
+    arguments = {"plant": plant, "controller": controller, "t_end": t_end, "dt": dt}
+    arguments.update(reference=reference, **options)
+    table: pd.DataFrame = shard(
+        simulate_many,
+        client,
+        x0,
+        arguments,
+        block_size=block_size,
+        threads=threads,
+        retries=retries,
+    )
     return table
