@@ -47,8 +47,10 @@ import control as ct  # type: ignore[import-untyped]
 import numpy as np
 import numpy.typing as npt
 
-from fxtc.errors import ConfigError, FxtcError
+from fxtc import _checks
+from fxtc.errors import FxtcError
 from fxtc.plants import plant_actuate, plant_measure, plant_rhs
+from fxtc.rk4 import stepper
 
 __all__ = [
     "closed_loop",
@@ -62,40 +64,17 @@ OnError = Literal["nan", "raise"]
 _INPUTS = ["xd", "xd_dot", "xd_ddot"]
 
 
-def _positive(value: object, name: str) -> float:
-    if isinstance(value, bool) or not isinstance(value, numbers.Real):
-        raise TypeError(f"{name} = {value!r}: must be a real number")
-    v = float(value)
-    if not (math.isfinite(v) and v > 0.0):
-        raise ConfigError(f"{name} = {v!r}: must be finite and > 0", field=name, value=v)
-    return v
-
-
 def _substeps(value: object) -> int:
-    if isinstance(value, bool) or not isinstance(value, numbers.Integral):
-        raise TypeError(f"substeps = {value!r}: must be an integer")
-    if int(value) < 1:
-        raise ConfigError(f"substeps = {value!r}: must be >= 1", field="substeps", value=value)
-    return int(value)
+    return _checks.integer(value, "substeps", minimum=1)
 
 
 def _on_error(value: object) -> OnError:
-    if value == "nan":
-        return "nan"
-    if value == "raise":
-        return "raise"
-    raise ConfigError(f"on_error = {value!r}: must be 'nan' or 'raise'", field="on_error")
+    return "nan" if _checks.choice(value, "on_error", ("nan", "raise")) == "nan" else "raise"
 
 
 def _plant_order(plant: Any, nstates: int | None) -> int:
     if nstates is not None:
-        if (
-            isinstance(nstates, bool)
-            or not isinstance(nstates, numbers.Integral)
-            or int(nstates) < 1
-        ):
-            raise ConfigError(f"nstates = {nstates!r}: must be an integer >= 1", field="nstates")
-        return int(nstates)
+        return _checks.integer(nstates, "nstates", minimum=1)
     order = getattr(plant, "order", None)
     if isinstance(order, numbers.Integral) and not isinstance(order, bool) and int(order) >= 1:
         return int(order)
@@ -182,36 +161,18 @@ class _Law:
         return value
 
 
-class _Rk4:
+def _rk4(plant: Any, n: int, dt: float, substeps: int) -> Callable[[float, Any, float], Any]:
     """``substeps`` classical RK4 steps over one sample, the arithmetic of :func:`fxtc.simulate`."""
-
-    def __init__(self, plant: Any, dt: float, substeps: int) -> None:
-        self.rhs = plant_rhs(plant)
-        self.substeps = substeps
-        self.h = dt / substeps
-        self.h2 = 0.5 * self.h
-        self.h6 = self.h / 6.0
-
-    def __call__(self, t: float, x: list[float], v: float) -> list[float]:
-        rhs, h, h2, h6 = self.rhs, self.h, self.h2, self.h6
-        for m in range(self.substeps):
-            ts = t + m * h
-            k1 = rhs(ts, x, v)
-            k2 = rhs(ts + h2, [a + h2 * b for a, b in zip(x, k1, strict=True)], v)
-            k3 = rhs(ts + h2, [a + h2 * b for a, b in zip(x, k2, strict=True)], v)
-            k4 = rhs(ts + h, [a + h * b for a, b in zip(x, k3, strict=True)], v)
-            x = [
-                a + h6 * (b1 + 2.0 * (b2 + b3) + b4)
-                for a, b1, b2, b3, b4 in zip(x, k1, k2, k3, k4, strict=True)
-            ]
-        return x
+    return stepper(plant_rhs(plant), n, dt / substeps, substeps)
 
 
-def _advance(rk4: _Rk4, t: float, x: list[float], v: float, on_error: OnError) -> list[float]:
+def _advance(
+    rk4: Callable[[float, Any, float], Any], t: float, x: list[float], v: float, on_error: OnError
+) -> list[float]:
     if not math.isfinite(v):  # the law refused the sample: nothing to integrate
         return [math.nan] * len(x)
     try:
-        return rk4(float(t), x, v)
+        return list(rk4(float(t), x, v))
     except (ArithmeticError, ValueError):
         if on_error == "raise":
             raise
@@ -285,12 +246,12 @@ def closed_loop(
     >>> resp.outputs.shape
     (3, 101)
     """
-    dt = _positive(dt, "dt")
+    dt = _checks.positive(dt, "dt")
     substeps = _substeps(substeps)
     mode = _on_error(on_error)
     nx = _plant_order(plant, nstates)
     law = _Law(controller, dt, mode)
-    rk4 = _Rk4(plant, dt, substeps)
+    rk4 = _rk4(plant, nx, dt, substeps)
     measure = plant_measure(plant)
     actuate = plant_actuate(plant)
 
@@ -353,7 +314,7 @@ def controller_system(
     fxtc.errors.ConfigError
         If ``dt`` or ``on_error`` is invalid.
     """
-    dt = _positive(dt, "dt")
+    dt = _checks.positive(dt, "dt")
     law = _Law(controller, dt, _on_error(on_error))
     n = law.n
 
@@ -453,8 +414,8 @@ def plant_system(
             deriv, output, inputs=["u"], outputs=outputs, states=states, dt=0, name=name
         )
 
-    period = _positive(dt, "dt")
-    rk4 = _Rk4(plant, period, _substeps(substeps))
+    period = _checks.positive(dt, "dt")
+    rk4 = _rk4(plant, nx, period, _substeps(substeps))
 
     def update(t: float, X: FloatArray, U: FloatArray, params: Any) -> FloatArray:
         return np.array(_advance(rk4, t, X.tolist(), physical(float(U[0])), mode))

@@ -20,7 +20,9 @@ class                  signal
 =====================  ===================================================================
 
 :func:`from_spec` builds one of them from a mapping (a ``[reference]`` table of a scenario
-file). :class:`Sine` computes exactly what :class:`fxtc.simulation.Sine` computes, bit for bit.
+file). :class:`Sine` is also
+``fxtc.Sine`` and ``fxtc.simulation.Sine``, and the compiled loop of :func:`fxtc.simulate_many`
+recognises it.
 """
 
 from __future__ import annotations
@@ -31,6 +33,8 @@ import numbers
 from collections.abc import Callable, Mapping, Sequence
 from typing import Any
 
+from fxtc import _checks
+from fxtc._docs import documented_as
 from fxtc.errors import ConfigError
 
 __all__ = [
@@ -49,33 +53,11 @@ __all__ = [
 Reference = Callable[[float], tuple[float, float, float]]
 
 
-def _real(value: object, name: str) -> float:
-    """Return a finite real (``TypeError`` for a wrong type, ``ConfigError`` if not finite)."""
-    if isinstance(value, bool) or not isinstance(value, numbers.Real):
-        raise TypeError(f"{name} = {value!r}: must be a real number, not {type(value).__name__}")
-    v = float(value)
-    if not math.isfinite(v):
-        raise ConfigError(f"{name} = {v!r}: must be finite", field=name, value=v)
-    return v
-
-
 def _reals(values: object, name: str) -> tuple[float, ...]:
     """Return a non-empty sequence of finite real numbers."""
-    if isinstance(values, str | bytes | Mapping) or not hasattr(values, "__iter__"):
-        raise TypeError(
-            f"{name} = {values!r}: must be a sequence of numbers, not {type(values).__name__}"
-        )
-    values = list(values)
-    if len(values) == 0:
-        raise ConfigError(f"{name} = []: must hold at least one number", field=name, value=[])
-    out = []
-    for i, v in enumerate(values):
-        if isinstance(v, bool) or not isinstance(v, numbers.Real):
-            raise TypeError(f"{name}[{i}] = {v!r}: must be a real number, not {type(v).__name__}")
-        f = float(v)
-        if not math.isfinite(f):
-            raise ConfigError(f"{name}[{i}] = {f!r}: must be finite", field=name, index=i, value=f)
-        out.append(f)
+    out = _checks.vector(values, name)
+    if not out:
+        raise _checks.fail(name, [], "must hold at least one number")
     return tuple(out)
 
 
@@ -98,21 +80,11 @@ class Constant:
     __slots__ = ("value",)
 
     def __init__(self, value: float) -> None:
-        self.value = _real(value, "value")
+        self.value = _checks.finite(value, "value")
 
+    @documented_as("reference")
     def __call__(self, t: float) -> tuple[float, float, float]:
-        """Evaluate the reference.
-
-        Parameters
-        ----------
-        t : float
-            Time [s] (unused).
-
-        Returns
-        -------
-        tuple of float
-            ``(value, 0.0, 0.0)``.
-        """
+        """Evaluate the reference."""
         return (self.value, 0.0, 0.0)
 
     def __repr__(self) -> str:
@@ -121,8 +93,6 @@ class Constant:
 
 class Sine:
     """Sinusoidal reference ``xd = offset + amplitude sin(omega t + phase)``.
-
-    The arithmetic is that of :class:`fxtc.simulation.Sine`, so both give identical floats.
 
     Parameters
     ----------
@@ -148,24 +118,14 @@ class Sine:
     def __init__(
         self, amplitude: float, omega: float, phase: float = 0.0, offset: float = 0.0
     ) -> None:
-        self.amplitude = _real(amplitude, "amplitude")
-        self.omega = _real(omega, "omega")
-        self.phase = _real(phase, "phase")
-        self.offset = _real(offset, "offset")
+        self.amplitude = _checks.finite(amplitude, "amplitude")
+        self.omega = _checks.finite(omega, "omega")
+        self.phase = _checks.finite(phase, "phase")
+        self.offset = _checks.finite(offset, "offset")
 
+    @documented_as("reference")
     def __call__(self, t: float) -> tuple[float, float, float]:
-        """Evaluate the reference and its first two derivatives.
-
-        Parameters
-        ----------
-        t : float
-            Time [s].
-
-        Returns
-        -------
-        tuple of float
-            ``(xd, xd_dot, xd_ddot)``.
-        """
+        """Evaluate the reference and its first two derivatives."""
         a, w = self.amplitude, self.omega
         arg = w * t + self.phase
         sn = math.sin(arg)
@@ -221,21 +181,11 @@ class SumOfSines:
                     field=name,
                     value=list(vals),
                 )
-        self.offset = _real(offset, "offset")
+        self.offset = _checks.finite(offset, "offset")
 
+    @documented_as("reference")
     def __call__(self, t: float) -> tuple[float, float, float]:
-        """Evaluate the reference and its first two derivatives.
-
-        Parameters
-        ----------
-        t : float
-            Time [s].
-
-        Returns
-        -------
-        tuple of float
-            ``(xd, xd_dot, xd_ddot)``.
-        """
+        """Evaluate the reference and its first two derivatives."""
         x, xdot, xddot = self.offset, 0.0, 0.0
         for a, w, p in zip(self.amplitudes, self.omegas, self.phases, strict=True):
             arg = w * t + p
@@ -278,19 +228,9 @@ class Polynomial:
     def __init__(self, coefficients: Sequence[float]) -> None:
         self.coefficients = _reals(coefficients, "coefficients")
 
+    @documented_as("reference")
     def __call__(self, t: float) -> tuple[float, float, float]:
-        """Evaluate the polynomial and its first two derivatives (Horner's scheme).
-
-        Parameters
-        ----------
-        t : float
-            Time [s].
-
-        Returns
-        -------
-        tuple of float
-            ``(xd, xd_dot, xd_ddot)``.
-        """
+        """Evaluate the polynomial and its first two derivatives (Horner's scheme)."""
         p, dp, ddp = 0.0, 0.0, 0.0
         for c in reversed(self.coefficients):
             ddp = ddp * t + 2.0 * dp
@@ -333,28 +273,18 @@ class SmoothStep:
     def __init__(
         self, initial: float, final: float, start: float = 0.0, duration: float = 1.0
     ) -> None:
-        self.initial = _real(initial, "initial")
-        self.final = _real(final, "final")
-        self.start = _real(start, "start")
-        self.duration = _real(duration, "duration")
+        self.initial = _checks.finite(initial, "initial")
+        self.final = _checks.finite(final, "final")
+        self.start = _checks.finite(start, "start")
+        self.duration = _checks.finite(duration, "duration")
         if self.duration <= 0.0:
             raise ConfigError(
                 f"duration = {self.duration!r}: must be > 0", field="duration", value=duration
             )
 
+    @documented_as("reference")
     def __call__(self, t: float) -> tuple[float, float, float]:
-        """Evaluate the reference and its first two derivatives.
-
-        Parameters
-        ----------
-        t : float
-            Time [s].
-
-        Returns
-        -------
-        tuple of float
-            ``(xd, xd_dot, xd_ddot)``.
-        """
+        """Evaluate the reference and its first two derivatives."""
         s = (t - self.start) / self.duration
         if s <= 0.0:
             return (self.initial, 0.0, 0.0)
@@ -436,26 +366,9 @@ class PythonReference:
         self.function: Callable[[float], Sequence[float]] = obj
         self.name = name
 
+    @documented_as("checked_reference")
     def __call__(self, t: float) -> tuple[float, float, float]:
-        """Evaluate the user's function.
-
-        Parameters
-        ----------
-        t : float
-            Time [s].
-
-        Returns
-        -------
-        tuple of float
-            ``(xd, xd_dot, xd_ddot)``.
-
-        Raises
-        ------
-        TypeError
-            If the function did not return three real numbers.
-        ValueError
-            If one of them is not finite.
-        """
+        """Evaluate the user's function."""
         out = self.function(t)
         try:
             xd, xd_dot, xd_ddot = out
