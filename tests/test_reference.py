@@ -320,3 +320,29 @@ def test_step_is_finite_or_a_documented_error(
     assert math.isfinite(u)
     assert all(np.isfinite(ctrl.theta_hat)) and all(ctrl.theta_hat >= 0.0)
     assert abs(ctrl.z[0]) < 0.6 and abs(ctrl.z[1]) < 1.0
+
+
+@pytest.mark.parametrize("dt", [1e308, 60.0, 50.000000001])
+def test_a_dt_beyond_the_leakage_bound_is_refused_as_the_core_refuses_it(dt: float) -> None:
+    # 2 r_i dt > 1 would drive Theta_hat_i negative: both controllers refuse the step with
+    # the same InputError naming dt, and neither changes its state.
+    cfg = presets.example_a_config()
+    pair = (fxtc.Controller.from_config(cfg), ReferenceController.from_config(cfg))
+    errors = []
+    for ctrl in pair:
+        before = ctrl.get_state().tolist() if hasattr(ctrl, "get_state") else None
+        with pytest.raises(InputError) as info:
+            ctrl.step([0.2, -0.3], 0.0, 0.5, 0.0, dt)
+        assert info.value.argument == "dt"
+        if before is not None:
+            assert ctrl.get_state().tolist() == before
+        errors.append(str(info.value))
+    assert errors[0] == errors[1] and "r_" in errors[0]
+    assert not pair[1].initialized
+
+
+def test_the_largest_admissible_dt_steps() -> None:
+    cfg = presets.example_a_config()
+    limit = 1.0 / (2.0 * max(cfg["r"]))
+    ctrl = ReferenceController.from_config(cfg)
+    assert math.isfinite(ctrl.step([0.2, -0.3], 0.0, 0.5, 0.0, limit))

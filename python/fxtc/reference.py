@@ -39,7 +39,9 @@ from typing import Any
 import numpy as np
 import numpy.typing as npt
 
+from fxtc import _checks
 from fxtc.config import validate_config
+from fxtc.errors import InputError
 from fxtc.protocol import PythonController
 
 __all__ = ["ReferenceController"]
@@ -89,7 +91,29 @@ class ReferenceController(PythonController):
             np.asarray(net["centers"], dtype=np.float64) for net in cfg["rbf"]
         ]
         self._eta: list[float] = [net["width"] for net in cfg["rbf"]]
+        # The explicit Euler update keeps Theta_hat_i >= 0 only while 2 r_i dt <= 1: the
+        # largest leakage (its first stage on a tie) bounds dt, as in the core.
+        self._max_leak = 0.0
+        self._max_leak_stage = 1
+        for k, r in enumerate(self._r):
+            if 2.0 * r > self._max_leak:
+                self._max_leak, self._max_leak_stage = 2.0 * r, k + 1
         super().__init__(cfg["order"], cfg["tau"], cfg["theta0"])
+
+    def _inputs(
+        self, x: object, xd: object, xd_dot: object, xd_ddot: object, dt: object
+    ) -> tuple[list[float], float, float, float]:
+        """Check the inputs as the base does, then bound ``dt`` by the leakage."""
+        xs, r, r_dot, h = super()._inputs(x, xd, xd_dot, xd_ddot, dt)
+        if h * self._max_leak > 1.0:
+            k = self._max_leak_stage
+            raise InputError(
+                f"dt = {_checks.show(h)}: too large for the leakage r_{k}, must be <= "
+                f"1/(2 r_{k}) = {_checks.show(1.0 / self._max_leak)} "
+                f"(a larger step drives theta_hat_{k} negative)",
+                argument="dt",
+            )
+        return xs, r, r_dot, h
 
     @classmethod
     def from_config(cls, cfg: Mapping[str, Any]) -> ReferenceController:

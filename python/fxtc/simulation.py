@@ -36,6 +36,7 @@ import numpy as np
 from fxtc import _checks, _fxtc
 from fxtc.errors import BarrierViolation, ConfigError, FxtcError, FxtcWarning, NumericalError
 from fxtc.plants import plant_actuate, plant_measure, plant_rhs
+from fxtc.protocol import StepController
 from fxtc.references import Sine
 from fxtc.result import (
     THRESHOLDS,
@@ -229,7 +230,7 @@ def _violation(err: FxtcError, t: float, k: int) -> Violation:
 
 def simulate(
     plant: Any,
-    controller: Any,
+    controller: StepController,
     x0: Sequence[float],
     t_end: float,
     dt: float,
@@ -245,9 +246,10 @@ def simulate(
     plant : object
         Callable ``f(t, x, u) -> dx/dt`` or object with ``rhs(t, x, u)``; optional
         ``measure``, ``actuate``, ``state_bounds``, ``fault`` (see :mod:`fxtc.plants`).
-    controller : object
-        A :class:`fxtc.Controller` (or anything with the same ``step``, ``z``, ``varrho``,
-        ``theta_hat``, ``filter_state`` and ``to_config()``). It is used as it is (not reset)
+    controller : fxtc.StepController
+        A :class:`fxtc.Controller`, or any controller of the :class:`fxtc.StepController`
+        protocol (``step``, ``z``, ``varrho``, ``theta_hat``, ``filter_state``,
+        ``to_config()``: the reference and the baselines). It is used as it is (not reset)
         and is left in the state after the last recorded sample.
     x0 : sequence of float
         Initial physical state.
@@ -333,7 +335,11 @@ def simulate(
     onset = _fault_onset(plant)
     advance = stepper(rhs, nx, dt / substeps, substeps)
     fast = isinstance(controller, _fxtc.Controller)
-    rec = _fxtc._Recorder(cfg, controller.get_state(), count, nx) if fast else None
+    rec = (
+        _fxtc._Recorder(cfg, controller.get_state(), count, nx)
+        if isinstance(controller, _fxtc.Controller)
+        else None
+    )
     rows: dict[str, list[Any]] = {k: [] for k in ("x", "xc", "xd", "u", "v", "z", "vr", "th", "s")}
     step = controller.step
     violation: Violation | None = None
