@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import json
 import math
-import os
 import signal
 import subprocess
 import sys
@@ -252,24 +251,29 @@ def test_cli_ctrl_c_saves_partial_table(tmp_path: Path) -> None:
     d["simulation"]["t_end"] = 2.0
     spec = write_spec(tmp_path, d)
     out = tmp_path / "out"
-    env = {**os.environ, "PYTHONPATH": str(ROOT / "python")}
+    # The child imports the package the tests run against (installed or editable), never
+    # the bare source tree, which has no compiled extension.
     proc = subprocess.Popen(
         [sys.executable, "-m", "fxtc.montecarlo.cli", str(spec), "--out", str(out), "--no-figures"],
-        env=env,
         stderr=subprocess.PIPE,
         text=True,
     )
+    err = ""
     try:
         first = out / "blocks" / "block_000000.parquet"
         deadline = time.monotonic() + 90
         while not first.exists() and time.monotonic() < deadline and proc.poll() is None:
             time.sleep(0.05)
-        assert first.exists()
+        if not first.exists():
+            proc.kill()
+            _, err = proc.communicate(timeout=60)
+            pytest.fail(f"no block was written (exit {proc.returncode}): {err[-2000:]}")
         proc.send_signal(signal.SIGINT)
         _, err = proc.communicate(timeout=60)
     finally:
         if proc.poll() is None:
             proc.kill()
+            proc.communicate(timeout=60)
     assert proc.returncode == 130, err
     table, meta = read_table(out / "runs.parquet")
     assert meta["status"] == "incomplete"
