@@ -334,7 +334,6 @@ def simulate(
 
     onset = _fault_onset(plant)
     advance = stepper(rhs, nx, dt / substeps, substeps)
-    fast = isinstance(controller, _fxtc.Controller)
     rec = (
         _fxtc._Recorder(cfg, controller.get_state(), count, nx)
         if isinstance(controller, _fxtc.Controller)
