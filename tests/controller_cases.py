@@ -13,6 +13,28 @@ import numpy as np
 VECTOR_DIR = Path(__file__).parent / "data" / "vectors"
 VECTOR_NAMES = ("example_a_paper", "example_a_compensated", "electromechanical_paper")
 
+#: The stage terms of a step, in the order of the binding's output (pinned by the tests).
+TERM_NAMES = (
+    "z",
+    "varrho",
+    "xi",
+    "d",
+    "p",
+    "w",
+    "s",
+    "s_dot",
+    "ydot",
+    "barrier_margin",
+    "theta_hat",
+    "theta_hat_dot",
+    "fixed_time_alpha",
+    "fixed_time_beta",
+    "coupling",
+    "nn",
+    "robust",
+    "compensation",
+)
+
 
 @cache
 def _vector(name: str) -> dict[str, Any]:

@@ -15,6 +15,7 @@ import fxtc._fxtc as ext
 import numpy as np
 import pytest
 from controller_cases import (
+    TERM_NAMES,
     electromechanical,
     example_a,
     generated_config,
@@ -26,27 +27,6 @@ from controller_cases import (
 )
 from fxtc.errors import BarrierViolation, ConfigError, FxtcWarning, InputError
 from fxtc.reference import ReferenceController
-
-TERM_NAMES = (
-    "z",
-    "varrho",
-    "xi",
-    "d",
-    "p",
-    "w",
-    "s",
-    "s_dot",
-    "ydot",
-    "barrier_margin",
-    "theta_hat",
-    "theta_hat_dot",
-    "fixed_time_alpha",
-    "fixed_time_beta",
-    "coupling",
-    "nn",
-    "robust",
-    "compensation",
-)
 
 X0 = (0.2, -0.3)
 FIRST_U_PAPER = -23.29451550453554  # Example A, paper mode, x(0) = [0.2, -0.3], t = 0

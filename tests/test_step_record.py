@@ -9,31 +9,12 @@ import tracemalloc
 import fxtc
 import numpy as np
 import pytest
-from controller_cases import snapshot, vector, vector_inputs
+from controller_cases import TERM_NAMES, snapshot, vector, vector_inputs
 from fxtc import presets
 from fxtc._fxtc import StepRecord
 from fxtc.errors import BarrierViolation, InputError
 
-TERMS = [
-    "z",
-    "varrho",
-    "xi",
-    "d",
-    "p",
-    "w",
-    "s",
-    "s_dot",
-    "ydot",
-    "barrier_margin",
-    "theta_hat",
-    "theta_hat_dot",
-    "fixed_time_alpha",
-    "fixed_time_beta",
-    "coupling",
-    "nn",
-    "robust",
-    "compensation",
-]
+TERMS = list(TERM_NAMES)
 
 
 @pytest.mark.parametrize(
