@@ -37,6 +37,39 @@ pub const BANDS: usize = 3;
 /// The convergence bands `|z_1| < thr` of the metrics (see `docs/law.md` §11 item 25).
 pub const THRESHOLDS: [f64; BANDS] = [0.05, 0.02, 0.01];
 
+/// One run's controller in a bank: a law that steps transactionally, given data that every
+/// run of the bank shares read-only.
+///
+/// The law of this crate shares its RBF networks ([`Lane::Shared`] holds them once for the
+/// whole bank, so that a run carries only its gains and its state); a baseline without
+/// networks shares nothing (`()`).
+pub trait Lane<const N: usize> {
+    /// Read-only data shared by every run of a bank.
+    type Shared: ?Sized;
+
+    /// The order `n` (`1 ..= N`).
+    fn order(&self) -> usize;
+
+    /// The barriers `kb_1 .. kb_n` of the barrier-margin metric (`+inf` where the law has
+    /// none); entries from `n` on are ignored.
+    fn barriers(&self) -> [f64; N];
+
+    /// Steps on the measured state `x` (its first `n` entries), the reference
+    /// `refs = [xd, xd_dot, xd_ddot]` and the sampling period `dt`. On success it returns
+    /// `u` and writes `z_1 .. z_n` into `z` (the other entries are left as they are).
+    ///
+    /// # Errors
+    /// Any [`StepError`]; on error the lane is exactly as it was.
+    fn step(
+        &mut self,
+        shared: &Self::Shared,
+        x: &[f64],
+        refs: [f64; 3],
+        dt: f64,
+        z: &mut [f64; N],
+    ) -> Result<f64, StepError>;
+}
+
 /// A per-sample input of a bank: one value for every run, or one value per run.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub enum Refs<'a> {
