@@ -1,10 +1,14 @@
 //! Controller banks: many independent closed-loop runs of one order, stepped together.
 //!
-//! A bank is caller-provided storage, a slice of [`Run`]s (one controller, its status and
-//! its online metrics per run), and [`step_block`] advances any contiguous block of it by
-//! one sample. Runs never interact, so splitting a bank into blocks (for threads or
-//! machines) changes no bit of any run. Nothing here allocates.
+//! A bank is caller-provided storage, a slice of [`Run`]s (one [`Lane`], its status and its
+//! online metrics per run), plus the data its runs share (for the law, the RBF networks), and
+//! [`step_block`] advances any contiguous block of it by one sample. Runs never interact, so
+//! splitting a bank into blocks (for threads or machines) changes no bit of any run. Nothing
+//! here allocates.
 //!
+//! * The law's lane, [`LawLane`], carries a run's gains and state only (about 0.2 KB for a
+//!   second-order law against 5 KB for a whole [`Controller`] sized for 64 nodes): the
+//!   networks are passed once per call, so a bank of thousands of runs stays in cache.
 //! * A run whose step fails is stopped: its [`Status`] records the sample index and the
 //!   error, and later samples skip it. The other runs go on.
 //! * [`Metrics`] are latched as the run goes (peaks, last exit from a band, barrier margins),
@@ -12,24 +16,35 @@
 //!   `SimulationResult.metrics` (see `docs/law.md` §14).
 //!
 //! ```
-//! use fxtc_core::bank::{step_block, Refs, Run, Sample};
+//! use fxtc_core::bank::{step_block, LawLane, Refs, Run, Sample};
 //! use fxtc_core::{presets, Controller, Mode};
 //!
-//! let ctrl = Controller::<2, 11, 4>::new(presets::example_a(Mode::Paper)?)?;
-//! let mut runs = [Run::new(ctrl), Run::new(ctrl)];
+//! let ctrl = Controller::<2, 11, 4>::new(presets::example_a_config(Mode::Paper)?)?;
+//! let nets = &ctrl.config().rbf; // shared by every run of the bank
+//! let mut runs = [Run::new(LawLane::new(&ctrl)), Run::new(LawLane::new(&ctrl))];
 //! let x = [0.2, -0.3, 0.7, 0.0]; // run 1 starts outside the barrier |z_1| < 0.6
 //! let mut u = [0.0; 2];
 //! let sample = Sample::new(0, 0.0, 1e-3, Refs::All(0.0), Refs::All(0.5), Refs::All(0.0));
-//! let stopped = step_block(&mut runs, 0, &sample, &x, &mut u, None);
+//! let stopped = step_block(nets, &mut runs, 0, &sample, &x, &mut u, None);
 //! assert_eq!(stopped, 1);
 //! assert!(runs[0].status.is_running());
 //! assert!(!runs[1].status.is_running());
 //! assert_eq!(runs[0].metrics.samples, 1);
+//! // The lane steps exactly as the controller does.
+//! let mut one = ctrl;
+//! assert_eq!(one.step(&[0.2, -0.3], 0.0, 0.5, 0.0, 1e-3)?.u, u[0]);
+//! assert_eq!(runs[0].lane.state(), one.state());
 //! # Ok::<(), Box<dyn std::error::Error>>(())
 //! ```
 
+use core::marker::PhantomData;
+
 use crate::controller::Controller;
 use crate::error::StepError;
+use crate::law::Tuning;
+use crate::output::StepOutput;
+use crate::rbf::Rbf;
+use crate::state::State;
 
 /// Number of convergence bands of [`Metrics`].
 pub const BANDS: usize = 3;
@@ -201,26 +216,100 @@ impl<const N: usize> Metrics<N> {
     }
 }
 
-/// One run of a bank: a controller, its status and its metrics.
+/// The law of this crate as a bank lane: one run's gains (the constants of its step) and its
+/// state. The RBF networks are the bank's ([`Lane::Shared`]), passed to every step.
+///
+/// Every lane of a bank must come from a controller with the bank's networks: a lane keeps
+/// its controller's gains and state, not its networks.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct LawLane<const N: usize, const L: usize, const D: usize> {
+    tuning: Tuning<N>,
+    state: State<N>,
+    nets: PhantomData<fn() -> [Rbf<L, D>; N]>,
+}
+
+impl<const N: usize, const L: usize, const D: usize> LawLane<N, L, D> {
+    /// A lane with the gains and the current state of `controller`.
+    #[must_use]
+    pub fn new(controller: &Controller<N, L, D>) -> Self {
+        Self {
+            tuning: controller.tuning(),
+            state: *controller.state(),
+            nets: PhantomData,
+        }
+    }
+
+    /// The current state.
+    #[must_use]
+    pub const fn state(&self) -> &State<N> {
+        &self.state
+    }
+}
+
+impl<const N: usize, const L: usize, const D: usize> Lane<N> for LawLane<N, L, D> {
+    type Shared = [Rbf<L, D>; N];
+
+    #[inline]
+    fn order(&self) -> usize {
+        self.tuning.order()
+    }
+
+    fn barriers(&self) -> [f64; N] {
+        self.tuning.barriers()
+    }
+
+    #[inline]
+    fn step(
+        &mut self,
+        shared: &Self::Shared,
+        x: &[f64],
+        refs: [f64; 3],
+        dt: f64,
+        z: &mut [f64; N],
+    ) -> Result<f64, StepError> {
+        let n = self.tuning.order();
+        let [xd, xd_dot, xd_ddot] = refs;
+        let mut out = StepOutput::empty(n);
+        let mut next = self.state;
+        self.tuning.update_into(
+            shared,
+            &self.state,
+            x,
+            xd,
+            xd_dot,
+            xd_ddot,
+            dt,
+            &mut out,
+            &mut next,
+        )?;
+        self.state = next;
+        for (d, term) in z.iter_mut().zip(out.terms.iter()).take(n) {
+            *d = term.z;
+        }
+        Ok(out.u)
+    }
+}
+
+/// One run of a bank: a lane (its controller), its status and its metrics.
 #[derive(Clone, Copy, Debug)]
-pub struct Run<const N: usize, const L: usize, const D: usize> {
+pub struct Run<const N: usize, C> {
     /// The run's controller.
-    pub controller: Controller<N, L, D>,
+    pub lane: C,
     /// Whether the run goes on.
     pub status: Status,
     /// Online metrics of the recorded samples.
     pub metrics: Metrics<N>,
-    /// `kb_1 .. kb_n` (copied from the configuration for the metrics).
+    /// `kb_1 .. kb_n` of the barrier-margin metric.
     kb: [f64; N],
 }
 
-impl<const N: usize, const L: usize, const D: usize> Run<N, L, D> {
+impl<const N: usize, C: Lane<N>> Run<N, C> {
     /// A running run with empty metrics.
     #[must_use]
-    pub fn new(controller: Controller<N, L, D>) -> Self {
+    pub fn new(lane: C) -> Self {
         Self {
-            kb: controller.config().kb,
-            controller,
+            kb: lane.barriers(),
+            lane,
             status: Status::Running,
             metrics: Metrics::default(),
         }
@@ -233,6 +322,7 @@ impl<const N: usize, const L: usize, const D: usize> Run<N, L, D> {
     #[inline]
     pub fn step_sample(
         &mut self,
+        shared: &C::Shared,
         k: u64,
         t: f64,
         end: f64,
@@ -243,15 +333,10 @@ impl<const N: usize, const L: usize, const D: usize> Run<N, L, D> {
         if !self.status.is_running() {
             return None;
         }
-        let n = self.controller.order();
-        let [xd, xd_dot, xd_ddot] = refs;
-        match self.controller.step(x, xd, xd_dot, xd_ddot, dt) {
-            Ok(out) => {
-                let u = out.u;
-                let mut zs = [0.0; N];
-                for (d, term) in zs.iter_mut().zip(out.terms.iter()).take(n) {
-                    *d = term.z;
-                }
+        let n = self.lane.order();
+        let mut zs = [0.0; N];
+        match self.lane.step(shared, x, refs, dt, &mut zs) {
+            Ok(u) => {
                 let kb = self.kb.get(..n).unwrap_or(&self.kb);
                 self.metrics
                     .record(k, t, end, zs.get(..n).unwrap_or(&zs), kb);
@@ -315,7 +400,8 @@ impl<'a> Sample<'a> {
     }
 }
 
-/// Steps the block `runs` (global run indices `first ..`) by one sample.
+/// Steps the block `runs` (global run indices `first ..`) by one sample, with the data
+/// `shared` of their bank.
 ///
 /// `x` holds the block's measured states row by row (`runs.len() * n` values), `u` receives
 /// one control per run, and `z`, when given, the error surfaces row by row. A stopped run
@@ -323,15 +409,16 @@ impl<'a> Sample<'a> {
 /// missing is stopped with [`StepError::InputLength`].
 ///
 /// Returns the number of runs stopped by this sample.
-pub fn step_block<const N: usize, const L: usize, const D: usize>(
-    runs: &mut [Run<N, L, D>],
+pub fn step_block<const N: usize, C: Lane<N>>(
+    shared: &C::Shared,
+    runs: &mut [Run<N, C>],
     first: usize,
     sample: &Sample<'_>,
     x: &[f64],
     u: &mut [f64],
     mut z: Option<&mut [f64]>,
 ) -> usize {
-    let n = runs.first().map_or(0, |r| r.controller.order());
+    let n = runs.first().map_or(0, |r| r.lane.order());
     let mut stopped = 0;
     for (j, run) in runs.iter_mut().enumerate() {
         if !run.status.is_running() {
@@ -344,7 +431,15 @@ pub fn step_block<const N: usize, const L: usize, const D: usize>(
             sample.xd_dot.get(i),
             sample.xd_ddot.get(i),
         ];
-        match run.step_sample(sample.k, sample.t, sample.end.get(i), row, refs, sample.dt) {
+        match run.step_sample(
+            shared,
+            sample.k,
+            sample.t,
+            sample.end.get(i),
+            row,
+            refs,
+            sample.dt,
+        ) {
             Some((uj, zs)) => {
                 if let Some(slot) = u.get_mut(j) {
                     *slot = uj;

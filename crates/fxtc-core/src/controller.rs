@@ -8,7 +8,7 @@
 
 use crate::config::Config;
 use crate::error::{ConfigError, StateError, StepError};
-use crate::law::Law;
+use crate::law::{Law, Tuning};
 pub use crate::output::{StageTerms, StepOutput};
 pub use crate::state::{Inputs, State};
 
@@ -101,6 +101,11 @@ impl<const N: usize, const L: usize, const D: usize> Controller<N, L, D> {
     #[must_use]
     pub const fn config(&self) -> &Config<N, L, D> {
         &self.law.config
+    }
+
+    /// The constants of the step (for [`crate::bank::LawLane`]).
+    pub(crate) const fn tuning(&self) -> Tuning<N> {
+        self.law.tuning
     }
 
     /// The order `n`.

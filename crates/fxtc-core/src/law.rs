@@ -52,24 +52,75 @@ pub(crate) struct StageParams {
     inv_tau: f64,
 }
 
+/// The per-run part of the law: every constant a step uses except the RBF networks.
+///
+/// A [`Law`] holds one beside its configuration; a bank of runs that differ only in their
+/// gains holds one per run and the networks once (see [`crate::bank`]).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub(crate) struct Tuning<const N: usize> {
+    order: usize,
+    mode: Mode,
+    filter_init: FilterInit,
+    alpha: f64,
+    params: [StageParams; N],
+    beta_exp: Exponent,
+    /// `max_i 2 r_i` (0 without leakage): a step is admitted only if `dt max_leak <= 1`, so
+    /// that the explicit Euler step keeps every `Theta_hat_i >= 0`.
+    max_leak: f64,
+    /// 1-based stage of [`Tuning::max_leak`] (the first one on a tie).
+    max_leak_stage: usize,
+}
+
 /// The immutable part of a controller: the validated configuration and the constants
 /// derived from it.
 #[derive(Clone, Copy, Debug)]
 pub(crate) struct Law<const N: usize, const L: usize, const D: usize> {
     /// The validated configuration.
     pub(crate) config: Config<N, L, D>,
-    params: [StageParams; N],
-    beta_exp: Exponent,
-    /// `max_i 2 r_i` (0 without leakage): a step is admitted only if `dt max_leak <= 1`, so
-    /// that the explicit Euler step keeps every `Theta_hat_i >= 0`.
-    max_leak: f64,
-    /// 1-based stage of [`Law::max_leak`] (the first one on a tie).
-    max_leak_stage: usize,
+    /// The constants of the step derived from it.
+    pub(crate) tuning: Tuning<N>,
 }
 
 impl<const N: usize, const L: usize, const D: usize> Law<N, L, D> {
     /// The law of a configuration that [`Config::validate`] accepted.
     pub(crate) fn new(config: Config<N, L, D>) -> Self {
+        Self {
+            tuning: Tuning::new(&config),
+            config,
+        }
+    }
+
+    /// [`Tuning::update_into`] with the configuration's own networks.
+    #[allow(clippy::too_many_arguments)]
+    #[inline(always)]
+    pub(crate) fn update_into(
+        &self,
+        state: &State<N>,
+        x: &[f64],
+        xd: f64,
+        xd_dot: f64,
+        xd_ddot: f64,
+        dt: f64,
+        out: &mut StepOutput<N>,
+        next: &mut State<N>,
+    ) -> Result<(), StepError> {
+        self.tuning.update_into(
+            &self.config.rbf,
+            state,
+            x,
+            xd,
+            xd_dot,
+            xd_ddot,
+            dt,
+            out,
+            next,
+        )
+    }
+}
+
+impl<const N: usize> Tuning<N> {
+    /// The constants of a configuration that [`Config::validate`] accepted.
+    pub(crate) fn new<const L: usize, const D: usize>(config: &Config<N, L, D>) -> Self {
         let mut params = [StageParams::default(); N];
         for (k, p) in params.iter_mut().enumerate().take(config.order) {
             let get = |arr: &[f64; N], j: usize| arr.get(j).copied().unwrap_or(0.0);
@@ -96,7 +147,10 @@ impl<const N: usize, const L: usize, const D: usize> Law<N, L, D> {
             }
         }
         Self {
-            config,
+            order: config.order,
+            mode: config.mode,
+            filter_init: config.filter_init,
+            alpha: config.alpha,
             params,
             beta_exp: Exponent::new(2.0 * config.beta - 1.0),
             max_leak,
@@ -104,13 +158,28 @@ impl<const N: usize, const L: usize, const D: usize> Law<N, L, D> {
         }
     }
 
+    /// The order `n`.
+    pub(crate) const fn order(&self) -> usize {
+        self.order
+    }
+
+    /// `kb_1 .. kb_n` (0 beyond the order).
+    pub(crate) fn barriers(&self) -> [f64; N] {
+        let mut kb = [0.0; N];
+        for (d, p) in kb.iter_mut().zip(self.params.iter()) {
+            *d = p.kb;
+        }
+        kb
+    }
+
     /// `Controller::update` writing the output into `out` and the new state into `next`,
     /// which must hold a copy of `state` on entry (only the entries of the order are
     /// written). On error both hold partial results and must be discarded.
     #[allow(clippy::too_many_arguments)]
     #[inline(never)]
-    pub(crate) fn update_into(
+    pub(crate) fn update_into<const L: usize, const D: usize>(
         &self,
+        nets: &[Rbf<L, D>; N],
         state: &State<N>,
         x: &[f64],
         xd: f64,
@@ -134,20 +203,32 @@ impl<const N: usize, const L: usize, const D: usize> Law<N, L, D> {
         // * `order == N` (`Controller<2, ..>` for a second-order plant, and the binding's
         //   per-order types): the loop bound is a constant and the stages are unrolled;
         // * the mode.
-        let comp = self.config.mode == Mode::Compensated;
-        match (state.initialized, self.config.order == N, comp) {
-            (true, true, false) => self.update_impl::<false, true, false>(state, i, dt, out, next),
+        let comp = self.mode == Mode::Compensated;
+        match (state.initialized, self.order == N, comp) {
+            (true, true, false) => {
+                self.update_impl::<false, true, false, L, D>(nets, state, i, dt, out, next)
+            }
             (true, false, false) => {
-                self.update_impl::<false, false, false>(state, i, dt, out, next)
+                self.update_impl::<false, false, false, L, D>(nets, state, i, dt, out, next)
             }
-            (false, true, false) => self.update_impl::<true, true, false>(state, i, dt, out, next),
+            (false, true, false) => {
+                self.update_impl::<true, true, false, L, D>(nets, state, i, dt, out, next)
+            }
             (false, false, false) => {
-                self.update_impl::<true, false, false>(state, i, dt, out, next)
+                self.update_impl::<true, false, false, L, D>(nets, state, i, dt, out, next)
             }
-            (true, true, true) => self.update_impl::<false, true, true>(state, i, dt, out, next),
-            (true, false, true) => self.update_impl::<false, false, true>(state, i, dt, out, next),
-            (false, true, true) => self.update_impl::<true, true, true>(state, i, dt, out, next),
-            (false, false, true) => self.update_impl::<true, false, true>(state, i, dt, out, next),
+            (true, true, true) => {
+                self.update_impl::<false, true, true, L, D>(nets, state, i, dt, out, next)
+            }
+            (true, false, true) => {
+                self.update_impl::<false, false, true, L, D>(nets, state, i, dt, out, next)
+            }
+            (false, true, true) => {
+                self.update_impl::<true, true, true, L, D>(nets, state, i, dt, out, next)
+            }
+            (false, false, true) => {
+                self.update_impl::<true, false, true, L, D>(nets, state, i, dt, out, next)
+            }
         }
     }
 
@@ -155,16 +236,22 @@ impl<const N: usize, const L: usize, const D: usize> Law<N, L, D> {
     /// `order == N`. Stage 1 is written out before the loop over stages `2..n`, so neither has
     /// a branch on the stage index.
     #[inline(always)]
-    fn update_impl<const FIRST: bool, const FULL: bool, const COMP: bool>(
+    fn update_impl<
+        const FIRST: bool,
+        const FULL: bool,
+        const COMP: bool,
+        const L: usize,
+        const D: usize,
+    >(
         &self,
+        nets: &[Rbf<L, D>; N],
         state: &State<N>,
         inputs: Sample<'_>,
         dt: f64,
         out: &mut StepOutput<N>,
         next: &mut State<N>,
     ) -> Result<(), StepError> {
-        let cfg = &self.config;
-        let n = if FULL { N } else { cfg.order };
+        let n = if FULL { N } else { self.order };
         // A slice of exactly `n` entries (callers guarantee it; with `FULL` the compiler then
         // knows every index below is in bounds).
         let Some(x) = inputs.x.get(..n) else {
@@ -182,7 +269,7 @@ impl<const N: usize, const L: usize, const D: usize> Law<N, L, D> {
         // Stage 1: z_1 = x_1 - xd, Z_1 = [x_1, xd, xd_dot], ydot_1 = xd_dot.
         let (Some(sp), Some(net), Some(t), Some(&th), Some(th_next), Some(&x1)) = (
             self.params.first(),
-            cfg.rbf.first(),
+            nets.first(),
             out.terms.first_mut(),
             state.theta_hat.first(),
             next.theta_hat.first_mut(),
@@ -203,8 +290,8 @@ impl<const N: usize, const L: usize, const D: usize> Law<N, L, D> {
             ydot: inputs.xd_dot,
             s_new: 0.0,
         };
-        let (mut xi_prev, mut varrho_prev) =
-            self.step_term::<false, COMP>(1, n, sp, net, &zin, &pre, 0.0, th, th_next, dt, t)?;
+        let (mut xi_prev, mut varrho_prev) = self
+            .step_term::<false, COMP, L, D>(1, n, sp, net, &zin, &pre, 0.0, th, th_next, dt, t)?;
 
         // Stages i = 2..n (k = i - 1). Indexed, so that with `FULL` and a small `N` the loop
         // is unrolled with constant indices (no bounds checks remain: `k < N`).
@@ -221,7 +308,7 @@ impl<const N: usize, const L: usize, const D: usize> Law<N, L, D> {
                 Some(s_next),
             ) = (
                 self.params.get(k),
-                cfg.rbf.get(k),
+                nets.get(k),
                 out.terms.get_mut(k),
                 state.theta_hat.get(k),
                 next.theta_hat.get_mut(k),
@@ -234,7 +321,7 @@ impl<const N: usize, const L: usize, const D: usize> Law<N, L, D> {
             };
             // At the first call, s_i(0) = varrho_{i-1}(0) or x_i(0) (`filter_init`).
             let s = if FIRST {
-                match cfg.filter_init {
+                match self.filter_init {
                     FilterInit::Virtual => varrho_prev,
                     FilterInit::State => x_k,
                 }
@@ -256,7 +343,7 @@ impl<const N: usize, const L: usize, const D: usize> Law<N, L, D> {
             for (dst, src) in zin.iter_mut().zip(prefix) {
                 *dst = *src;
             }
-            let (xi, varrho) = self.step_term::<true, COMP>(
+            let (xi, varrho) = self.step_term::<true, COMP, L, D>(
                 index, n, sp, net, &zin, &pre, xi_prev, th, th_next, dt, t,
             )?;
             *s_next = pre.s_new;
@@ -276,7 +363,7 @@ impl<const N: usize, const L: usize, const D: usize> Law<N, L, D> {
     /// some binaries than in others for the same instructions (`docs/benchmarks.md`).
     #[allow(clippy::too_many_arguments)]
     #[inline(never)]
-    fn step_term<const COUPLED: bool, const COMP: bool>(
+    fn step_term<const COUPLED: bool, const COMP: bool, const L: usize, const D: usize>(
         &self,
         index: usize,
         n: usize,
@@ -310,7 +397,7 @@ impl<const N: usize, const L: usize, const D: usize> Law<N, L, D> {
         t.barrier_margin = sp.kb - z.abs();
         t.theta_hat = th;
         let p = net.p(zin);
-        let (pa, pb) = fixed_time_powers(z, &bar, self.config.alpha, self.beta_exp);
+        let (pa, pb) = fixed_time_powers(z, &bar, self.alpha, self.beta_exp);
         let fixed_time_alpha = -sp.c1 * pa;
         let fixed_time_beta = -sp.c2 * pb;
         // (D_i / D_{i-1}) z_{i-1} = D_i xi_{i-1}: no division.

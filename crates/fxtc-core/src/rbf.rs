@@ -12,6 +12,23 @@
 //! `l <= L` and `d <= D` are set at construction. Unused coordinates are stored as zero, and
 //! the NN input vector is zero-padded the same way, so the full-length distance over `D`
 //! equals the distance over the first `d` coordinates exactly.
+//!
+//! **Uniform diagonal grids.** When the centres are `mu_j = g_j [1, ..., 1]` with
+//! `g_j = g_0 + j h` (the grids of [`Rbf::diagonal`], and rows equal to one), the exponents
+//! are a quadratic in `j`, so consecutive terms of `P` have ratios in geometric progression:
+//!
+//! ```text
+//! ||Z - mu_j||^2 = S2 - 2 g_j S1 + d g_j^2            S1 = sum_k Z_k, S2 = sum_k Z_k^2
+//! term_{j+1} / term_j = exp(-k h (d (2 g_j + h) - 2 S1)),   k = 2 / eta^2
+//! term_{j-1} / term_j = exp(-k h (2 S1 - d (2 g_j - h)))
+//! each ratio times q = exp(-2 k d h^2) gives the next one (in its direction)
+//! ```
+//!
+//! `P` is then summed outward from the node `j*` nearest the vertex `S1/d` (the largest
+//! term, computed directly), with three `exp` instead of `l`. Every ratio is at most 1 away
+//! from `j*`, so nothing overflows, and an underflow of the largest term means every term
+//! underflows. The products round differently from the direct sum: `P` agrees with it to a
+//! few ulps per node (about 1e-14 relative for 11 nodes; `docs/numerics.md`).
 
 use nalgebra::SVector;
 
@@ -37,6 +54,28 @@ pub struct Rbf<const L: usize, const D: usize> {
     width: f64,
     /// `2 / eta^2`, the exponent factor of `P`.
     k: f64,
+    /// The progression of a uniform diagonal grid, if the centres are one.
+    grid: Option<Grid>,
+}
+
+/// The progression of a uniform diagonal grid `mu_j = (g_0 + j h) [1, ..., 1]`.
+#[derive(Clone, Copy, Debug, PartialEq)]
+struct Grid {
+    /// `g_0`.
+    low: f64,
+    /// `h` (non-zero).
+    step: f64,
+    /// `exp(-2 k d h^2)`, the factor between consecutive ratios.
+    q: f64,
+}
+
+impl Grid {
+    /// The progression of `l >= 2` centres `lo + step j` of dimension `d`, if `step` is
+    /// non-zero and the factor `q` is a normal number (a usable recurrence).
+    fn new(lo: f64, step: f64, d: usize, k: f64) -> Option<Self> {
+        let q = math::exp(-2.0 * k * d as f64 * step * step);
+        (step != 0.0 && step.is_finite() && q.is_normal()).then_some(Self { low: lo, step, q })
+    }
 }
 
 impl<const L: usize, const D: usize> Rbf<L, D> {
@@ -88,13 +127,34 @@ impl<const L: usize, const D: usize> Rbf<L, D> {
             d,
             width,
             k,
+            grid: None,
         };
         for (c, row) in out.centers.iter_mut().zip(centers.chunks_exact(d)) {
             for (dst, src) in c.iter_mut().zip(row) {
                 *dst = *src;
             }
         }
+        out.grid = out.detect_grid();
         Ok(out)
+    }
+
+    /// The progression of the centres if they are the grid [`Rbf::diagonal`] builds from
+    /// the first and last centre, to the last bit.
+    fn detect_grid(&self) -> Option<Grid> {
+        let centers = self.centers();
+        let (first, last) = (centers.first()?[0], centers.last()?[0]);
+        let l = self.l;
+        if l < 2 {
+            return None;
+        }
+        let step = (last - first) / (l - 1) as f64;
+        let on_grid = centers.iter().enumerate().all(|(j, c)| {
+            let g = first + step * j as f64;
+            c.iter().take(self.d).all(|&v| v == g)
+        });
+        on_grid
+            .then(|| Grid::new(first, step, self.d, self.k))
+            .flatten()
     }
 
     /// `count` centres `c_j [1, ..., 1]` in `R^dim` with `c_j` evenly spaced in
@@ -174,6 +234,7 @@ impl<const L: usize, const D: usize> Rbf<L, D> {
             d,
             width,
             k,
+            grid: None,
         };
         let step = if l > 1 {
             (hi - lo) / (l - 1) as f64
@@ -185,6 +246,9 @@ impl<const L: usize, const D: usize> Rbf<L, D> {
             for v in c.iter_mut().take(d) {
                 *v = cj;
             }
+        }
+        if l > 1 {
+            out.grid = Grid::new(lo, step, d, k);
         }
         Ok(out)
     }
@@ -256,10 +320,20 @@ impl<const L: usize, const D: usize> Rbf<L, D> {
     /// `P(Z) = Phi(Z)^T Phi(Z) = sum_j exp(-2 ||Z - mu_j||^2 / eta^2)`.
     ///
     /// `z` must be zero beyond the first `d` coordinates (the controller guarantees this).
-    /// One `exp` per node; non-finite coordinates give `P = 0` (every node is infinitely far).
+    /// One `exp` per node, or three on a uniform diagonal grid (see the module docs);
+    /// non-finite coordinates give `P = 0` (every node is infinitely far).
     #[inline]
     #[must_use]
     pub fn p(&self, z: &SVector<f64, D>) -> f64 {
+        if let Some(p) = self.grid.and_then(|g| self.p_grid(&g, z)) {
+            return p;
+        }
+        self.p_direct(z)
+    }
+
+    /// `P` as the sum of one `exp` per node.
+    #[must_use]
+    fn p_direct(&self, z: &SVector<f64, D>) -> f64 {
         let mut acc = 0.0;
         for c in self.centers.iter().take(self.l) {
             let d2 = (z - c).norm_squared();
@@ -267,11 +341,107 @@ impl<const L: usize, const D: usize> Rbf<L, D> {
         }
         acc
     }
+
+    /// `P` on a uniform diagonal grid, summed outward from the largest term; `None` if a
+    /// coordinate is not finite (the direct sum decides then).
+    #[inline]
+    fn p_grid(&self, g: &Grid, z: &SVector<f64, D>) -> Option<f64> {
+        let (k, h, l) = (self.k, g.step, self.l);
+        let dim = self.d as f64;
+        let s1: f64 = z.iter().take(self.d).sum();
+        if !s1.is_finite() {
+            return None;
+        }
+        // The node nearest the vertex S1/d of the (concave) exponent is the largest term.
+        let pos = ((s1 / dim - g.low) / h).round();
+        let last = l.saturating_sub(1);
+        let js = if pos >= last as f64 {
+            last
+        } else if pos > 0.0 {
+            // 0 < pos < last <= L: exact in usize.
+            #[allow(clippy::cast_possible_truncation, clippy::cast_sign_loss)]
+            let j = pos as usize;
+            j
+        } else {
+            0
+        };
+        let d2 = (z - self.centers.get(js)?).norm_squared();
+        let peak = math::exp(-k * d2);
+        let gj = g.low + h * js as f64;
+        let mut up = math::exp(-k * h * (dim * (2.0 * gj + h) - 2.0 * s1));
+        let mut down = math::exp(-k * h * (2.0 * s1 - dim * (2.0 * gj - h)));
+        let mut acc = peak;
+        let mut term = peak;
+        for _ in js + 1..l {
+            term *= up;
+            acc += term;
+            up *= g.q;
+        }
+        term = peak;
+        for _ in 0..js {
+            term *= down;
+            acc += term;
+            down *= g.q;
+        }
+        Some(acc)
+    }
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn grid_recurrence_matches_the_direct_sum() {
+        // Example A's grids and a descending, offset, 2-node and 64-node one.
+        let grids: [(usize, f64, f64, usize, f64); 6] = [
+            (3, -5.0, 5.0, 11, 2.0),
+            (4, -5.0, 5.0, 11, 2.0),
+            (4, 3.0, -2.0, 7, 0.7),
+            (2, 0.25, 0.75, 2, 0.3),
+            (4, -50.0, 50.0, 64, 5.0),
+            (1, -1.0, 1.0, 5, 10.0),
+        ];
+        let mut seed = 0x9e37_79b9_7f4a_7c15_u64;
+        let mut next = || {
+            seed ^= seed << 13;
+            seed ^= seed >> 7;
+            seed ^= seed << 17;
+            (seed >> 11) as f64 / (1u64 << 53) as f64
+        };
+        for (d, lo, hi, l, w) in grids {
+            let net: Rbf<64, 4> = Rbf::diagonal(d, lo, hi, l, w).unwrap();
+            assert!(net.grid.is_some());
+            for trial in 0..2000 {
+                let scale = [0.1, 1.0, 5.0, 30.0, 300.0][trial % 5];
+                let mut z = SVector::<f64, 4>::zeros();
+                for v in z.iter_mut().take(d) {
+                    *v = scale * (2.0 * next() - 1.0);
+                }
+                let (fast, direct) = (net.p(&z), net.p_direct(&z));
+                let tol = 1e-13 * direct.max(f64::MIN_POSITIVE);
+                assert!(
+                    (fast - direct).abs() <= tol,
+                    "{d} {lo} {hi} {l}: {z:?} {fast} {direct}"
+                );
+            }
+            // Far away and non-finite inputs.
+            let far = SVector::<f64, 4>::from_element(1e300);
+            assert_eq!(net.p(&far), 0.0);
+            let inf = SVector::<f64, 4>::from_element(f64::INFINITY);
+            assert_eq!(net.p(&inf), net.p_direct(&inf));
+        }
+        // Rows equal to a diagonal grid are detected; other rows are summed directly.
+        let rows: Vec<f64> = (0..11).flat_map(|j| [-5.0 + j as f64; 3]).collect();
+        let net: Rbf<11, 3> = Rbf::from_flat(3, &rows, 2.0).unwrap();
+        assert_eq!(net, Rbf::diagonal(3, -5.0, 5.0, 11, 2.0).unwrap());
+        let mut off = rows.clone();
+        off[4] += 1e-9;
+        assert!(Rbf::<11, 3>::from_flat(3, &off, 2.0)
+            .unwrap()
+            .grid
+            .is_none());
+    }
 
     #[test]
     fn p_equals_sum_of_squared_phis() {

@@ -2,10 +2,11 @@
 //! into blocks changes no bit, a failing run stops alone, and the online metrics match their
 //! definitions.
 
-use fxtc_core::bank::{step_block, Metrics, Refs, Run, Sample, Status, THRESHOLDS};
+use fxtc_core::bank::{step_block, LawLane, Metrics, Refs, Run, Sample, Status, THRESHOLDS};
 use fxtc_core::{presets, Controller, Mode, StepError};
 
 type C = Controller<2, 11, 4>;
+type R = Run<2, LawLane<2, 11, 4>>;
 
 fn controller() -> C {
     let cfg = presets::example_a(Mode::Paper).unwrap_or_else(|e| unreachable!("{e}"));
@@ -41,7 +42,10 @@ fn sample(k: usize, xd: &[f64]) -> Sample<'_> {
 fn each_run_equals_its_controller_alone_and_blocks_do_not_matter() {
     let m = 37;
     let steps = 120;
-    let mut whole: Vec<Run<2, 11, 4>> = (0..m).map(|_| Run::new(controller())).collect();
+    let nets = controller().config().rbf;
+    let mut whole: Vec<R> = (0..m)
+        .map(|_| Run::new(LawLane::new(&controller())))
+        .collect();
     let mut split = whole.clone();
     let mut alone: Vec<C> = (0..m).map(|_| controller()).collect();
     let (mut u_whole, mut u_split) = (vec![0.0; m], vec![0.0; m]);
@@ -51,7 +55,15 @@ fn each_run_equals_its_controller_alone_and_blocks_do_not_matter() {
         let x = inputs(m, k);
         let xd: Vec<f64> = (0..m).map(|i| 0.01 * i as f64).collect();
         let s = sample(k, &xd);
-        step_block(&mut whole, 0, &s, &x, &mut u_whole, Some(&mut z_whole));
+        step_block(
+            &nets,
+            &mut whole,
+            0,
+            &s,
+            &x,
+            &mut u_whole,
+            Some(&mut z_whole),
+        );
         // Blocks of 1, 5 and the rest, each with its global offset.
         let mut lo = 0;
         for size in [1, 5, 13, m] {
@@ -60,6 +72,7 @@ fn each_run_equals_its_controller_alone_and_blocks_do_not_matter() {
                 break;
             }
             step_block(
+                &nets,
                 &mut split[lo..hi],
                 lo,
                 &s,
@@ -103,7 +116,10 @@ fn each_run_equals_its_controller_alone_and_blocks_do_not_matter() {
 #[test]
 fn a_failing_run_stops_alone() {
     let m = 4;
-    let mut runs: Vec<Run<2, 11, 4>> = (0..m).map(|_| Run::new(controller())).collect();
+    let nets = controller().config().rbf;
+    let mut runs: Vec<R> = (0..m)
+        .map(|_| Run::new(LawLane::new(&controller())))
+        .collect();
     let mut u = vec![0.0; m];
     for k in 0..10 {
         let mut x = inputs(m, k);
@@ -111,7 +127,7 @@ fn a_failing_run_stops_alone() {
             x[2 * 2] = 0.9; // run 2 leaves the barrier |z_1| < 0.6 at sample 3
         }
         let xd = vec![0.0; m];
-        let stopped = step_block(&mut runs, 0, &sample(k, &xd), &x, &mut u, None);
+        let stopped = step_block(&nets, &mut runs, 0, &sample(k, &xd), &x, &mut u, None);
         assert_eq!(stopped, usize::from(k == 3));
     }
     for (i, r) in runs.iter().enumerate() {
@@ -145,11 +161,20 @@ fn a_failing_run_stops_alone() {
 fn metrics_follow_their_definitions() {
     // One run fed |z_1| = 0.3, 0.04, 0.015, 0.005, 0.005 (xd = 0) with end = 0.004 s.
     let seq = [0.3, 0.04, 0.015, 0.005, 0.005, 0.2];
-    let mut run = Run::new(controller());
+    let nets = controller().config().rbf;
+    let mut run = Run::new(LawLane::new(&controller()));
     for (k, &x1) in seq.iter().enumerate() {
         let t = k as f64 * 1e-3;
         assert!(run
-            .step_sample(k as u64, t, 0.0045, &[x1, -0.3], [0.0, 0.0, 0.0], 1e-3)
+            .step_sample(
+                &nets,
+                k as u64,
+                t,
+                0.0045,
+                &[x1, -0.3],
+                [0.0, 0.0, 0.0],
+                1e-3
+            )
             .is_some());
     }
     let mt: Metrics<2> = run.metrics;

@@ -241,10 +241,13 @@ fn bit_identical_run_after_run() {
 #[test]
 fn closed_loop_checksum_is_pinned() {
     let (paper, compensated) = if cfg!(feature = "std") {
-        (0x7049_97d7_3e6c_51f1, 0x0feb_8316_8be3_4456)
+        (0x06e8_c58f_8af7_2aba, 0xe941_4d47_d768_f6d5)
     } else {
-        (0x5345_7ab5_c7a2_1975, 0xe9eb_7e83_ec44_4c6b)
+        (0xdcbf_3687_a9c4_a970, 0x8870_6ffd_9368_99a1)
     };
-    assert_eq!(trajectory_hash(Mode::Paper), paper);
-    assert_eq!(trajectory_hash(Mode::Compensated), compensated);
+    let got = (
+        trajectory_hash(Mode::Paper),
+        trajectory_hash(Mode::Compensated),
+    );
+    assert_eq!(got, (paper, compensated), "{:#018x} {:#018x}", got.0, got.1);
 }

@@ -32,13 +32,17 @@ macro_rules! stub_doc {
 
 mod bank;
 mod batch;
+mod compiled;
 mod config;
 mod controller;
 mod convert;
 mod dispatch;
 mod errors;
+mod overrides;
 mod persist;
+mod plant;
 mod record;
+mod recorder;
 
 use fxtc_core::presets::{self, motor};
 use fxtc_core::Mode;
@@ -129,9 +133,9 @@ fn _fxtc(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<controller::PyController>()?;
     m.add_class::<record::PyStepRecord>()?;
     m.add_class::<bank::PyBank>()?;
-    m.add_class::<bank::PyRecorder>()?;
-    m.add_class::<bank::PyCompiled>()?;
-    m.add_function(wrap_pyfunction!(bank::libm_exp, m)?)?;
+    m.add_class::<recorder::PyRecorder>()?;
+    m.add_class::<compiled::PyCompiled>()?;
+    m.add_function(wrap_pyfunction!(plant::libm_exp, m)?)?;
     m.add_function(wrap_pyfunction!(noop, m)?)?;
     m.add_function(wrap_pyfunction!(validate_config, m)?)?;
     m.add_function(wrap_pyfunction!(preset_config, m)?)?;

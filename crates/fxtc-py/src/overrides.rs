@@ -1,0 +1,149 @@
+//! Per-run overrides of a bank's configuration: reading them from the dict of arrays, the
+//! configuration of run `i`, and errors that name the run and the field.
+
+use numpy::PyReadonlyArray1;
+use pyo3::prelude::*;
+use pyo3::types::PyDict;
+
+use crate::config::Parsed;
+use crate::errors::{config_error, from_config_error, input_error};
+
+/// Names of the scalar and list fields that may be overridden per run.
+const SCALARS: [&str; 3] = ["alpha", "beta", "b"];
+const LISTS: [&str; 9] = ["kb", "c1", "c2", "c3", "a", "gamma", "r", "tau", "theta0"];
+
+/// One override: the field, and its values row by row (`width` per run).
+pub(crate) struct Override {
+    name: String,
+    width: usize,
+    values: Vec<f64>,
+    /// Whether the field is a list (an index is printed in messages).
+    list: bool,
+}
+
+fn repr_f64(v: f64) -> String {
+    // Python's repr: the shortest form that round-trips.
+    let s = format!("{v:?}");
+    s.strip_suffix(".0").map_or(s.clone(), str::to_string)
+}
+
+/// Reads `overrides` (a dict of float64 arrays with leading dimension `m`).
+pub(crate) fn read_overrides(
+    py: Python<'_>,
+    parsed: &Parsed,
+    overrides: Option<&Bound<'_, PyDict>>,
+    m: usize,
+) -> PyResult<Vec<Override>> {
+    let mut out = Vec::new();
+    let Some(dict) = overrides else {
+        return Ok(out);
+    };
+    for (key, value) in dict.iter() {
+        let name: String = key.extract()?;
+        let list_pos = LISTS.iter().position(|k| *k == name);
+        let is_scalar = SCALARS.contains(&name.as_str());
+        if list_pos.is_none() && !is_scalar {
+            return Err(config_error(
+                py,
+                &format!(
+                    "overrides.{name}: not a numeric configuration field (expected one of {}, {})",
+                    SCALARS.join(", "),
+                    LISTS.join(", ")
+                ),
+                Some(&name),
+                None,
+                None,
+            ));
+        }
+        let width = list_pos
+            .and_then(|p| parsed.lists.get(p))
+            .map_or(1, Vec::len);
+        let arr: PyReadonlyArray1<'_, f64> = value.extract().map_err(|_| {
+            input_error(
+                py,
+                &format!("overrides.{name}: expected a float64 array of shape ({m}, ...)"),
+                "overrides",
+            )
+        })?;
+        let flat = arr.as_slice().map_err(|_| {
+            input_error(
+                py,
+                &format!("overrides.{name}: expected a contiguous array"),
+                "overrides",
+            )
+        })?;
+        if flat.len() != m.saturating_mul(width) {
+            return Err(input_error(
+                py,
+                &format!(
+                    "overrides.{name}: expected {} values ({m} runs x {width}), got {}",
+                    m.saturating_mul(width),
+                    flat.len()
+                ),
+                "overrides",
+            ));
+        }
+        out.push(Override {
+            name,
+            width,
+            values: flat.to_vec(),
+            list: list_pos.is_some(),
+        });
+    }
+    Ok(out)
+}
+
+/// The configuration of run `i`: `base` with the run's overrides.
+pub(crate) fn run_config(base: &Parsed, overrides: &[Override], i: usize) -> Parsed {
+    let mut p = base.clone();
+    for o in overrides {
+        let row = o.values.get(i * o.width..(i + 1) * o.width).unwrap_or(&[]);
+        match o.name.as_str() {
+            "alpha" => p.alpha = row.first().copied().unwrap_or(f64::NAN),
+            "beta" => p.beta = row.first().copied().unwrap_or(f64::NAN),
+            "b" => p.b = row.first().copied().unwrap_or(f64::NAN),
+            name => {
+                if let Some(slot) = LISTS
+                    .iter()
+                    .position(|k| *k == name)
+                    .and_then(|pos| p.lists.get_mut(pos))
+                {
+                    slot.clear();
+                    slot.extend_from_slice(row);
+                }
+            }
+        }
+    }
+    p
+}
+
+/// A config error of run `i`, named after the override when the field is overridden.
+pub(crate) fn override_error(
+    py: Python<'_>,
+    err: &fxtc_core::ConfigError,
+    overrides: &[Override],
+    i: usize,
+) -> PyErr {
+    let field = err.field.name();
+    let Some(o) = overrides.iter().find(|o| o.name == field) else {
+        // Not an overridden field: the base configuration is invalid.
+        return from_config_error(py, err);
+    };
+    let text = err.to_string();
+    let problem = text.split_once(": ").map_or(text.as_str(), |(_, p)| p);
+    let position = match (o.list, err.index) {
+        (true, Some(j)) => format!("[{i}, {j}]"),
+        _ => format!("[{i}]"),
+    };
+    let value = o
+        .values
+        .get(i * o.width + err.index.unwrap_or(0))
+        .copied()
+        .unwrap_or(f64::NAN);
+    let message = format!(
+        "overrides.{field}{position} = {}: {problem}",
+        repr_f64(value)
+    );
+    let obj = value.into_pyobject(py).ok().map(Bound::into_any);
+    config_error(py, &message, Some(field), err.index, obj.as_ref())
+}

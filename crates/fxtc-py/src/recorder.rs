@@ -1,0 +1,288 @@
+//! `_Recorder`: one controller that writes every recorded signal of a sample into
+//! preallocated rows (internal; `fxtc.simulate` steps it once per sample).
+
+use numpy::{PyArray1, PyArrayMethods, PyReadonlyArray1};
+use pyo3::prelude::*;
+use pyo3::types::{PyDict, PyList, PyTuple};
+
+use crate::config::parse;
+use crate::dispatch::{with_controller, Inner};
+use crate::errors::{from_config_error, from_step_error, input_error};
+
+/// One controller recording a closed-loop run into preallocated rows (internal).
+///
+/// :func:`fxtc.simulate` steps it once per sample.
+///
+/// Parameters
+/// ----------
+/// cfg : dict
+///     Configuration (``Controller.to_config()``).
+/// state : numpy.ndarray
+///     Start state (``Controller.get_state()``).
+/// capacity : int
+///     Number of rows ``K``.
+/// nx : int
+///     Physical state dimension.
+#[pyclass(name = "_Recorder", module = "fxtc._fxtc")]
+pub(crate) struct PyRecorder {
+    ctrl: Inner,
+    n: usize,
+    nx: usize,
+    capacity: usize,
+    rows: usize,
+    /// `x, x_ctrl, xd (3), u, v, z, varrho, theta_hat, s (n - 1)` per row.
+    x: Vec<f64>,
+    xc: Vec<f64>,
+    xd: Vec<f64>,
+    u: Vec<f64>,
+    v: Vec<f64>,
+    z: Vec<f64>,
+    varrho: Vec<f64>,
+    theta: Vec<f64>,
+    s: Vec<f64>,
+    /// State before the last successful step, and that step's inputs.
+    prev_state: Vec<f64>,
+    last_x: Vec<f64>,
+    last_refs: [f64; 3],
+    scratch: Vec<f64>,
+}
+
+fn read_row(obj: &Bound<'_, PyAny>, out: &mut [f64], name: &str) -> PyResult<()> {
+    let py = obj.py();
+    let len = out.len();
+    let wrong = || input_error(py, &format!("{name}: expected {len} numbers"), name);
+    if let Ok(t) = obj.cast::<PyTuple>() {
+        if t.len() != out.len() {
+            return Err(wrong());
+        }
+        for (d, item) in out.iter_mut().zip(t.iter()) {
+            *d = item.extract::<f64>()?;
+        }
+        return Ok(());
+    }
+    if let Ok(l) = obj.cast::<PyList>() {
+        if l.len() != out.len() {
+            return Err(wrong());
+        }
+        for (d, item) in out.iter_mut().zip(l.iter()) {
+            *d = item.extract::<f64>()?;
+        }
+        return Ok(());
+    }
+    let seq = obj.try_iter()?;
+    let mut count = 0;
+    for item in seq {
+        let item = item?;
+        let slot = out.get_mut(count).ok_or_else(wrong)?;
+        *slot = item.extract::<f64>()?;
+        count += 1;
+    }
+    if count != out.len() {
+        return Err(wrong());
+    }
+    Ok(())
+}
+
+#[pymethods]
+impl PyRecorder {
+    #[new]
+    fn new(
+        py: Python<'_>,
+        cfg: &Bound<'_, PyAny>,
+        state: PyReadonlyArray1<'_, f64>,
+        capacity: usize,
+        nx: usize,
+    ) -> PyResult<Self> {
+        let parsed = parse(cfg)?;
+        let n = parsed.order;
+        let mut one = Inner::new(&parsed).map_err(|e| from_config_error(py, &e))?;
+        let st = state.as_slice()?;
+        with_controller!(&mut one, c => c.import_state(st))
+            .map_err(|e| crate::errors::from_state_error(py, &e))?;
+        let rows = |w: usize| -> PyResult<Vec<f64>> {
+            let len = capacity
+                .checked_mul(w)
+                .ok_or_else(|| input_error(py, "capacity: too large", "capacity"))?;
+            let mut v = Vec::new();
+            v.try_reserve_exact(len)
+                .map_err(|_| pyo3::exceptions::PyMemoryError::new_err("result arrays"))?;
+            Ok(v)
+        };
+        Ok(Self {
+            n,
+            nx,
+            capacity,
+            rows: 0,
+            x: rows(nx)?,
+            xc: rows(n)?,
+            xd: rows(3)?,
+            u: rows(1)?,
+            v: rows(1)?,
+            z: rows(n)?,
+            varrho: rows(n)?,
+            theta: rows(n)?,
+            s: rows(n - 1)?,
+            prev_state: st.to_vec(),
+            last_x: vec![0.0; n],
+            last_refs: [0.0; 3],
+            scratch: vec![0.0; nx.max(n)],
+            ctrl: one,
+        })
+    }
+
+    /// Step and record the next row (nothing is recorded on an error).
+    ///
+    /// Parameters
+    /// ----------
+    /// x : sequence of float
+    ///     Physical state.
+    /// x_ctrl : sequence of float
+    ///     State in controller coordinates.
+    /// refs : tuple of float
+    ///     ``(xd, xd_dot, xd_ddot)``.
+    /// dt : float
+    ///     Sampling period [s].
+    /// actuate : callable, optional
+    ///     ``actuate(u) -> v``; the identity if ``None``.
+    ///
+    /// Returns
+    /// -------
+    /// float
+    ///     The physical input ``v``.
+    #[pyo3(signature = (x, x_ctrl, refs, dt, actuate=None))]
+    fn step(
+        &mut self,
+        py: Python<'_>,
+        x: &Bound<'_, PyAny>,
+        x_ctrl: &Bound<'_, PyAny>,
+        refs: &Bound<'_, PyAny>,
+        dt: f64,
+        actuate: Option<&Bound<'_, PyAny>>,
+    ) -> PyResult<f64> {
+        if self.rows >= self.capacity {
+            return Err(input_error(py, "recorder is full", "capacity"));
+        }
+        let n = self.n;
+        let mut xc = [0.0_f64; fxtc_core::MAX_ORDER];
+        let xc = xc.get_mut(..n).unwrap_or(&mut []);
+        read_row(x_ctrl, xc, "x_ctrl")?;
+        let mut r = [0.0_f64; 3];
+        read_row(refs, &mut r, "reference")?;
+        let [xd, xd_dot, xd_ddot] = r;
+        let mut before = [0.0_f64; 2 * fxtc_core::MAX_ORDER];
+        let before = before.get_mut(..2 * n).unwrap_or(&mut []);
+        let out = with_controller!(&mut self.ctrl, c => {
+            let _ = c.export_state(before);
+            match c.step(xc, xd, xd_dot, xd_ddot, dt) {
+                Ok(out) => {
+                    let terms = out.terms;
+                    let u = out.u;
+                    for t in terms.iter().take(n) {
+                        self.z.push(t.z);
+                        self.varrho.push(t.varrho);
+                    }
+                    let st = c.state();
+                    self.theta.extend(st.theta_hat.iter().take(n));
+                    self.s.extend(st.s.iter().take(n - 1));
+                    Ok(u)
+                }
+                Err(e) => Err(e),
+            }
+        });
+        let u = out.map_err(|e| from_step_error(py, &e))?;
+        let v = match actuate {
+            Some(f) => f.call1((u,)).and_then(|o| o.extract::<f64>()),
+            None => Ok(u),
+        };
+        let v = match v {
+            Ok(v) => v,
+            Err(e) => {
+                // Roll back the rows written above; the controller has stepped (the caller
+                // records the failure and stops).
+                self.z.truncate(self.rows * n);
+                self.varrho.truncate(self.rows * n);
+                self.theta.truncate(self.rows * n);
+                self.s.truncate(self.rows * (n - 1));
+                return Err(e);
+            }
+        };
+        let scratch = self.scratch.get_mut(..self.nx).unwrap_or(&mut []);
+        if let Err(e) = read_row(x, scratch, "x") {
+            self.z.truncate(self.rows * n);
+            self.varrho.truncate(self.rows * n);
+            self.theta.truncate(self.rows * n);
+            self.s.truncate(self.rows * (n - 1));
+            return Err(e);
+        }
+        self.x.extend_from_slice(scratch);
+        self.xc.extend_from_slice(xc);
+        self.xd.extend_from_slice(&r);
+        self.u.push(u);
+        self.v.push(v);
+        self.prev_state.clear();
+        self.prev_state.extend_from_slice(before);
+        self.last_x.clear();
+        self.last_x.extend_from_slice(xc);
+        self.last_refs = r;
+        self.rows += 1;
+        Ok(v)
+    }
+
+    /// int: Number of rows recorded.
+    #[getter]
+    fn rows(&self) -> usize {
+        self.rows
+    }
+
+    /// Return the inputs of the last recorded step.
+    ///
+    /// Returns
+    /// -------
+    /// tuple or None
+    ///     ``(state_before, x_ctrl, (xd, xd_dot, xd_ddot))``, ``None`` before any step.
+    fn last_step<'py>(&self, py: Python<'py>) -> PyResult<Option<Bound<'py, PyTuple>>> {
+        if self.rows == 0 {
+            return Ok(None);
+        }
+        let st = PyArray1::from_slice(py, &self.prev_state);
+        let x = PyArray1::from_slice(py, &self.last_x);
+        let [a, b, c] = self.last_refs;
+        Ok(Some(PyTuple::new(
+            py,
+            [
+                st.into_any(),
+                x.into_any(),
+                PyTuple::new(py, [a, b, c])?.into_any(),
+            ],
+        )?))
+    }
+
+    /// Hand over the recorded rows (the recorder is empty afterwards).
+    ///
+    /// Returns
+    /// -------
+    /// dict
+    ///     Arrays ``x, x_ctrl, xd, u, v, z, varrho, theta_hat, s`` with one row per sample.
+    fn take<'py>(&mut self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
+        let k = self.rows;
+        let d = PyDict::new(py);
+        let put = |name: &str, data: Vec<f64>, w: Option<usize>| -> PyResult<()> {
+            let a = PyArray1::from_vec(py, data);
+            match w {
+                Some(w) => d.set_item(name, a.reshape([k, w])?),
+                None => d.set_item(name, a),
+            }
+        };
+        put("x", std::mem::take(&mut self.x), Some(self.nx))?;
+        put("x_ctrl", std::mem::take(&mut self.xc), Some(self.n))?;
+        put("xd", std::mem::take(&mut self.xd), Some(3))?;
+        put("u", std::mem::take(&mut self.u), None)?;
+        put("v", std::mem::take(&mut self.v), None)?;
+        put("z", std::mem::take(&mut self.z), Some(self.n))?;
+        put("varrho", std::mem::take(&mut self.varrho), Some(self.n))?;
+        put("theta_hat", std::mem::take(&mut self.theta), Some(self.n))?;
+        put("s", std::mem::take(&mut self.s), Some(self.n - 1))?;
+        self.rows = 0;
+        Ok(d)
+    }
+}
