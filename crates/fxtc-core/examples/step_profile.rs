@@ -9,6 +9,8 @@
 //! valgrind --tool=callgrind $P step 20000     # + 20,000 steps
 //! valgrind --tool=callgrind $P floor 20000    # + 20,000 floors
 //! $P time                                     # interleaved step/floor medians and ratio
+//! valgrind --tool=callgrind $P bank 20        # + 20 samples of a 10,000-run bank
+//! $P bank-time                                # bank cost per controller step (median)
 //! ```
 //!
 //! Instructions per step = (`step` total - `none` total) / 20,000, and likewise for the floor.
@@ -25,6 +27,7 @@
 use std::hint::black_box;
 use std::time::Instant;
 
+use fxtc_core::bank::{step_block, LawLane, Refs, Run, Sample as BankSample};
 use fxtc_core::presets::{self, ExampleA};
 use fxtc_core::{math, Controller, Mode};
 use nalgebra::SVector;
@@ -76,6 +79,38 @@ fn floor(nets: &[fxtc_core::Rbf<11, 4>], s: &Sample) -> f64 {
         }
     }
     acc
+}
+
+/// Runs of the bank figure.
+const RUNS: usize = 10_000;
+
+/// `samples` samples of a bank of [`RUNS`] Example-A runs (run `i` offset by `1e-6 i` from
+/// the recorded closed loop); returns the median time per controller step over the samples.
+fn bank(ctrl: &ExampleA, data: &[Sample], dt: f64, samples: usize) -> (f64, f64) {
+    let nets = ctrl.config().rbf;
+    let mut runs = vec![Run::new(LawLane::new(ctrl)); RUNS];
+    let mut x = vec![0.0; 2 * RUNS];
+    let mut u = vec![0.0; RUNS];
+    let mut times = Vec::with_capacity(samples);
+    for k in 0..samples {
+        let (xs, xd, v, a) = data[k % data.len()];
+        for (i, row) in x.chunks_exact_mut(2).enumerate() {
+            row[0] = xs[0] + 1e-6 * i as f64;
+            row[1] = xs[1];
+        }
+        let s = BankSample::new(
+            k as u64,
+            k as f64 * dt,
+            dt,
+            Refs::All(xd),
+            Refs::All(v),
+            Refs::All(a),
+        );
+        let t0 = Instant::now();
+        step_block(&nets, &mut runs, 0, &s, &x, &mut u, None);
+        times.push(t0.elapsed().as_secs_f64() * 1e9 / RUNS as f64);
+    }
+    (median(&mut times), u.iter().sum())
 }
 
 fn median(v: &mut [f64]) -> f64 {
@@ -136,7 +171,13 @@ fn main() {
                 median(&mut ratio)
             );
         }
-        other => panic!("unknown mode {other}: use none, step, floor or time"),
+        "bank" => acc += bank(&ctrl, &data, dt, n).1,
+        "bank-time" => {
+            let (ns, sum) = bank(&ctrl, &data, dt, 500);
+            acc += sum;
+            println!("bank of {RUNS} runs: {ns:.1} ns per controller step (median of 500 samples)");
+        }
+        other => panic!("unknown mode {other}: use none, step, floor, time, bank or bank-time"),
     }
     black_box(acc);
 }

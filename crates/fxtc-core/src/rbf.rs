@@ -25,7 +25,8 @@
 //! ```
 //!
 //! `P` is then summed outward from the node `j*` nearest the vertex `S1/d` (the largest
-//! term, computed directly), with three `exp` instead of `l`. Every ratio is at most 1 away
+//! term, computed directly), with two `exp` instead of `l` (the first ratios up and down
+//! multiply to `q`). Every ratio is at most 1 away
 //! from `j*`, so nothing overflows, and an underflow of the largest term means every term
 //! underflows. The products round differently from the direct sum: `P` agrees with it to a
 //! few ulps per node (about 1e-14 relative for 11 nodes; `docs/numerics.md`).
@@ -320,7 +321,7 @@ impl<const L: usize, const D: usize> Rbf<L, D> {
     /// `P(Z) = Phi(Z)^T Phi(Z) = sum_j exp(-2 ||Z - mu_j||^2 / eta^2)`.
     ///
     /// `z` must be zero beyond the first `d` coordinates (the controller guarantees this).
-    /// One `exp` per node, or three on a uniform diagonal grid (see the module docs);
+    /// One `exp` per node, or two on a uniform diagonal grid (see the module docs);
     /// non-finite coordinates give `P = 0` (every node is infinitely far).
     #[inline]
     #[must_use]
@@ -353,12 +354,12 @@ impl<const L: usize, const D: usize> Rbf<L, D> {
             return None;
         }
         // The node nearest the vertex S1/d of the (concave) exponent is the largest term.
-        let pos = ((s1 / dim - g.low) / h).round();
+        let pos = (s1 / dim - g.low) / h + 0.5;
         let last = l.saturating_sub(1);
         let js = if pos >= last as f64 {
             last
-        } else if pos > 0.0 {
-            // 0 < pos < last <= L: exact in usize.
+        } else if pos >= 1.0 {
+            // 1 <= pos < last <= L: the cast truncates to floor(pos), exact in usize.
             #[allow(clippy::cast_possible_truncation, clippy::cast_sign_loss)]
             let j = pos as usize;
             j
@@ -368,8 +369,9 @@ impl<const L: usize, const D: usize> Rbf<L, D> {
         let d2 = (z - self.centers.get(js)?).norm_squared();
         let peak = math::exp(-k * d2);
         let gj = g.low + h * js as f64;
+        // The first ratios up and down multiply to q: one `exp` and one division.
         let mut up = math::exp(-k * h * (dim * (2.0 * gj + h) - 2.0 * s1));
-        let mut down = math::exp(-k * h * (2.0 * s1 - dim * (2.0 * gj - h)));
+        let mut down = g.q / up;
         let mut acc = peak;
         let mut term = peak;
         for _ in js + 1..l {
