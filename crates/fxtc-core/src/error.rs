@@ -57,6 +57,12 @@ pub enum Field {
     RbfLow,
     /// `rbf[i].high`, the last centre coordinate of a diagonal grid.
     RbfHigh,
+    /// `k`, the linear gains of a baseline controller (see [`crate::baseline`]).
+    K,
+    /// `c`, the barrier-term gains of the BLF baseline (see [`crate::baseline`]).
+    C,
+    /// `ki`, the integral gains of the integral baseline (see [`crate::baseline`]).
+    Ki,
 }
 
 impl Field {
@@ -85,6 +91,9 @@ impl Field {
             Self::RbfNodes => "nodes",
             Self::RbfLow => "low",
             Self::RbfHigh => "high",
+            Self::K => "k",
+            Self::C => "c",
+            Self::Ki => "ki",
         }
     }
 

@@ -99,6 +99,7 @@
 pub mod adaptive;
 pub mod bank;
 pub mod barrier;
+pub mod baseline;
 pub mod bound;
 pub mod builder;
 pub mod config;
