@@ -6,7 +6,7 @@ use crate::error::{ConfigError, Field, Problem};
 /// The gains of a baseline, as slices (`n` is the length of `k`).
 ///
 /// A gain the kind does not use (`c` but for [`Kind::Blf`], `ki` but for
-/// [`Kind::Integral`]) is ignored, as `BaselineBank` ignores it.
+/// [`Kind::Integral`]) is ignored, as the Python `BaselineBank` ignores it.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Gains<'a> {
     /// `k_1 .. k_n`, finite and `> 0`; their number sets the order `n`.

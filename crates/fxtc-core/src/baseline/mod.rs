@@ -279,7 +279,8 @@ impl<const N: usize> Baseline<N> {
 
     /// [`Lane::step`] without the shared data: steps on `x`, `refs = [xd, xd_dot, xd_ddot]`
     /// and `dt`, returns `u` and writes `z_1 .. z_n` into `z` (the other entries are left as
-    /// they are).
+    /// they are). (Method-call syntax `b.step(..)` picks the inherent [`step`](Self::step);
+    /// the trait's is `Lane::step(&mut b, &(), ..)`, which calls this.)
     ///
     /// # Errors
     /// Every error of [`update`](Self::update); the state and `z` are then unchanged.
