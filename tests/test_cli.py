@@ -17,7 +17,6 @@ from fxtc import cli
 from fxtc.reproduce import (
     BASELINE_VARIANTS,
     EXTRA_OUTPUTS,
-    FT_BASELINE_T_END,
     FT_CONTROLLERS,
     FT_LEVELS,
     METRIC_KEYS,
@@ -118,8 +117,7 @@ def _check_extras(out: Path, horizon: float, mc_samples: int) -> None:
     assert list(doc["fixed_time"]) == list(FT_CONTROLLERS)
     for name, ft in doc["fixed_time"].items():
         assert len(ft["starts"]) == 2 * len(FT_LEVELS)
-        t_end = min(horizon, FT_BASELINE_T_END) if name == "blf" else horizon
-        assert ft["summary"]["t_end"] == pytest.approx(t_end) and ft["summary"]["dt"] == 1e-4
+        assert ft["summary"]["t_end"] == pytest.approx(horizon) and ft["summary"]["dt"] == 1e-4
         if name == "blf":
             assert ft["bound"] is None
         else:

@@ -20,7 +20,7 @@ from __future__ import annotations
 import os
 import sys
 import threading
-from collections.abc import Callable, Mapping
+from collections.abc import Callable, Mapping, Sequence
 from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -46,6 +46,9 @@ BoolArray = npt.NDArray[np.bool_]
 #: Names of the numeric configuration fields that may be overridden per run.
 SCALAR_FIELDS = ("alpha", "beta", "b")
 LIST_FIELDS = ("kb", "c1", "c2", "c3", "a", "gamma", "r", "tau", "theta0")
+#: The same for a baseline configuration (``{"kind": "dsc" | "blf" | "integral", ...}``).
+BASELINE_LIST_FIELDS = ("k", "tau", "kb", "c", "ki")
+BASELINE_KINDS = ("dsc", "blf", "integral")
 
 #: Bytes of one run besides recorded trajectories (controller, metrics, NumPy work arrays),
 #: an upper estimate used by the memory check.
@@ -196,23 +199,24 @@ def _read_overrides(
     columns: dict[str, FloatArray] = {}
     if not overrides:
         return flat, columns
+    scalars, lists = _fields(cfg)
     for name, values in overrides.items():
-        if name in SCALAR_FIELDS:
+        if name in scalars:
             width = 1
-        elif name in LIST_FIELDS:
-            width = len(cfg[name])
+        elif name in lists:
+            width = _width(cfg, name)
         else:
             raise ConfigError(
                 f"overrides.{name}: not a numeric configuration field "
-                f"(one of {', '.join(SCALAR_FIELDS + LIST_FIELDS)})",
+                f"(one of {', '.join(scalars + lists)})",
                 field=str(name),
             )
         try:
             arr = np.array(values, dtype=np.float64)
         except (TypeError, ValueError) as err:
             raise ConfigError(f"overrides.{name}: must be numbers ({err})", field=name) from err
-        expected = (m,) if width == 1 and name in SCALAR_FIELDS else (m, width)
-        if arr.shape == (m,) and name in LIST_FIELDS and width == 1:
+        expected = (m,) if width == 1 and name in scalars else (m, width)
+        if arr.shape == (m,) and name in lists and width == 1:
             arr = arr.reshape(m, 1)
         if arr.shape != expected:
             raise ConfigError(
@@ -225,6 +229,23 @@ def _read_overrides(
             for j in range(width):
                 columns[f"{name}_{j + 1}"] = arr[:, j]
     return flat, columns
+
+
+def _fields(cfg: Mapping[str, Any]) -> tuple[tuple[str, ...], tuple[str, ...]]:
+    """The scalar and list fields that may be overridden in `cfg` (the law or a baseline)."""
+    if cfg.get("kind") in BASELINE_KINDS:
+        return (), BASELINE_LIST_FIELDS
+    return SCALAR_FIELDS, LIST_FIELDS
+
+
+def _width(cfg: Mapping[str, Any], name: str) -> int:
+    """Values per run of the list field `name` (a baseline's ``kb`` may be absent)."""
+    value = cfg.get(name)
+    if value is None and cfg.get("kind") in BASELINE_KINDS:
+        k = cfg.get("k")
+        n = len(k) if isinstance(k, Sequence) else 0
+        return n - 1 if name == "tau" else n
+    return len(value) if isinstance(value, Sequence) else 0
 
 
 def _per_run(value: object, m: int, name: str) -> FloatArray:
@@ -270,7 +291,7 @@ def _prepare(
     n = int(cfg.get("order", 0)) if isinstance(cfg.get("order"), int) else 0
     wrapped = _Plant(plant)
     flat, columns = _read_overrides(overrides, cfg, m)
-    widths = {k: (1 if k in SCALAR_FIELDS else len(cfg[k])) for k in flat}
+    widths = {k: (1 if k in SCALAR_FIELDS else _width(cfg, k)) for k in flat}
     onset = _onset(plant) if T0 is None else T0
     end = np.full(m, np.inf) if onset is None else _per_run(onset, m, "T0")
     if np.isnan(end).any():
@@ -283,8 +304,7 @@ def _prepare(
         memory_limit,
     )
     # Validates the configuration and every override before anything runs.
-    _fxtc._ControllerBank(cfg, m, flat or None, 1)
-    n = int(_fxtc.Controller(cfg).order)
+    n = int(_fxtc._ControllerBank(cfg, m, flat or None, 1).order)
     bounds = getattr(plant, "state_bounds", None)
     bounds_t = None if bounds is None else tuple(float(b) for b in bounds)
     if bounds_t is not None and len(bounds_t) != nx:
@@ -345,9 +365,11 @@ def simulate_many(
         :class:`fxtc.plants.ExampleA` or :class:`fxtc.plants.Electromechanical` with any
         fault of :mod:`fxtc.faults` (whose parameters may be arrays of shape ``(M,)``). A
         plant with only ``rhs(t, x, u)`` works row by row, slowly, with one warning.
-    controller : fxtc.Controller or dict
+    controller : fxtc.Controller, baseline or dict
         The configuration (a controller's ``to_config()``); every run starts from the
-        initial state.
+        initial state. A baseline of :mod:`fxtc.baselines` or
+        :class:`fxtc.claims.integral.IntegralBaseline` (or its ``to_config()``) runs compiled
+        too; its overridable fields are ``k``, ``tau``, ``kb``, ``c`` and ``ki``.
     x0 : array_like
         ``(M, n_x)`` initial physical states.
     t_end : float

@@ -15,7 +15,6 @@ from fxtc.study.cases import (
     BASELINE_VARIANTS,
     EXTRA_OUTPUTS,
     EXTRAS_THRESHOLD,
-    FT_BASELINE_T_END,
     FT_CONTROLLERS,
     FT_DT,
     FT_LEVELS,

@@ -7,6 +7,7 @@
 //! allocates nothing.
 
 use fxtc_core::bank::{step_block, Lane, LawLane, Metrics, Refs, Run, Sample, Status, BANDS};
+use fxtc_core::baseline::Baseline;
 use fxtc_core::{Controller, StepError, MAX_NODES};
 use numpy::{
     PyArray1, PyArrayMethods, PyReadonlyArray1, PyReadonlyArray2, PyReadwriteArray1,
@@ -16,6 +17,7 @@ use pyo3::prelude::*;
 use pyo3::types::{PyDict, PyList};
 use rayon::prelude::*;
 
+use crate::baseline;
 use crate::config::parse;
 use crate::dispatch::{with_controller, Inner};
 use crate::errors::{from_step_error, input_error};
@@ -30,7 +32,8 @@ pub(crate) struct Group<const N: usize, C: Lane<N>> {
     pub(crate) runs: Vec<Run<N, C>>,
 }
 
-/// The runs of a bank, sized for the order (as `dispatch::Inner`).
+/// The runs of a bank, sized for the order (as `dispatch::Inner`): the law (`O`) or a
+/// baseline (`B`).
 pub(crate) enum Runs {
     O1(Group<1, LawLane<1, MAX_NODES, 3>>),
     O2(Group<2, LawLane<2, MAX_NODES, 4>>),
@@ -40,6 +43,14 @@ pub(crate) enum Runs {
     O6(Group<6, LawLane<6, MAX_NODES, 8>>),
     O7(Group<7, LawLane<7, MAX_NODES, 9>>),
     O8(Group<8, LawLane<8, MAX_NODES, 10>>),
+    B1(Group<1, Baseline<1>>),
+    B2(Group<2, Baseline<2>>),
+    B3(Group<3, Baseline<3>>),
+    B4(Group<4, Baseline<4>>),
+    B5(Group<5, Baseline<5>>),
+    B6(Group<6, Baseline<6>>),
+    B7(Group<7, Baseline<7>>),
+    B8(Group<8, Baseline<8>>),
     /// No runs (a bank whose runs were handed to a compiled loop).
     Empty,
 }
@@ -57,6 +68,14 @@ macro_rules! with_runs {
             Runs::O6($g) => $body,
             Runs::O7($g) => $body,
             Runs::O8($g) => $body,
+            Runs::B1($g) => $body,
+            Runs::B2($g) => $body,
+            Runs::B3($g) => $body,
+            Runs::B4($g) => $body,
+            Runs::B5($g) => $body,
+            Runs::B6($g) => $body,
+            Runs::B7($g) => $body,
+            Runs::B8($g) => $body,
             Runs::Empty => $empty,
         }
     };
@@ -80,16 +99,31 @@ impl<const N: usize, const L: usize, const D: usize> Group<N, LawLane<N, L, D>> 
 }
 
 macro_rules! runs_from_groups {
-    ($($v:ident: $n:literal, $d:literal;)*) => {$(
-        impl From<Group<$n, LawLane<$n, MAX_NODES, $d>>> for Runs {
-            fn from(g: Group<$n, LawLane<$n, MAX_NODES, $d>>) -> Self {
+    ($($v:ident: $n:literal => $lane:ty;)*) => {$(
+        impl From<Group<$n, $lane>> for Runs {
+            fn from(g: Group<$n, $lane>) -> Self {
                 Self::$v(g)
             }
         }
     )*};
 }
 runs_from_groups! {
-    O1: 1, 3; O2: 2, 4; O3: 3, 5; O4: 4, 6; O5: 5, 7; O6: 6, 8; O7: 7, 9; O8: 8, 10;
+    O1: 1 => LawLane<1, MAX_NODES, 3>;
+    O2: 2 => LawLane<2, MAX_NODES, 4>;
+    O3: 3 => LawLane<3, MAX_NODES, 5>;
+    O4: 4 => LawLane<4, MAX_NODES, 6>;
+    O5: 5 => LawLane<5, MAX_NODES, 7>;
+    O6: 6 => LawLane<6, MAX_NODES, 8>;
+    O7: 7 => LawLane<7, MAX_NODES, 9>;
+    O8: 8 => LawLane<8, MAX_NODES, 10>;
+    B1: 1 => Baseline<1>;
+    B2: 2 => Baseline<2>;
+    B3: 3 => Baseline<3>;
+    B4: 4 => Baseline<4>;
+    B5: 5 => Baseline<5>;
+    B6: 6 => Baseline<6>;
+    B7: 7 => Baseline<7>;
+    B8: 8 => Baseline<8>;
 }
 
 impl Runs {
@@ -123,6 +157,11 @@ impl Runs {
 
     pub(crate) fn len(&self) -> usize {
         with_runs!(self, g => g.runs.len(), 0)
+    }
+
+    /// The order of the runs (0 without runs).
+    pub(crate) fn order(&self) -> usize {
+        with_runs!(self, g => g.runs.first().map_or(0, |r| r.lane.order()), 0)
     }
 }
 
@@ -214,19 +253,24 @@ impl PyBank {
         if m == 0 {
             return Err(input_error(py, "M = 0: at least one run is needed", "x0"));
         }
-        let base = parse(cfg)?;
-        let ovr = read_overrides(py, &base, overrides, m)?;
-        let runs = Runs::of((0..m).map(|i| {
-            let p = if ovr.is_empty() {
-                base.clone()
-            } else {
-                run_config(&base, &ovr, i)
-            };
-            Inner::new(&p).map_err(|e| override_error(py, &e, &ovr, i))
-        }))?;
+        let runs = if let Some(kind) = baseline::kind_of(cfg)? {
+            baseline::runs(py, cfg, kind, overrides, m)?
+        } else {
+            let base = parse(cfg)?;
+            let ovr = read_overrides(py, &base, overrides, m)?;
+            Runs::of((0..m).map(|i| {
+                let p = if ovr.is_empty() {
+                    base.clone()
+                } else {
+                    run_config(&base, &ovr, i)
+                };
+                Inner::new(&p).map_err(|e| override_error(py, &e, &ovr, i))
+            }))?
+        };
+        let order = runs.order();
         Ok(Self {
             runs,
-            order: base.order,
+            order,
             pool: build_pool(py, threads)?,
         })
     }

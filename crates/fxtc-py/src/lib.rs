@@ -31,6 +31,7 @@ macro_rules! stub_doc {
 }
 
 mod bank;
+mod baseline;
 mod batch;
 mod compiled;
 mod config;

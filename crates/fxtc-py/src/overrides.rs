@@ -14,7 +14,7 @@ const LISTS: [&str; 9] = ["kb", "c1", "c2", "c3", "a", "gamma", "r", "tau", "the
 
 /// One override: the field, and its values row by row (`width` per run).
 pub(crate) struct Override {
-    name: String,
+    pub(crate) name: String,
     width: usize,
     values: Vec<f64>,
     /// Whether the field is a list (an index is printed in messages).
@@ -34,30 +34,45 @@ pub(crate) fn read_overrides(
     overrides: Option<&Bound<'_, PyDict>>,
     m: usize,
 ) -> PyResult<Vec<Override>> {
+    let scalars = SCALARS.iter().map(|name| (*name, 1, false));
+    let lists = LISTS
+        .iter()
+        .zip(&parsed.lists)
+        .map(|(name, list)| (*name, list.len(), true));
+    let fields: Vec<Field> = scalars.chain(lists).collect();
+    read_fields(py, &fields, overrides, m)
+}
+
+/// An overridable field: its name, its width (values per run) and whether it is a list.
+pub(crate) type Field = (&'static str, usize, bool);
+
+/// Reads `overrides` for the fields `fields` (a dict of float64 arrays with leading
+/// dimension `m`).
+pub(crate) fn read_fields(
+    py: Python<'_>,
+    fields: &[Field],
+    overrides: Option<&Bound<'_, PyDict>>,
+    m: usize,
+) -> PyResult<Vec<Override>> {
     let mut out = Vec::new();
     let Some(dict) = overrides else {
         return Ok(out);
     };
     for (key, value) in dict.iter() {
         let name: String = key.extract()?;
-        let list_pos = LISTS.iter().position(|k| *k == name);
-        let is_scalar = SCALARS.contains(&name.as_str());
-        if list_pos.is_none() && !is_scalar {
+        let Some(&(_, width, list)) = fields.iter().find(|f| f.0 == name) else {
+            let names: Vec<&str> = fields.iter().map(|f| f.0).collect();
             return Err(config_error(
                 py,
                 &format!(
-                    "overrides.{name}: not a numeric configuration field (expected one of {}, {})",
-                    SCALARS.join(", "),
-                    LISTS.join(", ")
+                    "overrides.{name}: not a numeric configuration field (expected one of {})",
+                    names.join(", ")
                 ),
                 Some(&name),
                 None,
                 None,
             ));
-        }
-        let width = list_pos
-            .and_then(|p| parsed.lists.get(p))
-            .map_or(1, Vec::len);
+        };
         let arr: PyReadonlyArray1<'_, f64> = value.extract().map_err(|_| {
             input_error(
                 py,
@@ -87,17 +102,26 @@ pub(crate) fn read_overrides(
             name,
             width,
             values: flat.to_vec(),
-            list: list_pos.is_some(),
+            list,
         });
     }
     Ok(out)
+}
+
+impl Override {
+    /// The values of run `i` (`width` of them).
+    pub(crate) fn row(&self, i: usize) -> &[f64] {
+        self.values
+            .get(i * self.width..(i + 1) * self.width)
+            .unwrap_or(&[])
+    }
 }
 
 /// The configuration of run `i`: `base` with the run's overrides.
 pub(crate) fn run_config(base: &Parsed, overrides: &[Override], i: usize) -> Parsed {
     let mut p = base.clone();
     for o in overrides {
-        let row = o.values.get(i * o.width..(i + 1) * o.width).unwrap_or(&[]);
+        let row = o.row(i);
         match o.name.as_str() {
             "alpha" => p.alpha = row.first().copied().unwrap_or(f64::NAN),
             "beta" => p.beta = row.first().copied().unwrap_or(f64::NAN),

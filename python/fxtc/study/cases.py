@@ -25,7 +25,6 @@ __all__ = [
     "BASELINE_VARIANTS",
     "EXTRAS_THRESHOLD",
     "EXTRA_OUTPUTS",
-    "FT_BASELINE_T_END",
     "FT_CONTROLLERS",
     "FT_DT",
     "FT_LEVELS",
@@ -58,8 +57,6 @@ FT_CONTROLLERS = ("paper", "compensated", "blf")
 #: The Monte Carlo and the law's fixed-time runs last ``t_end`` (20 s), through the engine.
 #: Window of the ``Nbar`` estimate of the fixed-time sweep [s] (its first seconds).
 NBAR_T_END = 2.0
-#: Longest fixed-time run of a baseline [s]: the baselines are plain NumPy, not the engine.
-FT_BASELINE_T_END = 2.0
 #: Settling band of the extras.
 EXTRAS_THRESHOLD = 0.05
 #: Files written by the extras.

@@ -9,9 +9,8 @@ run in a worker process or in this one):
   full length, plus a recorded run over the first :data:`fxtc.study.cases.NBAR_T_END`
   seconds to estimate ``Nbar`` (``varrho_1`` is recovered from the recorded filter state
   ``s_2 = x_2 - z_2``, exactly, by inverting the filter update of ``docs/law.md`` §8);
-* :func:`baseline_sweep` - the fixed-time sweep of a baseline through the vectorised bank
-  :class:`fxtc.claims.batch.BaselineBank` (plain NumPy, so over
-  :data:`fxtc.study.cases.FT_BASELINE_T_END` seconds at most).
+* :func:`baseline_sweep` - the fixed-time sweep of a baseline through
+  :func:`fxtc.simulate_many` (the compiled baseline lanes), full length.
 """
 
 from __future__ import annotations
@@ -25,11 +24,9 @@ import numpy as np
 import numpy.typing as npt
 
 from fxtc import plants, presets
-from fxtc.analysis import ADMISSIBLE, INADMISSIBLE, VIOLATED, StartOutcome
-from fxtc.claims.batch import BaselineBank, run_baselines
+from fxtc.analysis import StartOutcome
 from fxtc.ensemble import simulate_many
 from fxtc.montecarlo.study import monte_carlo_starts, outcomes_from_table
-from fxtc.result import convergence_time
 from fxtc.simulation import Sine
 from fxtc.study import cases as plan
 
@@ -146,9 +143,9 @@ def law_sweep(
 
 def baseline_sweep(
     kind: str, gains: Mapping[str, Sequence[float]], starts: Sequence[Sequence[float]],
-    t_end: float,
+    t_end: float, threads: int | None = None,
 ) -> list[StartOutcome]:  # fmt: skip
-    """Run the fixed-time sweep of a baseline (the vectorised bank, all starts at once).
+    """Run the fixed-time sweep of a baseline (full-length runs through the engine).
 
     Parameters
     ----------
@@ -160,48 +157,19 @@ def baseline_sweep(
         ``(M, 2)`` initial states.
     t_end : float
         Length of every run [s].
+    threads : int or None, optional
+        Engine threads.
 
     Returns
     -------
     list of fxtc.analysis.StartOutcome
-        One per start (``violation_index`` is not known to the bank: ``None``).
+        One per start (``nbar`` is ``None``: the estimate is the law's).
     """
+    cfg = {"kind": kind, **{k: list(v) for k, v in gains.items()}}
     x0 = np.asarray(starts, dtype=np.float64)
-    m = x0.shape[0]
-    bank = BaselineBank(
-        kind, {k: np.tile(np.asarray(v, dtype=np.float64), (m, 1)) for k, v in gains.items()}
-    )
     dt = plan.FT_DT
-    table = run_baselines(
-        plants.ExampleA(), bank, x0, horizon_of(t_end, dt), dt, _REFERENCE, keep_z1=True
-    )
-    t = np.asarray(table.info["t"], dtype=np.float64)
-    z1 = np.asarray(table.info["z1"], dtype=np.float64)
-    xd0 = float(_REFERENCE(0.0)[0])
-    bounds = plants.ExampleA.state_bounds
-    out = []
-    for i in range(m):
-        stopped = bool(table["stopped"][i])
-        lost = np.flatnonzero(~np.isfinite(z1[i]))
-        k = int(lost[0]) if lost.size else None
-        status = ADMISSIBLE if not stopped else (INADMISSIBLE if k == 0 else VIOLATED)
-        margin = float(table["state_margin"][i])
-        out.append(
-            StartOutcome(
-                x0=tuple(float(v) for v in x0[i]),
-                z1_0=float(x0[i, 0]) - xd0,
-                status=status,
-                error_kind=None if not stopped else "BarrierViolation",
-                violation_index=None,
-                violation_time=None if k is None else float(t[k]),
-                settling_time=(
-                    convergence_time(t, z1[i], plan.EXTRAS_THRESHOLD)
-                    if status == ADMISSIBLE
-                    else None
-                ),
-                max_abs_x=None,
-                state_exceeded=bool(bounds is not None and not margin > 0.0),
-                nbar=None,
-            )
-        )
-    return out
+    table = simulate_many(
+        plants.ExampleA(), cfg, x0, horizon_of(t_end, dt), dt, _REFERENCE,
+        threads=threads, progress=False,
+    )  # fmt: skip
+    return outcomes_from_table(table.metrics, plan.EXTRAS_THRESHOLD, _REFERENCE(0.0)[0], dt)

@@ -274,7 +274,6 @@ def format_fixed_time(
     ft: Mapping[str, dict[str, Any]],
     mc_samples: int,
     horizon: float,
-    baseline_horizon: float | None = None,
 ) -> str:
     """Format ``fixed_time.md``: the Monte Carlo and the fixed-time check.
 
@@ -287,17 +286,14 @@ def format_fixed_time(
     mc_samples : int
         Samples per mode.
     horizon : float
-        Length of each run of the law [s] (the Monte Carlo and the sweep).
-    baseline_horizon : float, optional
-        Length of each sweep run of a baseline [s] (default `horizon`).
+        Length of each run [s] (the Monte Carlo and the sweeps).
 
     Returns
     -------
     str
         A Markdown document.
     """
-    b_horizon = horizon if baseline_horizon is None else baseline_horizon
-    lines = template("fixed_time.md", horizon=f"{horizon:g}", baseline_horizon=f"{b_horizon:g}")
+    lines = template("fixed_time.md", horizon=f"{horizon:g}")
     if mc:
         lines += template("fixed_time_monte_carlo.md", mc_samples=mc_samples, mc_dt=f"{MC_DT:g}")
         lines += [

@@ -172,10 +172,10 @@ def _extras_tasks(
             cost = len(x0s) * (round(horizon / plan.FT_DT) + 1) * 3.2e-7
             task = _Task(cost, ("ft", name), engine.law_sweep, (name, x0s, horizon, threads))
         else:
-            t_b = min(horizon, plan.FT_BASELINE_T_END)
             gains = plan.baseline_gains(name)
-            cost = (round(t_b / plan.FT_DT) + 1) * 1e-4
-            task = _Task(cost, ("ft", name), engine.baseline_sweep, (name, gains, x0s, t_b))
+            cost = len(x0s) * (round(horizon / plan.FT_DT) + 1) * 1e-7
+            args = (name, gains, x0s, horizon, threads)
+            task = _Task(cost, ("ft", name), engine.baseline_sweep, args)
         tasks.append(task)
     return tasks, bcases, ft_starts
 
@@ -199,9 +199,9 @@ def reproduce(
     claim with :mod:`fxtc.analysis` (``fixed_time.md``, ``fixed_time.json`` and, with
     ``figures``, ``fixed_time.png``): a Monte Carlo over ``x(0)`` (``mc_samples`` per
     mode, :data:`fxtc.study.cases.MC_DT`) and the sweep of ``z_1(0)`` toward the barrier
-    (:data:`fxtc.study.cases.FT_DT`). The law's runs last ``t_end`` and go through the
-    ensemble engine; the baseline's sweep runs last
-    ``min(t_end, FT_BASELINE_T_END)``. Every task shares one pool of worker processes.
+    (:data:`fxtc.study.cases.FT_DT`). Every run lasts ``t_end`` and goes through the
+    ensemble engine (the law's and the BLF baseline's). Every task shares one pool of
+    worker processes.
 
     Parameters
     ----------
@@ -355,7 +355,6 @@ def _write_extras(
 ) -> list[str]:
     """Assemble the extras from the task results, write their files, print a summary."""
     t_ft = engine.horizon_of(horizon, plan.FT_DT)
-    t_b = engine.horizon_of(min(horizon, plan.FT_BASELINE_T_END), plan.FT_DT)
     # Baselines.
     ours = []
     for case, row in zip(cases, rows, strict=True):
@@ -381,7 +380,7 @@ def _write_extras(
             starts,
             results[("ft", name)],
             plan.EXTRAS_THRESHOLD,
-            t_ft if name in ("paper", "compensated") else t_b,
+            t_ft,
             plan.FT_DT,
         )
     ft = {name: json_safe(r.to_dict()) for name, r in ft_results.items()}
@@ -390,7 +389,7 @@ def _write_extras(
         encoding="utf-8",
     )
     (out / "fixed_time.md").write_text(
-        format_fixed_time(mc, ft, mc_samples, t_ft, t_b), encoding="utf-8"
+        format_fixed_time(mc, ft, mc_samples, t_ft), encoding="utf-8"
     )
     written = list(plan.EXTRA_OUTPUTS)
     if figures:
