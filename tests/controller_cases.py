@@ -8,32 +8,14 @@ from functools import cache
 from pathlib import Path
 from typing import Any
 
+import fxtc._fxtc as ext
 import numpy as np
 
 VECTOR_DIR = Path(__file__).parent / "data" / "vectors"
 VECTOR_NAMES = ("example_a_paper", "example_a_compensated", "electromechanical_paper")
 
-#: The stage terms of a step, in the order of the binding's output (pinned by the tests).
-TERM_NAMES = (
-    "z",
-    "varrho",
-    "xi",
-    "d",
-    "p",
-    "w",
-    "s",
-    "s_dot",
-    "ydot",
-    "barrier_margin",
-    "theta_hat",
-    "theta_hat_dot",
-    "fixed_time_alpha",
-    "fixed_time_beta",
-    "coupling",
-    "nn",
-    "robust",
-    "compensation",
-)
+#: The stage terms of a step, in the order of the binding's output.
+TERM_NAMES: tuple[str, ...] = ext.TERM_NAMES
 
 
 @cache

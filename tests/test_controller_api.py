@@ -117,23 +117,7 @@ def test_to_config_round_trip(cfg_fn: Any) -> None:
     c = fxtc.Controller.from_config(cfg)
     out = c.to_config()
     assert out == cfg
-    assert list(out) == [
-        "order",
-        "mode",
-        "alpha",
-        "beta",
-        "b",
-        "kb",
-        "c1",
-        "c2",
-        "c3",
-        "a",
-        "gamma",
-        "r",
-        "tau",
-        "theta0",
-        "rbf",
-    ]
+    assert list(out) == list(cfg)  # the canonical order, as the vector files write it
     assert fxtc.Controller.from_config(out).to_config() == out
     assert type(out["order"]) is int
     assert all(type(v) is float for v in out["kb"])
@@ -203,7 +187,7 @@ def test_properties_before_any_step() -> None:
         assert arr.dtype == np.float64
         np.testing.assert_array_equal(arr, expected)
     t = c.terms
-    assert set(t) == {*TERM_NAMES, "u"} and t["u"] == 0.0
+    assert list(t) == [*TERM_NAMES, "u"] and t["u"] == 0.0
     assert all(np.array_equal(t[k], np.zeros(3)) for k in TERM_NAMES)
     np.testing.assert_array_equal(c.get_state(), [0.0, 0.0, 0.1, 0.2, 0.0, 0.0])
 

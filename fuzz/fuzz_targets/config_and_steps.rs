@@ -20,6 +20,7 @@ const N: usize = 4;
 const L: usize = 8;
 const D: usize = 6;
 type Ctrl = Controller<N, L, D>;
+const TERMS: usize = StageTerms::COUNT;
 
 /// A number: mostly in a useful range (so that most configurations are valid and long runs
 /// happen), now and then an edge case, a negation or any bit pattern.
@@ -146,38 +147,13 @@ enum Op {
     Reset,
 }
 
-/// The bits of a stage's terms.
-fn terms_bits(t: &StageTerms) -> [u64; 18] {
-    [
-        t.z,
-        t.varrho,
-        t.xi,
-        t.d,
-        t.p,
-        t.w,
-        t.s,
-        t.s_dot,
-        t.ydot,
-        t.barrier_margin,
-        t.theta_hat,
-        t.theta_hat_dot,
-        t.fixed_time_alpha,
-        t.fixed_time_beta,
-        t.coupling,
-        t.nn,
-        t.robust,
-        t.compensation,
-    ]
-    .map(f64::to_bits)
-}
-
 /// The bits of an output.
-fn output_bits(o: &StepOutput<N>) -> [u64; 2 + 18 * N] {
-    let mut out = [0; 2 + 18 * N];
+fn output_bits(o: &StepOutput<N>) -> [u64; 2 + TERMS * N] {
+    let mut out = [0; 2 + TERMS * N];
     out[0] = o.u.to_bits();
     out[1] = o.order as u64;
     for (k, t) in o.terms.iter().enumerate() {
-        out[2 + 18 * k..2 + 18 * (k + 1)].copy_from_slice(&terms_bits(t));
+        out[2 + TERMS * k..2 + TERMS * (k + 1)].copy_from_slice(&t.to_array().map(f64::to_bits));
     }
     out
 }
@@ -195,7 +171,7 @@ fn state_bits(s: &State<N>) -> [u64; 1 + 2 * N] {
 
 /// Everything that must not change on an error, bit for bit (the configuration cannot
 /// change through the API; it is compared once at the end).
-fn snapshot(c: &Ctrl) -> ([u64; 1 + 2 * N], Option<[u64; 2 + 18 * N]>) {
+fn snapshot(c: &Ctrl) -> ([u64; 1 + 2 * N], Option<[u64; 2 + TERMS * N]>) {
     (state_bits(c.state()), c.last_output().map(output_bits))
 }
 

@@ -3,8 +3,8 @@
 The module holds :class:`Controller` (re-exported as :class:`fxtc.Controller`),
 :class:`StepRecord` (a preallocated record of one step), :func:`validate_config` (the one
 validation of a configuration dict), the presets of the core (:func:`preset_config`,
-:data:`ELECTROMECHANICAL`), the capacities :data:`MAX_ORDER` and :data:`MAX_NODES`, and
-:func:`_noop`, an empty call used by benchmarks as the floor of a Python-to-Rust call.
+:data:`ELECTROMECHANICAL`), the capacities :data:`MAX_ORDER` and :data:`MAX_NODES`, the
+names of the stage terms :data:`TERM_NAMES`, and :func:`_noop`, an empty call used by benchmarks as the floor of a Python-to-Rust call.
 
 Errors are the classes of :mod:`fxtc.errors`: :class:`~fxtc.errors.ConfigError`,
 :class:`~fxtc.errors.InputError`, :class:`~fxtc.errors.BarrierViolation` and
@@ -32,6 +32,7 @@ __all__ = [
     "ELECTROMECHANICAL",
     "MAX_NODES",
     "MAX_ORDER",
+    "TERM_NAMES",
     "Controller",
     "StepRecord",
     "__version__",
@@ -48,6 +49,10 @@ MAX_ORDER: Final[int]
 
 MAX_NODES: Final[int]
 """Largest number of RBF nodes per network (64)."""
+
+TERM_NAMES: Final[tuple[str, ...]]
+"""Names of the per-stage terms of a step, in the order of the first
+rows of :attr:`StepRecord.array` (the keys of :attr:`Controller.terms` but ``u``)."""
 
 ELECTROMECHANICAL: Final[dict[str, float]]
 """Constants of the electromechanical plant (see ``docs/law.md`` §10.2), SI units: ``J``,

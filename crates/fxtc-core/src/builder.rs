@@ -25,7 +25,7 @@
 //! # Ok::<(), Box<dyn std::error::Error>>(())
 //! ```
 
-use crate::config::{input_dim, Config, FilterInit, Mode};
+use crate::config::{input_dim, list_len, Config, FilterInit, Gains, Mode, LIST_FIELDS};
 use crate::error::{ConfigError, Field, Problem};
 use crate::rbf::Rbf;
 
@@ -43,24 +43,26 @@ pub struct ConfigBuilder<const N: usize, const L: usize, const D: usize> {
     mode: Mode,
     filter_init: FilterInit,
     scalars: [Option<f64>; 3],
+    /// The lists, in the order of [`LIST_FIELDS`].
     lists: [[f64; N]; 9],
     given: [bool; 9],
     rbf: [Option<Rbf<L, D>>; N],
     error: Option<ConfigError>,
 }
 
-/// The per-stage lists, in the order of [`ConfigBuilder::lists`].
-const LISTS: [Field; 9] = [
-    Field::Kb,
-    Field::C1,
-    Field::C2,
-    Field::C3,
-    Field::A,
-    Field::Gamma,
-    Field::R,
-    Field::Tau,
-    Field::Theta0,
-];
+/// Public setters, one per name: `$name(self, value: $ty)` stores `value` with
+/// `self.$store($key, value)`.
+macro_rules! setters {
+    ($store:ident, $ty:ty: $($(#[$doc:meta])* $name:ident => $key:expr,)*) => {
+        $(
+            $(#[$doc])*
+            #[must_use]
+            pub fn $name(self, $name: $ty) -> Self {
+                self.$store($key, $name)
+            }
+        )*
+    };
+}
 
 impl<const N: usize, const L: usize, const D: usize> Config<N, L, D> {
     /// A builder for a configuration of order `order` (see [`ConfigBuilder`]).
@@ -95,25 +97,13 @@ impl<const N: usize, const L: usize, const D: usize> ConfigBuilder<N, L, D> {
         self
     }
 
-    fn list(mut self, slot: usize, values: &[f64]) -> Self {
-        let Some(&field) = LISTS.get(slot) else {
+    fn list(mut self, field: Field, values: &[f64]) -> Self {
+        let Some(slot) = LIST_FIELDS.iter().position(|f| *f == field) else {
             return self;
         };
-        let expected = if field == Field::Tau {
-            self.order.saturating_sub(1)
-        } else {
-            self.order
-        };
+        let expected = list_len(field, self.order);
         if values.len() != expected {
-            return self.fail(ConfigError::count(
-                field,
-                None,
-                values.len(),
-                Problem::WrongLength {
-                    expected,
-                    got: values.len(),
-                },
-            ));
+            return self.fail(ConfigError::wrong_length(field, expected, values.len()));
         }
         if let (Some(dst), Some(given)) = (self.lists.get_mut(slot), self.given.get_mut(slot)) {
             for (d, s) in dst.iter_mut().zip(values) {
@@ -138,76 +128,34 @@ impl<const N: usize, const L: usize, const D: usize> ConfigBuilder<N, L, D> {
         self
     }
 
-    /// The fractional exponent `alpha` in (0, 1).
-    #[must_use]
-    pub fn alpha(self, alpha: f64) -> Self {
-        self.scalar(0, alpha)
+    setters! { scalar, f64:
+        /// The fractional exponent `alpha` in (0, 1).
+        alpha => 0,
+        /// The high-order exponent `beta > 1`.
+        beta => 1,
+        /// The normalising constant `b > 0`.
+        b => 2,
     }
 
-    /// The high-order exponent `beta > 1`.
-    #[must_use]
-    pub fn beta(self, beta: f64) -> Self {
-        self.scalar(1, beta)
-    }
-
-    /// The normalising constant `b > 0`.
-    #[must_use]
-    pub fn b(self, b: f64) -> Self {
-        self.scalar(2, b)
-    }
-
-    /// The barrier bounds `kb_1..kb_n` (`n` entries).
-    #[must_use]
-    pub fn kb(self, kb: &[f64]) -> Self {
-        self.list(0, kb)
-    }
-
-    /// The gains `c_11..c_n1` of the `alpha` terms (`n` entries).
-    #[must_use]
-    pub fn c1(self, c1: &[f64]) -> Self {
-        self.list(1, c1)
-    }
-
-    /// The gains `c_12..c_n2` of the `beta` terms (`n` entries).
-    #[must_use]
-    pub fn c2(self, c2: &[f64]) -> Self {
-        self.list(2, c2)
-    }
-
-    /// The robust gains `c_13..c_n3` (`n` entries).
-    #[must_use]
-    pub fn c3(self, c3: &[f64]) -> Self {
-        self.list(3, c3)
-    }
-
-    /// The Young constants `a_1..a_n` (`n` entries).
-    #[must_use]
-    pub fn a(self, a: &[f64]) -> Self {
-        self.list(4, a)
-    }
-
-    /// The adaptation gains `gamma_1..gamma_n` (`n` entries).
-    #[must_use]
-    pub fn gamma(self, gamma: &[f64]) -> Self {
-        self.list(5, gamma)
-    }
-
-    /// The leakage rates `r_1..r_n` (`n` entries).
-    #[must_use]
-    pub fn r(self, r: &[f64]) -> Self {
-        self.list(6, r)
-    }
-
-    /// The filter time constants `tau_2..tau_n` (`n - 1` entries; none for `n = 1`).
-    #[must_use]
-    pub fn tau(self, tau: &[f64]) -> Self {
-        self.list(7, tau)
-    }
-
-    /// The initial estimates `Theta_hat_i(0)` (`n` entries; default zeros).
-    #[must_use]
-    pub fn theta0(self, theta0: &[f64]) -> Self {
-        self.list(8, theta0)
+    setters! { list, &[f64]:
+        /// The barrier bounds `kb_1..kb_n` (`n` entries).
+        kb => Field::Kb,
+        /// The gains `c_11..c_n1` of the `alpha` terms (`n` entries).
+        c1 => Field::C1,
+        /// The gains `c_12..c_n2` of the `beta` terms (`n` entries).
+        c2 => Field::C2,
+        /// The robust gains `c_13..c_n3` (`n` entries).
+        c3 => Field::C3,
+        /// The Young constants `a_1..a_n` (`n` entries).
+        a => Field::A,
+        /// The adaptation gains `gamma_1..gamma_n` (`n` entries).
+        gamma => Field::Gamma,
+        /// The leakage rates `r_1..r_n` (`n` entries).
+        r => Field::R,
+        /// The filter time constants `tau_2..tau_n` (`n - 1` entries; none for `n = 1`).
+        tau => Field::Tau,
+        /// The initial estimates `Theta_hat_i(0)` (`n` entries; default zeros).
+        theta0 => Field::Theta0,
     }
 
     /// The network of stage `index + 1` (`index` 0-based, as `rbf[index]` in the schema).
@@ -265,7 +213,7 @@ impl<const N: usize, const L: usize, const D: usize> ConfigBuilder<N, L, D> {
             let k = self.scalars.iter().position(Option::is_none).unwrap_or(0);
             return missing(names.get(k).copied().unwrap_or(Field::Alpha));
         };
-        for (&field, &given) in LISTS.iter().zip(&self.given) {
+        for (field, &given) in LIST_FIELDS.into_iter().zip(&self.given) {
             let optional = field == Field::Theta0 || (field == Field::Tau && n < 2);
             if !given && !optional {
                 return missing(field);
@@ -291,26 +239,14 @@ impl<const N: usize, const L: usize, const D: usize> ConfigBuilder<N, L, D> {
         let Some(Some(first)) = nets.first().copied() else {
             return missing(Field::Rbf);
         };
-        let [kb, c1, c2, c3, a, gamma, r, tau, theta0] = self.lists;
-        let cfg = Config {
-            order: n,
-            mode: self.mode,
-            filter_init: self.filter_init,
-            alpha,
-            beta,
-            b,
-            kb,
-            c1,
-            c2,
-            c3,
-            a,
-            gamma,
-            r,
-            tau,
-            theta0,
-            rbf: nets.map(|net| net.unwrap_or(first)),
-        };
-        cfg.validate()?;
+        let nets = nets.map(|net| net.unwrap_or(first));
+        let mut lists: [&[f64]; 9] = [&[]; 9];
+        for ((slot, values), field) in lists.iter_mut().zip(&self.lists).zip(LIST_FIELDS) {
+            *slot = values.get(..list_len(field, n)).unwrap_or(values);
+        }
+        let gains = Gains::from_lists(lists);
+        let mut cfg = Config::from_slices(n, self.mode, alpha, beta, b, &gains, &nets)?;
+        cfg.filter_init = self.filter_init;
         Ok(cfg)
     }
 }

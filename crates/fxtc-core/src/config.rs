@@ -172,6 +172,50 @@ pub struct Gains<'a> {
     pub theta0: &'a [f64],
 }
 
+/// The fields of the per-stage lists, in the schema's order (the order of [`Gains`] and of
+/// [`Gains::from_lists`]).
+pub const LIST_FIELDS: [Field; 9] = [
+    Field::Kb,
+    Field::C1,
+    Field::C2,
+    Field::C3,
+    Field::A,
+    Field::Gamma,
+    Field::R,
+    Field::Tau,
+    Field::Theta0,
+];
+
+/// The number of entries the list `field` takes at order `order`: `order - 1` for `tau`
+/// (none for `order = 0`), `order` for every other list.
+#[must_use]
+pub fn list_len(field: Field, order: usize) -> usize {
+    if field == Field::Tau {
+        order.saturating_sub(1)
+    } else {
+        order
+    }
+}
+
+impl<'a> Gains<'a> {
+    /// The lists given in the order of [`LIST_FIELDS`].
+    #[must_use]
+    pub const fn from_lists(lists: [&'a [f64]; 9]) -> Self {
+        let [kb, c1, c2, c3, a, gamma, r, tau, theta0] = lists;
+        Self {
+            kb,
+            c1,
+            c2,
+            c3,
+            a,
+            gamma,
+            r,
+            tau,
+            theta0,
+        }
+    }
+}
+
 fn copy_into<const N: usize>(
     field: Field,
     dst: &mut [f64; N],
@@ -179,15 +223,7 @@ fn copy_into<const N: usize>(
     expected: usize,
 ) -> Result<(), ConfigError> {
     if src.len() != expected {
-        return Err(ConfigError::count(
-            field,
-            None,
-            src.len(),
-            Problem::WrongLength {
-                expected,
-                got: src.len(),
-            },
-        ));
+        return Err(ConfigError::wrong_length(field, expected, src.len()));
     }
     for (d, s) in dst.iter_mut().zip(src) {
         *d = *s;
@@ -212,25 +248,12 @@ impl<const N: usize, const L: usize, const D: usize> Config<N, L, D> {
         rbf: &[Rbf<L, D>],
     ) -> Result<Self, ConfigError> {
         Self::check_order(order)?;
-        let first = rbf.first().copied().ok_or(ConfigError::count(
-            Field::Rbf,
-            None,
-            0,
-            Problem::WrongLength {
-                expected: order,
-                got: 0,
-            },
-        ))?;
+        let first = rbf
+            .first()
+            .copied()
+            .ok_or(ConfigError::wrong_length(Field::Rbf, order, 0))?;
         if rbf.len() < order {
-            return Err(ConfigError::count(
-                Field::Rbf,
-                None,
-                rbf.len(),
-                Problem::WrongLength {
-                    expected: order,
-                    got: rbf.len(),
-                },
-            ));
+            return Err(ConfigError::wrong_length(Field::Rbf, order, rbf.len()));
         }
         let mut cfg = Self {
             order,
@@ -267,33 +290,18 @@ impl<const N: usize, const L: usize, const D: usize> Config<N, L, D> {
     }
 
     pub(crate) fn check_order(order: usize) -> Result<(), ConfigError> {
-        if order == 0 {
-            return Err(ConfigError::count(
-                Field::Order,
-                None,
-                0,
-                Problem::NotPositive,
-            ));
-        }
-        if order > N {
-            return Err(ConfigError::count(
-                Field::Order,
-                None,
-                order,
-                Problem::ExceedsCapacity { capacity: N },
-            ));
-        }
-        if input_dim(order - 1) > D {
-            return Err(ConfigError::count(
-                Field::Order,
-                None,
-                order,
-                Problem::ExceedsCapacity {
-                    capacity: D.saturating_sub(2),
-                },
-            ));
-        }
-        Ok(())
+        let problem = if order == 0 {
+            Problem::NotPositive
+        } else if order > N {
+            Problem::ExceedsCapacity { capacity: N }
+        } else if input_dim(order - 1) > D {
+            Problem::ExceedsCapacity {
+                capacity: D.saturating_sub(2),
+            }
+        } else {
+            return Ok(());
+        };
+        Err(ConfigError::count(Field::Order, None, order, problem))
     }
 
     /// Checks every rule of `docs/law.md` §15.1: `1 <= order <= N` (and `order + 2 <= D`), `alpha` in

@@ -243,6 +243,13 @@ impl ConfigError {
         }
     }
 
+    /// A list `field` of `got` entries where `expected` are required
+    /// ([`Problem::WrongLength`], the count `got` as the value).
+    #[must_use]
+    pub const fn wrong_length(field: Field, expected: usize, got: usize) -> Self {
+        Self::count(field, None, got, Problem::WrongLength { expected, got })
+    }
+
     /// A new error with no value to show (for example an unknown mode name).
     #[must_use]
     pub const fn without_value(field: Field, index: Option<usize>, problem: Problem) -> Self {

@@ -19,7 +19,7 @@ use pyo3::types::{PyDict, PySequence};
 use crate::controller::PyController;
 use crate::convert::{
     asarray, conversion_error, float64_copy, fmt_shape, is_masked, is_real_kind, is_text, real,
-    real_at, scalar, type_name, vector_capped, ArgError,
+    real_at, scalar, type_name, vector_capped, vector_exact, ArgError,
 };
 use crate::dispatch::with_controller;
 use crate::errors;
@@ -52,22 +52,22 @@ struct BatchOut {
 
 /// A vector of `len` zeros, or a `MemoryError` (never an abort).
 fn zeros(len: usize) -> PyResult<Vec<f64>> {
-    let mut v = Vec::new();
-    v.try_reserve_exact(len).map_err(|_| {
-        PyMemoryError::new_err(format!(
-            "step_batch: cannot allocate {len} numbers for the batch"
-        ))
-    })?;
+    let mut v = room(len, "the batch")?;
     v.resize(len, 0.0);
     Ok(v)
 }
 
 /// An empty vector with room for `len` numbers, or a `MemoryError`.
 fn reserve(len: usize) -> PyResult<Vec<f64>> {
+    room(len, "the results")
+}
+
+/// An empty vector with room for `len` numbers of `what`, or a `MemoryError` naming them.
+fn room(len: usize, what: &str) -> PyResult<Vec<f64>> {
     let mut v = Vec::new();
     v.try_reserve_exact(len).map_err(|_| {
         PyMemoryError::new_err(format!(
-            "step_batch: cannot allocate {len} numbers for the results"
+            "step_batch: cannot allocate {len} numbers for {what}"
         ))
     })?;
     Ok(v)
@@ -378,15 +378,7 @@ fn per_stage(
                 Err(_) => !is_text(o) && o.cast::<PySequence>().is_ok(),
             };
             if list_like {
-                let v = vector_capped(o, name, n).map_err(|e| e.into_pyerr(py, &[n]))?;
-                if v.len() != n {
-                    return Err(ArgError::Shape {
-                        argument: name,
-                        shape: vec![v.len()],
-                    }
-                    .into_pyerr(py, &[n]));
-                }
-                v
+                vector_exact(o, name, n).map_err(|e| e.into_pyerr(py, &[n]))?
             } else {
                 vec![scalar(o, name).map_err(|e| e.into_pyerr(py, &[]))?; n]
             }
@@ -410,28 +402,17 @@ fn per_stage(
 }
 
 impl BoundArgs {
-    /// Converts the arguments of `fixed_time_bound` for a controller of order `n`.
-    #[allow(clippy::too_many_arguments)]
+    /// Converts the arguments of `fixed_time_bound` for a controller of order `n`: `nbar`, then
+    /// the optional `[theta, varsigma, vbar, eps, theta_ideal]`.
     pub(crate) fn read(
         py: Python<'_>,
         n: usize,
         nbar: &Bound<'_, PyAny>,
-        theta: Option<&Bound<'_, PyAny>>,
-        varsigma: Option<&Bound<'_, PyAny>>,
-        vbar: Option<&Bound<'_, PyAny>>,
-        eps: Option<&Bound<'_, PyAny>>,
-        theta_ideal: Option<&Bound<'_, PyAny>>,
+        optional: [Option<&Bound<'_, PyAny>>; 5],
     ) -> PyResult<Self> {
+        let [theta, varsigma, vbar, eps, theta_ideal] = optional;
         let filters = n.saturating_sub(1);
-        let nbar =
-            vector_capped(nbar, "nbar", filters).map_err(|e| e.into_pyerr(py, &[filters]))?;
-        if nbar.len() != filters {
-            return Err(ArgError::Shape {
-                argument: "nbar",
-                shape: vec![nbar.len()],
-            }
-            .into_pyerr(py, &[filters]));
-        }
+        let nbar = vector_exact(nbar, "nbar", filters).map_err(|e| e.into_pyerr(py, &[filters]))?;
         let theta = opt_scalar(py, theta, "theta", 0.5)?;
         let varsigma = match varsigma {
             None => None,

@@ -12,7 +12,7 @@
 //! `Rbf::diagonal`. `rbf` is a list of `n` networks, or one compact network for every stage.
 //! Writing back ([`to_dict`]) always gives the explicit centres.
 
-use fxtc_core::config::Config;
+use fxtc_core::config::{list_len, Config, LIST_FIELDS};
 use fxtc_core::{input_dim, ConfigError, Field, FilterInit, Mode, Problem, MAX_NODES, MAX_ORDER};
 use numpy::{PyUntypedArray, PyUntypedArrayMethods};
 use pyo3::exceptions::{PyOverflowError, PyTypeError};
@@ -93,24 +93,11 @@ pub(crate) struct Parsed {
     pub beta: f64,
     /// `b`.
     pub b: f64,
-    /// `kb, c1, c2, c3, a, gamma, r, tau, theta0`, in this order.
+    /// `kb, c1, c2, c3, a, gamma, r, tau, theta0`, in the order of [`LIST_FIELDS`].
     pub lists: [Vec<f64>; 9],
     /// The networks.
     pub rbf: Vec<ParsedRbf>,
 }
-
-/// Names of [`Parsed::lists`].
-const LISTS: [Field; 9] = [
-    Field::Kb,
-    Field::C1,
-    Field::C2,
-    Field::C3,
-    Field::A,
-    Field::Gamma,
-    Field::R,
-    Field::Tau,
-    Field::Theta0,
-];
 
 /// A short description of an object for messages: its `repr` up to 60 characters, or the
 /// bit length of a large `int` (whose `repr` may have thousands of digits).
@@ -204,11 +191,6 @@ fn take<'py>(obj: &Bound<'py, PyAny>, len: usize) -> PyResult<Vec<Bound<'py, PyA
     Ok(out)
 }
 
-/// The core's error for a list of `got` entries where `expected` are required.
-fn wrong_length(field: Field, expected: usize, got: usize) -> ConfigError {
-    ConfigError::count(field, None, got, Problem::WrongLength { expected, got })
-}
-
 /// A list of `expected` numbers in field `field`; its length is checked before any entry is
 /// read.
 fn number_list(obj: &Bound<'_, PyAny>, field: Field, expected: usize) -> PyResult<Vec<f64>> {
@@ -223,7 +205,10 @@ fn number_list(obj: &Bound<'_, PyAny>, field: Field, expected: usize) -> PyResul
         }
     }
     if len != expected {
-        return Err(from_config_error(py, &wrong_length(field, expected, len)));
+        return Err(from_config_error(
+            py,
+            &ConfigError::wrong_length(field, expected, len),
+        ));
     }
     take(obj, len)?
         .iter()
@@ -500,6 +485,37 @@ fn order(obj: &Bound<'_, PyAny>) -> PyResult<usize> {
     }
 }
 
+/// The optional schema name at `key` (`mode`, `filter_init`), read by the core's `from_name`
+/// (whose message, after the key, is the error's), or `default` when the key is absent.
+fn named<T>(
+    map: &Bound<'_, PyMapping>,
+    key: &str,
+    from_name: fn(&str) -> Result<T, ConfigError>,
+    default: T,
+) -> PyResult<T> {
+    let py = map.py();
+    if !map.contains(key)? {
+        return Ok(default);
+    }
+    let obj = map.get_item(key)?;
+    let name = obj.cast::<PyString>().ok().map(|s| s.to_string());
+    match name.as_deref().map(from_name) {
+        Some(Ok(value)) => Ok(value),
+        Some(Err(err)) => {
+            let text = err.to_string();
+            let problem = text.strip_prefix(key).unwrap_or(&text);
+            Err(config_error(
+                py,
+                &format!("{key} = {}{problem}", repr(&obj)),
+                Some(key),
+                None,
+                Some(&obj),
+            ))
+        }
+        None => Err(wrong_type(py, key, key, None, &obj, "a string")),
+    }
+}
+
 /// Parses and structurally checks a configuration mapping (see `docs/law.md` §15.1).
 ///
 /// # Errors
@@ -550,61 +566,13 @@ pub(crate) fn parse(cfg: &Bound<'_, PyAny>) -> PyResult<Parsed> {
 
     let order = order(&map.get_item("order")?)?;
 
-    let mode = if map.contains("mode")? {
-        let obj = map.get_item("mode")?;
-        let name = obj.cast::<PyString>().ok().map(|s| s.to_string());
-        match name.as_deref().map(Mode::from_name) {
-            Some(Ok(mode)) => mode,
-            Some(Err(err)) => {
-                return Err(config_error(
-                    py,
-                    &format!(
-                        "mode = {}: unknown mode, expected \"paper\" or \"compensated\"",
-                        repr(&obj)
-                    ),
-                    Some(err.field.name()),
-                    None,
-                    Some(&obj),
-                ))
-            }
-            None => return Err(wrong_type(py, "mode", "mode", None, &obj, "a string")),
-        }
-    } else {
-        Mode::Paper
-    };
-
-    let filter_init = if map.contains("filter_init")? {
-        let obj = map.get_item("filter_init")?;
-        let name = obj.cast::<PyString>().ok().map(|s| s.to_string());
-        match name.as_deref().map(FilterInit::from_name) {
-            Some(Ok(init)) => init,
-            Some(Err(err)) => {
-                return Err(config_error(
-                    py,
-                    &format!(
-                        "filter_init = {}{}",
-                        repr(&obj),
-                        err.to_string().trim_start_matches("filter_init")
-                    ),
-                    Some("filter_init"),
-                    None,
-                    Some(&obj),
-                ))
-            }
-            None => {
-                return Err(wrong_type(
-                    py,
-                    "filter_init",
-                    "filter_init",
-                    None,
-                    &obj,
-                    "a string",
-                ))
-            }
-        }
-    } else {
-        FilterInit::default()
-    };
+    let mode = named(map, "mode", Mode::from_name, Mode::default())?;
+    let filter_init = named(
+        map,
+        "filter_init",
+        FilterInit::from_name,
+        FilterInit::default(),
+    )?;
 
     let scalar = |key: &str| -> PyResult<f64> { number(&map.get_item(key)?, key, key, None) };
     let alpha = scalar("alpha")?;
@@ -643,19 +611,14 @@ pub(crate) fn parse(cfg: &Bound<'_, PyAny>) -> PyResult<Parsed> {
         if count != order {
             return Err(from_config_error(
                 py,
-                &wrong_length(Field::Rbf, order, count),
+                &ConfigError::wrong_length(Field::Rbf, order, count),
             ));
         }
         count
     };
     let mut lists: [Vec<f64>; 9] = Default::default();
-    for (slot, field) in lists.iter_mut().zip(LISTS) {
-        let expected = if field == Field::Tau {
-            order - 1
-        } else {
-            order
-        };
-        *slot = number_list(&map.get_item(field.name())?, field, expected)?;
+    for (slot, field) in lists.iter_mut().zip(LIST_FIELDS) {
+        *slot = number_list(&map.get_item(field.name())?, field, list_len(field, order))?;
     }
 
     let rbf = if shared {

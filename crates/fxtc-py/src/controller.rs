@@ -72,7 +72,7 @@ impl PyController {
                 py,
                 stages
                     .iter()
-                    .map(|t| dispatch::term_values(t).get(index).copied().unwrap_or(f64::NAN)),
+                    .map(|t| t.to_array().get(index).copied().unwrap_or(f64::NAN)),
             ),
             None => PyArray1::zeros(py, c.order(), false),
         })
@@ -282,8 +282,8 @@ impl PyController {
         eps: Option<&Bound<'py, PyAny>>,
         theta_ideal: Option<&Bound<'py, PyAny>>,
     ) -> PyResult<Bound<'py, PyDict>> {
-        let args =
-            batch::BoundArgs::read(py, self.n(), nbar, theta, varsigma, vbar, eps, theta_ideal)?;
+        let optional = [theta, varsigma, vbar, eps, theta_ideal];
+        let args = batch::BoundArgs::read(py, self.n(), nbar, optional)?;
         batch::fixed_time_bound(self, py, &args)
     }
 

@@ -452,3 +452,20 @@ pub(crate) fn vector_capped(
     }
     Ok(buf.get(..len).unwrap_or(&[]).to_vec())
 }
+
+/// A vector of exactly `len` numbers (`len` at most `2 MAX_ORDER`): the rules of
+/// [`vector_capped`], and an [`ArgError::Shape`] for any other length.
+pub(crate) fn vector_exact(
+    obj: &Bound<'_, PyAny>,
+    name: &'static str,
+    len: usize,
+) -> Result<Vec<f64>, ArgError> {
+    let values = vector_capped(obj, name, len)?;
+    if values.len() != len {
+        return Err(ArgError::Shape {
+            argument: name,
+            shape: vec![values.len()],
+        });
+    }
+    Ok(values)
+}

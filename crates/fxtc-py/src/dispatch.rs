@@ -75,18 +75,7 @@ fn build<const N: usize, const D: usize>(
         };
         nets.push(built.map_err(|e| e.at(i))?);
     }
-    let [kb, c1, c2, c3, a, gamma, r, tau, theta0] = &p.lists;
-    let gains = Gains {
-        kb,
-        c1,
-        c2,
-        c3,
-        a,
-        gamma,
-        r,
-        tau,
-        theta0,
-    };
+    let gains = Gains::from_lists(p.lists.each_ref().map(Vec::as_slice));
     let mut cfg = Config::<N, MAX_NODES, D>::from_slices(
         p.order, p.mode, p.alpha, p.beta, p.b, &gains, &nets,
     )?;
@@ -236,79 +225,10 @@ pub(crate) fn step<const N: usize, const L: usize, const D: usize>(
 }
 
 /// The number of per-step terms exposed by `terms()` and stored by pickling.
-pub(crate) const TERM_COUNT: usize = 18;
+pub(crate) const TERM_COUNT: usize = StageTerms::COUNT;
 
-/// Names of the per-step terms, in the order of [`term_values`].
-pub(crate) const TERM_NAMES: [&str; TERM_COUNT] = [
-    "z",
-    "varrho",
-    "xi",
-    "d",
-    "p",
-    "w",
-    "s",
-    "s_dot",
-    "ydot",
-    "barrier_margin",
-    "theta_hat",
-    "theta_hat_dot",
-    "fixed_time_alpha",
-    "fixed_time_beta",
-    "coupling",
-    "nn",
-    "robust",
-    "compensation",
-];
-
-/// The terms of one step as numbers, in the order of [`TERM_NAMES`].
-pub(crate) fn term_values(t: &StageTerms) -> [f64; TERM_COUNT] {
-    [
-        t.z,
-        t.varrho,
-        t.xi,
-        t.d,
-        t.p,
-        t.w,
-        t.s,
-        t.s_dot,
-        t.ydot,
-        t.barrier_margin,
-        t.theta_hat,
-        t.theta_hat_dot,
-        t.fixed_time_alpha,
-        t.fixed_time_beta,
-        t.coupling,
-        t.nn,
-        t.robust,
-        t.compensation,
-    ]
-}
-
-/// The inverse of [`term_values`].
-pub(crate) fn terms_from(v: [f64; TERM_COUNT]) -> StageTerms {
-    let [z, varrho, xi, d, p, w, s, s_dot, ydot, barrier_margin, theta_hat, theta_hat_dot, fixed_time_alpha, fixed_time_beta, coupling, nn, robust, compensation] =
-        v;
-    StageTerms {
-        z,
-        varrho,
-        xi,
-        d,
-        p,
-        w,
-        s,
-        s_dot,
-        ydot,
-        barrier_margin,
-        theta_hat,
-        theta_hat_dot,
-        fixed_time_alpha,
-        fixed_time_beta,
-        coupling,
-        nn,
-        robust,
-        compensation,
-    }
-}
+/// Names of the per-step terms, in the order of [`StageTerms::to_array`].
+pub(crate) const TERM_NAMES: [&str; TERM_COUNT] = StageTerms::NAMES;
 
 /// A last output kept by the binding (after unpickling), sized for the largest order.
 pub(crate) type Restored = StepOutput<{ fxtc_core::MAX_ORDER }>;

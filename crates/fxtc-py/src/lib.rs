@@ -4,7 +4,7 @@
 //! the classes `Controller` (see `docs/law.md` §15.3) and `StepRecord`, the function
 //! `validate_config` (the core's validation of a configuration dict), the presets of the core
 //! (`preset_config`, `ELECTROMECHANICAL`), the capacities `MAX_ORDER` and `MAX_NODES`, the
-//! crate version as `__version__`, and `_noop`, an empty function with the argument list of
+//! names of the stage terms `TERM_NAMES`, the crate version as `__version__`, and `_noop`, an empty function with the argument list of
 //! `Controller.step` that benchmarks use as the floor of a Python-to-Rust call.
 //!
 //! Layout, one role per module:
@@ -43,7 +43,7 @@ mod record;
 use fxtc_core::presets::{self, motor};
 use fxtc_core::Mode;
 use pyo3::prelude::*;
-use pyo3::types::PyDict;
+use pyo3::types::{PyDict, PyTuple};
 
 #[doc = stub_doc!("_noop")]
 #[pyfunction]
@@ -138,6 +138,7 @@ fn _fxtc(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add("__version__", env!("CARGO_PKG_VERSION"))?;
     m.add("MAX_ORDER", fxtc_core::MAX_ORDER)?;
     m.add("MAX_NODES", fxtc_core::MAX_NODES)?;
+    m.add("TERM_NAMES", PyTuple::new(py, dispatch::TERM_NAMES)?)?;
     m.add("ELECTROMECHANICAL", electromechanical_constants(py)?)?;
     // No first call pays for imports: NumPy's C API, the helpers of the slow paths and the
     // exception classes are loaded here.

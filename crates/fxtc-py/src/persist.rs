@@ -8,13 +8,13 @@
 //! [`TERM_NAMES`](crate::dispatch::TERM_NAMES)); anything else is refused, so a tampered pickle
 //! cannot put a non-finite value into the last output.
 
-use fxtc_core::MAX_ORDER;
+use fxtc_core::{StageTerms, MAX_ORDER};
 use numpy::PyArray1;
 use pyo3::prelude::*;
 use pyo3::types::{PyList, PyTuple};
 
 use crate::controller::PyController;
-use crate::convert::{real_at, vector, vector_capped, ArgError};
+use crate::convert::{real_at, vector, vector_exact, ArgError};
 use crate::dispatch::{self, with_controller, Failure, Restored, TERM_COUNT};
 use crate::errors;
 
@@ -30,14 +30,7 @@ pub(crate) fn state_vec(c: &PyController) -> Vec<f64> {
 fn read_state(py: Python<'_>, n: usize, state: &Bound<'_, PyAny>) -> PyResult<Vec<f64>> {
     let expected = 2 * n;
     let values =
-        vector_capped(state, "state", expected).map_err(|e| e.into_pyerr(py, &[expected]))?;
-    if values.len() != expected {
-        return Err(ArgError::Shape {
-            argument: "state",
-            shape: vec![values.len()],
-        }
-        .into_pyerr(py, &[expected]));
-    }
+        vector_exact(state, "state", expected).map_err(|e| e.into_pyerr(py, &[expected]))?;
     let estimates = values.iter().enumerate().skip(1).take(n);
     if let Some((i, v)) = estimates.clone().find(|(_, v)| **v < 0.0) {
         return Err(errors::input_error(
@@ -105,7 +98,7 @@ pub(crate) fn update<'py>(
 fn last_flat(c: &PyController) -> Option<(f64, Vec<f64>)> {
     let restored = c.restored.as_ref();
     with_controller!(&c.inner, c => dispatch::last(&**c, restored).map(|(u, stages)| {
-        (u, stages.iter().flat_map(dispatch::term_values).collect())
+        (u, stages.iter().flat_map(StageTerms::to_array).collect())
     }))
 }
 
@@ -159,7 +152,7 @@ fn read_last(py: Python<'_>, n: usize, last: &Bound<'_, PyAny>) -> PyResult<Rest
         for (d, s) in arr.iter_mut().zip(chunk) {
             *d = *s;
         }
-        *slot = dispatch::terms_from(arr);
+        *slot = StageTerms::from_array(arr);
     }
     Ok(out)
 }

@@ -70,7 +70,7 @@ impl PyStepRecord {
         let mut stage = [0.0; ROWS * MAX_ORDER];
         let slice = stage.get_mut(..ROWS * n).unwrap_or(&mut []);
         for (i, terms) in out.stages().iter().enumerate() {
-            let values = dispatch::term_values(terms);
+            let values = terms.to_array();
             for (k, v) in values.iter().enumerate() {
                 if let Some(slot) = slice.get_mut(k * n + i) {
                     *slot = *v;
