@@ -494,16 +494,30 @@ pub enum StepError {
     },
 }
 
+/// `"{name}: expected shape ({expected},), got ({got},)"`, the message of a vector argument of
+/// the wrong length.
+fn wrong_shape(f: &mut fmt::Formatter<'_>, name: &str, expected: usize, got: usize) -> fmt::Result {
+    write!(f, "{name}: expected shape ({expected},), got ({got},)")
+}
+
+/// `"{location} = {value}: {rule}"`, the message of one number that breaks a rule.
+fn entry(
+    f: &mut fmt::Formatter<'_>,
+    location: impl fmt::Display,
+    value: f64,
+    rule: &str,
+) -> fmt::Result {
+    write!(f, "{location} = {}: {rule}", PyFloat(value))
+}
+
 impl fmt::Display for StepError {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
         match *self {
-            Self::InputLength { expected, got } => {
-                write!(f, "x: expected shape ({expected},), got ({got},)")
-            }
+            Self::InputLength { expected, got } => wrong_shape(f, "x", expected, got),
             Self::NonFiniteInput { input, value } => {
-                write!(f, "{input} = {}: inputs must be finite", PyFloat(value))
+                entry(f, input, value, "inputs must be finite")
             }
-            Self::InvalidDt { dt } => write!(f, "dt = {}: must be finite and > 0", PyFloat(dt)),
+            Self::InvalidDt { dt } => entry(f, "dt", dt, "must be finite and > 0"),
             Self::DtTooLarge { dt, index, dt_max } => write!(
                 f,
                 "dt = {}: too large for the leakage r_{index}, must be <= 1/(2 r_{index}) = {} \
@@ -669,18 +683,12 @@ pub enum StateError {
 impl fmt::Display for StateError {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
         match *self {
-            Self::Length { expected, got } => {
-                write!(f, "state: expected shape ({expected},), got ({got},)")
-            }
+            Self::Length { expected, got } => wrong_shape(f, "state", expected, got),
             Self::NonFinite { index, value } => {
-                write!(f, "state[{index}] = {}: must be finite", PyFloat(value))
+                entry(f, format_args!("state[{index}]"), value, "must be finite")
             }
             Self::Flag { value } => {
-                write!(
-                    f,
-                    "state[0] = {}: the initialised flag must be 0 or 1",
-                    PyFloat(value)
-                )
+                entry(f, "state[0]", value, "the initialised flag must be 0 or 1")
             }
         }
     }

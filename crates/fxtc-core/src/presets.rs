@@ -19,7 +19,7 @@
 //!
 //! [`example_a`] and [`electromechanical`] are the same functions under their older names.
 
-use crate::config::{Config, Gains, Mode};
+use crate::config::{input_dim, Config, Gains, Mode};
 use crate::error::ConfigError;
 use crate::rbf::Rbf;
 
@@ -63,34 +63,42 @@ pub mod motor {
     pub const I_MAX: f64 = 20.0;
 }
 
+/// `alpha`, `beta` and `b` of both examples (`docs/law.md` §13).
+const EXPONENTS: (f64, f64, f64) = (0.6, 2.0, 1.0);
+
+/// The network of stage `k` (0-based): 11 nodes on the diagonal of `[-half, half]` in its
+/// input space, of width `width`.
+fn grid<const D: usize>(k: usize, half: f64, width: f64) -> Result<Rbf<11, D>, ConfigError> {
+    Rbf::diagonal(input_dim(k), -half, half, 11, width).map_err(|e| e.at(k))
+}
+
+/// A configuration of one of the examples: [`EXPONENTS`], the gains, a network per stage.
+fn example<const N: usize, const D: usize>(
+    mode: Mode,
+    gains: &Gains<'_>,
+    rbf: &[Rbf<11, D>],
+) -> Result<Config<N, 11, D>, ConfigError> {
+    let (alpha, beta, b) = EXPONENTS;
+    Config::from_slices(rbf.len(), mode, alpha, beta, b, gains, rbf)
+}
+
 /// The configuration of Example A (74) with the gains of `docs/law.md` §13.
 ///
 /// # Errors
 /// Never for these constants; the `Result` is kept so the construction path is the checked one.
 pub fn example_a_config(mode: Mode) -> Result<Config<2, 11, 4>, ConfigError> {
-    let rbf = [
-        Rbf::diagonal(3, -5.0, 5.0, 11, 2.0).map_err(|e| e.at(0))?,
-        Rbf::diagonal(4, -5.0, 5.0, 11, 2.0).map_err(|e| e.at(1))?,
-    ];
-    Config::from_slices(
-        2,
-        mode,
-        0.6,
-        2.0,
-        1.0,
-        &Gains {
-            kb: &[0.6, 1.0],
-            c1: &[2.0, 40.0],
-            c2: &[3.0, 5.0],
-            c3: &[0.03, 0.2],
-            a: &[1.0, 1.0],
-            gamma: &[150.0, 20.0],
-            r: &[0.01, 0.01],
-            tau: &[0.01],
-            theta0: &[0.0, 0.0],
-        },
-        &rbf,
-    )
+    let gains = Gains {
+        kb: &[0.6, 1.0],
+        c1: &[2.0, 40.0],
+        c2: &[3.0, 5.0],
+        c3: &[0.03, 0.2],
+        a: &[1.0, 1.0],
+        gamma: &[150.0, 20.0],
+        r: &[0.01, 0.01],
+        tau: &[0.01],
+        theta0: &[0.0, 0.0],
+    };
+    example(mode, &gains, &[grid(0, 5.0, 2.0)?, grid(1, 5.0, 2.0)?])
 }
 
 /// The configuration of the electromechanical example (77) in controller coordinates, gains
@@ -99,30 +107,19 @@ pub fn example_a_config(mode: Mode) -> Result<Config<2, 11, 4>, ConfigError> {
 /// # Errors
 /// Never for these constants.
 pub fn electromechanical_config(mode: Mode) -> Result<Config<3, 11, 5>, ConfigError> {
-    let rbf = [
-        Rbf::diagonal(3, -5.0, 5.0, 11, 2.0).map_err(|e| e.at(0))?,
-        Rbf::diagonal(4, -5.0, 5.0, 11, 2.0).map_err(|e| e.at(1))?,
-        Rbf::diagonal(5, -50.0, 50.0, 11, 50.0).map_err(|e| e.at(2))?,
-    ];
-    Config::from_slices(
-        3,
-        mode,
-        0.6,
-        2.0,
-        1.0,
-        &Gains {
-            kb: &[1.2, 5.0, motor::I_MAX / motor::DM],
-            c1: &[10.0, 45.0, 100.0],
-            c2: &[1.0, 1.0, 5.0],
-            c3: &[0.5, 0.3, 100.0],
-            a: &[0.3, 0.5, 0.1],
-            gamma: &[100.0, 30.0, 1.0],
-            r: &[0.01, 0.01, 0.01],
-            tau: &[0.01, 0.002],
-            theta0: &[0.0, 0.0, 0.0],
-        },
-        &rbf,
-    )
+    let gains = Gains {
+        kb: &[1.2, 5.0, motor::I_MAX / motor::DM],
+        c1: &[10.0, 45.0, 100.0],
+        c2: &[1.0, 1.0, 5.0],
+        c3: &[0.5, 0.3, 100.0],
+        a: &[0.3, 0.5, 0.1],
+        gamma: &[100.0, 30.0, 1.0],
+        r: &[0.01, 0.01, 0.01],
+        tau: &[0.01, 0.002],
+        theta0: &[0.0, 0.0, 0.0],
+    };
+    let rbf = [grid(0, 5.0, 2.0)?, grid(1, 5.0, 2.0)?, grid(2, 50.0, 50.0)?];
+    example(mode, &gains, &rbf)
 }
 
 /// The configuration of Example A: the same as [`example_a_config`] (it returns a [`Config`],

@@ -21,7 +21,7 @@ use pyo3::prelude::*;
 use pyo3::types::{PyDict, PyTuple, PyType};
 
 use crate::config::{self, Parsed};
-use crate::dispatch::{self, with_controller, Inner, Restored, TERM_NAMES};
+use crate::dispatch::{self, with_controller, Inner, Restored};
 use crate::record::PyStepRecord;
 use crate::{batch, errors, persist};
 
@@ -237,12 +237,7 @@ impl PyController {
     #[doc = stub_doc!("Controller.terms")]
     #[getter]
     fn terms<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
-        let dict = PyDict::new(py);
-        for (index, name) in TERM_NAMES.iter().enumerate() {
-            dict.set_item(*name, self.term_array(py, index))?;
-        }
-        dict.set_item("u", self.last_u())?;
-        Ok(dict)
+        dispatch::terms_dict(py, |index| self.term_array(py, index), self.last_u())
     }
 
     #[doc = stub_doc!("Controller.reset")]

@@ -31,29 +31,49 @@ use pyo3::exceptions::{PyException, PyMemoryError, PyTypeError};
 use pyo3::prelude::*;
 use pyo3::sync::PyOnceLock;
 use pyo3::types::{
-    PyBool, PyByteArray, PyBytes, PyFloat, PyInt, PyList, PySequence, PyString, PyTuple, PyType,
+    PyBool, PyByteArray, PyBytes, PyFloat, PyInt, PyList, PySequence, PyString, PyTuple,
 };
 
 use crate::errors;
 
-/// `numpy.array`.
-static ARRAY: PyOnceLock<Py<PyAny>> = PyOnceLock::new();
-/// `numpy.asarray`.
-static ASARRAY: PyOnceLock<Py<PyAny>> = PyOnceLock::new();
-/// `numpy.float64`.
-static FLOAT64: PyOnceLock<Py<PyAny>> = PyOnceLock::new();
-/// `numpy.generic`, the base class of NumPy scalars.
-static GENERIC: PyOnceLock<Py<PyType>> = PyOnceLock::new();
-/// `numpy.ma.MaskedArray`.
-static MASKED: PyOnceLock<Py<PyType>> = PyOnceLock::new();
+/// A Python object imported once per interpreter, named by its module and attribute.
+struct Cached {
+    /// The module.
+    module: &'static str,
+    /// The attribute of the module.
+    name: &'static str,
+    /// The object, once imported.
+    cell: PyOnceLock<Py<PyAny>>,
+}
+
+impl Cached {
+    /// `module.name`, not imported yet.
+    const fn new(module: &'static str, name: &'static str) -> Self {
+        Self {
+            module,
+            name,
+            cell: PyOnceLock::new(),
+        }
+    }
+
+    /// The object, imported on the first call.
+    fn get<'py>(&self, py: Python<'py>) -> PyResult<&Bound<'py, PyAny>> {
+        self.cell.import(py, self.module, self.name)
+    }
+}
+
+static ARRAY: Cached = Cached::new("numpy", "array");
+static ASARRAY: Cached = Cached::new("numpy", "asarray");
+static FLOAT64: Cached = Cached::new("numpy", "float64");
+/// The base class of NumPy scalars.
+static GENERIC: Cached = Cached::new("numpy", "generic");
+static MASKED: Cached = Cached::new("numpy.ma", "MaskedArray");
 
 /// Imports the NumPy objects used by the slow paths, so that no first call pays for them.
 pub(crate) fn warm_up(py: Python<'_>) -> PyResult<()> {
-    ARRAY.import(py, "numpy", "array")?;
-    ASARRAY.import(py, "numpy", "asarray")?;
-    FLOAT64.import(py, "numpy", "float64")?;
-    GENERIC.import(py, "numpy", "generic")?;
-    MASKED.import(py, "numpy.ma", "MaskedArray")?;
+    for cached in [&ARRAY, &ASARRAY, &FLOAT64, &GENERIC, &MASKED] {
+        cached.get(py)?;
+    }
     // Loads NumPy's C API (the first array check of a process would otherwise pay for it).
     let probe = PyArray1::<f64>::zeros(py, 1, false);
     let _ = probe.as_any().cast::<PyArray1<f64>>()?.is_aligned();
@@ -149,14 +169,14 @@ pub(crate) fn type_name(obj: &Bound<'_, PyAny>) -> String {
 /// `numpy.array(obj, dtype=numpy.float64)`: always a new aligned, C-contiguous array.
 pub(crate) fn float64_copy<'py>(obj: &Bound<'py, PyAny>) -> PyResult<Bound<'py, PyAny>> {
     let py = obj.py();
-    let array = ARRAY.import(py, "numpy", "array")?;
-    let float64 = FLOAT64.import(py, "numpy", "float64")?;
+    let array = ARRAY.get(py)?;
+    let float64 = FLOAT64.get(py)?;
     array.call1((obj, float64))
 }
 
 /// `numpy.asarray(obj)`.
 pub(crate) fn asarray<'py>(obj: &Bound<'py, PyAny>) -> PyResult<Bound<'py, PyAny>> {
-    ASARRAY.import(obj.py(), "numpy", "asarray")?.call1((obj,))
+    ASARRAY.get(obj.py())?.call1((obj,))
 }
 
 /// Whether `obj` is text or bytes (sequences that must never be read as numbers).
@@ -168,7 +188,7 @@ pub(crate) fn is_text(obj: &Bound<'_, PyAny>) -> bool {
 
 /// Whether `obj` is a NumPy masked array.
 pub(crate) fn is_masked(obj: &Bound<'_, PyAny>) -> PyResult<bool> {
-    let masked = MASKED.import(obj.py(), "numpy.ma", "MaskedArray")?;
+    let masked = MASKED.get(obj.py())?;
     obj.is_instance(masked.as_any())
 }
 
@@ -206,7 +226,7 @@ fn real_slow(obj: &Bound<'_, PyAny>) -> PyResult<Option<f64>> {
             Err(e) => Err(e),
         };
     }
-    let generic = GENERIC.import(py, "numpy", "generic")?;
+    let generic = GENERIC.get(py)?;
     if obj.is_instance(generic.as_any())? {
         let dtype = obj.getattr(pyo3::intern!(py, "dtype"))?;
         let kind = dtype

@@ -17,6 +17,7 @@ use fxtc_core::config::Config;
 use fxtc_core::{Controller, Gains, Rbf, StageTerms, StepError, StepOutput, MAX_NODES, MAX_ORDER};
 
 use pyo3::prelude::*;
+use pyo3::types::PyDict;
 
 use crate::config::{Centers, Parsed};
 use crate::convert::{scalar, vector, ArgError};
@@ -229,6 +230,21 @@ pub(crate) const TERM_COUNT: usize = StageTerms::COUNT;
 
 /// Names of the per-step terms, in the order of [`StageTerms::to_array`].
 pub(crate) const TERM_NAMES: [&str; TERM_COUNT] = StageTerms::NAMES;
+
+/// The dict of a `terms` property: `term(index)` for every term, keyed by its name in the
+/// order of [`TERM_NAMES`], then the float `u`.
+pub(crate) fn terms_dict<'py, T: IntoPyObject<'py>>(
+    py: Python<'py>,
+    mut term: impl FnMut(usize) -> T,
+    u: f64,
+) -> PyResult<Bound<'py, PyDict>> {
+    let dict = PyDict::new(py);
+    for (index, name) in TERM_NAMES.iter().enumerate() {
+        dict.set_item(*name, term(index))?;
+    }
+    dict.set_item("u", u)?;
+    Ok(dict)
+}
 
 /// A last output kept by the binding (after unpickling), sized for the largest order.
 pub(crate) type Restored = StepOutput<{ fxtc_core::MAX_ORDER }>;

@@ -2,9 +2,9 @@
 //! `Controller.step(..., out=record)`.
 //!
 //! The record owns one `(20, n)` float64 array: rows 0 to 17 are the per-stage terms in the
-//! order of [`TERM_NAMES`], row 18 the estimates `theta_hat` after the step, and row 19 the
-//! filter states `s_2 .. s_n` after the step (its last entry unused). Each attribute is a
-//! view of one row, created once, so `record.z is record.z` and filling the record allocates
+//! order of [`TERM_NAMES`](crate::dispatch::TERM_NAMES), row 18 the estimates `theta_hat`
+//! after the step, and row 19 the filter states `s_2 .. s_n` after the step (its last entry
+//! unused). Each attribute is a view of one row, created once, so `record.z is record.z` and filling the record allocates
 //! nothing: `20 n` stores into a staging buffer on the stack, one copy into the array through
 //! a buffer view held for the record's lifetime, and the float `u`.
 
@@ -15,7 +15,7 @@ use pyo3::prelude::*;
 use pyo3::types::PyDict;
 
 use crate::controller::PyController;
-use crate::dispatch::{self, TERM_COUNT, TERM_NAMES};
+use crate::dispatch::{self, TERM_COUNT};
 use crate::errors;
 
 /// Rows of the record's array: the terms, then `theta_hat` and `filter_state` after the step.
@@ -162,12 +162,7 @@ macro_rules! term_getters {
             #[doc = stub_doc!("StepRecord.terms")]
             #[getter]
             fn terms<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
-                let dict = PyDict::new(py);
-                for (k, name) in TERM_NAMES.iter().enumerate() {
-                    dict.set_item(*name, self.view(py, k))?;
-                }
-                dict.set_item("u", self.u)?;
-                Ok(dict)
+                dispatch::terms_dict(py, |k| self.view(py, k), self.u)
             }
 
             #[doc = stub_doc!("StepRecord.theta_hat")]
