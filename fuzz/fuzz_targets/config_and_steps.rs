@@ -110,6 +110,10 @@ fn config(u: &mut Unstructured<'_>) -> Result<Option<Config<N, L, D>>> {
             None => return Ok(None),
         }
     }
+    // The scalars, then one range per list.
+    let alpha = number(u, 0.05, 0.95)?;
+    let beta = number(u, 1.05, 4.0)?;
+    let b = number(u, 0.1, 5.0)?;
     Ok(Some(Config {
         order,
         mode: if u.arbitrary()? {
@@ -122,9 +126,9 @@ fn config(u: &mut Unstructured<'_>) -> Result<Option<Config<N, L, D>>> {
         } else {
             FilterInit::State
         },
-        alpha: number(u, 0.05, 0.95)?,
-        beta: number(u, 1.05, 4.0)?,
-        b: number(u, 0.1, 5.0)?,
+        alpha,
+        beta,
+        b,
         kb: list(u, 0.05, 10.0)?,
         c1: list(u, 0.1, 50.0)?,
         c2: list(u, 0.1, 10.0)?,

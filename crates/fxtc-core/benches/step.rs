@@ -17,7 +17,7 @@ use std::hint::black_box;
 
 use criterion::{criterion_group, criterion_main, BatchSize, Criterion};
 use fxtc_core::presets::{self, motor};
-use fxtc_core::{Controller, DynConfig, DynController, Mode, Rbf};
+use fxtc_core::{Config, Controller, DynConfig, DynController, Mode, Rbf};
 use nalgebra::SVector;
 
 const SAMPLES: usize = 2000;
@@ -128,24 +128,28 @@ fn bench_floor<const N: usize, const D: usize>(
     });
 }
 
+/// Records the closed loop of `cfg` with `plant` from `x0` and benchmarks `step` over it as
+/// `step/{example}/{mode}`; returns the recorded data.
+#[allow(clippy::too_many_arguments)]
+fn bench_example<const N: usize, const L: usize, const D: usize>(
+    c: &mut Criterion,
+    example: &str,
+    cfg: Config<N, L, D>,
+    x0: [f64; N],
+    dt: f64,
+    amp: f64,
+    plant: impl Fn([f64; N], f64) -> [f64; N],
+) -> Vec<([f64; N], f64, f64, f64)> {
+    let data = record(Controller::new(cfg).unwrap(), x0, dt, amp, plant);
+    let name = format!("step/{example}/{}", cfg.mode.name());
+    bench_steps(c, &name, Controller::new(cfg).unwrap(), &data, dt);
+    data
+}
+
 fn benches(c: &mut Criterion) {
-    let dt_a = 1e-3;
     for mode in [Mode::Paper, Mode::Compensated] {
         let cfg = presets::example_a_config(mode).unwrap();
-        let data = record(
-            Controller::new(cfg).unwrap(),
-            [0.2, -0.3],
-            dt_a,
-            0.5,
-            example_a_plant,
-        );
-        bench_steps(
-            c,
-            &format!("step/example_a/{}", mode.name()),
-            Controller::new(cfg).unwrap(),
-            &data,
-            dt_a,
-        );
+        let data = bench_example(c, "example_a", cfg, [0.2, -0.3], 1e-3, 0.5, example_a_plant);
         if mode == Mode::Paper {
             // Same law through the run-time-sized type the Python binding uses.
             let dyn_cfg: DynConfig = dyn_config_of(&cfg);
@@ -158,27 +162,14 @@ fn benches(c: &mut Criterion) {
                     (x8, *a, *b, *c)
                 })
                 .collect();
-            bench_steps(c, "step/example_a_dyn/paper", ctrl, &data8, dt_a);
+            bench_steps(c, "step/example_a_dyn/paper", ctrl, &data8, 1e-3);
             bench_floor(c, "floor/example_a", &cfg.rbf, &data);
         }
     }
-    let dt_em = 1e-4;
     for mode in [Mode::Paper, Mode::Compensated] {
         let cfg = presets::electromechanical_config(mode).unwrap();
-        let data = record(
-            Controller::new(cfg).unwrap(),
-            [0.2, 0.0, 0.0],
-            dt_em,
-            1.0,
-            em_plant,
-        );
-        bench_steps(
-            c,
-            &format!("step/electromechanical/{}", mode.name()),
-            Controller::new(cfg).unwrap(),
-            &data,
-            dt_em,
-        );
+        let x0 = [0.2, 0.0, 0.0];
+        let data = bench_example(c, "electromechanical", cfg, x0, 1e-4, 1.0, em_plant);
         if mode == Mode::Paper {
             bench_floor(c, "floor/electromechanical", &cfg.rbf, &data);
         }

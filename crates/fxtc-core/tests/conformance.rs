@@ -11,7 +11,7 @@
 mod common;
 
 use common::{config_from_json, replay, VECTORS};
-use fxtc_core::{presets, Controller, DynController, Mode};
+use fxtc_core::{presets, Config, Controller, DynController, Mode};
 use serde_json::Value;
 
 fn file(name: &str) -> Value {
@@ -30,29 +30,23 @@ fn every_vector_conforms_with_the_run_time_sized_controller() {
     }
 }
 
+/// The preset equals the configuration of vector file `name` and conforms to its steps.
+fn preset_conforms<const N: usize, const L: usize, const D: usize>(
+    name: &str,
+    preset: Config<N, L, D>,
+) {
+    let v = file(name);
+    assert_eq!(preset, config_from_json(&v["config"]), "{name}");
+    replay(&mut Controller::new(preset).unwrap(), &v);
+}
+
 #[test]
 fn presets_equal_the_vector_configs_and_conform() {
-    let a = file("example_a_paper");
-    assert_eq!(
-        presets::example_a_config(Mode::Paper).unwrap(),
-        config_from_json(&a["config"])
-    );
-    let mut c = Controller::new(presets::example_a_config(Mode::Paper).unwrap()).unwrap();
-    replay(&mut c, &a);
-
-    let ac = file("example_a_compensated");
-    assert_eq!(
-        presets::example_a_config(Mode::Compensated).unwrap(),
-        config_from_json(&ac["config"])
-    );
-    let mut c = Controller::new(presets::example_a_config(Mode::Compensated).unwrap()).unwrap();
-    replay(&mut c, &ac);
-
-    let em = file("electromechanical_paper");
-    let cfg = presets::electromechanical_config(Mode::Paper).unwrap();
-    assert_eq!(cfg, config_from_json(&em["config"]));
-    let mut c = Controller::new(cfg).unwrap();
-    replay(&mut c, &em);
+    let example_a = |mode| presets::example_a_config(mode).unwrap();
+    preset_conforms("example_a_paper", example_a(Mode::Paper));
+    preset_conforms("example_a_compensated", example_a(Mode::Compensated));
+    let em = presets::electromechanical_config(Mode::Paper).unwrap();
+    preset_conforms("electromechanical_paper", em);
 }
 
 #[test]

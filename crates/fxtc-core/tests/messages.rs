@@ -1,12 +1,7 @@
 //! Construction refuses what could never step, and every message names the field, the index
 //! and the value (in Python's `repr` form), in under 200 characters; a numerical error says
 //! which quantity overflowed and why.
-#![allow(
-    clippy::unwrap_used,
-    clippy::expect_used,
-    clippy::indexing_slicing,
-    clippy::panic
-)]
+#![allow(clippy::unwrap_used, clippy::indexing_slicing, clippy::panic)]
 
 use fxtc_core::presets::{self, ExampleA};
 use fxtc_core::repr::PyFloat;

@@ -1,10 +1,5 @@
 //! Step semantics (`docs/law.md` §15.2) and validation (§15.1), table-driven.
-#![allow(
-    clippy::unwrap_used,
-    clippy::expect_used,
-    clippy::indexing_slicing,
-    clippy::panic
-)]
+#![allow(clippy::unwrap_used, clippy::indexing_slicing, clippy::panic)]
 
 use fxtc_core::presets::{self, ExampleA};
 use fxtc_core::{
