@@ -18,7 +18,7 @@
 //! * `errors`: core errors mapped to the exception classes of `fxtc.errors`.
 //!
 //! The Python docstrings have one source, the stub `python/fxtc/_fxtc.pyi`: the build script
-//! extracts them and every Python-facing item takes its text with [`stub_doc!`].
+//! extracts them and every Python-facing item takes its text with `stub_doc!`.
 //!
 //! The binding never panics (no `unwrap`, `expect`, indexing or slicing that could) and holds
 //! no `unsafe` code of its own.
