@@ -4,7 +4,8 @@ The module holds :class:`Controller` (re-exported as :class:`fxtc.Controller`),
 :class:`StepRecord` (a preallocated record of one step), :func:`validate_config` (the one
 validation of a configuration dict), the presets of the core (:func:`preset_config`,
 :data:`ELECTROMECHANICAL`), the capacities :data:`MAX_ORDER` and :data:`MAX_NODES`, the
-names of the stage terms :data:`TERM_NAMES`, and :func:`_noop`, an empty call used by benchmarks as the floor of a Python-to-Rust call.
+names of the stage terms :data:`TERM_NAMES`, and :func:`_noop`, an empty call used by
+benchmarks as the floor of a Python-to-Rust call.
 
 Errors are the classes of :mod:`fxtc.errors`: :class:`~fxtc.errors.ConfigError`,
 :class:`~fxtc.errors.InputError`, :class:`~fxtc.errors.BarrierViolation` and
