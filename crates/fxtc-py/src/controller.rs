@@ -21,7 +21,7 @@ use pyo3::prelude::*;
 use pyo3::types::{PyDict, PyTuple, PyType};
 
 use crate::config::{self, Parsed};
-use crate::dispatch::{self, with_controller, Inner, Restored, TERM_NAMES};
+use crate::dispatch::{self, with_controller, Inner, Restored};
 use crate::record::PyStepRecord;
 use crate::{batch, errors, persist};
 
@@ -72,7 +72,7 @@ impl PyController {
                 py,
                 stages
                     .iter()
-                    .map(|t| dispatch::term_values(t).get(index).copied().unwrap_or(f64::NAN)),
+                    .map(|t| t.to_array().get(index).copied().unwrap_or(f64::NAN)),
             ),
             None => PyArray1::zeros(py, c.order(), false),
         })
@@ -237,12 +237,7 @@ impl PyController {
     #[doc = stub_doc!("Controller.terms")]
     #[getter]
     fn terms<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
-        let dict = PyDict::new(py);
-        for (index, name) in TERM_NAMES.iter().enumerate() {
-            dict.set_item(*name, self.term_array(py, index))?;
-        }
-        dict.set_item("u", self.last_u())?;
-        Ok(dict)
+        dispatch::terms_dict(py, |index| self.term_array(py, index), self.last_u())
     }
 
     #[doc = stub_doc!("Controller.reset")]
@@ -282,8 +277,8 @@ impl PyController {
         eps: Option<&Bound<'py, PyAny>>,
         theta_ideal: Option<&Bound<'py, PyAny>>,
     ) -> PyResult<Bound<'py, PyDict>> {
-        let args =
-            batch::BoundArgs::read(py, self.n(), nbar, theta, varsigma, vbar, eps, theta_ideal)?;
+        let optional = [theta, varsigma, vbar, eps, theta_ideal];
+        let args = batch::BoundArgs::read(py, self.n(), nbar, optional)?;
         batch::fixed_time_bound(self, py, &args)
     }
 
