@@ -232,14 +232,14 @@ def _read_overrides(
 
 
 def _fields(cfg: Mapping[str, Any]) -> tuple[tuple[str, ...], tuple[str, ...]]:
-    """The scalar and list fields that may be overridden in `cfg` (the law or a baseline)."""
+    """Return the scalar and list fields of `cfg` (the law or a baseline) to override."""
     if cfg.get("kind") in BASELINE_KINDS:
         return (), BASELINE_LIST_FIELDS
     return SCALAR_FIELDS, LIST_FIELDS
 
 
 def _width(cfg: Mapping[str, Any], name: str) -> int:
-    """Values per run of the list field `name` (a baseline's ``kb`` may be absent)."""
+    """Return the values per run of the list field `name` (a baseline's may be absent)."""
     value = cfg.get(name)
     if value is None and cfg.get("kind") in BASELINE_KINDS:
         k = cfg.get("k")

@@ -174,8 +174,8 @@ def _extras_tasks(
         else:
             gains = plan.baseline_gains(name)
             cost = len(x0s) * (round(horizon / plan.FT_DT) + 1) * 1e-7
-            args = (name, gains, x0s, horizon, threads)
-            task = _Task(cost, ("ft", name), engine.baseline_sweep, args)
+            sweep = (name, gains, x0s, horizon, threads)
+            task = _Task(cost, ("ft", name), engine.baseline_sweep, sweep)
         tasks.append(task)
     return tasks, bcases, ft_starts
 
