@@ -21,6 +21,17 @@ def load_vector(name: str) -> dict[str, Any]:
     return json.loads((VECTOR_DIR / f"{name}.json").read_text(encoding="utf-8"))
 
 
+def sweep_doc(name: str, **sweep: Any) -> dict[str, Any]:
+    """A short Monte Carlo sweep document of Example A (abrupt fault at 0.2 s); ``sweep``
+    completes its ``sweep`` section."""
+    return {
+        "name": name,
+        "simulation": {"t_end": 0.3},
+        "fault": {"type": "abrupt", "T0": 0.2},
+        "sweep": {"x0": {"half_width": [0.3, 0.6]}, **sweep},
+    }
+
+
 @pytest.fixture(scope="session")
 def controller_cls() -> Any:
     """The compiled controller class ``fxtc.Controller`` (never silently replaced)."""

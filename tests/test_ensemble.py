@@ -13,26 +13,10 @@ import numpy as np
 import pandas as pd
 import pytest
 from fxtc import _fxtc, faults, plants, presets
-from fxtc.ensemble import EnsembleResult, simulate_many
+from fxtc.ensemble import METRIC_COLUMNS, EnsembleResult, simulate_many
 from fxtc.errors import ConfigError, FxtcWarning
 from fxtc.simulation import Sine, simulate
 
-COLUMNS_TAIL = [
-    "max_abs_z1",
-    "max_abs_z1_1s_to_fault",
-    "max_abs_z1_after_fault",
-    "t_c_0.05",
-    "t_c_0.02",
-    "t_c_0.01",
-    "u_min",
-    "u_max",
-    "state_margin_min",
-    "barrier_margin_min",
-    "violation",
-    "violation_stage",
-    "violation_k",
-    "finite",
-]
 
 
 @pytest.fixture(params=["compiled", "numpy"])
@@ -111,7 +95,8 @@ def test_example_a_equals_simulate_with_fault_and_overrides(engine: str) -> None
     plant = plants.ExampleA(faults.AdditiveFault(faults.Abrupt(t0)))
     ref = Sine(0.5, 1.0)
     res = simulate_many(plant, cfg, x0, 2.0, 1e-3, ref, overrides={"c1": c1}, record_every=1)
-    assert list(res.metrics.columns) == ["run", "x0_1", "x0_2", "c1_1", "c1_2", *COLUMNS_TAIL]
+    assert list(res.metrics.columns) == ["run", "x0_1", "x0_2", "c1_1", "c1_2", *METRIC_COLUMNS]
+    assert METRIC_COLUMNS[3:6] == ("t_c_0.05", "t_c_0.02", "t_c_0.01")
     assert res.complete and res.ok.tolist() == [True, True, True, False, True, True]
     for i in range(m):
         ci = dict(cfg, c1=list(c1[i]))

@@ -11,6 +11,7 @@ from typing import Any
 
 import pandas as pd
 import pytest
+from conftest import sweep_doc
 from fxtc import montecarlo as mc
 from fxtc.montecarlo.cli import main
 from fxtc.montecarlo.distributed import SchedulerUnreachable, block_key, connect
@@ -23,21 +24,9 @@ pytestmark = pytest.mark.timeout(180)
 
 
 def doc(**sweep: Any) -> dict[str, Any]:
-    base: dict[str, Any] = {
-        "name": "mc_dask",
-        "simulation": {"t_end": 0.3},
-        "fault": {"type": "abrupt", "T0": 0.2},
-        "sweep": {
-            "method": "lhs",
-            "n": 24,
-            "seed": 5,
-            "block_size": 4,
-            "x0": {"half_width": [0.3, 0.6]},
-            "variables": {"c1_1": {"min": 1.5, "max": 2.5}, "fault.T0": {"min": 0.1, "max": 0.25}},
-        },
-    }
-    base["sweep"].update(sweep)
-    return base
+    variables = {"c1_1": {"min": 1.5, "max": 2.5}, "fault.T0": {"min": 0.1, "max": 0.25}}
+    defaults = {"method": "lhs", "n": 24, "seed": 5, "block_size": 4, "variables": variables}
+    return sweep_doc("mc_dask", **{**defaults, **sweep})
 
 
 def cluster(**kw: Any) -> Any:

@@ -15,6 +15,7 @@ import fxtc
 import numpy as np
 import pandas as pd
 import pytest
+from conftest import sweep_doc
 from fxtc import montecarlo as mc
 from fxtc.montecarlo.cli import main
 from fxtc.montecarlo.store import read_table
@@ -23,20 +24,8 @@ ROOT = Path(__file__).resolve().parents[1]
 
 
 def doc(**sweep: Any) -> dict[str, Any]:
-    base: dict[str, Any] = {
-        "name": "mc_test",
-        "simulation": {"t_end": 0.3},
-        "fault": {"type": "abrupt", "T0": 0.2},
-        "sweep": {
-            "method": "random",
-            "n": 12,
-            "seed": 3,
-            "block_size": 5,
-            "x0": {"half_width": [0.3, 0.6]},
-        },
-    }
-    base["sweep"].update(sweep)
-    return base
+    defaults = {"method": "random", "n": 12, "seed": 3, "block_size": 5}
+    return sweep_doc("mc_test", **{**defaults, **sweep})
 
 
 def write_spec(path: Path, d: dict[str, Any]) -> Path:

@@ -146,7 +146,7 @@ def example_a(mode: str = "paper") -> Controller:
     Parameters
     ----------
     mode : {"paper", "compensated"}, optional
-        Control-law mode.
+        Control-law mode of :func:`example_a_config`.
 
     Returns
     -------

@@ -38,7 +38,22 @@ __all__ = ["MismatchedCoordinates", "NoisyMeasurement", "robustness_studies"]
 FloatArray = npt.NDArray[np.float64]
 
 
-class NoisyMeasurement:
+class _PerturbedPlant:
+    """A plant seen through a perturbed measurement or actuation; the dynamics are its own."""
+
+    def __init__(self, plant: Any) -> None:
+        self.plant = plant
+        self.state_bounds = getattr(plant, "state_bounds", None)
+        self.fault = getattr(plant, "fault", None)
+
+    @documented
+    def rhs_many(self, t: float, X: FloatArray, U: FloatArray) -> FloatArray:
+        """Right-hand side of the true plant (no perturbation in the dynamics)."""
+        out: FloatArray = self.plant.rhs_many(t, X, U)
+        return out
+
+
+class NoisyMeasurement(_PerturbedPlant):
     """A plant whose measurement carries white Gaussian noise (per-run ``sigma``).
 
     Parameters
@@ -52,17 +67,9 @@ class NoisyMeasurement:
     """
 
     def __init__(self, plant: Any, sigma: float | npt.ArrayLike, seed: int = 0) -> None:
-        self.plant = plant
+        super().__init__(plant)
         self.sigma = np.asarray(sigma, dtype=np.float64)
         self._rng = np.random.default_rng(seed)
-        self.state_bounds = getattr(plant, "state_bounds", None)
-        self.fault = getattr(plant, "fault", None)
-
-    @documented
-    def rhs_many(self, t: float, X: FloatArray, U: FloatArray) -> FloatArray:
-        """Right-hand side of the plant (no noise in the dynamics)."""
-        out: FloatArray = self.plant.rhs_many(t, X, U)
-        return out
 
     @documented
     def measure_many(self, X: FloatArray) -> FloatArray:
@@ -79,7 +86,7 @@ class NoisyMeasurement:
         return np.asarray(inner(U), dtype=np.float64) if callable(inner) else U
 
 
-class MismatchedCoordinates:
+class MismatchedCoordinates(_PerturbedPlant):
     """The electromechanical plant with its coordinate change built from wrong ``Dm`` and ``L``.
 
     The controller sees ``[x1, x2, x3 / Dm']`` and the motor receives ``V = L' Dm' u`` with
@@ -95,17 +102,9 @@ class MismatchedCoordinates:
     """
 
     def __init__(self, plant: Any, dm_factor: npt.ArrayLike, l_factor: npt.ArrayLike) -> None:
-        self.plant = plant
+        super().__init__(plant)
         self.dm = np.asarray(dm_factor, dtype=np.float64) * plant.Dm
         self.ll = np.asarray(l_factor, dtype=np.float64) * plant.L
-        self.state_bounds = plant.state_bounds
-        self.fault = getattr(plant, "fault", None)
-
-    @documented
-    def rhs_many(self, t: float, X: FloatArray, U: FloatArray) -> FloatArray:
-        """Right-hand side of the true plant."""
-        out: FloatArray = self.plant.rhs_many(t, X, U)
-        return out
 
     @documented
     def measure_many(self, X: FloatArray) -> FloatArray:

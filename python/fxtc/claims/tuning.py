@@ -131,9 +131,9 @@ def tune_family(
     Parameters
     ----------
     family : str
-        A key of :data:`SEARCH`.
+        A key of :data:`SEARCH`: the family whose gains are searched.
     budget : int
-        Number of configurations.
+        Number of configurations drawn by :func:`sample_gains` and simulated.
     u_limit : float, optional
         Input limit of the constraints.
     t_end, T0, dt : float, optional

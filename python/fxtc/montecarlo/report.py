@@ -135,7 +135,7 @@ def format_summary(result: SweepResult) -> str:
     Parameters
     ----------
     result : SweepResult
-        A finished (or partial) sweep.
+        A finished (or partial) sweep; its figures come from :func:`summarize`.
 
     Returns
     -------
@@ -315,9 +315,9 @@ def write_report(result: SweepResult, out: str | Path, figures: bool = True) -> 
     Parameters
     ----------
     result : SweepResult
-        A finished (or partial) sweep.
+        A finished (or partial) sweep, for :func:`format_summary` and :func:`save_figures`.
     out : str or pathlib.Path
-        Directory.
+        Directory (created if missing).
     figures : bool, optional
         Also write the PNG figures.
 

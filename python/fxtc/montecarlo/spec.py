@@ -449,7 +449,7 @@ def load_spec(path: str | Path) -> MonteCarloSpec:
     Returns
     -------
     MonteCarloSpec
-        The validated sweep.
+        The validated sweep, as :func:`spec_from_dict` returns it for the file's document.
 
     Raises
     ------

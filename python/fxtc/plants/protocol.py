@@ -78,15 +78,14 @@ def plant_measure(plant: Any) -> Callable[[Sequence[float]], Sequence[float]] | 
     Parameters
     ----------
     plant : object
-        Any plant.
+        Any plant; one without a callable ``measure`` attribute measures its state as is.
 
     Returns
     -------
     callable or None
         ``measure(x) -> controller coordinates``.
     """
-    f = getattr(plant, "measure", None)
-    return f if callable(f) else None
+    return _method(plant, "measure")
 
 
 def plant_actuate(plant: Any) -> Callable[[float], float] | None:
@@ -95,12 +94,17 @@ def plant_actuate(plant: Any) -> Callable[[float], float] | None:
     Parameters
     ----------
     plant : object
-        Any plant.
+        Any plant; one without a callable ``actuate`` attribute takes the controller output
+        as its input.
 
     Returns
     -------
     callable or None
         ``actuate(u) -> physical input``.
     """
-    f = getattr(plant, "actuate", None)
+    return _method(plant, "actuate")
+
+
+def _method(plant: Any, name: str) -> Any:
+    f = getattr(plant, name, None)
     return f if callable(f) else None

@@ -118,9 +118,9 @@ def law_sweep(
     starts : sequence of sequence of float
         ``(M, 2)`` initial states (:func:`fxtc.analysis.fixed_time_starts`).
     t_end : float
-        Length of every run [s].
+        Length of every run [s], rounded to whole samples of ``plan.FT_DT``.
     threads : int or None
-        Engine threads.
+        Worker threads of :func:`fxtc.simulate_many` (``None``: one per core).
 
     Returns
     -------
