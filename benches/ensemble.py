@@ -36,6 +36,7 @@ from typing import Any
 import fxtc
 import numpy as np
 from fxtc import faults, plants, presets
+from fxtc.rk4 import stepper
 from fxtc.simulation import Sine
 
 DT = 1e-3
@@ -62,6 +63,18 @@ def _numba_kernel() -> Any:
                 sq += diff * diff
             p += math.exp(sq * scale)
         return p
+
+    @nb.njit(inline="always")
+    def stage(
+        z: float, kb: float, c1: float, c2: float, alpha: float, beta: float
+    ) -> tuple[float, float, float]:
+        # d = kb^2 - z^2, xi = z / d and the two fixed-time terms of the virtual control.
+        d = kb * kb - z * z
+        az = abs(z)
+        sg = 1.0 if z > 0.0 else (-1.0 if z < 0.0 else 0.0)
+        v = -c1 * sg * az**alpha * d ** ((1.0 - alpha) / 2.0)
+        v -= c2 * sg * az ** (2.0 * beta - 1.0) * d ** (1.0 - beta)
+        return d, z / d, v
 
     @nb.njit(inline="always")
     def plant(t: float, y1: float, y2: float, u: float, t0: float) -> tuple[float, float]:
@@ -128,17 +141,12 @@ def _numba_kernel() -> Any:
                 if not abs(z1) < kb[0]:
                     stopped = k
                     break
-                d1 = kb[0] * kb[0] - z1 * z1
-                xi1 = z1 / d1
+                d1, xi1, v1 = stage(z1, kb[0], c1[0], c2[0], alpha, beta)
                 zin[0] = x1
                 zin[1] = xd
                 zin[2] = xd_dot
                 p1 = basis(zin, 3, centers[0], counts[0], eta[0])
-                az = abs(z1)
-                sg = 1.0 if z1 > 0.0 else (-1.0 if z1 < 0.0 else 0.0)
                 a2 = 2.0 * a[0] * a[0]
-                v1 = -c1[0] * sg * az**alpha * d1 ** ((1.0 - alpha) / 2.0)
-                v1 -= c2[0] * sg * az ** (2.0 * beta - 1.0) * d1 ** (1.0 - beta)
                 v1 -= (b * th0 / a2) * xi1 * p1
                 v1 -= b * c3[0] * xi1
                 thd0 = (gamma[0] / a2) * xi1 * xi1 * p1 - 2.0 * r[0] * th0
@@ -151,18 +159,13 @@ def _numba_kernel() -> Any:
                 if not abs(z2) < kb[1]:
                     stopped = k
                     break
-                d2 = kb[1] * kb[1] - z2 * z2
-                xi2 = z2 / d2
+                d2, xi2, u = stage(z2, kb[1], c1[1], c2[1], alpha, beta)
                 zin[0] = x1
                 zin[1] = x2
                 zin[2] = s2
                 zin[3] = s_dot
                 p2 = basis(zin, 4, centers[1], counts[1], eta[1])
-                az = abs(z2)
-                sg = 1.0 if z2 > 0.0 else (-1.0 if z2 < 0.0 else 0.0)
                 a2b = 2.0 * a[1] * a[1]
-                u = -c1[1] * sg * az**alpha * d2 ** ((1.0 - alpha) / 2.0)
-                u -= c2[1] * sg * az ** (2.0 * beta - 1.0) * d2 ** (1.0 - beta)
                 u -= (d2 / d1) * z1
                 u -= (b * th1 / a2b) * xi2 * p2
                 u -= b * c3[1] * xi2
@@ -289,7 +292,7 @@ def _hand_loop(ctrl: Any, t_end: float) -> tuple[list[list[float]], list[float]]
     ref = Sine(0.5, 1.0)
     x = [0.2, -0.3]
     steps = round(t_end / DT)
-    h, h2, h6 = DT, DT / 2, DT / 6
+    advance = stepper(rhs, len(x), DT, 1)
     xs: list[list[float]] = []
     us: list[float] = []
     for k in range(steps + 1):
@@ -300,14 +303,7 @@ def _hand_loop(ctrl: Any, t_end: float) -> tuple[list[list[float]], list[float]]
         us.append(u)
         if k == steps:
             break
-        k1 = rhs(t, x, u)
-        k2 = rhs(t + h2, [a + h2 * b for a, b in zip(x, k1, strict=True)], u)
-        k3 = rhs(t + h2, [a + h2 * b for a, b in zip(x, k2, strict=True)], u)
-        k4 = rhs(t + h, [a + h * b for a, b in zip(x, k3, strict=True)], u)
-        x = [
-            a + h6 * (b1 + 2.0 * (b2 + b3) + b4)
-            for a, b1, b2, b3, b4 in zip(x, k1, k2, k3, k4, strict=True)
-        ]
+        x = advance(t, x, u)
     return xs, us
 
 

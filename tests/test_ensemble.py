@@ -18,7 +18,6 @@ from fxtc.errors import ConfigError, FxtcWarning
 from fxtc.simulation import Sine, simulate
 
 
-
 @pytest.fixture(params=["compiled", "numpy"])
 def engine(request: pytest.FixtureRequest, monkeypatch: pytest.MonkeyPatch) -> str:
     """Run a test through the compiled loop and through the NumPy loop (rhs_many)."""

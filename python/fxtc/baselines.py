@@ -70,11 +70,45 @@ EXAMPLE_A_BLF_GAINS: dict[str, list[float]] = {
 }
 
 
-class _FilteredBackstepping(PythonController):
-    """Shared machinery of the baselines: gain checks, configuration, feedforward."""
+class _Baseline(PythonController):
+    """A baseline controller: named by its ``kind``, with or without feedforward."""
 
     #: Value of ``to_config()["kind"]`` (and ``mode``).
     kind: ClassVar[str] = ""
+    #: The gain lists of ``to_config()`` after ``kb`` and ``k``, each stored as ``_<name>``.
+    _gains: ClassVar[tuple[str, ...]] = ("tau",)
+    _ff: bool
+
+    @property
+    def mode(self) -> str:
+        """str: The baseline's name, its ``kind`` (``"dsc"``, ``"blf"`` or ``"integral"``)."""
+        return self.kind
+
+    @property
+    def feedforward(self) -> bool:
+        """bool: Whether the known signals ``ydot_i`` are fed forward."""
+        return self._ff
+
+    def to_config(self) -> dict[str, Any]:
+        """Return the configuration as a plain dict.
+
+        Returns
+        -------
+        dict
+            Keys ``kind``, ``mode`` (both the baseline's name), ``order``, ``kb``, ``k``, the
+            baseline's other gains (``ki`` for ``"integral"``), ``tau``, ``feedforward``
+            and, for :class:`BLFBaseline`, ``c``. :func:`baseline_from_config` (or the
+            class's ``from_config``) builds an identical controller from it.
+        """
+        cfg: dict[str, Any] = {"kind": self.kind, "mode": self.kind, "order": self._n}
+        for name in ("kb", "k", *self._gains):
+            cfg[name] = list(getattr(self, f"_{name}"))
+        cfg["feedforward"] = self._ff
+        return cfg
+
+
+class _FilteredBackstepping(_Baseline):
+    """Shared machinery of the baselines: gain checks, configuration, feedforward."""
 
     def __init__(
         self,
@@ -94,36 +128,6 @@ class _FilteredBackstepping(PythonController):
         )
         self._ff = _checks.boolean(feedforward, "feedforward")
         super().__init__(n, taus)
-
-    @property
-    def mode(self) -> str:
-        """str: The baseline's name (``"dsc"`` or ``"blf"``)."""
-        return self.kind
-
-    @property
-    def feedforward(self) -> bool:
-        """bool: Whether the known signals ``ydot_i`` are fed forward."""
-        return self._ff
-
-    def to_config(self) -> dict[str, Any]:
-        """Return the configuration as a plain dict.
-
-        Returns
-        -------
-        dict
-            Keys ``kind``, ``mode`` (both the baseline's name), ``order``, ``kb``, ``k``,
-            ``tau``, ``feedforward`` and, for :class:`BLFBaseline`, ``c``.
-            :func:`baseline_from_config` builds an identical controller from it.
-        """
-        return {
-            "kind": self.kind,
-            "mode": self.kind,
-            "order": self._n,
-            "kb": list(self._kb),
-            "k": list(self._k),
-            "tau": list(self._tau),
-            "feedforward": self._ff,
-        }
 
     def __repr__(self) -> str:
         return f"{type(self).__name__}(order={self._n}, feedforward={self._ff!r})"

@@ -24,7 +24,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Sequence
-from typing import Any, Protocol, runtime_checkable
+from typing import Any, Protocol, overload, runtime_checkable
 
 import numpy as np
 import numpy.typing as npt
@@ -81,6 +81,38 @@ class StepController(Protocol):
     def to_config(self) -> dict[str, Any]: ...  # noqa: D102
 
 
+class StateArray:
+    """A read-only attribute: a fresh float64 array of the list ``obj.<attr>``.
+
+    Parameters
+    ----------
+    attr : str
+        Name of the list attribute of the controller.
+    doc : str
+        What the array holds (its docstring after ``numpy.ndarray:``).
+    """
+
+    def __init__(self, attr: str, doc: str) -> None:
+        self._attr = attr
+        self._name = attr
+        self.__doc__ = f"numpy.ndarray: {doc}"
+
+    def __set_name__(self, owner: type, name: str) -> None:
+        self._name = name
+
+    @overload
+    def __get__(self, obj: None, owner: type | None = None) -> StateArray: ...
+    @overload
+    def __get__(self, obj: object, owner: type | None = None) -> FloatArray: ...
+    def __get__(self, obj: object, owner: type | None = None) -> StateArray | FloatArray:
+        if obj is None:
+            return self
+        return np.array(getattr(obj, self._attr), dtype=np.float64)
+
+    def __set__(self, obj: object, value: object) -> None:
+        raise AttributeError(f"{self._name} is read-only")
+
+
 class PythonController:
     """Base of the controllers written in Python: state, input checks, filters.
 
@@ -127,25 +159,14 @@ class PythonController:
         """bool: Whether a first step has initialised the filters ``s_i``."""
         return self._initialised
 
-    @property
-    def z(self) -> FloatArray:
-        """numpy.ndarray: ``(n,)`` error surfaces ``z_i`` of the last successful step."""
-        return np.array(self._z, dtype=np.float64)
-
-    @property
-    def varrho(self) -> FloatArray:
-        """numpy.ndarray: ``(n,)`` virtual controls ``varrho_i`` of the last successful step."""
-        return np.array(self._varrho, dtype=np.float64)
-
-    @property
-    def theta_hat(self) -> FloatArray:
-        """numpy.ndarray: ``(n,)`` adaptive estimates ``Theta_hat_i`` after the last step."""
-        return np.array(self._theta_hat, dtype=np.float64)
-
-    @property
-    def filter_state(self) -> FloatArray:
-        """numpy.ndarray: ``(n-1,)`` filter states ``s_2 .. s_n`` after the last step."""
-        return np.array(self._s, dtype=np.float64)
+    z = StateArray("_z", "``(n,)`` error surfaces ``z_i`` of the last successful step.")
+    varrho = StateArray(
+        "_varrho", "``(n,)`` virtual controls ``varrho_i`` of the last successful step."
+    )
+    theta_hat = StateArray(
+        "_theta_hat", "``(n,)`` adaptive estimates ``Theta_hat_i`` after the last step."
+    )
+    filter_state = StateArray("_s", "``(n-1,)`` filter states ``s_2 .. s_n`` after the last step.")
 
     def to_config(self) -> dict[str, Any]:
         """Return the configuration as a plain dict (provided by the subclass)."""

@@ -24,8 +24,9 @@ from typing import Any
 import numpy as np
 import numpy.typing as npt
 
+from fxtc.baselines import _Baseline
 from fxtc.errors import ConfigError, NumericalError
-from fxtc.protocol import PythonController
+from fxtc.protocol import StateArray
 
 __all__ = ["EXAMPLE_A_INTEGRAL_GAINS", "IntegralBaseline"]
 
@@ -61,7 +62,7 @@ def _vector(value: object, field: str, length: int, *, allow_zero: bool) -> list
     return out
 
 
-class IntegralBaseline(PythonController):
+class IntegralBaseline(_Baseline):
     """Dynamic-surface backstepping with an integral term on every stage.
 
     Parameters
@@ -85,6 +86,7 @@ class IntegralBaseline(PythonController):
     """
 
     kind = "integral"
+    _gains = ("ki", "tau")
 
     def __init__(
         self,
@@ -115,28 +117,11 @@ class IntegralBaseline(PythonController):
         self._initialised = False
         self._s = [0.0] * (n - 1)
         self._int = [0.0] * n
+        self._theta_hat = [0.0] * n  # no adaptive estimate: theta_hat reads zeros
         self._z = [0.0] * n
         self._varrho = [0.0] * n
 
-    @property
-    def mode(self) -> str:
-        """str: The baseline's name, ``"integral"``."""
-        return self.kind
-
-    @property
-    def feedforward(self) -> bool:
-        """bool: Whether the known signals ``ydot_i`` are fed forward."""
-        return self._ff
-
-    @property
-    def theta_hat(self) -> FloatArray:
-        """numpy.ndarray: ``(n,)`` zeros (no adaptive estimate)."""
-        return np.zeros(self._n, dtype=np.float64)
-
-    @property
-    def integral(self) -> FloatArray:
-        """numpy.ndarray: ``(n,)`` integrator states ``I_i`` after the last step."""
-        return np.array(self._int, dtype=np.float64)
+    integral = StateArray("_int", "``(n,)`` integrator states ``I_i`` after the last step.")
 
     def step(self, x: npt.ArrayLike, xd: float, xd_dot: float, xd_ddot: float, dt: float) -> float:
         """Compute the control of one sample and advance the filters and integrators.
@@ -201,26 +186,6 @@ class IntegralBaseline(PythonController):
         self._varrho = varrho
         self._initialised = True
         return varrho[n - 1]
-
-    def to_config(self) -> dict[str, Any]:
-        """Return the configuration as a plain dict.
-
-        Returns
-        -------
-        dict
-            Keys ``kind``, ``mode`` (both ``"integral"``), ``order``, ``kb``, ``k``, ``ki``,
-            ``tau``, ``feedforward``; :meth:`from_config` builds an identical controller.
-        """
-        return {
-            "kind": self.kind,
-            "mode": self.kind,
-            "order": self._n,
-            "kb": list(self._kb),
-            "k": list(self._k),
-            "ki": list(self._ki),
-            "tau": list(self._tau),
-            "feedforward": self._ff,
-        }
 
     @classmethod
     def from_config(cls, cfg: Mapping[str, Any]) -> IntegralBaseline:

@@ -177,6 +177,32 @@ def _study(
     return {"values": [float(v) for v in values], "runs_per_value": seeds, "controllers": res}
 
 
+def _sampling_study(
+    periods: Sequence[float],
+    make_plant: Callable[[], Any],
+    families: Sequence[str],
+    x0: Sequence[float],
+    t_end: float,
+    T0: float,
+    reference: Callable[[float], Any],
+    config: Callable[[str], dict[str, Any]] | None = None,
+) -> dict[str, Any]:
+    """One run per sampling period and family (the period cannot vary across a bank)."""
+    res: dict[str, Any] = {"values": list(periods), "runs_per_value": 1, "controllers": {}}
+    for fam in families:
+        per: dict[str, list[Any]] = {}
+        cfg = config(fam) if config is not None else None
+        for h in periods:
+            table = run_family(fam, make_plant(), [list(x0)], t_end, h, reference, T0=T0,
+                               config=cfg)  # fmt: skip
+            agg = _aggregate(table, np.zeros(1, dtype=np.int64), 1)
+            for k, v in agg.items():
+                per.setdefault(k, []).extend(v)
+        res["controllers"][fam] = per
+    res["parameter"] = "dt (sampling period) [s]"
+    return res
+
+
 def robustness_studies(*, quick: bool = False) -> dict[str, Any]:
     """Run every robustness study (both examples).
 
@@ -208,18 +234,7 @@ def robustness_studies(*, quick: bool = False) -> dict[str, Any]:
     )
     ex["noise"]["parameter"] = "sigma (standard deviation on x1 and x2)"
     dts = (5e-4, 1e-3, 5e-3) if quick else (2e-4, 5e-4, 1e-3, 2e-3, 5e-3, 1e-2)
-    dt_res: dict[str, Any] = {"values": list(dts), "runs_per_value": 1, "controllers": {}}
-
-    for fam in fams:
-        per: dict[str, list[Any]] = {}
-        for h in dts:
-            table = run_family(fam, a_plant(chi), [list(x0)], t_end, h, ref, T0=T0)
-            agg = _aggregate(table, np.zeros(1, dtype=np.int64), 1)
-            for k, v in agg.items():
-                per.setdefault(k, []).extend(v)
-        dt_res["controllers"][fam] = per
-    dt_res["parameter"] = "dt (sampling period) [s]"
-    ex["sampling"] = dt_res
+    ex["sampling"] = _sampling_study(dts, lambda: a_plant(chi), fams, x0, t_end, T0, ref)
     limits = (np.inf, 15.0, 5.0) if quick else (np.inf, 30.0, 20.0, 15.0, 10.0, 7.0, 5.0)
     ex["saturation"] = _study(
         limits,
@@ -277,18 +292,7 @@ def robustness_studies(*, quick: bool = False) -> dict[str, Any]:
     )  # fmt: skip
     em["noise"]["parameter"] = "sigma (standard deviation on q, q_dot and I, physical units)"
     em_dts = (1e-4, 2e-4) if quick else (1e-4, 2e-4, 5e-4, 1e-3)
-    em_dt: dict[str, Any] = {"values": list(em_dts), "runs_per_value": 1, "controllers": {}}
-    for fam in laws:
-        per_em: dict[str, list[Any]] = {}
-        for h in em_dts:
-            table = run_family(fam, em_plant(), [list(ex0)], e_t_end, h, ref, T0=e_T0,
-                               config=em_cfg(fam))  # fmt: skip
-            agg = _aggregate(table, np.zeros(1, dtype=np.int64), 1)
-            for k, v in agg.items():
-                per_em.setdefault(k, []).extend(v)
-        em_dt["controllers"][fam] = per_em
-    em_dt["parameter"] = "dt (sampling period) [s]"
-    em["sampling"] = em_dt
+    em["sampling"] = _sampling_study(em_dts, em_plant, laws, ex0, e_t_end, e_T0, ref, em_cfg)
     em_lim = (np.inf, 40.0) if quick else (np.inf, 100.0, 60.0, 40.0, 25.0)
     em["saturation"] = _study(
         em_lim,

@@ -62,14 +62,17 @@ def _at(value: Param, i: int) -> float:
     return float(value[i]) if isinstance(value, np.ndarray) else value
 
 
-def _scalar(*values: Param) -> bool:
+def _scalar(*values: Param | None) -> bool:
     return not any(isinstance(v, np.ndarray) for v in values)
 
 
-def _per_run_error(obj: object) -> TypeError:
-    return TypeError(
-        f"{obj!r} has per-run parameters: call select(i) for run i, or use rhs_many/apply_many"
-    )
+def _scalars(obj: object, *values: Param) -> tuple[float, ...]:
+    """``values`` if none holds per-run values, for the one-run methods of ``obj``."""
+    if not _scalar(*values):
+        raise TypeError(
+            f"{obj!r} has per-run parameters: call select(i) for run i, or use rhs_many/apply_many"
+        )
+    return tuple(float(v) for v in values)
 
 
 def profile_many(profile: Callable[[float], float], t: float) -> Param:

@@ -15,7 +15,7 @@ from fxtc.faults._params import (
     _at,
     _check,
     _param,
-    _per_run_error,
+    _scalars,
     profile_many,
     select,
 )
@@ -73,9 +73,7 @@ class PaperChi:
         float
             ``chi(x, u)``.
         """
-        g, w, o = self.gain, self.weight, self.offset
-        if isinstance(g, np.ndarray) or isinstance(w, np.ndarray) or isinstance(o, np.ndarray):
-            raise _per_run_error(self)
+        g, w, o = _scalars(self, self.gain, self.weight, self.offset)
         return g * (x[0] * x[1] + w * math.sin(u)) + o
 
     def many(self, X: FloatArray, U: FloatArray) -> FloatArray:
@@ -206,9 +204,7 @@ class LossOfEffectiveness(_ProfiledFault):
     @documented
     def apply(self, t: float, x: Sequence[float], u: float) -> float:
         """Return ``(1 - rho kappa(t)) u``."""
-        rho = self.rho
-        if isinstance(rho, np.ndarray):
-            raise _per_run_error(self)
+        (rho,) = _scalars(self, self.rho)
         return (1.0 - rho * self.profile(t)) * u
 
     @documented
@@ -246,9 +242,7 @@ class Bias(_ProfiledFault):
     @documented
     def apply(self, t: float, x: Sequence[float], u: float) -> float:
         """Return ``u + kappa(t) b``."""
-        b = self.b
-        if isinstance(b, np.ndarray):
-            raise _per_run_error(self)
+        (b,) = _scalars(self, self.b)
         return u + self.profile(t) * b
 
     @documented
@@ -291,9 +285,7 @@ class Stuck:
     @documented
     def apply(self, t: float, x: Sequence[float], u: float) -> float:
         """Return ``u`` before ``T0`` and ``value`` from ``T0`` on."""
-        T0, value = self.T0, self.value
-        if isinstance(T0, np.ndarray) or isinstance(value, np.ndarray):
-            raise _per_run_error(self)
+        T0, value = _scalars(self, self.T0, self.value)
         return u if t < T0 else value
 
     @documented

@@ -9,7 +9,7 @@ import numpy as np
 
 from fxtc._docs import documented, documented_as
 from fxtc._fxtc import _libm_exp  # math.exp's bits (NumPy's exp may differ)
-from fxtc.faults._params import FloatArray, Param, _at, _check, _param, _per_run_error, _scalar
+from fxtc.faults._params import FloatArray, Param, _at, _check, _param, _scalar, _scalars
 
 __all__ = ["Abrupt", "Incipient", "Profile"]
 
@@ -52,9 +52,7 @@ class Incipient:
     @documented_as("profile")
     def __call__(self, t: float) -> float:
         """Evaluate the profile."""
-        T0, nu = self.T0, self.nu
-        if isinstance(T0, np.ndarray) or isinstance(nu, np.ndarray):
-            raise _per_run_error(self)
+        T0, nu = _scalars(self, self.T0, self.nu)
         if t < T0:
             return 0.0
         return 1.0 - math.exp(-nu * (t - T0))
@@ -100,9 +98,7 @@ class Abrupt:
     @documented_as("profile")
     def __call__(self, t: float) -> float:
         """Evaluate the profile."""
-        T0 = self.T0
-        if isinstance(T0, np.ndarray):
-            raise _per_run_error(self)
+        (T0,) = _scalars(self, self.T0)
         return 0.0 if t < T0 else 1.0
 
     @documented

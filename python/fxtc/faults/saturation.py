@@ -17,6 +17,7 @@ The controller is not told about the limit: its command is clipped by the plant.
 
 from __future__ import annotations
 
+import math
 from collections.abc import Sequence
 from typing import Any
 
@@ -24,7 +25,7 @@ import numpy as np
 import numpy.typing as npt
 
 from fxtc._docs import documented
-from fxtc.faults._params import FloatArray, Param, _at, _check, _param, _per_run_error
+from fxtc.faults._params import FloatArray, Param, _at, _check, _param, _scalars
 
 __all__ = ["Saturation"]
 
@@ -64,10 +65,9 @@ class Saturation:
     @documented
     def apply(self, t: float, x: Sequence[float], u: float) -> float:
         """Return the applied input of one run."""
-        lim, T0 = self.limit, self.T0
-        if isinstance(lim, np.ndarray) or isinstance(T0, np.ndarray):
-            raise _per_run_error(self)
-        if T0 is not None and t < T0:
+        # No onset: the limit has acted since -inf.
+        lim, T0 = _scalars(self, self.limit, -math.inf if self.T0 is None else self.T0)
+        if t < T0:
             return u
         return max(-lim, min(lim, u))
 

@@ -80,18 +80,18 @@ class AdmissibleSet:
     @property
     def fraction_admissible_exceeding_x_bounds(self) -> float | None:
         """Share of the admissible starts that reach ``|x_i| >= kc_i`` later (``None``: no run)."""
-        count = int(np.sum(self.admissible))
-        if count == 0 or self.horizon <= 0.0:
-            return None
-        return float(np.sum(self.exceeds)) / count
+        return self._share_of_admissible(self.exceeds)
 
     @property
     def fraction_admissible_violated(self) -> float | None:
         """Share of the admissible starts stopped later by the law (``None``: no run)."""
+        return self._share_of_admissible(self.violated)
+
+    def _share_of_admissible(self, flags: npt.NDArray[np.bool_]) -> float | None:
         count = int(np.sum(self.admissible))
         if count == 0 or self.horizon <= 0.0:
             return None
-        return float(np.sum(self.violated)) / count
+        return float(np.sum(flags)) / count
 
     def to_dict(self) -> dict[str, Any]:
         """Return the summary for ``results/admissible.json`` (one mode).

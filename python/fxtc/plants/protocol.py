@@ -85,7 +85,8 @@ def plant_measure(plant: Any) -> Callable[[Sequence[float]], Sequence[float]] | 
     callable or None
         ``measure(x) -> controller coordinates``.
     """
-    return _method(plant, "measure")
+    measure: Callable[[Sequence[float]], Sequence[float]] | None = _method(plant, "measure")
+    return measure
 
 
 def plant_actuate(plant: Any) -> Callable[[float], float] | None:
@@ -102,7 +103,8 @@ def plant_actuate(plant: Any) -> Callable[[float], float] | None:
     callable or None
         ``actuate(u) -> physical input``.
     """
-    return _method(plant, "actuate")
+    actuate: Callable[[float], float] | None = _method(plant, "actuate")
+    return actuate
 
 
 def _method(plant: Any, name: str) -> Any:
