@@ -29,6 +29,7 @@ from typing import Any
 import fxtc
 import numpy as np
 import pandas as pd
+from _table import print_table
 from fxtc import montecarlo as mc
 from fxtc.ensemble import simulate_many
 from fxtc.montecarlo.store import write_table
@@ -120,11 +121,11 @@ def main(argv: list[str] | None = None) -> int:
         pd.testing.assert_frame_equal(local.table, remote.table, check_exact=True)
 
     print()
-    print("| what | wall [s] | runs/s |")
-    print("|---|---:|---:|")
+    table = []
     for name, secs in rows:
         rate = "" if "start-up" in name or "writing" in name else f"{spec.n_runs / secs:.0f}"
-        print(f"| {name} | {secs:.2f} | {rate} |")
+        table.append([name, f"{secs:.2f}", rate])
+    print_table(("what", "wall [s]", "runs/s"), "lrr", table)
     figures = dict(rows)
     loc = figures["montecarlo.run, local threads"]
     print()

@@ -38,6 +38,7 @@ from typing import Any
 
 import fxtc
 import fxtc._fxtc as ext
+from _table import print_table
 from fxtc import plants, presets
 
 FIRST_CALL = """
@@ -187,17 +188,14 @@ def main(argv: list[str] | None = None) -> int:
         f"Python {sys.version.split()[0]}, fxtc {fxtc.__version__}"
     )
     print()
-    print(
-        "| call | median [ns] | p99 | p99.9 | max | lateness median [ns] | lateness p99 "
-        "| lateness max |"
-    )
-    print("|---|---:|---:|---:|---:|---:|---:|---:|")
+    header = ("call", "median [ns]", "p99", "p99.9", "max", "lateness median [ns]")
+    header += ("lateness p99", "lateness max")
+    table = []
     for r in results:
         c, lt = r["call"], r["lateness"]
-        print(
-            f"| {r['case']} | {c['median']:.0f} | {c['p99']:.0f} | {c['p999']:.0f} | "
-            f"{c['max']:.0f} | {lt['median']:.0f} | {lt['p99']:.0f} | {lt['max']:.0f} |"
-        )
+        times = (c["median"], c["p99"], c["p999"], c["max"], lt["median"], lt["p99"], lt["max"])
+        table.append([r["case"], *(f"{v:.0f}" for v in times)])
+    print_table(header, "lrrrrrrr", table)
     if args.json is not None:
         args.json.write_text(json.dumps(results, indent=2), encoding="utf-8")
     return 0

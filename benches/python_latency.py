@@ -51,6 +51,7 @@ from typing import Any
 import fxtc
 import fxtc._fxtc as ext
 import numpy as np
+from _table import print_table
 
 VECTORS = Path(__file__).resolve().parents[1] / "tests" / "data" / "vectors"
 BATCH = 100
@@ -82,59 +83,6 @@ def percentile(sorted_values: list[float], q: float) -> float:
         return float("nan")
     k = min(len(sorted_values) - 1, max(0, round(q * (len(sorted_values) - 1))))
     return sorted_values[k]
-
-
-def time_per_call(
-    fn: Callable[..., Any],
-    reset: Callable[[], None],
-    rows: list[tuple[Any, ...]],
-    calls: int,
-    record: Any = None,
-) -> list[float]:
-    """Per-call times [ns] of ``calls`` calls of ``fn`` over ``rows`` (reset untimed); with a
-    ``record``, each call is ``fn(..., out=record)``."""
-    pc = time.perf_counter_ns
-    out: list[float] = []
-    append = out.append
-    while len(out) < calls:
-        reset()
-        if record is None:
-            for x, xd, xd_dot, xd_ddot, dt in rows:
-                t0 = pc()
-                fn(x, xd, xd_dot, xd_ddot, dt)
-                append(pc() - t0)
-        else:
-            for x, xd, xd_dot, xd_ddot, dt in rows:
-                t0 = pc()
-                fn(x, xd, xd_dot, xd_ddot, dt, out=record)
-                append(pc() - t0)
-    return out[:calls]
-
-
-def time_batches(
-    fn: Callable[..., Any],
-    reset: Callable[[], None],
-    rows: list[tuple[Any, ...]],
-    calls: int,
-    record: Any = None,
-) -> list[float]:
-    """Mean time per call [ns] of consecutive batches of ``BATCH`` calls."""
-    pc = time.perf_counter_ns
-    chunks = [rows[i : i + BATCH] for i in range(0, len(rows) - BATCH + 1, BATCH)]
-    out: list[float] = []
-    while len(out) * BATCH < calls:
-        reset()
-        for chunk in chunks:
-            if record is None:
-                t0 = pc()
-                for x, xd, xd_dot, xd_ddot, dt in chunk:
-                    fn(x, xd, xd_dot, xd_ddot, dt)
-            else:
-                t0 = pc()
-                for x, xd, xd_dot, xd_ddot, dt in chunk:
-                    fn(x, xd, xd_dot, xd_ddot, dt, out=record)
-            out.append((pc() - t0) / BATCH)
-    return out
 
 
 def timer_overhead(calls: int) -> list[float]:
@@ -177,16 +125,56 @@ class Case:
         self.batches: list[float] = []
         self.round_medians: list[float] = []
 
+    def per_call_times(self, calls: int) -> list[float]:
+        """Per-call times [ns] of ``calls`` calls over the rows (reset untimed); with a
+        ``record``, each call is ``fn(..., out=record)``."""
+        fn, record, pc = self.fn, self.record, time.perf_counter_ns
+        out: list[float] = []
+        append = out.append
+        while len(out) < calls:
+            self.reset()
+            if record is None:
+                for x, xd, xd_dot, xd_ddot, dt in self.rows:
+                    t0 = pc()
+                    fn(x, xd, xd_dot, xd_ddot, dt)
+                    append(pc() - t0)
+            else:
+                for x, xd, xd_dot, xd_ddot, dt in self.rows:
+                    t0 = pc()
+                    fn(x, xd, xd_dot, xd_ddot, dt, out=record)
+                    append(pc() - t0)
+        return out[:calls]
+
+    def batch_times(self, calls: int) -> list[float]:
+        """Mean time per call [ns] of consecutive batches of ``BATCH`` calls."""
+        fn, record, pc = self.fn, self.record, time.perf_counter_ns
+        rows = self.rows
+        chunks = [rows[i : i + BATCH] for i in range(0, len(rows) - BATCH + 1, BATCH)]
+        out: list[float] = []
+        while len(out) * BATCH < calls:
+            self.reset()
+            for chunk in chunks:
+                if record is None:
+                    t0 = pc()
+                    for x, xd, xd_dot, xd_ddot, dt in chunk:
+                        fn(x, xd, xd_dot, xd_ddot, dt)
+                else:
+                    t0 = pc()
+                    for x, xd, xd_dot, xd_ddot, dt in chunk:
+                        fn(x, xd, xd_dot, xd_ddot, dt, out=record)
+                out.append((pc() - t0) / BATCH)
+        return out
+
     def warm_up(self, calls: int) -> None:
         """Untimed calls (caches, branch predictors, lazily imported classes)."""
-        time_per_call(self.fn, self.reset, self.rows, calls, self.record)
+        self.per_call_times(calls)
 
     def run_round(self, calls: int) -> None:
         """Gather ``calls`` per-call samples and ``calls`` calls in batches."""
         gc.disable()
         try:
-            self.per_call += time_per_call(self.fn, self.reset, self.rows, calls, self.record)
-            batches = time_batches(self.fn, self.reset, self.rows, calls, self.record)
+            self.per_call += self.per_call_times(calls)
+            batches = self.batch_times(calls)
         finally:
             gc.enable()
         self.batches += batches
@@ -285,24 +273,19 @@ def main(argv: list[str] | None = None) -> int:
     )
     print(header)
     print()
-    print(
-        "| case | x | per call median [ns] | p99 | p99.9 | batch-100 median [ns/call] "
-        "| best round | batch p99 | / empty call | NumPy / this |"
-    )
-    print("|---|---|---:|---:|---:|---:|---:|---:|---:|---:|")
+    table = []
     for c in all_rows:
         pc, b = c["per_call"], c["batch"]
         ratio = f"{c['ratio_to_empty']:.1f}" if "ratio_to_empty" in c else ""
         speedup = f"{c['numpy_over_this']:.0f}x" if "numpy_over_this" in c else ""
-        print(
-            f"| {c['case']} | {c['x']} | {pc['median']:.0f} | {pc['p99']:.0f} | "
-            f"{pc['p999']:.0f} | {b['median']:.0f} | {c['batch_best_round_median']:.0f} | "
-            f"{b['p99']:.0f} | {ratio} | {speedup} |"
-        )
-    print(
-        f"| timer (perf_counter_ns pair) | | {timer['median']:.0f} | {timer['p99']:.0f} "
-        f"| {timer['p999']:.0f} | | | | | |"
-    )
+        times = (pc["median"], pc["p99"], pc["p999"], b["median"])
+        times += (c["batch_best_round_median"], b["p99"])
+        table.append([c["case"], c["x"], *(f"{v:.0f}" for v in times), ratio, speedup])
+    timer_times = (f"{timer[k]:.0f}" for k in ("median", "p99", "p999"))
+    table.append(["timer (perf_counter_ns pair)", "", *timer_times, "", "", "", "", ""])
+    header = ("case", "x", "per call median [ns]", "p99", "p99.9", "batch-100 median [ns/call]")
+    header += ("best round", "batch p99", "/ empty call", "NumPy / this")
+    print_table(header, "llrrrrrrrr", table)
     plain = {(r["case"], r["x"]): r for r in results}
     print()
     for r in results:

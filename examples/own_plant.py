@@ -113,12 +113,13 @@ def load(path: Path) -> dict[str, Any]:
 
 
 def main(argv: Sequence[str] | None = None) -> int:
-    """Run the example.
+    """Simulate the plant and controller of a TOML file and check the constraints.
 
     Parameters
     ----------
     argv : sequence of str, optional
-        Command-line arguments (default ``sys.argv[1:]``).
+        Command-line arguments (default ``sys.argv[1:]``): ``--config FILE``, ``--t-end T``,
+        ``--plot FILE``.
 
     Returns
     -------

@@ -30,12 +30,12 @@ from fxtc.faults import AdditiveFault, Incipient
 
 
 def main(argv: Sequence[str] | None = None) -> int:
-    """Run the example.
+    """Run the closed loop in python-control and compare it with :func:`fxtc.simulate`.
 
     Parameters
     ----------
     argv : sequence of str, optional
-        Command-line arguments (default ``sys.argv[1:]``).
+        Command-line arguments (default ``sys.argv[1:]``): ``--t-end T``.
 
     Returns
     -------

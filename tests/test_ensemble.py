@@ -15,7 +15,7 @@ import pytest
 from fxtc import _fxtc, faults, plants, presets
 from fxtc.ensemble import METRIC_COLUMNS, EnsembleResult, simulate_many
 from fxtc.errors import ConfigError, FxtcWarning
-from fxtc.simulation import Sine, simulate
+from fxtc.simulation import Sine, sample_count, simulate
 
 
 @pytest.fixture(params=["compiled", "numpy"])
@@ -181,7 +181,8 @@ def test_block_split_does_not_change_a_bit(engine: str) -> None:
     for split in ([0, 40], [0, 1, 17, 40], [0, 13, 26, 39, 40]):
         parts = []
         for lo, hi in itertools.pairwise(split):
-            spec, _, _ = ensemble._prepare(plant, cfg, x0, 0.1, 1e-3, ref)
+            grid = sample_count(0.1, 1e-3, 1)
+            spec, _, _ = ensemble._prepare(plant, cfg, ensemble._read_x0(x0), grid, ref)
             parts.append(ensemble._run_block(spec, lo, hi, None))
         frame = ensemble._assemble(spec, parts, {}, True, 0.1, None, plant, cfg, 1).metrics
         pd.testing.assert_frame_equal(whole.metrics, frame, check_exact=True)

@@ -244,24 +244,24 @@ def _onset(plant: Any) -> object | None:
 # ---------------------------------------------------------------------------------- public
 def _prepare(
     plant: Any,
-    controller: Any,
-    x0: npt.ArrayLike,
-    t_end: float,
-    dt: float,
+    cfg: dict[str, Any],
+    X0: FloatArray,
+    grid: tuple[int, float, float, int],
     reference: Callable[[float], Any],
     *,
     T0: float | npt.ArrayLike | None = None,
     overrides: Mapping[str, npt.ArrayLike] | None = None,
     record_every: int = 0,
     threads: int | None = None,
-    substeps: int = 1,
     memory_limit: float | None = None,
 ) -> tuple[_Spec, dict[str, FloatArray], dict[str, Any]]:
-    """Check every input and build the shared description of the runs (nothing runs)."""
-    cfg = _config_of(controller)
-    X0 = _read_x0(x0)
+    """Check the other inputs and build the shared description of the runs (nothing runs).
+
+    ``cfg`` comes from :func:`_config_of`, ``X0`` from :func:`_read_x0` and ``grid`` (``steps,
+    t_end, dt, substeps``) from :func:`fxtc.simulation.sample_count`.
+    """
     m, nx = X0.shape
-    steps, t_end, dt, substeps = sample_count(t_end, dt, substeps)
+    steps, t_end, dt, substeps = grid
     if not callable(reference):
         raise TypeError("reference must be callable t -> (xd, xd_dot, xd_ddot)")
     record_every = _checks.integer(record_every, "record_every", minimum=0)
@@ -400,16 +400,14 @@ def simulate_many(
         )
     spec, columns, meta = _prepare(
         plant,
-        controller,
-        x0,
-        t_end,
-        dt,
+        _config_of(controller),
+        _read_x0(x0),
+        sample_count(t_end, dt, substeps),
         reference,
         T0=T0,
         overrides=overrides,
         record_every=record_every,
         threads=threads,
-        substeps=substeps,
         memory_limit=memory_limit,
     )
     if client is not None:

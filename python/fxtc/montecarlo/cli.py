@@ -78,7 +78,7 @@ def add_subparser(subparsers: Any) -> argparse.ArgumentParser:
     Parameters
     ----------
     subparsers : argparse._SubParsersAction
-        The object returned by ``parser.add_subparsers()``.
+        The sub-commands of the ``fxtc`` parser (``parser.add_subparsers()``).
 
     Returns
     -------
