@@ -32,73 +32,48 @@ def net(centers):
 ctrl = presets.example_a()
 """
 
-#: (id, expression that must raise, expected exception class name)
-CASES = [
-    ("kb-range-2**40", "Controller.from_config(cfg(kb=range(2**40)))", "ConfigError"),
-    ("kb-range-2**62", "Controller.from_config(cfg(kb=range(2**62)))", "ConfigError"),
-    ("tau-range-2**62", "Controller.from_config(cfg(tau=range(2**62)))", "ConfigError"),
-    ("rbf-range", "Controller.from_config(cfg(rbf=range(2**40)))", "ConfigError"),
-    ("centers-range", "Controller.from_config(net(range(2**40)))", "ConfigError"),
-    ("centers-row-range", "Controller.from_config(net([range(2**40)] * 11))", "ConfigError"),
-    (
-        "centers-broadcast-2e7",
-        "Controller.from_config(net(np.broadcast_to(1.0, (20_000_000, 3))))",
-        "ConfigError",
-    ),
-    (
-        "centers-broadcast-wide",
-        "Controller.from_config(net(np.broadcast_to(1.0, (11, 2**40))))",
-        "ConfigError",
-    ),
-    ("validate-kb-range", "validate_config(cfg(kb=range(2**40)))", "ConfigError"),
-    (
-        "bound-broadcast",
-        "ctrl.fixed_time_bound(np.broadcast_to(1.0, (2**40,)))",
-        "InputError",
-    ),
-    ("bound-range", "ctrl.fixed_time_bound(range(2**62))", "InputError"),
-    (
-        "restore-last-range",
-        "Controller._restore(ctrl.to_config(), ctrl.get_state(), (1.0, range(2**40)))",
-        "InputError",
-    ),
-    (
-        "restore-state-range",
-        "Controller._restore(ctrl.to_config(), range(2**40))",
-        "InputError",
-    ),
-    ("set-state-range", "ctrl.set_state(range(2**62))", "InputError"),
-    ("step-x-range", "ctrl.step(range(2**62), 0.0, 0.0, 0.0, 1e-3)", "InputError"),
-    (
-        "step-x-broadcast",
-        "ctrl.step(np.broadcast_to(1, (2**40,)), 0.0, 0.0, 0.0, 1e-3)",
-        "InputError",
-    ),
-    (
-        "update-state-range",
-        "ctrl.update(range(2**62), [0.1, 0.0], 0.0, 0.0, 0.0, 1e-3)",
-        "InputError",
-    ),
-    (
-        "batch-x-broadcast",
-        "ctrl.step_batch(np.broadcast_to(0.1, (2**40, 2)), 0.0, 0.0, 0.0, 1e-3)",
-        "MemoryError",
-    ),
-    (
-        "batch-x-range-rows",
-        "ctrl.step_batch([range(2**40)], 0.0, 0.0, 0.0, 1e-3)",
-        "InputError",
-    ),
-    (
-        "batch-column-range",
-        "ctrl.step_batch(np.zeros((3, 2)), range(2**62), 0.0, 0.0, 1e-3)",
-        "InputError",
-    ),
-    ("step-huge-int", "ctrl.step([0.1, 0.0], 10**400, 0.0, 0.0, 1e-3)", "TypeError"),
-    ("config-huge-int", "Controller.from_config(cfg(alpha=10**400))", "ConfigError"),
-    ("order-huge-int", "Controller.from_config(cfg(order=10**400))", "ConfigError"),
-    ("order-negative-huge", "Controller.from_config(cfg(order=-(10**400)))", "ConfigError"),
-]
+#: Expected exception class name -> (id, expression that must raise) of each case.
+_CASES_BY_EXCEPTION = {
+    "ConfigError": {
+        "kb-range-2**40": "Controller.from_config(cfg(kb=range(2**40)))",
+        "kb-range-2**62": "Controller.from_config(cfg(kb=range(2**62)))",
+        "tau-range-2**62": "Controller.from_config(cfg(tau=range(2**62)))",
+        "rbf-range": "Controller.from_config(cfg(rbf=range(2**40)))",
+        "centers-range": "Controller.from_config(net(range(2**40)))",
+        "centers-row-range": "Controller.from_config(net([range(2**40)] * 11))",
+        "centers-broadcast-2e7": (
+            "Controller.from_config(net(np.broadcast_to(1.0, (20_000_000, 3))))"
+        ),
+        "centers-broadcast-wide": "Controller.from_config(net(np.broadcast_to(1.0, (11, 2**40))))",
+        "validate-kb-range": "validate_config(cfg(kb=range(2**40)))",
+        "config-huge-int": "Controller.from_config(cfg(alpha=10**400))",
+        "order-huge-int": "Controller.from_config(cfg(order=10**400))",
+        "order-negative-huge": "Controller.from_config(cfg(order=-(10**400)))",
+    },
+    "InputError": {
+        "bound-broadcast": "ctrl.fixed_time_bound(np.broadcast_to(1.0, (2**40,)))",
+        "bound-range": "ctrl.fixed_time_bound(range(2**62))",
+        "restore-last-range": (
+            "Controller._restore(ctrl.to_config(), ctrl.get_state(), (1.0, range(2**40)))"
+        ),
+        "restore-state-range": "Controller._restore(ctrl.to_config(), range(2**40))",
+        "set-state-range": "ctrl.set_state(range(2**62))",
+        "step-x-range": "ctrl.step(range(2**62), 0.0, 0.0, 0.0, 1e-3)",
+        "step-x-broadcast": "ctrl.step(np.broadcast_to(1, (2**40,)), 0.0, 0.0, 0.0, 1e-3)",
+        "update-state-range": "ctrl.update(range(2**62), [0.1, 0.0], 0.0, 0.0, 0.0, 1e-3)",
+        "batch-x-range-rows": "ctrl.step_batch([range(2**40)], 0.0, 0.0, 0.0, 1e-3)",
+        "batch-column-range": "ctrl.step_batch(np.zeros((3, 2)), range(2**62), 0.0, 0.0, 1e-3)",
+    },
+    "MemoryError": {
+        "batch-x-broadcast": (
+            "ctrl.step_batch(np.broadcast_to(0.1, (2**40, 2)), 0.0, 0.0, 0.0, 1e-3)"
+        ),
+    },
+    "TypeError": {
+        "step-huge-int": "ctrl.step([0.1, 0.0], 10**400, 0.0, 0.0, 1e-3)",
+    },
+}
+CASES = [(i, e, x) for x, cases in _CASES_BY_EXCEPTION.items() for i, e in cases.items()]
 
 
 def _child(expression: str, expected: str) -> str:

@@ -182,7 +182,10 @@ def test_block_split_does_not_change_a_bit(engine: str) -> None:
         parts = []
         for lo, hi in itertools.pairwise(split):
             grid = sample_count(0.1, 1e-3, 1)
-            spec, _, _ = ensemble._prepare(plant, cfg, ensemble._read_x0(x0), grid, ref)
+            options = {"overrides": None, "record_every": 0, "threads": None}
+            spec, _, _ = ensemble._prepare(
+                plant, cfg, ensemble._read_x0(x0), grid, ref, T0=None, memory_limit=None, **options
+            )
             parts.append(ensemble._run_block(spec, lo, hi, None))
         frame = ensemble._assemble(spec, parts, {}, True, 0.1, None, plant, cfg, 1).metrics
         pd.testing.assert_frame_equal(whole.metrics, frame, check_exact=True)

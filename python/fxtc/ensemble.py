@@ -249,16 +249,17 @@ def _prepare(
     grid: tuple[int, float, float, int],
     reference: Callable[[float], Any],
     *,
-    T0: float | npt.ArrayLike | None = None,
-    overrides: Mapping[str, npt.ArrayLike] | None = None,
-    record_every: int = 0,
-    threads: int | None = None,
-    memory_limit: float | None = None,
+    T0: float | npt.ArrayLike | None,
+    overrides: Mapping[str, npt.ArrayLike] | None,
+    record_every: int,
+    threads: int | None,
+    memory_limit: float | None,
 ) -> tuple[_Spec, dict[str, FloatArray], dict[str, Any]]:
     """Check the other inputs and build the shared description of the runs (nothing runs).
 
     ``cfg`` comes from :func:`_config_of`, ``X0`` from :func:`_read_x0` and ``grid`` (``steps,
-    t_end, dt, substeps``) from :func:`fxtc.simulation.sample_count`.
+    t_end, dt, substeps``) from :func:`fxtc.simulation.sample_count`; the other arguments
+    are those of :func:`simulate_many` (which holds their defaults).
     """
     m, nx = X0.shape
     steps, t_end, dt, substeps = grid

@@ -219,6 +219,22 @@ class PythonController:
         return xs, refs[0], refs[1], h
 
     # ------------------------------------------------------------------ law
+    def _surface(
+        self, i: int, xs: list[float], s: list[float], varrho: list[float], r: float, r_dot: float
+    ) -> tuple[float, float]:
+        """``(z_i, ydot_i)`` of stage ``i`` (0-based); a first step sets ``s_i = varrho_{i-1}``."""
+        if i == 0:
+            return xs[0] - r, r_dot
+        if not self._initialised:
+            s[i - 1] = varrho[i - 1]  # s_i(0) = varrho_{i-1}(0)
+        return xs[i] - s[i - 1], (varrho[i - 1] - s[i - 1]) / self._tau[i - 1]
+
+    def _filtered(self, s: list[float], varrho: list[float], h: float) -> list[float]:
+        """Return the filter states ``s_2 .. s_n`` after ``h`` seconds (exact filters)."""
+        return [
+            varrho[j] + (s[j] - varrho[j]) * math.exp(-h / self._tau[j]) for j in range(self._n - 1)
+        ]
+
     def _barrier(self, i: int, zi: float, kb: float) -> float:
         """Return ``D_i = kb_i^2 - z_i^2``; raise BarrierViolation if ``|z_i| >= kb_i``."""
         if not abs(zi) < kb:
@@ -277,16 +293,8 @@ class PythonController:
         theta_dot = [0.0] * n
         d_prev = 1.0
         for i in range(n):
-            if i == 0:
-                zi = xs[0] - r
-                zin = [xs[0], r, r_dot]
-                ydot = r_dot
-            else:
-                if not self._initialised:
-                    s[i - 1] = varrho[i - 1]  # s_i(0) = varrho_{i-1}(0)
-                ydot = (varrho[i - 1] - s[i - 1]) / self._tau[i - 1]
-                zi = xs[i] - s[i - 1]
-                zin = [*xs[: i + 1], s[i - 1], ydot]
+            zi, ydot = self._surface(i, xs, s, varrho, r, r_dot)
+            zin = [xs[0], r, r_dot] if i == 0 else [*xs[: i + 1], s[i - 1], ydot]
             v, thd, d_prev = self._law(i, zi, zin, ydot, z, d_prev)
             if not math.isfinite(v):
                 raise NumericalError(
@@ -301,7 +309,7 @@ class PythonController:
                 raise NumericalError(
                     f"numerical overflow: theta_hat_{i + 1} is not finite (too close to a barrier)"
                 )
-        s_new = [varrho[j] + (s[j] - varrho[j]) * math.exp(-h / self._tau[j]) for j in range(n - 1)]
+        s_new = self._filtered(s, varrho, h)
         for j, sj in enumerate(s_new):
             if not math.isfinite(sj):
                 raise NumericalError(f"numerical overflow: s_{j + 2} is not finite")

@@ -160,14 +160,7 @@ class IntegralBaseline(_Baseline):
         varrho = [0.0] * n
         z_prev = 0.0
         for i in range(n):
-            if i == 0:
-                zi = xs[0] - xd
-                ydot = xd_dot
-            else:
-                if not self._initialised:
-                    s[i - 1] = varrho[i - 1]
-                ydot = (varrho[i - 1] - s[i - 1]) / self._tau[i - 1]
-                zi = xs[i] - s[i - 1]
+            zi, ydot = self._surface(i, xs, s, varrho, xd, xd_dot)
             v = -self._k[i] * zi - self._ki[i] * self._int[i]
             if i > 0:
                 v -= z_prev
@@ -178,9 +171,7 @@ class IntegralBaseline(_Baseline):
             z[i] = zi
             varrho[i] = v
             z_prev = zi
-        self._s = [
-            varrho[j] + (s[j] - varrho[j]) * math.exp(-dt / self._tau[j]) for j in range(n - 1)
-        ]
+        self._s = self._filtered(s, varrho, dt)
         self._int = [self._int[i] + dt * z[i] for i in range(n)]
         self._z = z
         self._varrho = varrho
