@@ -56,6 +56,14 @@ def _tile(gains: Mapping[str, Any], m: int) -> dict[str, npt.NDArray[np.float64]
     return out
 
 
+def _hand_tuned(family: str, m: int) -> dict[str, npt.NDArray[np.float64]]:
+    """Return the hand-tuned gains of a baseline for ``m`` runs, with the barriers ``kb``."""
+    g = _tile(default_gains(family), m)
+    if "kb" not in g:
+        g["kb"] = _tile({"kb": [0.6, 1.0]}, m)["kb"]
+    return g
+
+
 def run_family(
     family: str,
     plant: Any,
@@ -106,11 +114,9 @@ def run_family(
     if gains is not None:
         size = int(np.atleast_2d(np.asarray(next(iter(gains.values())))).shape[0])
     size = size or m or 1
-    g = _tile(default_gains(family), size)
+    g = _hand_tuned(family, size)
     if gains is not None:
         g.update(_tile(gains, size))
-    if "kb" not in g:
-        g["kb"] = _tile({"kb": [0.6, 1.0]}, size)["kb"]
     onset = T0
     if onset is None:
         fault = getattr(plant, "fault", None)
@@ -164,9 +170,7 @@ def trajectories_z1(
         ks = res.metrics["violation_k"].to_numpy(dtype=np.float64, na_value=np.nan)
         status = [None if np.isnan(k) else f"stopped at t = {int(k) * dt:.4g} s" for k in ks]
         return res.t, res.z[:, :, 0], status
-    g = _tile(default_gains(family), X0.shape[0])
-    if "kb" not in g:
-        g["kb"] = _tile({"kb": [0.6, 1.0]}, X0.shape[0])["kb"]
+    g = _hand_tuned(family, X0.shape[0])
     table = run_baselines(plant, BaselineBank(family, g), X0, t_end, dt, reference, keep_z1=True)
     z1 = table.info["z1"]
     t = table.info["t"]
