@@ -65,6 +65,8 @@ def _vector(value: object, field: str, length: int, *, allow_zero: bool) -> list
 class IntegralBaseline(_Baseline):
     """Dynamic-surface backstepping with an integral term on every stage.
 
+    It has no adaptive estimate: :attr:`theta_hat` reads ``(n,)`` zeros.
+
     Parameters
     ----------
     k : sequence of float
