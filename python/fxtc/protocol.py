@@ -24,7 +24,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Sequence
-from typing import Any, Protocol, runtime_checkable
+from typing import Any, Protocol, overload, runtime_checkable
 
 import numpy as np
 import numpy.typing as npt
@@ -81,6 +81,38 @@ class StepController(Protocol):
     def to_config(self) -> dict[str, Any]: ...  # noqa: D102
 
 
+class StateArray:
+    """A read-only attribute: a fresh float64 array of the list ``obj.<attr>``.
+
+    Parameters
+    ----------
+    attr : str
+        Name of the list attribute of the controller.
+    doc : str
+        What the array holds (its docstring after ``numpy.ndarray:``).
+    """
+
+    def __init__(self, attr: str, doc: str) -> None:
+        self._attr = attr
+        self._name = attr
+        self.__doc__ = f"numpy.ndarray: {doc}"
+
+    def __set_name__(self, owner: type, name: str) -> None:
+        self._name = name
+
+    @overload
+    def __get__(self, obj: None, owner: type | None = None) -> StateArray: ...
+    @overload
+    def __get__(self, obj: object, owner: type | None = None) -> FloatArray: ...
+    def __get__(self, obj: object, owner: type | None = None) -> StateArray | FloatArray:
+        if obj is None:
+            return self
+        return np.array(getattr(obj, self._attr), dtype=np.float64)
+
+    def __set__(self, obj: object, value: object) -> None:
+        raise AttributeError(f"{self._name} is read-only")
+
+
 class PythonController:
     """Base of the controllers written in Python: state, input checks, filters.
 
@@ -127,25 +159,14 @@ class PythonController:
         """bool: Whether a first step has initialised the filters ``s_i``."""
         return self._initialised
 
-    @property
-    def z(self) -> FloatArray:
-        """numpy.ndarray: ``(n,)`` error surfaces ``z_i`` of the last successful step."""
-        return np.array(self._z, dtype=np.float64)
-
-    @property
-    def varrho(self) -> FloatArray:
-        """numpy.ndarray: ``(n,)`` virtual controls ``varrho_i`` of the last successful step."""
-        return np.array(self._varrho, dtype=np.float64)
-
-    @property
-    def theta_hat(self) -> FloatArray:
-        """numpy.ndarray: ``(n,)`` adaptive estimates ``Theta_hat_i`` after the last step."""
-        return np.array(self._theta_hat, dtype=np.float64)
-
-    @property
-    def filter_state(self) -> FloatArray:
-        """numpy.ndarray: ``(n-1,)`` filter states ``s_2 .. s_n`` after the last step."""
-        return np.array(self._s, dtype=np.float64)
+    z = StateArray("_z", "``(n,)`` error surfaces ``z_i`` of the last successful step.")
+    varrho = StateArray(
+        "_varrho", "``(n,)`` virtual controls ``varrho_i`` of the last successful step."
+    )
+    theta_hat = StateArray(
+        "_theta_hat", "``(n,)`` adaptive estimates ``Theta_hat_i`` after the last step."
+    )
+    filter_state = StateArray("_s", "``(n-1,)`` filter states ``s_2 .. s_n`` after the last step.")
 
     def to_config(self) -> dict[str, Any]:
         """Return the configuration as a plain dict (provided by the subclass)."""
@@ -198,6 +219,22 @@ class PythonController:
         return xs, refs[0], refs[1], h
 
     # ------------------------------------------------------------------ law
+    def _surface(
+        self, i: int, xs: list[float], s: list[float], varrho: list[float], r: float, r_dot: float
+    ) -> tuple[float, float]:
+        """``(z_i, ydot_i)`` of stage ``i`` (0-based); a first step sets ``s_i = varrho_{i-1}``."""
+        if i == 0:
+            return xs[0] - r, r_dot
+        if not self._initialised:
+            s[i - 1] = varrho[i - 1]  # s_i(0) = varrho_{i-1}(0)
+        return xs[i] - s[i - 1], (varrho[i - 1] - s[i - 1]) / self._tau[i - 1]
+
+    def _filtered(self, s: list[float], varrho: list[float], h: float) -> list[float]:
+        """Return the filter states ``s_2 .. s_n`` after ``h`` seconds (exact filters)."""
+        return [
+            varrho[j] + (s[j] - varrho[j]) * math.exp(-h / self._tau[j]) for j in range(self._n - 1)
+        ]
+
     def _barrier(self, i: int, zi: float, kb: float) -> float:
         """Return ``D_i = kb_i^2 - z_i^2``; raise BarrierViolation if ``|z_i| >= kb_i``."""
         if not abs(zi) < kb:
@@ -256,16 +293,8 @@ class PythonController:
         theta_dot = [0.0] * n
         d_prev = 1.0
         for i in range(n):
-            if i == 0:
-                zi = xs[0] - r
-                zin = [xs[0], r, r_dot]
-                ydot = r_dot
-            else:
-                if not self._initialised:
-                    s[i - 1] = varrho[i - 1]  # s_i(0) = varrho_{i-1}(0)
-                ydot = (varrho[i - 1] - s[i - 1]) / self._tau[i - 1]
-                zi = xs[i] - s[i - 1]
-                zin = [*xs[: i + 1], s[i - 1], ydot]
+            zi, ydot = self._surface(i, xs, s, varrho, r, r_dot)
+            zin = [xs[0], r, r_dot] if i == 0 else [*xs[: i + 1], s[i - 1], ydot]
             v, thd, d_prev = self._law(i, zi, zin, ydot, z, d_prev)
             if not math.isfinite(v):
                 raise NumericalError(
@@ -280,7 +309,7 @@ class PythonController:
                 raise NumericalError(
                     f"numerical overflow: theta_hat_{i + 1} is not finite (too close to a barrier)"
                 )
-        s_new = [varrho[j] + (s[j] - varrho[j]) * math.exp(-h / self._tau[j]) for j in range(n - 1)]
+        s_new = self._filtered(s, varrho, h)
         for j, sj in enumerate(s_new):
             if not math.isfinite(sj):
                 raise NumericalError(f"numerical overflow: s_{j + 2} is not finite")
