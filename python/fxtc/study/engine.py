@@ -127,11 +127,7 @@ def law_sweep(
     cfg = presets.example_a_config(mode)
     x0 = np.asarray(starts, dtype=np.float64)
     dt = plan.FT_DT
-    full = simulate_many(
-        plants.ExampleA(), cfg, x0, horizon_of(t_end, dt), dt, _REFERENCE,
-        threads=threads, progress=False,
-    )  # fmt: skip
-    outcomes = outcomes_from_table(full.metrics, plan.EXTRAS_THRESHOLD, _REFERENCE(0.0)[0], dt)
+    outcomes = _sweep(cfg, x0, t_end, threads)
     early = simulate_many(
         plants.ExampleA(), cfg, x0, horizon_of(min(t_end, plan.NBAR_T_END), dt), dt,
         _REFERENCE, threads=threads, progress=False, record_every=1,
@@ -166,7 +162,13 @@ def baseline_sweep(
         One per start (``nbar`` is ``None``: the estimate is the law's).
     """
     cfg = {"kind": kind, **{k: list(v) for k, v in gains.items()}}
-    x0 = np.asarray(starts, dtype=np.float64)
+    return _sweep(cfg, np.asarray(starts, dtype=np.float64), t_end, threads)
+
+
+def _sweep(
+    cfg: Mapping[str, Any], x0: npt.NDArray[np.float64], t_end: float, threads: int | None
+) -> list[StartOutcome]:
+    """Full-length Example A runs of `cfg` from `x0` at the sweep's ``dt``, as outcomes."""
     dt = plan.FT_DT
     table = simulate_many(
         plants.ExampleA(), cfg, x0, horizon_of(t_end, dt), dt, _REFERENCE,
