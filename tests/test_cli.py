@@ -10,6 +10,7 @@ import subprocess
 import sys
 import time
 from pathlib import Path
+from typing import Any
 
 import fxtc
 import pytest
@@ -166,6 +167,24 @@ def test_reproduce_without_extras(tmp_path: Path, capsys: pytest.CaptureFixture[
     assert not any((out / name).exists() for name in EXTRA_OUTPUTS)
     assert "Also written" not in capsys.readouterr().out
     assert cli.main([*argv, "--mc-samples", "-1"]) == 2
+
+
+def test_reproduce_with_claims_runs_them_into_the_same_directory(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    calls: list[tuple[str, bool]] = []
+
+    def fake_run(args: Any) -> int:
+        calls.append((args.out, args.quick))
+        return 0 if len(calls) == 1 else 1
+
+    monkeypatch.setattr(cli.claims_cli, "run", fake_run)
+    out = str(tmp_path / "rep4")
+    argv = ["reproduce", "--out", out, "--t-end", "0.05", "--jobs", "1", "--no-figures"]
+    assert cli.main([*argv, "--no-extras", "--claims"]) == 0
+    assert calls == [(out, False)] and (tmp_path / "rep4" / "metrics.json").exists()
+    assert cli.main([*argv, "--no-extras", "--claims"]) == 1  # a failed study: exit code 1
+    assert cli.main([*argv, "--no-extras"]) == 0 and len(calls) == 2
 
 
 def test_simulate_scenario(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:

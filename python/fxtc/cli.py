@@ -89,7 +89,7 @@ def build_parser() -> argparse.ArgumentParser:
     rep = sub.add_parser(
         "reproduce",
         help="run the paper's simulation study",
-        epilog="The studies of the paper's claims are one more command: fxtc claims --out DIR.",
+        epilog="The studies of the paper's claims: --claims here, or fxtc claims --out DIR.",
         allow_abbrev=False,
     )
     rep.add_argument("--out", default="results", help="output directory (default: results)")
@@ -114,6 +114,12 @@ def build_parser() -> argparse.ArgumentParser:
         default=True,
         help="run the baseline comparison, the Monte Carlo and the fixed-time check "
         "(default: --extras)",
+    )
+    rep.add_argument(
+        "--claims",
+        action="store_true",
+        help="then run the studies of the paper's claims into the same directory "
+        "(as fxtc claims --out DIR; minutes, not seconds)",
     )
     rep.add_argument(
         "--mc-samples",
@@ -197,7 +203,10 @@ def _reproduce(args: argparse.Namespace) -> int:
         extras=args.extras,
         mc_samples=args.mc_samples,
     )
-    return EXIT_CODES["violation"] if any(r["violation"] for r in rows) else EXIT_CODES["ok"]
+    violated = any(r["violation"] for r in rows)
+    if args.claims and claims_cli.run(argparse.Namespace(out=args.out, quick=False)) != 0:
+        return EXIT_CODES["violation"]
+    return EXIT_CODES["violation"] if violated else EXIT_CODES["ok"]
 
 
 def _montecarlo(args: argparse.Namespace) -> int:

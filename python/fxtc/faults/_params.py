@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Callable
-from typing import Any
+from typing import Any, cast
 
 import numpy as np
 import numpy.typing as npt
@@ -67,12 +67,18 @@ def _scalar(*values: Param | None) -> bool:
 
 
 def _scalars(obj: object, *values: Param) -> tuple[float, ...]:
-    """``values`` if none holds per-run values, for the one-run methods of ``obj``."""
-    if not _scalar(*values):
-        raise TypeError(
-            f"{obj!r} has per-run parameters: call select(i) for run i, or use rhs_many/apply_many"
-        )
-    return tuple(float(v) for v in values)
+    """``values`` if none holds per-run values, for the one-run methods of ``obj``.
+
+    On the hot path of :func:`fxtc.simulate` (every right-hand side): one type test per
+    value, no conversion (a scalar parameter is stored as a ``float`` by :func:`_param`).
+    """
+    for v in values:
+        if isinstance(v, np.ndarray):
+            raise TypeError(
+                f"{obj!r} has per-run parameters: call select(i) for run i, "
+                "or use rhs_many/apply_many"
+            )
+    return cast("tuple[float, ...]", values)
 
 
 def profile_many(profile: Callable[[float], float], t: float) -> Param:
