@@ -34,6 +34,7 @@ from collections.abc import Callable, Mapping, Sequence
 from typing import Any
 
 from fxtc import _checks
+from fxtc._arguments import Arguments
 from fxtc._docs import documented_as
 from fxtc.errors import ConfigError
 
@@ -61,7 +62,7 @@ def _reals(values: object, name: str) -> tuple[float, ...]:
     return tuple(out)
 
 
-class Constant:
+class Constant(Arguments):
     """Constant reference ``xd = value`` (set-point regulation).
 
     Parameters
@@ -78,6 +79,7 @@ class Constant:
     """
 
     __slots__ = ("value",)
+    _keywords = ("value",)
 
     def __init__(self, value: float) -> None:
         self.value = _checks.finite(value, "value")
@@ -87,11 +89,8 @@ class Constant:
         """Evaluate the reference."""
         return (self.value, 0.0, 0.0)
 
-    def __repr__(self) -> str:
-        return f"Constant(value={self.value!r})"
 
-
-class Sine:
+class Sine(Arguments):
     """Sinusoidal reference ``xd = offset + amplitude sin(omega t + phase)``.
 
     Parameters
@@ -114,6 +113,7 @@ class Sine:
     """
 
     __slots__ = ("amplitude", "offset", "omega", "phase")
+    _keywords = ("amplitude", "omega", "phase", "offset")
 
     def __init__(
         self, amplitude: float, omega: float, phase: float = 0.0, offset: float = 0.0
@@ -131,14 +131,8 @@ class Sine:
         sn = math.sin(arg)
         return (self.offset + a * sn, a * w * math.cos(arg), -a * w * w * sn)
 
-    def __repr__(self) -> str:
-        return (
-            f"Sine(amplitude={self.amplitude!r}, omega={self.omega!r}, "
-            f"phase={self.phase!r}, offset={self.offset!r})"
-        )
 
-
-class SumOfSines:
+class SumOfSines(Arguments):
     """Multi-sine reference ``xd = offset + sum_j amplitudes[j] sin(omegas[j] t + phases[j])``.
 
     Parameters
@@ -162,6 +156,7 @@ class SumOfSines:
     """
 
     __slots__ = ("amplitudes", "offset", "omegas", "phases")
+    _keywords = ("amplitudes", "omegas", "phases", "offset")
 
     def __init__(
         self,
@@ -195,14 +190,8 @@ class SumOfSines:
             xddot -= a * w * w * sn
         return (x, xdot, xddot)
 
-    def __repr__(self) -> str:
-        return (
-            f"SumOfSines(amplitudes={list(self.amplitudes)!r}, omegas={list(self.omegas)!r}, "
-            f"phases={list(self.phases)!r}, offset={self.offset!r})"
-        )
 
-
-class Polynomial:
+class Polynomial(Arguments):
     """Polynomial reference ``xd = c_0 + c_1 t + ... + c_m t^m``.
 
     Parameters
@@ -224,6 +213,7 @@ class Polynomial:
     """
 
     __slots__ = ("coefficients",)
+    _keywords = ("coefficients",)
 
     def __init__(self, coefficients: Sequence[float]) -> None:
         self.coefficients = _reals(coefficients, "coefficients")
@@ -238,11 +228,8 @@ class Polynomial:
             p = p * t + c
         return (p, dp, ddp)
 
-    def __repr__(self) -> str:
-        return f"Polynomial(coefficients={list(self.coefficients)!r})"
 
-
-class SmoothStep:
+class SmoothStep(Arguments):
     """Step from ``initial`` to ``final`` with a quintic blend, twice continuously differentiable.
 
     ``xd = initial + (final - initial) (10 s^3 - 15 s^4 + 6 s^5)`` with
@@ -269,6 +256,7 @@ class SmoothStep:
     """
 
     __slots__ = ("duration", "final", "initial", "start")
+    _keywords = ("initial", "final", "start", "duration")
 
     def __init__(
         self, initial: float, final: float, start: float = 0.0, duration: float = 1.0
@@ -297,12 +285,6 @@ class SmoothStep:
         ddblend = 60.0 * s * (1.0 - s) * (1.0 - 2.0 * s)
         d = self.duration
         return (self.initial + h * blend, h * dblend / d, h * ddblend / (d * d))
-
-    def __repr__(self) -> str:
-        return (
-            f"SmoothStep(initial={self.initial!r}, final={self.final!r}, "
-            f"start={self.start!r}, duration={self.duration!r})"
-        )
 
 
 def _resolve(path: str) -> Any:

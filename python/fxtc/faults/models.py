@@ -4,21 +4,13 @@ from __future__ import annotations
 
 import math
 from collections.abc import Callable, Sequence
-from typing import Protocol, runtime_checkable
+from typing import ClassVar, Protocol, runtime_checkable
 
 import numpy as np
 
+from fxtc._arguments import PerRun
 from fxtc._docs import documented
-from fxtc.faults._params import (
-    FloatArray,
-    Param,
-    _at,
-    _check,
-    _param,
-    _scalars,
-    profile_many,
-    select,
-)
+from fxtc.faults._params import FloatArray, Param, _check, _param, _scalars, profile_many
 
 __all__ = ["AdditiveFault", "Bias", "Fault", "LossOfEffectiveness", "PaperChi", "Stuck"]
 
@@ -38,7 +30,7 @@ class Fault(Protocol):
         ...
 
 
-class PaperChi:
+class PaperChi(PerRun):
     """The paper's fault function (75): ``chi(x, u) = gain (x_1 x_2 + weight sin u) + offset``.
 
     Parameters
@@ -52,6 +44,7 @@ class PaperChi:
     """
 
     __slots__ = ("gain", "offset", "weight")
+    _keywords = ("gain", "weight", "offset")
 
     def __init__(self, gain: Param = 5.0, weight: Param = 0.3, offset: Param = 5.0) -> None:
         self.gain = _param(gain, "gain")
@@ -94,19 +87,12 @@ class PaperChi:
         out: FloatArray = self.gain * (X[:, 0] * X[:, 1] + self.weight * np.sin(U)) + self.offset
         return out
 
-    @documented
-    def select(self, i: int) -> PaperChi:
-        """Return the fault function of run ``i``."""
-        return PaperChi(_at(self.gain, i), _at(self.weight, i), _at(self.offset, i))
 
-    def __repr__(self) -> str:
-        return f"PaperChi(gain={self.gain!r}, weight={self.weight!r}, offset={self.offset!r})"
-
-
-class _ProfiledFault:
+class _ProfiledFault(PerRun):
     """Common part of the faults driven by a time profile ``kappa(t)``."""
 
     __slots__ = ("profile",)
+    _positional: ClassVar[tuple[str, ...]] = ("profile",)
 
     def __init__(self, profile: Callable[[float], float]) -> None:
         if not callable(profile):
@@ -132,6 +118,7 @@ class AdditiveFault(_ProfiledFault):
     """
 
     __slots__ = ("chi",)
+    _positional = ("profile", "chi")
 
     def __init__(
         self,
@@ -169,14 +156,6 @@ class AdditiveFault(_ProfiledFault):
             out = np.where(kappa == 0.0, U, out)
         return out
 
-    @documented
-    def select(self, i: int) -> AdditiveFault:
-        """Return the fault of run ``i``."""
-        return AdditiveFault(select(self.profile, i), select(self.chi, i))
-
-    def __repr__(self) -> str:
-        return f"AdditiveFault({self.profile!r}, {self.chi!r})"
-
 
 class LossOfEffectiveness(_ProfiledFault):
     """Partial loss of actuator effectiveness: ``u_applied = (1 - rho kappa(t)) u``.
@@ -195,6 +174,7 @@ class LossOfEffectiveness(_ProfiledFault):
     """
 
     __slots__ = ("rho",)
+    _keywords = ("rho",)
 
     def __init__(self, profile: Callable[[float], float], rho: Param) -> None:
         super().__init__(profile)
@@ -213,14 +193,6 @@ class LossOfEffectiveness(_ProfiledFault):
         out: FloatArray = (1.0 - self.rho * profile_many(self.profile, t)) * U
         return out
 
-    @documented
-    def select(self, i: int) -> LossOfEffectiveness:
-        """Return the fault of run ``i``."""
-        return LossOfEffectiveness(select(self.profile, i), _at(self.rho, i))
-
-    def __repr__(self) -> str:
-        return f"LossOfEffectiveness({self.profile!r}, rho={self.rho!r})"
-
 
 class Bias(_ProfiledFault):
     """Actuator bias: ``u_applied = u + kappa(t) b``.
@@ -234,6 +206,7 @@ class Bias(_ProfiledFault):
     """
 
     __slots__ = ("b",)
+    _keywords = ("b",)
 
     def __init__(self, profile: Callable[[float], float], b: Param) -> None:
         super().__init__(profile)
@@ -251,16 +224,8 @@ class Bias(_ProfiledFault):
         out: FloatArray = U + profile_many(self.profile, t) * self.b
         return out
 
-    @documented
-    def select(self, i: int) -> Bias:
-        """Return the fault of run ``i``."""
-        return Bias(select(self.profile, i), _at(self.b, i))
 
-    def __repr__(self) -> str:
-        return f"Bias({self.profile!r}, b={self.b!r})"
-
-
-class Stuck:
+class Stuck(PerRun):
     """Stuck actuator: the applied input is ``value`` from ``T0`` on, ``u`` before.
 
     Parameters
@@ -272,6 +237,7 @@ class Stuck:
     """
 
     __slots__ = ("T0", "value")
+    _keywords = ("T0", "value")
 
     def __init__(self, T0: Param, value: Param) -> None:
         self.T0 = _param(T0, "T0")
@@ -293,11 +259,3 @@ class Stuck:
         """Return ``U`` before ``T0`` and ``value`` from ``T0`` on, for every run."""
         out: FloatArray = np.where(t < self.T0, U, self.value)
         return out
-
-    @documented
-    def select(self, i: int) -> Stuck:
-        """Return the fault of run ``i``."""
-        return Stuck(_at(self.T0, i), _at(self.value, i))
-
-    def __repr__(self) -> str:
-        return f"Stuck(T0={self.T0!r}, value={self.value!r})"

@@ -8,14 +8,15 @@ from typing import Any
 
 import numpy as np
 
+from fxtc._arguments import PerRun
 from fxtc._docs import documented
-from fxtc.faults._params import FloatArray, Param, apply_many, select
+from fxtc.faults._params import FloatArray, Param, apply_many
 from fxtc.faults.models import Fault
 
 __all__ = ["CompositeFault", "FaultyPlant", "take_runs", "with_fault"]
 
 
-class CompositeFault:
+class CompositeFault(PerRun):
     """Several faults applied in sequence: ``u -> f_1 -> f_2 -> ... -> u_applied``.
 
     Parameters
@@ -26,6 +27,7 @@ class CompositeFault:
     """
 
     __slots__ = ("faults",)
+    _variadic = "faults"
 
     def __init__(self, *faults: Fault) -> None:
         for f in faults:
@@ -58,16 +60,8 @@ class CompositeFault:
             U = apply_many(f, t, X, U)
         return U
 
-    @documented
-    def select(self, i: int) -> CompositeFault:
-        """Return the fault of run ``i``."""
-        return CompositeFault(*(select(f, i) for f in self.faults))
 
-    def __repr__(self) -> str:
-        return f"CompositeFault({', '.join(repr(f) for f in self.faults)})"
-
-
-class FaultyPlant:
+class FaultyPlant(PerRun):
     """A plant whose input passes through a fault: ``rhs(t, x, fault.apply(t, x, u))``.
 
     Parameters
@@ -79,6 +73,8 @@ class FaultyPlant:
     fault : Fault
         Object with ``apply(t, x, u)``.
     """
+
+    _positional = ("plant", "fault")
 
     def __init__(self, plant: Any, fault: Fault) -> None:
         rhs = getattr(plant, "rhs", None)
@@ -123,14 +119,6 @@ class FaultyPlant:
         return np.asarray(
             self.plant.rhs_many(t, X, apply_many(self.fault, t, X, U)), dtype=np.float64
         )
-
-    @documented
-    def select(self, i: int) -> FaultyPlant:
-        """Return the plant of run ``i`` (the fault with scalar parameters)."""
-        return FaultyPlant(select(self.plant, i), select(self.fault, i))
-
-    def __repr__(self) -> str:
-        return f"FaultyPlant({self.plant!r}, {self.fault!r})"
 
 
 def with_fault(plant: Any, fault: Fault) -> FaultyPlant:

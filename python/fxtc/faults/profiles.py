@@ -7,9 +7,10 @@ from typing import Protocol, runtime_checkable
 
 import numpy as np
 
+from fxtc._arguments import PerRun
 from fxtc._docs import documented, documented_as
 from fxtc._fxtc import _libm_exp  # math.exp's bits (NumPy's exp may differ)
-from fxtc.faults._params import FloatArray, Param, _at, _check, _param, _scalar, _scalars
+from fxtc.faults._params import FloatArray, Param, _check, _param, _scalar, _scalars
 
 __all__ = ["Abrupt", "Incipient", "Profile"]
 
@@ -26,7 +27,7 @@ class Profile(Protocol):
         ...
 
 
-class Incipient:
+class Incipient(PerRun):
     """Incipient fault profile ``kappa = 1 - exp(-nu (t - T0))`` for ``t >= T0``, else 0.
 
     Parameters
@@ -43,6 +44,7 @@ class Incipient:
     """
 
     __slots__ = ("T0", "nu")
+    _keywords = ("T0", "nu")
 
     def __init__(self, T0: Param, nu: Param) -> None:
         self.T0 = _param(T0, "T0")
@@ -67,16 +69,8 @@ class Incipient:
         out: FloatArray = np.where(t < self.T0, 0.0, kappa)
         return out
 
-    @documented
-    def select(self, i: int) -> Incipient:
-        """Return the profile of run ``i``."""
-        return Incipient(_at(self.T0, i), _at(self.nu, i))
 
-    def __repr__(self) -> str:
-        return f"Incipient(T0={self.T0!r}, nu={self.nu!r})"
-
-
-class Abrupt:
+class Abrupt(PerRun):
     """Abrupt fault profile: the exact unit step ``kappa = 1`` for ``t >= T0``, else 0.
 
     Parameters
@@ -91,6 +85,7 @@ class Abrupt:
     """
 
     __slots__ = ("T0",)
+    _keywords = ("T0",)
 
     def __init__(self, T0: Param) -> None:
         self.T0 = _param(T0, "T0")
@@ -107,11 +102,3 @@ class Abrupt:
         if isinstance(self.T0, np.ndarray):
             return np.where(t < self.T0, 0.0, 1.0)
         return self(t)
-
-    @documented
-    def select(self, i: int) -> Abrupt:
-        """Return the profile of run ``i``."""
-        return Abrupt(_at(self.T0, i))
-
-    def __repr__(self) -> str:
-        return f"Abrupt(T0={self.T0!r})"

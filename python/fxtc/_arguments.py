@@ -1,0 +1,72 @@
+"""Models described by their constructor arguments: their ``repr`` and the model of one run.
+
+A fault, profile, fault function or reference keeps its parameters as attributes named as
+its constructor's arguments. :class:`Arguments` lists those names once per class and derives
+``repr`` from them; :class:`PerRun` adds ``select(i)``, the same model with the parameters of
+run ``i`` (a per-run ``(M,)`` array gives its entry ``i``, a nested model its own run ``i``).
+"""
+
+from __future__ import annotations
+
+from typing import Any, ClassVar, Self
+
+import numpy as np
+
+from fxtc._docs import documented
+
+__all__ = ["Arguments", "PerRun"]
+
+
+def _shown(value: object) -> str:
+    """Return the ``repr`` of an argument, a tuple as the list it was given as."""
+    return repr(list(value)) if isinstance(value, tuple) else repr(value)
+
+
+def _of_run(value: object, i: int) -> object:
+    """Return the value of run ``i`` of one argument."""
+    if isinstance(value, np.ndarray):
+        return float(value[i])
+    select = getattr(value, "select", None)
+    return select(i) if callable(select) else value
+
+
+class Arguments:
+    """``repr`` from the constructor arguments a class names.
+
+    ``_positional`` are the attributes passed (and shown) by position, ``_variadic`` the one
+    attribute holding a ``*args`` tuple, if any, and ``_keywords`` those passed by name.
+    """
+
+    __slots__ = ()
+
+    _positional: ClassVar[tuple[str, ...]] = ()
+    _variadic: ClassVar[str | None] = None
+    _keywords: ClassVar[tuple[str, ...]] = ()
+
+    def _arguments(self) -> tuple[list[Any], dict[str, Any]]:
+        """Return the positional and the keyword arguments that rebuild this object."""
+        args = [getattr(self, name) for name in self._positional]
+        if self._variadic is not None:
+            args += getattr(self, self._variadic)
+        return args, {name: getattr(self, name) for name in self._keywords}
+
+    def __repr__(self) -> str:
+        args, kwargs = self._arguments()
+        shown = [_shown(v) for v in args] + [f"{k}={_shown(v)}" for k, v in kwargs.items()]
+        return f"{type(self).__name__}({', '.join(shown)})"
+
+
+class PerRun(Arguments):
+    """:class:`Arguments` whose parameters may hold one value per run, with ``select(i)``."""
+
+    __slots__ = ()
+
+    @documented
+    def select(self, i: int) -> Self:
+        """Return the model of run ``i``."""
+        args, kwargs = self._arguments()
+        cls: Any = type(self)
+        out: Self = cls(
+            *(_of_run(v, i) for v in args), **{k: _of_run(v, i) for k, v in kwargs.items()}
+        )
+        return out
