@@ -18,7 +18,8 @@ source.
 
 from __future__ import annotations
 
-from typing import Any, Final
+from collections.abc import Callable
+from typing import Any, Final, TypeVar
 
 from fxtc import _fxtc
 from fxtc._fxtc import Controller
@@ -38,6 +39,8 @@ __all__ = [
 #: ``L0``, ``R0``, ``B0``, ``L``, ``R``, ``Kt``, ``KB``, ``G``, the derived ``Dm``, ``Bm``,
 #: ``Nm`` and the current bound ``I_max`` [A].
 ELECTROMECHANICAL: Final[dict[str, float]] = dict(_fxtc.ELECTROMECHANICAL)
+
+_F = TypeVar("_F", bound=Callable[..., Any])
 
 
 def rbf_input_dim(i: int) -> int:
@@ -90,48 +93,58 @@ def diagonal_centers(dim: int, low: float, high: float, count: int = 11) -> list
     return [[float(low + step * j)] * dim for j in range(count)]
 
 
-def example_a_config(mode: str = "paper") -> dict[str, Any]:
-    """Return the controller configuration dict of Example A (74) (``docs/law.md`` §13).
+def _config_sections(order: int) -> Callable[[_F], _F]:
+    """Complete the one-paragraph docstring of a preset's configuration function.
 
     Parameters
     ----------
-    mode : {"paper", "compensated"}, optional
+    order : int
+        The order of the configuration it returns.
+
+    Returns
+    -------
+    callable
+        The decorator; it returns the function itself, its ``__doc__`` completed with the
+        ``mode`` parameter, the returned dict and the error of an unknown mode.
+    """
+    sections = f"""
+
+    Parameters
+    ----------
+    mode : {{"paper", "compensated"}}, optional
         Control-law mode.
 
     Returns
     -------
     dict
-        Configuration (order 2) in the schema of ``docs/law.md`` §15.1.
+        Configuration (order {order}) in the schema of ``docs/law.md`` §15.1.
 
     Raises
     ------
     fxtc.errors.ConfigError
         If ``mode`` is unknown.
     """
+
+    def decorate(fn: _F) -> _F:
+        fn.__doc__ = (fn.__doc__ or "").rstrip() + sections
+        return fn
+
+    return decorate
+
+
+@_config_sections(order=2)
+def example_a_config(mode: str = "paper") -> dict[str, Any]:
+    """Return the controller configuration dict of Example A (74) (``docs/law.md`` §13)."""
     return _fxtc.preset_config("example_a", mode)
 
 
+@_config_sections(order=3)
 def electromechanical_config(mode: str = "paper") -> dict[str, Any]:
     """Return the controller configuration dict of the electromechanical system (77).
 
     The controller works in the unit-gain coordinates ``[x1, x2, x3/Dm]`` of
     :class:`fxtc.plants.Electromechanical`; the third barrier is the 20 A current bound in
     those units, ``kb_3 = 20/Dm``, with ``Dm`` from :data:`ELECTROMECHANICAL`.
-
-    Parameters
-    ----------
-    mode : {"paper", "compensated"}, optional
-        Control-law mode.
-
-    Returns
-    -------
-    dict
-        Configuration (order 3) in the schema of ``docs/law.md`` §15.1.
-
-    Raises
-    ------
-    fxtc.errors.ConfigError
-        If ``mode`` is unknown.
     """
     return _fxtc.preset_config("electromechanical", mode)
 

@@ -252,6 +252,24 @@ impl ConfigError {
         }
     }
 
+    /// `Ok` if a count of `field` lies in `1..=capacity`, else the error of the bound it
+    /// misses ([`Problem::NotPositive`] or [`Problem::ExceedsCapacity`], the count as the
+    /// value).
+    pub(crate) const fn check_count(
+        field: Field,
+        count: usize,
+        capacity: usize,
+    ) -> Result<(), Self> {
+        let problem = if count == 0 {
+            Problem::NotPositive
+        } else if count > capacity {
+            Problem::ExceedsCapacity { capacity }
+        } else {
+            return Ok(());
+        };
+        Err(Self::count(field, None, count, problem))
+    }
+
     /// A list `field` of `got` entries where `expected` are required
     /// ([`Problem::WrongLength`], the count `got` as the value).
     #[must_use]

@@ -123,6 +123,22 @@ fn required(field: Field, v: Option<&[f64]>) -> Result<&[f64], ConfigError> {
     v.ok_or(ConfigError::without_value(field, None, Problem::Missing))
 }
 
+/// The gain `field` of `n` entries obeying `rule` where the kind uses it (then it is required),
+/// zeros where it does not.
+fn used_by<const N: usize>(
+    used: bool,
+    field: Field,
+    src: Option<&[f64]>,
+    n: usize,
+    rule: Rule,
+) -> Result<[f64; N], ConfigError> {
+    if used {
+        checked(field, required(field, src)?, n, rule, 0.0)
+    } else {
+        Ok([0.0; N])
+    }
+}
+
 /// Fails on the first entry of `values` (the first `n`) whose derived constant `f(v)` is not
 /// finite and `> 0`.
 fn derived(
@@ -164,22 +180,7 @@ impl<const N: usize> Baseline<N> {
     ///   filter derivative) or, for [`Kind::Blf`], `kb^2` (which must also stay `> 0`).
     pub fn new(kind: Kind, gains: &Gains<'_>) -> Result<Self, ConfigError> {
         let n = gains.k.len();
-        if n == 0 {
-            return Err(ConfigError::count(
-                Field::Order,
-                None,
-                0,
-                Problem::NotPositive,
-            ));
-        }
-        if n > N {
-            return Err(ConfigError::count(
-                Field::Order,
-                None,
-                n,
-                Problem::ExceedsCapacity { capacity: N },
-            ));
-        }
+        ConfigError::check_count(Field::Order, n, N)?;
         let k = checked(Field::K, gains.k, n, Rule::Positive, 0.0)?;
         let tau = checked(Field::Tau, gains.tau, n - 1, Rule::Positive, 0.0)?;
         derived(Field::Tau, &tau, n - 1, "1/tau", |t| 1.0 / t)?;
@@ -198,26 +199,14 @@ impl<const N: usize> Baseline<N> {
             (_, Some(kb)) => checked(Field::Kb, kb, n, Rule::PositiveOrInf, f64::INFINITY)?,
             (_, None) => [f64::INFINITY; N],
         };
-        let c = match kind {
-            Kind::Blf => checked(
-                Field::C,
-                required(Field::C, gains.c)?,
-                n,
-                Rule::Positive,
-                0.0,
-            )?,
-            Kind::Dsc | Kind::Integral => [0.0; N],
-        };
-        let ki = match kind {
-            Kind::Integral => checked(
-                Field::Ki,
-                required(Field::Ki, gains.ki)?,
-                n,
-                Rule::NonNegative,
-                0.0,
-            )?,
-            Kind::Dsc | Kind::Blf => [0.0; N],
-        };
+        let c = used_by(kind == Kind::Blf, Field::C, gains.c, n, Rule::Positive)?;
+        let ki = used_by(
+            kind == Kind::Integral,
+            Field::Ki,
+            gains.ki,
+            n,
+            Rule::NonNegative,
+        )?;
         Ok(Self {
             kind,
             order: n,
