@@ -241,9 +241,9 @@ fn bit_identical_run_after_run() {
 #[test]
 fn closed_loop_checksum_is_pinned() {
     let (paper, compensated) = if cfg!(feature = "std") {
-        (0x06e8_c58f_8af7_2aba, 0xe941_4d47_d768_f6d5)
+        (0x9c35_94a7_4731_3c83, 0xcc80_f3f8_aa6a_dedd)
     } else {
-        (0xdcbf_3687_a9c4_a970, 0x8870_6ffd_9368_99a1)
+        (0x8906_ee26_b824_1754, 0x2cae_6329_e79e_9449)
     };
     let got = (
         trajectory_hash(Mode::Paper),

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Callable
-from typing import Any, cast
+from typing import Any
 
 import numpy as np
 import numpy.typing as npt
@@ -78,7 +78,7 @@ def _scalars(obj: object, *values: Param) -> tuple[float, ...]:
                 f"{obj!r} has per-run parameters: call select(i) for run i, "
                 "or use rhs_many/apply_many"
             )
-    return cast("tuple[float, ...]", values)
+    return values  # type: ignore[return-value]  # (no per-run value: every one is a float)
 
 
 def profile_many(profile: Callable[[float], float], t: float) -> Param:
