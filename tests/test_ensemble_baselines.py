@@ -114,3 +114,14 @@ def test_threads_do_not_change_a_bit() -> None:
     a = fxtc.simulate_many(plants.ExampleA(), ctrl, x0, 0.5, 1e-3, REF, threads=1)
     b = fxtc.simulate_many(plants.ExampleA(), ctrl, x0, 0.5, 1e-3, REF, threads=2)
     assert a.metrics.equals(b.metrics)
+
+
+def test_the_compiled_baseline_cases_give_the_rows_of_simulate() -> None:
+    from fxtc.study import cases as plan
+    from fxtc.study import engine
+    from fxtc.study.run import run_case
+
+    for case in plan.baseline_cases(1.5):
+        compiled = engine.baseline_case(case)
+        assert compiled is not None, case.name
+        assert compiled["row"] == run_case(case)["row"], case.name

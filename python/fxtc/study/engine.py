@@ -10,13 +10,16 @@ run in a worker process or in this one):
   seconds to estimate ``Nbar`` (``varrho_1`` is recovered from the recorded filter state
   ``s_2 = x_2 - z_2``, exactly, by inverting the filter update of ``docs/law.md`` §8);
 * :func:`baseline_sweep` - the fixed-time sweep of a baseline through
-  :func:`fxtc.simulate_many` (the compiled baseline lanes), full length.
+  :func:`fxtc.simulate_many` (the compiled baseline lanes), full length;
+* :func:`baseline_case` - one case of the baseline comparison on the compiled baseline
+  lanes, with the metrics row of :func:`fxtc.study.run.run_case`.
 """
 
 from __future__ import annotations
 
 import dataclasses
 import math
+import time
 from collections.abc import Mapping, Sequence
 from typing import Any
 
@@ -25,12 +28,14 @@ import numpy.typing as npt
 
 from fxtc import plants, presets
 from fxtc.analysis import StartOutcome
+from fxtc.case import Case, metrics_row
 from fxtc.ensemble import simulate_many
 from fxtc.montecarlo.study import monte_carlo_starts, outcomes_from_table
+from fxtc.result import THRESHOLDS, convergence_time, max_abs_in_window
 from fxtc.simulation import Sine
 from fxtc.study import cases as plan
 
-__all__ = ["baseline_sweep", "horizon_of", "law_sweep", "monte_carlo"]
+__all__ = ["baseline_case", "baseline_sweep", "horizon_of", "law_sweep", "monte_carlo"]
 
 #: The reference of Example A.
 _REFERENCE = Sine(0.5, 1.0)
@@ -175,3 +180,59 @@ def _sweep(
         threads=threads, progress=False,
     )  # fmt: skip
     return outcomes_from_table(table.metrics, plan.EXTRAS_THRESHOLD, _REFERENCE(0.0)[0], dt)
+
+
+def baseline_case(case: Case) -> dict[str, Any] | None:
+    """Run one baseline case on the compiled baseline lanes; return ``run_case``'s result.
+
+    The run is :func:`fxtc.simulate`'s to the last bit (``tests/test_ensemble_baselines.py``),
+    and the metrics are computed from its recorded samples as
+    :meth:`fxtc.SimulationResult.metrics` computes them.
+
+    Parameters
+    ----------
+    case : fxtc.case.Case
+        A case of the baseline comparison (no figures or data files are written).
+
+    Returns
+    -------
+    dict or None
+        ``{"row", "seconds", "plot_seconds", "violation"}`` as
+        :func:`fxtc.study.run.run_case` returns them, or ``None`` if the run stopped early
+        (the caller runs it through :func:`fxtc.simulate` then, for the stopped run's
+        figures).
+    """
+    plant, ctrl, reference = case.build("compiled")
+    start = time.perf_counter()
+    res = simulate_many(
+        plant, ctrl, np.asarray([case.x0], dtype=np.float64), case.t_end, case.dt, reference,
+        record_every=1, threads=1, progress=False, substeps=case.substeps,
+    )  # fmt: skip
+    seconds = time.perf_counter() - start
+    if not bool(res.ok[0]) or res.t is None or res.x is None or res.u is None or res.z is None:
+        return None
+    t, x, v, z = res.t, res.x[0], res.u[0], res.z[0]
+    end = math.inf if case.T0 is None else float(case.T0)
+    kb = np.asarray(ctrl.to_config()["kb"], dtype=np.float64)
+    peak = np.max(np.abs(x), axis=0)
+    state_margin = [float(b - p) for b, p in zip(plant.state_bounds, peak, strict=True)]
+    metrics: dict[str, Any] = {
+        "t_c": {str(thr): convergence_time(t, z[:, 0], thr, end) for thr in THRESHOLDS},
+        "max_abs_z1": max_abs_in_window(t, z[:, 0]),
+        "max_abs_z1_1s_to_fault": max_abs_in_window(t, z[:, 0], 1.0, end),
+        "max_abs_z1_after_fault": (
+            None if case.T0 is None else max_abs_in_window(t, z[:, 0], end, math.inf)
+        ),
+        "u_min": float(np.min(v)),
+        "u_max": float(np.max(v)),
+        "state_margin": state_margin,
+        "barrier_margin": [float(m) for m in np.min(kb - np.abs(z), axis=0)],
+        "violation": any(m <= 0.0 for m in state_margin),
+        "finite": bool(np.isfinite(x).all() and np.isfinite(v).all() and np.isfinite(z).all()),
+    }
+    return {
+        "row": metrics_row(case, metrics),
+        "seconds": seconds,
+        "plot_seconds": 0.0,
+        "violation": None,
+    }

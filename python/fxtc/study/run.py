@@ -123,6 +123,11 @@ def run_case(
     }
 
 
+def _baseline_case(case: Case) -> dict[str, Any]:
+    """Run a baseline case compiled, or through :func:`run_case` if it stopped early."""
+    return engine.baseline_case(case) or run_case(case)
+
+
 @dataclass(frozen=True)
 class _Task:
     """One unit of work for the worker pool."""
@@ -152,7 +157,7 @@ def _extras_tasks(
     tasks: list[_Task] = []
     bcases = plan.baseline_cases(horizon)
     for j, bc in enumerate(bcases):
-        tasks.append(_Task(bc.samples * 3.6e-5, ("baseline", j), run_case, (bc,)))
+        tasks.append(_Task(bc.samples * 5e-6, ("baseline", j), _baseline_case, (bc,)))
     if mc_samples > 0:
         steps = round(horizon / plan.MC_DT) + 1
         starts = analysis.sample_box(mc_samples, plan.MC_BOX, seed=0).tolist()
