@@ -63,7 +63,8 @@ impl Sim {
         Ok(x)
     }
 
-    /// Samples `k0 .. k1` of run `i` (global index), recording into the run's rows.
+    /// Samples `k0 .. k1` of run `i` (global index), recording into the run's rows; `refs`
+    /// holds the reference of every sample of the range (the same for every run).
     #[allow(clippy::too_many_arguments)]
     fn run<const N: usize, C: Lane<N>>(
         &self,
@@ -73,6 +74,7 @@ impl Sim {
         i: usize,
         k0: u64,
         k1: u64,
+        refs: &[[f64; 3]],
         rec_x: &mut [f64],
         rec_v: &mut [f64],
         rec_z: &mut [f64],
@@ -80,9 +82,8 @@ impl Sim {
         let nx = self.plant.dim();
         let n = run.lane.order();
         let end = self.end.get(i).copied().unwrap_or(f64::INFINITY);
-        for k in k0..k1.min(self.steps + 1) {
+        for (k, refs) in (k0..k1.min(self.steps + 1)).zip(refs.iter().copied()) {
             let t = k as f64 * self.dt;
-            let refs = self.reference.eval(t);
             let xc = self.plant.measure(lane.x);
             let Some((u, z)) =
                 run.step_sample(shared, k, t, end, xc.get(..n).unwrap_or(&xc), refs, self.dt)
@@ -277,57 +278,27 @@ impl PyCompiled {
         } = self;
         let (nx, n, k) = (sim.plant.dim(), *order, sim.records);
         let sim = &*sim;
+        let last = k1.min(sim.steps + 1);
         py.detach(|| {
-            with_runs!(runs, g => {
-                let shared = &*g.shared;
-                let r = &mut g.runs;
-                let work = |(i, (run, lane)): (usize, (&mut _, &mut PlantLane)), x: &mut [f64], v: &mut [f64], z: &mut [f64]| {
-                    sim.run(shared, run, lane, i, k0, k1, x, v, z);
-                };
-                if k == 0 {
-                    let body = || {
-                        r.par_iter_mut()
-                            .zip(lanes.par_iter_mut())
-                            .enumerate()
-                            .with_min_len(CHUNK)
-                            .for_each(|item| work(item, &mut [], &mut [], &mut []));
-                    };
-                    match pool {
-                        Some(p) => p.install(body),
-                        None => {
-                            for (i, item) in r.iter_mut().zip(lanes.iter_mut()).enumerate() {
-                                work((i, item), &mut [], &mut [], &mut []);
-                            }
-                        }
-                    }
-                } else {
-                    let body = || {
-                        r.par_iter_mut()
-                            .zip(lanes.par_iter_mut())
-                            .zip(rec_x.par_chunks_mut(k * nx))
-                            .zip(rec_v.par_chunks_mut(k))
-                            .zip(rec_z.par_chunks_mut(k * n.max(1)))
-                            .enumerate()
-                            .with_min_len(CHUNK)
-                            .for_each(|(i, ((((run, lane), x), v), z))| work((i, (run, lane)), x, v, z));
-                    };
-                    match pool {
-                        Some(p) => p.install(body),
-                        None => {
-                            let it = r
-                                .iter_mut()
-                                .zip(lanes.iter_mut())
-                                .zip(rec_x.chunks_mut(k * nx))
-                                .zip(rec_v.chunks_mut(k))
-                                .zip(rec_z.chunks_mut(k * n.max(1)))
-                                .enumerate();
-                            for (i, ((((run, lane), x), v), z)) in it {
-                                work((i, (run, lane)), x, v, z);
-                            }
-                        }
-                    }
-                }
-            }, {});
+            // The reference is the same for every run: evaluated once per sample, in blocks
+            // of at most REF_BLOCK samples (the same expression, so the same bits).
+            let mut start = k0;
+            let mut refs: Vec<[f64; 3]> = Vec::new();
+            while start < last {
+                let stop = last.min(start.saturating_add(REF_BLOCK));
+                refs.clear();
+                refs.extend((start..stop).map(|s| sim.reference.eval(s as f64 * sim.dt)));
+                sim.advance_all(
+                    runs,
+                    lanes,
+                    pool,
+                    (rec_x, rec_v, rec_z),
+                    (nx, n, k),
+                    (start, stop),
+                    &refs,
+                );
+                start = stop;
+            }
         });
     }
 
@@ -394,5 +365,77 @@ impl PyCompiled {
         )?;
         bank.runs = std::mem::replace(&mut self.runs, Runs::Empty);
         Ok(d)
+    }
+}
+
+/// Samples per block of precomputed reference values.
+const REF_BLOCK: u64 = 4096;
+
+impl Sim {
+    /// Samples `k0 .. k1` of every run, with the reference values `refs` of those samples.
+    #[allow(clippy::too_many_arguments)]
+    fn advance_all(
+        &self,
+        runs: &mut Runs,
+        lanes: &mut [PlantLane],
+        pool: &Option<rayon::ThreadPool>,
+        (rec_x, rec_v, rec_z): (&mut [f64], &mut [f64], &mut [f64]),
+        (nx, n, k): (usize, usize, usize),
+        (k0, k1): (u64, u64),
+        refs: &[[f64; 3]],
+    ) {
+        let sim = self;
+        {
+            with_runs!(runs, g => {
+                let shared = &*g.shared;
+                let r = &mut g.runs;
+                let work = |(i, (run, lane)): (usize, (&mut _, &mut PlantLane)), x: &mut [f64], v: &mut [f64], z: &mut [f64]| {
+                    sim.run(shared, run, lane, i, k0, k1, refs, x, v, z);
+                };
+                if k == 0 {
+                    let body = || {
+                        r.par_iter_mut()
+                            .zip(lanes.par_iter_mut())
+                            .enumerate()
+                            .with_min_len(CHUNK)
+                            .for_each(|item| work(item, &mut [], &mut [], &mut []));
+                    };
+                    match pool {
+                        Some(p) => p.install(body),
+                        None => {
+                            for (i, item) in r.iter_mut().zip(lanes.iter_mut()).enumerate() {
+                                work((i, item), &mut [], &mut [], &mut []);
+                            }
+                        }
+                    }
+                } else {
+                    let body = || {
+                        r.par_iter_mut()
+                            .zip(lanes.par_iter_mut())
+                            .zip(rec_x.par_chunks_mut(k * nx))
+                            .zip(rec_v.par_chunks_mut(k))
+                            .zip(rec_z.par_chunks_mut(k * n.max(1)))
+                            .enumerate()
+                            .with_min_len(CHUNK)
+                            .for_each(|(i, ((((run, lane), x), v), z))| work((i, (run, lane)), x, v, z));
+                    };
+                    match pool {
+                        Some(p) => p.install(body),
+                        None => {
+                            let it = r
+                                .iter_mut()
+                                .zip(lanes.iter_mut())
+                                .zip(rec_x.chunks_mut(k * nx))
+                                .zip(rec_v.chunks_mut(k))
+                                .zip(rec_z.chunks_mut(k * n.max(1)))
+                                .enumerate();
+                            for (i, ((((run, lane), x), v), z)) in it {
+                                work((i, (run, lane)), x, v, z);
+                            }
+                        }
+                    }
+                }
+            }, {});
+        }
     }
 }
