@@ -434,10 +434,13 @@ mod tests {
             assert_eq!(net.p(&inf), net.p_direct(&inf));
         }
         // Rows equal to a diagonal grid are detected; other rows are summed directly.
-        let rows: Vec<f64> = (0..11).flat_map(|j| [-5.0 + j as f64; 3]).collect();
+        let mut rows = [0.0; 33];
+        for (e, v) in rows.iter_mut().enumerate() {
+            *v = -5.0 + (e / 3) as f64;
+        }
         let net: Rbf<11, 3> = Rbf::from_flat(3, &rows, 2.0).unwrap();
         assert_eq!(net, Rbf::diagonal(3, -5.0, 5.0, 11, 2.0).unwrap());
-        let mut off = rows.clone();
+        let mut off = rows;
         off[4] += 1e-9;
         assert!(Rbf::<11, 3>::from_flat(3, &off, 2.0)
             .unwrap()
