@@ -17,6 +17,7 @@ from typing import Any
 import numpy as np
 
 import fxtc
+from fxtc._figures import report_figure, save_report_figure
 from fxtc.claims.band import first_last
 from fxtc.feasibility import plot_admissible_set
 
@@ -226,11 +227,6 @@ def write_admissible(out: Path, sets: Mapping[str, Any]) -> dict[str, Any]:
     dict
         The JSON document.
     """
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
     doc: dict[str, Any] = {"example_a": {}}
     virt = sets["virtual"]
     for mode, (summary, _) in virt.items():
@@ -240,7 +236,8 @@ def write_admissible(out: Path, sets: Mapping[str, Any]) -> dict[str, Any]:
     else:
         doc["example_a"]["filter_init_state"] = "not available in the installed core"
     rows = len(sets)
-    fig, axes = plt.subplots(rows, 2, figsize=(10, 4.2 * rows), layout="constrained", squeeze=False)
+    fig = report_figure((10, 4.2 * rows), layout="constrained")
+    axes = fig.subplots(rows, 2, squeeze=False)
     for r, init in enumerate(sets):
         for c, mode in enumerate(("paper", "compensated")):
             summary, aset = sets[init][mode]
@@ -251,8 +248,7 @@ def write_admissible(out: Path, sets: Mapping[str, Any]) -> dict[str, Any]:
                 + (f", {100 * exc:.0f} % of them leave the box" if exc is not None else "")
             )
             plot_admissible_set(aset, ax=axes[r][c], title=title)
-    fig.savefig(out / "admissible.png", dpi=110)
-    plt.close(fig)
+    save_report_figure(fig, out / "admissible.png")
     _dump(out / "admissible.json", doc)
     return doc
 
@@ -282,11 +278,6 @@ def write_fixed_time(
     dict
         The JSON document.
     """
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
     path = out / "fixed_time.json"
     doc: dict[str, Any] = {}
     if path.exists():
@@ -299,7 +290,8 @@ def write_fixed_time(
     doc["bound"] = dict(bound)
     _dump(path, doc)
 
-    fig, (a1, a2) = plt.subplots(1, 2, figsize=(10, 4), layout="constrained")
+    fig = report_figure((10, 4), layout="constrained")
+    a1, a2 = fig.subplots(1, 2)
     for name, d in band.items():
         b = np.array(d["bands"])
         tc = np.array([np.nan if v is None else v for v in d["t_c"]])
@@ -316,8 +308,7 @@ def write_fixed_time(
     a1.legend(fontsize=8)
     a1.set_title("Example A, x(0) = [0.2, -0.3], dt = 1e-4", fontsize=9)
     a2.set_title("constant: exponential; falling: finite/fixed time", fontsize=9)
-    fig.savefig(out / "fixed_time_bands.png", dpi=110)
-    plt.close(fig)
+    save_report_figure(fig, out / "fixed_time_bands.png")
 
     lines = [
         "# Fixed-time evidence",
@@ -389,11 +380,6 @@ def write_pareto(out: Path, tuning: Mapping[str, Any]) -> dict[str, Any]:
     dict
         The JSON document.
     """
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
     ctrls = tuning["controllers"]
     doc = {
         "controllers": {
@@ -406,7 +392,8 @@ def write_pareto(out: Path, tuning: Mapping[str, Any]) -> dict[str, Any]:
         "samples": {name: d["all"] for name, d in ctrls.items()},
     }
     _dump(out / "pareto.json", doc)
-    fig, (a1, a2) = plt.subplots(1, 2, figsize=(11, 4.3), layout="constrained")
+    fig = report_figure((11, 4.3), layout="constrained")
+    a1, a2 = fig.subplots(1, 2)
     for name, d in ctrls.items():
         al = d["all"]
         ok = np.array(al["feasible"], dtype=bool)
@@ -433,8 +420,7 @@ def write_pareto(out: Path, tuning: Mapping[str, Any]) -> dict[str, Any]:
         ax.grid(True, which="both", alpha=0.3)
     a1.legend(fontsize=7)
     a1.set_title(f"Pareto fronts, equal budget, |u| <= {tuning['u_limit']:g}", fontsize=9)
-    fig.savefig(out / "pareto.png", dpi=110)
-    plt.close(fig)
+    save_report_figure(fig, out / "pareto.png")
 
     lines = [
         "# Fair baselines: equal-budget tuning and Pareto fronts",

@@ -20,6 +20,8 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 import pandas as pd  # type: ignore[import-untyped, unused-ignore]
 
+from fxtc._figures import report_figure, save_report_figure
+
 if TYPE_CHECKING:
     from fxtc.montecarlo.runner import SweepResult
 
@@ -236,11 +238,6 @@ def save_figures(result: SweepResult, out: str | Path) -> list[Path]:
     list of pathlib.Path
         ``settling_times.png``, ``starts.png``, ``margins.png`` (those that could be drawn).
     """
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
     out = Path(out)
     table = result.table
     written: list[Path] = []
@@ -249,7 +246,8 @@ def save_figures(result: SweepResult, out: str | Path) -> list[Path]:
     classes = classify(table)
     adm = classes == "admissible"
 
-    fig, ax = plt.subplots(figsize=(6.4, 4.0))
+    fig = report_figure((6.4, 4.0))
+    ax = fig.subplots()
     for col in _TC:
         v = pd.to_numeric(table.loc[adm, col], errors="coerce").dropna().to_numpy()
         if v.size:
@@ -260,13 +258,11 @@ def save_figures(result: SweepResult, out: str | Path) -> list[Path]:
     if ax.get_legend_handles_labels()[0]:
         ax.legend(title="band |z1| <")
     fig.tight_layout()
-    path = out / "settling_times.png"
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
-    written.append(path)
+    written.append(save_report_figure(fig, out / "settling_times.png"))
 
     cols = _axes_columns(result)
-    fig, ax = plt.subplots(figsize=(5.6, 4.8))
+    fig = report_figure((5.6, 4.8))
+    ax = fig.subplots()
     for k, color in _COLORS.items():
         sel = classes == k
         if not sel.any():
@@ -283,12 +279,10 @@ def save_figures(result: SweepResult, out: str | Path) -> list[Path]:
     ax.set_title("Admissible and inadmissible starts")
     ax.legend(fontsize="small", markerscale=2)
     fig.tight_layout()
-    path = out / "starts.png"
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
-    written.append(path)
+    written.append(save_report_figure(fig, out / "starts.png"))
 
-    fig, axes = plt.subplots(1, 2, figsize=(9.0, 3.8))
+    fig = report_figure((9.0, 3.8))
+    axes = fig.subplots(1, 2)
     for ax, col, label in (
         (axes[0], "state_margin_min", "min_i (kc_i - max |x_i|)"),
         (axes[1], "barrier_margin_min", "min_i min_t (kb_i - |z_i|)"),
@@ -302,10 +296,7 @@ def save_figures(result: SweepResult, out: str | Path) -> list[Path]:
         ax.set_ylabel("runs")
     fig.suptitle("Worst-case margins per run")
     fig.tight_layout()
-    path = out / "margins.png"
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
-    written.append(path)
+    written.append(save_report_figure(fig, out / "margins.png"))
     return written
 
 
