@@ -204,32 +204,23 @@ impl<const N: usize> Tuning<N> {
         //   per-order types): the loop bound is a constant and the stages are unrolled;
         // * the mode.
         let comp = self.mode == Mode::Compensated;
-        match (state.initialized, self.order == N, comp) {
-            (true, true, false) => {
-                self.update_impl::<false, true, false, L, D>(nets, state, i, dt, out, next)
-            }
-            (true, false, false) => {
-                self.update_impl::<false, false, false, L, D>(nets, state, i, dt, out, next)
-            }
-            (false, true, false) => {
-                self.update_impl::<true, true, false, L, D>(nets, state, i, dt, out, next)
-            }
-            (false, false, false) => {
-                self.update_impl::<true, false, false, L, D>(nets, state, i, dt, out, next)
-            }
-            (true, true, true) => {
-                self.update_impl::<false, true, true, L, D>(nets, state, i, dt, out, next)
-            }
-            (true, false, true) => {
-                self.update_impl::<false, false, true, L, D>(nets, state, i, dt, out, next)
-            }
-            (false, true, true) => {
-                self.update_impl::<true, true, true, L, D>(nets, state, i, dt, out, next)
-            }
-            (false, false, true) => {
-                self.update_impl::<true, false, true, L, D>(nets, state, i, dt, out, next)
-            }
+        // One arm per `(initialized, order == N, compensated)`, calling the law with
+        // `FIRST = !initialized`.
+        macro_rules! arms {
+            ($($init:literal $full:literal $comp:literal),+ $(,)?) => {
+                match (state.initialized, self.order == N, comp) {
+                    $(($init, $full, $comp) => {
+                        self.update_impl::<{ !$init }, $full, $comp, L, D>(
+                            nets, state, i, dt, out, next,
+                        )
+                    })+
+                }
+            };
         }
+        arms!(
+            true true false, true false false, false true false, false false false,
+            true true true, true false true, false true true, false false true,
+        )
     }
 
     /// The law; `FIRST` selects the first call (`s_i` set by `filter_init`), `FULL` asserts
