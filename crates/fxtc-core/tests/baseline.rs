@@ -40,291 +40,52 @@ struct Golden {
     kind: Kind,
     feedforward: bool,
     order: usize,
-    u: &'static [f64],
-    z: &'static [f64],
-    s: &'static [f64],
-    integral: &'static [f64],
+    u: Vec<f64>,
+    z: Vec<f64>,
+    s: Vec<f64>,
+    integral: Vec<f64>,
 }
 
-/// Computed once by the Python classes `fxtc.baselines.DSCBaseline(K, TAU, kb=KB,
-/// feedforward=ff)`, `fxtc.baselines.BLFBaseline(K, C, KB, TAU, feedforward=ff)` and
+/// The golden cases of `data/baseline_golden.txt`, one a line. Computed once by the Python
+/// classes `fxtc.baselines.DSCBaseline(K, TAU, kb=KB, feedforward=ff)`,
+/// `fxtc.baselines.BLFBaseline(K, C, KB, TAU, feedforward=ff)` and
 /// `fxtc.claims.integral.IntegralBaseline(K, KI, TAU, feedforward=ff)` (the gains truncated
 /// to the order), stepped `STEPS` times with `step(x[:n], xd, xd_dot, xd_ddot, DT)` on the
 /// inputs of [`inputs`]; `u` at the steps [`REC`], then `z`, `filter_state` and `integral`
 /// (zeros for DSC and BLF). Printed with `repr` (the shortest digits that round-trip, at most
-/// 17 significant). `fxtc.claims.batch.BaselineBank` gives the same bits on these inputs.
-const GOLDEN: [Golden; 18] = [
-    Golden {
-        kind: Kind::Dsc,
-        feedforward: false,
-        order: 1,
-        u: &[
-            -0.6000000000000001,
-            -0.5964,
-            -0.5928,
-            -0.5676,
-            -0.5316000000000001,
-        ],
-        z: &[0.17720000000000002],
-        s: &[],
-        integral: &[0.0],
-    },
-    Golden {
-        kind: Kind::Dsc,
-        feedforward: false,
-        order: 2,
-        u: &[
-            -2.600000000000001,
-            -2.6308000000000007,
-            -2.658859317639436,
-            -2.7975957344445415,
-            -2.8953745190693043,
-        ],
-        z: &[0.17720000000000002, 0.33977181488366304],
-        s: &[-0.5607102619128645],
-        integral: &[0.0, 0.0],
-    },
-    Golden {
-        kind: Kind::Dsc,
-        feedforward: false,
-        order: 3,
-        u: &[
-            -40.80000000000001,
-            -40.80401500000002,
-            -40.891463806782916,
-            -42.442594247675785,
-            -44.47585146135095,
-        ],
-        z: &[0.17720000000000002, 0.33977181488366304, 2.942405309764486],
-        s: &[-0.5607102619128645, -2.851711436643364],
-        integral: &[0.0, 0.0, 0.0],
-    },
-    Golden {
-        kind: Kind::Dsc,
-        feedforward: true,
-        order: 1,
-        u: &[
-            -0.5000000000000001,
-            -0.49640000000000006,
-            -0.4928,
-            -0.4676,
-            -0.4316000000000001,
-        ],
-        z: &[0.17720000000000002],
-        s: &[],
-        integral: &[0.0],
-    },
-    Golden {
-        kind: Kind::Dsc,
-        feedforward: true,
-        order: 2,
-        u: &[
-            -1.800000000000001,
-            -1.6507999999999987,
-            -1.5159885823929584,
-            -0.8751223941661521,
-            -0.4867837748861574,
-        ],
-        z: &[0.17720000000000002, 0.23977181488366306],
-        s: &[-0.4607102619128645],
-        integral: &[0.0, 0.0],
-    },
-    Golden {
-        kind: Kind::Dsc,
-        feedforward: true,
-        order: 3,
-        u: &[
-            -28.700000000000014,
-            -13.784014999999794,
-            -2.6054322434657564,
-            20.374379192948705,
-            9.021341008359823,
-        ],
-        z: &[0.17720000000000002, 0.23977181488366306, 0.7997128271983439],
-        s: &[-0.4607102619128645, -0.6608197764360337],
-        integral: &[0.0, 0.0, 0.0],
-    },
-    Golden {
-        kind: Kind::Blf,
-        feedforward: false,
-        order: 1,
-        u: &[
-            -0.6045248868778281,
-            -0.6008967638138956,
-            -0.5972686587452846,
-            -0.5718724169653504,
-            -0.5355935091323532,
-        ],
-        z: &[0.17720000000000002],
-        s: &[],
-        integral: &[0.0],
-    },
-    Golden {
-        kind: Kind::Blf,
-        feedforward: false,
-        order: 2,
-        u: &[
-            -5.687421476802557,
-            -5.699026888623289,
-            -5.707900375468152,
-            -5.712622490934112,
-            -5.619910368113565,
-        ],
-        z: &[0.17720000000000002, 0.3440148285686616],
-        s: &[-0.5649295321004215],
-        integral: &[0.0, 0.0],
-    },
-    Golden {
-        kind: Kind::Blf,
-        feedforward: false,
-        order: 3,
-        u: &[
-            -100.09813349695463,
-            -100.27357338604193,
-            -100.46527711687,
-            -101.58808300140011,
-            -101.56705111073825,
-        ],
-        z: &[0.17720000000000002, 0.3440148285686616, 5.769650539064231],
-        s: &[-0.5649295321004215, -5.66033861393237],
-        integral: &[0.0, 0.0, 0.0],
-    },
-    Golden {
-        kind: Kind::Blf,
-        feedforward: true,
-        order: 1,
-        u: &[
-            -0.5045248868778281,
-            -0.5008967638138956,
-            -0.4972686587452846,
-            -0.4718724169653504,
-            -0.4355935091323532,
-        ],
-        z: &[0.17720000000000002],
-        s: &[],
-        integral: &[0.0],
-    },
-    Golden {
-        kind: Kind::Blf,
-        feedforward: true,
-        order: 2,
-        u: &[
-            -5.2518527622315005,
-            -5.068012754489944,
-            -4.899835053421543,
-            -4.052319953256687,
-            -3.4161096408681253,
-        ],
-        z: &[0.17720000000000002, 0.28644496541864894],
-        s: &[-0.5071222339759934],
-        integral: &[0.0, 0.0],
-    },
-    Golden {
-        kind: Kind::Blf,
-        feedforward: true,
-        order: 3,
-        u: &[
-            -91.25227959690795,
-            -73.0493949109692,
-            -59.23021832990321,
-            -27.706496053650106,
-            -36.00369186999125,
-        ],
-        z: &[0.17720000000000002, 0.28644496541864894, 3.866868465141482],
-        s: &[-0.5071222339759934, -3.703713924818279],
-        integral: &[0.0, 0.0, 0.0],
-    },
-    Golden {
-        kind: Kind::Integral,
-        feedforward: false,
-        order: 1,
-        u: &[
-            -0.6000000000000001,
-            -0.5966,
-            -0.5931988,
-            -0.5693568,
-            -0.5351948000000001,
-        ],
-        z: &[0.17720000000000002],
-        s: &[],
-        integral: &[0.007544],
-    },
-    Golden {
-        kind: Kind::Integral,
-        feedforward: false,
-        order: 2,
-        u: &[
-            -2.600000000000001,
-            -2.6428000000000007,
-            -2.6831715777705787,
-            -2.914765082435263,
-            -3.1573218458995167,
-        ],
-        z: &[0.17720000000000002, 0.3417061910995569],
-        s: &[-0.5628026483432084],
-        integral: &[0.007544, 0.013007028237352185],
-    },
-    Golden {
-        kind: Kind::Integral,
-        feedforward: false,
-        order: 3,
-        u: &[
-            -40.80000000000001,
-            -40.80401500000002,
-            -40.92411130374528,
-            -43.28195166918092,
-            -47.236264130906484,
-        ],
-        z: &[0.17720000000000002, 0.3417061910995569, 3.126303862653795],
-        s: &[-0.5628026483432084, -3.049757832008128],
-        integral: &[0.007544, 0.013007028237352185, 0.11547272178651179],
-    },
-    Golden {
-        kind: Kind::Integral,
-        feedforward: true,
-        order: 1,
-        u: &[
-            -0.5000000000000001,
-            -0.49660000000000004,
-            -0.49319880000000005,
-            -0.4693568,
-            -0.4351948000000001,
-        ],
-        z: &[0.17720000000000002],
-        s: &[],
-        integral: &[0.007544],
-    },
-    Golden {
-        kind: Kind::Integral,
-        feedforward: true,
-        order: 2,
-        u: &[
-            -1.800000000000001,
-            -1.6687999999999976,
-            -1.551289216704463,
-            -1.0169086470750965,
-            -0.7557522909216696,
-        ],
-        z: &[0.17720000000000002, 0.2417061910995571],
-        s: &[-0.4628026483432086],
-        integral: &[0.007544, 0.009007028237352189],
-    },
-    Golden {
-        kind: Kind::Integral,
-        feedforward: true,
-        order: 3,
-        u: &[
-            -28.700000000000014,
-            -15.584014999999685,
-            -5.858172759341937,
-            12.321453109761059,
-            -0.8613248352567737,
-        ],
-        z: &[0.17720000000000002, 0.2417061910995571, 0.9999024758589382],
-        s: &[-0.4628026483432086, -0.8734769185898287],
-        integral: &[0.007544, 0.009007028237352189, 0.05804944544202923],
-    },
-];
+/// 17 significant; `str::parse` gives back the same bits). `fxtc.claims.batch.BaselineBank`
+/// gives the same bits on these inputs.
+fn golden() -> Vec<Golden> {
+    let nums = |field: &str| -> Vec<f64> {
+        field
+            .split_whitespace()
+            .map(|v| v.parse().unwrap_or_else(|e| panic!("{v:?}: {e}")))
+            .collect()
+    };
+    include_str!("data/baseline_golden.txt")
+        .lines()
+        .filter(|line| !line.starts_with('#'))
+        .map(|line| {
+            let fields: Vec<&str> = line.split('|').collect();
+            let [case, u, z, s, integral] = fields[..] else {
+                panic!("not five fields: {line}");
+            };
+            let case: Vec<&str> = case.split_whitespace().collect();
+            let g = Golden {
+                kind: Kind::from_name(case[0]).unwrap(),
+                feedforward: case[1].parse().unwrap(),
+                order: case[2].parse().unwrap(),
+                u: nums(u),
+                z: nums(z),
+                s: nums(s),
+                integral: nums(integral),
+            };
+            let lens = [g.u.len(), g.z.len(), g.s.len(), g.integral.len()];
+            assert_eq!(lens, [REC.len(), g.order, g.order - 1, g.order], "{line}");
+            g
+        })
+        .collect()
+}
 
 /// The golden gains of `kind` at order `n` (reported bounds `KB` for DSC, none for the
 /// integral baseline, as in the Python calls above).
@@ -367,19 +128,19 @@ fn run_golden<const N: usize>(g: &Golden) -> Vec<f64> {
         last = Some(out);
     }
     let rec: Vec<f64> = REC.iter().map(|&k| us[k]).collect();
-    assert_close(&format!("{name} u"), &rec, g.u);
+    assert_close(&format!("{name} u"), &rec, &g.u);
     // The first step involves no exp: the same bits as Python.
     assert_eq!(us[0].to_bits(), g.u[0].to_bits(), "{name} u at step 0");
-    assert_close(&format!("{name} z"), last.unwrap().z(), g.z);
-    assert_close(&format!("{name} s"), b.filter_state(), g.s);
-    assert_close(&format!("{name} integral"), b.integral(), g.integral);
+    assert_close(&format!("{name} z"), last.unwrap().z(), &g.z);
+    assert_close(&format!("{name} s"), b.filter_state(), &g.s);
+    assert_close(&format!("{name} integral"), b.integral(), &g.integral);
     us
 }
 
 #[test]
 fn golden_values_of_the_python_classes() {
     let mut seen = std::collections::HashSet::new();
-    for g in &GOLDEN {
+    for g in &golden() {
         seen.insert((g.kind.name(), g.feedforward, g.order));
         let wide = run_golden::<3>(g);
         // The capacity does not change a bit.
@@ -400,8 +161,9 @@ fn golden_values_of_the_python_classes() {
 #[test]
 fn feedforward_and_integral_action_change_the_control() {
     // A test of the golden table itself: the cases differ where the law says they must.
+    let cases = golden();
     let find = |kind, ff, n| {
-        GOLDEN
+        cases
             .iter()
             .find(|g| g.kind == kind && g.feedforward == ff && g.order == n)
             .unwrap()
