@@ -76,15 +76,16 @@ def main(argv: list[str] | None = None) -> int:
 
     design = mc.sample_design(spec)
     scn = spec.scenario()
+    plant, controller, reference = scn.build()
     x0 = design[["x0_1", "x0_2"]].to_numpy()
     t = time.perf_counter()
     bare = simulate_many(
-        scn.plant,
-        scn.controller,
+        plant,
+        controller,
         x0,
         scn.t_end,
         scn.dt,
-        scn.reference,
+        reference,
         threads=args.threads,
         progress=False,
     )
