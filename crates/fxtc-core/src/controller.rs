@@ -246,7 +246,8 @@ impl<const N: usize, const L: usize, const D: usize> Controller<N, L, D> {
     ) -> Result<(State<N>, StepOutput<N>), StepError> {
         let mut out = StepOutput::empty(self.law.config.order);
         let mut next = *state;
-        self.law.update_into(
+        self.law.tuning.update_into(
+            &self.law.config.rbf,
             state,
             inputs.leading(self.law.config.order),
             inputs.xd,
@@ -296,7 +297,8 @@ impl<const N: usize, const L: usize, const D: usize> Controller<N, L, D> {
         } else {
             (&*second, first, 0)
         };
-        law.update_into(
+        law.tuning.update_into(
+            &law.config.rbf,
             &src.state,
             x,
             xd,

@@ -17,10 +17,11 @@
 //! s_i <- varrho_{i-1} + (s_i - varrho_{i-1}) exp(-dt/tau_i)
 //! ```
 //!
-//! [`Law`] holds the validated configuration and the constants derived from it; its
-//! `update_into` is the whole computation of one sample, a pure function of the state and the
-//! inputs. The controller ([`crate::Controller`]) owns the state and commits a new one only
-//! when `update_into` succeeds.
+//! [`Law`] holds the validated configuration and its [`Tuning`], the constants derived from
+//! it. `Tuning::update_into` is the whole computation of one sample, a pure function of the
+//! state, the inputs and the RBF networks it is given: the configuration's own for a
+//! [`crate::Controller`], the bank's shared ones for a [`crate::bank::LawLane`]. The owner of
+//! the state commits a new one only when `update_into` succeeds.
 
 use nalgebra::SVector;
 
@@ -88,33 +89,6 @@ impl<const N: usize, const L: usize, const D: usize> Law<N, L, D> {
             tuning: Tuning::new(&config),
             config,
         }
-    }
-
-    /// [`Tuning::update_into`] with the configuration's own networks.
-    #[allow(clippy::too_many_arguments)]
-    #[inline(always)]
-    pub(crate) fn update_into(
-        &self,
-        state: &State<N>,
-        x: &[f64],
-        xd: f64,
-        xd_dot: f64,
-        xd_ddot: f64,
-        dt: f64,
-        out: &mut StepOutput<N>,
-        next: &mut State<N>,
-    ) -> Result<(), StepError> {
-        self.tuning.update_into(
-            &self.config.rbf,
-            state,
-            x,
-            xd,
-            xd_dot,
-            xd_ddot,
-            dt,
-            out,
-            next,
-        )
     }
 }
 
