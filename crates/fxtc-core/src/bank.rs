@@ -83,6 +83,29 @@ pub trait Lane<const N: usize> {
         dt: f64,
         z: &mut [f64; N],
     ) -> Result<f64, StepError>;
+
+    /// Steps four lanes together, each exactly as [`Lane::step`] would (same bits), when
+    /// that is faster: on success it returns the four controls and writes each lane's
+    /// `z_1 .. z_n` into `z`.
+    ///
+    /// `None` (the default) leaves the lanes as they were, and the caller steps them one by
+    /// one; an implementation returns it also whenever a lane is off its usual path (a first
+    /// call, a bad input, a failing step), so that [`Lane::step`] reports the error.
+    #[inline]
+    fn step4(
+        shared: &Self::Shared,
+        lanes: [&mut Self; 4],
+        x: [&[f64]; 4],
+        refs: [[f64; 3]; 4],
+        dt: f64,
+        z: &mut [[f64; N]; 4],
+    ) -> Option<[f64; 4]>
+    where
+        Self: Sized,
+    {
+        let _ = (shared, lanes, x, refs, dt, z);
+        None
+    }
 }
 
 /// A per-sample input of a bank: one value for every run, or one value per run.
@@ -288,6 +311,32 @@ impl<const N: usize, const L: usize, const D: usize> Lane<N> for LawLane<N, L, D
         }
         Ok(out.u)
     }
+
+    #[inline]
+    fn step4(
+        shared: &Self::Shared,
+        lanes: [&mut Self; 4],
+        x: [&[f64]; 4],
+        refs: [[f64; 3]; 4],
+        dt: f64,
+        z: &mut [[f64; N]; 4],
+    ) -> Option<[f64; 4]> {
+        let mut next = lanes.each_ref().map(|l| l.state);
+        let u = crate::law::quad::update4(
+            shared,
+            lanes.each_ref().map(|l| &l.tuning),
+            lanes.each_ref().map(|l| &l.state),
+            x,
+            refs,
+            dt,
+            &mut next,
+            z,
+        )?;
+        for (lane, state) in lanes.into_iter().zip(next) {
+            lane.state = state;
+        }
+        Some(u)
+    }
 }
 
 /// One run of a bank: a lane (its controller), its status and its metrics.
@@ -333,13 +382,10 @@ impl<const N: usize, C: Lane<N>> Run<N, C> {
         if !self.status.is_running() {
             return None;
         }
-        let n = self.lane.order();
         let mut zs = [0.0; N];
         match self.lane.step(shared, x, refs, dt, &mut zs) {
             Ok(u) => {
-                let kb = self.kb.get(..n).unwrap_or(&self.kb);
-                self.metrics
-                    .record(k, t, end, zs.get(..n).unwrap_or(&zs), kb);
+                self.record(k, t, end, &zs);
                 Some((u, zs))
             }
             Err(error) => {
@@ -347,6 +393,15 @@ impl<const N: usize, C: Lane<N>> Run<N, C> {
                 None
             }
         }
+    }
+
+    /// Records a successful sample `k` with the error surfaces `zs` in the metrics.
+    #[inline]
+    fn record(&mut self, k: u64, t: f64, end: f64, zs: &[f64; N]) {
+        let n = self.lane.order();
+        let kb = self.kb.get(..n).unwrap_or(&self.kb);
+        self.metrics
+            .record(k, t, end, zs.get(..n).unwrap_or(zs), kb);
     }
 
     /// Stops the run at sample `k` from outside (for example a plant failure); a stopped
@@ -419,42 +474,78 @@ pub fn step_block<const N: usize, C: Lane<N>>(
     mut z: Option<&mut [f64]>,
 ) -> usize {
     let n = runs.first().map_or(0, |r| r.lane.order());
-    let mut stopped = 0;
-    for (j, run) in runs.iter_mut().enumerate() {
-        if !run.status.is_running() {
-            continue;
-        }
-        let i = first + j;
-        let row = x.get(j * n..(j + 1) * n).unwrap_or(&[]);
-        let refs = [
+    let row = |j: usize| x.get(j * n..(j + 1) * n).unwrap_or(&[]);
+    let refs = |i: usize| {
+        [
             sample.xd.get(i),
             sample.xd_dot.get(i),
             sample.xd_ddot.get(i),
-        ];
-        match run.step_sample(
-            shared,
-            sample.k,
-            sample.t,
-            sample.end.get(i),
-            row,
-            refs,
-            sample.dt,
-        ) {
+        ]
+    };
+    let mut stopped = 0;
+    let mut put = |j: usize, uj: f64, zs: &[f64; N]| {
+        if let Some(slot) = u.get_mut(j) {
+            *slot = uj;
+        }
+        if let Some(dst) = z
+            .as_deref_mut()
+            .and_then(|zz| zz.get_mut(j * n..(j + 1) * n))
+        {
+            for (d, v) in dst.iter_mut().zip(zs.iter()) {
+                *d = *v;
+            }
+        }
+    };
+    // One run by `Lane::step`: 1 if this sample stopped it.
+    let one = |run: &mut Run<N, C>, j: usize, put: &mut dyn FnMut(usize, f64, &[f64; N])| {
+        if !run.status.is_running() {
+            return 0;
+        }
+        let i = first + j;
+        let (k, t, end, dt) = (sample.k, sample.t, sample.end.get(i), sample.dt);
+        match run.step_sample(shared, k, t, end, row(j), refs(i), dt) {
             Some((uj, zs)) => {
-                if let Some(slot) = u.get_mut(j) {
-                    *slot = uj;
-                }
-                if let Some(dst) = z
-                    .as_deref_mut()
-                    .and_then(|zz| zz.get_mut(j * n..(j + 1) * n))
-                {
-                    for (d, v) in dst.iter_mut().zip(zs.iter()) {
-                        *d = *v;
+                put(j, uj, &zs);
+                0
+            }
+            None => 1,
+        }
+    };
+    // Groups of four running runs first go through `Lane::step4` (same bits as one by one).
+    let tail = runs.len() - runs.len() % 4;
+    let mut groups = runs.chunks_exact_mut(4);
+    for (g, group) in groups.by_ref().enumerate() {
+        let j0 = 4 * g;
+        if let [a, b, c, d] = group {
+            if a.status.is_running()
+                && b.status.is_running()
+                && c.status.is_running()
+                && d.status.is_running()
+            {
+                let mut zs = [[0.0; N]; 4];
+                let rows = [row(j0), row(j0 + 1), row(j0 + 2), row(j0 + 3)];
+                let i0 = first + j0;
+                let rr = [refs(i0), refs(i0 + 1), refs(i0 + 2), refs(i0 + 3)];
+                let lanes = [&mut a.lane, &mut b.lane, &mut c.lane, &mut d.lane];
+                if let Some(us) = C::step4(shared, lanes, rows, rr, sample.dt, &mut zs) {
+                    for (q, (run, (uq, zq))) in [a, b, c, d]
+                        .into_iter()
+                        .zip(us.iter().zip(zs.iter()))
+                        .enumerate()
+                    {
+                        run.record(sample.k, sample.t, sample.end.get(i0 + q), zq);
+                        put(j0 + q, *uq, zq);
                     }
+                    continue;
                 }
             }
-            None => stopped += 1,
         }
+        for (q, run) in group.iter_mut().enumerate() {
+            stopped += one(run, j0 + q, &mut put);
+        }
+    }
+    for (q, run) in groups.into_remainder().iter_mut().enumerate() {
+        stopped += one(run, tail + q, &mut put);
     }
     stopped
 }

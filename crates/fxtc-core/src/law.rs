@@ -35,6 +35,8 @@ use crate::output::{StageTerms, StepOutput};
 use crate::rbf::Rbf;
 use crate::state::State;
 
+pub(crate) mod quad;
+
 /// Constants of stage `i` derived once from the configuration.
 #[derive(Clone, Copy, Debug, PartialEq, Default)]
 pub(crate) struct StageParams {

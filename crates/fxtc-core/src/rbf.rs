@@ -387,6 +387,89 @@ impl<const L: usize, const D: usize> Rbf<L, D> {
         }
         Some(acc)
     }
+
+    /// [`Rbf::p`] of four inputs, with the same operations lane by lane (same bits), the
+    /// four recurrences interleaved.
+    ///
+    /// `None` unless the centres are a uniform grid and every input is finite (the caller
+    /// then evaluates each lane with [`Rbf::p`]).
+    #[inline]
+    pub(crate) fn p4(&self, z: &[SVector<f64, D>; 4]) -> Option<[f64; 4]> {
+        let g = self.grid?;
+        let (k, h, l) = (self.k, g.step, self.l);
+        let dim = self.d as f64;
+        let last = l.saturating_sub(1);
+        let mut js = [0usize; 4];
+        let mut peak = [0.0; 4];
+        let mut up = [0.0; 4];
+        for ((zj, jsj), (pj, uj)) in z
+            .iter()
+            .zip(js.iter_mut())
+            .zip(peak.iter_mut().zip(up.iter_mut()))
+        {
+            let s: f64 = zj.iter().take(self.d).sum();
+            if !s.is_finite() {
+                return None;
+            }
+            let pos = (s / dim - g.low) / h + 0.5;
+            let j = if pos >= last as f64 {
+                last
+            } else if pos >= 1.0 {
+                // As in `p_grid`: exact floor(pos) in 1 .. last.
+                #[allow(clippy::cast_possible_truncation, clippy::cast_sign_loss)]
+                let j = pos as usize;
+                j
+            } else {
+                0
+            };
+            let d2 = (zj - self.centers.get(j)?).norm_squared();
+            *pj = -k * d2;
+            let gj = g.low + h * j as f64;
+            *uj = -k * h * (dim * (2.0 * gj + h) - 2.0 * s);
+            *jsj = j;
+        }
+        // The eight independent `exp` calls of the four lanes overlap.
+        let peak = peak.map(math::exp);
+        let mut up = up.map(math::exp);
+        let mut down = up.map(|u| g.q / u);
+        let mut acc = peak;
+        // Upward: lane `j` adds `l - 1 - js_j` terms; a lane that is done keeps its sum (its
+        // term and ratio go on, unused).
+        let mut term = peak;
+        let steps_up = js.map(|j| last - j);
+        let most = steps_up.iter().copied().max().unwrap_or(0);
+        for it in 0..most {
+            for (((t, a), u), &m) in term
+                .iter_mut()
+                .zip(acc.iter_mut())
+                .zip(up.iter_mut())
+                .zip(steps_up.iter())
+            {
+                *t *= *u;
+                if it < m {
+                    *a += *t;
+                }
+                *u *= g.q;
+            }
+        }
+        term = peak;
+        let most = js.iter().copied().max().unwrap_or(0);
+        for it in 0..most {
+            for (((t, a), dn), &m) in term
+                .iter_mut()
+                .zip(acc.iter_mut())
+                .zip(down.iter_mut())
+                .zip(js.iter())
+            {
+                *t *= *dn;
+                if it < m {
+                    *a += *t;
+                }
+                *dn *= g.q;
+            }
+        }
+        Some(acc)
+    }
 }
 
 #[cfg(test)]

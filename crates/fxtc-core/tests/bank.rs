@@ -2,7 +2,7 @@
 //! into blocks changes no bit, a failing run stops alone, and the online metrics match their
 //! definitions.
 
-use fxtc_core::bank::{step_block, LawLane, Metrics, Refs, Run, Sample, Status, THRESHOLDS};
+use fxtc_core::bank::{step_block, Lane, LawLane, Metrics, Refs, Run, Sample, Status, THRESHOLDS};
 use fxtc_core::{presets, Controller, Mode, StepError};
 
 type C = Controller<2, 11, 4>;
@@ -113,6 +113,97 @@ fn each_run_equals_its_controller_alone_and_blocks_do_not_matter() {
     }
 }
 
+/// Run `i`'s controller: gains, exponents, filter and mode vary from run to run (the
+/// networks, which the bank shares, do not).
+fn varied(i: usize) -> C {
+    let mode = if i % 3 == 1 {
+        Mode::Compensated
+    } else {
+        Mode::Paper
+    };
+    let mut cfg = presets::example_a(mode).unwrap_or_else(|e| unreachable!("{e}"));
+    let f = 1.0 + 0.07 * (i % 11) as f64;
+    cfg.c1[0] *= f;
+    cfg.c2[1] /= f;
+    cfg.c3[0] *= f;
+    cfg.kb[0] = 0.6 + 0.01 * (i % 5) as f64;
+    cfg.gamma[1] *= f;
+    cfg.a[0] *= f;
+    cfg.r[1] *= f;
+    cfg.tau[0] *= f;
+    cfg.alpha = match i % 3 {
+        0 => 0.6,
+        1 => 0.55,
+        _ => 0.7,
+    };
+    // 2 beta - 1 whole (a product) or not (an `exp`).
+    cfg.beta = match i % 4 {
+        0 => 2.0,
+        1 => 1.75,
+        2 => 2.5,
+        _ => 3.0,
+    };
+    C::new(cfg).unwrap_or_else(|e| unreachable!("{e}"))
+}
+
+#[test]
+fn grouped_runs_with_their_own_gains_equal_their_controllers_to_the_bit() {
+    // 4 groups of four and a tail of three; runs 5 and 14 fail at samples 40 and 75, run 9
+    // gets a NaN at sample 60, so groups fall back to one-by-one stepping and back.
+    let m = 19;
+    let nets = controller().config().rbf;
+    let mut alone: Vec<C> = (0..m).map(varied).collect();
+    let mut runs: Vec<R> = alone.iter().map(|c| Run::new(LawLane::new(c))).collect();
+    let mut u = vec![0.0; m];
+    let mut z = vec![0.0; 2 * m];
+    let mut failed = vec![None; m];
+    for k in 0..150 {
+        let mut x = inputs(m, k);
+        if k >= 40 {
+            x[2 * 5] = 0.95;
+        }
+        if k >= 75 {
+            x[2 * 14 + 1] = 1e3;
+        }
+        if k == 60 {
+            x[2 * 9] = f64::NAN;
+        }
+        let xd: Vec<f64> = (0..m).map(|i| 0.005 * i as f64).collect();
+        let s = sample(k, &xd);
+        step_block(&nets, &mut runs, 0, &s, &x, &mut u, Some(&mut z));
+        for (i, c) in alone.iter_mut().enumerate() {
+            if failed[i].is_some() {
+                continue;
+            }
+            let xd_dot = 0.5 * (k as f64 * 1e-3).cos();
+            match c.step(&x[2 * i..2 * i + 2], xd[i], xd_dot, 0.0, 1e-3) {
+                Ok(out) => {
+                    assert_eq!(out.u.to_bits(), u[i].to_bits(), "run {i}, sample {k}");
+                    for q in 0..2 {
+                        assert_eq!(out.terms[q].z.to_bits(), z[2 * i + q].to_bits());
+                    }
+                    assert_eq!(runs[i].lane.state(), c.state(), "run {i}, sample {k}");
+                }
+                Err(error) => {
+                    // Debug text: a NaN in the error compares unequal to itself.
+                    let expected = Status::Stopped { k: k as u64, error };
+                    assert_eq!(format!("{:?}", runs[i].status), format!("{expected:?}"));
+                    failed[i] = Some(k);
+                }
+            }
+        }
+    }
+    assert_eq!(failed[5], Some(40));
+    assert_eq!(failed[9], Some(60));
+    assert!(failed[14].is_some());
+    // The others fail on their own (these inputs are no closed loop) or run to the end.
+    assert!(failed.iter().filter(|f| f.is_none()).count() >= 10);
+    for (i, r) in runs.iter().enumerate() {
+        let samples = failed[i].unwrap_or(150) as u64;
+        assert_eq!(r.metrics.samples, samples, "run {i}");
+    }
+}
+
 #[test]
 fn a_failing_run_stops_alone() {
     let m = 4;
@@ -191,4 +282,50 @@ fn metrics_follow_their_definitions() {
     assert_eq!(mt.settling_sample(2, true), Some(3));
     assert_eq!(mt.settling_sample(2, false), None);
     assert!((mt.barrier_min[0] - (0.6 - 0.3)).abs() < 1e-15);
+}
+
+#[test]
+fn four_lanes_step_together_only_on_the_usual_path() {
+    let nets = controller().config().rbf;
+    let mut alone: Vec<C> = (0..4).map(varied).collect();
+    let mut lanes: Vec<LawLane<2, 11, 4>> = alone.iter().map(LawLane::new).collect();
+    let rows: Vec<[f64; 2]> = (0..4).map(|i| state(i, 3)).collect();
+    let refs = [[0.01, 0.5, 0.0]; 4];
+    let x = [&rows[0][..], &rows[1][..], &rows[2][..], &rows[3][..]];
+    let mut z = [[0.0; 2]; 4];
+    let step4 = |lanes: &mut [LawLane<2, 11, 4>], x: [&[f64]; 4], z: &mut [[f64; 2]; 4]| {
+        let [a, b, c, d] = lanes else { unreachable!() };
+        <LawLane<2, 11, 4> as Lane<2>>::step4(&nets, [a, b, c, d], x, refs, 1e-3, z)
+    };
+    // The first call initialises the filters: one lane at a time.
+    assert_eq!(step4(&mut lanes, x, &mut z), None);
+    assert_eq!(lanes[0].state(), LawLane::new(&alone[0]).state());
+    for (lane, c) in lanes.iter_mut().zip(alone.iter_mut()) {
+        let mut zs = [0.0; 2];
+        let u = lane.step(&nets, &rows[0], refs[0], 1e-3, &mut zs).unwrap();
+        assert_eq!(u, c.step(&rows[0], 0.01, 0.5, 0.0, 1e-3).unwrap().u);
+    }
+    for k in 0..20 {
+        let u = step4(&mut lanes, x, &mut z).expect("the usual path");
+        for (j, c) in alone.iter_mut().enumerate() {
+            let out = c.step(x[j], 0.01, 0.5, 0.0, 1e-3).unwrap();
+            assert_eq!(out.u.to_bits(), u[j].to_bits(), "lane {j}, sample {k}");
+            assert_eq!([out.terms[0].z, out.terms[1].z], z[j]);
+            assert_eq!(lanes[j].state(), c.state());
+        }
+    }
+    // A bad input in one lane, or a short row: nothing changes, the caller steps one by one.
+    let before = lanes.clone();
+    let bad = [f64::INFINITY, 0.0];
+    assert_eq!(step4(&mut lanes, [x[0], x[1], &bad, x[3]], &mut z), None);
+    assert_eq!(
+        step4(&mut lanes, [x[0], &bad[..1], x[2], x[3]], &mut z),
+        None
+    );
+    let outside = [0.95, 0.0];
+    assert_eq!(
+        step4(&mut lanes, [&outside, x[1], x[2], x[3]], &mut z),
+        None
+    );
+    assert_eq!(lanes, before);
 }
