@@ -446,9 +446,8 @@ impl<const L: usize, const D: usize> Rbf<L, D> {
                 .zip(steps_up.iter())
             {
                 *t *= *u;
-                if it < m {
-                    *a += *t;
-                }
+                // Adding +0 leaves a sum of positive terms unchanged: branch-free.
+                *a += if it < m { *t } else { 0.0 };
                 *u *= g.q;
             }
         }
@@ -462,9 +461,7 @@ impl<const L: usize, const D: usize> Rbf<L, D> {
                 .zip(js.iter())
             {
                 *t *= *dn;
-                if it < m {
-                    *a += *t;
-                }
+                *a += if it < m { *t } else { 0.0 };
                 *dn *= g.q;
             }
         }
