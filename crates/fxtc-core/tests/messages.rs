@@ -11,8 +11,6 @@ use fxtc_core::{
 };
 
 type Cfg = Config<2, 11, 4>;
-/// A mutation of a configuration, the field and index it must be blamed on, the message.
-type Case = (fn(&mut Cfg), Field, Option<usize>, &'static str);
 /// A setter of one field.
 type Setter = (Field, fn(&mut Cfg, f64));
 
@@ -70,64 +68,38 @@ fn the_smallest_accepted_kb_steps_on_the_reference() {
     }
 }
 
+/// Each case sets the field the message must blame (and, where needed, the other factor of
+/// the product); the message is `"{field}[{index}] = {value}: {quantity}"` followed by
+/// `OVERFLOWS`. `Display` builds the name from the error's `field` and `index`, so the exact
+/// message pins both.
 #[test]
 fn an_overflowing_product_blames_the_field_written() {
-    let cases: [Case; 8] = [
+    const OVERFLOWS: &str = " overflows, no step could be computed";
+    let cases: [(fn(&mut Cfg), &str); 8] = [
         (
             |c| (c.gamma[0], c.a[0]) = (1e308, 0.5),
-            Field::Gamma,
-            Some(0),
-            "gamma[0] = 1e+308: gamma/(2 a^2) overflows, no step could be computed",
+            "gamma[0] = 1e+308: gamma/(2 a^2)",
         ),
-        (
-            |c| c.a[1] = 1e-160,
-            Field::A,
-            Some(1),
-            "a[1] = 1e-160: 1/(2 a^2) overflows, no step could be computed",
-        ),
-        (
-            |c| (c.b, c.a[0]) = (1e308, 0.5),
-            Field::B,
-            None,
-            "b = 1e+308: b/(2 a^2) overflows, no step could be computed",
-        ),
-        (
-            |c| (c.b, c.c3[1]) = (2.0, 1e308),
-            Field::C3,
-            Some(1),
-            "c3[1] = 1e+308: b c3 overflows, no step could be computed",
-        ),
-        (
-            |c| c.r[0] = 1e308,
-            Field::R,
-            Some(0),
-            "r[0] = 1e+308: 2 r overflows, no step could be computed",
-        ),
+        (|c| c.a[1] = 1e-160, "a[1] = 1e-160: 1/(2 a^2)"),
+        (|c| (c.b, c.a[0]) = (1e308, 0.5), "b = 1e+308: b/(2 a^2)"),
+        (|c| (c.b, c.c3[1]) = (2.0, 1e308), "c3[1] = 1e+308: b c3"),
+        (|c| c.r[0] = 1e308, "r[0] = 1e+308: 2 r"),
         (
             |c| (c.theta0[1], c.r[1]) = (1e308, 1.0),
-            Field::Theta0,
-            Some(1),
-            "theta0[1] = 1e+308: 2 r theta0 overflows, no step could be computed",
+            "theta0[1] = 1e+308: 2 r theta0",
         ),
         (
             |c| (c.theta0[1], c.a[1]) = (1e308, 0.1),
-            Field::Theta0,
-            Some(1),
-            "theta0[1] = 1e+308: b theta0/(2 a^2) overflows, no step could be computed",
+            "theta0[1] = 1e+308: b theta0/(2 a^2)",
         ),
-        (
-            |c| c.tau[0] = 5e-324,
-            Field::Tau,
-            Some(0),
-            "tau[0] = 5e-324: 1/tau overflows, no step could be computed",
-        ),
+        (|c| c.tau[0] = 5e-324, "tau[0] = 5e-324: 1/tau"),
     ];
-    for (set, field, index, msg) in cases {
+    for (set, head) in cases {
         let mut cfg = presets::example_a_config(Mode::Paper).unwrap();
         set(&mut cfg);
         let e = cfg.validate().unwrap_err();
-        assert_eq!((e.field, e.index), (field, index), "{e}");
-        assert_eq!(e.to_string(), msg);
+        assert!(matches!(e.problem, Problem::DerivedNotFinite { .. }), "{e}");
+        assert_eq!(e.to_string(), format!("{head}{OVERFLOWS}"));
     }
 }
 
