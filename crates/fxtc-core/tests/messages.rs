@@ -11,6 +11,8 @@ use fxtc_core::{
 };
 
 type Cfg = Config<2, 11, 4>;
+/// A mutation of a configuration and the head of the message it must be refused with.
+type Case = (fn(&mut Cfg), &'static str);
 /// A setter of one field.
 type Setter = (Field, fn(&mut Cfg, f64));
 
@@ -75,7 +77,7 @@ fn the_smallest_accepted_kb_steps_on_the_reference() {
 #[test]
 fn an_overflowing_product_blames_the_field_written() {
     const OVERFLOWS: &str = " overflows, no step could be computed";
-    let cases: [(fn(&mut Cfg), &str); 8] = [
+    let cases: [Case; 8] = [
         (
             |c| (c.gamma[0], c.a[0]) = (1e308, 0.5),
             "gamma[0] = 1e+308: gamma/(2 a^2)",
