@@ -25,7 +25,9 @@
 //! # Ok::<(), Box<dyn std::error::Error>>(())
 //! ```
 
-use crate::config::{input_dim, list_len, Config, FilterInit, Gains, Mode, LIST_FIELDS};
+use crate::config::{
+    input_dim, list_len, Config, FilterInit, Gains, Mode, LIST_FIELDS, SCALAR_FIELDS,
+};
 use crate::error::{ConfigError, Field, Problem};
 use crate::rbf::Rbf;
 
@@ -42,6 +44,7 @@ pub struct ConfigBuilder<const N: usize, const L: usize, const D: usize> {
     order: usize,
     mode: Mode,
     filter_init: FilterInit,
+    /// `alpha`, `beta`, `b`, in the order of [`SCALAR_FIELDS`].
     scalars: [Option<f64>; 3],
     /// The lists, in the order of [`LIST_FIELDS`].
     lists: [[f64; N]; 9],
@@ -209,9 +212,8 @@ impl<const N: usize, const L: usize, const D: usize> ConfigBuilder<N, L, D> {
         let n = self.order;
         let missing = |field| Err(ConfigError::without_value(field, None, Problem::Missing));
         let [Some(alpha), Some(beta), Some(b)] = self.scalars else {
-            let names = [Field::Alpha, Field::Beta, Field::B];
             let k = self.scalars.iter().position(Option::is_none).unwrap_or(0);
-            return missing(names.get(k).copied().unwrap_or(Field::Alpha));
+            return missing(SCALAR_FIELDS.get(k).copied().unwrap_or(Field::Alpha));
         };
         for (field, &given) in LIST_FIELDS.into_iter().zip(&self.given) {
             let optional = field == Field::Theta0 || (field == Field::Tau && n < 2);

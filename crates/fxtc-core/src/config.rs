@@ -172,6 +172,9 @@ pub struct Gains<'a> {
     pub theta0: &'a [f64],
 }
 
+/// The scalar number fields, in the schema's order (`alpha`, `beta`, `b`).
+pub const SCALAR_FIELDS: [Field; 3] = [Field::Alpha, Field::Beta, Field::B];
+
 /// The fields of the per-stage lists, in the schema's order (the order of [`Gains`] and of
 /// [`Gains::from_lists`]).
 pub const LIST_FIELDS: [Field; 9] = [

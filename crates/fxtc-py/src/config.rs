@@ -12,7 +12,7 @@
 //! `Rbf::diagonal`. `rbf` is a list of `n` networks, or one compact network for every stage.
 //! Writing back ([`to_dict`]) always gives the explicit centres.
 
-use fxtc_core::config::{list_len, Config, LIST_FIELDS};
+use fxtc_core::config::{list_len, Config, LIST_FIELDS, SCALAR_FIELDS};
 use fxtc_core::{input_dim, ConfigError, Field, FilterInit, Mode, Problem, MAX_NODES, MAX_ORDER};
 use numpy::{PyUntypedArray, PyUntypedArrayMethods};
 use pyo3::exceptions::{PyOverflowError, PyTypeError};
@@ -87,12 +87,8 @@ pub(crate) struct Parsed {
     pub mode: Mode,
     /// How the filters start.
     pub filter_init: FilterInit,
-    /// `alpha`.
-    pub alpha: f64,
-    /// `beta`.
-    pub beta: f64,
-    /// `b`.
-    pub b: f64,
+    /// `alpha, beta, b`, in the order of [`SCALAR_FIELDS`].
+    pub scalars: [f64; 3],
     /// `kb, c1, c2, c3, a, gamma, r, tau, theta0`, in the order of [`LIST_FIELDS`].
     pub lists: [Vec<f64>; 9],
     /// The networks.
@@ -574,10 +570,11 @@ pub(crate) fn parse(cfg: &Bound<'_, PyAny>) -> PyResult<Parsed> {
         FilterInit::default(),
     )?;
 
-    let scalar = |key: &str| -> PyResult<f64> { number(&map.get_item(key)?, key, key, None) };
-    let alpha = scalar("alpha")?;
-    let beta = scalar("beta")?;
-    let b = scalar("b")?;
+    let mut scalars = [0.0; 3];
+    for (slot, field) in scalars.iter_mut().zip(SCALAR_FIELDS) {
+        let key = field.name();
+        *slot = number(&map.get_item(key)?, key, key, None)?;
+    }
 
     // `rbf` is a list of `order` networks, or one compact network for every stage.
     let rbf_obj = map.get_item("rbf")?;
@@ -638,9 +635,7 @@ pub(crate) fn parse(cfg: &Bound<'_, PyAny>) -> PyResult<Parsed> {
         order,
         mode,
         filter_init,
-        alpha,
-        beta,
-        b,
+        scalars,
         lists,
         rbf,
     })

@@ -43,13 +43,13 @@ impl PyController {
         let parsed: Parsed = config::parse(cfg)?;
         let inner = Inner::new(&parsed).map_err(|e| errors::from_config_error(py, &e))?;
         with_controller!(&inner, c => dispatch::warm_up(&**c));
-        let below = with_controller!(&inner, c => c.config().alpha_below_remark_4());
+        let (below, alpha) =
+            with_controller!(&inner, c => (c.config().alpha_below_remark_4(), c.config().alpha));
         if warn && below {
             errors::warn(
                 py,
                 &format!(
-                    "alpha = {:?}: below 0.6, outside the range (0.6, 1) of the paper's Remark 4",
-                    parsed.alpha
+                    "alpha = {alpha:?}: below 0.6, outside the range (0.6, 1) of the paper's Remark 4"
                 ),
             )?;
         }

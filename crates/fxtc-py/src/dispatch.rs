@@ -77,9 +77,9 @@ fn build<const N: usize, const D: usize>(
         nets.push(built.map_err(|e| e.at(i))?);
     }
     let gains = Gains::from_lists(p.lists.each_ref().map(Vec::as_slice));
-    let mut cfg = Config::<N, MAX_NODES, D>::from_slices(
-        p.order, p.mode, p.alpha, p.beta, p.b, &gains, &nets,
-    )?;
+    let [alpha, beta, b] = p.scalars;
+    let mut cfg =
+        Config::<N, MAX_NODES, D>::from_slices(p.order, p.mode, alpha, beta, b, &gains, &nets)?;
     cfg.filter_init = p.filter_init;
     Ok(Box::new(Controller::new(cfg)?))
 }

@@ -1,16 +1,13 @@
 //! Per-run overrides of a bank's configuration: reading them from the dict of arrays, the
 //! configuration of run `i`, and errors that name the run and the field.
 
+use fxtc_core::config::{LIST_FIELDS, SCALAR_FIELDS};
 use numpy::PyReadonlyArray1;
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
 
 use crate::config::Parsed;
 use crate::errors::{config_error, from_config_error, input_error};
-
-/// Names of the scalar and list fields that may be overridden per run.
-const SCALARS: [&str; 3] = ["alpha", "beta", "b"];
-const LISTS: [&str; 9] = ["kb", "c1", "c2", "c3", "a", "gamma", "r", "tau", "theta0"];
 
 /// One override: the field, and its values row by row (`width` per run).
 pub(crate) struct Override {
@@ -27,18 +24,19 @@ fn repr_f64(v: f64) -> String {
     s.strip_suffix(".0").map_or(s.clone(), str::to_string)
 }
 
-/// Reads `overrides` (a dict of float64 arrays with leading dimension `m`).
+/// Reads `overrides` (a dict of float64 arrays with leading dimension `m`): every scalar and
+/// list field of the configuration may be overridden per run.
 pub(crate) fn read_overrides(
     py: Python<'_>,
     parsed: &Parsed,
     overrides: Option<&Bound<'_, PyDict>>,
     m: usize,
 ) -> PyResult<Vec<Override>> {
-    let scalars = SCALARS.iter().map(|name| (*name, 1, false));
-    let lists = LISTS
+    let scalars = SCALAR_FIELDS.iter().map(|field| (field.name(), 1, false));
+    let lists = LIST_FIELDS
         .iter()
         .zip(&parsed.lists)
-        .map(|(name, list)| (*name, list.len(), true));
+        .map(|(field, list)| (field.name(), list.len(), true));
     let fields: Vec<Field> = scalars.chain(lists).collect();
     read_fields(py, &fields, overrides, m)
 }
@@ -122,20 +120,12 @@ pub(crate) fn run_config(base: &Parsed, overrides: &[Override], i: usize) -> Par
     let mut p = base.clone();
     for o in overrides {
         let row = o.row(i);
-        match o.name.as_str() {
-            "alpha" => p.alpha = row.first().copied().unwrap_or(f64::NAN),
-            "beta" => p.beta = row.first().copied().unwrap_or(f64::NAN),
-            "b" => p.b = row.first().copied().unwrap_or(f64::NAN),
-            name => {
-                if let Some(slot) = LISTS
-                    .iter()
-                    .position(|k| *k == name)
-                    .and_then(|pos| p.lists.get_mut(pos))
-                {
-                    slot.clear();
-                    slot.extend_from_slice(row);
-                }
-            }
+        let named = |fields: &[fxtc_core::Field]| fields.iter().position(|f| f.name() == o.name);
+        if let Some(slot) = named(&SCALAR_FIELDS).and_then(|k| p.scalars.get_mut(k)) {
+            *slot = row.first().copied().unwrap_or(f64::NAN);
+        } else if let Some(slot) = named(&LIST_FIELDS).and_then(|k| p.lists.get_mut(k)) {
+            slot.clear();
+            slot.extend_from_slice(row);
         }
     }
     p
