@@ -343,19 +343,20 @@ impl<const L: usize, const D: usize> Rbf<L, D> {
         acc
     }
 
-    /// `P` on a uniform diagonal grid, summed outward from the largest term; `None` if a
-    /// coordinate is not finite (the direct sum decides then).
+    /// The start of the grid recurrence for `z`: the index `js` of the largest term (the
+    /// node nearest the vertex `S1/d` of the concave exponent, `S1` the sum of the
+    /// coordinates), and the exponents of that term and of the first upward ratio; `None` if
+    /// a coordinate is not finite.
     #[inline]
-    fn p_grid(&self, g: &Grid, z: &SVector<f64, D>) -> Option<f64> {
-        let (k, h, l) = (self.k, g.step, self.l);
+    fn grid_start(&self, g: &Grid, z: &SVector<f64, D>) -> Option<(usize, f64, f64)> {
+        let (k, h) = (self.k, g.step);
         let dim = self.d as f64;
         let s1: f64 = z.iter().take(self.d).sum();
         if !s1.is_finite() {
             return None;
         }
-        // The node nearest the vertex S1/d of the (concave) exponent is the largest term.
         let pos = (s1 / dim - g.low) / h + 0.5;
-        let last = l.saturating_sub(1);
+        let last = self.l.saturating_sub(1);
         let js = if pos >= last as f64 {
             last
         } else if pos >= 1.0 {
@@ -367,14 +368,21 @@ impl<const L: usize, const D: usize> Rbf<L, D> {
             0
         };
         let d2 = (z - self.centers.get(js)?).norm_squared();
-        let peak = math::exp(-k * d2);
         let gj = g.low + h * js as f64;
         // The first ratios up and down multiply to q: one `exp` and one division.
-        let mut up = math::exp(-k * h * (dim * (2.0 * gj + h) - 2.0 * s1));
+        Some((js, -k * d2, -k * h * (dim * (2.0 * gj + h) - 2.0 * s1)))
+    }
+
+    /// `P` on a uniform diagonal grid, summed outward from the largest term; `None` if a
+    /// coordinate is not finite (the direct sum decides then).
+    #[inline]
+    fn p_grid(&self, g: &Grid, z: &SVector<f64, D>) -> Option<f64> {
+        let (js, peak, up) = self.grid_start(g, z)?;
+        let (peak, mut up) = (math::exp(peak), math::exp(up));
         let mut down = g.q / up;
         let mut acc = peak;
         let mut term = peak;
-        for _ in js + 1..l {
+        for _ in js + 1..self.l {
             term *= up;
             acc += term;
             up *= g.q;
@@ -396,9 +404,7 @@ impl<const L: usize, const D: usize> Rbf<L, D> {
     #[inline]
     pub(crate) fn p4(&self, z: &[SVector<f64, D>; 4]) -> Option<[f64; 4]> {
         let g = self.grid?;
-        let (k, h, l) = (self.k, g.step, self.l);
-        let dim = self.d as f64;
-        let last = l.saturating_sub(1);
+        let last = self.l.saturating_sub(1);
         let mut js = [0usize; 4];
         let mut peak = [0.0; 4];
         let mut up = [0.0; 4];
@@ -407,65 +413,38 @@ impl<const L: usize, const D: usize> Rbf<L, D> {
             .zip(js.iter_mut())
             .zip(peak.iter_mut().zip(up.iter_mut()))
         {
-            let s: f64 = zj.iter().take(self.d).sum();
-            if !s.is_finite() {
-                return None;
-            }
-            let pos = (s / dim - g.low) / h + 0.5;
-            let j = if pos >= last as f64 {
-                last
-            } else if pos >= 1.0 {
-                // As in `p_grid`: exact floor(pos) in 1 .. last.
-                #[allow(clippy::cast_possible_truncation, clippy::cast_sign_loss)]
-                let j = pos as usize;
-                j
-            } else {
-                0
-            };
-            let d2 = (zj - self.centers.get(j)?).norm_squared();
-            *pj = -k * d2;
-            let gj = g.low + h * j as f64;
-            *uj = -k * h * (dim * (2.0 * gj + h) - 2.0 * s);
-            *jsj = j;
+            (*jsj, *pj, *uj) = self.grid_start(&g, zj)?;
         }
         // The eight independent `exp` calls of the four lanes overlap.
         let peak = peak.map(math::exp);
-        let mut up = up.map(math::exp);
-        let mut down = up.map(|u| g.q / u);
+        let up = up.map(math::exp);
+        let down = up.map(|u| g.q / u);
         let mut acc = peak;
-        // Upward: lane `j` adds `l - 1 - js_j` terms; a lane that is done keeps its sum (its
-        // term and ratio go on, unused).
-        let mut term = peak;
-        let steps_up = js.map(|j| last - j);
-        let most = steps_up.iter().copied().max().unwrap_or(0);
-        for it in 0..most {
-            for (((t, a), u), &m) in term
-                .iter_mut()
-                .zip(acc.iter_mut())
-                .zip(up.iter_mut())
-                .zip(steps_up.iter())
-            {
-                *t *= *u;
-                // Adding +0 leaves a sum of positive terms unchanged: branch-free.
-                *a += if it < m { *t } else { 0.0 };
-                *u *= g.q;
-            }
-        }
-        term = peak;
-        let most = js.iter().copied().max().unwrap_or(0);
-        for it in 0..most {
-            for (((t, a), dn), &m) in term
-                .iter_mut()
-                .zip(acc.iter_mut())
-                .zip(down.iter_mut())
-                .zip(js.iter())
-            {
-                *t *= *dn;
-                *a += if it < m { *t } else { 0.0 };
-                *dn *= g.q;
-            }
-        }
+        add_terms(&mut acc, peak, up, js.map(|j| last - j), g.q);
+        add_terms(&mut acc, peak, down, js, g.q);
         Some(acc)
+    }
+}
+
+/// Adds to `acc[j]`, lane by lane, the `count[j]` terms after `first[j]` of a progression
+/// whose ratio starts at `ratio[j]` and is multiplied by `q` from term to term (the loop of
+/// `Rbf::p_grid`). A lane that is done adds `+0`, which leaves a sum of positive terms
+/// unchanged; its term and ratio go on, unused.
+#[inline]
+fn add_terms(acc: &mut [f64; 4], first: [f64; 4], ratio: [f64; 4], count: [usize; 4], q: f64) {
+    let (mut term, mut ratio) = (first, ratio);
+    let most = count.iter().copied().max().unwrap_or(0);
+    for it in 0..most {
+        for (((t, a), r), &m) in term
+            .iter_mut()
+            .zip(acc.iter_mut())
+            .zip(ratio.iter_mut())
+            .zip(count.iter())
+        {
+            *t *= *r;
+            *a += if it < m { *t } else { 0.0 };
+            *r *= q;
+        }
     }
 }
 
