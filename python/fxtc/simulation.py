@@ -34,6 +34,7 @@ from typing import Any
 import numpy as np
 
 from fxtc import _checks, _fxtc
+from fxtc.ensemble_loop import compiled_spec
 from fxtc.errors import BarrierViolation, ConfigError, FxtcError, FxtcWarning, NumericalError
 from fxtc.plants import plant_actuate, plant_measure, plant_rhs
 from fxtc.protocol import StepController
@@ -71,6 +72,11 @@ MAX_SUBSTEPS = 10_000
 
 #: Largest number of samples of one run (``t_end / dt``).
 MAX_SAMPLES = 10**12
+
+#: Whether :func:`simulate` runs a :class:`fxtc.Controller` on a compiled plant (see
+#: :func:`fxtc.ensemble_loop.compiled_spec`) in the compiled loop; ``False`` forces the Python
+#: loop (the tests compare both; they give the same bits).
+_COMPILED = True
 
 
 def _available_memory() -> float:
@@ -228,6 +234,56 @@ def _violation(err: FxtcError, t: float, k: int) -> Violation:
     return Violation(t, k, err)
 
 
+def _sample_failure(err: Exception, t: float, k: int) -> Violation:
+    """The violation of sample ``k``: an error of the controller, measure, actuate or reference."""
+    if isinstance(err, FxtcError):
+        return _violation(err, t, k)
+    exc = FxtcError(f"sample {k} (t = {t!r}): {type(err).__name__}: {err}")
+    exc.__cause__ = err
+    return Violation(t, k, exc)
+
+
+def _has_array(tree: Any) -> bool:
+    if isinstance(tree, np.ndarray):
+        return True
+    if isinstance(tree, tuple | list):
+        return any(_has_array(item) for item in tree)
+    return False
+
+
+def _compiled(
+    plant: Any, controller: Any, reference: Any, nx: int
+) -> tuple[Any, Any, Any] | None:
+    """Plant, fault and reference of the compiled loop, or ``None`` for the Python loop.
+
+    The compiled loop runs a :class:`fxtc.Controller` (not a controller of the
+    :class:`fxtc.StepController` protocol in Python) on a plant of
+    :func:`fxtc.ensemble_loop.compiled_spec` with scalar fault parameters and ``x0`` of the
+    plant's dimension.
+    """
+    if not _COMPILED or not isinstance(controller, _fxtc.Controller):
+        return None
+    spec = compiled_spec(plant, reference)
+    if spec is None or _has_array(spec[1]):
+        return None
+    if nx != (2 if spec[0][0] == "example_a" else 3):
+        return None
+    return spec
+
+
+def _stop_violation(stop: tuple[str, int, Any] | None, dt: float) -> Violation | None:
+    """The violation of a stop of the compiled loop, as the Python loop records it."""
+    if stop is None:
+        return None
+    kind, k, err = stop
+    t = k * dt
+    if kind == "plant":
+        return Violation((k + 1) * dt, k + 1, _plant_failure(ValueError("math domain error"), t, dt))
+    if kind == "reference":
+        return _sample_failure(ValueError("math domain error"), t, k)
+    return _sample_failure(err, t, k)
+
+
 def simulate(
     plant: Any,
     controller: StepController,
@@ -333,18 +389,19 @@ def simulate(
             info[key] = list(val) if isinstance(val, tuple | list) else val
 
     onset = _fault_onset(plant)
-    advance = stepper(rhs, nx, dt / substeps, substeps)
-    rec = (
-        _fxtc._Recorder(cfg, controller.get_state(), count, nx)
-        if isinstance(controller, _fxtc.Controller)
-        else None
-    )
+    compiled = _compiled(plant, controller, reference, nx)
+    rec: Any = None
+    if compiled is not None:
+        pspec, fspec, ref = compiled
+        rec = _fxtc._CompiledSim(
+            cfg, controller.get_state(), pspec, fspec, ref, x, steps, dt, substeps
+        )
+    elif isinstance(controller, _fxtc.Controller):
+        rec = _fxtc._Recorder(cfg, controller.get_state(), count, nx)
     rows: dict[str, list[Any]] = {k: [] for k in ("x", "xc", "xd", "u", "v", "z", "vr", "th", "s")}
-    step = controller.step
     violation: Violation | None = None
     use_bar = use_progress(progress)
     bar = None
-    chunk = 2000
     if use_bar:
         from tqdm import tqdm  # type: ignore[import-untyped]
 
@@ -377,37 +434,14 @@ def simulate(
             info=info,
         )
 
-    k = 0
     try:
-        for k in range(count):
-            t = k * dt
-            try:
-                xc = measure(x) if measure is not None else x
-                r = reference(t)
-                if rec is not None:
-                    v = rec.step(x, xc, r, dt, actuate)
-                else:
-                    xd, xd_dot, xd_ddot = r
-                    u = step(xc, xd, xd_dot, xd_ddot, dt)
-                    v = actuate(u) if actuate is not None else u
-                    _append(rows, controller, x, xc, (xd, xd_dot, xd_ddot), u, v)
-            except FxtcError as err:
-                violation = _violation(err, t, k)
-                break
-            except Exception as err:
-                exc = FxtcError(f"sample {k} (t = {t!r}): {type(err).__name__}: {err}")
-                exc.__cause__ = err
-                violation = Violation(t, k, exc)
-                break
-            if bar is not None and k % chunk == 0 and k:
-                bar.update(chunk)
-            if k == steps:
-                break
-            try:
-                x = advance(t, x, v)
-            except Exception as err:
-                violation = Violation((k + 1) * dt, k + 1, _plant_failure(err, t, dt))
-                break
+        if compiled is not None:
+            rec.advance(count, None if bar is None else bar.update)
+            violation = _stop_violation(rec.stopped(), dt)
+        else:
+            violation = _python_loop(
+                controller, rec, rows, x, steps, dt, substeps, rhs, measure, actuate, reference, bar
+            )
     except KeyboardInterrupt as exc:
         partial = result()
         exc.partial = partial  # type: ignore[attr-defined]
@@ -425,6 +459,53 @@ def simulate(
             stacklevel=2,
         )
     return res
+
+
+def _python_loop(
+    controller: Any,
+    rec: Any,
+    rows: dict[str, list[Any]],
+    x: list[float],
+    steps: int,
+    dt: float,
+    substeps: int,
+    rhs: Any,
+    measure: Any,
+    actuate: Any,
+    reference: Any,
+    bar: Any,
+) -> Violation | None:
+    """Run the samples ``0 .. steps`` in Python; return the violation that stopped the run.
+
+    The controller is stepped through ``rec`` (a :class:`fxtc._fxtc._Recorder`) if given,
+    else directly, its signals appended to ``rows``.
+    """
+    advance = stepper(rhs, len(x), dt / substeps, substeps)
+    step = controller.step
+    chunk = 2000
+    for k in range(steps + 1):
+        t = k * dt
+        try:
+            xc = measure(x) if measure is not None else x
+            r = reference(t)
+            if rec is not None:
+                v = rec.step(x, xc, r, dt, actuate)
+            else:
+                xd, xd_dot, xd_ddot = r
+                u = step(xc, xd, xd_dot, xd_ddot, dt)
+                v = actuate(u) if actuate is not None else u
+                _append(rows, controller, x, xc, (xd, xd_dot, xd_ddot), u, v)
+        except Exception as err:
+            return _sample_failure(err, t, k)
+        if bar is not None and k % chunk == 0 and k:
+            bar.update(chunk)
+        if k == steps:
+            break
+        try:
+            x = advance(t, x, v)
+        except Exception as err:
+            return Violation((k + 1) * dt, k + 1, _plant_failure(err, t, dt))
+    return None
 
 
 def _append(

@@ -1,18 +1,27 @@
-//! `_CompiledRuns`: many closed loops of a compiled plant (internal; used by
-//! `fxtc.simulate_many`): sampled data, zero-order hold, RK4 with substeps, exactly as
-//! `fxtc.simulate`.
+//! The compiled closed loop: sampled data, zero-order hold, RK4 with substeps, exactly as
+//! the Python loop of `fxtc.simulate`. One stepping routine ([`Sim::run`]) serves both users,
+//! through a [`Sink`] that steps the controller and keeps what the user needs of a sample:
+//!
+//! * `_CompiledRuns`: many runs of a controller bank (`fxtc.simulate_many`), keeping the
+//!   per-run figures and every `every`-th sample of `x`, `v`, `z`;
+//! * `_CompiledSim`: one run of one controller (`fxtc.simulate`), keeping every signal of
+//!   every sample in [`Rows`].
 
 use fxtc_core::bank::{Lane, Run};
+use fxtc_core::{Controller, StepError, MAX_ORDER};
 use numpy::{PyArray1, PyArrayMethods, PyReadonlyArray1, PyReadonlyArray2, PyUntypedArrayMethods};
 use pyo3::prelude::*;
-use pyo3::types::PyDict;
+use pyo3::types::{PyDict, PyTuple};
 use rayon::prelude::*;
 
 use crate::bank::{with_runs, PyBank, Runs, CHUNK};
-use crate::errors::input_error;
+use crate::config::parse;
+use crate::dispatch::{with_controller, Inner};
+use crate::errors::{from_config_error, from_state_error, from_step_error, input_error};
 use crate::plant::{axpy, fault_tree, Fault, Plant, SineRef};
+use crate::recorder::{Row, Rows};
 
-/// Everything the compiled loop needs besides the runs.
+/// The plant side of a compiled closed loop: plant, fault, reference and sampling.
 #[derive(Clone, Debug)]
 struct Sim {
     plant: Plant,
@@ -21,20 +30,36 @@ struct Sim {
     dt: f64,
     substeps: usize,
     steps: u64,
-    end: Vec<f64>,
-    every: u64,
-    records: usize,
 }
 
-/// Per-run state of the compiled loop besides the controller: the plant's.
+/// The controller side of a compiled closed loop, and what it keeps of each sample.
+trait Sink {
+    /// Steps the controller on sample `k` at time `t` (measured state `xc`, of which the
+    /// controller reads its order's leading entries); returns `u`, or `None` if the run is
+    /// stopped or stops at this sample.
+    fn control(&mut self, k: u64, t: f64, xc: &[f64], refs: [f64; 3], dt: f64) -> Option<f64>;
+
+    /// Keeps sample `k` after a successful step: physical state `x`, measured state `xc`,
+    /// reference, control `u` and physical input `v`.
+    fn keep(&mut self, k: u64, x: &[f64], xc: &[f64], refs: [f64; 3], u: f64, v: f64);
+}
+
+/// The plant of one run of a compiled plant, besides its controller (one lane of
+/// `_CompiledRuns`).
 #[derive(Clone, Copy, Debug)]
 struct PlantLane {
     x: [f64; 3],
+    figures: Figures,
+    /// Sample whose integration failed (a math domain error in the plant).
+    failed_at: Option<u64>,
+}
+
+/// Per-run figures of `_CompiledRuns`: the range of `v` and the peaks of `|x|`.
+#[derive(Clone, Copy, Debug)]
+struct Figures {
     vmin: f64,
     vmax: f64,
     peak: [f64; 3],
-    /// Sample whose integration failed (a math domain error in the plant).
-    failed_at: Option<u64>,
 }
 
 impl Sim {
@@ -63,63 +88,124 @@ impl Sim {
         Ok(x)
     }
 
-    /// Samples `k0 .. k1` of run `i` (global index), recording into the run's rows; `refs`
-    /// holds the reference of every sample of the range (the same for every run).
-    #[allow(clippy::too_many_arguments)]
-    fn run<const N: usize, C: Lane<N>>(
+    /// Samples `k0 .. k1` of run `i` (global index; the samples past `steps` are ignored)
+    /// from the plant state `x`, with `refs` the reference of every sample of the range:
+    /// measure, step the controller, hold its input over one period of RK4, as
+    /// `fxtc.simulate` does. Returns `Some(k)` if the integration of period `k` failed (a
+    /// math domain error of the plant; the run stops there, `x` is that of sample `k`).
+    #[inline]
+    fn run<S: Sink>(
         &self,
-        shared: &C::Shared,
-        run: &mut Run<N, C>,
-        lane: &mut PlantLane,
+        sink: &mut S,
+        x: &mut [f64; 3],
         i: usize,
         k0: u64,
         k1: u64,
         refs: &[[f64; 3]],
-        rec_x: &mut [f64],
-        rec_v: &mut [f64],
-        rec_z: &mut [f64],
-    ) {
+    ) -> Option<u64> {
         let nx = self.plant.dim();
-        let n = run.lane.order();
-        let end = self.end.get(i).copied().unwrap_or(f64::INFINITY);
         for (k, refs) in (k0..k1.min(self.steps + 1)).zip(refs.iter().copied()) {
             let t = k as f64 * self.dt;
-            let xc = self.plant.measure(lane.x);
-            let Some((u, z)) =
-                run.step_sample(shared, k, t, end, xc.get(..n).unwrap_or(&xc), refs, self.dt)
-            else {
-                return;
-            };
+            let xc = self.plant.measure(*x);
+            let u = sink.control(k, t, &xc, refs, self.dt)?;
             let v = self.plant.actuate(u);
-            lane.vmin = lane.vmin.min(v);
-            lane.vmax = lane.vmax.max(v);
-            for (p, xv) in lane.peak.iter_mut().zip(lane.x.iter()).take(nx) {
-                *p = p.max(xv.abs());
-            }
-            if self.every > 0 && k % self.every == 0 {
-                let j = usize::try_from(k / self.every).unwrap_or(usize::MAX);
-                if let Some(dst) = rec_x.get_mut(j * nx..(j + 1) * nx) {
-                    dst.copy_from_slice(lane.x.get(..nx).unwrap_or(&lane.x));
-                }
-                if let Some(dst) = rec_v.get_mut(j) {
-                    *dst = v;
-                }
-                if let Some(dst) = rec_z.get_mut(j * n..(j + 1) * n) {
-                    dst.copy_from_slice(z.get(..n).unwrap_or(&z));
-                }
-            }
+            sink.keep(k, x.get(..nx).unwrap_or(x), &xc, refs, u, v);
             if k == self.steps {
-                return;
+                return None;
             }
-            match self.advance(t, lane.x, v, i) {
-                Ok(x) => lane.x = x,
-                Err(()) => {
-                    lane.failed_at = Some(k);
-                    run.halt(k + 1);
-                    return;
-                }
+            match self.advance(t, *x, v, i) {
+                Ok(next) => *x = next,
+                Err(()) => return Some(k),
             }
         }
+        None
+    }
+}
+
+/// The sink of one run of `_CompiledRuns`: a bank lane, its figures and its records.
+struct BankSink<'a, const N: usize, C: Lane<N>> {
+    shared: &'a C::Shared,
+    run: &'a mut Run<N, C>,
+    figures: &'a mut Figures,
+    /// Settling-window end of the run's metrics.
+    end: f64,
+    /// Error surfaces of the last step.
+    z: [f64; N],
+    every: u64,
+    rec_x: &'a mut [f64],
+    rec_v: &'a mut [f64],
+    rec_z: &'a mut [f64],
+}
+
+impl<const N: usize, C: Lane<N>> Sink for BankSink<'_, N, C> {
+    #[inline]
+    fn control(&mut self, k: u64, t: f64, xc: &[f64], refs: [f64; 3], dt: f64) -> Option<f64> {
+        let n = self.run.lane.order();
+        let (u, z) = self.run.step_sample(
+            self.shared,
+            k,
+            t,
+            self.end,
+            xc.get(..n).unwrap_or(xc),
+            refs,
+            dt,
+        )?;
+        self.z = z;
+        Some(u)
+    }
+
+    #[inline]
+    fn keep(&mut self, k: u64, x: &[f64], _xc: &[f64], _refs: [f64; 3], _u: f64, v: f64) {
+        let nx = x.len();
+        let n = self.run.lane.order();
+        let f = &mut *self.figures;
+        f.vmin = f.vmin.min(v);
+        f.vmax = f.vmax.max(v);
+        for (p, xv) in f.peak.iter_mut().zip(x.iter()) {
+            *p = p.max(xv.abs());
+        }
+        if self.every > 0 && k % self.every == 0 {
+            let j = usize::try_from(k / self.every).unwrap_or(usize::MAX);
+            if let Some(dst) = self.rec_x.get_mut(j * nx..(j + 1) * nx) {
+                dst.copy_from_slice(x);
+            }
+            if let Some(dst) = self.rec_v.get_mut(j) {
+                *dst = v;
+            }
+            if let Some(dst) = self.rec_z.get_mut(j * n..(j + 1) * n) {
+                dst.copy_from_slice(self.z.get(..n).unwrap_or(&self.z));
+            }
+        }
+    }
+}
+
+/// The plant of a description tuple (see `_CompiledRuns`).
+fn plant_of(plant: &Bound<'_, PyAny>) -> PyResult<Plant> {
+    let kind: String = plant.get_item(0)?.extract()?;
+    Ok(if kind == "example_a" {
+        Plant::ExampleA
+    } else {
+        let g = |j: usize| -> PyResult<f64> { plant.get_item(j)?.extract() };
+        Plant::Electro {
+            bm: g(1)?,
+            nm: g(2)?,
+            inv_dm: g(3)?,
+            inv_l: g(4)?,
+            kb_emf: g(5)?,
+            r: g(6)?,
+            l_dm: g(7)?,
+            disturbances: plant.get_item(8)?.extract()?,
+        }
+    })
+}
+
+/// The reference of `(amplitude, omega, phase, offset)`.
+const fn sine_of((amplitude, omega, phase, offset): (f64, f64, f64, f64)) -> SineRef {
+    SineRef {
+        amplitude,
+        omega,
+        phase,
+        offset,
     }
 }
 
@@ -156,11 +242,22 @@ pub(crate) struct PyCompiled {
     runs: Runs,
     lanes: Vec<PlantLane>,
     sim: Sim,
+    rec: Recording,
     pool: Option<rayon::ThreadPool>,
     rec_x: Vec<f64>,
     rec_v: Vec<f64>,
     rec_z: Vec<f64>,
     order: usize,
+}
+
+/// What `_CompiledRuns` keeps besides the figures: settling-window ends and the stride of
+/// the records.
+#[derive(Clone, Debug)]
+struct Recording {
+    end: Vec<f64>,
+    every: u64,
+    /// Records per run.
+    records: usize,
 }
 
 #[pymethods]
@@ -181,22 +278,7 @@ impl PyCompiled {
         every: u64,
     ) -> PyResult<Self> {
         let m = bank.runs.len();
-        let kind: String = plant.get_item(0)?.extract()?;
-        let plant = if kind == "example_a" {
-            Plant::ExampleA
-        } else {
-            let g = |j: usize| -> PyResult<f64> { plant.get_item(j)?.extract() };
-            Plant::Electro {
-                bm: g(1)?,
-                nm: g(2)?,
-                inv_dm: g(3)?,
-                inv_l: g(4)?,
-                kb_emf: g(5)?,
-                r: g(6)?,
-                l_dm: g(7)?,
-                disturbances: plant.get_item(8)?.extract()?,
-            }
-        };
+        let plant = plant_of(plant)?;
         let nx = plant.dim();
         if x0.shape() != [m, nx] {
             return Err(input_error(
@@ -209,9 +291,11 @@ impl PyCompiled {
         let lanes = (0..m)
             .map(|i| PlantLane {
                 x: core::array::from_fn(|d| xs.get((i, d)).copied().unwrap_or(0.0)),
-                vmin: f64::INFINITY,
-                vmax: f64::NEG_INFINITY,
-                peak: [0.0; 3],
+                figures: Figures {
+                    vmin: f64::INFINITY,
+                    vmax: f64::NEG_INFINITY,
+                    peak: [0.0; 3],
+                },
                 failed_at: None,
             })
             .collect();
@@ -229,7 +313,6 @@ impl PyCompiled {
         let rec_x = alloc(m.saturating_mul(records).saturating_mul(nx))?;
         let rec_v = alloc(m.saturating_mul(records))?;
         let rec_z = alloc(m.saturating_mul(records).saturating_mul(order))?;
-        let (a, w, ph, off) = reference;
         Ok(Self {
             runs: std::mem::replace(&mut bank.runs, Runs::Empty),
             pool: bank.pool.take(),
@@ -237,15 +320,12 @@ impl PyCompiled {
             sim: Sim {
                 plant,
                 fault: fault_tree(fault, m)?,
-                reference: SineRef {
-                    amplitude: a,
-                    omega: w,
-                    phase: ph,
-                    offset: off,
-                },
+                reference: sine_of(reference),
                 dt,
                 substeps: substeps.max(1),
                 steps,
+            },
+            rec: Recording {
                 end: end.as_array().to_vec(),
                 every,
                 records,
@@ -270,14 +350,15 @@ impl PyCompiled {
             runs,
             lanes,
             sim,
+            rec,
             pool,
             rec_x,
             rec_v,
             rec_z,
             order,
         } = self;
-        let (nx, n, k) = (sim.plant.dim(), *order, sim.records);
-        let sim = &*sim;
+        let (nx, n, k) = (sim.plant.dim(), *order, rec.records);
+        let (sim, rec) = (&*sim, &*rec);
         let last = k1.min(sim.steps + 1);
         py.detach(|| {
             // The reference is the same for every run: evaluated once per sample, in blocks
@@ -289,6 +370,7 @@ impl PyCompiled {
                 refs.clear();
                 refs.extend((start..stop).map(|s| sim.reference.eval(s as f64 * sim.dt)));
                 sim.advance_all(
+                    rec,
                     runs,
                     lanes,
                     pool,
@@ -322,21 +404,21 @@ impl PyCompiled {
     ) -> PyResult<Bound<'py, PyDict>> {
         let m = self.lanes.len();
         let nx = self.sim.plant.dim();
-        let k = self.sim.records;
+        let k = self.rec.records;
         let d = PyDict::new(py);
         d.set_item(
             "vmin",
-            PyArray1::from_iter(py, self.lanes.iter().map(|l| l.vmin)),
+            PyArray1::from_iter(py, self.lanes.iter().map(|l| l.figures.vmin)),
         )?;
         d.set_item(
             "vmax",
-            PyArray1::from_iter(py, self.lanes.iter().map(|l| l.vmax)),
+            PyArray1::from_iter(py, self.lanes.iter().map(|l| l.figures.vmax)),
         )?;
         let peak = PyArray1::from_iter(
             py,
             self.lanes
                 .iter()
-                .flat_map(|l| l.peak.iter().take(nx).copied()),
+                .flat_map(|l| l.figures.peak.iter().take(nx).copied()),
         );
         d.set_item("peak", peak.reshape([m, nx])?)?;
         d.set_item(
@@ -376,6 +458,7 @@ impl Sim {
     #[allow(clippy::too_many_arguments)]
     fn advance_all(
         &self,
+        rec: &Recording,
         runs: &mut Runs,
         lanes: &mut [PlantLane],
         pool: &Option<rayon::ThreadPool>,
@@ -389,8 +472,23 @@ impl Sim {
             with_runs!(runs, g => {
                 let shared = &*g.shared;
                 let r = &mut g.runs;
-                let work = |(i, (run, lane)): (usize, (&mut _, &mut PlantLane)), x: &mut [f64], v: &mut [f64], z: &mut [f64]| {
-                    sim.run(shared, run, lane, i, k0, k1, refs, x, v, z);
+                let work = |(i, (run, lane)): (usize, (&mut _, &mut PlantLane)), rec_x: &mut [f64], rec_v: &mut [f64], rec_z: &mut [f64]| {
+                    let PlantLane { x, figures, failed_at } = lane;
+                    let mut sink = BankSink {
+                        shared,
+                        run,
+                        figures,
+                        end: rec.end.get(i).copied().unwrap_or(f64::INFINITY),
+                        z: core::array::from_fn(|_| 0.0),
+                        every: rec.every,
+                        rec_x,
+                        rec_v,
+                        rec_z,
+                    };
+                    if let Some(k) = sim.run(&mut sink, x, i, k0, k1, refs) {
+                        *failed_at = Some(k);
+                        sink.run.halt(k + 1);
+                    }
                 };
                 if k == 0 {
                     let body = || {
@@ -437,5 +535,344 @@ impl Sim {
                 }
             }, {});
         }
+    }
+}
+
+// ------------------------------------------------------------------------------ one run
+
+/// Samples per block of `_CompiledSim::advance`: the GIL is released for a block, signals
+/// are checked and progress reported between blocks.
+const SIM_BLOCK: u64 = 4096;
+
+/// Why the run of `_CompiledSim` stopped.
+#[derive(Clone, Copy, Debug)]
+enum Stop {
+    /// The controller's step of sample `k` failed.
+    Step { k: u64, error: StepError },
+    /// The plant's integration over period `k` failed (a math domain error).
+    Plant { k: u64 },
+    /// The reference failed at sample `k` (`math.sin` of an infinite argument).
+    Reference { k: u64 },
+    /// No row was left for sample `k` (the rows hold every sample: not expected).
+    Full { k: u64 },
+}
+
+/// The sink of `_CompiledSim`: the controller, and every signal of every sample.
+struct SimSink<'a, const N: usize, const L: usize, const D: usize> {
+    ctrl: &'a mut Controller<N, L, D>,
+    rows: &'a mut Rows,
+    stop: &'a mut Option<Stop>,
+    /// The state vector before the last step.
+    before: [f64; 2 * MAX_ORDER],
+    /// Error surfaces and virtual controls of the last step.
+    z: [f64; N],
+    varrho: [f64; N],
+}
+
+impl<const N: usize, const L: usize, const D: usize> Sink for SimSink<'_, N, L, D> {
+    #[inline]
+    fn control(&mut self, k: u64, _t: f64, xc: &[f64], refs: [f64; 3], dt: f64) -> Option<f64> {
+        if self.stop.is_some() {
+            return None;
+        }
+        let n = self.ctrl.order();
+        let before = self.before.get_mut(..2 * n).unwrap_or(&mut []);
+        let _ = self.ctrl.export_state(before);
+        let [xd, xd_dot, xd_ddot] = refs;
+        match self
+            .ctrl
+            .step(xc.get(..n).unwrap_or(xc), xd, xd_dot, xd_ddot, dt)
+        {
+            Ok(out) => {
+                let terms = out.terms.iter();
+                for ((t, z), v) in terms.zip(self.z.iter_mut()).zip(self.varrho.iter_mut()) {
+                    *z = t.z;
+                    *v = t.varrho;
+                }
+                Some(out.u)
+            }
+            Err(error) => {
+                *self.stop = Some(Stop::Step { k, error });
+                None
+            }
+        }
+    }
+
+    #[inline]
+    fn keep(&mut self, k: u64, x: &[f64], xc: &[f64], refs: [f64; 3], u: f64, v: f64) {
+        let n = self.ctrl.order();
+        let st = self.ctrl.state();
+        let row = Row {
+            x,
+            xc: xc.get(..n).unwrap_or(xc),
+            refs,
+            u,
+            v,
+            z: self.z.get(..n).unwrap_or(&[]),
+            varrho: self.varrho.get(..n).unwrap_or(&[]),
+            theta: st.theta_hat.get(..n).unwrap_or(&[]),
+            s: st.s.get(..n.saturating_sub(1)).unwrap_or(&[]),
+            before: self.before.get(..2 * n).unwrap_or(&[]),
+        };
+        if !self.rows.push(&row) && self.stop.is_none() {
+            *self.stop = Some(Stop::Full { k });
+        }
+    }
+}
+
+/// One closed-loop run of one controller on a compiled plant, recording every signal of
+/// every sample (internal; used by :func:`fxtc.simulate`).
+///
+/// The run advances with the operations of the Python loop of :func:`fxtc.simulate`
+/// (same bits); the plant, its fault and the reference are the tuples of
+/// ``fxtc.ensemble_loop.compiled_spec``.
+///
+/// Parameters
+/// ----------
+/// cfg : dict
+///     Configuration (``Controller.to_config()``).
+/// state : numpy.ndarray
+///     Start state (``Controller.get_state()``).
+/// plant : tuple
+///     Plant description (as for ``_CompiledRuns``).
+/// fault : tuple
+///     The fault tree (scalar parameters).
+/// reference : tuple
+///     ``(amplitude, omega, phase, offset)`` of a :class:`fxtc.Sine`.
+/// x0 : sequence of float
+///     Initial physical state (``n_x`` values).
+/// steps : int
+///     Number of periods ``N`` (``N + 1`` samples are recorded).
+/// dt : float
+///     Sampling period [s].
+/// substeps : int
+///     RK4 steps per period.
+#[pyclass(name = "_CompiledSim", module = "fxtc._fxtc")]
+pub(crate) struct PyCompiledSim {
+    ctrl: Inner,
+    rows: Rows,
+    sim: Sim,
+    x: [f64; 3],
+    /// The next sample to run.
+    next: u64,
+    stop: Option<Stop>,
+    /// The reference values of the current block.
+    refs: Vec<[f64; 3]>,
+}
+
+impl PyCompiledSim {
+    /// Samples `k0 .. k1` (GIL released by the caller).
+    fn block(&mut self, k0: u64, k1: u64) {
+        let Self {
+            ctrl,
+            rows,
+            sim,
+            x,
+            stop,
+            refs,
+            ..
+        } = self;
+        refs.clear();
+        let mut end = k1;
+        for k in k0..k1 {
+            if let Some(r) = sim.reference.try_eval(k as f64 * sim.dt) {
+                refs.push(r);
+            } else {
+                end = k;
+                break;
+            }
+        }
+        let failed = with_controller!(ctrl, c => run_one(sim, c, rows, stop, x, k0, end, refs));
+        if stop.is_none() {
+            if let Some(k) = failed {
+                *stop = Some(Stop::Plant { k });
+            } else if end < k1 {
+                *stop = Some(Stop::Reference { k: end });
+            }
+        }
+    }
+}
+
+/// Samples `k0 .. k1` of the run of `_CompiledSim` with the controller `c`.
+#[allow(clippy::too_many_arguments)]
+fn run_one<const N: usize, const L: usize, const D: usize>(
+    sim: &Sim,
+    c: &mut Controller<N, L, D>,
+    rows: &mut Rows,
+    stop: &mut Option<Stop>,
+    x: &mut [f64; 3],
+    k0: u64,
+    k1: u64,
+    refs: &[[f64; 3]],
+) -> Option<u64> {
+    let mut sink = SimSink {
+        ctrl: c,
+        rows,
+        stop,
+        before: [0.0; 2 * MAX_ORDER],
+        z: [0.0; N],
+        varrho: [0.0; N],
+    };
+    sim.run(&mut sink, x, 0, k0, k1, refs)
+}
+
+#[pymethods]
+impl PyCompiledSim {
+    #[new]
+    #[allow(clippy::too_many_arguments)]
+    fn new(
+        py: Python<'_>,
+        cfg: &Bound<'_, PyAny>,
+        state: PyReadonlyArray1<'_, f64>,
+        plant: &Bound<'_, PyAny>,
+        fault: &Bound<'_, PyAny>,
+        reference: (f64, f64, f64, f64),
+        x0: Vec<f64>,
+        steps: u64,
+        dt: f64,
+        substeps: usize,
+    ) -> PyResult<Self> {
+        let plant = plant_of(plant)?;
+        let nx = plant.dim();
+        if x0.len() != nx {
+            return Err(input_error(
+                py,
+                &format!("x0: expected {nx} numbers, got {}", x0.len()),
+                "x0",
+            ));
+        }
+        let parsed = parse(cfg)?;
+        let n = parsed.order;
+        let mut ctrl = Inner::new(&parsed).map_err(|e| from_config_error(py, &e))?;
+        let st = state.as_slice()?;
+        with_controller!(&mut ctrl, c => c.import_state(st))
+            .map_err(|e| from_state_error(py, &e))?;
+        let capacity = steps
+            .checked_add(1)
+            .and_then(|c| usize::try_from(c).ok())
+            .ok_or_else(|| input_error(py, &format!("steps = {steps}: too many"), "steps"))?;
+        let mut refs = Vec::new();
+        refs.try_reserve_exact(usize::try_from(SIM_BLOCK).unwrap_or(4096))
+            .map_err(|_| pyo3::exceptions::PyMemoryError::new_err("reference block"))?;
+        Ok(Self {
+            rows: Rows::new(py, capacity, n, nx, st)?,
+            ctrl,
+            sim: Sim {
+                plant,
+                fault: fault_tree(fault, 1)?,
+                reference: sine_of(reference),
+                dt,
+                substeps: substeps.max(1),
+                steps,
+            },
+            x: core::array::from_fn(|d| x0.get(d).copied().unwrap_or(0.0)),
+            next: 0,
+            stop: None,
+            refs,
+        })
+    }
+
+    /// Run the samples up to ``k1 - 1`` in blocks (GIL released for each).
+    ///
+    /// Between blocks, signals are checked (a ``KeyboardInterrupt`` leaves the samples of
+    /// the blocks done recorded) and ``tick`` is called with the number of samples of the
+    /// block.
+    ///
+    /// Parameters
+    /// ----------
+    /// k1 : int
+    ///     One past the last sample to run (at most ``N + 1``).
+    /// tick : callable, optional
+    ///     ``tick(samples)``, e.g. a progress bar's ``update``.
+    ///
+    /// Returns
+    /// -------
+    /// bool
+    ///     Whether the run goes on (not stopped, not at its end).
+    #[pyo3(signature = (k1, tick=None))]
+    fn advance(
+        &mut self,
+        py: Python<'_>,
+        k1: u64,
+        tick: Option<&Bound<'_, PyAny>>,
+    ) -> PyResult<bool> {
+        let last = k1.min(self.sim.steps.saturating_add(1));
+        while self.next < last && self.stop.is_none() {
+            let k0 = self.next;
+            let stop = last.min(k0.saturating_add(SIM_BLOCK));
+            py.detach(|| self.block(k0, stop));
+            self.next = stop;
+            py.check_signals()?;
+            if let Some(f) = tick {
+                f.call1((stop - k0,))?;
+            }
+        }
+        Ok(self.stop.is_none() && self.next <= self.sim.steps)
+    }
+
+    /// int: Number of samples recorded.
+    #[getter]
+    fn rows(&self) -> usize {
+        self.rows.len()
+    }
+
+    /// Return why the run stopped.
+    ///
+    /// Returns
+    /// -------
+    /// tuple or None
+    ///     ``None`` if it has not stopped, else ``(kind, k, error)``: ``("step", k, exc)``
+    ///     (the controller's step of sample ``k`` raised ``exc``), ``("plant", k, None)``
+    ///     (the integration over period ``k`` failed with a math domain error),
+    ///     ``("reference", k, None)`` (the reference failed at sample ``k`` with a math
+    ///     domain error) or ``("full", k, exc)``.
+    fn stopped<'py>(&self, py: Python<'py>) -> PyResult<Option<Bound<'py, PyTuple>>> {
+        let Some(stop) = self.stop else {
+            return Ok(None);
+        };
+        let (kind, k, err) = match stop {
+            Stop::Step { k, error } => (
+                "step",
+                k,
+                from_step_error(py, &error).into_value(py).into_any(),
+            ),
+            Stop::Plant { k } => ("plant", k, py.None()),
+            Stop::Reference { k } => ("reference", k, py.None()),
+            Stop::Full { k } => (
+                "full",
+                k,
+                input_error(py, "recorder is full", "capacity")
+                    .into_value(py)
+                    .into_any(),
+            ),
+        };
+        Ok(Some(PyTuple::new(
+            py,
+            [
+                kind.into_pyobject(py)?.into_any(),
+                k.into_pyobject(py)?.into_any(),
+                err.into_bound(py),
+            ],
+        )?))
+    }
+
+    /// Return the inputs of the last recorded step.
+    ///
+    /// Returns
+    /// -------
+    /// tuple or None
+    ///     ``(state_before, x_ctrl, (xd, xd_dot, xd_ddot))``, ``None`` before any step.
+    fn last_step<'py>(&self, py: Python<'py>) -> PyResult<Option<Bound<'py, PyTuple>>> {
+        self.rows.last_step(py)
+    }
+
+    /// Hand over the recorded samples (nothing is left recorded afterwards).
+    ///
+    /// Returns
+    /// -------
+    /// dict
+    ///     Arrays ``x, x_ctrl, xd, u, v, z, varrho, theta_hat, s`` with one row per sample.
+    fn take<'py>(&mut self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
+        self.rows.take(py)
     }
 }

@@ -254,6 +254,17 @@ impl SineRef {
         let sn = arg.sin();
         [self.offset + a * sn, a * w * arg.cos(), -a * w * w * sn]
     }
+
+    /// [`Self::eval`], or `None` where the Python `Sine` raises (`math.sin` of an infinite
+    /// argument, when `omega t` overflows).
+    #[inline]
+    pub(crate) fn try_eval(&self, t: f64) -> Option<[f64; 3]> {
+        if (self.omega * t + self.phase).is_infinite() {
+            None
+        } else {
+            Some(self.eval(t))
+        }
+    }
 }
 
 /// `x + s k`, component by component (as `a + h2 * b` in `fxtc.simulation`).
