@@ -28,6 +28,7 @@ import math
 import os
 import platform
 import resource
+import statistics
 import subprocess
 import sys
 import time
@@ -310,21 +311,26 @@ def _hand_loop(ctrl: Any, t_end: float) -> tuple[list[list[float]], list[float]]
 def figure_simulate(t_end: float, repeats: int) -> None:
     cfg = presets.example_a_config()
     plant = plants.ExampleA(faults.AdditiveFault(faults.Abrupt(T0)))
-    best_sim = best_hand = math.inf
+    sims: list[float] = []
+    hands: list[float] = []
     for _ in range(repeats):
         c1 = fxtc.Controller.from_config(cfg)
         start = time.perf_counter()
         res = fxtc.simulate(plant, c1, (0.2, -0.3), t_end, DT, Sine(0.5, 1.0), progress=False)
-        best_sim = min(best_sim, time.perf_counter() - start)
+        sims.append(time.perf_counter() - start)
         c2 = fxtc.Controller.from_config(cfg)
         start = time.perf_counter()
         xs, us = _hand_loop(c2, t_end)
-        best_hand = min(best_hand, time.perf_counter() - start)
+        hands.append(time.perf_counter() - start)
     same = np.array_equal(res.x, np.array(xs)) and np.array_equal(res.u, np.array(us))
-    print(f"simulate: one run of {t_end:g} s with the fault, best of {repeats}")
-    print(f"  fxtc.simulate      {best_sim * 1e3:8.1f} ms")
-    print(f"  hand-written loop  {best_hand * 1e3:8.1f} ms   (identical trajectory: {same})")
-    print(f"  ratio              {best_sim / best_hand:8.2f}")
+    sim, hand = statistics.median(sims), statistics.median(hands)
+    print(f"simulate: one run of {t_end:g} s with the fault, median of {repeats} (best)")
+    print(f"  fxtc.simulate      {sim * 1e3:8.1f} ms   ({min(sims) * 1e3:.1f} ms)")
+    print(
+        f"  hand-written loop  {hand * 1e3:8.1f} ms   ({min(hands) * 1e3:.1f} ms; identical "
+        f"trajectory: {same})"
+    )
+    print(f"  ratio              {sim / hand:8.2f}")
 
 
 def figure_memory(runs: int) -> None:
@@ -362,7 +368,7 @@ def main() -> None:
         f"{time.strftime('%Y-%m-%d %H:%M UTC', time.gmtime())}"
     )
     figure_bank(args.bank_runs, 200)
-    figure_simulate(20.0, 3)
+    figure_simulate(20.0, 5)
     if not args.skip_ensemble:
         figure_ensemble(args.runs, args.t_end, args.threads)
     if not args.skip_memory:

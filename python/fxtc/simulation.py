@@ -235,7 +235,7 @@ def _violation(err: FxtcError, t: float, k: int) -> Violation:
 
 
 def _sample_failure(err: Exception, t: float, k: int) -> Violation:
-    """The violation of sample ``k``: an error of the controller, measure, actuate or reference."""
+    """Return the violation of sample ``k`` (the controller, measure, actuate or reference)."""
     if isinstance(err, FxtcError):
         return _violation(err, t, k)
     exc = FxtcError(f"sample {k} (t = {t!r}): {type(err).__name__}: {err}")
@@ -251,10 +251,8 @@ def _has_array(tree: Any) -> bool:
     return False
 
 
-def _compiled(
-    plant: Any, controller: Any, reference: Any, nx: int
-) -> tuple[Any, Any, Any] | None:
-    """Plant, fault and reference of the compiled loop, or ``None`` for the Python loop.
+def _compiled(plant: Any, controller: Any, reference: Any, nx: int) -> tuple[Any, Any, Any] | None:
+    """Return the plant, fault and reference of the compiled loop (``None``: the Python loop).
 
     The compiled loop runs a :class:`fxtc.Controller` (not a controller of the
     :class:`fxtc.StepController` protocol in Python) on a plant of
@@ -272,13 +270,15 @@ def _compiled(
 
 
 def _stop_violation(stop: tuple[str, int, Any] | None, dt: float) -> Violation | None:
-    """The violation of a stop of the compiled loop, as the Python loop records it."""
+    """Return the violation of a stop of the compiled loop, as the Python loop records it."""
     if stop is None:
         return None
     kind, k, err = stop
     t = k * dt
     if kind == "plant":
-        return Violation((k + 1) * dt, k + 1, _plant_failure(ValueError("math domain error"), t, dt))
+        return Violation(
+            (k + 1) * dt, k + 1, _plant_failure(ValueError("math domain error"), t, dt)
+        )
     if kind == "reference":
         return _sample_failure(ValueError("math domain error"), t, k)
     return _sample_failure(err, t, k)
@@ -391,13 +391,13 @@ def simulate(
     onset = _fault_onset(plant)
     compiled = _compiled(plant, controller, reference, nx)
     rec: Any = None
-    if compiled is not None:
-        pspec, fspec, ref = compiled
-        rec = _fxtc._CompiledSim(
-            cfg, controller.get_state(), pspec, fspec, ref, x, steps, dt, substeps
-        )
-    elif isinstance(controller, _fxtc.Controller):
-        rec = _fxtc._Recorder(cfg, controller.get_state(), count, nx)
+    if isinstance(controller, _fxtc.Controller):
+        state = controller.get_state()
+        if compiled is not None:
+            pspec, fspec, ref = compiled
+            rec = _fxtc._CompiledSim(cfg, state, pspec, fspec, ref, x, steps, dt, substeps)
+        else:
+            rec = _fxtc._Recorder(cfg, state, count, nx)
     rows: dict[str, list[Any]] = {k: [] for k in ("x", "xc", "xd", "u", "v", "z", "vr", "th", "s")}
     violation: Violation | None = None
     use_bar = use_progress(progress)

@@ -620,8 +620,9 @@ impl<const N: usize, const L: usize, const D: usize> Sink for SimSink<'_, N, L, 
     }
 }
 
-/// One closed-loop run of one controller on a compiled plant, recording every signal of
-/// every sample (internal; used by :func:`fxtc.simulate`).
+/// One closed loop of one controller on a compiled plant, every signal recorded (internal).
+///
+/// :func:`fxtc.simulate` runs a :class:`fxtc.Controller` on a compiled plant with it.
 ///
 /// The run advances with the operations of the Python loop of :func:`fxtc.simulate`
 /// (same bits); the plant, its fault and the reference are the tuples of
