@@ -9,10 +9,10 @@ evaluated at the RK4 stage times, with the held input.
 
 A :class:`fxtc.Controller` on :class:`fxtc.ExampleA` or :class:`fxtc.Electromechanical`
 (without a fault or with the fault models of :mod:`fxtc.faults`: the paper's ``chi``, scalar
-parameters) and a
-:class:`Sine` reference runs in the compiled loop of :func:`fxtc.simulate_many`: the whole
-loop in Rust, GIL released, with the same bits, stops and final controller state as the
-Python loop that every other plant, reference and controller goes through.
+parameters) and a :class:`Sine` reference runs in the compiled loop of
+:func:`fxtc.simulate_many`: the whole loop in Rust, GIL released, with the same bits, stops
+and final controller state as the Python loop that every other plant, reference and
+controller goes through.
 
 Nothing computed is lost: an error of the controller (:class:`fxtc.errors.BarrierViolation`
 or any other :class:`fxtc.errors.FxtcError`), and any exception raised by the plant, its fault,
