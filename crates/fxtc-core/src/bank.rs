@@ -395,6 +395,53 @@ impl<const N: usize, C: Lane<N>> Run<N, C> {
         }
     }
 
+    /// Steps four runs by sample `k` at time `t` (settling-window ends `end`) on the measured
+    /// states `x`, as four [`Run::step_sample`] calls would: the same results, statuses and
+    /// metrics to the bit. When the four are running it goes through [`Lane::step4`].
+    #[allow(clippy::too_many_arguments)]
+    #[inline]
+    pub fn step_group(
+        shared: &C::Shared,
+        runs: [&mut Self; 4],
+        k: u64,
+        t: f64,
+        end: [f64; 4],
+        x: [&[f64]; 4],
+        refs: [[f64; 3]; 4],
+        dt: f64,
+    ) -> [Option<(f64, [f64; N])>; 4] {
+        let [a, b, c, d] = runs;
+        if a.status.is_running()
+            && b.status.is_running()
+            && c.status.is_running()
+            && d.status.is_running()
+        {
+            let mut z = [[0.0; N]; 4];
+            let lanes = [&mut a.lane, &mut b.lane, &mut c.lane, &mut d.lane];
+            if let Some(u) = C::step4(shared, lanes, x, refs, dt, &mut z) {
+                let mut out = [None; 4];
+                for ((o, run), ((uq, zq), e)) in out
+                    .iter_mut()
+                    .zip([a, b, c, d])
+                    .zip(u.into_iter().zip(z).zip(end))
+                {
+                    run.record(k, t, e, &zq);
+                    *o = Some((uq, zq));
+                }
+                return out;
+            }
+        }
+        let mut out = [None; 4];
+        for ((o, run), ((xq, rq), e)) in out
+            .iter_mut()
+            .zip([a, b, c, d])
+            .zip(x.into_iter().zip(refs).zip(end))
+        {
+            *o = run.step_sample(shared, k, t, e, xq, rq, dt);
+        }
+        out
+    }
+
     /// Records a successful sample `k` with the error surfaces `zs` in the metrics.
     #[inline]
     fn record(&mut self, k: u64, t: f64, end: f64, zs: &[f64; N]) {
@@ -496,56 +543,39 @@ pub fn step_block<const N: usize, C: Lane<N>>(
             }
         }
     };
-    // One run by `Lane::step`: 1 if this sample stopped it.
-    let one = |run: &mut Run<N, C>, j: usize, put: &mut dyn FnMut(usize, f64, &[f64; N])| {
-        if !run.status.is_running() {
-            return 0;
-        }
-        let i = first + j;
-        let (k, t, end, dt) = (sample.k, sample.t, sample.end.get(i), sample.dt);
-        match run.step_sample(shared, k, t, end, row(j), refs(i), dt) {
-            Some((uj, zs)) => {
-                put(j, uj, &zs);
-                0
-            }
-            None => 1,
-        }
-    };
-    // Groups of four running runs first go through `Lane::step4` (same bits as one by one).
+    let (k, t, dt) = (sample.k, sample.t, sample.dt);
+    // Groups of four go through `Run::step_group` (the same bits as one by one).
     let tail = runs.len() - runs.len() % 4;
     let mut groups = runs.chunks_exact_mut(4);
     for (g, group) in groups.by_ref().enumerate() {
-        let j0 = 4 * g;
+        let (j0, i0) = (4 * g, first + 4 * g);
         if let [a, b, c, d] = group {
-            if a.status.is_running()
-                && b.status.is_running()
-                && c.status.is_running()
-                && d.status.is_running()
-            {
-                let mut zs = [[0.0; N]; 4];
-                let rows = [row(j0), row(j0 + 1), row(j0 + 2), row(j0 + 3)];
-                let i0 = first + j0;
-                let rr = [refs(i0), refs(i0 + 1), refs(i0 + 2), refs(i0 + 3)];
-                let lanes = [&mut a.lane, &mut b.lane, &mut c.lane, &mut d.lane];
-                if let Some(us) = C::step4(shared, lanes, rows, rr, sample.dt, &mut zs) {
-                    for (q, (run, (uq, zq))) in [a, b, c, d]
-                        .into_iter()
-                        .zip(us.iter().zip(zs.iter()))
-                        .enumerate()
-                    {
-                        run.record(sample.k, sample.t, sample.end.get(i0 + q), zq);
-                        put(j0 + q, *uq, zq);
-                    }
-                    continue;
+            let running = [&*a, &*b, &*c, &*d].map(|r| r.status.is_running());
+            let out = Run::step_group(
+                shared,
+                [a, b, c, d],
+                k,
+                t,
+                [0, 1, 2, 3].map(|q| sample.end.get(i0 + q)),
+                [0, 1, 2, 3].map(|q| row(j0 + q)),
+                [0, 1, 2, 3].map(|q| refs(i0 + q)),
+                dt,
+            );
+            for (q, (o, was)) in out.iter().zip(running).enumerate() {
+                match o {
+                    Some((uq, zq)) => put(j0 + q, *uq, zq),
+                    None => stopped += usize::from(was),
                 }
             }
         }
-        for (q, run) in group.iter_mut().enumerate() {
-            stopped += one(run, j0 + q, &mut put);
-        }
     }
     for (q, run) in groups.into_remainder().iter_mut().enumerate() {
-        stopped += one(run, tail + q, &mut put);
+        let (j, i) = (tail + q, first + tail + q);
+        let was = run.status.is_running();
+        match run.step_sample(shared, k, t, sample.end.get(i), row(j), refs(i), dt) {
+            Some((uj, zs)) => put(j, uj, &zs),
+            None => stopped += usize::from(was),
+        }
     }
     stopped
 }

@@ -122,6 +122,73 @@ impl Sim {
     }
 }
 
+impl Sim {
+    /// [`Sim::run`] of four bank runs (global indices `i0 .. i0 + 3`) in lockstep: their
+    /// controllers step together through `Run::step_group` (the same bits as one by one).
+    /// Returns, per run, the period whose integration failed, if one did.
+    fn run4<const N: usize, C: Lane<N>>(
+        &self,
+        sinks: [&mut BankSink<'_, N, C>; 4],
+        xs: [&mut [f64; 3]; 4],
+        i0: usize,
+        (k0, k1): (u64, u64),
+        refs: &[[f64; 3]],
+    ) -> [Option<u64>; 4] {
+        let nx = self.plant.dim();
+        let mut failed = [None; 4];
+        let mut live = sinks.each_ref().map(|s| s.run.status.is_running());
+        let [s0, s1, s2, s3] = sinks;
+        let [x0, x1, x2, x3] = xs;
+        let (mut sinks, mut xs) = ([s0, s1, s2, s3], [x0, x1, x2, x3]);
+        for (k, r) in (k0..k1.min(self.steps + 1)).zip(refs.iter().copied()) {
+            if !live.iter().any(|&l| l) {
+                break;
+            }
+            let t = k as f64 * self.dt;
+            let xc = xs.each_ref().map(|x| self.plant.measure(**x));
+            let [a, b, c, d] = &mut sinks;
+            let n = a.run.lane.order();
+            let out = Run::step_group(
+                a.shared,
+                [&mut *a.run, &mut *b.run, &mut *c.run, &mut *d.run],
+                k,
+                t,
+                [a.end, b.end, c.end, d.end],
+                xc.each_ref().map(|x| x.get(..n).unwrap_or(x)),
+                [r; 4],
+                self.dt,
+            );
+            for (q, (((sink, (x, xcq)), o), (l, f))) in sinks
+                .iter_mut()
+                .zip(xs.iter_mut().zip(xc.iter()))
+                .zip(out)
+                .zip(live.iter_mut().zip(failed.iter_mut()))
+                .enumerate()
+            {
+                let Some((u, z)) = o else {
+                    *l = false;
+                    continue;
+                };
+                sink.z = z;
+                let v = self.plant.actuate(u);
+                sink.keep(k, x.get(..nx).unwrap_or(&**x), xcq, r, u, v);
+                if k == self.steps {
+                    *l = false;
+                    continue;
+                }
+                match self.advance(t, **x, v, i0 + q) {
+                    Ok(next) => **x = next,
+                    Err(()) => {
+                        (*f, *l) = (Some(k), false);
+                        sink.run.halt(k + 1);
+                    }
+                }
+            }
+        }
+        failed
+    }
+}
+
 /// The sink of one run of `_CompiledRuns`: a bank lane, its figures and its records.
 struct BankSink<'a, const N: usize, C: Lane<N>> {
     shared: &'a C::Shared,
@@ -450,6 +517,16 @@ impl PyCompiled {
     }
 }
 
+/// The record rows of the (at most) four runs of a group: `s` cut into pieces of `w` values
+/// (empty pieces past its end, or if `w` is 0).
+fn rows4(s: &mut [f64], w: usize) -> [&mut [f64]; 4] {
+    if w == 0 {
+        return [&mut [], &mut [], &mut [], &mut []];
+    }
+    let mut it = s.chunks_mut(w);
+    [(); 4].map(|()| it.next().unwrap_or_default())
+}
+
 /// Samples per block of precomputed reference values.
 const REF_BLOCK: u64 = 4096;
 
@@ -472,63 +549,86 @@ impl Sim {
             with_runs!(runs, g => {
                 let shared = &*g.shared;
                 let r = &mut g.runs;
-                let work = |(i, (run, lane)): (usize, (&mut _, &mut PlantLane)), rec_x: &mut [f64], rec_v: &mut [f64], rec_z: &mut [f64]| {
-                    let PlantLane { x, figures, failed_at } = lane;
-                    let mut sink = BankSink {
-                        shared,
-                        run,
-                        figures,
-                        end: rec.end.get(i).copied().unwrap_or(f64::INFINITY),
-                        z: core::array::from_fn(|_| 0.0),
-                        every: rec.every,
-                        rec_x,
-                        rec_v,
-                        rec_z,
+                let end = |i: usize| rec.end.get(i).copied().unwrap_or(f64::INFINITY);
+                let every = rec.every;
+                // Runs `4 b ..` (at most four) with their plant lanes and record rows.
+                let group = |b: usize, runs: &mut [_], lanes: &mut [PlantLane], rx: &mut [f64], rv: &mut [f64], rz: &mut [f64]| {
+                    let i0 = 4 * b;
+                    let ([r0, r1, r2, r3], [l0, l1, l2, l3]) = (&mut *runs, &mut *lanes) else {
+                        // The tail of the bank: one run at a time.
+                        let rows = runs.iter_mut().zip(lanes.iter_mut());
+                        let recs = rows4(rx, k * nx).into_iter().zip(rows4(rv, k)).zip(rows4(rz, k * n));
+                        for (q, ((run, lane), ((rec_x, rec_v), rec_z))) in rows.zip(recs).enumerate() {
+                            let PlantLane { x, figures, failed_at } = lane;
+                            let i = i0 + q;
+                            let z = core::array::from_fn(|_| 0.0);
+                            let mut sink = BankSink { shared, run, figures, end: end(i), z, every, rec_x, rec_v, rec_z };
+                            if let Some(k) = sim.run(&mut sink, x, i, k0, k1, refs) {
+                                *failed_at = Some(k);
+                                sink.run.halt(k + 1);
+                            }
+                        }
+                        return;
                     };
-                    if let Some(k) = sim.run(&mut sink, x, i, k0, k1, refs) {
-                        *failed_at = Some(k);
-                        sink.run.halt(k + 1);
+                    let [rx0, rx1, rx2, rx3] = rows4(rx, k * nx);
+                    let [rv0, rv1, rv2, rv3] = rows4(rv, k);
+                    let [rz0, rz1, rz2, rz3] = rows4(rz, k * n);
+                    let sink = |q: usize, run, figures, rec_x, rec_v, rec_z| BankSink {
+                        shared, run, figures, end: end(i0 + q), z: core::array::from_fn(|_| 0.0),
+                        every, rec_x, rec_v, rec_z,
+                    };
+                    let mut s0 = sink(0, r0, &mut l0.figures, rx0, rv0, rz0);
+                    let mut s1 = sink(1, r1, &mut l1.figures, rx1, rv1, rz1);
+                    let mut s2 = sink(2, r2, &mut l2.figures, rx2, rv2, rz2);
+                    let mut s3 = sink(3, r3, &mut l3.figures, rx3, rv3, rz3);
+                    let xs = [&mut l0.x, &mut l1.x, &mut l2.x, &mut l3.x];
+                    let failed = sim.run4([&mut s0, &mut s1, &mut s2, &mut s3], xs, i0, (k0, k1), refs);
+                    for (lane, f) in [l0, l1, l2, l3].into_iter().zip(failed) {
+                        if f.is_some() {
+                            lane.failed_at = f;
+                        }
                     }
                 };
+                let (wx, wv, wz) = (4 * k * nx, 4 * k, 4 * k * n.max(1));
                 if k == 0 {
                     let body = || {
-                        r.par_iter_mut()
-                            .zip(lanes.par_iter_mut())
+                        r.par_chunks_mut(4)
+                            .zip(lanes.par_chunks_mut(4))
                             .enumerate()
-                            .with_min_len(CHUNK)
-                            .for_each(|item| work(item, &mut [], &mut [], &mut []));
+                            .with_min_len(CHUNK / 4)
+                            .for_each(|(b, (rs, ls))| group(b, rs, ls, &mut [], &mut [], &mut []));
                     };
                     match pool {
                         Some(p) => p.install(body),
                         None => {
-                            for (i, item) in r.iter_mut().zip(lanes.iter_mut()).enumerate() {
-                                work((i, item), &mut [], &mut [], &mut []);
+                            for (b, (rs, ls)) in r.chunks_mut(4).zip(lanes.chunks_mut(4)).enumerate() {
+                                group(b, rs, ls, &mut [], &mut [], &mut []);
                             }
                         }
                     }
                 } else {
                     let body = || {
-                        r.par_iter_mut()
-                            .zip(lanes.par_iter_mut())
-                            .zip(rec_x.par_chunks_mut(k * nx))
-                            .zip(rec_v.par_chunks_mut(k))
-                            .zip(rec_z.par_chunks_mut(k * n.max(1)))
+                        r.par_chunks_mut(4)
+                            .zip(lanes.par_chunks_mut(4))
+                            .zip(rec_x.par_chunks_mut(wx))
+                            .zip(rec_v.par_chunks_mut(wv))
+                            .zip(rec_z.par_chunks_mut(wz))
                             .enumerate()
-                            .with_min_len(CHUNK)
-                            .for_each(|(i, ((((run, lane), x), v), z))| work((i, (run, lane)), x, v, z));
+                            .with_min_len(CHUNK / 4)
+                            .for_each(|(b, ((((rs, ls), x), v), z))| group(b, rs, ls, x, v, z));
                     };
                     match pool {
                         Some(p) => p.install(body),
                         None => {
                             let it = r
-                                .iter_mut()
-                                .zip(lanes.iter_mut())
-                                .zip(rec_x.chunks_mut(k * nx))
-                                .zip(rec_v.chunks_mut(k))
-                                .zip(rec_z.chunks_mut(k * n.max(1)))
+                                .chunks_mut(4)
+                                .zip(lanes.chunks_mut(4))
+                                .zip(rec_x.chunks_mut(wx))
+                                .zip(rec_v.chunks_mut(wv))
+                                .zip(rec_z.chunks_mut(wz))
                                 .enumerate();
-                            for (i, ((((run, lane), x), v), z)) in it {
-                                work((i, (run, lane)), x, v, z);
+                            for (b, ((((rs, ls), x), v), z)) in it {
+                                group(b, rs, ls, x, v, z);
                             }
                         }
                     }
