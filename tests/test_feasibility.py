@@ -132,6 +132,19 @@ def test_admissible_set_small_grid() -> None:
     json.dumps(d)
 
 
+def test_admissible_set_peak_u_is_the_peak_of_each_run() -> None:
+    res = F.admissible_set("compensated", (5, 4), horizon=0.2)
+    assert res.peak_u is not None and res.peak_u.shape == res.admissible.shape
+    assert np.array_equal(np.isfinite(res.peak_u), res.admissible)
+    j, i = (int(v[0]) for v in np.nonzero(res.admissible))
+    run = fxtc.simulate(
+        plants.ExampleA(), presets.example_a("compensated"), [res.x1[i], res.x2[j]], 0.2, 1e-3,
+        fxtc.Sine(0.5, 1.0), progress=False,
+    )  # fmt: skip
+    assert res.peak_u[j, i] == pytest.approx(np.max(np.abs(run.u)), rel=1e-12)
+    assert F.admissible_set("paper", (3, 3), horizon=0.0).peak_u is None
+
+
 def test_admissible_set_modes_differ_and_no_runs() -> None:
     a = F.admissible_set("paper", (11, 11), horizon=0.0)
     b = F.admissible_set("compensated", (11, 11), horizon=0.0)

@@ -1,24 +1,22 @@
 """The admissible starts of Example A for both modes and both filter initialisations.
 
-A grid over the constraint box ``|x_1| < 0.6, |x_2| < 1`` at ``t = 0`` is run through
-:func:`fxtc.ensemble.simulate_many` (2 s, ``dt = 1e-3``, no fault). A start is *admissible*
-when its first sample is accepted (`docs/law.md` §3.1); among the admissible starts, the
-result counts those whose state later reaches a bound and those the law stops later, and the
-peak ``|u|``. ``filter_init = "state"`` (`docs/law.md` §3.2) is measured when the installed
-core supports it.
+A grid over the constraint box ``|x_1| < 0.6, |x_2| < 1`` at ``t = 0`` is mapped by
+:func:`fxtc.feasibility.admissible_set` (2 s, ``dt = 1e-3``, no fault). A start is
+*admissible* when its first sample is accepted (`docs/law.md` §3.1); among the admissible
+starts, the result counts those whose state later reaches a bound and those the law stops
+later, and the peak ``|u|``. ``filter_init = "state"`` (`docs/law.md` §3.2) is measured when
+the installed core supports it.
 """
 
 from __future__ import annotations
 
+import functools
 from typing import Any
 
 import numpy as np
 
 from fxtc import Controller, presets
-from fxtc.ensemble import simulate_many
-from fxtc.feasibility import AdmissibleSet
-from fxtc.plants import ExampleA
-from fxtc.simulation import Sine
+from fxtc.feasibility import admissible_set
 
 __all__ = ["admissible_sets", "filter_init_supported"]
 
@@ -64,12 +62,6 @@ def admissible_sets(
         stopped and stays inside the box), ``peak_u_max`` and ``peak_u_median`` (over the
         admissible starts).
     """
-    kc = tuple(float(b) for b in ExampleA.state_bounds)
-    nx, ny = grid
-    x1 = np.asarray(-kc[0] + (np.arange(nx) + 0.5) * (2 * kc[0] / nx), dtype=np.float64)
-    x2 = np.asarray(-kc[1] + (np.arange(ny) + 0.5) * (2 * kc[1] / ny), dtype=np.float64)
-    G1, G2 = np.meshgrid(x1, x2)  # rows: x2
-    X0 = np.column_stack([G1.ravel(), G2.ravel()])
     inits = ["virtual"] + (["state"] if filter_init_supported() else [])
     out: dict[str, Any] = {}
     for init in inits:
@@ -78,35 +70,15 @@ def admissible_sets(
             cfg = presets.example_a_config(mode)
             if init != "virtual":
                 cfg["filter_init"] = init
-            res = simulate_many(
-                ExampleA(), cfg, X0, horizon, dt, Sine(0.5, 1.0), T0=float("inf"), progress=False
-            )
-            met = res.metrics
-            k = met["violation_k"].to_numpy(dtype=np.float64, na_value=np.nan)
-            adm = ~(k == 0)
-            ok = np.asarray(res.ok, dtype=bool)
-            exceeds = adm & ~(met["state_margin_min"].to_numpy(dtype=np.float64) > 0.0)
-            violated = adm & ~ok
-            peak = np.maximum(
-                np.abs(met["u_min"].to_numpy(dtype=np.float64)),
-                np.abs(met["u_max"].to_numpy(dtype=np.float64)),
-            )
-            aset = AdmissibleSet(
-                mode=mode,
-                x1=x1,
-                x2=x2,
-                admissible=adm.reshape(ny, nx),
-                exceeds=exceeds.reshape(ny, nx),
-                violated=violated.reshape(ny, nx),
-                state_bounds=kc,
-                horizon=horizon,
-                dt=dt,
-                info={"filter_init": init},
-            )
+            factory = functools.partial(Controller, cfg)
+            aset = admissible_set(mode, grid, horizon=horizon, dt=dt, controller_factory=factory)
+            aset.info["filter_init"] = init
             summary = aset.to_dict()
             summary["filter_init"] = init
-            summary["fraction_feasible"] = float(np.mean(adm & ~violated & ~exceeds))
-            pk = peak[adm & np.isfinite(peak)]
+            feasible = aset.admissible & ~aset.violated & ~aset.exceeds
+            summary["fraction_feasible"] = float(np.mean(feasible))
+            peak = aset.peak_u
+            pk = peak[np.isfinite(peak)] if peak is not None else np.empty(0)
             summary["peak_u_max"] = float(pk.max()) if pk.size else None
             summary["peak_u_median"] = float(np.median(pk)) if pk.size else None
             out[init][mode] = (summary, aset)

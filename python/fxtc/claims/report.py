@@ -10,7 +10,7 @@ from __future__ import annotations
 import json
 import math
 import subprocess
-from collections.abc import Mapping, Sequence
+from collections.abc import Iterable, Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
@@ -212,6 +212,13 @@ def _f(v: Any, digits: int = 3) -> str:
     return f"{v:.{digits}g}"
 
 
+def _table(header: Sequence[str], rows: Iterable[Sequence[str]]) -> list[str]:
+    """Return the lines of a Markdown table: the header, its rule and one line per row."""
+    lines = ["| " + " | ".join(header) + " |", "|---" * len(header) + "|"]
+    lines += ["| " + " | ".join(row) + " |" for row in rows]
+    return lines
+
+
 def write_admissible(out: Path, sets: Mapping[str, Any]) -> dict[str, Any]:
     """Write ``admissible.json`` and ``admissible.png``.
 
@@ -319,16 +326,22 @@ def write_fixed_time(
         "e-fold = (t_c(b_{k+1}) - t_c(b_k)) / ln(b_k / b_{k+1}). First and last over the band",
         "pairs whose lower band is above 1.2 times the floor (max abs z1 over the last second).",
         "",
-        "| controller | first band pair | time per e-fold, first [s] | last above the floor [s] "
-        "| floor max abs z1 (last s) |",
-        "|---|---|---|---|---|",
     ]
+    band_rows = []
     for name, d in band.items():
         f0, f1 = first_last(d["time_per_efold_above_floor"])
-        lines.append(
-            f"| {name} | {_f(d['bands'][0])} to {_f(d['bands'][1])} | {_f(f0)} | {_f(f1)} "
-            f"| {_f(d['floor'])} |"
-        )
+        pair = f"{_f(d['bands'][0])} to {_f(d['bands'][1])}"
+        band_rows.append([name, pair, _f(f0), _f(f1), _f(d["floor"])])
+    lines += _table(
+        [
+            "controller",
+            "first band pair",
+            "time per e-fold, first [s]",
+            "last above the floor [s]",
+            "floor max abs z1 (last s)",
+        ],
+        band_rows,
+    )
     lines += [
         "",
         "## Initial-error sweep from common plant states",
@@ -336,31 +349,38 @@ def write_fixed_time(
         f"Starts: x1(0) = +-rho 0.6, x2(0) in {{-0.5, 0, 0.5}}, all inside the box; "
         f"t_c({sweep['threshold']}), {sweep['t_end']} s at dt = {sweep['dt']:g}.",
         "",
-        "| controller | refused | stopped | left the box | settled | max t_c [s] "
-        "| max t_c per rho |",
-        "|---|---|---|---|---|---|---|",
     ]
+    outcomes = ("refused", "stopped", "left the box", "settled")
+    sweep_rows = []
     for name, d in sweep["controllers"].items():
         s = d["summary"]
-        c = s["counts"]
+        counts = [str(s["counts"].get(k, 0)) for k in outcomes]
         per = ", ".join(f"{k}: {_f(v)}" for k, v in s["t_c_max_per_level"].items())
-        lines.append(
-            f"| {name} | {c.get('refused', 0)} | {c.get('stopped', 0)} | "
-            f"{c.get('left the box', 0)} | {c.get('settled', 0)} | {_f(s['t_c_max'])} | {per} |"
-        )
+        sweep_rows.append([name, *counts, _f(s["t_c_max"]), per])
+    lines += _table(["controller", *outcomes, "max t_c [s]", "max t_c per rho"], sweep_rows)
     lines += ["", "## The bound of the analysis", ""]
-    lines += [
-        "| mode | Nbar | T_max [s] | T_max as printed (73) [s] | Delta, mu term alone | "
-        "V_inf from it | Delta at eps = Theta = 0 | V_inf | (72) bound / kb1 |",
-        "|---|---|---|---|---|---|---|---|---|",
-    ]
+    bound_rows = []
     for mode, b in bound.items():
-        lines.append(
-            f"| {mode} | {', '.join(_f(v) for v in b['nbar'])} | {_f(b['t_max'], 4)} "
-            f"| {_f(b['t_max_paper'], 4)} | "
-            f"{_f(b['delta_mu_term'])} | {_f(b['v_inf_mu_term'])} | {_f(b['delta_floor'])} | "
-            f"{_f(b['v_inf_floor'])} | {_f(b['z1_bound_over_kb1'], 6)} |"
+        nbar = ", ".join(_f(v) for v in b["nbar"])
+        bound_rows.append(
+            [mode, nbar, _f(b["t_max"], 4), _f(b["t_max_paper"], 4)]
+            + [_f(b[k]) for k in ("delta_mu_term", "v_inf_mu_term", "delta_floor", "v_inf_floor")]
+            + [_f(b["z1_bound_over_kb1"], 6)]
         )
+    lines += _table(
+        [
+            "mode",
+            "Nbar",
+            "T_max [s]",
+            "T_max as printed (73) [s]",
+            "Delta, mu term alone",
+            "V_inf from it",
+            "Delta at eps = Theta = 0",
+            "V_inf",
+            "(72) bound / kb1",
+        ],
+        bound_rows,
+    )
     (out / "fixed_time_claims.md").write_text("\n".join(lines) + "\n", encoding="utf-8")
     return doc
 
@@ -430,42 +450,49 @@ def write_pareto(out: Path, tuning: Mapping[str, Any]) -> dict[str, Any]:
         "Effort three ways: peak |u| and RMS u over the whole run, total variation (TV) of u",
         "over t >= 1 s. Error: max |z1| after the fault onset.",
         "",
-        "| controller | budget | feasible | wall [s] | best error | its TV | its peak abs u "
-        "| its RMS u | its margin | lowest TV on the front (its error) "
-        "| front sizes (TV, margin) |",
-        "|---|---|---|---|---|---|---|---|---|---|---|",
     ]
+    effort = ("error", "total_variation", "peak_u", "rms_u", "margin")
+    best_rows = []
     for name, d in ctrls.items():
         b = d["best"]
-        low = min(d["front"], key=lambda e: e["total_variation"]) if d["front"] else None
         if b is None:
-            lines.append(
-                f"| {name} | {d['budget']} | 0 | {d['wall_time']:.1f} "
-                "| - | - | - | - | - | - | 0, 0 |"
+            best_rows.append(
+                [name, str(d["budget"]), "0", f"{d['wall_time']:.1f}", *["-"] * 6, "0, 0"]
             )
             continue
-        lines.append(
-            f"| {name} | {d['budget']} | {d['feasible']} | {d['wall_time']:.1f} | {_f(b['error'])} "
-            f"| {_f(b['total_variation'])} | {_f(b['peak_u'])} | {_f(b['rms_u'])} "
-            f"| {_f(b['margin'])} | {_f(low['total_variation']) if low else '-'} "
-            f"({_f(low['error']) if low else '-'}) | {len(d['front'])}, {len(d['front_margin'])} |"
+        low = min(d["front"], key=lambda e: e["total_variation"]) if d["front"] else None
+        lowest = f"{_f(low['total_variation'])} ({_f(low['error'])})" if low else "- (-)"
+        best_rows.append(
+            [name, str(d["budget"]), str(d["feasible"]), f"{d['wall_time']:.1f}"]
+            + [_f(b[k]) for k in effort]
+            + [lowest, f"{len(d['front'])}, {len(d['front_margin'])}"]
         )
+    lines += _table(
+        [
+            "controller",
+            "budget",
+            "feasible",
+            "wall [s]",
+            "best error",
+            "its TV",
+            "its peak abs u",
+            "its RMS u",
+            "its margin",
+            "lowest TV on the front (its error)",
+            "front sizes (TV, margin)",
+        ],
+        best_rows,
+    )
     lines += ["", "## Fronts (error against total variation)", ""]
     for name, d in ctrls.items():
-        lines += [
-            f"### {name}",
-            "",
-            "| error | TV | peak abs u | RMS u | margin | gains |",
-            "|---|---|---|---|---|---|",
-        ]
+        front_rows = []
         for e in d["front"]:
             gains = "; ".join(
                 f"{k} = [" + ", ".join(f"{x:.3g}" for x in v) + "]" for k, v in e["gains"].items()
             )
-            lines.append(
-                f"| {_f(e['error'])} | {_f(e['total_variation'])} | {_f(e['peak_u'])} "
-                f"| {_f(e['rms_u'])} | {_f(e['margin'])} | {gains} |"
-            )
+            front_rows.append([*(_f(e[k]) for k in effort), gains])
+        lines += [f"### {name}", ""]
+        lines += _table(["error", "TV", "peak abs u", "RMS u", "margin", "gains"], front_rows)
         lines.append("")
     (out / "pareto.md").write_text("\n".join(lines), encoding="utf-8")
     return doc
@@ -503,9 +530,7 @@ def write_robustness(out: Path, rob: Mapping[str, Any]) -> dict[str, Any]:
         lines += [f"## {example}", ""]
         for sname, st in studies.items():
             fams = list(st["controllers"])
-            lines += [f"### {sname}: {st.get('parameter', '')}", ""]
-            lines.append("| value | " + " | ".join(fams) + " |")
-            lines.append("|---" * (len(fams) + 1) + "|")
+            rows = []
             for j, val in enumerate(st["values"]):
                 cells = []
                 for fam in fams:
@@ -516,7 +541,8 @@ def write_robustness(out: Path, rob: Mapping[str, Any]) -> dict[str, Any]:
                         f"{_f(c['error_before_fault'][j])} / {_f(c['total_variation'][j])}"
                     )
                 shown = val if isinstance(val, list) else _f(float(val))
-                lines.append(f"| {shown} | " + " | ".join(cells) + " |")
-            lines.append("")
+                rows.append([str(shown), *cells])
+            lines += [f"### {sname}: {st.get('parameter', '')}", ""]
+            lines += [*_table(["value", *fams], rows), ""]
     (out / "robustness.md").write_text("\n".join(lines), encoding="utf-8")
     return dict(rob)

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 from collections.abc import Callable
 from dataclasses import dataclass, field
 from typing import TYPE_CHECKING, Any
@@ -10,11 +11,11 @@ import numpy as np
 import numpy.typing as npt
 
 from fxtc import _checks, presets
+from fxtc.ensemble import simulate_many
 from fxtc.errors import ConfigError
 from fxtc.feasibility.start import admissibility
 from fxtc.plants import ExampleA
 from fxtc.references import Reference, Sine
-from fxtc.simulation import simulate
 
 if TYPE_CHECKING:
     from matplotlib.axes import Axes
@@ -59,6 +60,9 @@ class AdmissibleSet:
         Sampling period of the runs [s].
     info : dict, optional
         Free-form metadata.
+    peak_u : numpy.ndarray, optional
+        ``(ny, nx)`` peak ``|u|`` of the run of each admissible start (NaN elsewhere);
+        ``None`` when there was no run.
     """
 
     mode: str
@@ -71,6 +75,7 @@ class AdmissibleSet:
     horizon: float
     dt: float
     info: dict[str, Any] = field(default_factory=dict)
+    peak_u: FloatArray | None = None
 
     @property
     def fraction_admissible(self) -> float:
@@ -138,9 +143,9 @@ def admissible_set(
     """Map the admissible starts of Example A over the ``(x1, x2)`` plane at ``t = 0``.
 
     Each cell centre of the box is checked with :func:`admissibility`; each admissible one is
-    then run for ``horizon`` seconds (:func:`fxtc.simulate`, the plant
-    :class:`fxtc.plants.ExampleA` without fault) to see whether it stays inside the
-    constraint box.
+    then run for ``horizon`` seconds (the plant :class:`fxtc.plants.ExampleA` without fault)
+    to see whether it stays inside the constraint box; the runs go all at once through
+    :func:`fxtc.simulate_many`.
 
     Parameters
     ----------
@@ -158,12 +163,13 @@ def admissible_set(
     reference : callable, optional
         Default ``Sine(0.5, 1.0)``.
     controller_factory : callable, optional
-        Returns the controller to examine; default ``fxtc.presets.example_a(mode)``.
+        Returns the controller to examine, an :class:`fxtc.Controller` or a baseline (what
+        :func:`fxtc.simulate_many` runs); default ``fxtc.presets.example_a(mode)``.
 
     Returns
     -------
     AdmissibleSet
-        The masks and the fractions.
+        The masks, the fractions and the peak ``|u|`` of each run.
 
     Raises
     ------
@@ -195,16 +201,19 @@ def admissible_set(
     for j, v2 in enumerate(x2.tolist()):
         for i, v1 in enumerate(x1.tolist()):
             adm[j, i] = admissibility(ctrl, [v1, v2], *r0, dt=dt).admissible
-    if horizon > 0.0:
-        steps = max(1, round(horizon / dt))
-        t_end = steps * dt
-        for j, i in zip(*np.nonzero(adm), strict=True):
-            start = [float(x1[i]), float(x2[j])]
-            res = simulate(ExampleA(), factory(), start, t_end, dt, ref, progress=False)
-            if len(res):
-                peak = np.max(np.abs(res.x), axis=0)
-                exc[j, i] = bool(np.any(~(peak < np.asarray(kc))))
-            vio[j, i] = res.violation is not None
+    peak_u = np.full(adm.shape, np.nan) if horizon > 0.0 else None
+    rows, cols = np.nonzero(adm)
+    if peak_u is not None and rows.size:
+        t_end = max(1, round(horizon / dt)) * dt
+        starts = np.column_stack([x1[cols], x2[rows]])
+        res = simulate_many(ExampleA(), ctrl, starts, t_end, dt, ref, T0=math.inf, progress=False)
+        met = res.metrics
+        exc[rows, cols] = ~(met["state_margin_min"].to_numpy(dtype=np.float64) > 0.0)
+        vio[rows, cols] = ~np.asarray(res.ok, dtype=bool)
+        peak_u[rows, cols] = np.maximum(
+            np.abs(met["u_min"].to_numpy(dtype=np.float64)),
+            np.abs(met["u_max"].to_numpy(dtype=np.float64)),
+        )
     return AdmissibleSet(
         mode=str(mode),
         x1=x1,
@@ -215,6 +224,7 @@ def admissible_set(
         state_bounds=kc,
         horizon=float(round(horizon / dt) * dt) if horizon > 0.0 else 0.0,
         dt=float(dt),
+        peak_u=peak_u,
     )
 
 
