@@ -10,9 +10,9 @@ from __future__ import annotations
 import json
 import math
 import subprocess
-from collections.abc import Iterable, Mapping, Sequence
+from collections.abc import Callable, Iterable, Mapping, Sequence
 from pathlib import Path
-from typing import Any
+from typing import Any, TypeVar
 
 import numpy as np
 
@@ -219,21 +219,38 @@ def _table(header: Sequence[str], rows: Iterable[Sequence[str]]) -> list[str]:
     return lines
 
 
-def write_admissible(out: Path, sets: Mapping[str, Any]) -> dict[str, Any]:
-    """Write ``admissible.json`` and ``admissible.png``.
+_F = TypeVar("_F", bound=Callable[..., Any])
+
+
+def _writer(**inputs: str) -> Callable[[_F], _F]:
+    """Append the sections of a writer to its docstring: ``out``, its inputs, the document.
 
     Parameters
     ----------
-    out : pathlib.Path
-        Output directory.
-    sets : mapping
-        Output of :func:`fxtc.claims.admissible.admissible_sets`.
+    **inputs : str
+        The description of each mapping the writer takes after ``out``, in order.
 
     Returns
     -------
-    dict
-        The JSON document.
+    callable
+        The decorator; it returns the writer itself, its ``__doc__`` completed.
     """
+    lines = ["Parameters", "----------", "out : pathlib.Path", "    Output directory."]
+    for name, text in inputs.items():
+        lines += [f"{name} : mapping", f"    {text}"]
+    lines += ["", "Returns", "-------", "dict", "    The JSON document."]
+    sections = "\n".join(f"    {line}" if line else "" for line in lines)
+
+    def decorate(fn: _F) -> _F:
+        fn.__doc__ = (fn.__doc__ or "").rstrip() + "\n\n" + sections + "\n"
+        return fn
+
+    return decorate
+
+
+@_writer(sets="Output of :func:`fxtc.claims.admissible.admissible_sets`.")
+def write_admissible(out: Path, sets: Mapping[str, Any]) -> dict[str, Any]:
+    """Write ``admissible.json`` and ``admissible.png``."""
     doc: dict[str, Any] = {"example_a": {}}
     virt = sets["virtual"]
     for mode, (summary, _) in virt.items():
@@ -260,6 +277,11 @@ def write_admissible(out: Path, sets: Mapping[str, Any]) -> dict[str, Any]:
     return doc
 
 
+@_writer(
+    band="Output of :func:`fxtc.claims.band.band_diagnostic`.",
+    sweep="Output of :func:`fxtc.claims.sweep.initial_error_sweep`.",
+    bound="Per mode, output of :func:`fxtc.claims.bound.fixed_time_residual`.",
+)
 def write_fixed_time(
     out: Path, band: Mapping[str, Any], sweep: Mapping[str, Any], bound: Mapping[str, Any]
 ) -> dict[str, Any]:
@@ -268,22 +290,6 @@ def write_fixed_time(
     An existing ``fixed_time.json`` (written by ``fxtc reproduce``) keeps its keys; the
     keys ``band_diagnostic``, ``initial_error_sweep`` and ``bound`` are added or replaced.
     Also writes ``fixed_time_bands.png`` and ``fixed_time_claims.md``.
-
-    Parameters
-    ----------
-    out : pathlib.Path
-        Output directory.
-    band : mapping
-        Output of :func:`fxtc.claims.band.band_diagnostic`.
-    sweep : mapping
-        Output of :func:`fxtc.claims.sweep.initial_error_sweep`.
-    bound : mapping
-        Per mode, output of :func:`fxtc.claims.bound.fixed_time_residual`.
-
-    Returns
-    -------
-    dict
-        The JSON document.
     """
     path = out / "fixed_time.json"
     doc: dict[str, Any] = {}
@@ -385,21 +391,9 @@ def write_fixed_time(
     return doc
 
 
+@_writer(tuning="Output of :func:`fxtc.claims.tuning.tune_all`.")
 def write_pareto(out: Path, tuning: Mapping[str, Any]) -> dict[str, Any]:
-    """Write ``pareto.json``, ``pareto.md`` and ``pareto.png``.
-
-    Parameters
-    ----------
-    out : pathlib.Path
-        Output directory.
-    tuning : mapping
-        Output of :func:`fxtc.claims.tuning.tune_all`.
-
-    Returns
-    -------
-    dict
-        The JSON document.
-    """
+    """Write ``pareto.json``, ``pareto.md`` and ``pareto.png``."""
     ctrls = tuning["controllers"]
     doc = {
         "controllers": {
@@ -498,21 +492,9 @@ def write_pareto(out: Path, tuning: Mapping[str, Any]) -> dict[str, Any]:
     return doc
 
 
+@_writer(rob="Output of :func:`fxtc.claims.robustness.robustness_studies`.")
 def write_robustness(out: Path, rob: Mapping[str, Any]) -> dict[str, Any]:
-    """Write ``robustness.json`` and ``robustness.md``.
-
-    Parameters
-    ----------
-    out : pathlib.Path
-        Output directory.
-    rob : mapping
-        Output of :func:`fxtc.claims.robustness.robustness_studies`.
-
-    Returns
-    -------
-    dict
-        The JSON document.
-    """
+    """Write ``robustness.json`` and ``robustness.md``."""
     _dump(out / "robustness.json", rob)
     lines = [
         "# Robustness",
