@@ -30,6 +30,7 @@ import numpy as np
 import numpy.typing as npt
 
 from fxtc import _checks, _fxtc
+from fxtc._docs import shared_parameters
 from fxtc.ensemble_cluster import shard
 from fxtc.ensemble_loop import PlantView as _Plant
 from fxtc.ensemble_loop import Spec as _Spec
@@ -333,6 +334,7 @@ def _prepare(
     return spec, columns, meta
 
 
+@shared_parameters
 def simulate_many(
     plant: Any,
     controller: Any,
@@ -360,25 +362,7 @@ def simulate_many(
 
     Parameters
     ----------
-    plant : object
-        A plant with ``rhs_many(t, X, U) -> (M, n)`` (and ``measure_many``/
-        ``actuate_many`` when it has ``measure``/``actuate``), such as
-        :class:`fxtc.plants.ExampleA` or :class:`fxtc.plants.Electromechanical` with any
-        fault of :mod:`fxtc.faults` (whose parameters may be arrays of shape ``(M,)``). A
-        plant with only ``rhs(t, x, u)`` works row by row, slowly, with one warning.
-    controller : fxtc.Controller, baseline or dict
-        The configuration (a controller's ``to_config()``); every run starts from the
-        initial state. A baseline of :mod:`fxtc.baselines` or
-        :class:`fxtc.claims.integral.IntegralBaseline` (or its ``to_config()``) runs compiled
-        too; its overridable fields are ``k``, ``tau``, ``kb``, ``c`` and ``ki``.
-    x0 : array_like
-        ``(M, n_x)`` initial physical states.
-    t_end : float
-        Final time, an integer multiple of ``dt`` [s].
-    dt : float
-        Sampling period [s].
-    reference : callable
-        ``reference(t) -> (xd, xd_dot, xd_ddot)``, floats or ``(M,)`` arrays.
+    {plant/ensemble, controller/ensemble, x0/ensemble, t_end, dt, reference/ensemble}
     T0 : float or array_like, optional
         End of the settling window (fault onset) of the metrics, scalar or ``(M,)``;
         default: the plant's fault onset.

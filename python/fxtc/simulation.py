@@ -34,6 +34,7 @@ from typing import Any
 import numpy as np
 
 from fxtc import _checks, _fxtc
+from fxtc._docs import shared_parameters
 from fxtc.errors import BarrierViolation, ConfigError, FxtcError, FxtcWarning, NumericalError
 from fxtc.plants import plant_actuate, plant_measure, plant_rhs
 from fxtc.protocol import StepController
@@ -228,6 +229,7 @@ def _violation(err: FxtcError, t: float, k: int) -> Violation:
     return Violation(t, k, err)
 
 
+@shared_parameters
 def simulate(
     plant: Any,
     controller: StepController,
@@ -243,22 +245,7 @@ def simulate(
 
     Parameters
     ----------
-    plant : object
-        Callable ``f(t, x, u) -> dx/dt`` or object with ``rhs(t, x, u)``; optional
-        ``measure``, ``actuate``, ``state_bounds``, ``fault`` (see :mod:`fxtc.plants`).
-    controller : fxtc.StepController
-        A :class:`fxtc.Controller`, or any controller of the :class:`fxtc.StepController`
-        protocol (``step``, ``z``, ``varrho``, ``theta_hat``, ``filter_state``,
-        ``to_config()``: the reference and the baselines). It is used as it is (not reset)
-        and is left in the state after the last recorded sample.
-    x0 : sequence of float
-        Initial physical state.
-    t_end : float
-        Final time ``> 0`` [s]; must be an integer multiple of ``dt``.
-    dt : float
-        Sampling period ``> 0`` [s].
-    reference : callable
-        ``reference(t) -> (xd, xd_dot, xd_ddot)``, e.g. :class:`Sine`.
+    {plant, controller, x0, t_end, dt, reference}
     substeps : int, optional
         RK4 steps per sampling period (1 to :data:`MAX_SUBSTEPS`, default 1).
     progress : bool or None, optional

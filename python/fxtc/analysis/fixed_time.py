@@ -20,6 +20,7 @@ from typing import Any
 import numpy as np
 
 from fxtc import _checks
+from fxtc._docs import shared_parameters
 from fxtc.analysis.runs import (
     ADMISSIBLE,
     INADMISSIBLE,
@@ -49,6 +50,7 @@ __all__ = [
 DEFAULT_LEVELS = (0.1, 0.2, 0.3, 0.4, 0.5, 0.6, 0.7, 0.8, 0.9, 0.95, 0.99)
 
 
+@shared_parameters
 def surface_start(
     controller: Any,
     z1_0: float,
@@ -71,12 +73,7 @@ def surface_start(
         A controller (reset before and after use).
     z1_0 : float
         The initial tracking error.
-    reference : callable, optional
-        Reference; default ``Sine(0.5, 1.0)``.
-    offsets : float or sequence of float, optional
-        ``offset_i`` for ``i = 2..n`` (one number for all), ``|offset_i| < 1``.
-    dt : float, optional
-        Sampling period passed to the probe (it does not change ``varrho(0)``).
+    {reference/default, offsets, dt/probe}
 
     Returns
     -------
@@ -125,6 +122,7 @@ def _probe_varrho(
     return None
 
 
+@shared_parameters
 def fixed_time_starts(
     controller_factory: Factory,
     levels: Sequence[float] = DEFAULT_LEVELS,
@@ -137,18 +135,14 @@ def fixed_time_starts(
 
     Parameters
     ----------
-    controller_factory : callable
-        Returns a fresh controller.
+    {controller_factory}
     levels : sequence of float
         Distances ``rho = |z_1(0)|/kb_1`` in (0, 1).
     signs : sequence of float, optional
         Signs of ``z_1(0)``.
     offsets : sequence of float, optional
         ``z_i(0)/kb_i`` for ``i >= 2`` (the same for every stage), each in (-1, 1).
-    reference : callable, optional
-        Reference; default ``Sine(0.5, 1.0)``.
-    dt : float, optional
-        Sampling period of the probe.
+    {reference/default, dt/probe}
 
     Returns
     -------
@@ -385,6 +379,7 @@ class FixedTimeResult:
         return {"summary": self.summary(), "bound": self.bound, "kb1": self.kb1, "starts": rows}
 
 
+@shared_parameters
 def fixed_time_check(
     controller_factory: Factory,
     plant_factory: Factory,
@@ -409,8 +404,7 @@ def fixed_time_check(
 
     Parameters
     ----------
-    controller_factory : callable
-        Returns a fresh controller.
+    {controller_factory}
     plant_factory : callable
         Returns a plant whose ``measure`` is the identity (controller coordinates are
         physical coordinates), e.g. :class:`fxtc.plants.ExampleA`.
@@ -420,10 +414,7 @@ def fixed_time_check(
         Length of each run [s] (default 2).
     dt : float, optional
         Sampling period [s] (default 1e-4: starts near the barrier need it).
-    threshold : float, optional
-        Band of the settling time (default 0.05).
-    reference : callable, optional
-        Reference; default ``Sine(0.5, 1.0)``.
+    {threshold, reference/default}
     signs : sequence of float, optional
         Signs of ``z_1(0)`` (default both).
     offsets : sequence of float, optional
@@ -434,8 +425,7 @@ def fixed_time_check(
         ``Vbar`` of the bound (default 1).
     label : str, optional
         Name stored in the result (default: the controller's ``mode``).
-    jobs : int, optional
-        Worker processes (default 1).
+    {jobs}
 
     Returns
     -------

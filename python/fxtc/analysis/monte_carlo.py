@@ -16,6 +16,7 @@ import numpy as np
 import numpy.typing as npt
 
 from fxtc import _checks
+from fxtc._docs import shared_parameters
 from fxtc.analysis.runs import (
     EARLY_WINDOW,
     STATUSES,
@@ -223,6 +224,7 @@ class MonteCarloResult:
         }
 
 
+@shared_parameters
 def monte_carlo_settling(
     controller_factory: Factory,
     plant_factory: Factory,
@@ -239,9 +241,7 @@ def monte_carlo_settling(
 
     Parameters
     ----------
-    controller_factory : callable
-        Returns a fresh controller, e.g. ``functools.partial(fxtc.presets.example_a,
-        "compensated")``.
+    {controller_factory}
     plant_factory : callable
         Returns a plant, e.g. :class:`fxtc.plants.ExampleA` (no fault: the default of
         the paper's plants).
@@ -251,16 +251,10 @@ def monte_carlo_settling(
         ``(low, high)`` per physical state; Example A: ``[(-0.6, 0.6), (-1, 1)]``.
     t_end : float
         Length of each run [s] (an integer multiple of ``dt``).
-    dt : float
-        Sampling period [s].
-    threshold : float, optional
-        Band of the settling time (default 0.05).
+    {dt, threshold}
     seed : int, optional
         Seed of the sampler (default 0).
-    reference : callable, optional
-        ``reference(t) -> (xd, xd_dot, xd_ddot)``; default ``Sine(0.5, 1.0)``.
-    jobs : int, optional
-        Worker processes (default 1: this process).
+    {reference/default, jobs}
 
     Returns
     -------

@@ -32,6 +32,7 @@ import numpy as np
 import numpy.typing as npt
 
 from fxtc import _checks
+from fxtc._docs import shared_parameters
 from fxtc.errors import ConfigError, FxtcWarning, InputError
 from fxtc.plants import plant_measure
 from fxtc.references import Reference, Sine
@@ -246,6 +247,7 @@ class StartOutcome:
         }
 
 
+@shared_parameters
 def simulate_start(
     controller_factory: Factory,
     plant_factory: Factory,
@@ -259,21 +261,10 @@ def simulate_start(
 
     Parameters
     ----------
-    controller_factory : callable
-        ``controller_factory()`` returns a fresh controller (e.g.
-        ``functools.partial(fxtc.presets.example_a, "paper")``).
+    {controller_factory}
     plant_factory : callable
         ``plant_factory()`` returns a plant (e.g. :class:`fxtc.plants.ExampleA`).
-    x0 : sequence of float
-        Initial physical state.
-    t_end : float
-        Final time [s], an integer multiple of ``dt``.
-    dt : float
-        Sampling period [s].
-    threshold : float, optional
-        Band of the settling time (default 0.05).
-    reference : callable, optional
-        ``reference(t) -> (xd, xd_dot, xd_ddot)``; default ``Sine(0.5, 1.0)`` (Example A).
+    {x0, t_end, dt, threshold, reference/default}
 
     Returns
     -------
@@ -332,6 +323,7 @@ def simulate_start(
     )
 
 
+@shared_parameters
 def simulate_starts(
     controller_factory: Factory,
     plant_factory: Factory,
@@ -345,20 +337,12 @@ def simulate_starts(
 
     Parameters
     ----------
-    controller_factory : callable
-        Returns a fresh controller.
+    {controller_factory}
     plant_factory : callable
         Returns a plant.
     starts : sequence of sequence of float
         Initial physical states.
-    t_end : float
-        Final time [s].
-    dt : float
-        Sampling period [s].
-    threshold : float, optional
-        Band of the settling time.
-    reference : callable, optional
-        Reference; default ``Sine(0.5, 1.0)``.
+    {t_end, dt, threshold, reference/default}
 
     Returns
     -------

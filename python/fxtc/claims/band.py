@@ -23,6 +23,7 @@ from typing import Any
 import numpy as np
 import numpy.typing as npt
 
+from fxtc._docs import shared_parameters
 from fxtc.claims.controllers import trajectories_z1
 from fxtc.plants import ExampleA
 from fxtc.simulation import Sine
@@ -99,6 +100,7 @@ def time_per_efold(bands: Sequence[float], t_c: Sequence[float | None]) -> list[
     return out
 
 
+@shared_parameters
 def band_diagnostic(
     families: Sequence[str] = ("paper", "compensated", "blf", "dsc", "integral"),
     *,
@@ -120,10 +122,7 @@ def band_diagnostic(
         Decreasing bands.
     t_end : float
         Horizon [s].
-    dt : float
-        Sampling period [s].
-    reference : callable, optional
-        Default ``Sine(0.5, 1.0)``.
+    {dt, reference/default}
 
     Returns
     -------

@@ -45,6 +45,7 @@ from typing import Any
 import numpy as np
 import numpy.typing as npt
 
+from fxtc._docs import shared_parameters
 from fxtc.ensemble import simulate_many
 
 __all__ = [
@@ -306,6 +307,7 @@ def _rk4(rhs: Callable[..., Any], t: float, X: FloatArray, V: FloatArray, dt: fl
     return out
 
 
+@shared_parameters
 def run_baselines(
     plant: Any,
     bank: BaselineBank,
@@ -321,19 +323,13 @@ def run_baselines(
 
     Parameters
     ----------
-    plant : object
-        A plant with ``rhs_many`` and optionally ``measure_many``/``actuate_many`` and
-        ``state_bounds`` (e.g. :class:`fxtc.plants.ExampleA` with a fault).
+    {plant/many}
     bank : BaselineBank
         The controllers (reset here).
-    x0 : array_like
-        ``(n_x,)`` or ``(M, n_x)`` initial physical states.
+    {x0/many}
     t_end : float
         Final time [s] (rounded to a multiple of `dt`).
-    dt : float
-        Sampling period [s].
-    reference : callable
-        ``reference(t) -> (xd, xd_dot, xd_ddot)``.
+    {dt, reference}
     T0 : float, optional
         Fault onset of the error windows (default ``inf``: no "after" window).
     keep_z1 : bool, optional
@@ -426,6 +422,7 @@ def run_baselines(
     return RunTable(cols, info)
 
 
+@shared_parameters
 def run_law(
     plant: Any,
     config: Mapping[str, Any],
@@ -444,16 +441,10 @@ def run_law(
 
     Parameters
     ----------
-    plant : object
-        A vectorised plant (per-run fault parameters allowed).
+    {plant/many}
     config : mapping
         The controller configuration (``Controller.to_config()``).
-    x0 : array_like
-        ``(n_x,)`` (same start for every run) or ``(M, n_x)``.
-    t_end, dt : float
-        Horizon and sampling period [s].
-    reference : callable
-        ``reference(t) -> (xd, xd_dot, xd_ddot)``.
+    {x0/many, horizon, reference/ensemble}
     overrides : mapping, optional
         Per-run configuration fields, as for ``simulate_many``.
     m : int, optional

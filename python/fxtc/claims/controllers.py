@@ -17,6 +17,7 @@ import numpy as np
 import numpy.typing as npt
 
 from fxtc import presets
+from fxtc._docs import shared_parameters
 from fxtc.baselines import EXAMPLE_A_BLF_GAINS, EXAMPLE_A_DSC_GAINS
 from fxtc.claims.batch import BaselineBank, RunTable, run_baselines, run_law
 from fxtc.claims.integral import EXAMPLE_A_INTEGRAL_GAINS
@@ -64,6 +65,7 @@ def _hand_tuned(family: str, m: int) -> dict[str, npt.NDArray[np.float64]]:
     return g
 
 
+@shared_parameters
 def run_family(
     family: str,
     plant: Any,
@@ -83,14 +85,7 @@ def run_family(
     ----------
     family : str
         One of :data:`FAMILIES`.
-    plant : object
-        Vectorised plant (``rhs_many``).
-    x0 : array_like
-        ``(n,)`` or ``(M, n)`` initial states.
-    t_end, dt : float
-        Horizon and sampling period [s].
-    reference : callable
-        ``reference(t) -> (xd, xd_dot, xd_ddot)``.
+    {plant/many, x0/many, horizon, reference}
     gains : mapping, optional
         Per-run gains ``(M, len)`` (law: configuration fields such as ``c1``; baselines: the
         fields of :data:`fxtc.claims.batch.KINDS`); default the hand-tuned gains.
@@ -127,6 +122,7 @@ def run_family(
     )
 
 
+@shared_parameters
 def trajectories_z1(
     family: str,
     plant: Any,
@@ -143,14 +139,7 @@ def trajectories_z1(
     ----------
     family : str
         One of :data:`FAMILIES`.
-    plant : object
-        Vectorised plant.
-    x0 : array_like
-        ``(M, n)`` initial states.
-    t_end, dt : float
-        Horizon and sampling period [s].
-    reference : callable
-        ``reference(t) -> (xd, xd_dot, xd_ddot)``.
+    {plant/many, x0/many, horizon, reference}
     config : mapping, optional
         Configuration of the law (default the preset of the mode).
 

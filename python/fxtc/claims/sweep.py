@@ -16,6 +16,7 @@ from typing import Any
 import numpy as np
 
 from fxtc import presets
+from fxtc._docs import shared_parameters
 from fxtc.claims.band import settling_times
 from fxtc.claims.batch import BaselineBank, run_baselines
 from fxtc.claims.controllers import LAW_MODES, default_gains
@@ -63,6 +64,7 @@ def sweep_starts(
     return out
 
 
+@shared_parameters
 def initial_error_sweep(
     families: Sequence[str] = ("paper", "compensated", "dsc", "blf", "integral"),
     *,
@@ -83,12 +85,7 @@ def initial_error_sweep(
         ``rho`` levels.
     x2_values : sequence of float
         ``x_2(0)`` values.
-    threshold : float
-        Band of the settling time.
-    t_end, dt : float
-        Horizon and sampling period [s].
-    reference : callable, optional
-        Default ``Sine(0.5, 1.0)``.
+    {threshold, horizon, reference/default}
 
     Returns
     -------

@@ -25,6 +25,7 @@ import numpy as np
 import numpy.typing as npt
 
 from fxtc import faults, plants
+from fxtc._docs import shared_parameters
 from fxtc.claims.controllers import run_family
 from fxtc.simulation import Sine
 
@@ -114,6 +115,7 @@ def _gains_row(gains: dict[str, FloatArray], i: int) -> dict[str, list[float]]:
     return {k: [float(x) for x in v[i]] for k, v in gains.items()}
 
 
+@shared_parameters
 def tune_family(
     family: str,
     budget: int,
@@ -140,8 +142,7 @@ def tune_family(
         Horizon, fault onset and sampling period [s].
     x0 : sequence of float, optional
         Start.
-    reference : callable, optional
-        Default ``Sine(0.5, 1.0)``.
+    {reference/default}
     seed : int, optional
         Seed of the Sobol sequence.
 

@@ -9,7 +9,7 @@ from typing import ClassVar, Protocol, runtime_checkable
 import numpy as np
 
 from fxtc._arguments import PerRun
-from fxtc._docs import documented
+from fxtc._docs import documented, shared_parameters
 from fxtc.faults._params import FloatArray, Param, _check, _param, _scalars, profile_many
 
 __all__ = ["AdditiveFault", "Bias", "Fault", "LossOfEffectiveness", "PaperChi", "Stuck"]
@@ -157,13 +157,13 @@ class AdditiveFault(_ProfiledFault):
         return out
 
 
+@shared_parameters
 class LossOfEffectiveness(_ProfiledFault):
     """Partial loss of actuator effectiveness: ``u_applied = (1 - rho kappa(t)) u``.
 
     Parameters
     ----------
-    profile : callable
-        Time profile ``kappa(t)``.
+    {profile}
     rho : float
         Fraction of effectiveness lost once the fault is fully developed, in ``[0, 1]``.
 
@@ -194,13 +194,13 @@ class LossOfEffectiveness(_ProfiledFault):
         return out
 
 
+@shared_parameters
 class Bias(_ProfiledFault):
     """Actuator bias: ``u_applied = u + kappa(t) b``.
 
     Parameters
     ----------
-    profile : callable
-        Time profile ``kappa(t)``.
+    {profile}
     b : float
         Bias once the fault is fully developed (input units).
     """

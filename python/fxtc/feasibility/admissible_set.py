@@ -11,6 +11,7 @@ import numpy as np
 import numpy.typing as npt
 
 from fxtc import _checks, presets
+from fxtc._docs import shared_parameters
 from fxtc.ensemble import simulate_many
 from fxtc.errors import ConfigError
 from fxtc.feasibility.start import admissibility
@@ -130,6 +131,7 @@ def _centres(lo: float, hi: float, count: int) -> FloatArray:
     return lo + (np.arange(count, dtype=np.float64) + 0.5) * step
 
 
+@shared_parameters
 def admissible_set(
     mode: str = "paper",
     grid: tuple[int, int] = (41, 41),
@@ -160,8 +162,7 @@ def admissible_set(
         Length of each run [s] (default 2; 0 skips the runs and the exceedance figure).
     dt : float, optional
         Sampling period [s] (default 1e-3).
-    reference : callable, optional
-        Default ``Sine(0.5, 1.0)``.
+    {reference/default}
     controller_factory : callable, optional
         Returns the controller to examine, an :class:`fxtc.Controller` or a baseline (what
         :func:`fxtc.simulate_many` runs); default ``fxtc.presets.example_a(mode)``.

@@ -13,6 +13,7 @@ import numpy as np
 import numpy.typing as npt
 
 from fxtc import _checks
+from fxtc._docs import shared_parameters
 from fxtc.analysis import surface_start
 from fxtc.errors import BarrierViolation, ConfigError, FxtcError, FxtcWarning, InputError
 from fxtc.references import Reference, Sine
@@ -110,6 +111,7 @@ def _kb(controller: Any) -> list[float]:
     return [float(v) for v in controller.to_config()["kb"]]
 
 
+@shared_parameters
 def admissibility(
     controller: Any,
     x: Sequence[float],
@@ -138,8 +140,7 @@ def admissibility(
         Reference velocity ``xd_dot(0)``.
     xd_ddot : float, optional
         Reference acceleration (checked, not used by the law; default 0).
-    dt : float, optional
-        Sampling period of the probe (``varrho(0)`` does not depend on it; default 1e-3).
+    {dt/probe}
 
     Returns
     -------
@@ -226,6 +227,7 @@ def admissibility(
     )
 
 
+@shared_parameters
 def admissible_start(
     controller: Any,
     z1_0: float,
@@ -245,13 +247,7 @@ def admissible_start(
         The controller (not changed).
     z1_0 : float
         Initial tracking error, ``|z1_0| < kb_1``.
-    reference : callable, optional
-        ``t -> (xd, xd_dot, xd_ddot)``; default ``Sine(0.5, 1.0)`` (Example A).
-    offsets : float or sequence of float, optional
-        ``offset_i`` for ``i = 2..n`` (one number for all), each ``|offset_i| < 1``
-        (default 0: the start lies on the surfaces ``z_i(0) = 0``).
-    dt : float, optional
-        Sampling period of the probe.
+    {reference/default, offsets, dt/probe}
 
     Returns
     -------

@@ -23,6 +23,7 @@ from typing import Any
 import numpy.typing as npt
 import pandas as pd  # type: ignore[import-untyped, unused-ignore]
 
+from fxtc._docs import shared_parameters
 from fxtc.ensemble import simulate_many
 from fxtc.ensemble_cluster import shard
 from fxtc.errors import FxtcError
@@ -167,6 +168,7 @@ def iter_blocks(
 
 
 # ---------------------------------------------------------------------------- simulate_many
+@shared_parameters
 def simulate_many_on(
     client: Any,
     plant: Any,
@@ -192,8 +194,7 @@ def simulate_many_on(
     ----------
     client : distributed.Client
         The cluster.
-    plant, controller, x0, t_end, dt, reference
-        As for :func:`fxtc.simulate_many`.
+    {plant/ensemble, controller/ensemble, x0/ensemble, t_end, dt, reference/ensemble}
     block_size, threads, retries
         Runs per task, engine threads per task, retries of a failed task.
     **options
