@@ -41,6 +41,7 @@ from typing import Any
 import numpy as np
 
 from fxtc import _checks, _fxtc
+from fxtc._docs import shared_parameters
 from fxtc.ensemble_loop import compiled_spec
 from fxtc.errors import BarrierViolation, ConfigError, FxtcError, FxtcWarning, NumericalError
 from fxtc.plants import plant_actuate, plant_measure, plant_rhs
@@ -291,6 +292,7 @@ def _stop_violation(stop: tuple[str, int, Any] | None, dt: float) -> Violation |
     return _sample_failure(err, t, k)
 
 
+@shared_parameters
 def simulate(
     plant: Any,
     controller: StepController,
@@ -306,22 +308,7 @@ def simulate(
 
     Parameters
     ----------
-    plant : object
-        Callable ``f(t, x, u) -> dx/dt`` or object with ``rhs(t, x, u)``; optional
-        ``measure``, ``actuate``, ``state_bounds``, ``fault`` (see :mod:`fxtc.plants`).
-    controller : fxtc.StepController
-        A :class:`fxtc.Controller`, or any controller of the :class:`fxtc.StepController`
-        protocol (``step``, ``z``, ``varrho``, ``theta_hat``, ``filter_state``,
-        ``to_config()``: the reference and the baselines). It is used as it is (not reset)
-        and is left in the state after the last recorded sample.
-    x0 : sequence of float
-        Initial physical state.
-    t_end : float
-        Final time ``> 0`` [s]; must be an integer multiple of ``dt``.
-    dt : float
-        Sampling period ``> 0`` [s].
-    reference : callable
-        ``reference(t) -> (xd, xd_dot, xd_ddot)``, e.g. :class:`Sine`.
+    {plant, controller, x0, t_end, dt, reference}
     substeps : int, optional
         RK4 steps per sampling period (1 to :data:`MAX_SUBSTEPS`, default 1).
     progress : bool or None, optional
