@@ -18,7 +18,7 @@ use crate::bank::{with_runs, PyBank, Runs, CHUNK};
 use crate::config::parse;
 use crate::dispatch::{with_controller, Inner};
 use crate::errors::{from_config_error, from_state_error, from_step_error, input_error};
-use crate::plant::{axpy, fault_tree, Fault, Plant, SineRef};
+use crate::plant::{axpy, fault_tree, Fault, Held, Plant, SineRef};
 use crate::recorder::{Row, Rows};
 
 /// The plant side of a compiled closed loop: plant, fault, reference and sampling.
@@ -70,6 +70,8 @@ impl Sim {
         let h2 = 0.5 * h;
         let h6 = h / 6.0;
         let (p, f) = (&self.plant, &self.fault);
+        let v = Held::new(v);
+        let v = &v;
         let mut x = x;
         for m in 0..self.substeps {
             let ts = t + m as f64 * h;

@@ -2,6 +2,8 @@
 //! `fxtc.plants` and `fxtc.faults`, read from the tuples their `_compiled()` methods build),
 //! and `_libm_exp`, the C library's `exp` that those Python models share with them.
 
+use std::cell::Cell;
+
 use numpy::{PyArray1, PyReadonlyArray1};
 
 use crate::errors::input_error;
@@ -116,9 +118,42 @@ fn checked(arg: f64) -> Result<f64, ()> {
     }
 }
 
+/// The input held over one sampling period, and its sine once computed: `chi` takes
+/// `sin(u)` of the held input at every RK4 stage, and the value is the same every time.
+#[derive(Debug)]
+pub(crate) struct Held {
+    u: f64,
+    sin: Cell<Option<f64>>,
+}
+
+impl Held {
+    pub(crate) const fn new(u: f64) -> Self {
+        Self {
+            u,
+            sin: Cell::new(None),
+        }
+    }
+
+    /// `sin(u)` as Python's `math.sin` computes it (an error for infinite `u`), from the
+    /// memo when `u` is the held input.
+    #[inline]
+    fn sin(&self, u: f64) -> Result<f64, ()> {
+        if u.to_bits() != self.u.to_bits() {
+            return Ok(checked(u)?.sin());
+        }
+        if let Some(s) = self.sin.get() {
+            return Ok(s);
+        }
+        let s = checked(u)?.sin();
+        self.sin.set(Some(s));
+        Ok(s)
+    }
+}
+
 impl Fault {
-    /// The applied input of run `i`, with the operations of the Python `apply`.
-    fn apply(&self, t: f64, x: &[f64], u: f64, i: usize) -> Result<f64, ()> {
+    /// The applied input of run `i`, with the operations of the Python `apply`; `held` is
+    /// the period's held input (for the memo of its sine).
+    fn apply(&self, t: f64, x: &[f64], u: f64, i: usize, held: &Held) -> Result<f64, ()> {
         Ok(match self {
             Self::None => u,
             Self::Additive {
@@ -133,8 +168,7 @@ impl Fault {
                 } else {
                     let x0 = x.first().copied().unwrap_or(0.0);
                     let x1 = x.get(1).copied().unwrap_or(0.0);
-                    let chi =
-                        gain.at(i) * (x0 * x1 + weight.at(i) * checked(u)?.sin()) + offset.at(i);
+                    let chi = gain.at(i) * (x0 * x1 + weight.at(i) * held.sin(u)?) + offset.at(i);
                     u + kappa * chi
                 }
             }
@@ -150,7 +184,7 @@ impl Fault {
             Self::Composite(parts) => {
                 let mut v = u;
                 for f in parts {
-                    v = f.apply(t, x, v, i)?;
+                    v = f.apply(t, x, v, i, held)?;
                 }
                 v
             }
@@ -182,19 +216,20 @@ impl Plant {
         }
     }
 
-    /// `rhs(t, x, u)` of the Python plant, the same operations in the same order.
+    /// `rhs(t, x, u)` of the Python plant, the same operations in the same order, with
+    /// `u` the held input `held`.
     #[inline]
     pub(crate) fn rhs(
         &self,
         fault: &Fault,
         t: f64,
         x: [f64; 3],
-        u: f64,
+        held: &Held,
         i: usize,
     ) -> Result<[f64; 3], ()> {
         let [x1, x2, x3] = x;
         let n = self.dim();
-        let u = fault.apply(t, x.get(..n).unwrap_or(&x), u, i)?;
+        let u = fault.apply(t, x.get(..n).unwrap_or(&x), held.u, i, held)?;
         Ok(match self {
             Self::ExampleA => [x2 + 0.1 * x1 * x1, 0.1 * x1 * x2 - 0.2 * x1 + u, 0.0],
             Self::Electro {
