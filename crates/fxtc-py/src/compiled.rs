@@ -66,28 +66,77 @@ impl Sim {
     /// One sampling period of RK4 (as `fxtc.simulation` computes it).
     #[inline]
     fn advance(&self, t: f64, x: [f64; 3], v: f64, i: usize) -> Result<[f64; 3], ()> {
+        let [next] = self.advance_lanes(t, [Some(x)], [v], i);
+        next.ok_or(())
+    }
+
+    /// [`Sim::advance`] of `W` runs (global indices `i0 ..`) in lockstep, each RK4 stage for
+    /// every lane before the next stage, so that the lanes' chains overlap; the operations of
+    /// each lane are those of one run (the same bits). A lane given `None` is skipped; a lane
+    /// whose plant fails comes back `None`.
+    #[inline]
+    fn advance_lanes<const W: usize>(
+        &self,
+        t: f64,
+        xs: [Option<[f64; 3]>; W],
+        vs: [f64; W],
+        i0: usize,
+    ) -> [Option<[f64; 3]>; W] {
         let h = self.dt / self.substeps as f64;
         let h2 = 0.5 * h;
         let h6 = h / 6.0;
         let (p, f) = (&self.plant, &self.fault);
-        let v = Held::new(v);
-        let v = &v;
-        let mut x = x;
+        let held = vs.map(Held::new);
+        let mut ok = xs.map(|x| x.is_some());
+        let mut x = xs.map(|x| x.unwrap_or_default());
+        // The derivatives of every lane still going, at time `ts` and at `x`, or at `x + s k`
+        // for `step = Some((s, k))`.
+        type Lanes<const W: usize> = [[f64; 3]; W];
+        let rhs = |ts: f64, x: &Lanes<W>, step: Option<(f64, &Lanes<W>)>, ok: &mut [bool; W]| {
+            let mut out = [[0.0; 3]; W];
+            let lanes = out
+                .iter_mut()
+                .zip(x.iter())
+                .zip(held.iter().zip(ok.iter_mut()));
+            for (q, ((o, xq), (hq, okq))) in lanes.enumerate() {
+                if *okq {
+                    let y = match step {
+                        None => *xq,
+                        Some((s, k)) => axpy(*xq, s, k.get(q).copied().unwrap_or_default()),
+                    };
+                    match p.rhs(f, ts, y, hq, i0 + q) {
+                        Ok(d) => *o = d,
+                        Err(()) => *okq = false,
+                    }
+                }
+            }
+            out
+        };
         for m in 0..self.substeps {
             let ts = t + m as f64 * h;
-            let k1 = p.rhs(f, ts, x, v, i)?;
-            let k2 = p.rhs(f, ts + h2, axpy(x, h2, k1), v, i)?;
-            let k3 = p.rhs(f, ts + h2, axpy(x, h2, k2), v, i)?;
-            let k4 = p.rhs(f, ts + h, axpy(x, h, k3), v, i)?;
-            let ([a, b, c], [p1, q1, r1], [p2, q2, r2]) = (x, k1, k2);
-            let ([p3, q3, r3], [p4, q4, r4]) = (k3, k4);
-            x = [
-                a + h6 * (p1 + 2.0 * (p2 + p3) + p4),
-                b + h6 * (q1 + 2.0 * (q2 + q3) + q4),
-                c + h6 * (r1 + 2.0 * (r2 + r3) + r4),
-            ];
+            let k1 = rhs(ts, &x, None, &mut ok);
+            let k2 = rhs(ts + h2, &x, Some((h2, &k1)), &mut ok);
+            let k3 = rhs(ts + h2, &x, Some((h2, &k2)), &mut ok);
+            let k4 = rhs(ts + h, &x, Some((h, &k3)), &mut ok);
+            for ((xq, (k1, k2)), (k3, k4)) in
+                x.iter_mut().zip(k1.iter().zip(&k2)).zip(k3.iter().zip(&k4))
+            {
+                let ([a, b, c], [p1, q1, r1], [p2, q2, r2]) = (*xq, *k1, *k2);
+                let ([p3, q3, r3], [p4, q4, r4]) = (*k3, *k4);
+                *xq = [
+                    a + h6 * (p1 + 2.0 * (p2 + p3) + p4),
+                    b + h6 * (q1 + 2.0 * (q2 + q3) + q4),
+                    c + h6 * (r1 + 2.0 * (r2 + r3) + r4),
+                ];
+            }
         }
-        Ok(x)
+        let mut out = [None; W];
+        for ((o, xq), okq) in out.iter_mut().zip(x).zip(ok) {
+            if okq {
+                *o = Some(xq);
+            }
+        }
+        out
     }
 
     /// Samples `k0 .. k1` of run `i` (global index; the samples past `steps` are ignored)
@@ -160,12 +209,13 @@ impl Sim {
                 [r; 4],
                 self.dt,
             );
-            for (q, (((sink, (x, xcq)), o), (l, f))) in sinks
+            let mut go = [None; 4];
+            let mut vs = [0.0; 4];
+            for (((sink, (x, xcq)), o), ((l, g), vq)) in sinks
                 .iter_mut()
-                .zip(xs.iter_mut().zip(xc.iter()))
+                .zip(xs.iter().zip(xc.iter()))
                 .zip(out)
-                .zip(live.iter_mut().zip(failed.iter_mut()))
-                .enumerate()
+                .zip(live.iter_mut().zip(go.iter_mut()).zip(vs.iter_mut()))
             {
                 let Some((u, z)) = o else {
                     *l = false;
@@ -176,14 +226,24 @@ impl Sim {
                 sink.keep(k, x.get(..nx).unwrap_or(&**x), xcq, r, u, v);
                 if k == self.steps {
                     *l = false;
-                    continue;
+                } else {
+                    (*g, *vq) = (Some(**x), v);
                 }
-                match self.advance(t, **x, v, i0 + q) {
-                    Ok(next) => **x = next,
-                    Err(()) => {
+            }
+            let next = self.advance_lanes(t, go, vs, i0);
+            for (((sink, x), (g, n)), (l, f)) in sinks
+                .iter_mut()
+                .zip(xs.iter_mut())
+                .zip(go.iter().zip(next))
+                .zip(live.iter_mut().zip(failed.iter_mut()))
+            {
+                match (g, n) {
+                    (Some(_), Some(n)) => **x = n,
+                    (Some(_), None) => {
                         (*f, *l) = (Some(k), false);
                         sink.run.halt(k + 1);
                     }
+                    _ => {}
                 }
             }
         }
