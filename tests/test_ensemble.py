@@ -103,6 +103,39 @@ def test_example_a_equals_simulate_with_fault_and_overrides(engine: str) -> None
     assert res.metrics["violation_stage"][3] == 1
 
 
+def test_groups_of_four_with_stops_equal_the_python_loop(monkeypatch: pytest.MonkeyPatch) -> None:
+    # Ten runs with their own gains: two groups of four that the compiled loop steps in
+    # lockstep, and a tail of two. Runs stop inside their groups at different samples: plant
+    # failures (sin(inf) of chi once the input is stuck at 1.7e308) and a barrier violation
+    # at k = 0.
+    from fxtc import simulation
+
+    cfg = presets.example_a_config()
+    m = 10
+    rng = np.random.default_rng(7)
+    x0 = np.array([0.2, -0.3]) + rng.uniform(-0.05, 0.05, (m, 2))
+    x0[6] = [0.9, 0.0]
+    t_fail = np.full(m, 5.0)
+    t_fail[[1, 5, 9]] = [0.05, 0.3, 0.123]
+    fault = faults.CompositeFault(
+        faults.Stuck(t_fail, 1.7e308),
+        faults.Bias(faults.Abrupt(t_fail), 1.7e308),
+        faults.AdditiveFault(faults.Abrupt(rng.uniform(0.2, 0.6, m))),
+    )
+    plant = plants.ExampleA(fault)
+    c1 = np.array(cfg["c1"])[None, :] * rng.uniform(0.8, 1.2, (m, 1))
+    ref = Sine(0.5, 1.0)
+    res = simulate_many(plant, cfg, x0, 1.0, 1e-3, ref, overrides={"c1": c1}, record_every=1)
+    monkeypatch.setattr(simulation, "_COMPILED", False)
+    stopped = []
+    for i in range(m):
+        single = _single(plant.select(i), dict(cfg, c1=list(c1[i])), x0[i], 1.0, 1e-3, ref)
+        _check_run(res, i, single)
+        if single.violation is not None:
+            stopped.append((i, single.violation.k))
+    assert stopped == [(1, 50), (5, 300), (6, 0), (9, 123)]
+
+
 def test_electromechanical_equals_simulate_with_faults_and_overrides(engine: str) -> None:
     cfg = presets.electromechanical_config()
     m = 4
