@@ -3,7 +3,10 @@
 //! through a [`Sink`] that steps the controller and keeps what the user needs of a sample:
 //!
 //! * `_CompiledRuns`: many runs of a controller bank (`fxtc.simulate_many`), keeping the
-//!   per-run figures and every `every`-th sample of `x`, `v`, `z`;
+//!   per-run figures and every `every`-th sample of `x`, `v`, `z`. The runs go four at a time
+//!   ([`Sim::run4`]): their controllers step together (`Run::step_group`) and their plants
+//!   advance together ([`Sim::advance_lanes`]), so the four runs' dependency chains overlap;
+//!   each run's operations are those of one run alone (the same bits);
 //! * `_CompiledSim`: one run of one controller (`fxtc.simulate`), keeping every signal of
 //!   every sample in [`Rows`].
 
