@@ -399,14 +399,18 @@ def test_ctrl_c_during_reproduce_with_workers_exits_130(tmp_path: Path) -> None:
         "2",
         "--no-figures",
         "--t-end",
-        "20",
+        "400",
     ]
     # Its own process group, signalled as a whole: what Ctrl-C in a terminal does.
     proc = subprocess.Popen(
         cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, start_new_session=True
     )
     assert proc.stdout is not None and proc.stdout.readline().strip() == b"ready"
-    time.sleep(3.0)  # the workers are spawned and busy
+    # The first case's progress line: the workers are spawned and busy with the others
+    # (at t_end = 400 s the whole study takes minutes, so it cannot finish first).
+    assert proc.stderr is not None
+    first = proc.stderr.readline()
+    assert first.startswith(b"[1/"), first
     os.killpg(proc.pid, signal.SIGINT)
     _, err = proc.communicate(timeout=120)
     assert proc.returncode == 130, err[-2000:]
