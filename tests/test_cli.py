@@ -364,7 +364,9 @@ def test_ctrl_c_saves_the_partial_result(
 
 def test_ctrl_c_in_a_real_process_exits_130(tmp_path: Path) -> None:
     scn = tmp_path / "long.toml"
-    scn.write_text("[simulation]\nt_end = 10000.0\n", encoding="utf-8")  # 1.3 GiB: below the limit
+    # 1.3 GiB: below the limit. 200 RK4 steps per sample keep the compiled loop slow enough
+    # that the samples written by the interrupt stay small.
+    scn.write_text("[simulation]\nt_end = 10000.0\nsubsteps = 200\n", encoding="utf-8")
     env = {**os.environ, "PYTHONUNBUFFERED": "1"}
     cmd = [
         sys.executable,
@@ -399,15 +401,15 @@ def test_ctrl_c_during_reproduce_with_workers_exits_130(tmp_path: Path) -> None:
         "2",
         "--no-figures",
         "--t-end",
-        "400",
+        "60",
     ]
     # Its own process group, signalled as a whole: what Ctrl-C in a terminal does.
     proc = subprocess.Popen(
         cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, start_new_session=True
     )
     assert proc.stdout is not None and proc.stdout.readline().strip() == b"ready"
-    # The first case's progress line: the workers are spawned and busy with the others
-    # (at t_end = 400 s the whole study takes minutes, so it cannot finish first).
+    # The first case's progress line: the workers are spawned and busy with the other 22
+    # cases (seconds of work at t_end = 60 s, so the study cannot finish first).
     assert proc.stderr is not None
     first = proc.stderr.readline()
     assert first.startswith(b"[1/"), first
