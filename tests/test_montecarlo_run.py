@@ -236,8 +236,10 @@ def test_cli_resume_skips_finished_blocks(tmp_path: Path) -> None:
 
 @pytest.mark.timeout(120)
 def test_cli_ctrl_c_saves_partial_table(tmp_path: Path) -> None:
+    # Seconds of work after the first block (400 runs of 20 s in blocks of 2), so the run
+    # cannot finish before the signal arrives.
     d = doc(n=400, block_size=2)
-    d["simulation"]["t_end"] = 2.0
+    d["simulation"]["t_end"] = 20.0
     spec = write_spec(tmp_path, d)
     out = tmp_path / "out"
     # The child imports the package the tests run against (installed or editable), never
