@@ -269,7 +269,9 @@ def test_cli_ctrl_c_saves_partial_table(tmp_path: Path) -> None:
     table, meta = read_table(out / "runs.parquet")
     assert meta["status"] == "incomplete"
     assert 0 < len(table) < 400
-    assert list(table["run"]) == list(range(len(table)))
+    # The finished blocks, sorted by run (blocks run in threads, so not always a prefix).
+    runs = list(table["run"])
+    assert runs == sorted(set(runs)) and set(runs) <= set(range(400))
     manifest = json.loads((out / "manifest.json").read_text(encoding="utf-8"))
     assert manifest["status"] == "incomplete" and manifest["interrupted"] is True
     assert "INCOMPLETE" in (out / "summary.md").read_text(encoding="utf-8")
