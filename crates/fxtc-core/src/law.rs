@@ -557,11 +557,7 @@ fn check_inputs(
     max_leak: f64,
     leak_stage: usize,
 ) -> Result<(), StepError> {
-    if math::all_finite_slice(x)
-        & math::all_finite([inputs.xd, inputs.xd_dot, inputs.xd_ddot, dt])
-        & (dt > 0.0)
-        & (dt * max_leak <= 1.0)
-    {
+    if inputs_ok(x, [inputs.xd, inputs.xd_dot, inputs.xd_ddot], dt, max_leak) {
         return Ok(());
     }
     locate_input_error(
@@ -571,6 +567,17 @@ fn check_inputs(
         max_leak,
         leak_stage,
     )
+}
+
+/// The test of [`check_inputs`]: finite `x`, `reference = [xd, xd_dot, xd_ddot]` and `dt`,
+/// `dt > 0` and `dt max_leak <= 1`, as one branch-free expression.
+#[inline(always)]
+pub(super) fn inputs_ok(x: &[f64], reference: [f64; 3], dt: f64, max_leak: f64) -> bool {
+    let [xd, xd_dot, xd_ddot] = reference;
+    math::all_finite_slice(x)
+        & math::all_finite([xd, xd_dot, xd_ddot, dt])
+        & (dt > 0.0)
+        & (dt * max_leak <= 1.0)
 }
 
 /// The first bad input, in the order `x_1..x_n, xd, xd_dot, xd_ddot, dt`.

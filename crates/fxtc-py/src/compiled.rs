@@ -182,8 +182,8 @@ impl Sim {
     /// Returns, per run, the period whose integration failed, if one did.
     fn run4<const N: usize, C: Lane<N>>(
         &self,
-        sinks: [&mut BankSink<'_, N, C>; 4],
-        xs: [&mut [f64; 3]; 4],
+        mut sinks: [&mut BankSink<'_, N, C>; 4],
+        mut xs: [&mut [f64; 3]; 4],
         i0: usize,
         (k0, k1): (u64, u64),
         refs: &[[f64; 3]],
@@ -191,9 +191,6 @@ impl Sim {
         let nx = self.plant.dim();
         let mut failed = [None; 4];
         let mut live = sinks.each_ref().map(|s| s.run.status.is_running());
-        let [s0, s1, s2, s3] = sinks;
-        let [x0, x1, x2, x3] = xs;
-        let (mut sinks, mut xs) = ([s0, s1, s2, s3], [x0, x1, x2, x3]);
         for (k, r) in (k0..k1.min(self.steps + 1)).zip(refs.iter().copied()) {
             if !live.iter().any(|&l| l) {
                 break;

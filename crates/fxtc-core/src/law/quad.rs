@@ -17,7 +17,7 @@ use core::ops::{Add, Mul, Neg, Sub};
 
 use nalgebra::SVector;
 
-use super::{StageParams, Tuning};
+use super::{inputs_ok, StageParams, Tuning};
 use crate::barrier::Exponent;
 use crate::config::Mode;
 use crate::filter;
@@ -200,11 +200,7 @@ pub(crate) fn update4<const N: usize, const L: usize, const D: usize>(
         .zip(xs.iter_mut())
     {
         let row = row.get(..N)?;
-        let inputs_ok = math::all_finite_slice(row)
-            & math::all_finite([r[0], r[1], r[2], dt])
-            & (dt > 0.0)
-            & (dt * t.max_leak <= 1.0);
-        if !(st.initialized && t.order == N && inputs_ok) {
+        if !(st.initialized && t.order == N && inputs_ok(row, *r, dt, t.max_leak)) {
             return None;
         }
         dst.copy_from_slice(row);
