@@ -67,15 +67,27 @@ def _numba_kernel() -> Any:
 
     @nb.njit(inline="always")
     def stage(
-        z: float, kb: float, c1: float, c2: float, alpha: float, beta: float
-    ) -> tuple[float, float, float]:
-        # d = kb^2 - z^2, xi = z / d and the two fixed-time terms of the virtual control.
-        d = kb * kb - z * z
+        i: int, z: float, z_prev: float, d_prev: float, zin: Any, dim: int, th: float, law: Any
+    ) -> tuple[bool, float, float, float]:
+        # Stage i (0-based) of the law: (inside the barrier, D_i, varrho_i, theta_hat_i_dot)
+        # with D_i = kb_i^2 - z_i^2 and xi_i = z_i / D_i; z_prev, d_prev are the z and D of
+        # stage i - 1 (0 and 1 for the first stage, whose coupling term is then 0); law holds
+        # the gains, the exponents, b and the networks.
+        kb, c1, c2, c3, a, gamma, r, alpha, beta, b, centers, counts, eta = law
+        if not abs(z) < kb[i]:
+            return False, 0.0, 0.0, 0.0
+        d = kb[i] * kb[i] - z * z
+        xi = z / d
         az = abs(z)
         sg = 1.0 if z > 0.0 else (-1.0 if z < 0.0 else 0.0)
-        v = -c1 * sg * az**alpha * d ** ((1.0 - alpha) / 2.0)
-        v -= c2 * sg * az ** (2.0 * beta - 1.0) * d ** (1.0 - beta)
-        return d, z / d, v
+        v = -c1[i] * sg * az**alpha * d ** ((1.0 - alpha) / 2.0)
+        v -= c2[i] * sg * az ** (2.0 * beta - 1.0) * d ** (1.0 - beta)
+        p = basis(zin, dim, centers[i], counts[i], eta[i])
+        a2 = 2.0 * a[i] * a[i]
+        v -= (d / d_prev) * z_prev
+        v -= (b * th / a2) * xi * p
+        v -= b * c3[i] * xi
+        return True, d, v, (gamma[i] / a2) * xi * xi * p - 2.0 * r[i] * th
 
     @nb.njit(inline="always")
     def plant(t: float, y1: float, y2: float, u: float, t0: float) -> tuple[float, float]:
@@ -108,6 +120,7 @@ def _numba_kernel() -> Any:
         out: Any,
     ) -> None:
         m = x0.shape[0]
+        law = (kb, c1, c2, c3, a, gamma, r, alpha, beta, b, centers, counts, eta)
         for run_i in nb.prange(m):
             x1 = x0[run_i, 0]
             x2 = x0[run_i, 1]
@@ -139,38 +152,27 @@ def _numba_kernel() -> Any:
                 xd_dot = 0.5 * math.cos(t)
                 # stage 1
                 z1 = x1 - xd
-                if not abs(z1) < kb[0]:
-                    stopped = k
-                    break
-                d1, xi1, v1 = stage(z1, kb[0], c1[0], c2[0], alpha, beta)
                 zin[0] = x1
                 zin[1] = xd
                 zin[2] = xd_dot
-                p1 = basis(zin, 3, centers[0], counts[0], eta[0])
-                a2 = 2.0 * a[0] * a[0]
-                v1 -= (b * th0 / a2) * xi1 * p1
-                v1 -= b * c3[0] * xi1
-                thd0 = (gamma[0] / a2) * xi1 * xi1 * p1 - 2.0 * r[0] * th0
+                ok, d1, v1, thd0 = stage(0, z1, 0.0, 1.0, zin, 3, th0, law)
+                if not ok:
+                    stopped = k
+                    break
                 # stage 2
                 if not init:
                     s2 = v1
                 w = s2 - v1
                 s_dot = -w / tau[0]
                 z2 = x2 - s2
-                if not abs(z2) < kb[1]:
-                    stopped = k
-                    break
-                d2, xi2, u = stage(z2, kb[1], c1[1], c2[1], alpha, beta)
                 zin[0] = x1
                 zin[1] = x2
                 zin[2] = s2
                 zin[3] = s_dot
-                p2 = basis(zin, 4, centers[1], counts[1], eta[1])
-                a2b = 2.0 * a[1] * a[1]
-                u -= (d2 / d1) * z1
-                u -= (b * th1 / a2b) * xi2 * p2
-                u -= b * c3[1] * xi2
-                thd1 = (gamma[1] / a2b) * xi2 * xi2 * p2 - 2.0 * r[1] * th1
+                ok, _, u, thd1 = stage(1, z2, z1, d1, zin, 4, th1, law)
+                if not ok:
+                    stopped = k
+                    break
                 if not (math.isfinite(u) and math.isfinite(v1)):
                     stopped = k
                     break
