@@ -15,8 +15,9 @@ import numpy.typing as npt
 from fxtc import _checks
 from fxtc._docs import shared_parameters
 from fxtc.analysis import surface_start
+from fxtc.analysis.runs import default_reference
 from fxtc.errors import BarrierViolation, ConfigError, FxtcError, FxtcWarning, InputError
-from fxtc.references import Reference, Sine
+from fxtc.references import Reference
 
 if TYPE_CHECKING:
     pass
@@ -279,9 +280,7 @@ def admissible_start(
                 index=i,
                 value=o,
             )
-    ref = reference
-    if ref is None:
-        ref = Sine(0.5, 1.0)
+    ref = default_reference(reference)
     x = surface_start(copy.copy(controller), z1, ref, offsets, dt)
     rep = admissibility(controller, x, *ref(0.0), dt=dt)
     if not rep.admissible:
