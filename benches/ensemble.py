@@ -277,17 +277,21 @@ def figure_bank(runs: int, samples: int) -> None:
     u = np.zeros(runs)
     plant = plants.ExampleA()
     ref = Sine(0.5, 1.0)
-    spent = 0.0
+    spent = []
     for k in range(samples):
         t = k * DT
         xd, xd_dot, xd_ddot = ref(t)
         start = time.perf_counter()
         bank.step(k, t, x, xd, xd_dot, xd_ddot, DT, math.inf, u)
-        spent += time.perf_counter() - start
+        spent.append(time.perf_counter() - start)
         x = x + DT * plant.rhs_many(t, x, u)  # a cheap plant update keeps the states moving
     running = int((bank.status()["code"] == 0).sum())
+    per_step = [s / runs * 1e9 for s in spent]
     print(f"bank: M = {runs}, {samples} samples, one thread ({running} runs still going)")
-    print(f"  per controller step {spent / samples / runs * 1e9:8.1f} ns")
+    print(
+        f"  per controller step {statistics.median(per_step):8.1f} ns   "
+        f"(median of the samples; mean {statistics.fmean(per_step):.1f} ns)"
+    )
 
 
 def _hand_loop(ctrl: Any, t_end: float) -> tuple[list[list[float]], list[float]]:

@@ -244,11 +244,22 @@ impl<const N: usize> Metrics<N> {
 ///
 /// Every lane of a bank must come from a controller with the bank's networks: a lane keeps
 /// its controller's gains and state, not its networks.
-#[derive(Clone, Copy, Debug, PartialEq)]
+///
+/// Two lanes are equal when their gains and states are (a lane's cache of filter factors is
+/// not part of its value).
+#[derive(Clone, Copy, Debug)]
 pub struct LawLane<const N: usize, const L: usize, const D: usize> {
     tuning: Tuning<N>,
     state: State<N>,
+    /// The filter factors of the last four-lane step and its `dt` (NaN before the first).
+    decay: (f64, [f64; N]),
     nets: PhantomData<fn() -> [Rbf<L, D>; N]>,
+}
+
+impl<const N: usize, const L: usize, const D: usize> PartialEq for LawLane<N, L, D> {
+    fn eq(&self, other: &Self) -> bool {
+        self.tuning == other.tuning && self.state == other.state
+    }
 }
 
 impl<const N: usize, const L: usize, const D: usize> LawLane<N, L, D> {
@@ -258,6 +269,7 @@ impl<const N: usize, const L: usize, const D: usize> LawLane<N, L, D> {
         Self {
             tuning: controller.tuning(),
             state: *controller.state(),
+            decay: (f64::NAN, [1.0; N]),
             nets: PhantomData,
         }
     }
@@ -312,7 +324,7 @@ impl<const N: usize, const L: usize, const D: usize> Lane<N> for LawLane<N, L, D
         Ok(out.u)
     }
 
-    #[inline]
+    #[inline(always)]
     fn step4(
         shared: &Self::Shared,
         lanes: [&mut Self; 4],
@@ -322,9 +334,19 @@ impl<const N: usize, const L: usize, const D: usize> Lane<N> for LawLane<N, L, D
         z: &mut [[f64; N]; 4],
     ) -> Option<[f64; 4]> {
         let mut next = lanes.each_ref().map(|l| l.state);
+        // A bank steps with one `dt`: each lane's `exp(-dt/tau_i)` is computed once and
+        // kept (the same bits as computing it at every step).
+        let decays = lanes.each_ref().map(|l| {
+            if l.decay.0.to_bits() == dt.to_bits() {
+                l.decay.1
+            } else {
+                l.tuning.decays(dt)
+            }
+        });
         let u = crate::law::quad::update4(
             shared,
             lanes.each_ref().map(|l| &l.tuning),
+            decays.each_ref(),
             lanes.each_ref().map(|l| &l.state),
             x,
             refs,
@@ -332,8 +354,9 @@ impl<const N: usize, const L: usize, const D: usize> Lane<N> for LawLane<N, L, D
             &mut next,
             z,
         )?;
-        for (lane, state) in lanes.into_iter().zip(next) {
+        for ((lane, state), decay) in lanes.into_iter().zip(next).zip(decays) {
             lane.state = state;
+            lane.decay = (dt, decay);
         }
         Some(u)
     }
@@ -399,7 +422,7 @@ impl<const N: usize, C: Lane<N>> Run<N, C> {
     /// states `x`, as four [`Run::step_sample`] calls would: the same results, statuses and
     /// metrics to the bit. When the four are running it goes through [`Lane::step4`].
     #[allow(clippy::too_many_arguments)]
-    #[inline]
+    #[inline(always)]
     pub fn step_group(
         shared: &C::Shared,
         runs: [&mut Self; 4],
@@ -511,6 +534,7 @@ impl<'a> Sample<'a> {
 /// missing is stopped with [`StepError::InputLength`].
 ///
 /// Returns the number of runs stopped by this sample.
+#[inline(always)]
 pub fn step_block<const N: usize, C: Lane<N>>(
     shared: &C::Shared,
     runs: &mut [Run<N, C>],

@@ -33,7 +33,28 @@ pub fn s_dot(s: f64, varrho_prev: f64, inv_tau: f64) -> f64 {
 #[inline]
 #[must_use]
 pub fn advance(s: f64, varrho_prev: f64, inv_tau: f64, dt: f64) -> f64 {
-    varrho_prev + (s - varrho_prev) * math::exp(-dt * inv_tau)
+    advance_by(s, varrho_prev, decay(inv_tau, dt))
+}
+
+/// The factor `exp(-dt/tau)` by which a sample of length `dt` shrinks the filter error,
+/// given `inv_tau = 1/tau`. A caller that steps with one `dt` can keep it.
+///
+/// ```
+/// use fxtc_core::filter::{advance, advance_by, decay};
+/// let f = decay(1.0 / 0.02, 1e-3);
+/// assert_eq!(advance_by(0.3, -1.0, f), advance(0.3, -1.0, 1.0 / 0.02, 1e-3));
+/// ```
+#[inline]
+#[must_use]
+pub fn decay(inv_tau: f64, dt: f64) -> f64 {
+    math::exp(-dt * inv_tau)
+}
+
+/// [`advance`] with its factor [`decay`] given: `varrho + (s - varrho) decay` (the same bits).
+#[inline]
+#[must_use]
+pub fn advance_by(s: f64, varrho_prev: f64, decay: f64) -> f64 {
+    varrho_prev + (s - varrho_prev) * decay
 }
 
 #[cfg(test)]

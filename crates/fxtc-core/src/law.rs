@@ -95,6 +95,21 @@ impl<const N: usize, const L: usize, const D: usize> Law<N, L, D> {
 }
 
 impl<const N: usize> Tuning<N> {
+    /// The filter factors `exp(-dt/tau_i)` of stages `i = 2..n` at index `i - 1` (index 0,
+    /// and indices from `n` on, hold 1), as [`filter::advance`] computes them.
+    pub(crate) fn decays(&self, dt: f64) -> [f64; N] {
+        let mut out = [1.0; N];
+        for (f, p) in out
+            .iter_mut()
+            .zip(self.params.iter())
+            .take(self.order)
+            .skip(1)
+        {
+            *f = filter::decay(p.inv_tau, dt);
+        }
+        out
+    }
+
     /// The constants of a configuration that [`Config::validate`] accepted.
     pub(crate) fn new<const L: usize, const D: usize>(config: &Config<N, L, D>) -> Self {
         let mut params = [StageParams::default(); N];

@@ -347,7 +347,7 @@ impl<const L: usize, const D: usize> Rbf<L, D> {
     /// node nearest the vertex `S1/d` of the concave exponent, `S1` the sum of the
     /// coordinates), and the exponents of that term and of the first upward ratio; `None` if
     /// a coordinate is not finite.
-    #[inline]
+    #[inline(always)]
     fn grid_start(&self, g: &Grid, z: &SVector<f64, D>) -> Option<(usize, f64, f64)> {
         let (k, h) = (self.k, g.step);
         let dim = self.d as f64;
@@ -356,17 +356,11 @@ impl<const L: usize, const D: usize> Rbf<L, D> {
             return None;
         }
         let pos = (s1 / dim - g.low) / h + 0.5;
+        // floor(pos) clamped to the nodes 0 ..= l - 1 (`pos` is finite or infinite, never
+        // NaN); the clamp and a signed conversion have no branch.
         let last = self.l.saturating_sub(1);
-        let js = if pos >= last as f64 {
-            last
-        } else if pos >= 1.0 {
-            // 1 <= pos < last <= L: the cast truncates to floor(pos), exact in usize.
-            #[allow(clippy::cast_possible_truncation, clippy::cast_sign_loss)]
-            let j = pos as usize;
-            j
-        } else {
-            0
-        };
+        #[allow(clippy::cast_possible_truncation)]
+        let js = usize::try_from(pos.max(0.0).min(last as f64) as i64).unwrap_or(0);
         let d2 = (z - self.centers.get(js)?).norm_squared();
         let gj = g.low + h * js as f64;
         // The first ratios up and down multiply to q: one `exp` and one division.
@@ -401,7 +395,7 @@ impl<const L: usize, const D: usize> Rbf<L, D> {
     ///
     /// `None` unless the centres are a uniform grid and every input is finite (the caller
     /// then evaluates each lane with [`Rbf::p`]).
-    #[inline]
+    #[inline(always)]
     pub(crate) fn p4(&self, z: &[SVector<f64, D>; 4]) -> Option<[f64; 4]> {
         let g = self.grid?;
         let last = self.l.saturating_sub(1);
@@ -428,13 +422,22 @@ impl<const L: usize, const D: usize> Rbf<L, D> {
 
 /// Adds to `acc[j]`, lane by lane, the `count[j]` terms after `first[j]` of a progression
 /// whose ratio starts at `ratio[j]` and is multiplied by `q` from term to term (the loop of
-/// `Rbf::p_grid`). A lane that is done adds `+0`, which leaves a sum of positive terms
-/// unchanged; its term and ratio go on, unused.
-#[inline]
+/// `Rbf::p_grid`). The terms every lane has are added without a test (a loop the compiler
+/// vectorises); past the shortest count, a lane that is done adds `+0`, which leaves a sum
+/// of positive terms unchanged, and its term and ratio go on, unused.
+#[inline(always)]
 fn add_terms(acc: &mut [f64; 4], first: [f64; 4], ratio: [f64; 4], count: [usize; 4], q: f64) {
     let (mut term, mut ratio) = (first, ratio);
+    let fewest = count.iter().copied().min().unwrap_or(0);
     let most = count.iter().copied().max().unwrap_or(0);
-    for it in 0..most {
+    for _ in 0..fewest {
+        for ((t, a), r) in term.iter_mut().zip(acc.iter_mut()).zip(ratio.iter_mut()) {
+            *t *= *r;
+            *a += *t;
+            *r *= q;
+        }
+    }
+    for it in fewest..most {
         for (((t, a), r), &m) in term
             .iter_mut()
             .zip(acc.iter_mut())

@@ -329,3 +329,61 @@ fn four_lanes_step_together_only_on_the_usual_path() {
     );
     assert_eq!(lanes, before);
 }
+
+#[test]
+fn four_lanes_keep_their_filter_factors_only_for_the_same_dt() {
+    // Each lane keeps exp(-dt/tau_i) between four-lane steps; a new dt (or a lane stepped
+    // alone in between) must give what a controller computing it afresh gives.
+    let nets = controller().config().rbf;
+    let mut alone: Vec<C> = (0..4).map(|i| varied(i + 4)).collect();
+    let mut lanes: Vec<LawLane<2, 11, 4>> = alone.iter().map(LawLane::new).collect();
+    let refs = [[0.01, 0.5, 0.0]; 4];
+    let dts = [1e-3, 1e-3, 2e-3, 2e-3, 5e-4, 1e-3, 1e-3, 2.5e-3];
+    for (k, &dt) in dts.iter().enumerate() {
+        let rows: Vec<[f64; 2]> = (0..4).map(|i| state(i, k)).collect();
+        let x = [&rows[0][..], &rows[1][..], &rows[2][..], &rows[3][..]];
+        let mut z = [[0.0; 2]; 4];
+        let together = {
+            let [a, b, c, d] = &mut lanes[..] else {
+                unreachable!()
+            };
+            <LawLane<2, 11, 4> as Lane<2>>::step4(&nets, [a, b, c, d], x, refs, dt, &mut z)
+        };
+        match together {
+            // The first sample initialises the filters lane by lane.
+            None => assert!(k == 0, "sample {k} left the usual path"),
+            Some(u) => {
+                for (j, c) in alone.iter_mut().enumerate() {
+                    let out = c.step(x[j], 0.01, 0.5, 0.0, dt).unwrap();
+                    assert_eq!(out.u.to_bits(), u[j].to_bits(), "lane {j}, sample {k}");
+                    assert_eq!(lanes[j].state(), c.state(), "lane {j}, sample {k}");
+                }
+                continue;
+            }
+        }
+        for ((lane, c), row) in lanes.iter_mut().zip(alone.iter_mut()).zip(&rows) {
+            let mut zs = [0.0; 2];
+            let u = lane.step(&nets, row, refs[0], dt, &mut zs).unwrap();
+            assert_eq!(u, c.step(row, 0.01, 0.5, 0.0, dt).unwrap().u);
+        }
+    }
+    // One lane stepped alone with another dt in between, then four together again.
+    let row = state(0, 99);
+    let mut zs = [0.0; 2];
+    let u = lanes[0].step(&nets, &row, refs[0], 3e-3, &mut zs).unwrap();
+    assert_eq!(u, alone[0].step(&row, 0.01, 0.5, 0.0, 3e-3).unwrap().u);
+    let rows: Vec<[f64; 2]> = (0..4).map(|i| state(i, 100)).collect();
+    let x = [&rows[0][..], &rows[1][..], &rows[2][..], &rows[3][..]];
+    let mut z = [[0.0; 2]; 4];
+    let u = {
+        let [a, b, c, d] = &mut lanes[..] else {
+            unreachable!()
+        };
+        <LawLane<2, 11, 4> as Lane<2>>::step4(&nets, [a, b, c, d], x, refs, 3e-3, &mut z)
+    }
+    .expect("the usual path");
+    for (j, c) in alone.iter_mut().enumerate() {
+        let out = c.step(x[j], 0.01, 0.5, 0.0, 3e-3).unwrap();
+        assert_eq!(out.u.to_bits(), u[j].to_bits(), "lane {j}");
+    }
+}

@@ -4,7 +4,7 @@
 //!
 //! * `_CompiledRuns`: many runs of a controller bank (`fxtc.simulate_many`), keeping the
 //!   per-run figures and every `every`-th sample of `x`, `v`, `z`. The runs go four at a time
-//!   ([`Sim::run4`]): their controllers step together (`Run::step_group`) and their plants
+//!   ([`run4`]): their controllers step together (`Run::step_group`) and their plants
 //!   advance together ([`Sim::advance_lanes`]), so the four runs' dependency chains overlap;
 //!   each run's operations are those of one run alone (the same bits);
 //! * `_CompiledSim`: one run of one controller (`fxtc.simulate`), keeping every signal of
@@ -77,7 +77,7 @@ impl Sim {
     /// every lane before the next stage, so that the lanes' chains overlap; the operations of
     /// each lane are those of one run (the same bits). A lane given `None` is skipped; a lane
     /// whose plant fails comes back `None`.
-    #[inline]
+    #[inline(always)]
     fn advance_lanes<const W: usize>(
         &self,
         t: f64,
@@ -176,79 +176,82 @@ impl Sim {
     }
 }
 
-impl Sim {
-    /// [`Sim::run`] of four bank runs (global indices `i0 .. i0 + 3`) in lockstep: their
-    /// controllers step together through `Run::step_group` (the same bits as one by one).
-    /// Returns, per run, the period whose integration failed, if one did.
-    fn run4<const N: usize, C: Lane<N>>(
-        &self,
-        mut sinks: [&mut BankSink<'_, N, C>; 4],
-        mut xs: [&mut [f64; 3]; 4],
-        i0: usize,
-        (k0, k1): (u64, u64),
-        refs: &[[f64; 3]],
-    ) -> [Option<u64>; 4] {
-        let nx = self.plant.dim();
-        let mut failed = [None; 4];
-        let mut live = sinks.each_ref().map(|s| s.run.status.is_running());
-        for (k, r) in (k0..k1.min(self.steps + 1)).zip(refs.iter().copied()) {
-            if !live.iter().any(|&l| l) {
-                break;
-            }
-            let t = k as f64 * self.dt;
-            let xc = xs.each_ref().map(|x| self.plant.measure(**x));
-            let [a, b, c, d] = &mut sinks;
-            let n = a.run.lane.order();
-            let out = Run::step_group(
-                a.shared,
-                [&mut *a.run, &mut *b.run, &mut *c.run, &mut *d.run],
-                k,
-                t,
-                [a.end, b.end, c.end, d.end],
-                xc.each_ref().map(|x| x.get(..n).unwrap_or(x)),
-                [r; 4],
-                self.dt,
-            );
-            let mut go = [None; 4];
-            let mut vs = [0.0; 4];
-            for (((sink, (x, xcq)), o), ((l, g), vq)) in sinks
-                .iter_mut()
-                .zip(xs.iter().zip(xc.iter()))
-                .zip(out)
-                .zip(live.iter_mut().zip(go.iter_mut()).zip(vs.iter_mut()))
-            {
-                let Some((u, z)) = o else {
-                    *l = false;
-                    continue;
-                };
-                sink.z = z;
-                let v = self.plant.actuate(u);
-                sink.keep(k, x.get(..nx).unwrap_or(&**x), xcq, r, u, v);
-                if k == self.steps {
-                    *l = false;
-                } else {
-                    (*g, *vq) = (Some(**x), v);
-                }
-            }
-            let next = self.advance_lanes(t, go, vs, i0);
-            for (((sink, x), (g, n)), (l, f)) in sinks
-                .iter_mut()
-                .zip(xs.iter_mut())
-                .zip(go.iter().zip(next))
-                .zip(live.iter_mut().zip(failed.iter_mut()))
-            {
-                match (g, n) {
-                    (Some(_), Some(n)) => **x = n,
-                    (Some(_), None) => {
-                        (*f, *l) = (Some(k), false);
-                        sink.run.halt(k + 1);
-                    }
-                    _ => {}
-                }
+/// [`Sim::run`] of four bank runs of `sim` (global indices `i0 .. i0 + 3`) in lockstep: their
+/// controllers step together through `Run::step_group` (the same bits as one by one).
+/// Returns, per run, the period whose integration failed, if one did.
+///
+/// It is compiled twice, for the baseline CPU and for AVX2 with FMA, and the second is
+/// chosen at run time where the CPU has them: wider vectors, the same operations (Rust
+/// never fuses a product and a sum, so no bit changes).
+#[multiversion::multiversion(targets("x86_64+avx2+fma"))]
+fn run4<const N: usize, C: Lane<N>>(
+    sim: &Sim,
+    mut sinks: [&mut BankSink<'_, N, C>; 4],
+    mut xs: [&mut [f64; 3]; 4],
+    i0: usize,
+    (k0, k1): (u64, u64),
+    refs: &[[f64; 3]],
+) -> [Option<u64>; 4] {
+    let nx = sim.plant.dim();
+    let mut failed = [None; 4];
+    let mut live = sinks.each_ref().map(|s| s.run.status.is_running());
+    for (k, r) in (k0..k1.min(sim.steps + 1)).zip(refs.iter().copied()) {
+        if !live.iter().any(|&l| l) {
+            break;
+        }
+        let t = k as f64 * sim.dt;
+        let xc = xs.each_ref().map(|x| sim.plant.measure(**x));
+        let [a, b, c, d] = &mut sinks;
+        let n = a.run.lane.order();
+        let out = Run::step_group(
+            a.shared,
+            [&mut *a.run, &mut *b.run, &mut *c.run, &mut *d.run],
+            k,
+            t,
+            [a.end, b.end, c.end, d.end],
+            xc.each_ref().map(|x| x.get(..n).unwrap_or(x)),
+            [r; 4],
+            sim.dt,
+        );
+        let mut go = [None; 4];
+        let mut vs = [0.0; 4];
+        for (((sink, (x, xcq)), o), ((l, g), vq)) in sinks
+            .iter_mut()
+            .zip(xs.iter().zip(xc.iter()))
+            .zip(out)
+            .zip(live.iter_mut().zip(go.iter_mut()).zip(vs.iter_mut()))
+        {
+            let Some((u, z)) = o else {
+                *l = false;
+                continue;
+            };
+            sink.z = z;
+            let v = sim.plant.actuate(u);
+            sink.keep(k, x.get(..nx).unwrap_or(&**x), xcq, r, u, v);
+            if k == sim.steps {
+                *l = false;
+            } else {
+                (*g, *vq) = (Some(**x), v);
             }
         }
-        failed
+        let next = sim.advance_lanes(t, go, vs, i0);
+        for (((sink, x), (g, n)), (l, f)) in sinks
+            .iter_mut()
+            .zip(xs.iter_mut())
+            .zip(go.iter().zip(next))
+            .zip(live.iter_mut().zip(failed.iter_mut()))
+        {
+            match (g, n) {
+                (Some(_), Some(n)) => **x = n,
+                (Some(_), None) => {
+                    (*f, *l) = (Some(k), false);
+                    sink.run.halt(k + 1);
+                }
+                _ => {}
+            }
+        }
     }
+    failed
 }
 
 /// The sink of one run of `_CompiledRuns`: a bank lane, its figures and its records.
@@ -644,7 +647,7 @@ impl Sim {
                     let mut s2 = sink(2, r2, &mut l2.figures, rx2, rv2, rz2);
                     let mut s3 = sink(3, r3, &mut l3.figures, rx3, rv3, rz3);
                     let xs = [&mut l0.x, &mut l1.x, &mut l2.x, &mut l3.x];
-                    let failed = sim.run4([&mut s0, &mut s1, &mut s2, &mut s3], xs, i0, (k0, k1), refs);
+                    let failed = run4(sim, [&mut s0, &mut s1, &mut s2, &mut s3], xs, i0, (k0, k1), refs);
                     for (lane, f) in [l0, l1, l2, l3].into_iter().zip(failed) {
                         if f.is_some() {
                             lane.failed_at = f;

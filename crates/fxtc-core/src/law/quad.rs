@@ -111,6 +111,7 @@ fn stage<const COUPLED: bool, const L: usize, const D: usize>(
     comp: [bool; 4],
     alpha: V,
     beta_exp: [Exponent; 4],
+    cubes: bool,
     net: &Rbf<L, D>,
     zin: &[SVector<f64, D>; 4],
     pre: &Pre,
@@ -141,10 +142,16 @@ fn stage<const COUPLED: bool, const L: usize, const D: usize>(
     let ln_r = r.map(math::ln);
     let s = sqrt_d.zip(z, libm::copysign);
     let ra = (alpha * ln_r).map(math::exp);
-    let mut rb = r;
-    for ((out, &e), lr) in rb.0.iter_mut().zip(beta_exp.iter()).zip(ln_r.0) {
-        *out = e.eval(*out, lr);
-    }
+    let rb = if cubes {
+        // `Exponent::eval` of `Whole(3)`, lane by lane.
+        r * (r * r)
+    } else {
+        let mut rb = r;
+        for ((out, &e), lr) in rb.0.iter_mut().zip(beta_exp.iter()).zip(ln_r.0) {
+            *out = e.eval(*out, lr);
+        }
+        rb
+    };
     let (pa, pb) = (s * ra, s * rb);
     let fixed_time_alpha = -field(sp, |p| p.c1) * pa;
     let fixed_time_beta = -field(sp, |p| p.c2) * pb;
@@ -167,23 +174,28 @@ fn stage<const COUPLED: bool, const L: usize, const D: usize>(
     // adaptive::theta_hat_dot and adaptive::euler.
     let theta_hat_dot = field(sp, |p| p.adapt_gain) * xi * xi * p - field(sp, |p| p.leak) * th;
     let th_new = th + V::splat(dt) * theta_hat_dot;
-    let ok = varrho.all(f64::is_finite)
-        && th_new.all(|v| v.is_finite() && !(v < 0.0))
-        && pre.s_new.all(f64::is_finite);
+    // Tested without branches: every value finite, and no `Theta_hat` below zero.
+    let ok = math::all_finite_slice(&varrho.0)
+        & math::all_finite_slice(&th_new.0)
+        & math::all_finite_slice(&pre.s_new.0)
+        & th_new.0.iter().fold(true, |ok, &v| ok & !(v < 0.0));
     ok.then_some((xi, varrho, th_new))
 }
 
 /// One sample of four runs sharing `nets`: lane `j` has the constants `tunings[j]`, the
-/// state `states[j]`, the measured state `x[j]` and the reference `refs[j]`.
+/// state `states[j]`, the measured state `x[j]` and the reference `refs[j]`, and
+/// `decays[j]` holds its filter factors `tunings[j].decays(dt)`.
 ///
 /// On success it returns the four controls, writes the four new states into `next` and the
 /// error surfaces `z_1 .. z_N` into `z`; the results are those of four `update_into` calls.
 /// `None` if a lane is not on the usual path (first call, order below `N`, bad input, a
 /// failing stage): `next` and `z` are then to be discarded.
 #[allow(clippy::too_many_arguments)]
+#[inline(always)]
 pub(crate) fn update4<const N: usize, const L: usize, const D: usize>(
     nets: &[Rbf<L, D>; N],
     tunings: [&Tuning<N>; 4],
+    decays: [&[f64; N]; 4],
     states: [&State<N>; 4],
     x: [&[f64]; 4],
     refs: [[f64; 3]; 4],
@@ -208,6 +220,8 @@ pub(crate) fn update4<const N: usize, const L: usize, const D: usize>(
     let comp = tunings.map(|t| t.mode == Mode::Compensated);
     let alpha = V(tunings.map(|t| t.alpha));
     let beta_exp = tunings.map(|t| t.beta_exp);
+    // The paper's beta = 2 in every lane: `r^(2 beta - 1)` is one vector product.
+    let cubes = beta_exp.iter().all(|&e| e == Exponent::Whole(3));
     let xk = |k: usize| V(xs.map(|row| row.get(k).copied().unwrap_or(0.0)));
 
     // Stage 1: z_1 = x_1 - xd, Z_1 = [x_1, xd, xd_dot], ydot_1 = xd_dot.
@@ -231,6 +245,7 @@ pub(crate) fn update4<const N: usize, const L: usize, const D: usize>(
         comp,
         alpha,
         beta_exp,
+        cubes,
         nets.first()?,
         &zin,
         &pre,
@@ -246,16 +261,18 @@ pub(crate) fn update4<const N: usize, const L: usize, const D: usize>(
     for k in 1..N {
         let sp = params(tunings, k)?;
         let inv_tau = field(sp, |p| p.inv_tau);
+        let decay = V(decays.map(|f| f.get(k).copied().unwrap_or(1.0)));
         let s = V(states.map(|st| st.s.get(k - 1).copied().unwrap_or(0.0)));
         let (mut s_dot, mut s_new) = (s, s);
-        for (((sd, sn), vp), it) in s_dot
+        for ((((sd, sn), vp), it), f) in s_dot
             .0
             .iter_mut()
             .zip(s_new.0.iter_mut())
             .zip(varrho_prev.0)
             .zip(inv_tau.0)
+            .zip(decay.0)
         {
-            (*sd, *sn) = (filter::s_dot(*sd, vp, it), filter::advance(*sn, vp, it, dt));
+            (*sd, *sn) = (filter::s_dot(*sd, vp, it), filter::advance_by(*sn, vp, f));
         }
         let pre = Pre {
             z: xk(k) - s,
@@ -280,6 +297,7 @@ pub(crate) fn update4<const N: usize, const L: usize, const D: usize>(
             comp,
             alpha,
             beta_exp,
+            cubes,
             nets.get(k)?,
             &zin,
             &pre,
