@@ -270,27 +270,33 @@ def figure_ensemble(runs: int, t_end: float, threads: int) -> None:
     print(f"  speed vs numba     {nb_run / fx:8.2f} x   (max |max_abs_z1 diff| {diff:.1e})")
 
 
-def figure_bank(runs: int, samples: int) -> None:
+def _bank_round(runs: int, samples: int) -> list[float]:
+    """Per-sample cost of one controller step of a fresh bank of ``runs`` runs, in ns."""
     cfg = presets.example_a_config()
     bank = fxtc._fxtc._ControllerBank(cfg, runs, None, 1)
     x = _x0(runs)
     u = np.zeros(runs)
     plant = plants.ExampleA()
     ref = Sine(0.5, 1.0)
-    spent = []
+    per_step = []
     for k in range(samples):
         t = k * DT
         xd, xd_dot, xd_ddot = ref(t)
         start = time.perf_counter()
         bank.step(k, t, x, xd, xd_dot, xd_ddot, DT, math.inf, u)
-        spent.append(time.perf_counter() - start)
+        per_step.append((time.perf_counter() - start) / runs * 1e9)
         x = x + DT * plant.rhs_many(t, x, u)  # a cheap plant update keeps the states moving
-    running = int((bank.status()["code"] == 0).sum())
-    per_step = [s / runs * 1e9 for s in spent]
-    print(f"bank: M = {runs}, {samples} samples, one thread ({running} runs still going)")
+    if not (bank.status()["code"] == 0).all():
+        raise RuntimeError("a bank run stopped: the figure would not be the usual path")
+    return per_step
+
+
+def figure_bank(runs: int, samples: int, rounds: int = 7) -> None:
+    medians = [statistics.median(_bank_round(runs, samples)) for _ in range(rounds)]
+    print(f"bank: M = {runs}, {samples} samples, one thread, {rounds} rounds (all runs going)")
     print(
-        f"  per controller step {statistics.median(per_step):8.1f} ns   "
-        f"(median of the samples; mean {statistics.fmean(per_step):.1f} ns)"
+        f"  per controller step {statistics.median(medians):8.1f} ns   "
+        f"(median of the rounds' medians; rounds {min(medians):.1f} .. {max(medians):.1f} ns)"
     )
 
 
