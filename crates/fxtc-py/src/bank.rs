@@ -19,6 +19,7 @@ use rayon::prelude::*;
 
 use crate::baseline;
 use crate::config::parse;
+use crate::cpu::wide;
 use crate::dispatch::{with_controller, Inner};
 use crate::errors::{from_step_error, input_error};
 use crate::overrides::{override_error, read_overrides, run_config};
@@ -389,7 +390,7 @@ impl PyBank {
             Some(pool) if m > CHUNK => {
                 pool.install(|| with_runs!(runs, g => par_step(g, &sample, xs, us, zs, n), 0))
             }
-            _ => with_runs!(runs, g => block(&*g.shared, &mut g.runs, 0, &sample, xs, us, zs), 0),
+            _ => with_runs!(runs, g => wide(#[inline(always)] || step_block(&*g.shared, &mut g.runs, 0, &sample, xs, us, zs)), 0),
         });
         Ok(stopped)
     }
@@ -529,22 +530,6 @@ fn metrics_dict<'py, const N: usize, C: Lane<N>>(
     Ok(d)
 }
 
-/// [`step_block`], compiled twice: for the baseline CPU and for AVX2 with FMA, the second
-/// chosen at run time where the CPU has them. The two do the same operations (Rust never
-/// fuses a product and a sum), so the results have the same bits.
-#[multiversion::multiversion(targets("x86_64+avx2+fma"))]
-fn block<'a, const N: usize, C: Lane<N>>(
-    shared: &C::Shared,
-    runs: &mut [Run<N, C>],
-    start: usize,
-    sample: &Sample<'a>,
-    x: &[f64],
-    u: &mut [f64],
-    z: Option<&mut [f64]>,
-) -> usize {
-    step_block(shared, runs, start, sample, x, u, z)
-}
-
 /// Steps all runs in chunks of [`CHUNK`] on the current rayon pool.
 fn par_step<const N: usize, C>(
     group: &mut Group<N, C>,
@@ -568,14 +553,24 @@ where
             .zip(u.par_chunks_mut(CHUNK))
             .zip(z.par_chunks_mut(width))
             .enumerate()
-            .map(|(c, (((r, xs), us), zs))| block(shared, r, c * CHUNK, sample, xs, us, Some(zs)))
+            .map(|(c, (((r, xs), us), zs))| {
+                wide(
+                    #[inline(always)]
+                    || step_block(shared, r, c * CHUNK, sample, xs, us, Some(zs)),
+                )
+            })
             .sum(),
         None => runs
             .par_chunks_mut(CHUNK)
             .zip(x.par_chunks(width))
             .zip(u.par_chunks_mut(CHUNK))
             .enumerate()
-            .map(|(c, ((r, xs), us))| block(shared, r, c * CHUNK, sample, xs, us, None))
+            .map(|(c, ((r, xs), us))| {
+                wide(
+                    #[inline(always)]
+                    || step_block(shared, r, c * CHUNK, sample, xs, us, None),
+                )
+            })
             .sum(),
     }
 }

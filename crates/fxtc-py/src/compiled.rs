@@ -19,6 +19,7 @@ use rayon::prelude::*;
 
 use crate::bank::{with_runs, PyBank, Runs, CHUNK};
 use crate::config::parse;
+use crate::cpu::wide;
 use crate::dispatch::{with_controller, Inner};
 use crate::errors::{from_config_error, from_state_error, from_step_error, input_error};
 use crate::plant::{axpy, fault_tree, Fault, Held, Plant, SineRef};
@@ -179,11 +180,8 @@ impl Sim {
 /// [`Sim::run`] of four bank runs of `sim` (global indices `i0 .. i0 + 3`) in lockstep: their
 /// controllers step together through `Run::step_group` (the same bits as one by one).
 /// Returns, per run, the period whose integration failed, if one did.
-///
-/// It is compiled twice, for the baseline CPU and for AVX2 with FMA, and the second is
-/// chosen at run time where the CPU has them: wider vectors, the same operations (Rust
-/// never fuses a product and a sum, so no bit changes).
-#[multiversion::multiversion(targets("x86_64+avx2+fma"))]
+/// The caller runs it through [`wide`] (`#[inline(always)]` puts it into each copy).
+#[inline(always)]
 fn run4<const N: usize, C: Lane<N>>(
     sim: &Sim,
     mut sinks: [&mut BankSink<'_, N, C>; 4],
@@ -647,7 +645,7 @@ impl Sim {
                     let mut s2 = sink(2, r2, &mut l2.figures, rx2, rv2, rz2);
                     let mut s3 = sink(3, r3, &mut l3.figures, rx3, rv3, rz3);
                     let xs = [&mut l0.x, &mut l1.x, &mut l2.x, &mut l3.x];
-                    let failed = run4(sim, [&mut s0, &mut s1, &mut s2, &mut s3], xs, i0, (k0, k1), refs);
+                    let failed = wide(#[inline(always)] || run4(sim, [&mut s0, &mut s1, &mut s2, &mut s3], xs, i0, (k0, k1), refs));
                     for (lane, f) in [l0, l1, l2, l3].into_iter().zip(failed) {
                         if f.is_some() {
                             lane.failed_at = f;

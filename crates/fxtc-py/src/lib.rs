@@ -37,6 +37,7 @@ mod compiled;
 mod config;
 mod controller;
 mod convert;
+mod cpu;
 mod dispatch;
 mod errors;
 mod overrides;
