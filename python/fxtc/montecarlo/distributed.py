@@ -155,10 +155,10 @@ def iter_blocks(
         for fut in as_completed(futures):  # type: ignore[no-untyped-call, unused-ignore]
             pending.discard(fut)
             b = index[fut.key]
-            if fut.status == "finished":
+            try:
+                # Waits if the result was lost with its worker and is being computed again.
                 outcome = fut.result()
-            else:
-                err = fut.exception()
+            except Exception as err:  # the block's error, after its retries
                 outcome = BlockFailure(b, f"block {b} failed: {type(err).__name__}: {err}")
             fut.release()
             yield b, outcome
