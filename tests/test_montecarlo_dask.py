@@ -132,6 +132,52 @@ def test_lost_worker_blocks_run_again_elsewhere() -> None:
     pd.testing.assert_frame_equal(local, res.table, check_exact=True)
 
 
+class _Future:
+    """A future as `as_completed` may yield it: its status read later can say "lost"."""
+
+    def __init__(self, key: str, status: str, value: Any = None, error: Exception | None = None):
+        self.key, self.status, self._value, self._error = key, status, value, error
+
+    def result(self) -> Any:
+        if self._error is not None:
+            raise self._error
+        return self._value
+
+    def exception(self) -> Exception | None:
+        return self._error
+
+    def release(self) -> None:
+        pass
+
+
+def test_a_result_lost_with_its_worker_is_awaited_not_a_failure(monkeypatch: Any) -> None:
+    # The race of a worker dying after its block finished, before the client fetched the
+    # result: the scheduler computes it again, and the future's status says "lost" meanwhile.
+    from fxtc.montecarlo import distributed as mcd
+    from fxtc.montecarlo.blocks import BlockFailure
+
+    spec = mc.spec_from_dict(doc(n=3, block_size=1))
+    design = mc.sample_design(spec)
+    table = pd.DataFrame({"run": [0]})
+
+    class Client:
+        def map(self, fn: Any, *args: Any, key: list[str], **kw: Any) -> list[_Future]:
+            return [
+                _Future(key[0], "lost", value=table),
+                _Future(key[1], "finished", value=table),
+                _Future(key[2], "error", error=RuntimeError("boom")),
+            ]
+
+        def cancel(self, futures: Any) -> None:
+            pass
+
+    monkeypatch.setattr(distributed, "as_completed", lambda futures: iter(futures))
+    out = dict(mcd.iter_blocks(Client(), spec, design, [0, 1, 2]))
+    assert out[0] is table and out[1] is table
+    assert isinstance(out[2], BlockFailure)
+    assert "block 2 failed: RuntimeError: boom" in str(out[2])
+
+
 def test_simulate_many_on_a_cluster_equals_local(client: Any) -> None:
     import numpy as np
     from fxtc import faults, plants, presets
