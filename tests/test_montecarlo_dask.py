@@ -156,9 +156,10 @@ def test_a_result_lost_with_its_worker_is_awaited_not_a_failure(monkeypatch: Any
     from fxtc.montecarlo import distributed as mcd
     from fxtc.montecarlo.blocks import BlockFailure
 
-    spec = mc.spec_from_dict(doc(n=3, block_size=1))
+    spec = mc.spec_from_dict(doc(n=4, block_size=1))
     design = mc.sample_design(spec)
     table = pd.DataFrame({"run": [0]})
+    cancelled = distributed.client.FutureCancelledError("k3", reason="scheduler-cancel")
 
     class Client:
         def map(self, fn: Any, *args: Any, key: list[str], **kw: Any) -> list[_Future]:
@@ -166,16 +167,18 @@ def test_a_result_lost_with_its_worker_is_awaited_not_a_failure(monkeypatch: Any
                 _Future(key[0], "lost", value=table),
                 _Future(key[1], "finished", value=table),
                 _Future(key[2], "error", error=RuntimeError("boom")),
+                _Future(key[3], "cancelled", error=cancelled),
             ]
 
         def cancel(self, futures: Any) -> None:
             pass
 
     monkeypatch.setattr(distributed, "as_completed", lambda futures: iter(futures))
-    out = dict(mcd.iter_blocks(Client(), spec, design, [0, 1, 2]))
+    out = dict(mcd.iter_blocks(Client(), spec, design, [0, 1, 2, 3]))
     assert out[0] is table and out[1] is table
-    assert isinstance(out[2], BlockFailure)
+    assert isinstance(out[2], BlockFailure) and isinstance(out[3], BlockFailure)
     assert "block 2 failed: RuntimeError: boom" in str(out[2])
+    assert "block 3 failed: FutureCancelledError" in str(out[3])
 
 
 def test_simulate_many_on_a_cluster_equals_local(client: Any) -> None:

@@ -245,8 +245,8 @@ impl<const N: usize> Metrics<N> {
 /// Every lane of a bank must come from a controller with the bank's networks: a lane keeps
 /// its controller's gains and state, not its networks.
 ///
-/// Two lanes are equal when their gains and states are (a lane's cache of filter factors is
-/// not part of its value).
+/// Two lanes are equal when their gains and states are: a lane's cache of filter factors is
+/// not part of its value (`Debug` shows it, so two equal lanes can print differently).
 #[derive(Clone, Copy, Debug)]
 pub struct LawLane<const N: usize, const L: usize, const D: usize> {
     tuning: Tuning<N>,
@@ -534,6 +534,10 @@ impl<'a> Sample<'a> {
 /// missing is stopped with [`StepError::InputLength`].
 ///
 /// Returns the number of runs stopped by this sample.
+///
+/// It is `#[inline(always)]`, as is the four-lane path below it, so that a caller compiled
+/// for more CPU features (a run-time dispatched copy, for example for AVX2) compiles the
+/// whole step for them; the bits do not depend on the features.
 #[inline(always)]
 pub fn step_block<const N: usize, C: Lane<N>>(
     shared: &C::Shared,

@@ -332,10 +332,18 @@ fn four_lanes_step_together_only_on_the_usual_path() {
 
 #[test]
 fn four_lanes_keep_their_filter_factors_only_for_the_same_dt() {
-    // Each lane keeps exp(-dt/tau_i) between four-lane steps; a new dt (or a lane stepped
-    // alone in between) must give what a controller computing it afresh gives.
+    // Four lanes of the paper's beta = 2 (the cube path), and four of mixed exponents.
+    filter_factors_follow_dt(|i| varied(4 * i));
+    filter_factors_follow_dt(|i| varied(i + 4));
+}
+
+/// Each lane keeps exp(-dt/tau_i) between four-lane steps; a new dt (or a lane stepped
+/// alone in between) must give what a controller computing it afresh gives.
+// The body of a test, in a helper: a panic is a failure, as in the tests themselves.
+#[allow(clippy::unwrap_used, clippy::expect_used, clippy::indexing_slicing)]
+fn filter_factors_follow_dt(make: impl Fn(usize) -> C) {
     let nets = controller().config().rbf;
-    let mut alone: Vec<C> = (0..4).map(|i| varied(i + 4)).collect();
+    let mut alone: Vec<C> = (0..4).map(make).collect();
     let mut lanes: Vec<LawLane<2, 11, 4>> = alone.iter().map(LawLane::new).collect();
     let refs = [[0.01, 0.5, 0.0]; 4];
     let dts = [1e-3, 1e-3, 2e-3, 2e-3, 5e-4, 1e-3, 1e-3, 2.5e-3];

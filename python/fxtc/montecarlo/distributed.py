@@ -153,13 +153,14 @@ def iter_blocks(
     pending = set(futures)
     try:
         for fut in as_completed(futures):  # type: ignore[no-untyped-call, unused-ignore]
-            pending.discard(fut)
             b = index[fut.key]
             try:
-                # Waits if the result was lost with its worker and is being computed again.
+                # Waits if the result was lost with its worker and is being computed again
+                # (the block stays pending, so closing the iterator meanwhile cancels it).
                 outcome = fut.result()
-            except Exception as err:  # the block's error, after its retries
+            except Exception as err:  # its error after the retries, a cancellation, a fetch
                 outcome = BlockFailure(b, f"block {b} failed: {type(err).__name__}: {err}")
+            pending.discard(fut)
             fut.release()
             yield b, outcome
     finally:
