@@ -28,15 +28,20 @@ BLOCK = 4096
 def _loop(compiled: bool) -> Iterator[list[int]]:
     """Force the compiled (or the Python) loop; yield the list of compiled runs built."""
     built: list[int] = []
-    real = _fxtc._CompiledSim
+    real = _fxtc._Recorder
 
-    def spy(*args: Any) -> Any:
-        built.append(1)
-        return real(*args)
+    class Spy:
+        def __new__(cls, *args: Any) -> Any:
+            return real(*args)
+
+        @staticmethod
+        def compiled(*args: Any) -> Any:
+            built.append(1)
+            return real.compiled(*args)
 
     with pytest.MonkeyPatch.context() as mp:
         mp.setattr(simulation, "_COMPILED", compiled)
-        mp.setattr(_fxtc, "_CompiledSim", spy)
+        mp.setattr(_fxtc, "_Recorder", Spy)
         yield built
 
 
@@ -324,7 +329,7 @@ def test_compiled_sim_refuses_a_wrong_state_length() -> None:
     cfg = presets.example_a_config()
     state = fxtc.Controller.from_config(cfg).get_state()
     with pytest.raises(fxtc.errors.InputError, match="x0"):
-        _fxtc._CompiledSim(
+        _fxtc._Recorder.compiled(
             cfg,
             state,
             ("example_a",),
@@ -335,3 +340,19 @@ def test_compiled_sim_refuses_a_wrong_state_length() -> None:
             1e-3,
             1,
         )
+
+
+def test_a_recorder_is_fed_one_way_only() -> None:
+    cfg = presets.example_a_config()
+    state = fxtc.Controller.from_config(cfg).get_state()
+    on_plant = _fxtc._Recorder.compiled(
+        cfg, state, ("example_a",), ("none",), (0.5, 1.0, 0.0, 0.0), [0.2, -0.3], 10, 1e-3, 1
+    )
+    with pytest.raises(fxtc.errors.InputError, match="advances on its plant"):
+        on_plant.step([0.2, -0.3], [0.2, -0.3], (0.0, 0.5, 0.0), 1e-3)
+    assert on_plant.rows == 0
+    assert on_plant.advance(3) and on_plant.rows == 3 and on_plant.stopped() is None
+    stepped = _fxtc._Recorder(cfg, state, 4, 2)
+    with pytest.raises(fxtc.errors.InputError, match="no plant"):
+        stepped.advance(3)
+    assert stepped.rows == 0 and stepped.stopped() is None

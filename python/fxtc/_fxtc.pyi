@@ -682,7 +682,7 @@ class StepRecord:
 
 # ------------------------------------------------------------------ many runs (internal)
 
-__all__ += ["_CompiledRuns", "_CompiledSim", "_ControllerBank", "_Recorder", "_libm_exp"]
+__all__ += ["_CompiledRuns", "_ControllerBank", "_Recorder", "_libm_exp"]
 
 @final
 class _ControllerBank:
@@ -824,9 +824,12 @@ class _ControllerBank:
 
 @final
 class _Recorder:
-    """One controller recording a closed-loop run into preallocated rows (internal).
+    """One controller recording a closed-loop run of :func:`fxtc.simulate` (internal).
 
-    :func:`fxtc.simulate` steps it once per sample.
+    Every signal of every sample goes into rows reserved at construction. On a plant
+    written in Python, the loop of :func:`fxtc.simulate` calls :meth:`step` once per
+    sample; on a plant the binding compiles (:meth:`compiled`), :meth:`advance` runs the
+    samples with the operations of that loop (same bits).
 
     Parameters
     ----------
@@ -859,7 +862,56 @@ class _Recorder:
         Returns
         -------
         _Recorder
-            An empty recorder.
+            An empty recorder, stepped from Python.
+        """
+
+    @staticmethod
+    def compiled(
+        cfg: Mapping[str, Any],
+        state: npt.NDArray[np.float64],
+        plant: tuple[Any, ...],
+        fault: tuple[Any, ...],
+        reference: tuple[float, float, float, float],
+        x0: Sequence[float],
+        steps: int,
+        dt: float,
+        substeps: int,
+    ) -> _Recorder:
+        """Build a recorder that advances on a compiled plant, with ``steps + 1`` rows.
+
+        The plant, its fault and the reference are the tuples of
+        ``fxtc.ensemble_loop.compiled_spec``.
+
+        Parameters
+        ----------
+        cfg : Mapping
+            Configuration (``Controller.to_config()``).
+        state : numpy.ndarray
+            Start state (``Controller.get_state()``).
+        plant : tuple
+            Plant description (as for ``_CompiledRuns``).
+        fault : tuple
+            The fault tree (scalar parameters).
+        reference : tuple
+            ``(amplitude, omega, phase, offset)`` of a :class:`fxtc.Sine`.
+        x0 : sequence of float
+            Initial physical state (``n_x`` values).
+        steps : int
+            Number of periods ``N`` (``N + 1`` samples are recorded).
+        dt : float
+            Sampling period [s].
+        substeps : int
+            RK4 steps per period.
+
+        Returns
+        -------
+        _Recorder
+            The run at sample 0.
+
+        Raises
+        ------
+        fxtc.errors.InputError
+            If ``x0`` does not have the plant's ``n_x`` values.
         """
 
     def step(
@@ -889,11 +941,54 @@ class _Recorder:
         -------
         float
             The physical input ``v``.
+
+        Raises
+        ------
+        fxtc.errors.InputError
+            If the recorder is full or advances on a compiled plant.
+        """
+
+    def advance(self, k1: int, tick: Callable[[int], object] | None = None) -> bool:
+        """Run the samples up to ``k1 - 1`` on the compiled plant, in blocks (GIL released).
+
+        Between blocks, signals are checked (a ``KeyboardInterrupt`` leaves the samples of
+        the blocks done recorded) and ``tick`` is called with the number of samples of the
+        block.
+
+        Parameters
+        ----------
+        k1 : int
+            One past the last sample to run (at most ``N + 1``).
+        tick : callable, optional
+            ``tick(samples)``, e.g. a progress bar's ``update``.
+
+        Returns
+        -------
+        bool
+            Whether the run goes on (not stopped, not at its end).
+
+        Raises
+        ------
+        fxtc.errors.InputError
+            If the recorder has no compiled plant.
         """
 
     @property
     def rows(self) -> int:
         """int: Number of rows recorded."""
+
+    def stopped(self) -> tuple[str, int, Any] | None:
+        """Return why the run on the compiled plant stopped.
+
+        Returns
+        -------
+        tuple or None
+            ``None`` if it has not stopped (or has no compiled plant), else
+            ``(kind, k, error)``: ``("step", k, exc)`` (the controller's step of sample
+            ``k`` raised ``exc``), ``("plant", k, None)`` (the integration over period ``k``
+            failed with a math domain error), ``("reference", k, None)`` (the reference
+            failed at sample ``k`` with a math domain error) or ``("full", k, exc)``.
+        """
 
     def last_step(self) -> tuple[Any, Any, tuple[float, float, float]] | None:
         """Return the inputs of the last recorded step.
@@ -1014,134 +1109,6 @@ class _CompiledRuns:
             ``vmin``, ``vmax`` ``(M,)``, ``peak`` ``(M, n_x)``, ``failed_at`` ``(M,)`` (sample
             whose integration failed, or -1), and ``x``, ``v``, ``z`` records ``(M, K, .)``
             (empty without recording).
-        """
-
-@final
-class _CompiledSim:
-    """One closed loop of one controller on a compiled plant, every signal recorded (internal).
-
-    :func:`fxtc.simulate` runs a :class:`fxtc.Controller` on a compiled plant with it.
-
-    The run advances with the operations of the Python loop of :func:`fxtc.simulate`
-    (same bits); the plant, its fault and the reference are the tuples of
-    ``fxtc.ensemble_loop.compiled_spec``.
-
-    Parameters
-    ----------
-    cfg : dict
-        Configuration (``Controller.to_config()``).
-    state : numpy.ndarray
-        Start state (``Controller.get_state()``).
-    plant : tuple
-        Plant description (as for ``_CompiledRuns``).
-    fault : tuple
-        The fault tree (scalar parameters).
-    reference : tuple
-        ``(amplitude, omega, phase, offset)`` of a :class:`fxtc.Sine`.
-    x0 : sequence of float
-        Initial physical state (``n_x`` values).
-    steps : int
-        Number of periods ``N`` (``N + 1`` samples are recorded).
-    dt : float
-        Sampling period [s].
-    substeps : int
-        RK4 steps per period.
-    """
-
-    def __new__(
-        cls,
-        cfg: Mapping[str, Any],
-        state: npt.NDArray[np.float64],
-        plant: tuple[Any, ...],
-        fault: tuple[Any, ...],
-        reference: tuple[float, float, float, float],
-        x0: Sequence[float],
-        steps: int,
-        dt: float,
-        substeps: int,
-    ) -> Self:
-        """Build the controller of ``cfg`` in ``state`` and reserve ``steps + 1`` rows.
-
-        Parameters
-        ----------
-        cfg : Mapping
-            Configuration dict.
-        state : numpy.ndarray
-            State vector.
-        plant : tuple
-            Plant description.
-        fault : tuple
-            Fault tree.
-        reference : tuple
-            Sine parameters.
-        x0 : sequence of float
-            Initial state.
-        steps : int
-            Periods.
-        dt : float
-            Sampling period.
-        substeps : int
-            RK4 steps per period.
-
-        Returns
-        -------
-        _CompiledSim
-            The run at sample 0.
-        """
-
-    def advance(self, k1: int, tick: Callable[[int], object] | None = None) -> bool:
-        """Run the samples up to ``k1 - 1`` in blocks (GIL released for each).
-
-        Between blocks, signals are checked (a ``KeyboardInterrupt`` leaves the samples of
-        the blocks done recorded) and ``tick`` is called with the number of samples of the
-        block.
-
-        Parameters
-        ----------
-        k1 : int
-            One past the last sample to run (at most ``N + 1``).
-        tick : callable, optional
-            ``tick(samples)``, e.g. a progress bar's ``update``.
-
-        Returns
-        -------
-        bool
-            Whether the run goes on (not stopped, not at its end).
-        """
-
-    @property
-    def rows(self) -> int:
-        """int: Number of samples recorded."""
-
-    def stopped(self) -> tuple[str, int, Any] | None:
-        """Return why the run stopped.
-
-        Returns
-        -------
-        tuple or None
-            ``None`` if it has not stopped, else ``(kind, k, error)``: ``("step", k, exc)``
-            (the controller's step of sample ``k`` raised ``exc``), ``("plant", k, None)``
-            (the integration over period ``k`` failed with a math domain error),
-            ``("reference", k, None)`` (the reference failed at sample ``k`` with a math
-            domain error) or ``("full", k, exc)``.
-        """
-
-    def last_step(self) -> tuple[Any, Any, tuple[float, float, float]] | None:
-        """Return the inputs of the last recorded step.
-
-        Returns
-        -------
-        tuple or None
-            ``(state_before, x_ctrl, (xd, xd_dot, xd_ddot))``, ``None`` before any step.
-        """
-
-    def take(self) -> dict[str, npt.NDArray[np.float64]]:
-        """Hand over the recorded samples (nothing is left recorded afterwards).
-
-        Returns
-        -------
-        dict
-            Arrays ``x, x_ctrl, xd, u, v, z, varrho, theta_hat, s`` with one row per sample.
         """
 
 def _libm_exp(x: npt.NDArray[np.float64]) -> npt.NDArray[np.float64]:

@@ -389,7 +389,7 @@ def simulate(
         state = controller.get_state()
         if compiled is not None:
             pspec, fspec, ref = compiled
-            rec = _fxtc._CompiledSim(cfg, state, pspec, fspec, ref, x, steps, dt, substeps)
+            rec = _fxtc._Recorder.compiled(cfg, state, pspec, fspec, ref, x, steps, dt, substeps)
         else:
             rec = _fxtc._Recorder(cfg, state, count, nx)
     rows: dict[str, list[Any]] = {k: [] for k in ("x", "xc", "xd", "u", "v", "z", "vr", "th", "s")}

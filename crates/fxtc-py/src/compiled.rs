@@ -7,8 +7,8 @@
 //!   ([`run4`]): their controllers step together (`Run::step_group`) and their plants
 //!   advance together ([`Sim::advance_lanes`]), so the four runs' dependency chains overlap;
 //!   each run's operations are those of one run alone (the same bits);
-//! * `_CompiledSim`: one run of one controller (`fxtc.simulate`), keeping every signal of
-//!   every sample in [`Rows`].
+//! * [`PlantRun`]: the compiled plant of a `_Recorder`, one run of one controller
+//!   (`fxtc.simulate`) keeping every signal of every sample in [`Rows`].
 
 use fxtc_core::bank::{Lane, Run};
 use fxtc_core::{Controller, StepError, MAX_ORDER};
@@ -18,10 +18,9 @@ use pyo3::types::{PyDict, PyTuple};
 use rayon::prelude::*;
 
 use crate::bank::{with_runs, PyBank, Runs, CHUNK};
-use crate::config::parse;
 use crate::cpu::wide;
 use crate::dispatch::{with_controller, Inner};
-use crate::errors::{from_config_error, from_state_error, from_step_error, input_error};
+use crate::errors::{from_step_error, input_error};
 use crate::plant::{axpy, fault_tree, Fault, Held, Plant, SineRef};
 use crate::recorder::{Row, Rows};
 
@@ -703,11 +702,11 @@ impl Sim {
 
 // ------------------------------------------------------------------------------ one run
 
-/// Samples per block of `_CompiledSim::advance`: the GIL is released for a block, signals
+/// Samples per block of [`PlantRun::advance`]: the GIL is released for a block, signals
 /// are checked and progress reported between blocks.
 const SIM_BLOCK: u64 = 4096;
 
-/// Why the run of `_CompiledSim` stopped.
+/// Why a [`PlantRun`] stopped.
 #[derive(Clone, Copy, Debug)]
 enum Stop {
     /// The controller's step of sample `k` failed.
@@ -720,7 +719,7 @@ enum Stop {
     Full { k: u64 },
 }
 
-/// The sink of `_CompiledSim`: the controller, and every signal of every sample.
+/// The sink of a [`PlantRun`]: the controller, and every signal of every sample.
 struct SimSink<'a, const N: usize, const L: usize, const D: usize> {
     ctrl: &'a mut Controller<N, L, D>,
     rows: &'a mut Rows,
@@ -783,38 +782,10 @@ impl<const N: usize, const L: usize, const D: usize> Sink for SimSink<'_, N, L, 
     }
 }
 
-/// One closed loop of one controller on a compiled plant, every signal recorded (internal).
-///
-/// :func:`fxtc.simulate` runs a :class:`fxtc.Controller` on a compiled plant with it.
-///
-/// The run advances with the operations of the Python loop of :func:`fxtc.simulate`
-/// (same bits); the plant, its fault and the reference are the tuples of
-/// ``fxtc.ensemble_loop.compiled_spec``.
-///
-/// Parameters
-/// ----------
-/// cfg : dict
-///     Configuration (``Controller.to_config()``).
-/// state : numpy.ndarray
-///     Start state (``Controller.get_state()``).
-/// plant : tuple
-///     Plant description (as for ``_CompiledRuns``).
-/// fault : tuple
-///     The fault tree (scalar parameters).
-/// reference : tuple
-///     ``(amplitude, omega, phase, offset)`` of a :class:`fxtc.Sine`.
-/// x0 : sequence of float
-///     Initial physical state (``n_x`` values).
-/// steps : int
-///     Number of periods ``N`` (``N + 1`` samples are recorded).
-/// dt : float
-///     Sampling period [s].
-/// substeps : int
-///     RK4 steps per period.
-#[pyclass(name = "_CompiledSim", module = "fxtc._fxtc")]
-pub(crate) struct PyCompiledSim {
-    ctrl: Inner,
-    rows: Rows,
+/// The compiled plant of a `_Recorder` (`fxtc.simulate` of a `Controller` on a plant the
+/// binding knows): the plant side, its state, the next sample and why the run stopped.
+#[derive(Debug)]
+pub(crate) struct PlantRun {
     sim: Sim,
     x: [f64; 3],
     /// The next sample to run.
@@ -824,17 +795,79 @@ pub(crate) struct PyCompiledSim {
     refs: Vec<[f64; 3]>,
 }
 
-impl PyCompiledSim {
-    /// Samples `k0 .. k1` (GIL released by the caller).
-    fn block(&mut self, k0: u64, k1: u64) {
-        let Self {
-            ctrl,
-            rows,
-            sim,
-            x,
-            stop,
+impl PlantRun {
+    /// The run of `steps` periods from the physical state `x0` (its plant's `n_x` values) on
+    /// the plant, fault and reference tuples of `fxtc.ensemble_loop.compiled_spec`; the plant's
+    /// dimension comes with it.
+    #[allow(clippy::too_many_arguments)] // the Python signature of `_Recorder.compiled`
+    pub(crate) fn new(
+        py: Python<'_>,
+        plant: &Bound<'_, PyAny>,
+        fault: &Bound<'_, PyAny>,
+        reference: (f64, f64, f64, f64),
+        x0: &[f64],
+        steps: u64,
+        dt: f64,
+        substeps: usize,
+    ) -> PyResult<(Self, usize)> {
+        let plant = plant_of(plant)?;
+        let nx = plant.dim();
+        if x0.len() != nx {
+            return Err(input_error(
+                py,
+                &format!("x0: expected {nx} numbers, got {}", x0.len()),
+                "x0",
+            ));
+        }
+        let mut refs = Vec::new();
+        refs.try_reserve_exact(usize::try_from(SIM_BLOCK).unwrap_or(4096))
+            .map_err(|_| pyo3::exceptions::PyMemoryError::new_err("reference block"))?;
+        let run = Self {
+            sim: Sim {
+                plant,
+                fault: fault_tree(fault, 1)?,
+                reference: sine_of(reference),
+                dt,
+                substeps: substeps.max(1),
+                steps,
+            },
+            x: core::array::from_fn(|d| x0.get(d).copied().unwrap_or(0.0)),
+            next: 0,
+            stop: None,
             refs,
-            ..
+        };
+        Ok((run, nx))
+    }
+
+    /// Runs the samples up to `k1 - 1` with the controller `ctrl` into `rows`, in blocks
+    /// (GIL released for each; signals checked and `tick(samples)` called between blocks);
+    /// whether the run goes on.
+    pub(crate) fn advance(
+        &mut self,
+        py: Python<'_>,
+        ctrl: &mut Inner,
+        rows: &mut Rows,
+        k1: u64,
+        tick: Option<&Bound<'_, PyAny>>,
+    ) -> PyResult<bool> {
+        let last = k1.min(self.sim.steps.saturating_add(1));
+        while self.next < last && self.stop.is_none() {
+            let k0 = self.next;
+            let stop = last.min(k0.saturating_add(SIM_BLOCK));
+            py.detach(|| self.block(ctrl, rows, k0, stop));
+            self.next = stop;
+            py.check_signals()?;
+            if let Some(f) = tick {
+                f.call1((stop - k0,))?;
+            }
+        }
+        Ok(self.stop.is_none() && self.next <= self.sim.steps)
+    }
+
+    /// Samples `k0 .. k1` (GIL released by the caller).
+    fn block(&mut self, ctrl: &mut Inner, rows: &mut Rows, k0: u64, k1: u64) {
+        let Self {
+            sim, x, stop, refs, ..
         } = self;
         refs.clear();
         let mut end = k1;
@@ -855,142 +888,9 @@ impl PyCompiledSim {
             }
         }
     }
-}
 
-/// Samples `k0 .. k1` of the run of `_CompiledSim` with the controller `c`.
-#[allow(clippy::too_many_arguments)]
-fn run_one<const N: usize, const L: usize, const D: usize>(
-    sim: &Sim,
-    c: &mut Controller<N, L, D>,
-    rows: &mut Rows,
-    stop: &mut Option<Stop>,
-    x: &mut [f64; 3],
-    k0: u64,
-    k1: u64,
-    refs: &[[f64; 3]],
-) -> Option<u64> {
-    let mut sink = SimSink {
-        ctrl: c,
-        rows,
-        stop,
-        before: [0.0; 2 * MAX_ORDER],
-        z: [0.0; N],
-        varrho: [0.0; N],
-    };
-    sim.run(&mut sink, x, 0, k0, k1, refs)
-}
-
-#[pymethods]
-impl PyCompiledSim {
-    #[new]
-    #[allow(clippy::too_many_arguments)]
-    fn new(
-        py: Python<'_>,
-        cfg: &Bound<'_, PyAny>,
-        state: PyReadonlyArray1<'_, f64>,
-        plant: &Bound<'_, PyAny>,
-        fault: &Bound<'_, PyAny>,
-        reference: (f64, f64, f64, f64),
-        x0: Vec<f64>,
-        steps: u64,
-        dt: f64,
-        substeps: usize,
-    ) -> PyResult<Self> {
-        let plant = plant_of(plant)?;
-        let nx = plant.dim();
-        if x0.len() != nx {
-            return Err(input_error(
-                py,
-                &format!("x0: expected {nx} numbers, got {}", x0.len()),
-                "x0",
-            ));
-        }
-        let parsed = parse(cfg)?;
-        let n = parsed.order;
-        let mut ctrl = Inner::new(&parsed).map_err(|e| from_config_error(py, &e))?;
-        let st = state.as_slice()?;
-        with_controller!(&mut ctrl, c => c.import_state(st))
-            .map_err(|e| from_state_error(py, &e))?;
-        let capacity = steps
-            .checked_add(1)
-            .and_then(|c| usize::try_from(c).ok())
-            .ok_or_else(|| input_error(py, &format!("steps = {steps}: too many"), "steps"))?;
-        let mut refs = Vec::new();
-        refs.try_reserve_exact(usize::try_from(SIM_BLOCK).unwrap_or(4096))
-            .map_err(|_| pyo3::exceptions::PyMemoryError::new_err("reference block"))?;
-        Ok(Self {
-            rows: Rows::new(py, capacity, n, nx, st)?,
-            ctrl,
-            sim: Sim {
-                plant,
-                fault: fault_tree(fault, 1)?,
-                reference: sine_of(reference),
-                dt,
-                substeps: substeps.max(1),
-                steps,
-            },
-            x: core::array::from_fn(|d| x0.get(d).copied().unwrap_or(0.0)),
-            next: 0,
-            stop: None,
-            refs,
-        })
-    }
-
-    /// Run the samples up to ``k1 - 1`` in blocks (GIL released for each).
-    ///
-    /// Between blocks, signals are checked (a ``KeyboardInterrupt`` leaves the samples of
-    /// the blocks done recorded) and ``tick`` is called with the number of samples of the
-    /// block.
-    ///
-    /// Parameters
-    /// ----------
-    /// k1 : int
-    ///     One past the last sample to run (at most ``N + 1``).
-    /// tick : callable, optional
-    ///     ``tick(samples)``, e.g. a progress bar's ``update``.
-    ///
-    /// Returns
-    /// -------
-    /// bool
-    ///     Whether the run goes on (not stopped, not at its end).
-    #[pyo3(signature = (k1, tick=None))]
-    fn advance(
-        &mut self,
-        py: Python<'_>,
-        k1: u64,
-        tick: Option<&Bound<'_, PyAny>>,
-    ) -> PyResult<bool> {
-        let last = k1.min(self.sim.steps.saturating_add(1));
-        while self.next < last && self.stop.is_none() {
-            let k0 = self.next;
-            let stop = last.min(k0.saturating_add(SIM_BLOCK));
-            py.detach(|| self.block(k0, stop));
-            self.next = stop;
-            py.check_signals()?;
-            if let Some(f) = tick {
-                f.call1((stop - k0,))?;
-            }
-        }
-        Ok(self.stop.is_none() && self.next <= self.sim.steps)
-    }
-
-    /// int: Number of samples recorded.
-    #[getter]
-    fn rows(&self) -> usize {
-        self.rows.len()
-    }
-
-    /// Return why the run stopped.
-    ///
-    /// Returns
-    /// -------
-    /// tuple or None
-    ///     ``None`` if it has not stopped, else ``(kind, k, error)``: ``("step", k, exc)``
-    ///     (the controller's step of sample ``k`` raised ``exc``), ``("plant", k, None)``
-    ///     (the integration over period ``k`` failed with a math domain error),
-    ///     ``("reference", k, None)`` (the reference failed at sample ``k`` with a math
-    ///     domain error) or ``("full", k, exc)``.
-    fn stopped<'py>(&self, py: Python<'py>) -> PyResult<Option<Bound<'py, PyTuple>>> {
+    /// Why the run stopped: `None`, or `(kind, k, error)` as `_Recorder.stopped` documents.
+    pub(crate) fn stopped<'py>(&self, py: Python<'py>) -> PyResult<Option<Bound<'py, PyTuple>>> {
         let Some(stop) = self.stop else {
             return Ok(None);
         };
@@ -1019,24 +919,27 @@ impl PyCompiledSim {
             ],
         )?))
     }
+}
 
-    /// Return the inputs of the last recorded step.
-    ///
-    /// Returns
-    /// -------
-    /// tuple or None
-    ///     ``(state_before, x_ctrl, (xd, xd_dot, xd_ddot))``, ``None`` before any step.
-    fn last_step<'py>(&self, py: Python<'py>) -> PyResult<Option<Bound<'py, PyTuple>>> {
-        self.rows.last_step(py)
-    }
-
-    /// Hand over the recorded samples (nothing is left recorded afterwards).
-    ///
-    /// Returns
-    /// -------
-    /// dict
-    ///     Arrays ``x, x_ctrl, xd, u, v, z, varrho, theta_hat, s`` with one row per sample.
-    fn take<'py>(&mut self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
-        self.rows.take(py)
-    }
+/// Samples `k0 .. k1` of a [`PlantRun`] with the controller `c`.
+#[allow(clippy::too_many_arguments)]
+fn run_one<const N: usize, const L: usize, const D: usize>(
+    sim: &Sim,
+    c: &mut Controller<N, L, D>,
+    rows: &mut Rows,
+    stop: &mut Option<Stop>,
+    x: &mut [f64; 3],
+    k0: u64,
+    k1: u64,
+    refs: &[[f64; 3]],
+) -> Option<u64> {
+    let mut sink = SimSink {
+        ctrl: c,
+        rows,
+        stop,
+        before: [0.0; 2 * MAX_ORDER],
+        z: [0.0; N],
+        varrho: [0.0; N],
+    };
+    sim.run(&mut sink, x, 0, k0, k1, refs)
 }

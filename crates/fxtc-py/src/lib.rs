@@ -137,7 +137,6 @@ fn _fxtc(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<bank::PyBank>()?;
     m.add_class::<recorder::PyRecorder>()?;
     m.add_class::<compiled::PyCompiled>()?;
-    m.add_class::<compiled::PyCompiledSim>()?;
     m.add_function(wrap_pyfunction!(plant::libm_exp, m)?)?;
     m.add_function(wrap_pyfunction!(noop, m)?)?;
     m.add_function(wrap_pyfunction!(validate_config, m)?)?;

@@ -1,12 +1,12 @@
 //! `_Recorder`: one controller that writes every recorded signal of a sample into
-//! preallocated rows (internal; `fxtc.simulate` steps it once per sample on a plant written
-//! in Python), and [`Rows`], those rows, which the compiled closed loop of `fxtc.simulate`
-//! (`compiled::PyCompiledSim`) fills as well.
+//! preallocated [`Rows`] (internal). `fxtc.simulate` either steps it once per sample on a
+//! plant written in Python, or lets it advance on a compiled plant (`compiled::PlantRun`).
 
 use numpy::{PyArray1, PyArrayMethods, PyReadonlyArray1};
 use pyo3::prelude::*;
 use pyo3::types::{PyDict, PyList, PyTuple};
 
+use crate::compiled::PlantRun;
 use crate::config::parse;
 use crate::dispatch::{with_controller, Inner};
 use crate::errors::{from_config_error, from_step_error, input_error};
@@ -193,20 +193,7 @@ impl Rows {
     }
 }
 
-/// One controller recording a closed-loop run into preallocated rows (internal).
-///
-/// :func:`fxtc.simulate` steps it once per sample.
-///
-/// Parameters
-/// ----------
-/// cfg : dict
-///     Configuration (``Controller.to_config()``).
-/// state : numpy.ndarray
-///     Start state (``Controller.get_state()``).
-/// capacity : int
-///     Number of rows ``K``.
-/// nx : int
-///     Physical state dimension.
+#[doc = stub_doc!("_Recorder")]
 #[pyclass(name = "_Recorder", module = "fxtc._fxtc")]
 pub(crate) struct PyRecorder {
     ctrl: Inner,
@@ -214,6 +201,36 @@ pub(crate) struct PyRecorder {
     nx: usize,
     rows: Rows,
     scratch: Vec<f64>,
+    /// The compiled plant it advances on, if it has one (else Python steps it).
+    plant: Option<Box<PlantRun>>,
+}
+
+impl PyRecorder {
+    /// The controller of `cfg` in `state`, with `capacity` empty rows for a plant of
+    /// dimension `nx`.
+    fn build(
+        py: Python<'_>,
+        cfg: &Bound<'_, PyAny>,
+        state: &PyReadonlyArray1<'_, f64>,
+        capacity: usize,
+        nx: usize,
+        plant: Option<Box<PlantRun>>,
+    ) -> PyResult<Self> {
+        let parsed = parse(cfg)?;
+        let n = parsed.order;
+        let mut one = Inner::new(&parsed).map_err(|e| from_config_error(py, &e))?;
+        let st = state.as_slice()?;
+        with_controller!(&mut one, c => c.import_state(st))
+            .map_err(|e| crate::errors::from_state_error(py, &e))?;
+        Ok(Self {
+            n,
+            nx,
+            rows: Rows::new(py, capacity, n, nx, st)?,
+            scratch: vec![0.0; nx],
+            ctrl: one,
+            plant,
+        })
+    }
 }
 
 fn read_row(obj: &Bound<'_, PyAny>, out: &mut [f64], name: &str) -> PyResult<()> {
@@ -262,40 +279,33 @@ impl PyRecorder {
         capacity: usize,
         nx: usize,
     ) -> PyResult<Self> {
-        let parsed = parse(cfg)?;
-        let n = parsed.order;
-        let mut one = Inner::new(&parsed).map_err(|e| from_config_error(py, &e))?;
-        let st = state.as_slice()?;
-        with_controller!(&mut one, c => c.import_state(st))
-            .map_err(|e| crate::errors::from_state_error(py, &e))?;
-        Ok(Self {
-            n,
-            nx,
-            rows: Rows::new(py, capacity, n, nx, st)?,
-            scratch: vec![0.0; nx],
-            ctrl: one,
-        })
+        Self::build(py, cfg, &state, capacity, nx, None)
     }
 
-    /// Step and record the next row (nothing is recorded on an error).
-    ///
-    /// Parameters
-    /// ----------
-    /// x : sequence of float
-    ///     Physical state.
-    /// x_ctrl : sequence of float
-    ///     State in controller coordinates.
-    /// refs : tuple of float
-    ///     ``(xd, xd_dot, xd_ddot)``.
-    /// dt : float
-    ///     Sampling period [s].
-    /// actuate : callable, optional
-    ///     ``actuate(u) -> v``; the identity if ``None``.
-    ///
-    /// Returns
-    /// -------
-    /// float
-    ///     The physical input ``v``.
+    #[doc = stub_doc!("_Recorder.compiled")]
+    #[staticmethod]
+    #[allow(clippy::too_many_arguments)] // the Python signature
+    fn compiled(
+        py: Python<'_>,
+        cfg: &Bound<'_, PyAny>,
+        state: PyReadonlyArray1<'_, f64>,
+        plant: &Bound<'_, PyAny>,
+        fault: &Bound<'_, PyAny>,
+        reference: (f64, f64, f64, f64),
+        x0: Vec<f64>,
+        steps: u64,
+        dt: f64,
+        substeps: usize,
+    ) -> PyResult<Self> {
+        let (run, nx) = PlantRun::new(py, plant, fault, reference, &x0, steps, dt, substeps)?;
+        let capacity = steps
+            .checked_add(1)
+            .and_then(|c| usize::try_from(c).ok())
+            .ok_or_else(|| input_error(py, &format!("steps = {steps}: too many"), "steps"))?;
+        Self::build(py, cfg, &state, capacity, nx, Some(Box::new(run)))
+    }
+
+    #[doc = stub_doc!("_Recorder.step")]
     #[pyo3(signature = (x, x_ctrl, refs, dt, actuate=None))]
     fn step(
         &mut self,
@@ -306,6 +316,13 @@ impl PyRecorder {
         dt: f64,
         actuate: Option<&Bound<'_, PyAny>>,
     ) -> PyResult<f64> {
+        if self.plant.is_some() {
+            return Err(input_error(
+                py,
+                "step: this recorder advances on its plant",
+                "step",
+            ));
+        }
         if self.rows.is_full() {
             return Err(input_error(py, "recorder is full", "capacity"));
         }
@@ -371,28 +388,47 @@ impl PyRecorder {
         Ok(v)
     }
 
-    /// int: Number of rows recorded.
+    #[doc = stub_doc!("_Recorder.advance")]
+    #[pyo3(signature = (k1, tick=None))]
+    fn advance(
+        &mut self,
+        py: Python<'_>,
+        k1: u64,
+        tick: Option<&Bound<'_, PyAny>>,
+    ) -> PyResult<bool> {
+        let Self {
+            ctrl, rows, plant, ..
+        } = self;
+        match plant {
+            Some(run) => run.advance(py, ctrl, rows, k1, tick),
+            None => Err(input_error(
+                py,
+                "advance: this recorder has no plant",
+                "plant",
+            )),
+        }
+    }
+
+    #[doc = stub_doc!("_Recorder.rows")]
     #[getter]
     fn rows(&self) -> usize {
         self.rows.len()
     }
 
-    /// Return the inputs of the last recorded step.
-    ///
-    /// Returns
-    /// -------
-    /// tuple or None
-    ///     ``(state_before, x_ctrl, (xd, xd_dot, xd_ddot))``, ``None`` before any step.
+    #[doc = stub_doc!("_Recorder.stopped")]
+    fn stopped<'py>(&self, py: Python<'py>) -> PyResult<Option<Bound<'py, PyTuple>>> {
+        match &self.plant {
+            Some(run) => run.stopped(py),
+            None => Ok(None),
+        }
+    }
+
+    #[doc = stub_doc!("_Recorder.last_step")]
     fn last_step<'py>(&self, py: Python<'py>) -> PyResult<Option<Bound<'py, PyTuple>>> {
         self.rows.last_step(py)
     }
 
-    /// Hand over the recorded rows (the recorder is empty afterwards).
-    ///
-    /// Returns
-    /// -------
-    /// dict
-    ///     Arrays ``x, x_ctrl, xd, u, v, z, varrho, theta_hat, s`` with one row per sample.
+    #[doc = stub_doc!("_Recorder.take")]
     fn take<'py>(&mut self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
         self.rows.take(py)
     }
