@@ -5,6 +5,7 @@ from __future__ import annotations
 import itertools
 import math
 import warnings
+from collections.abc import Iterator
 from pathlib import Path
 from typing import Any
 
@@ -31,6 +32,16 @@ def engine(request: pytest.FixtureRequest, monkeypatch: pytest.MonkeyPatch) -> s
             ensemble, "_compiled_spec", lambda p, r: real(p, r) or pytest.fail("not compiled")
         )
     return str(request.param)
+
+
+@pytest.fixture(params=["best", "baseline"])
+def cpu(request: pytest.FixtureRequest) -> Iterator[str]:
+    """Run a test in the best copy of the hot loops for this CPU, and in the baseline copy."""
+    previous = _fxtc._baseline_cpu_only(request.param == "baseline")
+    try:
+        yield str(request.param)
+    finally:
+        _fxtc._baseline_cpu_only(previous)
 
 
 def _none(v: Any) -> Any:
@@ -83,7 +94,7 @@ def _single(plant: Any, cfg: dict[str, Any], x0: Any, t_end: float, dt: float, r
         return simulate(plant, fxtc.Controller.from_config(cfg), x0, t_end, dt, ref)
 
 
-def test_example_a_equals_simulate_with_fault_and_overrides(engine: str) -> None:
+def test_example_a_equals_simulate_with_fault_and_overrides(engine: str, cpu: str) -> None:
     cfg = presets.example_a_config()
     rng = np.random.default_rng(1)
     m = 6
@@ -103,7 +114,9 @@ def test_example_a_equals_simulate_with_fault_and_overrides(engine: str) -> None
     assert res.metrics["violation_stage"][3] == 1
 
 
-def test_groups_of_four_with_stops_equal_the_python_loop(monkeypatch: pytest.MonkeyPatch) -> None:
+def test_groups_of_four_with_stops_equal_the_python_loop(
+    monkeypatch: pytest.MonkeyPatch, cpu: str
+) -> None:
     # Ten runs with their own gains: two groups of four that the compiled loop steps in
     # lockstep, and a tail of two. Runs stop inside their groups at different samples: plant
     # failures (sin(inf) of chi once the input is stuck at 1.7e308) and a barrier violation
@@ -136,7 +149,7 @@ def test_groups_of_four_with_stops_equal_the_python_loop(monkeypatch: pytest.Mon
     assert stopped == [(1, 50), (5, 300), (6, 0), (9, 123)]
 
 
-def test_electromechanical_equals_simulate_with_faults_and_overrides(engine: str) -> None:
+def test_electromechanical_equals_simulate_with_faults_and_overrides(engine: str, cpu: str) -> None:
     cfg = presets.electromechanical_config()
     m = 4
     x0 = np.array([[0.2, 0.0, 0.0], [0.1, 0.1, 0.0], [-0.1, 0.0, 0.5], [0.3, -0.2, 0.0]])
@@ -224,7 +237,7 @@ def test_block_split_does_not_change_a_bit(engine: str) -> None:
         pd.testing.assert_frame_equal(whole.metrics, frame, check_exact=True)
 
 
-def test_bank_threads_give_identical_bits() -> None:
+def test_bank_threads_give_identical_bits(cpu: str) -> None:
     cfg = presets.example_a_config()
     m = 1000
     rng = np.random.default_rng(3)
@@ -247,6 +260,10 @@ def test_bank_threads_give_identical_bits() -> None:
     for other in outs[1:]:
         for a, b in zip(outs[0], other, strict=True):
             np.testing.assert_array_equal(a, b)
+    for i in (0, 3, 999):  # lanes of the first group of four and of the last
+        ctrl = fxtc.Controller.from_config(cfg)
+        single = [ctrl.step(x[i], 0.0, 0.5, 0.0, 1e-3) for _ in range(20)]
+        np.testing.assert_array_equal(outs[0][0][:, i], single)
 
 
 class _Fragile:

@@ -682,7 +682,7 @@ class StepRecord:
 
 # ------------------------------------------------------------------ many runs (internal)
 
-__all__ += ["_CompiledRuns", "_ControllerBank", "_Recorder", "_libm_exp"]
+__all__ += ["_CompiledRuns", "_ControllerBank", "_Recorder", "_baseline_cpu_only", "_libm_exp"]
 
 @final
 class _ControllerBank:
@@ -1110,6 +1110,25 @@ class _CompiledRuns:
             whose integration failed, or -1), and ``x``, ``v``, ``z`` records ``(M, K, .)``
             (empty without recording).
         """
+
+def _baseline_cpu_only(on: bool) -> bool:
+    """Run the bank and the compiled loops in their baseline x86-64 copy, or in the best one.
+
+    The hot loops of :class:`_ControllerBank` and :class:`_CompiledRuns` have a baseline
+    copy and an AVX2 + FMA copy, which the CPU chooses; both give the same bits. With
+    ``on``, every thread runs the baseline copy, so that tests can compare the two on one
+    machine.
+
+    Parameters
+    ----------
+    on : bool
+        ``True``: the baseline copy; ``False``: the best copy the CPU has (the default).
+
+    Returns
+    -------
+    bool
+        The previous setting.
+    """
 
 def _libm_exp(x: npt.NDArray[np.float64]) -> npt.NDArray[np.float64]:
     """Return ``exp`` of every entry through the platform's C library.

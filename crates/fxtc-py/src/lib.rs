@@ -65,6 +65,13 @@ fn noop(
     0.0
 }
 
+#[doc = stub_doc!("_baseline_cpu_only")]
+#[pyfunction]
+#[pyo3(name = "_baseline_cpu_only")]
+fn baseline_cpu_only(on: bool) -> bool {
+    cpu::set_baseline_only(on)
+}
+
 #[doc = stub_doc!("validate_config")]
 #[pyfunction]
 fn validate_config<'py>(cfg: &Bound<'py, PyAny>) -> PyResult<Bound<'py, PyDict>> {
@@ -139,6 +146,7 @@ fn _fxtc(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<compiled::PyCompiled>()?;
     m.add_function(wrap_pyfunction!(plant::libm_exp, m)?)?;
     m.add_function(wrap_pyfunction!(noop, m)?)?;
+    m.add_function(wrap_pyfunction!(baseline_cpu_only, m)?)?;
     m.add_function(wrap_pyfunction!(validate_config, m)?)?;
     m.add_function(wrap_pyfunction!(preset_config, m)?)?;
     m.add("__version__", env!("CARGO_PKG_VERSION"))?;
