@@ -181,11 +181,10 @@ def test_a_result_lost_with_its_worker_is_awaited_not_a_failure(monkeypatch: Any
     assert "block 3 failed: FutureCancelledError" in str(out[3])
 
 
-def test_simulate_many_on_a_cluster_equals_local(client: Any) -> None:
+def test_simulate_many_in_blocks_on_a_cluster_equals_local(client: Any) -> None:
     import numpy as np
     from fxtc import faults, plants, presets
     from fxtc.ensemble import simulate_many
-    from fxtc.montecarlo.distributed import simulate_many_on
     from fxtc.simulation import Sine
 
     m = 10
@@ -198,8 +197,10 @@ def test_simulate_many_on_a_cluster_equals_local(client: Any) -> None:
     c1[:, 0] = np.linspace(1.5, 2.5, m)
     kw: dict[str, Any] = {"T0": t0, "overrides": {"c1": c1}}
     local = simulate_many(plant, cfg, x0, 0.3, 1e-3, Sine(0.5, 1.0), progress=False, **kw)
-    remote = simulate_many_on(client, plant, cfg, x0, 0.3, 1e-3, Sine(0.5, 1.0), block_size=3, **kw)
-    pd.testing.assert_frame_equal(local.metrics, remote, check_exact=True)
+    remote = simulate_many(
+        plant, cfg, x0, 0.3, 1e-3, Sine(0.5, 1.0), client=client, block_size=3, **kw
+    )
+    pd.testing.assert_frame_equal(local.metrics, remote.metrics, check_exact=True)
 
 
 def test_simulate_many_with_a_client_equals_local(client: Any) -> None:

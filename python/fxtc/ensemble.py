@@ -351,14 +351,14 @@ def simulate_many(
     substeps: int = 1,
     memory_limit: float | None = None,
     client: Any = None,
+    block_size: int = 1024,
 ) -> EnsembleResult:
     """Run ``M`` closed loops of one plant and one controller configuration.
 
-    With ``client`` (a ``distributed.Client``) the runs are cut into blocks, one dask task
-    per block, and each block runs this function inside a worker
-    (:func:`fxtc.montecarlo.distributed.simulate_many_on` runs the same code): the metrics
-    table is the local one to the last bit and in run order. Every input is checked here
-    before anything is sent.
+    With ``client`` (a ``distributed.Client``) the runs are cut into blocks of
+    ``block_size``, one dask task per block (:func:`fxtc.ensemble_cluster.shard`), and each
+    block runs this function inside a worker: the metrics table is the local one to the last
+    bit and in run order. Every input is checked here before anything is sent.
 
     Parameters
     ----------
@@ -385,6 +385,8 @@ def simulate_many(
         Run the blocks on this dask cluster (``threads`` is then the engine threads of each
         task, default 1); ``None`` (the default) runs here on local threads. dask is an
         optional dependency: ``pip install "fxtc[distributed]"``.
+    block_size : int, optional
+        Runs per dask task with ``client`` (default 1024); the table does not depend on it.
 
     Returns
     -------
@@ -397,7 +399,8 @@ def simulate_many(
         Bad ``x0``, ``t_end``, ``dt``, ``substeps``, ``record_every``, ``T0``, an
         override of the wrong shape or with an invalid value (``overrides.c1[17, 0] = -1:
         must be > 0``), or a memory estimate above the limit, or ``record_every`` with a
-        ``client`` (trajectories stay local). Nothing has run then.
+        ``client`` (trajectories stay local), or a ``block_size`` below 1 with a
+        ``client``. Nothing has run then.
     """
     if client is not None and record_every:
         raise ConfigError(
@@ -418,7 +421,7 @@ def simulate_many(
         memory_limit=memory_limit,
     )
     if client is not None:
-        return _on_cluster(client, spec, threads, plant, meta, T0, overrides)
+        return _on_cluster(client, spec, threads, block_size, plant, meta, T0, overrides)
     m = spec.x0.shape[0]
     workers = threads or os.cpu_count() or 1
     stop = spec.stop
@@ -459,6 +462,7 @@ def _on_cluster(
     client: Any,
     spec: _Spec,
     threads: int | None,
+    block_size: int,
     plant: Any,
     meta: dict[str, Any],
     T0: float | npt.ArrayLike | None,
@@ -467,7 +471,9 @@ def _on_cluster(
     """Run the checked runs of ``spec`` on a dask cluster (metrics only)."""
     arguments = {"plant": plant, "controller": meta["cfg"], "t_end": meta["t_end"], "dt": spec.dt}
     arguments.update(reference=spec.reference, T0=T0, overrides=overrides, substeps=spec.substeps)
-    frame = shard(simulate_many, client, spec.x0, arguments, threads=threads or 1)
+    frame = shard(
+        simulate_many, client, spec.x0, arguments, block_size=block_size, threads=threads or 1
+    )
     info = {
         "plant": type(plant).__name__,
         "mode": meta["cfg"].get("mode"),

@@ -17,20 +17,16 @@ no more.
 
 from __future__ import annotations
 
-from collections.abc import Callable, Iterator, Sequence
+from collections.abc import Iterator, Sequence
 from typing import Any
 
-import numpy.typing as npt
 import pandas as pd  # type: ignore[import-untyped, unused-ignore]
 
-from fxtc._docs import shared_parameters
-from fxtc.ensemble import simulate_many
-from fxtc.ensemble_cluster import shard
 from fxtc.errors import FxtcError
 from fxtc.montecarlo.blocks import BlockFailure, BlockTimeout, block_rows, run_block
 from fxtc.montecarlo.spec import MonteCarloSpec
 
-__all__ = ["SchedulerUnreachable", "block_key", "connect", "iter_blocks", "simulate_many_on"]
+__all__ = ["SchedulerUnreachable", "block_key", "connect", "iter_blocks"]
 
 #: Default bound [s] on reaching a scheduler.
 CONNECT_TIMEOUT = 10.0
@@ -166,56 +162,3 @@ def iter_blocks(
     finally:
         if pending:
             client.cancel(list(pending))
-
-
-# ---------------------------------------------------------------------------- simulate_many
-@shared_parameters
-def simulate_many_on(
-    client: Any,
-    plant: Any,
-    controller: Any,
-    x0: npt.ArrayLike,
-    t_end: float,
-    dt: float,
-    reference: Callable[[float], Any],
-    *,
-    block_size: int = 1024,
-    threads: int = 1,
-    retries: int = 2,
-    **options: Any,
-) -> pd.DataFrame:
-    """:func:`fxtc.simulate_many` sharded over a dask.distributed cluster (metrics only).
-
-    The runs are cut into blocks of ``block_size``, one task each (deterministic key,
-    ``retries``) calling :func:`fxtc.simulate_many` inside a worker; the plant, the
-    configuration and the reference must be picklable. ``fxtc.simulate_many(...,
-    client=client)`` runs the same code, :func:`fxtc.ensemble_cluster.shard`.
-
-    Parameters
-    ----------
-    client : distributed.Client
-        The cluster.
-    {plant/ensemble, controller/ensemble, x0/ensemble, t_end, dt, reference/ensemble}
-    block_size, threads, retries
-        Runs per task, engine threads per task, retries of a failed task.
-    **options
-        ``T0``, ``overrides``, ``substeps``, as for :func:`fxtc.simulate_many`.
-
-    Returns
-    -------
-    pandas.DataFrame
-        The metrics table of :func:`fxtc.simulate_many`, identical to a local call, in run
-        order.
-    """
-    arguments = {"plant": plant, "controller": controller, "t_end": t_end, "dt": dt}
-    arguments.update(reference=reference, **options)
-    table: pd.DataFrame = shard(
-        simulate_many,
-        client,
-        x0,
-        arguments,
-        block_size=block_size,
-        threads=threads,
-        retries=retries,
-    )
-    return table
