@@ -161,6 +161,20 @@ def test_run_law_matches_simulate_metrics() -> None:
     assert table["error_after_fault"][1] != table["error_after_fault"][0]
 
 
+def test_run_law_keeps_z1_nan_from_the_stop_in_chunks() -> None:
+    # The second start is refused at sample 4 (paper mode); chunks of one run each.
+    x0 = [[0.2, -0.3], [0.5, -5.0]]
+    cfg = presets.example_a_config("paper")
+    table = run_law(plants.ExampleA(), cfg, x0, 0.2, 1e-3, REF, chunk=1, keep_z1=True)
+    res = simulate(plants.ExampleA(), presets.example_a("paper"), x0[0], 0.2, 1e-3, REF,
+                   progress=False)  # fmt: skip
+    z1, t = table.info["z1"], table.info["t"]
+    assert z1.shape == (2, 201) and np.array_equal(t, res.t)
+    np.testing.assert_array_equal(z1[0], res.z[:, 0])
+    assert np.isfinite(z1[1, :4]).all() and np.isnan(z1[1, 4:]).all()
+    assert list(table["stopped"]) == [False, True]
+
+
 # ------------------------------------------------------------------------ diagnostics
 def test_band_diagnostic_separates_exponential_from_finite_time() -> None:
     t = np.linspace(0.0, 5.0, 50001)

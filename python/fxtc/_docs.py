@@ -169,6 +169,9 @@ reference/default : callable, optional
 offsets : float or sequence of float, optional
     ``offset_i`` for ``i = 2..n`` (one number for all), each ``|offset_i| < 1`` (default 0:
     the start lies on the surfaces ``z_i(0) = 0``).
+keep_z1 : bool, optional
+    Also return the ``(M, K)`` trajectory of ``z_1`` in ``info["z1"]`` (NaN from the sample
+    a run stopped at) and the times in ``info["t"]``.
 threshold : float, optional
     Band of the settling time (default 0.05).
 jobs : int, optional

@@ -24,7 +24,7 @@ import numpy as np
 import numpy.typing as npt
 
 from fxtc._docs import shared_parameters
-from fxtc.claims.controllers import trajectories_z1
+from fxtc.claims.controllers import run_family
 from fxtc.plants import ExampleA
 from fxtc.simulation import Sine
 
@@ -135,8 +135,9 @@ def band_diagnostic(
     ref = reference or Sine(0.5, 1.0)
     out: dict[str, dict[str, Any]] = {}
     for fam in families:
-        t, z1, status = trajectories_z1(fam, ExampleA(), [list(x0)], t_end, dt, ref)
-        row = z1[0]
+        table = run_family(fam, ExampleA(), [list(x0)], t_end, dt, ref, keep_z1=True)
+        t, row = table.info["t"], table.info["z1"][0]
+        stop = np.flatnonzero(np.isnan(row))
         tc = settling_times(t, row, bands)
         tail = np.abs(row[t >= t[-1] - 1.0])
         floor = float(np.nanmax(tail)) if tail.size and not np.all(np.isnan(tail)) else None
@@ -152,7 +153,7 @@ def band_diagnostic(
             "time_per_efold_above_floor": above,
             "floor_factor": FLOOR_FACTOR,
             "floor": floor,
-            "status": status[0],
+            "status": f"stopped at t = {stop[0] * dt:.4g} s" if stop.size else None,
             "x0": list(x0),
             "dt": dt,
             "t_end": t_end,

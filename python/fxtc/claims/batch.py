@@ -332,9 +332,7 @@ def run_baselines(
     {dt, reference}
     T0 : float, optional
         Fault onset of the error windows (default ``inf``: no "after" window).
-    keep_z1 : bool, optional
-        Also return the ``(M, K)`` trajectory of ``z_1`` in ``info["z1"]`` and the times in
-        ``info["t"]``.
+    {keep_z1}
 
     Returns
     -------
@@ -436,6 +434,7 @@ def run_law(
     T0: float | None = None,
     chunk: int = 100,
     threads: int | None = None,
+    keep_z1: bool = False,
 ) -> RunTable:
     """Run the compiled law ``M`` times through :func:`fxtc.ensemble.simulate_many`.
 
@@ -456,6 +455,7 @@ def run_law(
         the total variation, so memory grows with the chunk).
     threads : int, optional
         Worker threads of the bank.
+    {keep_z1}
 
     Returns
     -------
@@ -472,6 +472,7 @@ def run_law(
         total = int(m or 1)
     X0 = np.broadcast_to(x0a, (total, x0a.shape[-1])) if x0a.ndim == 1 else x0a
     parts: list[dict[str, npt.NDArray[Any]]] = []
+    z1s: list[FloatArray] = []
     per_run_plant = _has_per_run(plant)
     if per_run_plant:
         chunk = total  # per-run plant parameters cannot be split here
@@ -485,7 +486,9 @@ def run_law(
         met = res.metrics
         assert res.u is not None and res.t is not None
         peak, rms, tv = effort(res.t, res.u)
-        assert res.x is not None
+        assert res.x is not None and res.z is not None
+        if keep_z1:
+            z1s.append(res.z[:, :, 0])
         onset = _onset_of(plant) if T0 is None else T0
         xd = np.array([float(np.asarray(reference(float(s))[0]).ravel()[0]) for s in res.t])
         sel = res.t >= (math.inf if onset is None else onset)
@@ -510,7 +513,11 @@ def run_law(
             }
         )
     cols = {k: np.concatenate([p[k] for p in parts]) for k in COLUMNS}
-    return RunTable(cols, {"dt": dt, "t_end": t_end, "T0": T0})
+    info: dict[str, Any] = {"dt": dt, "t_end": t_end, "T0": T0}
+    if keep_z1:
+        info["z1"] = np.concatenate(z1s, axis=0)
+        info["t"] = res.t
+    return RunTable(cols, info)
 
 
 def _onset_of(plant: Any) -> float | None:

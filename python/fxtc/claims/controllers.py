@@ -21,9 +21,8 @@ from fxtc._docs import shared_parameters
 from fxtc.baselines import EXAMPLE_A_BLF_GAINS, EXAMPLE_A_DSC_GAINS
 from fxtc.claims.batch import BaselineBank, RunTable, run_baselines, run_law
 from fxtc.claims.integral import EXAMPLE_A_INTEGRAL_GAINS
-from fxtc.ensemble import simulate_many
 
-__all__ = ["FAMILIES", "LAW_MODES", "default_gains", "run_family", "trajectories_z1"]
+__all__ = ["FAMILIES", "LAW_MODES", "default_gains", "run_family"]
 
 #: The law's modes.
 LAW_MODES = ("paper", "compensated")
@@ -78,6 +77,7 @@ def run_family(
     m: int | None = None,
     T0: float | None = None,
     config: Mapping[str, Any] | None = None,
+    keep_z1: bool = False,
 ) -> RunTable:
     """Run ``M`` closed loops of one family on Example A-like plants.
 
@@ -95,6 +95,7 @@ def run_family(
         Fault onset of the error windows (default: the plant's, else none).
     config : mapping, optional
         Base configuration of the law (default the Example A preset of the mode).
+    {keep_z1}
 
     Returns
     -------
@@ -104,7 +105,9 @@ def run_family(
     x0a = np.asarray(x0, dtype=np.float64)
     if family in LAW_MODES:
         cfg = dict(config) if config is not None else presets.example_a_config(family)
-        return run_law(plant, cfg, x0a, t_end, dt, reference, overrides=gains, m=m, T0=T0)
+        return run_law(
+            plant, cfg, x0a, t_end, dt, reference, overrides=gains, m=m, T0=T0, keep_z1=keep_z1
+        )
     size = x0a.shape[0] if x0a.ndim == 2 else None
     if gains is not None:
         size = int(np.atleast_2d(np.asarray(next(iter(gains.values())))).shape[0])
@@ -117,54 +120,5 @@ def run_family(
         fault = getattr(plant, "fault", None)
         onset = getattr(fault, "onset", None) if fault is not None else None
     bank = BaselineBank(family, g)
-    return run_baselines(
-        plant, bank, x0a, t_end, dt, reference, T0=math.inf if onset is None else float(onset)
-    )
-
-
-@shared_parameters
-def trajectories_z1(
-    family: str,
-    plant: Any,
-    x0: npt.ArrayLike,
-    t_end: float,
-    dt: float,
-    reference: Callable[[float], Any],
-    *,
-    config: Mapping[str, Any] | None = None,
-) -> tuple[npt.NDArray[np.float64], npt.NDArray[np.float64], list[str | None]]:
-    """Return the ``z_1`` trajectories of the hand-tuned family from each start.
-
-    Parameters
-    ----------
-    family : str
-        One of :data:`FAMILIES`.
-    {plant/many, x0/many, horizon, reference}
-    config : mapping, optional
-        Configuration of the law (default the preset of the mode).
-
-    Returns
-    -------
-    tuple
-        ``t`` ``(K,)``, ``z1`` ``(M, K)`` (NaN after a stop) and, per run, the time the run
-        was refused or stopped as text (``None``: it ran to the end).
-    """
-    X0 = np.atleast_2d(np.asarray(x0, dtype=np.float64))
-    if family in LAW_MODES:
-        cfg = dict(config) if config is not None else presets.example_a_config(family)
-        res = simulate_many(
-            plant, cfg, X0, t_end, dt, reference, T0=math.inf, record_every=1, progress=False
-        )
-        assert res.z is not None and res.t is not None
-        ks = res.metrics["violation_k"].to_numpy(dtype=np.float64, na_value=np.nan)
-        status = [None if np.isnan(k) else f"stopped at t = {int(k) * dt:.4g} s" for k in ks]
-        return res.t, res.z[:, :, 0], status
-    g = _hand_tuned(family, X0.shape[0])
-    table = run_baselines(plant, BaselineBank(family, g), X0, t_end, dt, reference, keep_z1=True)
-    z1 = table.info["z1"]
-    t = table.info["t"]
-    status = []
-    for row in z1:
-        bad = np.flatnonzero(np.isnan(row))
-        status.append(None if bad.size == 0 else f"stopped at t = {bad[0] * dt:.4g} s")
-    return t, z1, status
+    T0_b = math.inf if onset is None else float(onset)
+    return run_baselines(plant, bank, x0a, t_end, dt, reference, T0=T0_b, keep_z1=keep_z1)
