@@ -28,9 +28,11 @@ recognises it.
 from __future__ import annotations
 
 import importlib
+import inspect
 import math
 import numbers
 from collections.abc import Callable, Mapping, Sequence
+from dataclasses import dataclass
 from typing import Any
 
 from fxtc import _checks
@@ -62,7 +64,28 @@ def _reals(values: object, name: str) -> tuple[float, ...]:
     return tuple(out)
 
 
-class Constant(Arguments):
+class _FiniteReals(Arguments):
+    """:class:`Arguments` of a dataclass whose fields are finite real numbers.
+
+    A subclass is a ``@dataclass(slots=True, eq=False, repr=False)``: its fields are its
+    constructor's arguments, named in order in ``_keywords``, and each one is checked with
+    :func:`fxtc._checks.finite` (``TypeError``, or ``ConfigError`` naming the field) and kept
+    as a float when the object is built.
+    """
+
+    __slots__ = ()
+
+    def __init_subclass__(cls, **kwargs: Any) -> None:
+        super().__init_subclass__(**kwargs)
+        cls._keywords = tuple(inspect.get_annotations(cls))
+
+    def __post_init__(self) -> None:
+        for name in self._keywords:
+            setattr(self, name, _checks.finite(getattr(self, name), name))
+
+
+@dataclass(slots=True, eq=False, repr=False)
+class Constant(_FiniteReals):
     """Constant reference ``xd = value`` (set-point regulation).
 
     Parameters
@@ -78,11 +101,7 @@ class Constant(Arguments):
         If ``value`` is not finite (``field = "value"``).
     """
 
-    __slots__ = ("value",)
-    _keywords = ("value",)
-
-    def __init__(self, value: float) -> None:
-        self.value = _checks.finite(value, "value")
+    value: float
 
     @documented_as("reference")
     def __call__(self, t: float) -> tuple[float, float, float]:
@@ -90,7 +109,8 @@ class Constant(Arguments):
         return (self.value, 0.0, 0.0)
 
 
-class Sine(Arguments):
+@dataclass(slots=True, eq=False, repr=False)
+class Sine(_FiniteReals):
     """Sinusoidal reference ``xd = offset + amplitude sin(omega t + phase)``.
 
     Parameters
@@ -112,16 +132,10 @@ class Sine(Arguments):
         If a parameter is not finite (``field`` names it).
     """
 
-    __slots__ = ("amplitude", "offset", "omega", "phase")
-    _keywords = ("amplitude", "omega", "phase", "offset")
-
-    def __init__(
-        self, amplitude: float, omega: float, phase: float = 0.0, offset: float = 0.0
-    ) -> None:
-        self.amplitude = _checks.finite(amplitude, "amplitude")
-        self.omega = _checks.finite(omega, "omega")
-        self.phase = _checks.finite(phase, "phase")
-        self.offset = _checks.finite(offset, "offset")
+    amplitude: float
+    omega: float
+    phase: float = 0.0
+    offset: float = 0.0
 
     @documented_as("reference")
     def __call__(self, t: float) -> tuple[float, float, float]:
@@ -229,7 +243,8 @@ class Polynomial(Arguments):
         return (p, dp, ddp)
 
 
-class SmoothStep(Arguments):
+@dataclass(slots=True, eq=False, repr=False)
+class SmoothStep(_FiniteReals):
     """Step from ``initial`` to ``final`` with a quintic blend, twice continuously differentiable.
 
     ``xd = initial + (final - initial) (10 s^3 - 15 s^4 + 6 s^5)`` with
@@ -255,16 +270,14 @@ class SmoothStep(Arguments):
         If a parameter is not finite or ``duration <= 0`` (``field`` names it).
     """
 
-    __slots__ = ("duration", "final", "initial", "start")
-    _keywords = ("initial", "final", "start", "duration")
+    initial: float
+    final: float
+    start: float = 0.0
+    duration: float = 1.0
 
-    def __init__(
-        self, initial: float, final: float, start: float = 0.0, duration: float = 1.0
-    ) -> None:
-        self.initial = _checks.finite(initial, "initial")
-        self.final = _checks.finite(final, "final")
-        self.start = _checks.finite(start, "start")
-        self.duration = _checks.finite(duration, "duration")
+    def __post_init__(self) -> None:
+        duration = self.duration
+        _FiniteReals.__post_init__(self)  # not super(): a slotted dataclass is a new class
         if self.duration <= 0.0:
             raise ConfigError(
                 f"duration = {self.duration!r}: must be > 0", field="duration", value=duration
