@@ -19,7 +19,6 @@ from fxtc.analysis import (
     monte_carlo_settling,
     sample_box,
     simulate_start,
-    surface_start,
 )
 from fxtc.baselines import example_a_baseline
 from fxtc.errors import BarrierViolation, ConfigError
@@ -169,23 +168,6 @@ def test_monte_carlo_rejects_bad_arguments(kwargs: dict) -> None:
 
 
 # ---------------------------------------------------------------------------- fixed time
-@pytest.mark.parametrize("factory", [PAPER, COMPENSATED])
-@pytest.mark.parametrize("offset", [0.0, 0.5, -0.5])
-def test_surface_start_places_z1_and_z2(factory: object, offset: float) -> None:
-    ctrl = factory()  # type: ignore[operator]
-    x0 = surface_start(ctrl, 0.45, REF, offset)
-    assert not ctrl.initialized  # the probe was undone
-    xd, xd_dot, xd_ddot = REF(0.0)
-    ctrl.step(x0, xd, xd_dot, xd_ddot, 1e-3)
-    assert ctrl.z[0] == pytest.approx(0.45, abs=1e-12)
-    assert ctrl.z[1] == pytest.approx(offset * 1.0, abs=1e-9)
-    assert abs(x0[1]) > 1.0  # |varrho_1(0)| is large that close to the barrier
-
-
-def test_surface_start_outside_the_barrier_leaves_the_rest_at_zero() -> None:
-    assert surface_start(presets.example_a(), 0.6, REF) == [0.6, 0.0]
-
-
 @pytest.fixture(scope="module")
 def ft_compensated() -> analysis.FixedTimeResult:
     return fixed_time_check(
@@ -261,5 +243,5 @@ def test_package_exports_the_modules() -> None:
         obj = getattr(analysis, name)
         homes = [m.__name__ for m in parts if name in m.__all__ and getattr(m, name) is obj]
         assert len(homes) == 1, (name, homes)
-    assert {"monte_carlo_settling", "surface_start", "fixed_time_check"} <= set(analysis.__all__)
+    assert {"monte_carlo_settling", "sample_box", "fixed_time_check"} <= set(analysis.__all__)
     assert analysis.fixed_time_check is fixed_time_check is fixed_time.fixed_time_check

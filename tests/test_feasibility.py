@@ -97,6 +97,21 @@ def test_admissible_start(mode: str) -> None:
         fxtc.admissible_start(ctrl, "0.1")  # type: ignore[arg-type]
 
 
+@pytest.mark.parametrize("mode", ["paper", "compensated"])
+@pytest.mark.parametrize("offset", [0.0, 0.5, -0.5])
+def test_unchecked_admissible_start_places_z1_and_z2(mode: str, offset: float) -> None:
+    ctrl = presets.example_a(mode)
+    x0 = fxtc.admissible_start(ctrl, 0.45, offsets=offset, check=False)
+    assert not ctrl.initialized  # the probe ran on a copy
+    assert x0 == fxtc.admissible_start(ctrl, 0.45, offsets=offset)
+    ctrl.step(x0, *REF0, 1e-3)
+    assert ctrl.z[0] == pytest.approx(0.45, abs=1e-12)
+    assert ctrl.z[1] == pytest.approx(offset * 1.0, abs=1e-9)
+    assert abs(x0[1]) > 1.0  # |varrho_1(0)| is large that close to the barrier
+    with pytest.raises(ConfigError, match="z1_0"):
+        fxtc.admissible_start(presets.example_a(mode), 0.6, check=False)
+
+
 def test_admissible_start_third_order() -> None:
     ctrl = presets.electromechanical()
     x = fxtc.admissible_start(ctrl, 0.1, fxtc.Sine(1.0, 1.0), offsets=[0.2, -0.2])

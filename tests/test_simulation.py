@@ -182,7 +182,7 @@ def test_barrier_violation_is_recorded_not_raised() -> None:
 def test_real_controller_barrier_at_first_sample_gives_empty_result(controller_cls: Any) -> None:
     plant = plants.ExampleA()
     ctrl = controller_cls.from_config(presets.example_a_config())
-    with pytest.warns(FxtcWarning, match=r"stage 1 .*0\.9.*kb = 0\.6.*surface_start"):
+    with pytest.warns(FxtcWarning, match=r"stage 1 .*0\.9.*kb = 0\.6.*admissible_start"):
         res = simulate(plant, ctrl, (0.9, 0.0), 1.0, 1e-3, Sine(0.5, 1.0))
     assert len(res) == 0 and res.x.shape == (0, 2) and res.s.shape == (0, 1)
     assert res.violation is not None and res.violation.index == 1 and res.violation.k == 0

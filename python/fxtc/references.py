@@ -300,6 +300,22 @@ class SmoothStep(_FiniteReals):
         return (self.initial + h * blend, h * dblend / d, h * ddblend / (d * d))
 
 
+def default_reference(reference: Reference | None) -> Reference:
+    """Return `reference`, or Example A's ``Sine(0.5, 1.0)`` if it is ``None``.
+
+    Parameters
+    ----------
+    reference : callable or None
+        A reference, or ``None``.
+
+    Returns
+    -------
+    callable
+        ``reference`` itself, or a new ``Sine(0.5, 1.0)``.
+    """
+    return Sine(0.5, 1.0) if reference is None else reference
+
+
 def _resolve(path: str) -> Any:
     module_name, sep, attr = path.partition(":")
     if not sep or not module_name or not attr:

@@ -448,7 +448,7 @@ def simulate(
         warnings.warn(
             f"x0 = {list(x0)!r} is not admissible: barrier violated at stage {violation.index} "
             f"(|z_{violation.index}| = {abs(violation.z or 0.0)!r} >= kb = {violation.kb!r}); "
-            "fxtc.analysis.surface_start builds a start inside every barrier",
+            "fxtc.admissible_start builds a start inside every barrier",
             FxtcWarning,
             stacklevel=2,
         )

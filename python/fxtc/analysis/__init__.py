@@ -4,8 +4,8 @@
   (``"inadmissible"``, ``"violated"``, ``"admissible"``), sampling, parallel workers;
 * :mod:`fxtc.analysis.monte_carlo` - :func:`monte_carlo_settling` over a box of ``x(0)``;
 * :mod:`fxtc.analysis.fixed_time` - :func:`fixed_time_check` (settling time against the
-  distance to the barrier, compared with ``T_max``) and :func:`surface_start`, an initial
-  state with a chosen ``z_1(0)`` that passes the first sample;
+  distance to the barrier, compared with ``T_max``) from starts with a chosen ``z_1(0)``
+  that pass the first sample (:func:`fxtc.admissible_start`);
 * :mod:`fxtc.analysis.plot` - :func:`plot_fixed_time`.
 
 Every name is importable from :mod:`fxtc.analysis` itself.
@@ -19,7 +19,6 @@ from fxtc.analysis.fixed_time import (
     check_identity_coordinates,
     fixed_time_check,
     fixed_time_starts,
-    surface_start,
 )
 from fxtc.analysis.monte_carlo import MonteCarloResult, monte_carlo_settling
 from fxtc.analysis.plot import plot_fixed_time
@@ -53,5 +52,4 @@ __all__ = [
     "sample_box",
     "simulate_start",
     "simulate_starts",
-    "surface_start",
 ]

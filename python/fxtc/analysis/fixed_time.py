@@ -3,7 +3,7 @@
 :func:`fixed_time_check` tests what "fixed time" claims: a settling time bounded
 *uniformly* in the initial state. Starts are placed at increasing distance from the
 reference, ``z_1(0) = +-rho kb_1`` for ``rho`` toward 1, on the surfaces ``z_i(0) = offset
-kb_i`` (``i >= 2``, built by :func:`surface_start`, so every start passes the first
+kb_i`` (``i >= 2``, built by :func:`fxtc.admissible_start`, so every start passes the first
 sample). The observed settling times are compared with the guaranteed bound ``T_max`` of
 the analysis (:meth:`fxtc.Controller.fixed_time_bound`, fed with ``Nbar = sup
 |varrho_{j-1}_dot|`` estimated from the runs by finite differences) and with the paper's
@@ -31,10 +31,10 @@ from fxtc.analysis.runs import (
     StartOutcome,
     as_array,
     check_jobs,
-    default_reference,
     run_parallel,
 )
-from fxtc.errors import BarrierViolation, ConfigError, FxtcError
+from fxtc.errors import ConfigError
+from fxtc.feasibility.start import admissible_start
 from fxtc.plants import plant_measure
 
 __all__ = [
@@ -43,83 +43,10 @@ __all__ = [
     "check_identity_coordinates",
     "fixed_time_check",
     "fixed_time_starts",
-    "surface_start",
 ]
 
 #: Default distances ``rho = |z_1(0)|/kb_1`` of :func:`fixed_time_check`.
 DEFAULT_LEVELS = (0.1, 0.2, 0.3, 0.4, 0.5, 0.6, 0.7, 0.8, 0.9, 0.95, 0.99)
-
-
-@shared_parameters
-def surface_start(
-    controller: Any,
-    z1_0: float,
-    reference: Reference | None = None,
-    offsets: Sequence[float] | float = 0.0,
-    dt: float = 1e-3,
-) -> list[float]:
-    """Build an initial state (controller coordinates) with a given ``z_1(0)``.
-
-    ``x_1(0) = xd(0) + z1_0`` and, for ``i >= 2``, ``x_i(0) = varrho_{i-1}(0) + offset_i
-    kb_i``, so that ``z_i(0) = offset_i kb_i`` (the filters start at ``s_i(0) =
-    varrho_{i-1}(0)``). ``varrho_{i-1}(0)`` is obtained by probing the controller: one
-    :meth:`step` is tried and the controller is reset afterwards; if the probe is refused at
-    stage ``i`` the value follows from the reported ``z_i`` of the
-    :class:`~fxtc.errors.BarrierViolation`.
-
-    Parameters
-    ----------
-    controller : object
-        A controller (reset before and after use).
-    z1_0 : float
-        The initial tracking error.
-    {reference/default, offsets, dt/probe}
-
-    Returns
-    -------
-    list of float
-        ``n`` numbers. If ``|z1_0| >= kb_1`` (or an earlier stage refuses the probe) the
-        remaining coordinates are left at 0 and the start is inadmissible.
-    """
-    ref = default_reference(reference)
-    kb = [float(v) for v in controller.to_config()["kb"]]
-    n = len(kb)
-    if isinstance(offsets, int | float):
-        offs = [float(offsets)] * (n - 1)
-    else:
-        offs = [float(v) for v in offsets]
-        if len(offs) != n - 1:
-            raise ConfigError(f"offsets: expected {n - 1} numbers, got {len(offs)}", "offsets")
-    xd, xd_dot, xd_ddot = ref(0.0)
-    x = [float(xd) + float(z1_0)] + [0.0] * (n - 1)
-    for i in range(1, n):
-        value = _probe_varrho(controller, x, i, (xd, xd_dot, xd_ddot), dt)
-        if value is None:
-            break
-        x[i] = value + offs[i - 1] * kb[i]
-    controller.reset()
-    return x
-
-
-def _probe_varrho(
-    controller: Any, x: list[float], i: int, ref: tuple[float, float, float], dt: float
-) -> float | None:
-    """``varrho_{i}(0)`` (0-based ``i - 1``) given ``x[:i]``; ``None`` if an earlier stage fails."""
-    for trial in (0.0, 1e6):
-        probe = [*x[:i], trial] + [0.0] * (len(x) - i - 1)
-        controller.reset()
-        try:
-            controller.step(probe, *ref, dt)
-        except BarrierViolation as err:
-            if err.stage == i + 1:
-                return trial - float(err.z)
-            if err.stage <= i:
-                return None
-            continue  # a later stage refused: retry with a probe that fails at stage i + 1
-        except FxtcError:
-            return None
-        return float(controller.varrho[i - 1])
-    return None
 
 
 @shared_parameters
@@ -167,7 +94,7 @@ def fixed_time_starts(
         for sgn in signs:
             for off in offsets:
                 z1 = math.copysign(float(rho) * kb1, float(sgn))
-                x0 = surface_start(ctrl, z1, reference, float(off), dt)
+                x0 = admissible_start(ctrl, z1, reference, float(off), dt, check=False)
                 starts.append(
                     {
                         "level": float(rho),

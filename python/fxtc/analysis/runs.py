@@ -35,7 +35,7 @@ from fxtc import _checks
 from fxtc._docs import shared_parameters
 from fxtc.errors import ConfigError, FxtcWarning, InputError
 from fxtc.plants import plant_measure
-from fxtc.references import Reference, Sine
+from fxtc.references import Reference, default_reference
 from fxtc.simulation import convergence_time, simulate
 
 __all__ = [
@@ -91,11 +91,6 @@ def worker_pool(workers: int) -> ProcessPoolExecutor:
     """
     ctx = multiprocessing.get_context("spawn")
     return ProcessPoolExecutor(max_workers=workers, mp_context=ctx, initializer=_ignore_interrupts)
-
-
-def default_reference(reference: Reference | None) -> Reference:
-    """Return `reference`, or Example A's ``Sine(0.5, 1.0)`` if it is ``None``."""
-    return Sine(0.5, 1.0) if reference is None else reference
 
 
 def check_jobs(jobs: int | None) -> int:

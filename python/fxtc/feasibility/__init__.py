@@ -10,8 +10,8 @@ barriers bound the errors ``z_i``, not the states ``x_i`` for ``i >= 2``.
 * :func:`admissibility` reports, for one state, ``z_i(0)``, ``kb_i``, the margin
   ``kb_i - |z_i(0)|`` per stage, whether the first sample is accepted, and a nearby start
   that is;
-* :func:`admissible_start` builds a start with a prescribed ``z_1(0)`` and ``z_i(0)`` (from
-  :func:`fxtc.analysis.surface_start`) and checks it;
+* :func:`admissible_start` builds a start with a prescribed ``z_1(0)`` and ``z_i(0)`` (it
+  probes a copy of the controller for ``varrho_{i-1}(0)``) and checks it;
 * :func:`admissible_set` maps the accepted starts of Example A over the ``(x1, x2)`` plane
   at ``t = 0``, with the share of accepted starts that later leave the constraint box;
   :func:`plot_admissible_set` draws it;

@@ -14,10 +14,8 @@ import numpy.typing as npt
 
 from fxtc import _checks
 from fxtc._docs import shared_parameters
-from fxtc.analysis import surface_start
-from fxtc.analysis.runs import default_reference
 from fxtc.errors import BarrierViolation, ConfigError, FxtcError, FxtcWarning, InputError
-from fxtc.references import Reference
+from fxtc.references import Reference, default_reference
 
 if TYPE_CHECKING:
     pass
@@ -235,12 +233,17 @@ def admissible_start(
     reference: Reference | None = None,
     offsets: Sequence[float] | float = 0.0,
     dt: float = 1e-3,
+    *,
+    check: bool = True,
 ) -> list[float]:
     """Build an admissible start with ``z_1(0) = z1_0`` and ``z_i(0) = offset_i kb_i``.
 
     ``x_1(0) = xd(0) + z1_0`` and ``x_i(0) = varrho_{i-1}(0) + offset_i kb_i`` for ``i >= 2``
-    (:func:`fxtc.analysis.surface_start`, run on a copy of the controller), then checked
-    with :func:`admissibility`.
+    (the filters start at ``s_i(0) = varrho_{i-1}(0)``). ``varrho_{i-1}(0)`` is obtained by
+    probing a copy of the controller: one step is tried; if the probe is refused at stage
+    ``i`` the value follows from the reported ``z_i`` of the
+    :class:`~fxtc.errors.BarrierViolation`. The start is then checked with
+    :func:`admissibility`.
 
     Parameters
     ----------
@@ -249,6 +252,10 @@ def admissible_start(
     z1_0 : float
         Initial tracking error, ``|z1_0| < kb_1``.
     {reference/default, offsets, dt/probe}
+    check : bool, optional
+        Check the start with :func:`admissibility` (default). ``False`` returns it as built,
+        for a caller that runs it and classifies a refusal itself; if an inner stage refuses
+        the probe, the coordinates from that stage on are then 0.
 
     Returns
     -------
@@ -260,8 +267,8 @@ def admissible_start(
     ------
     fxtc.errors.ConfigError
         If ``|z1_0| >= kb_1`` (``field = "z1_0"``), an offset is out of ``(-1, 1)`` or of the
-        wrong count (``field = "offsets"``), or the start built is refused (the message says
-        at which stage and why).
+        wrong count (``field = "offsets"``), or, with ``check``, the start built is refused
+        (the message says at which stage and why).
     TypeError
         If ``z1_0`` is not a number.
     """
@@ -271,8 +278,9 @@ def admissible_start(
         raise ConfigError(
             f"z1_0 = {z1!r}: |z1_0| must be < kb_1 = {kb[0]!r}", field="z1_0", value=z1
         )
-    offs = [float(offsets)] * (len(kb) - 1) if isinstance(offsets, int | float) else offsets
-    for i, o in enumerate(offs):
+    n = len(kb)
+    given = [float(offsets)] * (n - 1) if isinstance(offsets, int | float) else offsets
+    for i, o in enumerate(given):
         if not abs(float(o)) < 1.0:
             raise ConfigError(
                 f"offsets[{i}] = {o!r}: must be in (-1, 1) (z_{i + 2}(0) = offset kb_{i + 2})",
@@ -280,12 +288,44 @@ def admissible_start(
                 index=i,
                 value=o,
             )
+    offs = [float(o) for o in given]
+    if len(offs) != n - 1:
+        raise ConfigError(f"offsets: expected {n - 1} numbers, got {len(offs)}", "offsets")
     ref = default_reference(reference)
-    x = surface_start(copy.copy(controller), z1, ref, offsets, dt)
-    rep = admissibility(controller, x, *ref(0.0), dt=dt)
-    if not rep.admissible:
-        raise ConfigError(f"the start {x} built is not admissible: {rep.reason}", field="z1_0")
-    return [float(v) for v in x]
+    r0 = ref(0.0)
+    probe = copy.copy(controller)
+    x = [float(r0[0]) + z1] + [0.0] * (n - 1)
+    for i in range(1, n):
+        value = _probe_varrho(probe, x, i, r0, dt)
+        if value is None:
+            break
+        x[i] = value + offs[i - 1] * kb[i]
+    if check:
+        rep = admissibility(controller, x, *r0, dt=dt)
+        if not rep.admissible:
+            raise ConfigError(f"the start {x} built is not admissible: {rep.reason}", field="z1_0")
+    return x
+
+
+def _probe_varrho(
+    controller: Any, x: list[float], i: int, ref: tuple[float, float, float], dt: float
+) -> float | None:
+    """``varrho_{i}(0)`` (0-based ``i - 1``) given ``x[:i]``; ``None`` if an earlier stage fails."""
+    for trial in (0.0, 1e6):
+        probe = [*x[:i], trial] + [0.0] * (len(x) - i - 1)
+        controller.reset()
+        try:
+            controller.step(probe, *ref, dt)
+        except BarrierViolation as err:
+            if err.stage == i + 1:
+                return trial - float(err.z)
+            if err.stage <= i:
+                return None
+            continue  # a later stage refused: retry with a probe that fails at stage i + 1
+        except FxtcError:
+            return None
+        return float(controller.varrho[i - 1])
+    return None
 
 
 def varrho_bounds(varrho: npt.ArrayLike) -> list[float]:
