@@ -169,6 +169,12 @@ reference/default : callable, optional
 offsets : float or sequence of float, optional
     ``offset_i`` for ``i = 2..n`` (one number for all), each ``|offset_i| < 1`` (default 0:
     the start lies on the surfaces ``z_i(0) = 0``).
+grid/admissible : tuple of int, optional
+    ``(nx, ny)`` cells of the box (default 41 x 41).
+horizon/admissible : float, optional
+    Length of each run [s] (default 2; 0 skips the runs and the exceedance figure).
+dt/admissible : float, optional
+    Sampling period of the runs [s] (default 1e-3).
 keep_z1 : bool, optional
     Also return the ``(M, K)`` trajectory of ``z_1`` in ``info["z1"]`` (NaN from the sample
     a run stopped at) and the times in ``info["t"]``.

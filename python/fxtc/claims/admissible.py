@@ -1,7 +1,7 @@
 """The admissible starts of Example A for both modes and both filter initialisations.
 
 A grid over the constraint box ``|x_1| < 0.6, |x_2| < 1`` at ``t = 0`` is mapped by
-:func:`fxtc.feasibility.admissible_set` (2 s, ``dt = 1e-3``, no fault). A start is
+:func:`fxtc.feasibility.example_a_admissible` (2 s, ``dt = 1e-3``, no fault). A start is
 *admissible* when its first sample is accepted (`docs/law.md` §3.1); among the admissible
 starts, the result counts those whose state later reaches a bound and those the law stops
 later, and the peak ``|u|``. ``filter_init = "state"`` (`docs/law.md` §3.2) is measured when
@@ -10,13 +10,13 @@ the installed core supports it.
 
 from __future__ import annotations
 
-import functools
 from typing import Any
 
 import numpy as np
 
 from fxtc import Controller, presets
-from fxtc.feasibility import admissible_set
+from fxtc._docs import shared_parameters
+from fxtc.feasibility import example_a_admissible
 
 __all__ = ["admissible_sets", "filter_init_supported"]
 
@@ -38,6 +38,7 @@ def filter_init_supported() -> bool:
     return bool(ctrl.to_config().get("filter_init") == "state")
 
 
+@shared_parameters
 def admissible_sets(
     grid: tuple[int, int] = (41, 41), *, horizon: float = 2.0, dt: float = 1e-3
 ) -> dict[str, Any]:
@@ -45,12 +46,7 @@ def admissible_sets(
 
     Parameters
     ----------
-    grid : tuple of int, optional
-        ``(nx, ny)`` cell centres over the box.
-    horizon : float, optional
-        Length of the runs [s].
-    dt : float, optional
-        Sampling period [s].
+    {grid/admissible, horizon/admissible, dt/admissible}
 
     Returns
     -------
@@ -66,13 +62,8 @@ def admissible_sets(
     out: dict[str, Any] = {}
     for init in inits:
         out[init] = {}
-        for mode in ("paper", "compensated"):
-            cfg = presets.example_a_config(mode)
-            if init != "virtual":
-                cfg["filter_init"] = init
-            factory = functools.partial(Controller, cfg)
-            aset = admissible_set(mode, grid, horizon=horizon, dt=dt, controller_factory=factory)
-            aset.info["filter_init"] = init
+        sets = example_a_admissible(grid, horizon=horizon, dt=dt, filter_init=init)
+        for mode, aset in sets.items():
             summary = aset.to_dict()
             summary["filter_init"] = init
             feasible = aset.admissible & ~aset.violated & ~aset.exceeds

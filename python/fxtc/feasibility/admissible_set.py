@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import functools
 import math
 from collections.abc import Callable
 from dataclasses import dataclass, field
@@ -12,6 +13,7 @@ import numpy.typing as npt
 
 from fxtc import _checks, presets
 from fxtc._docs import shared_parameters
+from fxtc._fxtc import Controller
 from fxtc.ensemble import simulate_many
 from fxtc.errors import ConfigError
 from fxtc.feasibility.start import admissibility
@@ -153,16 +155,11 @@ def admissible_set(
     ----------
     mode : {"paper", "compensated"}, optional
         Control-law mode of :func:`fxtc.presets.example_a`.
-    grid : tuple of int, optional
-        ``(nx, ny)`` cells (default 41 x 41).
+    {grid/admissible}
     box : tuple, optional
         ``((x1_lo, x1_hi), (x2_lo, x2_hi))``; default the constraint box
         ``|x1| < 0.6, |x2| < 1``.
-    horizon : float, optional
-        Length of each run [s] (default 2; 0 skips the runs and the exceedance figure).
-    dt : float, optional
-        Sampling period [s] (default 1e-3).
-    {reference/default}
+    {horizon/admissible, dt/admissible, reference/default}
     controller_factory : callable, optional
         Returns the controller to examine, an :class:`fxtc.Controller` or a baseline (what
         :func:`fxtc.simulate_many` runs); default ``fxtc.presets.example_a(mode)``.
@@ -299,29 +296,43 @@ def plot_admissible_set(
     return figure  # type: ignore[return-value]
 
 
+@shared_parameters
 def example_a_admissible(
-    grid: tuple[int, int] = (41, 41), *, horizon: float = 2.0, dt: float = 1e-3
+    grid: tuple[int, int] = (41, 41),
+    *,
+    horizon: float = 2.0,
+    dt: float = 1e-3,
+    filter_init: str = "virtual",
 ) -> dict[str, AdmissibleSet]:
     """Compute the admissible set of Example A in both modes (:func:`admissible_set`).
 
     Parameters
     ----------
-    grid : tuple of int, optional
-        ``(nx, ny)`` cells of the constraint box (default 41 x 41).
-    horizon : float, optional
-        Length of each run [s] (default 2).
-    dt : float, optional
-        Sampling period [s] (default 1e-3).
+    {grid/admissible, horizon/admissible, dt/admissible}
+    filter_init : {"virtual", "state"}, optional
+        Filter initialisation of the law (``docs/law.md`` §3.2), kept in each set's
+        ``info["filter_init"]``.
 
     Returns
     -------
     dict of str to AdmissibleSet
         ``{"paper": ..., "compensated": ...}``.
+
+    Raises
+    ------
+    TypeError
+        As :func:`admissible_set`.
+    fxtc.errors.ConfigError
+        As :func:`admissible_set`, and for a bad ``filter_init``.
     """
-    return {
-        mode: admissible_set(mode, grid, horizon=horizon, dt=dt)
-        for mode in ("paper", "compensated")
-    }
+    sets = {}
+    for mode in ("paper", "compensated"):
+        cfg = presets.example_a_config(mode)
+        cfg["filter_init"] = filter_init
+        factory = functools.partial(Controller.from_config, cfg)
+        sets[mode] = admissible_set(mode, grid, horizon=horizon, dt=dt, controller_factory=factory)
+        sets[mode].info["filter_init"] = filter_init
+    return sets
 
 
 def admissible_document(sets: dict[str, AdmissibleSet]) -> dict[str, Any]:
