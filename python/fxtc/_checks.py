@@ -26,6 +26,7 @@ from typing import Any, TypeVar
 
 import numpy as np
 
+from fxtc._docs import shared_parameters
 from fxtc.errors import ConfigError, FxtcError, InputError
 
 __all__ = [
@@ -82,15 +83,13 @@ def show(value: object) -> str:
     return text_
 
 
+@shared_parameters
 def location(name: str, index: int | None = None) -> str:
     """Return ``"name"`` or ``"name[index]"``.
 
     Parameters
     ----------
-    name : str
-        Field or argument name.
-    index : int, optional
-        0-based position.
+    {name/check, index/check}
 
     Returns
     -------
@@ -100,6 +99,7 @@ def location(name: str, index: int | None = None) -> str:
     return name if index is None else f"{name}[{index}]"
 
 
+@shared_parameters
 def fail(
     name: str,
     value: object,
@@ -112,16 +112,12 @@ def fail(
 
     Parameters
     ----------
-    name : str
-        Field or argument name.
+    {name/check}
     value : object
         The offending value (printed with :func:`show`).
     reason : str
         Why it is refused (``"must be > 0"``).
-    index : int, optional
-        0-based position in the field.
-    error : type, optional
-        :class:`~fxtc.errors.ConfigError` (default) or :class:`~fxtc.errors.InputError`.
+    {index/check, error/check}
 
     Returns
     -------
@@ -144,13 +140,8 @@ _SECTIONS = """
     ----------
     value : object
         {value}
-    name : str
-        Field or argument name, for messages.
-    index : int, optional
-        0-based position of the value in its field.{extra_params}
-    error : type, optional
-        Class of the value error: :class:`~fxtc.errors.ConfigError` (default) or
-        :class:`~fxtc.errors.InputError`.
+    {{name/check, index/check}}{extra_params}
+    {{error/check}}
 
     Returns
     -------
@@ -185,7 +176,7 @@ def _documented(
                 extra_params=extra,
             )
         )
-        return fn
+        return shared_parameters(fn)
 
     return decorate
 
@@ -268,6 +259,7 @@ def integer(
     return v
 
 
+@shared_parameters
 def boolean(value: object, name: str) -> bool:
     """Return ``value`` if it is a ``bool`` (NumPy's included).
 
@@ -275,8 +267,7 @@ def boolean(value: object, name: str) -> bool:
     ----------
     value : object
         ``True`` or ``False``.
-    name : str
-        Field or argument name.
+    {name/check}
 
     Returns
     -------
@@ -293,6 +284,7 @@ def boolean(value: object, name: str) -> bool:
     return bool(value)
 
 
+@shared_parameters
 def text(value: object, name: str) -> str:
     """Return ``value`` if it is a ``str``.
 
@@ -300,8 +292,7 @@ def text(value: object, name: str) -> str:
     ----------
     value : object
         A string.
-    name : str
-        Field or argument name.
+    {name/check}
 
     Returns
     -------
@@ -318,6 +309,7 @@ def text(value: object, name: str) -> str:
     return value
 
 
+@shared_parameters
 def choice(
     value: object, name: str, choices: Sequence[str], *, error: ErrorClass = ConfigError
 ) -> str:
@@ -327,12 +319,10 @@ def choice(
     ----------
     value : object
         The name given.
-    name : str
-        Field or argument name.
+    {name/check}
     choices : sequence of str
         The accepted values.
-    error : type, optional
-        Class of the value error.
+    {error/check}
 
     Returns
     -------
@@ -353,6 +343,7 @@ def choice(
     return v
 
 
+@shared_parameters
 def items(
     value: object, name: str, *, length: int | None = None, error: ErrorClass = ConfigError
 ) -> list[Any]:
@@ -362,12 +353,10 @@ def items(
     ----------
     value : object
         A sequence (not a string or bytes) or an array with at least one dimension.
-    name : str
-        Field or argument name.
+    {name/check}
     length : int, optional
         Required number of entries.
-    error : type, optional
-        Class of the length error.
+    {error/check}
 
     Returns
     -------
@@ -397,6 +386,7 @@ def items(
     return value.tolist() if isinstance(value, np.ndarray) else list(value)
 
 
+@shared_parameters
 def vector(
     value: object,
     name: str,
@@ -411,15 +401,13 @@ def vector(
     ----------
     value : object
         A sequence or a 1-D array of real numbers.
-    name : str
-        Field or argument name; entries are reported as ``name[i]``.
+    {name/check}
     length : int, optional
         Required number of entries (checked before any entry is read).
     check : callable, optional
         :func:`real`, :func:`finite` (default), :func:`positive`, or any function of the
         same signature.
-    error : type, optional
-        Class of the value errors.
+    {error/check}
 
     Returns
     -------
@@ -429,9 +417,9 @@ def vector(
     Raises
     ------
     TypeError
-        Not list-like, or an entry that is not a real number.
+        Not list-like, or an entry that is not a real number (named ``name[i]``).
     fxtc.errors.ConfigError or fxtc.errors.InputError
-        The wrong length, or an entry refused by ``check``.
+        The wrong length, or an entry refused by ``check`` (named ``name[i]``).
     """
     entries = items(value, name, length=length, error=error)
     return [check(v, name, index=i, error=error) for i, v in enumerate(entries)]

@@ -146,6 +146,9 @@ controller/ensemble : fxtc.Controller, baseline or dict
 controller_factory : callable
     Returns a fresh controller, e.g. ``functools.partial(fxtc.presets.example_a,
     "compensated")``.
+plant_factory : callable
+    Returns a fresh plant, e.g. :class:`fxtc.plants.ExampleA` (no fault: the default of the
+    paper's plants).
 x0 : sequence of float
     Initial physical state.
 x0/ensemble : array_like
@@ -169,6 +172,13 @@ reference/default : callable, optional
 offsets : float or sequence of float, optional
     ``offset_i`` for ``i = 2..n`` (one number for all), each ``|offset_i| < 1`` (default 0:
     the start lies on the surfaces ``z_i(0) = 0``).
+name/check : str
+    Field or argument name, for messages.
+index/check : int, optional
+    0-based position of the value in its field.
+error/check : type, optional
+    Class of the value error: :class:`~fxtc.errors.ConfigError` (default) or
+    :class:`~fxtc.errors.InputError`.
 grid/admissible : tuple of int, optional
     ``(nx, ny)`` cells of the box (default 41 x 41).
 horizon/admissible : float, optional

@@ -241,10 +241,7 @@ def monte_carlo_settling(
 
     Parameters
     ----------
-    {controller_factory}
-    plant_factory : callable
-        Returns a plant, e.g. :class:`fxtc.plants.ExampleA` (no fault: the default of
-        the paper's plants).
+    {controller_factory, plant_factory}
     n_samples : int
         Number of initial states.
     box : sequence of (float, float)

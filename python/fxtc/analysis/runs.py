@@ -256,9 +256,7 @@ def simulate_start(
 
     Parameters
     ----------
-    {controller_factory}
-    plant_factory : callable
-        ``plant_factory()`` returns a plant (e.g. :class:`fxtc.plants.ExampleA`).
+    {controller_factory, plant_factory}
     {x0, t_end, dt, threshold, reference/default}
 
     Returns
@@ -332,9 +330,7 @@ def simulate_starts(
 
     Parameters
     ----------
-    {controller_factory}
-    plant_factory : callable
-        Returns a plant.
+    {controller_factory, plant_factory}
     starts : sequence of sequence of float
         Initial physical states.
     {t_end, dt, threshold, reference/default}
