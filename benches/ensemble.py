@@ -7,7 +7,8 @@ Figures, each measured in this one run of the script:
    against an all-Numba loop of the same runs (the law ported as scalar code without
    temporary arrays, plant and RK4 jitted, metrics online, ``prange`` over the runs);
 2. ``bank``: the bank's cost per controller step (Example A, M runs, one thread, called
-   from Python);
+   from Python), against a Python loop over ``M / 10`` ``fxtc.Controller`` s, rounds of the
+   two alternating;
 3. ``simulate``: one :func:`fxtc.simulate` run against a hand-written loop around
    ``Controller.step`` with an RK4 of ``ExampleA.rhs``;
 4. ``memory``: peak resident memory of ``simulate_many`` over 100,000 runs (metrics only,
@@ -291,12 +292,46 @@ def _bank_round(runs: int, samples: int) -> list[float]:
     return per_step
 
 
+def _loop_round(runs: int, samples: int) -> list[float]:
+    """Per-sample cost of one step of ``runs`` ``fxtc.Controller`` s stepped in a Python loop
+    (the alternative to a bank), on the same runs as :func:`_bank_round`, in ns."""
+    cfg = presets.example_a_config()
+    ctrls = [fxtc.Controller.from_config(cfg) for _ in range(runs)]
+    x = _x0(runs)
+    u = np.zeros(runs)
+    plant = plants.ExampleA()
+    ref = Sine(0.5, 1.0)
+    per_step = []
+    for k in range(samples):
+        t = k * DT
+        xd, xd_dot, xd_ddot = ref(t)
+        rows = x.tolist()
+        start = time.perf_counter()
+        out = [c.step(row, xd, xd_dot, xd_ddot, DT) for c, row in zip(ctrls, rows, strict=True)]
+        per_step.append((time.perf_counter() - start) / runs * 1e9)
+        u[:] = out
+        x = x + DT * plant.rhs_many(t, x, u)
+    return per_step
+
+
 def figure_bank(runs: int, samples: int, rounds: int = 7) -> None:
-    medians = [statistics.median(_bank_round(runs, samples)) for _ in range(rounds)]
+    # Bank rounds and Python-loop rounds alternate, so that both see the same machine; the
+    # loop steps a tenth of the runs (its cost per step does not depend on their number).
+    banks, loops = [], []
+    for _ in range(rounds):
+        banks.append(statistics.median(_bank_round(runs, samples)))
+        loops.append(statistics.median(_loop_round(max(1, runs // 10), samples)))
+    bank, loop = statistics.median(banks), statistics.median(loops)
+    ratios = [b / lp for b, lp in zip(banks, loops, strict=True)]
     print(f"bank: M = {runs}, {samples} samples, one thread, {rounds} rounds (all runs going)")
     print(
-        f"  per controller step {statistics.median(medians):8.1f} ns   "
-        f"(median of the rounds' medians; rounds {min(medians):.1f} .. {max(medians):.1f} ns)"
+        f"  per controller step {bank:8.1f} ns   "
+        f"(median of the rounds' medians; rounds {min(banks):.1f} .. {max(banks):.1f} ns)"
+    )
+    print(
+        f"  Controller.step loop {loop:7.1f} ns   "
+        f"(rounds {min(loops):.1f} .. {max(loops):.1f} ns; bank / loop "
+        f"{statistics.median(ratios):.3f}, rounds {min(ratios):.3f} .. {max(ratios):.3f})"
     )
 
 
