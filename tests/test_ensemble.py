@@ -36,12 +36,17 @@ def engine(request: pytest.FixtureRequest, monkeypatch: pytest.MonkeyPatch) -> s
 
 @pytest.fixture(params=["best", "baseline"])
 def cpu(request: pytest.FixtureRequest) -> Iterator[str]:
-    """Run a test in the best copy of the hot loops for this CPU, and in the baseline copy."""
-    previous = _fxtc._baseline_cpu_only(request.param == "baseline")
+    """Run a test in the best copy of the hot loops for this CPU, and in the baseline copy.
+
+    On a CPU without AVX2 and FMA both are the baseline copy.
+    """
+    on = request.param == "baseline"
+    previous = _fxtc._baseline_cpu_only(on)
+    assert not previous  # every test leaves the default
     try:
         yield str(request.param)
     finally:
-        _fxtc._baseline_cpu_only(previous)
+        assert _fxtc._baseline_cpu_only(previous) is on
 
 
 def _none(v: Any) -> Any:

@@ -182,3 +182,16 @@ def test_a_reference_drives_simulate() -> None:
     )  # fmt: skip
     assert res.completed
     assert res.xd[-1, 0] == pytest.approx(0.2)
+
+
+def test_a_subclass_keeps_the_checks_and_the_repr_of_its_parent() -> None:
+    class Shifted(R.Sine):
+        def __call__(self, t: float) -> tuple[float, float, float]:
+            xd, v, a = super().__call__(t)
+            return (xd + 1.0, v, a)
+
+    ref = Shifted(0.5, 2.0)
+    assert ref(0.0) == (1.0, 1.0, -0.0)
+    assert repr(ref) == "Shifted(amplitude=0.5, omega=2.0, phase=0.0, offset=0.0)"
+    with pytest.raises(TypeError):
+        Shifted("abc", 1.0)  # type: ignore[arg-type]

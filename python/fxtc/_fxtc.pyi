@@ -910,8 +910,12 @@ class _Recorder:
 
         Raises
         ------
+        fxtc.errors.ConfigError
+            If ``cfg`` is not a valid configuration.
         fxtc.errors.InputError
-            If ``x0`` does not have the plant's ``n_x`` values.
+            If ``state`` is not a valid state of that controller, ``x0`` does not have the
+            plant's ``n_x`` values, ``steps + 1`` rows cannot be indexed, or the plant or
+            fault tuple is not one the binding knows.
         """
 
     def step(

@@ -77,7 +77,9 @@ class _FiniteReals(Arguments):
 
     def __init_subclass__(cls, **kwargs: Any) -> None:
         super().__init_subclass__(**kwargs)
-        cls._keywords = tuple(inspect.get_annotations(cls))
+        own = inspect.get_annotations(cls)
+        if own:  # a subclass without fields of its own keeps its parent's
+            cls._keywords = tuple(own)
 
     def __post_init__(self) -> None:
         for name in self._keywords:
