@@ -271,10 +271,13 @@ def figure_ensemble(runs: int, t_end: float, threads: int) -> None:
     print(f"  speed vs numba     {nb_run / fx:8.2f} x   (max |max_abs_z1 diff| {diff:.1e})")
 
 
-def _bank_round(runs: int, samples: int) -> list[float]:
-    """Per-sample cost of one controller step of a fresh bank of ``runs`` runs, in ns."""
-    cfg = presets.example_a_config()
-    bank = fxtc._fxtc._ControllerBank(cfg, runs, None, 1)
+def _timed_round(runs: int, samples: int, step: Any, prepare: Any = lambda x: x) -> list[float]:
+    """Per-sample cost per run of ``step(k, t, prepare(x), refs, u)``, in ns.
+
+    ``step`` writes the ``runs`` controls into ``u`` or returns them; between samples a cheap
+    plant update keeps the states moving. ``prepare`` and storing what ``step`` returns run
+    outside the timing.
+    """
     x = _x0(runs)
     u = np.zeros(runs)
     plant = plants.ExampleA()
@@ -282,11 +285,26 @@ def _bank_round(runs: int, samples: int) -> list[float]:
     per_step = []
     for k in range(samples):
         t = k * DT
-        xd, xd_dot, xd_ddot = ref(t)
+        refs = ref(t)
+        arg = prepare(x)
         start = time.perf_counter()
-        bank.step(k, t, x, xd, xd_dot, xd_ddot, DT, math.inf, u)
+        out = step(k, t, arg, refs, u)
         per_step.append((time.perf_counter() - start) / runs * 1e9)
-        x = x + DT * plant.rhs_many(t, x, u)  # a cheap plant update keeps the states moving
+        if out is not None:
+            u[:] = out
+        x = x + DT * plant.rhs_many(t, x, u)
+    return per_step
+
+
+def _bank_round(runs: int, samples: int) -> list[float]:
+    """Per-sample cost of one controller step of a fresh bank of ``runs`` runs, in ns."""
+    bank = fxtc._fxtc._ControllerBank(presets.example_a_config(), runs, None, 1)
+
+    def step(k: int, t: float, x: np.ndarray, refs: Any, u: np.ndarray) -> None:
+        xd, xd_dot, xd_ddot = refs
+        bank.step(k, t, x, xd, xd_dot, xd_ddot, DT, math.inf, u)
+
+    per_step = _timed_round(runs, samples, step)
     if not (bank.status()["code"] == 0).all():
         raise RuntimeError("a bank run stopped: the figure would not be the usual path")
     return per_step
@@ -297,21 +315,12 @@ def _loop_round(runs: int, samples: int) -> list[float]:
     (the alternative to a bank), on the same runs as :func:`_bank_round`, in ns."""
     cfg = presets.example_a_config()
     ctrls = [fxtc.Controller.from_config(cfg) for _ in range(runs)]
-    x = _x0(runs)
-    u = np.zeros(runs)
-    plant = plants.ExampleA()
-    ref = Sine(0.5, 1.0)
-    per_step = []
-    for k in range(samples):
-        t = k * DT
-        xd, xd_dot, xd_ddot = ref(t)
-        rows = x.tolist()
-        start = time.perf_counter()
-        out = [c.step(row, xd, xd_dot, xd_ddot, DT) for c, row in zip(ctrls, rows, strict=True)]
-        per_step.append((time.perf_counter() - start) / runs * 1e9)
-        u[:] = out
-        x = x + DT * plant.rhs_many(t, x, u)
-    return per_step
+
+    def step(k: int, t: float, rows: list[list[float]], refs: Any, u: np.ndarray) -> list[float]:
+        xd, xd_dot, xd_ddot = refs
+        return [c.step(row, xd, xd_dot, xd_ddot, DT) for c, row in zip(ctrls, rows, strict=True)]
+
+    return _timed_round(runs, samples, step, prepare=lambda x: x.tolist())
 
 
 def figure_bank(runs: int, samples: int, rounds: int = 7) -> None:
