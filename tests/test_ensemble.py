@@ -525,3 +525,32 @@ def test_the_one_sine_takes_the_compiled_loop(monkeypatch: pytest.MonkeyPatch) -
     # Another reference type goes through the NumPy loop, with the same metrics shape.
     res2 = simulate_many(plants.ExampleA(), cfg, x0, 0.2, 1e-3, references.Constant(0.1))
     assert calls == [1] and res2.metrics.shape == res.metrics.shape
+
+
+def test_compiled_runs_advance_where_they_stopped() -> None:
+    from fxtc.ensemble_loop import compiled_spec
+
+    cfg = presets.example_a_config()
+    m, steps, dt = 9, 40, 1e-3
+    plant = plants.ExampleA(faults.AdditiveFault(faults.Abrupt(0.01)))
+    pspec, fspec, ref = compiled_spec(plant, Sine(0.5, 1.0)) or pytest.fail("not compiled")
+    x0 = _x0_rows(m)
+    outs = []
+    for cuts in ([steps + 1], [3, 3, 10, 2, 30, steps + 5]):
+        bank = _fxtc._ControllerBank(cfg, m, None, 1)
+        end = np.full(m, 0.01)
+        runs = _fxtc._CompiledRuns(bank, pspec, fspec, ref, x0, steps, dt, 1, end, 2)
+        for k1 in cuts:
+            runs.advance(k1)
+        out = runs.finish(bank)
+        outs.append((out, bank.metrics()))
+    (one, m1), (many, m2) = outs
+    for key in ("vmin", "vmax", "peak", "failed_at", "x", "v", "z"):
+        np.testing.assert_array_equal(one[key], many[key])
+    for key in m1:
+        np.testing.assert_array_equal(m1[key], m2[key])
+    assert int(m1["samples"][0]) == steps + 1
+
+
+def _x0_rows(m: int) -> Any:
+    return np.ascontiguousarray(np.array([0.2, -0.3]) + np.linspace(-0.05, 0.05, m)[:, None])

@@ -1088,15 +1088,15 @@ class _CompiledRuns:
             The runs at sample 0.
         """
 
-    def advance(self, k0: int, k1: int) -> None:
-        """Advance every run over the samples ``k0 .. k1 - 1`` (GIL released).
+    def advance(self, k1: int) -> None:
+        """Advance every run from the next sample up to sample ``k1 - 1`` (GIL released).
+
+        The first call starts at sample 0; each call goes on where the last one stopped.
 
         Parameters
         ----------
-        k0 : int
-            First sample.
         k1 : int
-            One past the last sample.
+            One past the last sample to run (at most ``N + 1``).
         """
 
     def finish(self, bank: _ControllerBank) -> dict[str, npt.NDArray[Any]]:

@@ -238,7 +238,7 @@ def _run_compiled(
                 interrupted_at = k0
                 break
             k1 = min(steps + 1, k0 + chunk)
-            runs.advance(k0, k1)
+            runs.advance(k1)
             if spec.tick is not None:
                 spec.tick(m * (k1 - k0) / (steps + 1))
             k0 = k1

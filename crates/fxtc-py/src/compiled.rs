@@ -338,34 +338,7 @@ const fn sine_of((amplitude, omega, phase, offset): (f64, f64, f64, f64)) -> Sin
     }
 }
 
-/// Many closed loops of a compiled plant (internal; used by :func:`fxtc.simulate_many`).
-///
-/// The plant, its fault and the reference are described by tuples built by
-/// ``fxtc.ensemble``; every run advances with the operations of :func:`fxtc.simulate`.
-///
-/// Parameters
-/// ----------
-/// bank : _ControllerBank
-///     The controllers (taken over: the bank is empty afterwards).
-/// plant : tuple
-///     ``("example_a",)`` or ``("electromechanical", bm, nm, inv_dm, inv_l, kb_emf, r,
-///     l_dm, disturbances)``.
-/// fault : tuple
-///     The fault tree.
-/// reference : tuple
-///     ``(amplitude, omega, phase, offset)`` of a :class:`fxtc.Sine`.
-/// x0 : numpy.ndarray
-///     ``(M, n_x)`` initial states.
-/// steps : int
-///     Number of periods ``N``.
-/// dt : float
-///     Sampling period [s].
-/// substeps : int
-///     RK4 steps per period.
-/// end : numpy.ndarray
-///     ``(M,)`` settling-window ends.
-/// every : int
-///     Record every ``every``-th sample (0: none).
+#[doc = stub_doc!("_CompiledRuns")]
 #[pyclass(name = "_CompiledRuns", module = "fxtc._fxtc")]
 pub(crate) struct PyCompiled {
     runs: Runs,
@@ -377,6 +350,8 @@ pub(crate) struct PyCompiled {
     rec_v: Vec<f64>,
     rec_z: Vec<f64>,
     order: usize,
+    /// The next sample to run.
+    next: u64,
 }
 
 /// What `_CompiledRuns` keeps besides the figures: settling-window ends and the stride of
@@ -463,18 +438,13 @@ impl PyCompiled {
             rec_v,
             rec_z,
             order,
+            next: 0,
         })
     }
 
-    /// Advance every run over the samples ``k0 .. k1 - 1`` (GIL released).
-    ///
-    /// Parameters
-    /// ----------
-    /// k0 : int
-    ///     First sample.
-    /// k1 : int
-    ///     One past the last sample.
-    fn advance(&mut self, py: Python<'_>, k0: u64, k1: u64) {
+    #[doc = stub_doc!("_CompiledRuns.advance")]
+    fn advance(&mut self, py: Python<'_>, k1: u64) {
+        let k0 = self.next;
         let Self {
             runs,
             lanes,
@@ -485,10 +455,12 @@ impl PyCompiled {
             rec_v,
             rec_z,
             order,
+            next,
         } = self;
         let (nx, n, k) = (sim.plant.dim(), *order, rec.records);
         let (sim, rec) = (&*sim, &*rec);
         let last = k1.min(sim.steps + 1);
+        *next = (*next).max(last);
         py.detach(|| {
             // The reference is the same for every run: evaluated once per sample, in blocks
             // of at most REF_BLOCK samples (the same expression, so the same bits).
@@ -513,19 +485,7 @@ impl PyCompiled {
         });
     }
 
-    /// Hand back the controllers as a bank, and the per-run plant figures.
-    ///
-    /// Parameters
-    /// ----------
-    /// bank : _ControllerBank
-    ///     The bank this object was built from (it gets its runs back).
-    ///
-    /// Returns
-    /// -------
-    /// dict
-    ///     ``vmin``, ``vmax`` ``(M,)``, ``peak`` ``(M, n_x)``, ``failed_at`` ``(M,)`` (sample
-    ///     whose integration failed, or -1), and ``x``, ``v``, ``z`` records ``(M, K, .)``
-    ///     (empty without recording).
+    #[doc = stub_doc!("_CompiledRuns.finish")]
     fn finish<'py>(
         &mut self,
         py: Python<'py>,
