@@ -205,19 +205,7 @@ fn as_refs<'a>(input: &'a Input<'_>) -> Refs<'a> {
     }
 }
 
-/// A bank of `M` controllers of one order (internal; used by :func:`fxtc.simulate_many`).
-///
-/// Parameters
-/// ----------
-/// cfg : dict
-///     Configuration in the schema of ``docs/law.md`` §15.1.
-/// m : int
-///     Number of runs ``M >= 1``.
-/// overrides : dict of str to numpy.ndarray, optional
-///     Per-run values of numeric fields: float64 arrays of shape ``(M,)`` for ``alpha``,
-///     ``beta``, ``b`` and ``(M, len)`` for the list fields.
-/// threads : int, optional
-///     Worker threads (default: one per core).
+#[doc = stub_doc!("_ControllerBank")]
 #[pyclass(name = "_ControllerBank", module = "fxtc._fxtc")]
 pub(crate) struct PyBank {
     pub(crate) runs: Runs,
@@ -276,47 +264,19 @@ impl PyBank {
         })
     }
 
-    /// int: Number of runs ``M``.
+    #[doc = stub_doc!("_ControllerBank.size")]
     #[getter]
     fn size(&self) -> usize {
         self.runs.len()
     }
 
-    /// int: The order ``n``.
+    #[doc = stub_doc!("_ControllerBank.order")]
     #[getter]
     fn order(&self) -> usize {
         self.order
     }
 
-    /// Step every running run by one sample (stopped runs are skipped).
-    ///
-    /// Parameters
-    /// ----------
-    /// k : int
-    ///     Sample index.
-    /// t : float
-    ///     Sample time ``t_k`` [s].
-    /// x : numpy.ndarray
-    ///     ``(M, n)`` float64 measured states (C-contiguous).
-    /// xd : float or numpy.ndarray
-    ///     Reference, a float or ``(M,)`` float64.
-    /// xd_dot : float or numpy.ndarray
-    ///     Reference velocity.
-    /// xd_ddot : float or numpy.ndarray
-    ///     Reference acceleration.
-    /// dt : float
-    ///     Time to the next sample [s].
-    /// end : float or numpy.ndarray
-    ///     End of the settling window of the metrics (fault onset; ``inf`` for none).
-    /// u : numpy.ndarray
-    ///     ``(M,)`` float64, receives the controls of the running runs.
-    /// z : numpy.ndarray, optional
-    ///     ``(M, n)`` float64, receives the error surfaces.
-    ///
-    /// Returns
-    /// -------
-    /// int
-    ///     How many runs stopped at this sample.
+    #[doc = stub_doc!("_ControllerBank.step")]
     #[pyo3(signature = (k, t, x, xd, xd_dot, xd_ddot, dt, end, u, z=None))]
     #[allow(clippy::too_many_arguments)]
     fn step<'py>(
@@ -395,12 +355,7 @@ impl PyBank {
         Ok(stopped)
     }
 
-    /// Write into ``out`` whether each run is still going.
-    ///
-    /// Parameters
-    /// ----------
-    /// out : numpy.ndarray
-    ///     ``(M,)`` bool array.
+    #[doc = stub_doc!("_ControllerBank.running")]
     fn running(&self, mut out: PyReadwriteArray1<'_, bool>) -> PyResult<()> {
         let out = out.as_slice_mut()?;
         with_runs!(&self.runs, g => {
@@ -411,14 +366,7 @@ impl PyBank {
         Ok(())
     }
 
-    /// Stop runs from outside (a plant failure) at sample ``k``.
-    ///
-    /// Parameters
-    /// ----------
-    /// k : int
-    ///     Sample index recorded as the run's stop.
-    /// mask : numpy.ndarray
-    ///     ``(M,)`` bool, the runs to stop (stopped runs keep their first status).
+    #[doc = stub_doc!("_ControllerBank.halt")]
     fn halt(&mut self, k: u64, mask: PyReadonlyArray1<'_, bool>) -> PyResult<()> {
         let mask = mask.as_slice()?;
         with_runs!(&mut self.runs, g => {
@@ -431,14 +379,7 @@ impl PyBank {
         Ok(())
     }
 
-    /// Return the status of every run.
-    ///
-    /// Returns
-    /// -------
-    /// dict
-    ///     ``code`` (0 running, 1 step error, 2 halted), ``k`` (sample of the stop or -1),
-    ///     ``stage`` (barrier index or -1) as ``(M,)`` int64 arrays, and ``error`` (a list of
-    ///     the step errors as exceptions, ``None`` where there is none).
+    #[doc = stub_doc!("_ControllerBank.status")]
     fn status<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
         let m = self.runs.len();
         let mut code = Vec::with_capacity(m);
@@ -483,15 +424,7 @@ impl PyBank {
         Ok(d)
     }
 
-    /// Return the online metrics of every run.
-    ///
-    /// Returns
-    /// -------
-    /// dict
-    ///     ``(M,)`` arrays ``samples``, ``max_abs_z1``, ``max_abs_z1_window`` (on
-    ///     ``1 <= t < end``), ``window_samples``, ``max_abs_z1_after`` (on ``t >= end``),
-    ///     ``after_samples``; ``settle`` ``(M, 3)`` (sample index of ``t_c`` per band, or -1)
-    ///     and ``barrier_min`` ``(M, n)``.
+    #[doc = stub_doc!("_ControllerBank.metrics")]
     fn metrics<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
         with_runs!(&self.runs, g => metrics_dict(py, &g.runs, self.order), metrics_dict::<1, LawLane<1, MAX_NODES, 3>>(py, &[], self.order))
     }

@@ -9,20 +9,7 @@ use numpy::{PyArray1, PyReadonlyArray1};
 use crate::errors::input_error;
 use pyo3::prelude::*;
 
-/// Return ``exp`` of every entry through the platform's C library.
-///
-/// This is the function behind :func:`math.exp`, so vectorised plants and faults give the
-/// bits of the scalar ones (NumPy's own ``exp`` may differ in the last bit).
-///
-/// Parameters
-/// ----------
-/// x : numpy.ndarray
-///     ``(M,)`` float64 values.
-///
-/// Returns
-/// -------
-/// numpy.ndarray
-///     ``(M,)`` values ``exp(x)``.
+#[doc = stub_doc!("_libm_exp")]
 #[pyfunction]
 #[pyo3(name = "_libm_exp")]
 pub(crate) fn libm_exp<'py>(
