@@ -44,7 +44,7 @@ fmt: ## Format Rust and Python sources
 typecheck: ## mypy --strict over the package
 	$(ACT) mypy --strict python/fxtc
 
-bench: ## Benchmarks (Rust step, Python latency, paced loop, ensemble)
+bench: build-release ## Benchmarks on the shipping build (Rust step, Python latency, paced loop, ensemble)
 	cargo bench -p fxtc-core --bench step
 	$(ACT) python benches/python_latency.py
 	$(ACT) python benches/paced_loop.py
