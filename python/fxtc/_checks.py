@@ -21,6 +21,7 @@ integer or floating scalar; ``bool``, ``complex``, ``str``, ``bytes``, ``Decimal
 from __future__ import annotations
 
 import math
+import os
 from collections.abc import Callable, Sequence
 from typing import Any, TypeVar
 
@@ -41,8 +42,12 @@ __all__ = [
     "real",
     "show",
     "text",
+    "thread_count",
     "vector",
 ]
+
+#: Most worker threads per core that any ``threads`` argument may ask for.
+THREADS_PER_CORE = 4
 
 #: Longest ``repr`` of a value quoted in a message.
 _MAX_SHOWN = 60
@@ -257,6 +262,42 @@ def integer(
     if maximum is not None and v > maximum:
         raise fail(name, v, f"must be <= {maximum}", index=index, error=error)
     return v
+
+
+def thread_count(value: object, name: str, runs: int) -> int:
+    """Return the worker-thread count for ``runs`` independent runs.
+
+    ``None`` means one thread per core. A count is an integer >= 1 and at most
+    :data:`THREADS_PER_CORE` times the number of cores (a larger one is refused, since it
+    would only start idle threads); it is then capped at ``runs``, which changes no result.
+
+    Parameters
+    ----------
+    value : object
+        ``None`` or the count asked for.
+    name : str
+        The argument's name, for the message.
+    runs : int
+        Number of runs (or blocks) to share out; at least one thread is returned.
+
+    Returns
+    -------
+    int
+        The number of threads to start.
+
+    Raises
+    ------
+    TypeError
+        ``value`` is not ``None`` or an integer.
+    ConfigError
+        ``value`` is below 1 or above the limit.
+    """
+    cores = os.cpu_count() or 1
+    if value is None:
+        count = cores
+    else:
+        count = integer(value, name, minimum=1, maximum=THREADS_PER_CORE * cores)
+    return max(1, min(count, runs))
 
 
 @shared_parameters
