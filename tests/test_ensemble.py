@@ -235,7 +235,7 @@ def test_block_split_does_not_change_a_bit(engine: str) -> None:
             grid = sample_count(0.1, 1e-3, 1)
             options = {"overrides": None, "record_every": 0, "threads": None}
             spec, _, _ = ensemble._prepare(
-                plant, cfg, ensemble._read_x0(x0), grid, ref, T0=None, memory_limit=None, **options
+                plant, cfg, ensemble._read_x0(x0), grid, ref, T0=None, **options
             )
             parts.append(ensemble._run_block(spec, lo, hi, None))
         frame = ensemble._assemble(spec, parts, {}, True, 0.1, None, plant, cfg, 1).metrics
@@ -311,7 +311,8 @@ def test_plant_error_stops_only_the_affected_runs() -> None:
 def test_wrong_shape_stops_every_run_and_keeps_the_metrics() -> None:
     cfg = presets.example_a_config()
     x0 = np.array([[0.1, -0.3], [0.15, -0.3]])
-    res = simulate_many(_Fragile("shape"), cfg, x0, 0.2, 1e-3, Sine(0.0, 1.0))
+    with pytest.warns(fxtc.RunFailureWarning, match="2 of 2 runs failed with the same error"):
+        res = simulate_many(_Fragile("shape"), cfg, x0, 0.2, 1e-3, Sine(0.0, 1.0))
     assert not res.ok.any()
     for text in res.metrics["violation"]:
         assert "rhs_many returned shape (2, 3), expected (2, 2)" in text

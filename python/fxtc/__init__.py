@@ -38,6 +38,7 @@ from fxtc.errors import (
     FxtcWarning,
     InputError,
     NumericalError,
+    RunFailureWarning,
 )
 from fxtc.feasibility import admissibility, admissible_start
 from fxtc.protocol import StepController
@@ -56,6 +57,7 @@ __all__ = [
     "FxtcWarning",
     "InputError",
     "NumericalError",
+    "RunFailureWarning",
     "SimulationResult",
     "Sine",
     "StepController",

@@ -17,10 +17,9 @@ result does not depend on the thread count or on how the runs are split into blo
 
 from __future__ import annotations
 
-import os
 import sys
 import threading
-from collections.abc import Callable, Mapping, Sequence
+from collections.abc import Callable, Mapping
 from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -32,45 +31,34 @@ import numpy.typing as npt
 from fxtc import _checks, _fxtc
 from fxtc._docs import shared_parameters
 from fxtc.ensemble_cluster import shard
+from fxtc.ensemble_inputs import (  # noqa: F401  # the field names are re-exported
+    BASELINE_KINDS,
+    BASELINE_LIST_FIELDS,
+    LIST_FIELDS,
+    SCALAR_FIELDS,
+    check_client,
+    config_of,
+    memory_estimate,
+    per_run,
+    read_overrides,
+    read_x0,
+    record_every_of,
+    widths,
+    x0_view,
+)
 from fxtc.ensemble_loop import PlantView as _Plant
 from fxtc.ensemble_loop import Spec as _Spec
 from fxtc.ensemble_loop import compiled_spec as _compiled_spec
 from fxtc.ensemble_loop import run_block as _run_block
+from fxtc.ensemble_table import METRIC_COLUMNS, missing_rows, warn_failures
 from fxtc.errors import ConfigError
-from fxtc.simulation import THRESHOLDS, check_memory, sample_count, use_progress
+from fxtc.faults import check_runs
+from fxtc.simulation import check_memory, sample_count, use_progress
 
 __all__ = ["METRIC_COLUMNS", "EnsembleResult", "simulate_many"]
 
 FloatArray = npt.NDArray[np.float64]
 BoolArray = npt.NDArray[np.bool_]
-
-#: Names of the numeric configuration fields that may be overridden per run.
-SCALAR_FIELDS = ("alpha", "beta", "b")
-LIST_FIELDS = ("kb", "c1", "c2", "c3", "a", "gamma", "r", "tau", "theta0")
-#: The same for a baseline configuration (``{"kind": "dsc" | "blf" | "integral", ...}``).
-BASELINE_LIST_FIELDS = ("k", "tau", "kb", "c", "ki")
-BASELINE_KINDS = ("dsc", "blf", "integral")
-
-#: Bytes of one run besides recorded trajectories (controller, metrics, NumPy work arrays),
-#: an upper estimate used by the memory check.
-_RUN_BYTES = 12_000
-
-#: The metric columns of :attr:`EnsembleResult.metrics`, after ``run``, the ``x0_i`` and the
-#: override columns.
-METRIC_COLUMNS = (
-    "max_abs_z1",
-    "max_abs_z1_1s_to_fault",
-    "max_abs_z1_after_fault",
-    *(f"t_c_{thr}" for thr in THRESHOLDS),
-    "u_min",
-    "u_max",
-    "state_margin_min",
-    "barrier_margin_min",
-    "violation",
-    "violation_stage",
-    "violation_k",
-    "finite",
-)
 
 
 @dataclass(eq=False)
@@ -163,99 +151,8 @@ class EnsembleResult:
 
 
 # ---------------------------------------------------------------------------------- inputs
-def _config_of(controller: Any) -> dict[str, Any]:
-    if isinstance(controller, Mapping):
-        return dict(controller)
-    to_config = getattr(controller, "to_config", None)
-    if not callable(to_config):
-        raise TypeError("controller must be a fxtc.Controller or a configuration dict")
-    cfg = to_config()
-    if not isinstance(cfg, dict):
-        raise TypeError("controller.to_config() must return a dict")
-    return cfg
-
-
-def _read_x0(x0: object) -> FloatArray:
-    try:
-        arr = np.array(x0, dtype=np.float64)
-    except (TypeError, ValueError) as err:
-        raise ConfigError(f"x0: must be an array of numbers of shape (M, n) ({err})") from err
-    if arr.ndim != 2:
-        raise ConfigError(f"x0: expected shape (M, n), got {arr.shape}", field="x0")
-    if arr.shape[0] == 0:
-        raise ConfigError("x0: M = 0 runs; at least one is needed", field="x0")
-    bad = np.argwhere(~np.isfinite(arr))
-    if bad.size:
-        i, j = (int(v) for v in bad[0])
-        v = float(arr[i, j])
-        raise ConfigError(f"x0[{i}, {j}] = {_checks.show(v)}: must be finite", field="x0", value=v)
-    return arr
-
-
-def _read_overrides(
-    overrides: Mapping[str, npt.ArrayLike] | None, cfg: Mapping[str, Any], m: int
-) -> tuple[dict[str, FloatArray], dict[str, FloatArray]]:
-    """Per-run overrides: flat arrays for the bank and named columns for the table."""
-    flat: dict[str, FloatArray] = {}
-    columns: dict[str, FloatArray] = {}
-    if not overrides:
-        return flat, columns
-    scalars, lists = _fields(cfg)
-    for name, values in overrides.items():
-        if name in scalars:
-            width = 1
-        elif name in lists:
-            width = _width(cfg, name)
-        else:
-            raise ConfigError(
-                f"overrides.{name}: not a numeric configuration field "
-                f"(one of {', '.join(scalars + lists)})",
-                field=str(name),
-            )
-        try:
-            arr = np.array(values, dtype=np.float64)
-        except (TypeError, ValueError) as err:
-            raise ConfigError(f"overrides.{name}: must be numbers ({err})", field=name) from err
-        expected = (m,) if width == 1 and name in scalars else (m, width)
-        if arr.shape == (m,) and name in lists and width == 1:
-            arr = arr.reshape(m, 1)
-        if arr.shape != expected:
-            raise ConfigError(
-                f"overrides.{name}: expected shape {expected}, got {arr.shape}", field=name
-            )
-        flat[name] = np.ascontiguousarray(arr.reshape(-1))
-        if arr.ndim == 1:
-            columns[name] = arr
-        else:
-            for j in range(width):
-                columns[f"{name}_{j + 1}"] = arr[:, j]
-    return flat, columns
-
-
-def _fields(cfg: Mapping[str, Any]) -> tuple[tuple[str, ...], tuple[str, ...]]:
-    """Return the scalar and list fields of `cfg` (the law or a baseline) to override."""
-    if cfg.get("kind") in BASELINE_KINDS:
-        return (), BASELINE_LIST_FIELDS
-    return SCALAR_FIELDS, LIST_FIELDS
-
-
-def _width(cfg: Mapping[str, Any], name: str) -> int:
-    """Return the values per run of the list field `name` (a baseline's may be absent)."""
-    value = cfg.get(name)
-    if value is None and cfg.get("kind") in BASELINE_KINDS:
-        k = cfg.get("k")
-        n = len(k) if isinstance(k, Sequence) else 0
-        return n - 1 if name == "tau" else n
-    return len(value) if isinstance(value, Sequence) else 0
-
-
-def _per_run(value: object, m: int, name: str) -> FloatArray:
-    arr = np.array(value, dtype=np.float64)
-    if arr.ndim == 0:
-        return np.full(m, float(arr))
-    if arr.shape != (m,):
-        raise ConfigError(f"{name}: expected a number or shape ({m},), got {arr.shape}")
-    return arr
+_config_of = config_of
+_read_x0 = read_x0
 
 
 def _onset(plant: Any) -> object | None:
@@ -275,43 +172,32 @@ def _prepare(
     overrides: Mapping[str, npt.ArrayLike] | None,
     record_every: int,
     threads: int | None,
-    memory_limit: float | None,
 ) -> tuple[_Spec, dict[str, FloatArray], dict[str, Any]]:
     """Check the other inputs and build the shared description of the runs (nothing runs).
 
     ``cfg`` comes from :func:`_config_of`, ``X0`` from :func:`_read_x0` and ``grid`` (``steps,
     t_end, dt, substeps``) from :func:`fxtc.simulation.sample_count`; the other arguments
-    are those of :func:`simulate_many` (which holds their defaults).
+    are those of :func:`simulate_many` (which holds their defaults). ``threads`` is the
+    count of :func:`fxtc._checks.thread_count`.
     """
     m, nx = X0.shape
     steps, t_end, dt, substeps = grid
     if not callable(reference):
         raise TypeError("reference must be callable t -> (xd, xd_dot, xd_ddot)")
-    record_every = _checks.integer(record_every, "record_every", minimum=0)
-    if threads is not None:
-        threads = _checks.integer(threads, "threads", minimum=1)
-    n = int(cfg.get("order", 0)) if isinstance(cfg.get("order"), int) else 0
+    record_every = record_every_of(record_every)
+    threads = _checks.thread_count(threads, "threads", m)
     wrapped = _Plant(plant)
-    flat, columns = _read_overrides(overrides, cfg, m)
-    widths = {k: (1 if k in SCALAR_FIELDS else _width(cfg, k)) for k in flat}
+    check_runs(plant, m, nx)
+    flat, columns = read_overrides(overrides, cfg, m)
     onset = _onset(plant) if T0 is None else T0
-    end = np.full(m, np.inf) if onset is None else _per_run(onset, m, "T0")
-    if np.isnan(end).any():
-        raise ConfigError("T0: must not be NaN", field="T0")
-    K = steps // record_every + 1 if record_every else 0
-    record_bytes = float(m) * K * (nx + 1 + max(n, 1)) * 8.0
-    check_memory(
-        float(m) * _RUN_BYTES + record_bytes,
-        f"simulate_many: M = {m} runs, record_every = {record_every}",
-        memory_limit,
-    )
+    end = np.full(m, np.inf) if onset is None else per_run(onset, m, "T0")
+    compiled = _compiled_spec(plant, reference)
     # Validates the configuration and every override before anything runs.
     n = int(_fxtc._ControllerBank(cfg, m, flat or None, 1).order)
     bounds = getattr(plant, "state_bounds", None)
     bounds_t = None if bounds is None else tuple(float(b) for b in bounds)
     if bounds_t is not None and len(bounds_t) != nx:
         bounds_t = None
-    stop = threading.Event()
     spec = _Spec(
         plant=wrapped,
         raw_plant=plant,
@@ -324,14 +210,37 @@ def _prepare(
         reference=reference,
         end=end,
         overrides=flat,
-        widths=widths,
+        widths=widths(cfg, list(flat)),
         record_every=record_every,
         bounds=bounds_t,
-        stop=stop,
-        compiled=_compiled_spec(plant, reference),
+        stop=threading.Event(),
+        compiled=compiled,
     )
-    meta = {"t_end": t_end, "cfg": cfg, "substeps": substeps}
+    meta = {"t_end": t_end, "cfg": cfg, "substeps": substeps, "threads": threads}
     return spec, columns, meta
+
+
+def _check_size(
+    view: np.ndarray[Any, Any],
+    cfg: Mapping[str, Any],
+    grid: tuple[int, float, float, int],
+    record_every: object,
+    memory_limit: float | None,
+    compiled: bool,
+    threads: object,
+) -> None:
+    """Check the memory estimate from the shapes, before ``x0`` is copied or broadcast."""
+    m, nx = view.shape
+    order = cfg.get("order")
+    n = order if isinstance(order, int) and not isinstance(order, bool) else nx
+    every = record_every_of(record_every)
+    copy = 0 if view.dtype == np.float64 and view.flags.c_contiguous else 8 * m * nx
+    workers = len(_blocks(m, _checks.thread_count(threads, "threads", m), compiled))
+    check_memory(
+        memory_estimate(m, nx, n, grid[0], every, compiled, copy, workers),
+        f"simulate_many: M = {m} runs, record_every = {every}",
+        memory_limit,
+    )
 
 
 @shared_parameters
@@ -402,29 +311,95 @@ def simulate_many(
         ``client`` (trajectories stay local), or a ``block_size`` below 1 with a
         ``client``. Nothing has run then.
     """
+    check_client(client)
     if client is not None and record_every:
         raise ConfigError(
-            f"record_every = {record_every!r}: trajectories are recorded locally only "
-            "(client= runs metrics only)",
+            f"record_every = {_checks.show(record_every)}: trajectories are recorded locally "
+            "only (client= runs metrics only)",
             field="record_every",
         )
+    return _simulate_many(
+        plant, controller, x0, t_end, dt, reference, T0=T0, overrides=overrides,
+        record_every=record_every, threads=threads, progress=progress, substeps=substeps,
+        memory_limit=memory_limit, client=client, block_size=block_size, warn=True,
+    )  # fmt: skip
+
+
+def _simulate_block(**arguments: Any) -> EnsembleResult:
+    """:func:`simulate_many` of one block in a dask worker (its failures are not warned of)."""
+    return _simulate_many(**arguments, warn=False)
+
+
+def _simulate_many(
+    plant: Any,
+    controller: Any,
+    x0: npt.ArrayLike,
+    t_end: float,
+    dt: float,
+    reference: Callable[[float], Any],
+    *,
+    T0: float | npt.ArrayLike | None = None,
+    overrides: Mapping[str, npt.ArrayLike] | None = None,
+    record_every: int = 0,
+    threads: int | None = None,
+    progress: bool | None = None,
+    substeps: int = 1,
+    memory_limit: float | None = None,
+    client: Any = None,
+    block_size: int = 1024,
+    warn: bool = True,
+) -> EnsembleResult:
+    """Run :func:`simulate_many`; ``warn`` says whether to warn of runs failing alike."""
+    cfg = _config_of(controller)
+    view = x0_view(x0)
+    grid = sample_count(t_end, dt, substeps)
+    compiled = _compiled_spec(plant, reference) is not None
+    _check_size(view, cfg, grid, record_every, memory_limit, compiled, threads)
     spec, columns, meta = _prepare(
         plant,
-        _config_of(controller),
-        _read_x0(x0),
-        sample_count(t_end, dt, substeps),
+        cfg,
+        _read_x0(view),
+        grid,
         reference,
         T0=T0,
         overrides=overrides,
         record_every=record_every,
         threads=threads,
-        memory_limit=memory_limit,
     )
     if client is not None:
-        return _on_cluster(client, spec, threads, block_size, plant, meta, T0, overrides)
-    m = spec.x0.shape[0]
-    workers = threads or os.cpu_count() or 1
+        try:
+            block_size = _checks.integer(block_size, "block_size", minimum=1)
+        except TypeError as err:
+            raise ConfigError(str(err), field="block_size") from None
+        per_task = _checks.thread_count(1 if threads is None else threads, "threads", block_size)
+        meta["columns"] = columns
+        result = _on_cluster(client, spec, per_task, block_size, plant, meta, T0, overrides)
+    else:
+        result = _run_here(spec, columns, meta, threads, progress, plant)
+    if warn:
+        warn_failures(result.metrics["violation"], stacklevel=3)
+    return result
+
+
+def _run_here(
+    spec: _Spec,
+    columns: dict[str, FloatArray],
+    meta: dict[str, Any],
+    threads: int | None,
+    progress: bool | None,
+    plant: Any,
+) -> EnsembleResult:
+    """Run the checked runs of ``spec`` on local threads."""
+    m, nx = spec.x0.shape
+    workers = int(meta["threads"])
     stop = spec.stop
+    if spec.record_every and spec.compiled is None:
+        K = spec.steps // spec.record_every + 1
+        spec.records = (
+            np.full((m, K, nx), np.nan),
+            np.full((m, K), np.nan),
+            np.full((m, K, spec.n), np.nan),
+        )
     bar = _progress_bar(progress, m)
     if bar is not None:
         lock = threading.Lock()
@@ -436,7 +411,7 @@ def simulate_many(
         spec.tick = tick
     # The compiled loop spreads the runs over the cores itself; the NumPy loop runs blocks
     # of runs in threads (NumPy and the bank release the GIL).
-    blocks = [(0, m)] if spec.compiled is not None else _blocks(m, workers)
+    blocks = _blocks(m, workers, spec.compiled is not None)
     complete = True
     try:
         if len(blocks) == 1:
@@ -450,6 +425,9 @@ def simulate_many(
                     stop.set()
                     parts = [f.result() for f in futures]
                     complete = False
+                except BaseException:
+                    stop.set()  # an error no run can get past: the other blocks stop too
+                    raise
     finally:
         if bar is not None:
             bar.close()
@@ -471,8 +449,14 @@ def _on_cluster(
     """Run the checked runs of ``spec`` on a dask cluster (metrics only)."""
     arguments = {"plant": plant, "controller": meta["cfg"], "t_end": meta["t_end"], "dt": spec.dt}
     arguments.update(reference=spec.reference, T0=T0, overrides=overrides, substeps=spec.substeps)
-    frame = shard(
-        simulate_many, client, spec.x0, arguments, block_size=block_size, threads=threads or 1
+    frame, complete = shard(
+        _simulate_block,
+        client,
+        spec.x0,
+        arguments,
+        block_size=block_size,
+        threads=threads or 1,
+        missing=lambda lo, hi: missing_rows(spec.x0, meta["columns"], lo, hi),
     )
     info = {
         "plant": type(plant).__name__,
@@ -484,16 +468,17 @@ def _on_cluster(
     }
     return EnsembleResult(
         metrics=frame,
-        ok=frame["violation"].isna().to_numpy(dtype=bool),
-        complete=True,
+        ok=np.array([v is None for v in frame["violation"]], dtype=bool),
+        complete=complete,
         dt=spec.dt,
         t_end=meta["t_end"],
         info=info,
     )
 
 
-def _blocks(m: int, workers: int) -> list[tuple[int, int]]:
-    if workers <= 1 or m < 2 * 256:
+def _blocks(m: int, workers: int, compiled: bool = False) -> list[tuple[int, int]]:
+    """Split ``m`` runs into blocks for ``workers`` threads (one for the compiled loop)."""
+    if compiled or workers <= 1 or m < 2 * 256:
         return [(0, m)]
     count = workers
     size = -(-m // count)
@@ -519,7 +504,7 @@ def _assemble(
     cfg: dict[str, Any],
     substeps: int,
 ) -> EnsembleResult:
-    import pandas as pd  # type: ignore[import-untyped]
+    import pandas as pd  # type: ignore[import-untyped, unused-ignore]
 
     m, nx = spec.x0.shape
     data: dict[str, Any] = {"run": np.arange(m, dtype=np.int64)}
@@ -546,9 +531,14 @@ def _assemble(
     t = x = u = z = None
     if spec.record_every:
         t = np.arange(0, spec.steps + 1, spec.record_every, dtype=np.float64) * spec.dt
-        x = np.concatenate([p["rec"][0] for p in parts])
-        u = np.concatenate([p["rec"][1] for p in parts])
-        z = np.concatenate([p["rec"][2] for p in parts])
+        if spec.records is not None:  # every block wrote into its rows (no copy)
+            x, u, z = spec.records
+        elif len(parts) == 1:
+            x, u, z = parts[0]["rec"]
+        else:
+            x = np.concatenate([p["rec"][0] for p in parts])
+            u = np.concatenate([p["rec"][1] for p in parts])
+            z = np.concatenate([p["rec"][2] for p in parts])
     info = {
         "plant": type(plant).__name__,
         "mode": cfg.get("mode"),

@@ -13,6 +13,9 @@ it, the caller hands in a ``distributed.Client``.
 
 from __future__ import annotations
 
+import asyncio
+import concurrent.futures
+import contextlib
 import hashlib
 import pickle
 from collections.abc import Callable, Mapping
@@ -41,6 +44,17 @@ def _run_slice(payload: dict[str, Any]) -> Any:
     return table
 
 
+#: Errors of a lost scheduler connection (dask's ``CommClosedError`` is an ``OSError``).
+_LOST = (OSError, TimeoutError)
+
+
+def _cancelled(err: BaseException) -> bool:
+    """Whether ``err`` says that the task was cancelled (a lost scheduler cancels them all)."""
+    return isinstance(err, asyncio.CancelledError | concurrent.futures.CancelledError) or (
+        type(err).__name__ == "FutureCancelledError"
+    )
+
+
 def shard(
     run: Callable[..., Any],
     client: Any,
@@ -50,8 +64,14 @@ def shard(
     block_size: int = 1024,
     threads: int = 1,
     retries: int = 2,
-) -> Any:
+    missing: Callable[[int, int], Any] | None = None,
+) -> tuple[Any, bool]:
     """Run ``run`` (the local :func:`fxtc.simulate_many`) block by block on a cluster.
+
+    Blocks are collected as they finish. On Ctrl-C, or when the scheduler is lost, the
+    blocks not finished are cancelled and the table holds the finished ones, with the rows
+    of the others from ``missing`` (runs marked ``"interrupted ..."``); ``complete`` is then
+    ``False``. An error of a block (after the retries) propagates.
 
     Parameters
     ----------
@@ -70,11 +90,15 @@ def shard(
         Engine threads per task (default 1, one per worker slot).
     retries : int, optional
         Retries of a failed task (a lost worker's blocks run again elsewhere).
+    missing : callable, optional
+        ``missing(lo, hi)``: the table rows of the runs ``lo .. hi - 1`` of a block that did
+        not finish (default: no rows).
 
     Returns
     -------
-    pandas.DataFrame
-        The metrics table, identical to a local call, in run order.
+    tuple
+        ``(table, complete)``: the metrics table in run order (identical to a local call
+        when complete) and whether every block finished.
 
     Raises
     ------
@@ -90,7 +114,7 @@ def shard(
     try:
         block_size = _checks.integer(block_size, "block_size", minimum=1)
         threads = _checks.integer(threads, "threads", minimum=1)
-        retries = _checks.integer(retries, "retries", minimum=0)
+        retries = _checks.integer(retries, "retries", minimum=0, maximum=1000)
     except TypeError as err:
         raise ConfigError(str(err)) from None
     args = dict(arguments)
@@ -101,8 +125,10 @@ def shard(
     T0 = args.pop("T0", None)
     t0 = None if T0 is None else np.asarray(T0, dtype=np.float64)
     payloads = []
+    bounds = []
     for lo in range(0, m, block_size):
         hi = min(m, lo + block_size)
+        bounds.append((lo, hi))
         payloads.append(
             {
                 **args,
@@ -120,8 +146,55 @@ def shard(
     digest = hashlib.sha256(pickle.dumps(payloads)).hexdigest()[:16]
     keys = [f"fxtc-simulate-many-{digest}-{j:06d}" for j in range(len(payloads))]
     futures = client.map(_run_slice, payloads, key=keys, retries=retries, pure=False)
+    parts: list[Any] = [None] * len(futures)
+    complete = _gather(client, futures, parts)
+    if not complete and missing is not None:
+        for j, (lo, hi) in enumerate(bounds):
+            if parts[j] is None:
+                parts[j] = missing(lo, hi)
+    frames = [p for p in parts if p is not None]
+    if not frames:
+        return pd.DataFrame(), False
+    return pd.concat(frames, ignore_index=True), complete
+
+
+def _gather(client: Any, futures: list[Any], parts: list[Any]) -> bool:
+    """Fill ``parts`` with the results as the blocks finish; return whether all did.
+
+    Ctrl-C, a lost scheduler (a connection error, or every task cancelled with it) end the
+    wait with the blocks finished so far; the error of a block itself propagates.
+    """
+    from distributed import as_completed
+
+    index = {f.key: j for j, f in enumerate(futures)}
+    pending = set(futures)
     try:
-        parts = client.gather(futures)
+        for fut in as_completed(futures):  # type: ignore[no-untyped-call, unused-ignore]
+            try:
+                parts[index[fut.key]] = fut.result()
+            except BaseException as err:
+                if getattr(fut, "status", None) == "error":
+                    raise _BlockError(err) from err
+                raise
+            pending.discard(fut)
+        return True
+    except _BlockError as wrapped:
+        raise wrapped.error from None
+    except (KeyboardInterrupt, *_LOST):
+        return False
+    except BaseException as err:
+        if not _cancelled(err):
+            raise
+        return False
     finally:
-        client.cancel(futures)
-    return pd.concat(parts, ignore_index=True)
+        if pending:
+            with contextlib.suppress(Exception):  # a lost scheduler: nothing left to cancel
+                client.cancel(list(pending))
+
+
+class _BlockError(Exception):
+    """Carries the error of a block's own task past the handlers of a lost connection."""
+
+    def __init__(self, error: BaseException) -> None:
+        super().__init__(str(error))
+        self.error = error

@@ -10,16 +10,17 @@ through its ``rhs_many`` in the NumPy loop. Both give the same bits.
 from __future__ import annotations
 
 import threading
-import warnings
 from collections.abc import Callable
 from dataclasses import dataclass
+from functools import partial
 from typing import Any
 
 import numpy as np
 import numpy.typing as npt
 
 from fxtc import _fxtc
-from fxtc.errors import FxtcWarning
+from fxtc.ensemble_plant import PlantView, Unusable, take
+from fxtc.errors import FxtcError
 from fxtc.faults import (
     Abrupt,
     AdditiveFault,
@@ -35,54 +36,10 @@ from fxtc.plants import Electromechanical, ExampleA
 from fxtc.references import Sine
 from fxtc.result import THRESHOLDS
 
-__all__ = ["PlantView", "Spec", "compiled_spec", "run_block"]
+__all__ = ["PlantView", "Spec", "Unusable", "compiled_spec", "run_block", "take"]
 
 FloatArray = npt.NDArray[np.float64]
 BoolArray = npt.NDArray[np.bool_]
-
-
-class PlantView:
-    """The vectorised interface of a plant, with row-by-row fallbacks."""
-
-    def __init__(self, plant: Any, warn: bool = True) -> None:
-        self.plant = plant
-        inner = getattr(plant, "plant", None)  # a FaultyPlant forwards to its plant
-        many = getattr(plant, "rhs_many", None)
-        if callable(many) and (inner is None or callable(getattr(inner, "rhs_many", None))):
-            self.rhs: Callable[[float, FloatArray, FloatArray], Any] = many
-        else:
-            scalar = getattr(plant, "rhs", plant)
-            if not callable(scalar):
-                raise TypeError("plant must have rhs_many(t, X, U), rhs(t, x, u) or be callable")
-            if warn:
-                warnings.warn(
-                    f"{type(plant).__name__} has no rhs_many(t, X, U): simulate_many calls its "
-                    "rhs row by row (slow)",
-                    FxtcWarning,
-                    stacklevel=3,
-                )
-
-            def rows(t: float, X: FloatArray, U: FloatArray) -> FloatArray:
-                return np.array(
-                    [scalar(t, x, u) for x, u in zip(X.tolist(), U.tolist(), strict=True)],
-                    dtype=np.float64,
-                ).reshape(X.shape)
-
-            self.rhs = rows
-        self.measure = self._vectorised(plant, "measure")
-        self.actuate = self._vectorised(plant, "actuate")
-
-    @staticmethod
-    def _vectorised(plant: Any, name: str) -> Callable[[FloatArray], FloatArray] | None:
-        many = getattr(plant, f"{name}_many", None)
-        if callable(many):
-            return many  # type: ignore[no-any-return]
-        scalar = getattr(plant, name, None)
-        if not callable(scalar):
-            return None
-        if name == "measure":
-            return lambda X: np.array([scalar(x) for x in X.tolist()], dtype=np.float64)
-        return lambda U: np.array([scalar(u) for u in U.tolist()], dtype=np.float64)
 
 
 # ---------------------------------------------------------------------------------- engine
@@ -107,6 +64,7 @@ class Spec:
     stop: threading.Event
     tick: Callable[[float], None] | None = None
     compiled: tuple[Any, Any, Any] | None = None
+    records: tuple[FloatArray, FloatArray, FloatArray] | None = None
 
 
 def _plant_error(err: BaseException, t: float, dt: float) -> tuple[str, str]:
@@ -119,32 +77,19 @@ def _plant_error(err: BaseException, t: float, dt: float) -> tuple[str, str]:
 
 
 def _rk4(spec: Spec, plant: PlantView, t: float, X: FloatArray, V: FloatArray) -> FloatArray:
-    rhs = plant.rhs
+    rhs, what, copy = plant.rhs, plant.rhs_name, plant.copy
     h = spec.dt / spec.substeps
     h2 = 0.5 * h
     h6 = h / 6.0
     shape = X.shape
     for m in range(spec.substeps):
         ts = t + m * h
-        k1 = np.asarray(rhs(ts, X, V), dtype=np.float64)
-        if k1.shape != shape:
-            raise _ShapeError(k1.shape, shape)
-        k2 = np.asarray(rhs(ts + h2, X + h2 * k1, V), dtype=np.float64)
-        if k2.shape != shape:
-            raise _ShapeError(k2.shape, shape)
-        k3 = np.asarray(rhs(ts + h2, X + h2 * k2, V), dtype=np.float64)
-        if k3.shape != shape:
-            raise _ShapeError(k3.shape, shape)
-        k4 = np.asarray(rhs(ts + h, X + h * k3, V), dtype=np.float64)
-        if k4.shape != shape:
-            raise _ShapeError(k4.shape, shape)
+        k1 = take(rhs(ts, X, V), what, shape, copy)
+        k2 = take(rhs(ts + h2, X + h2 * k1, V), what, shape, copy)
+        k3 = take(rhs(ts + h2, X + h2 * k2, V), what, shape, copy)
+        k4 = take(rhs(ts + h, X + h * k3, V), what, shape, copy)
         X = X + h6 * (k1 + 2.0 * (k2 + k3) + k4)
     return X
-
-
-class _ShapeError(ValueError):
-    def __init__(self, got: tuple[int, ...], expected: tuple[int, ...]) -> None:
-        super().__init__(f"rhs_many returned shape {got}, expected {expected}")
 
 
 def _param(value: Any) -> Any:
@@ -258,8 +203,70 @@ def _run_compiled(
     )
 
 
+def _sample_text(err: BaseException, t: float, k: int, source: str = "") -> tuple[str, str]:
+    """Message and class name of a callback's failure at sample ``k``.
+
+    The text is :func:`fxtc.simulate`'s (``"sample k (t = ...): Type: message"``, the class
+    name kept for an fxtc error too, such as a sweep's timeout); a reference error says
+    ``reference:`` after the sample (one error of the callable every run shares).
+    """
+    kind = type(err).__name__ if isinstance(err, FxtcError) else "FxtcError"
+    return f"sample {k} (t = {t!r}): {source}{type(err).__name__}: {err}", kind
+
+
+def _measure_row(
+    one: Callable[[int], PlantView], X: FloatArray, name: str, n: int, copy: bool, i: int
+) -> FloatArray:
+    measure = one(i).measure
+    if measure is None:
+        return X[i]  # type: ignore[no-any-return]
+    row: FloatArray = take(measure(X[i : i + 1]), name, (1, n), copy)[0]
+    return row
+
+
+def _actuate_row(
+    one: Callable[[int], PlantView], U: FloatArray, name: str, copy: bool, i: int
+) -> FloatArray:
+    actuate = one(i).actuate
+    if actuate is None:
+        return U[i : i + 1]
+    return take(actuate(U[i : i + 1]), name, (1,), copy)
+
+
+def _rk4_row(
+    spec: Spec,
+    one: Callable[[int], PlantView],
+    t: float,
+    X: FloatArray,
+    V: FloatArray,
+    i: int,
+) -> FloatArray:
+    row: FloatArray = _rk4(spec, one(i), t, X[i : i + 1], V[i : i + 1])[0]
+    return row
+
+
+def _rows(
+    call: Callable[[int], FloatArray], alive: BoolArray, out: FloatArray
+) -> dict[int, BaseException]:
+    """Fill ``out[i] = call(i)`` for every live run ``i``; return the errors of the others."""
+    errors: dict[int, BaseException] = {}
+    for i in np.flatnonzero(alive).tolist():
+        try:
+            with np.errstate(all="ignore"):
+                out[i] = call(i)
+        except Exception as err:
+            errors[i] = err
+    return errors
+
+
 def run_block(spec: Spec, lo: int, hi: int, threads: int | None) -> dict[str, Any]:
-    """Run the runs ``lo .. hi - 1`` to the end; return their per-run results."""
+    """Run the runs ``lo .. hi - 1`` to the end; return their per-run results.
+
+    A callback's error of one run (plant, fault, ``measure``, ``actuate``) stops that run
+    alone (the block's call is repeated run by run to find it); a reference error stops every
+    run of the block at that sample, as it would stop each :func:`fxtc.simulate`. An output
+    that no run can use (a wrong shape, complex values) at the first sample is raised.
+    """
     total = spec.x0.shape[0]
     if spec.compiled is not None:
         block = take_runs(spec.raw_plant, lo, hi, total) if (lo, hi) != (0, total) else None
@@ -286,20 +293,34 @@ def run_block(spec: Spec, lo: int, hi: int, threads: int | None) -> dict[str, An
     rec_x = rec_u = rec_z = None
     zbuf = None
     if every:
-        K = steps // every + 1
-        rec_x = np.full((m, K, nx), np.nan)
-        rec_u = np.full((m, K), np.nan)
-        rec_z = np.full((m, K, n), np.nan)
+        rec_x, rec_u, rec_z = _record_arrays(spec, lo, hi)
         zbuf = np.zeros((m, n))
     plant = spec.plant
     if (lo, hi) != (0, total):
         plant = PlantView(take_runs(spec.raw_plant, lo, hi, total), warn=False)
+    single: dict[int, PlantView] = {}
 
     def one(i: int) -> PlantView:
         """Return the plant of the block's run ``i`` alone (to find which runs fail)."""
-        return PlantView(take_runs(spec.raw_plant, lo + i, lo + i + 1, total), warn=False)
+        view = single.get(i)
+        if view is None:
+            view = PlantView(take_runs(spec.raw_plant, lo + i, lo + i + 1, total), warn=False)
+            single[i] = view
+        return view
 
-    measure, actuate = plant.measure, plant.actuate
+    def stop_runs(errors: dict[int, BaseException], k_stop: int, text: Callable[..., Any]) -> None:
+        nonlocal dead_seen
+        if not errors:
+            return
+        mask = np.zeros(m, dtype=bool)
+        for i, err in errors.items():
+            mask[i] = True
+            halt_msg[i] = text(err)
+        bank.halt(k_stop, mask)
+        bank.running(alive)
+        dead_seen = True
+
+    measure, actuate, copy = plant.measure, plant.actuate, plant.copy
     interrupted_at: int | None = None
     tick_every = max(1, steps // 200)
     k = 0
@@ -309,27 +330,64 @@ def run_block(spec: Spec, lo: int, hi: int, threads: int | None) -> dict[str, An
                 interrupted_at = k
                 break
             t = k * dt
+            sample = partial(_sample_text, t=t, k=k)
+            by_reference = partial(_sample_text, t=t, k=k, source="reference: ")
             try:
                 xd, xd_dot, xd_ddot = spec.reference(t)
-                XC = measure(X) if measure is not None else X
-                XC = np.ascontiguousarray(XC, dtype=np.float64)
             except Exception as err:
-                msg = (f"reference or measure failed at t = {t!r}: {type(err).__name__}: {err}",)
-                bank.halt(k, alive)
-                for i in np.flatnonzero(alive).tolist():
-                    halt_msg[i] = (msg[0], "FxtcError")
-                alive[:] = False
+                stop_runs(dict.fromkeys(np.flatnonzero(alive).tolist(), err), k, by_reference)
                 break
+            XC = X
+            if measure is not None:
+                name = plant.measure_name
+                try:
+                    XC = take(measure(X), name, (m, n), copy)
+                except Unusable as err:
+                    if k == 0:
+                        raise
+                    XC = np.zeros((m, n))
+                    stop_runs(dict.fromkeys(np.flatnonzero(alive).tolist(), err), k, sample)
+                except Exception:
+                    XC = np.zeros((m, n))
+                    errors = _rows(
+                        partial(_measure_row, one, X, name, n, copy),
+                        alive,
+                        XC,
+                    )
+                    stop_runs(errors, k, sample)
+                if not alive.any():
+                    break
             rec = bool(every) and k % every == 0
-            stopped = bank.step(
-                k, t, XC, xd, xd_dot, xd_ddot, dt, end_arg, U, zbuf if rec else None
-            )
+            try:
+                stopped = bank.step(
+                    k, t, XC, xd, xd_dot, xd_ddot, dt, end_arg, U, zbuf if rec else None
+                )
+            except (TypeError, ValueError) as err:  # the reference's values (checked first)
+                stop_runs(dict.fromkeys(np.flatnonzero(alive).tolist(), err), k, by_reference)
+                break
             if stopped:
                 bank.running(alive)
                 dead_seen = True
             if dead_seen:
                 U[~alive] = 0.0
-            V = actuate(U) if actuate is not None else U
+            V = U
+            if actuate is not None:
+                name = plant.actuate_name
+                try:
+                    V = take(actuate(U), name, (m,), copy)
+                except Unusable as err:
+                    if k == 0:
+                        raise
+                    V = U.copy()
+                    stop_runs(dict.fromkeys(np.flatnonzero(alive).tolist(), err), k, sample)
+                except Exception:
+                    V = U.copy()
+                    errors = _rows(
+                        partial(_actuate_row, one, U, name, copy),
+                        alive,
+                        V,
+                    )
+                    stop_runs(errors, k, sample)
             if dead_seen:
                 np.minimum(vmin, V, out=vmin, where=alive)
                 np.maximum(vmax, V, out=vmax, where=alive)
@@ -351,29 +409,23 @@ def run_block(spec: Spec, lo: int, hi: int, threads: int | None) -> dict[str, An
                 spec.tick(m * tick_every / (steps + 1))
             if k == steps or not alive.any():
                 break
+            integration = partial(_plant_error, t=t, dt=dt)
             try:
                 with np.errstate(all="ignore"):
                     Xn = _rk4(spec, plant, t, X, V)
-            except _ShapeError as err:
-                bank.halt(k + 1, alive)
-                for i in np.flatnonzero(alive).tolist():
-                    halt_msg[i] = _plant_error(err, t, dt)
-                alive[:] = False
+            except Unusable as err:
+                if k == 0:
+                    raise
+                stop_runs(dict.fromkeys(np.flatnonzero(alive).tolist(), err), k + 1, integration)
                 break
             except Exception:
                 Xn = X.copy()
-                failed = np.zeros(m, dtype=bool)
-                for i in np.flatnonzero(alive).tolist():
-                    try:
-                        with np.errstate(all="ignore"):
-                            Xn[i] = _rk4(spec, one(i), t, X[i : i + 1], V[i : i + 1])[0]
-                    except Exception as err:
-                        failed[i] = True
-                        halt_msg[i] = _plant_error(err, t, dt)
-                if failed.any():
-                    bank.halt(k + 1, failed)
-                    bank.running(alive)
-                    dead_seen = True
+                errors = _rows(
+                    partial(_rk4_row, spec, one, t, X, V),
+                    alive,
+                    Xn,
+                )
+                stop_runs(errors, k + 1, integration)
             if dead_seen:
                 np.copyto(Xn, X0, where=~alive[:, None])  # park stopped runs at a finite state
             X = Xn
@@ -382,6 +434,16 @@ def run_block(spec: Spec, lo: int, hi: int, threads: int | None) -> dict[str, An
     return _collect(
         spec, lo, bank, halt_msg, interrupted_at, xpeak, vmin, vmax, rec_x, rec_u, rec_z
     )
+
+
+def _record_arrays(spec: Spec, lo: int, hi: int) -> tuple[FloatArray, FloatArray, FloatArray]:
+    """Return the trajectory arrays of runs ``lo .. hi - 1`` (views of the call's, if any)."""
+    if spec.records is not None:
+        x, u, z = spec.records
+        return x[lo:hi], u[lo:hi], z[lo:hi]
+    K = spec.steps // spec.record_every + 1
+    m, nx = hi - lo, spec.x0.shape[1]
+    return np.full((m, K, nx), np.nan), np.full((m, K), np.nan), np.full((m, K, spec.n), np.nan)
 
 
 def _collect(

@@ -28,6 +28,7 @@ __all__ = [
     "FxtcWarning",
     "InputError",
     "NumericalError",
+    "RunFailureWarning",
 ]
 
 
@@ -122,3 +123,11 @@ class NumericalError(FxtcError, ArithmeticError):
 
 class FxtcWarning(UserWarning):
     """Warning category of fxtc: an accepted value that is outside the recommended range."""
+
+
+class RunFailureWarning(FxtcWarning):
+    """Several runs of :func:`fxtc.simulate_many` failed with the same error of a callback.
+
+    The plant, its fault or ``measure``/``actuate`` raised the same error in many runs (each
+    run's row records it): likely a bug of the model rather than an outcome.
+    """

@@ -32,7 +32,6 @@ The result classes and metrics live in :mod:`fxtc.result` and are re-exported he
 from __future__ import annotations
 
 import math
-import os
 import sys
 import warnings
 from collections.abc import Callable, Sequence
@@ -42,6 +41,8 @@ import numpy as np
 
 from fxtc import _checks, _fxtc
 from fxtc._docs import shared_parameters
+from fxtc._memory import available_memory as _available_memory
+from fxtc._memory import limit_value as _limit_value
 from fxtc.ensemble_loop import compiled_spec
 from fxtc.errors import BarrierViolation, ConfigError, FxtcError, FxtcWarning, NumericalError
 from fxtc.plants import plant_actuate, plant_measure, plant_rhs
@@ -87,37 +88,32 @@ MAX_SAMPLES = 10**12
 _COMPILED = True
 
 
-def _available_memory() -> float:
-    try:
-        with open("/proc/meminfo", encoding="ascii") as fh:
-            for line in fh:
-                if line.startswith("MemAvailable:"):
-                    return float(line.split()[1]) * 1024.0
-    except OSError:
-        pass
-    try:
-        return float(os.sysconf("SC_AVPHYS_PAGES") * os.sysconf("SC_PAGE_SIZE"))
-    except (ValueError, OSError, AttributeError):
-        return 8.0 * 2**30
-
-
 def memory_limit(limit: float | None = None) -> float:
     """Return the memory limit [bytes] of a simulation's result arrays.
 
     Parameters
     ----------
     limit : float, optional
-        An explicit limit; default :data:`MEMORY_LIMIT`, or half the available memory.
+        An explicit limit ``> 0`` (``inf``: none); default :data:`MEMORY_LIMIT`, or half
+        the available memory: ``MemAvailable`` of ``/proc/meminfo``, or less under a
+        container's cgroup limit (``memory.max`` of cgroup v2, ``memory.limit_in_bytes`` of
+        v1, minus what the group uses).
 
     Returns
     -------
     float
         The limit in bytes.
+
+    Raises
+    ------
+    fxtc.errors.ConfigError
+        For a limit that is not a number ``> 0`` (NaN, negative, text), named
+        ``memory_limit`` (or ``MEMORY_LIMIT``).
     """
     if limit is not None:
-        return float(limit)
+        return _limit_value(limit, "memory_limit")
     if MEMORY_LIMIT is not None:
-        return float(MEMORY_LIMIT)
+        return _limit_value(MEMORY_LIMIT, "fxtc.simulation.MEMORY_LIMIT")
     return 0.5 * _available_memory()
 
 

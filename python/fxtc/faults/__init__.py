@@ -34,7 +34,7 @@ electromechanical plant the fault acts on the voltage, ``V_a = V + kappa chi(x, 
 
 from fxtc.faults._params import Param, apply_many, profile_many, select
 from fxtc.faults.models import AdditiveFault, Bias, Fault, LossOfEffectiveness, PaperChi, Stuck
-from fxtc.faults.plant import CompositeFault, FaultyPlant, take_runs, with_fault
+from fxtc.faults.plant import CompositeFault, FaultyPlant, check_runs, take_runs, with_fault
 from fxtc.faults.profiles import Abrupt, Incipient, Profile
 from fxtc.faults.saturation import Saturation
 
@@ -53,6 +53,7 @@ __all__ = [
     "Saturation",
     "Stuck",
     "apply_many",
+    "check_runs",
     "profile_many",
     "select",
     "take_runs",

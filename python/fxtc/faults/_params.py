@@ -120,14 +120,25 @@ def apply_many(fault: Any, t: float, X: FloatArray, U: FloatArray) -> FloatArray
     -------
     numpy.ndarray
         ``(M,)`` applied inputs.
+
+    Raises
+    ------
+    TypeError
+        If the fault returns complex values (never truncated to their real part).
     """
     many = getattr(fault, "apply_many", None)
     if callable(many):
-        return np.asarray(many(t, X, U), dtype=np.float64)
-    return np.array(
-        [fault.apply(t, tuple(x), u) for x, u in zip(X.tolist(), U.tolist(), strict=True)],
-        dtype=np.float64,
-    )
+        out = np.asarray(many(t, X, U))
+    else:
+        out = np.array(
+            [fault.apply(t, tuple(x), u) for x, u in zip(X.tolist(), U.tolist(), strict=True)]
+        )
+    if out.dtype.kind == "c":
+        raise TypeError(
+            f"{type(fault).__name__}.apply: returned complex values (dtype {out.dtype}): "
+            "expected real numbers"
+        )
+    return np.asarray(out, dtype=np.float64)
 
 
 def select(obj: Any, i: int) -> Any:

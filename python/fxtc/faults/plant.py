@@ -10,10 +10,11 @@ import numpy as np
 
 from fxtc._arguments import PerRun
 from fxtc._docs import documented
+from fxtc.errors import ConfigError
 from fxtc.faults._params import FloatArray, Param, apply_many
 from fxtc.faults.models import Fault
 
-__all__ = ["CompositeFault", "FaultyPlant", "take_runs", "with_fault"]
+__all__ = ["CompositeFault", "FaultyPlant", "check_runs", "take_runs", "with_fault"]
 
 
 class CompositeFault(PerRun):
@@ -188,3 +189,80 @@ def take_runs(obj: Any, lo: int, hi: int, m: int) -> Any:
     for name, val in changed.items():
         object.__setattr__(new, name, val)
     return new
+
+
+def _attributes(obj: Any, private: bool) -> list[tuple[str, Any]]:
+    """Return the attributes of ``obj`` (the private ones too if ``private``)."""
+    names = [n for c in type(obj).__mro__ for n in getattr(c, "__slots__", ())]
+    names += [n for n in getattr(obj, "__dict__", {}) if private or not n.startswith("_")]
+    out = []
+    for name in dict.fromkeys(names):
+        try:
+            out.append((name, object.__getattribute__(obj, name)))
+        except AttributeError:
+            continue
+    return out
+
+
+def check_runs(obj: Any, m: int, width: int, name: str = "plant") -> None:
+    """Check the per-run parameters of a plant for ``m`` runs, before any run starts.
+
+    An fxtc fault, profile or fault function holds one value or ``m`` (an ``(m,)`` array);
+    :func:`take_runs` gives each block its rows. The engine cannot slice what an object of
+    another module holds, so a NumPy array there whose first dimension is ``m`` (a per-run
+    parameter, for ``m`` above the state dimension ``width``) is refused: every thread
+    count, block split and cluster would otherwise see it differently.
+
+    Parameters
+    ----------
+    obj : object
+        The plant (or a part of it).
+    m : int
+        Number of runs.
+    width : int
+        State dimension (an array of a user object with ``m <= width`` rows is taken as a
+        matrix of the model, not as per-run values).
+    name : str, optional
+        Path of ``obj`` in messages (default ``"plant"``).
+
+    Raises
+    ------
+    fxtc.errors.ConfigError
+        A per-run parameter of an fxtc model whose length is not ``m``, or a per-run array
+        of another object, named by its path (``plant.fault.profile.T0``, ``plant.gain``).
+    """
+    _walk(obj, m, width, name, False, 0)
+
+
+def _walk(obj: Any, m: int, width: int, path: str, user: bool, depth: int) -> None:
+    if depth > 6 or obj is None or isinstance(obj, str | bytes | int | float | bool):
+        return
+    if isinstance(obj, np.ndarray):
+        if user:
+            if m > max(width, 1) and obj.ndim >= 1 and obj.shape[0] == m:
+                raise ConfigError(
+                    f"{path}: per-run array of shape {obj.shape} in a user object; "
+                    "simulate_many slices only fxtc models: give each run its plant",
+                    field=path,
+                )
+        elif obj.ndim != 1 or obj.shape[0] != m:
+            raise ConfigError(
+                f"{path}: expected a number or shape ({m},), got {obj.shape}", field=path
+            )
+        return
+    if isinstance(obj, tuple | list):
+        for j, item in enumerate(obj[:64]):
+            _walk(item, m, width, f"{path}[{j}]", user, depth + 1)
+        return
+    module = type(obj).__module__
+    if module.startswith("fxtc.faults."):
+        for attr, val in _attributes(obj, False):
+            _walk(val, m, width, f"{path}.{attr}", user, depth + 1)
+    elif module.startswith("fxtc."):
+        for attr in ("plant", "fault"):
+            if attr in getattr(obj, "__dict__", {}):
+                _walk(obj.__dict__[attr], m, width, f"{path}.{attr}", user, depth + 1)
+    else:
+        for attr, val in _attributes(obj, True):
+            if not callable(val):
+                _walk(val, m, width, f"{path}.{attr}", True, depth + 1)

@@ -1,0 +1,130 @@
+"""A plant as :func:`fxtc.simulate_many` calls it: vectorised, its outputs checked and owned.
+
+:class:`PlantView` gives the vectorised ``rhs``, ``measure`` and ``actuate`` of any plant (row
+by row for a plant without the ``*_many`` methods). :func:`take` checks what a callback
+returns: a wrong shape or complex values is :class:`Unusable` (no run can go on with it);
+a user plant's output is copied, so a callback may reuse one output buffer.
+"""
+
+from __future__ import annotations
+
+import warnings
+from collections.abc import Callable
+from typing import Any
+
+import numpy as np
+import numpy.typing as npt
+
+from fxtc.errors import FxtcWarning
+
+__all__ = ["PlantView", "Unusable", "take"]
+
+FloatArray = npt.NDArray[np.float64]
+
+
+class Unusable(Exception):
+    """Marks an output of a plant callback that no run can use (raised up front at sample 0)."""
+
+
+class _ShapeError(Unusable, ValueError):
+    def __init__(self, what: str, got: tuple[int, ...], expected: tuple[int, ...]) -> None:
+        super().__init__(f"{what} returned shape {got}, expected {expected}")
+
+
+class _ComplexError(Unusable, TypeError):
+    def __init__(self, what: str, dtype: Any) -> None:
+        super().__init__(f"{what} returned complex values (dtype {dtype}): expected real numbers")
+
+
+def take(value: Any, what: str, shape: tuple[int, ...] | None, copy: bool) -> FloatArray:
+    """Return a callback's output as a float64 array of ``shape``, the engine's own if ``copy``.
+
+    A user callback may return one buffer that it reuses on the next call; ``copy`` makes the
+    engine keep a copy, so that reuse is safe. Complex values are refused (never truncated).
+    """
+    if (
+        not copy
+        and type(value) is np.ndarray
+        and value.dtype == np.float64
+        and (shape is None or value.shape == shape)
+    ):
+        return value
+    arr = np.asarray(value)
+    if arr.dtype.kind == "c":
+        raise _ComplexError(what, arr.dtype)
+    if arr.dtype.kind == "O" and any(isinstance(v, complex) for v in arr.reshape(-1).tolist()):
+        raise _ComplexError(what, "object")
+    if shape is not None and arr.shape != shape:
+        raise _ShapeError(what, arr.shape, shape)
+    if copy or arr.dtype != np.float64:
+        return np.array(arr, dtype=np.float64, copy=True)
+    return arr
+
+
+def _builtin(plant: Any) -> bool:
+    """Whether every layer of ``plant`` is an fxtc plant (fresh arrays, no copy needed)."""
+    while plant is not None:
+        if not type(plant).__module__.startswith("fxtc."):
+            return False
+        plant = getattr(plant, "__dict__", {}).get("plant")
+    return True
+
+
+class PlantView:
+    """The vectorised interface of a plant, with row-by-row fallbacks.
+
+    ``copy`` is set for a user plant: what its callbacks return is copied into arrays of
+    the engine's own, so a callback may reuse one output buffer.
+    """
+
+    def __init__(self, plant: Any, warn: bool = True) -> None:
+        self.plant = plant
+        self.copy = not _builtin(plant)
+        inner = getattr(plant, "plant", None)  # a FaultyPlant forwards to its plant
+        many = getattr(plant, "rhs_many", None)
+        self.rhs_name = "rhs_many"
+        if callable(many) and (inner is None or callable(getattr(inner, "rhs_many", None))):
+            self.rhs: Callable[[float, FloatArray, FloatArray], Any] = many
+        else:
+            scalar = getattr(plant, "rhs", plant)
+            if not callable(scalar):
+                raise TypeError("plant must have rhs_many(t, X, U), rhs(t, x, u) or be callable")
+            if warn:
+                warnings.warn(
+                    f"{type(plant).__name__} has no rhs_many(t, X, U): simulate_many calls its "
+                    "rhs row by row (slow)",
+                    FxtcWarning,
+                    stacklevel=3,
+                )
+            self.rhs_name = "rhs"
+
+            def rows(t: float, X: FloatArray, U: FloatArray) -> FloatArray:
+                out = np.empty(X.shape)
+                width = (X.shape[1],)
+                for i, (x, u) in enumerate(zip(X.tolist(), U.tolist(), strict=True)):
+                    out[i] = take(scalar(t, x, u), "rhs", width, False)
+                return out
+
+            self.rhs = rows
+        self.measure, self.measure_name = self._vectorised(plant, "measure")
+        self.actuate, self.actuate_name = self._vectorised(plant, "actuate")
+
+    @staticmethod
+    def _vectorised(plant: Any, name: str) -> tuple[Callable[[FloatArray], FloatArray] | None, str]:
+        many = getattr(plant, f"{name}_many", None)
+        if callable(many):
+            return many, f"{name}_many"
+        scalar = getattr(plant, name, None)
+        if not callable(scalar):
+            return None, name
+        if name == "measure":
+
+            def measure(X: FloatArray) -> FloatArray:
+                return np.array([take(scalar(x), name, None, True) for x in X.tolist()])
+
+            return measure, name
+
+        def actuate(U: FloatArray) -> FloatArray:
+            return np.array([take(scalar(u), name, (), False) for u in U.tolist()])
+
+        return actuate, name

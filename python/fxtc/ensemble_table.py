@@ -1,0 +1,95 @@
+"""The metrics table of :func:`fxtc.simulate_many`: its columns, missing rows, the warning.
+
+:data:`METRIC_COLUMNS` names the metric columns; :func:`missing_rows` gives the rows of the
+runs of a cluster block that did not finish (marked ``"interrupted ..."``);
+:func:`warn_failures` warns once when many runs failed with the same callback error.
+"""
+
+from __future__ import annotations
+
+import warnings
+from typing import Any
+
+import numpy as np
+import numpy.typing as npt
+
+from fxtc.errors import RunFailureWarning
+from fxtc.result import THRESHOLDS
+
+__all__ = ["METRIC_COLUMNS", "missing_rows", "warn_failures"]
+
+FloatArray = npt.NDArray[np.float64]
+
+#: The metric columns of :attr:`EnsembleResult.metrics`, after ``run``, the ``x0_i`` and the
+#: override columns.
+METRIC_COLUMNS = (
+    "max_abs_z1",
+    "max_abs_z1_1s_to_fault",
+    "max_abs_z1_after_fault",
+    *(f"t_c_{thr}" for thr in THRESHOLDS),
+    "u_min",
+    "u_max",
+    "state_margin_min",
+    "barrier_margin_min",
+    "violation",
+    "violation_stage",
+    "violation_k",
+    "finite",
+)
+
+
+def missing_rows(x0: FloatArray, columns: dict[str, FloatArray], lo: int, hi: int) -> Any:
+    """Return the table rows of runs ``lo .. hi - 1`` of a block not finished on a cluster."""
+    import pandas as pd  # type: ignore[import-untyped, unused-ignore]
+
+    m = hi - lo
+    data: dict[str, Any] = {"run": np.arange(lo, hi, dtype=np.int64)}
+    for j in range(x0.shape[1]):
+        data[f"x0_{j + 1}"] = x0[lo:hi, j]
+    for name, values in columns.items():
+        data[name] = values[lo:hi]
+    text = f"interrupted: block of runs {lo}..{hi - 1} not finished on the cluster"
+    for name in METRIC_COLUMNS:
+        data[name] = np.full(m, np.nan)
+    data["violation"] = np.array([text] * m, dtype=object)
+    data["violation_stage"] = pd.array([None] * m, dtype="Int64")
+    data["violation_k"] = pd.array([None] * m, dtype="Int64")
+    data["finite"] = np.ones(m, dtype=bool)
+    return pd.DataFrame(data)
+
+
+def warn_failures(violations: Any, stacklevel: int = 2) -> None:
+    """Warn once when runs failed with the same callback error (:class:`RunFailureWarning`).
+
+    A failure of the plant, its fault or ``measure``/``actuate`` (not a barrier violation of
+    the controller, nor an error of the reference, which is one error of the callable all
+    runs share) that several runs share is likely a bug of the model rather than an
+    outcome: one warning gives the count and the error.
+
+    Parameters
+    ----------
+    violations : iterable
+        The ``violation`` column of a metrics table.
+    stacklevel : int, optional
+        Passed to :func:`warnings.warn`.
+    """
+    causes: dict[str, int] = {}
+    for v in violations:
+        if not isinstance(v, str):
+            continue
+        if v.startswith(("plant integration failed on [", "sample ")) and "): " in v:
+            cause = v.split("): ", 1)[1]
+            if not cause.startswith("reference: "):  # one error of the shared reference
+                causes[cause] = causes.get(cause, 0) + 1
+    if not causes:
+        return
+    cause, count = max(causes.items(), key=lambda item: item[1])
+    if count < 2:
+        return
+    total = len(violations)
+    text = cause if len(cause) <= 100 else cause[:97] + "..."
+    warnings.warn(
+        f"simulate_many: {count} of {total} runs failed with the same error: {text}",
+        RunFailureWarning,
+        stacklevel=stacklevel + 1,
+    )
