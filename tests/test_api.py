@@ -5,6 +5,8 @@ from __future__ import annotations
 import inspect
 import math
 import re
+import subprocess
+import sys
 from collections.abc import Iterator
 from decimal import Decimal
 from fractions import Fraction
@@ -224,3 +226,24 @@ def test_checkers_message_format() -> None:
     with pytest.raises(fxtc.ConfigError, match=r"expected one of 'a', 'b'"):
         _checks.choice("c", "kind", ("a", "b"))
     assert err.value.argument == "dt"
+
+
+def test_submodules_are_reachable_after_import_fxtc() -> None:
+    # `import fxtc; fxtc.montecarlo.run(...)` is how the README calls a sweep: every
+    # submodule the docs name resolves from the package, and a typo still fails.
+    code = (
+        "import sys, fxtc\n"
+        "assert 'fxtc.montecarlo' not in sys.modules\n"
+        "assert callable(fxtc.montecarlo.run)\n"
+        "for name in ('analysis', 'baselines', 'case', 'claims', 'control', 'feasibility',\n"
+        "             'protocol', 'reference', 'references', 'reproduce', 'scenario', 'study'):\n"
+        "    assert getattr(fxtc, name).__name__ == 'fxtc.' + name, name\n"
+        "    assert name in dir(fxtc), name\n"
+        "try:\n"
+        "    fxtc.montecarl\n"
+        "except AttributeError as e:\n"
+        "    assert 'montecarl' in str(e)\n"
+        "else:\n"
+        "    raise SystemExit('a misspelt submodule resolved')\n"
+    )
+    subprocess.run([sys.executable, "-c", code], check=True)

@@ -27,6 +27,9 @@ serve research use:
 
 from __future__ import annotations
 
+import importlib
+import types
+
 from fxtc import _fxtc, config, faults, plants, plotting, presets
 from fxtc._fxtc import Controller, StepRecord
 from fxtc.config import load_config
@@ -43,6 +46,61 @@ from fxtc.feasibility import admissibility, admissible_start
 from fxtc.protocol import StepController
 from fxtc.references import Sine
 from fxtc.simulation import SimulationResult, simulate
+
+#: Submodules imported on first attribute access (``fxtc.montecarlo.run(...)`` works after
+#: ``import fxtc``) rather than at ``import fxtc``, which stays light for real-time loops.
+_LAZY_SUBMODULES = frozenset(
+    {
+        "analysis",
+        "baselines",
+        "case",
+        "claims",
+        "control",
+        "feasibility",
+        "montecarlo",
+        "protocol",
+        "reference",
+        "references",
+        "reproduce",
+        "scenario",
+        "study",
+    }
+)
+
+
+def __getattr__(name: str) -> types.ModuleType:
+    """Import a lazy submodule of :mod:`fxtc` on first access.
+
+    Parameters
+    ----------
+    name : str
+        The attribute looked up on the package.
+
+    Returns
+    -------
+    types.ModuleType
+        The submodule ``fxtc.<name>``.
+
+    Raises
+    ------
+    AttributeError
+        If `name` is neither an attribute nor a lazy submodule of the package.
+    """
+    if name in _LAZY_SUBMODULES:
+        return importlib.import_module(f"fxtc.{name}")
+    raise AttributeError(f"module 'fxtc' has no attribute {name!r}")
+
+
+def __dir__() -> list[str]:
+    """List the package's attributes, its lazy submodules included.
+
+    Returns
+    -------
+    list of str
+        The names :func:`dir` shows for :mod:`fxtc`.
+    """
+    return sorted(set(globals()) | _LAZY_SUBMODULES)
+
 
 #: The package version: the crate version of the workspace ``Cargo.toml``, its single source.
 __version__: str = _fxtc.__version__
