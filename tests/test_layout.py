@@ -18,7 +18,7 @@ MAX_LINES = 600
 #: a few functions only (figures, progress bars).
 LAZY_IMPORTS = (
     *("matplotlib", "tqdm", "pandas", "pyarrow", "scipy"),
-    *("control", "dask", "distributed", "numba"),
+    *("control", "dask", "distributed", "numba", "optuna"),
 )
 
 

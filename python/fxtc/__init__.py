@@ -64,6 +64,7 @@ _LAZY_SUBMODULES = frozenset(
         "reproduce",
         "scenario",
         "study",
+        "tune",
     }
 )
 

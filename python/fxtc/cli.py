@@ -51,6 +51,7 @@ from fxtc.simulation import SimulationResult, simulate
 from fxtc.study.cases import MC_SAMPLES
 from fxtc.study.report import format_metrics_table
 from fxtc.study.run import output_directory, reproduce
+from fxtc.tune import spec as tune_cli
 
 __all__ = ["EXIT_CODES", "build_parser", "main"]
 
@@ -141,7 +142,7 @@ def build_parser() -> argparse.ArgumentParser:
     sim.add_argument("--no-figures", action="store_true", help="do not write PNG figures")
     sim.set_defaults(func=_simulate)
     rep.set_defaults(func=_reproduce)
-    for extra, func in ((montecarlo_cli, _montecarlo), (claims_cli, _claims)):
+    for extra, func in ((montecarlo_cli, _montecarlo), (claims_cli, _claims), (tune_cli, _tune)):
         added = extra.add_subparser(sub)
         added.allow_abbrev = False
         added.set_defaults(func=func)
@@ -216,6 +217,11 @@ def _montecarlo(args: argparse.Namespace) -> int:
 def _claims(args: argparse.Namespace) -> int:
     output_directory(args.out)  # an unusable --out is a user error (exit 2)
     return EXIT_CODES["ok"] if claims_cli.run(args) == 0 else EXIT_CODES["violation"]
+
+
+def _tune(args: argparse.Namespace) -> int:
+    output_directory(args.out)  # an unusable --out is a user error (exit 2)
+    return EXIT_CODES["ok"] if tune_cli.run(args) == 0 else EXIT_CODES["violation"]
 
 
 def _show_warning(
