@@ -270,6 +270,15 @@ def test_claims_command_quick(tmp_path: object) -> None:
     assert set(rob["electromechanical"]) >= {"mismatch", "noise", "saturation", "sampling"}
     for f in ("admissible.png", "fixed_time_bands.png", "pareto.png", "pareto.md", "robustness.md"):
         assert (out / f).stat().st_size > 0
+    # the verdict files state their limits (docs/results.md): no fixed-time or fairness claim
+    from fxtc.claims.report import BAND_CAVEAT, BOUND_CAVEAT, PARETO_CAVEAT
+
+    ft_md = (out / "fixed_time_claims.md").read_text(encoding="utf-8")
+    assert BAND_CAVEAT in ft_md and "not fixed time" in BAND_CAVEAT
+    assert BOUND_CAVEAT in ft_md and "Not established" in BOUND_CAVEAT
+    pareto_md = (out / "pareto.md").read_text(encoding="utf-8")
+    assert PARETO_CAVEAT in pareto_md and "Not a budget-fair" in PARETO_CAVEAT
+    assert "fair" not in pareto_md.replace(PARETO_CAVEAT, "").lower()
     assert not math.isnan(json.loads((out / "claims.json").read_text())["wall_time"]["total"])
 
 

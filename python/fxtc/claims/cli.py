@@ -27,7 +27,7 @@ def add_subparser(subparsers: Any) -> argparse.ArgumentParser:
     """
     p: argparse.ArgumentParser = subparsers.add_parser(
         "claims",
-        help="test the paper's claims: feasibility, fixed time, fair baselines, robustness",
+        help="test the paper's claims: feasibility, fixed time, baselines, robustness",
         description=(
             "Write admissible.*, fixed_time.json (band diagnostic, common-start sweep, bound), "
             "pareto.*, robustness.* and claims.json into --out."

@@ -22,7 +22,10 @@ from fxtc.claims.band import first_last
 from fxtc.feasibility import plot_admissible_set
 
 __all__ = [
+    "BAND_CAVEAT",
+    "BOUND_CAVEAT",
     "METRIC_DEFINITIONS",
+    "PARETO_CAVEAT",
     "PAPER_TABLE_I_ROWS",
     "git_commit",
     "metrics_columns",
@@ -56,6 +59,29 @@ METRIC_DEFINITIONS: dict[str, str] = {
     "violation": "null, or the text of the error that stopped the run",
     "finite": "every recorded signal is finite",
 }
+
+#: The limit of the band diagnostic, written under its table in ``fixed_time_claims.md``.
+BAND_CAVEAT = (
+    "This diagnostic tests finite-time behaviour, not fixed time (uniformity in V(0)), and is "
+    "no evidence of fixed time. A linear controller shows the same fall as its error nears a "
+    "zero crossing; one start, no monotonicity check."
+)
+
+#: The limits of the bound, written above its table in ``fixed_time_claims.md``.
+BOUND_CAVEAT = (
+    "Not established for alpha < 1: no finite Nbar exists (the derivative of |z|^alpha is "
+    "unbounded at z = 0), so these figures assume one. The Delta terms convert each estimate "
+    "and filter component with its own rate, where only lambda_1 is needed (too large; "
+    "docs/law.md section 7). Vacuous either way."
+)
+
+#: The limits of the tuning study, written at the top of ``pareto.md``.
+PARETO_CAVEAT = (
+    "Not a budget-fair comparison: every family gets the same number of configurations, but "
+    "the law's search covers c1, c2, c3 only (not a, gamma or its other gains), and each "
+    "family is tuned and evaluated on the same single scenario. It does not show which "
+    "design is better."
+)
 
 #: Units of the signals.
 UNITS: dict[str, dict[str, str]] = {
@@ -320,7 +346,7 @@ def write_fixed_time(
     a2.set_ylabel("time per e-fold [s]")
     a1.legend(fontsize=8)
     a1.set_title("Example A, x(0) = [0.2, -0.3], dt = 1e-4", fontsize=9)
-    a2.set_title("constant: exponential; falling: finite/fixed time", fontsize=9)
+    a2.set_title("constant: exponential; falling: finite time (not a fixed-time test)", fontsize=9)
     save_report_figure(fig, out / "fixed_time_bands.png")
 
     lines = [
@@ -331,6 +357,8 @@ def write_fixed_time(
         "t_c(b) = first time after which |z1| < b holds to the end (3 s, no fault); time per",
         "e-fold = (t_c(b_{k+1}) - t_c(b_k)) / ln(b_k / b_{k+1}). First and last over the band",
         "pairs whose lower band is above 1.2 times the floor (max abs z1 over the last second).",
+        "",
+        BAND_CAVEAT,
         "",
     ]
     band_rows = []
@@ -364,7 +392,7 @@ def write_fixed_time(
         per = ", ".join(f"{k}: {_f(v)}" for k, v in s["t_c_max_per_level"].items())
         sweep_rows.append([name, *counts, _f(s["t_c_max"]), per])
     lines += _table(["controller", *outcomes, "max t_c [s]", "max t_c per rho"], sweep_rows)
-    lines += ["", "## The bound of the analysis", ""]
+    lines += ["", "## The bound of the analysis", "", BOUND_CAVEAT, ""]
     bound_rows = []
     for mode, b in bound.items():
         nbar = ", ".join(_f(v) for v in b["nbar"])
@@ -437,7 +465,9 @@ def write_pareto(out: Path, tuning: Mapping[str, Any]) -> dict[str, Any]:
     save_report_figure(fig, out / "pareto.png")
 
     lines = [
-        "# Fair baselines: equal-budget tuning and Pareto fronts",
+        "# Baselines: equal-count tuning and Pareto fronts",
+        "",
+        PARETO_CAVEAT,
         "",
         f"Setup: {tuning['setup']}.",
         f"Constraints: {doc['constraints']} (u_limit = {tuning['u_limit']:g}).",
