@@ -1,4 +1,4 @@
-"""The band-width fixed-time diagnostic: settling time against the band, time per e-fold.
+"""The band-width diagnostic of finite-time behaviour: settling time against the band.
 
 From one start, ``t_c(b)`` is the first sample time after which ``|z_1| < b`` holds to the
 end of the run. Over geometric bands ``b_0 > b_1 > ...`` the *time per e-fold*
@@ -12,6 +12,12 @@ before) until the error meets its floor (ripple of the reference tracking, sampl
 a sweep of the initial error, this separates the two behaviours from a single start, at a
 sampling period small enough (``dt = 1e-4``) for the sampling floor to be far below the
 bands.
+
+It tests finite-time behaviour, not fixed time (uniformity of the settling time in
+``V(0)``), and is no evidence of fixed time. It can give false positives: an error that
+heads for a zero crossing with a finite slope passes the bands at a time per e-fold
+proportional to the band, whatever the controller (a linear one included). One start and no
+monotonicity check cannot rule that out (`docs/analysis.md`).
 """
 
 from __future__ import annotations

@@ -1,12 +1,16 @@
-"""Equal-budget gain search for every controller family, and the Pareto fronts.
+"""Equal-count gain search for every controller family, and the Pareto fronts.
 
-Every family gets the same budget: ``budget`` scrambled-Sobol points
+Every family gets the same number of configurations: ``budget`` scrambled-Sobol points
 (:class:`scipy.stats.qmc.Sobol`, seed 0) in the log of its gains, each gain searched over
 ``[default / SPAN, default * SPAN]`` around its hand-tuned value (:data:`SEARCH`), on the
 same closed loop (Example A from ``x(0) = [0.2, -0.3]``, ``xd = 0.5 sin t``, the paper's
 abrupt fault at ``T0 = 10 s``, 20 s at ``dt = 1e-3``) and under the same constraints: the run
 is not stopped, every state margin and barrier margin is ``> 0`` and ``peak |u| <= u_limit``
 (:data:`U_LIMIT`). The filter time constant is ``tau = 0.01`` for every family.
+
+This is not a budget-fair comparison: the law's search covers ``c1``, ``c2`` and ``c3``
+only, not ``a``, ``gamma`` or its other gains, and every family is tuned and evaluated on
+the same single scenario (`docs/results.md`, "Not tested").
 
 Two Pareto fronts per family, over the feasible configurations:
 
