@@ -2,8 +2,9 @@
 
 ``fxtc claims --out DIR`` (:func:`fxtc.claims.run.run_claims`) writes every result file;
 `docs/analysis.md` explains them and `docs/results.md` sorts the claims into supported,
-vacuous, refuted and not tested, each with its limits. :class:`Saturation`, the fault model ``|u| <= U`` the robustness study uses,
-is :class:`fxtc.faults.Saturation`, re-exported here. The modules:
+vacuous, refuted and not tested, each with its limits. :class:`Saturation`, the fault model
+``|u| <= U`` the robustness study uses, is :class:`fxtc.faults.Saturation`, re-exported
+here. The modules:
 
 * :mod:`~fxtc.claims.bound` - ``Delta``, ``V_inf`` and the bound (72) beside ``T_max``;
 * :mod:`~fxtc.claims.band` - the band-width diagnostic (time per e-fold);
