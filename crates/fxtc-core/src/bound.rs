@@ -11,7 +11,9 @@
 //! T_max    = 1/(theta lambda_1 (1-p)) + K^{beta-1}/(theta lambda_2 (beta-1))       (73)
 //! ```
 //!
-//! and `V` reaches `V_inf` (71) by `T_max` whatever the initial state inside the barriers.
+//! and `V` reaches `V_inf` (71) by `T_max` for every initial state of the compact set on which
+//! `Vbar` and `Nbar_j` hold: a semi-global statement, not one for every state inside the
+//! barriers (`docs/law.md` §7).
 //!
 //! **Conservatism.** The bound needs analysis constants that do not enter the law: `theta`
 //! in (0, 1) of Lemma 2, the Young constant `varsigma` of (41), the bound `Vbar` on each
@@ -20,9 +22,12 @@
 //! analysis can give. Since `lambda_1, lambda_2 <= min_i r_i` and the leakage must be small for
 //! the estimates to be useful, `T_max` is dominated by `1/r_i`: about 2000 s for the paper's
 //! Example A with `r_i = 0.01`, against settling times of 0.1 to 0.7 s observed in simulation.
-//! It is a guarantee, not a prediction. `V_inf` also contains the unknown `Theta_i` and NN
-//! error bounds `eps_i`, so the residual set is computable only for assumed values of those
-//! ([`FixedTimeBound::delta`]).
+//! Even where its assumptions hold it is a loose bound, not a prediction. For `alpha < 1` no
+//! finite `Nbar_j` exists (`varrho_{j-1}` contains `sig(z)^alpha`, whose derivative is
+//! unbounded at `z = 0`; `docs/law.md` §3 and §12), so the bound is a computation for an
+//! assumed `Nbar_j`, not an established guarantee. `V_inf` also contains the unknown
+//! `Theta_i` and NN error bounds `eps_i`, so the residual set is computable only for assumed
+//! values of those ([`FixedTimeBound::delta`]).
 //!
 //! The paper prints (73) with `2^{beta-1}` in place of `K^{beta-1}`; that form is reported as
 //! [`FixedTimeBound::t_max_paper`] for comparison.
