@@ -258,6 +258,12 @@ def test_claims_command_quick(tmp_path: object) -> None:
         assert len(d["time_per_efold"]) == len(d["bands"]) - 1 == len(d["t_c"]) - 1, name
         kept = [v for v in d["time_per_efold_above_floor"] if v is not None]
         assert set(kept) <= set(d["time_per_efold"])
+    settling = ft["settling_vs_v0"]["controllers"]
+    assert set(settling) == {"paper", "compensated", "dsc", "blf", "integral"}
+    for name, d in settling.items():
+        assert d["decades"] > 3.0 and len(d["t_c"]) == len(d["v0"]) == 9, name
+        assert d["classification"] in ft["settling_vs_v0"]["classes"], name
+    assert settling["integral"]["classification"] == "exponential"
     par = json.loads((out / "pareto.json").read_text())
     for d in par["controllers"].values():
         assert d["budget"] == 8
@@ -276,6 +282,7 @@ def test_claims_command_quick(tmp_path: object) -> None:
     ft_md = (out / "fixed_time_claims.md").read_text(encoding="utf-8")
     assert BAND_CAVEAT in ft_md and "not fixed time" in BAND_CAVEAT
     assert BOUND_CAVEAT in ft_md and "Not established" in BOUND_CAVEAT
+    assert "| integral | 3.6 |" in ft_md and "| exponential |" in ft_md
     pareto_md = (out / "pareto.md").read_text(encoding="utf-8")
     assert PARETO_CAVEAT in pareto_md and "Not a budget-fair" in PARETO_CAVEAT
     assert "fair" not in pareto_md.replace(PARETO_CAVEAT, "").lower()

@@ -19,6 +19,7 @@ import numpy as np
 import fxtc
 from fxtc._figures import report_figure, save_report_figure
 from fxtc.claims.band import first_last
+from fxtc.claims.settling import markdown as settling_markdown
 from fxtc.feasibility import plot_admissible_set
 
 __all__ = [
@@ -307,14 +308,20 @@ def write_admissible(out: Path, sets: Mapping[str, Any]) -> dict[str, Any]:
     band="Output of :func:`fxtc.claims.band.band_diagnostic`.",
     sweep="Output of :func:`fxtc.claims.sweep.initial_error_sweep`.",
     bound="Per mode, output of :func:`fxtc.claims.bound.fixed_time_residual`.",
+    settling="Output of :func:`fxtc.claims.settling.settling_sweep`.",
 )
 def write_fixed_time(
-    out: Path, band: Mapping[str, Any], sweep: Mapping[str, Any], bound: Mapping[str, Any]
+    out: Path,
+    band: Mapping[str, Any],
+    sweep: Mapping[str, Any],
+    bound: Mapping[str, Any],
+    settling: Mapping[str, Any],
 ) -> dict[str, Any]:
-    """Add the band diagnostic, the common-start sweep and the bound to ``fixed_time.json``.
+    """Add the fixed-time studies and the bound to ``fixed_time.json``.
 
     An existing ``fixed_time.json`` (written by ``fxtc reproduce``) keeps its keys; the
-    keys ``band_diagnostic``, ``initial_error_sweep`` and ``bound`` are added or replaced.
+    keys ``band_diagnostic``, ``initial_error_sweep``, ``bound`` and ``settling_vs_v0`` are
+    added or replaced.
     Also writes ``fixed_time_bands.png`` and ``fixed_time_claims.md``.
     """
     path = out / "fixed_time.json"
@@ -327,6 +334,7 @@ def write_fixed_time(
     doc["band_diagnostic"] = dict(band)
     doc["initial_error_sweep"] = dict(sweep)
     doc["bound"] = dict(bound)
+    doc["settling_vs_v0"] = dict(settling)
     _dump(path, doc)
 
     fig = report_figure((10, 4), layout="constrained")
@@ -392,6 +400,7 @@ def write_fixed_time(
         per = ", ".join(f"{k}: {_f(v)}" for k, v in s["t_c_max_per_level"].items())
         sweep_rows.append([name, *counts, _f(s["t_c_max"]), per])
     lines += _table(["controller", *outcomes, "max t_c [s]", "max t_c per rho"], sweep_rows)
+    lines += ["", *settling_markdown(settling)]
     lines += ["", "## The bound of the analysis", "", BOUND_CAVEAT, ""]
     bound_rows = []
     for mode, b in bound.items():

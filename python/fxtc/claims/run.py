@@ -13,6 +13,7 @@ from fxtc.claims.admissible import admissible_sets
 from fxtc.claims.band import band_diagnostic, first_last
 from fxtc.claims.bound import fixed_time_residual
 from fxtc.claims.robustness import robustness_studies
+from fxtc.claims.settling import DEFAULT_V0, settling_sweep
 from fxtc.claims.sweep import initial_error_sweep
 from fxtc.claims.tuning import tune_all
 
@@ -26,9 +27,10 @@ def run_claims(out_dir: str | Path, *, quick: bool = False) -> dict[str, Any]:
     """Run every study and write its files into `out_dir`.
 
     Files: ``admissible.json``/``.png``, ``fixed_time.json`` (keys ``band_diagnostic``,
-    ``initial_error_sweep``, ``bound`` added to an existing file), ``fixed_time_bands.png``,
-    ``fixed_time_claims.md``, ``pareto.json``/``.md``/``.png``, ``robustness.json``/``.md``
-    and ``claims.json`` (the headline numbers and the wall time of each study).
+    ``initial_error_sweep``, ``bound``, ``settling_vs_v0`` added to an existing file),
+    ``fixed_time_bands.png``, ``fixed_time_claims.md``, ``pareto.json``/``.md``/``.png``,
+    ``robustness.json``/``.md`` and ``claims.json`` (the headline numbers and the wall time
+    of each study).
 
     Parameters
     ----------
@@ -61,14 +63,16 @@ def run_claims(out_dir: str | Path, *, quick: bool = False) -> dict[str, Any]:
         sweep = initial_error_sweep(
             ("paper", "dsc"), levels=(0.3, 0.9), x2_values=(0.0,), t_end=0.5, dt=1e-3
         )
+        settling = settling_sweep(v0=DEFAULT_V0[::2], t_end=2.0, dt=1e-3)
     else:
         band = band_diagnostic()
         sweep = initial_error_sweep()
+        settling = settling_sweep()
     bound = {
         mode: fixed_time_residual(presets.example_a_config(mode), [30.0], eps=0.1, theta_ideal=1.0)
         for mode in ("paper", "compensated")
     }
-    report.write_fixed_time(out, band, sweep, bound)
+    report.write_fixed_time(out, band, sweep, bound, settling)
     wall["fixed_time"] = time.perf_counter() - t
 
     t = time.perf_counter()
@@ -96,6 +100,10 @@ def run_claims(out_dir: str | Path, *, quick: bool = False) -> dict[str, Any]:
             if isinstance(adm["example_a"]["filter_init_state"], dict)
             else None
         ),
+        "settling_vs_v0": {
+            name: [d["slope_lower"], d["slope_upper"], d["classification"]]
+            for name, d in settling["controllers"].items()
+        },
         "time_per_efold_first_last": {
             name: list(first_last(d["time_per_efold_above_floor"])) for name, d in band.items()
         },
