@@ -254,10 +254,16 @@ def test_claims_command_quick(tmp_path: object) -> None:
         for mode in ("paper", "compensated"):
             assert adm["example_a"]["filter_init_state"][mode]["fraction_admissible"] == 1.0
     ft = json.loads((out / "fixed_time.json").read_text())
-    for name, d in ft["band_diagnostic"].items():
-        assert len(d["time_per_efold"]) == len(d["bands"]) - 1 == len(d["t_c"]) - 1, name
-        kept = [v for v in d["time_per_efold_above_floor"] if v is not None]
-        assert set(kept) <= set(d["time_per_efold"])
+    band = ft["band_diagnostic"]
+    assert set(band["cases"]) == {"tracking", "regulation"} and len(band["starts"]) >= 5
+    for case, fams in band["cases"].items():
+        assert not fams["integral"]["verdict"].startswith("finite-time"), case
+        for name, d in fams.items():
+            assert len(d["runs"]) == len(band["starts"]), name
+            for r in d["runs"]:
+                assert len(r["time_per_efold"]) == len(band["bands"]) - 1 == len(r["t_c"]) - 1
+                kept = [v for v in r["time_per_efold_above_floor"] if v is not None]
+                assert set(kept) <= set(r["time_per_efold"])
     settling = ft["settling_vs_v0"]["controllers"]
     assert set(settling) == {"paper", "compensated", "dsc", "blf", "integral"}
     for name, d in settling.items():

@@ -10,13 +10,17 @@ import numpy as np
 import numpy.typing as npt
 import pytest
 from fxtc import baselines
-from fxtc.claims.settling import (
-    DEFAULT_V0,
-    classify,
-    example_a_controllers,
-    settling_sweep,
-    slopes,
+from fxtc.claims.band import (
+    DEFAULT_BANDS,
+    RUN_VERDICTS,
+    band_diagnostic,
+    fall_check,
+    first_crossing,
+    settling_times,
+    time_per_efold,
 )
+from fxtc.claims.controllers import example_a_controllers
+from fxtc.claims.settling import DEFAULT_V0, classify, settling_sweep, slopes
 
 
 class Integrator:
@@ -74,3 +78,43 @@ def test_settling_sweep_refuses_a_bad_v0() -> None:
 
     with pytest.raises(ConfigError, match="v0"):
         settling_sweep({}, v0=[1e-3, -1.0])
+
+
+def _check(z1: npt.NDArray[np.float64], dt: float = 1e-4) -> dict[str, Any]:
+    t = np.arange(z1.size) * dt
+    bands = list(DEFAULT_BANDS[:13])  # 0.1 to 1e-3
+    tc = settling_times(t, z1, bands)
+    efold = time_per_efold(bands, tc)
+    return fall_check(bands, tc, efold, first_crossing(t, z1), dt)
+
+
+def test_fall_check_tells_exponential_finite_time_and_a_zero_crossing_apart() -> None:
+    t = np.arange(30_000) * 1e-4
+    assert _check(0.1 * np.exp(-5.0 * t))["verdict"] == "no fall"
+    # |z|^(1 - alpha) falling linearly to 0 at 0.5 s (alpha = 0.6): a finite-time law
+    finite = _check(0.1 * np.clip(1.0 - t / 0.5, 0.0, None) ** 2.5)
+    assert finite["verdict"] == "falls before the first zero crossing"
+    assert finite["monotone"] and finite["fall"] == pytest.approx(0.01**0.4, rel=0.2)  # ~ b^0.4
+    # a linear error that crosses zero with a finite slope, overshoots to -0.02, then decays
+    line = np.where(t <= 0.6, 0.1 * (1.0 - t / 0.5), -0.02 * np.exp(-10.0 * (t - 0.6)))
+    crossing = _check(line)
+    assert crossing["fall"] < 0.5 and not crossing["before_crossing"]
+    assert crossing["verdict"] == "the fall reaches a zero crossing"
+    wobble = 0.1 * np.exp(-5.0 * t) * (1.0 + 0.3 * np.sin(40.0 * t))
+    assert _check(wobble)["verdict"] in ("no fall", "falls, not monotonically")
+    assert first_crossing(t, 0.1 * np.exp(-t)) is None
+
+
+def test_band_diagnostic_starts_cases_and_the_alpha_control() -> None:
+    names = ("integral", "compensated", "compensated, alpha = 0.999")
+    out = band_diagnostic(names, t_end=1.0, dt=1e-3)
+    assert out["alpha_control"] == 0.999 and len(out["starts"]) >= 5
+    for case in ("tracking", "regulation"):
+        fams = out["cases"][case]
+        assert set(fams) == set(names)
+        assert not fams["integral"]["verdict"].startswith("finite-time"), case
+        for d in fams.values():
+            assert len(d["runs"]) == len(out["starts"])
+            assert {r["verdict"] for r in d["runs"]} <= set(RUN_VERDICTS)
+    with pytest.raises(KeyError):
+        band_diagnostic(("nobody",), t_end=0.1, dt=1e-3)

@@ -16,13 +16,13 @@ from typing import Any
 import numpy as np
 import numpy.typing as npt
 
-from fxtc import presets
+from fxtc import baselines, presets
 from fxtc._docs import shared_parameters
 from fxtc.baselines import EXAMPLE_A_BLF_GAINS, EXAMPLE_A_DSC_GAINS
 from fxtc.claims.batch import BaselineBank, RunTable, run_baselines, run_law
-from fxtc.claims.integral import EXAMPLE_A_INTEGRAL_GAINS
+from fxtc.claims.integral import EXAMPLE_A_INTEGRAL_GAINS, IntegralBaseline
 
-__all__ = ["FAMILIES", "LAW_MODES", "default_gains", "run_family"]
+__all__ = ["FAMILIES", "LAW_MODES", "default_gains", "example_a_controllers", "run_family"]
 
 #: The law's modes.
 LAW_MODES = ("paper", "compensated")
@@ -46,6 +46,24 @@ def default_gains(family: str) -> dict[str, list[float]]:
     table = {"dsc": EXAMPLE_A_DSC_GAINS, "blf": EXAMPLE_A_BLF_GAINS}
     table["integral"] = EXAMPLE_A_INTEGRAL_GAINS
     return {k: list(v) for k, v in table[family].items()}
+
+
+def example_a_controllers() -> dict[str, Any]:
+    """Return the hand-tuned Example A controllers compared by the sweep.
+
+    Returns
+    -------
+    dict
+        ``paper``, ``compensated`` (the law's presets), ``dsc``, ``blf`` and ``integral``
+        (with the reported barriers ``kb = [0.6, 1]``), fresh objects.
+    """
+    return {
+        "paper": presets.example_a("paper"),
+        "compensated": presets.example_a("compensated"),
+        "dsc": baselines.example_a_baseline("dsc"),
+        "blf": baselines.example_a_baseline("blf"),
+        "integral": IntegralBaseline.from_config({**EXAMPLE_A_INTEGRAL_GAINS, "kb": [0.6, 1.0]}),
+    }
 
 
 def _tile(gains: Mapping[str, Any], m: int) -> dict[str, npt.NDArray[np.float64]]:

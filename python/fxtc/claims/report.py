@@ -18,7 +18,7 @@ import numpy as np
 
 import fxtc
 from fxtc._figures import report_figure, save_report_figure
-from fxtc.claims.band import first_last
+from fxtc.claims.band import markdown as band_markdown
 from fxtc.claims.settling import markdown as settling_markdown
 from fxtc.feasibility import plot_admissible_set
 
@@ -65,7 +65,8 @@ METRIC_DEFINITIONS: dict[str, str] = {
 BAND_CAVEAT = (
     "This diagnostic tests finite-time behaviour, not fixed time (uniformity in V(0)), and is "
     "no evidence of fixed time. A linear controller shows the same fall as its error nears a "
-    "zero crossing; one start, no monotonicity check."
+    "zero crossing, or from one start by the mix of its modes: only a monotone fall before "
+    "the first zero crossing from every start, which the alpha -> 1 control flattens, counts."
 )
 
 #: The limits of the bound, written above its table in ``fixed_time_claims.md``.
@@ -337,53 +338,28 @@ def write_fixed_time(
     doc["settling_vs_v0"] = dict(settling)
     _dump(path, doc)
 
-    fig = report_figure((10, 4), layout="constrained")
-    a1, a2 = fig.subplots(1, 2)
-    for name, d in band.items():
-        b = np.array(d["bands"])
-        tc = np.array([np.nan if v is None else v for v in d["t_c"]])
-        ef = np.array([np.nan if v is None else v for v in d["time_per_efold"]])
-        a1.semilogx(b, tc, "o-", ms=3, label=name)
-        mid = np.sqrt(b[:-1] * b[1:])
-        a2.loglog(mid, ef, "o-", ms=3, label=name)
-    for ax in (a1, a2):
-        ax.invert_xaxis()
-        ax.set_xlabel("band b (abs(z1) < b)")
-        ax.grid(True, which="both", alpha=0.3)
-    a1.set_ylabel("settling time t_c(b) [s]")
-    a2.set_ylabel("time per e-fold [s]")
-    a1.legend(fontsize=8)
-    a1.set_title("Example A, x(0) = [0.2, -0.3], dt = 1e-4", fontsize=9)
-    a2.set_title("constant: exponential; falling: finite time (not a fixed-time test)", fontsize=9)
+    fig = report_figure((10, 7.5), layout="constrained")
+    axes = fig.subplots(2, 2)
+    b = np.array(band["bands"])
+    for row, (case, fams) in zip(axes, band["cases"].items(), strict=True):
+        for name, d in fams.items():
+            run = d["runs"][0]
+            tc = np.array([np.nan if v is None else v for v in run["t_c"]])
+            ef = np.array([np.nan if v is None else v for v in run["time_per_efold"]])
+            row[0].semilogx(b, tc, "o-", ms=3, label=name)
+            row[1].loglog(np.sqrt(b[:-1] * b[1:]), ef, "o-", ms=3, label=name)
+        for ax in row:
+            ax.invert_xaxis()
+            ax.set_xlabel("band b (abs(z1) < b)")
+            ax.grid(True, which="both", alpha=0.3)
+        row[0].set_ylabel("settling time t_c(b) [s]")
+        row[1].set_ylabel("time per e-fold [s]")
+        row[0].set_title(f"{case}, x(0) = {band['starts'][0]}, dt = {band['dt']:g}", fontsize=9)
+        row[1].set_title("constant: exponential; falling: finite time (not fixed time)", fontsize=9)
+    axes[0][0].legend(fontsize=7)
     save_report_figure(fig, out / "fixed_time_bands.png")
 
-    lines = [
-        "# Fixed-time evidence",
-        "",
-        "## Band diagnostic (Example A, one start, dt = 1e-4)",
-        "",
-        "t_c(b) = first time after which |z1| < b holds to the end (3 s, no fault); time per",
-        "e-fold = (t_c(b_{k+1}) - t_c(b_k)) / ln(b_k / b_{k+1}). First and last over the band",
-        "pairs whose lower band is above 1.2 times the floor (max abs z1 over the last second).",
-        "",
-        BAND_CAVEAT,
-        "",
-    ]
-    band_rows = []
-    for name, d in band.items():
-        f0, f1 = first_last(d["time_per_efold_above_floor"])
-        pair = f"{_f(d['bands'][0])} to {_f(d['bands'][1])}"
-        band_rows.append([name, pair, _f(f0), _f(f1), _f(d["floor"])])
-    lines += _table(
-        [
-            "controller",
-            "first band pair",
-            "time per e-fold, first [s]",
-            "last above the floor [s]",
-            "floor max abs z1 (last s)",
-        ],
-        band_rows,
-    )
+    lines = ["# Fixed-time evidence", "", *band_markdown(band), "", BAND_CAVEAT, ""]
     lines += [
         "",
         "## Initial-error sweep from common plant states",

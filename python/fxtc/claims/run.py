@@ -10,7 +10,7 @@ from typing import Any
 from fxtc import presets
 from fxtc.claims import report
 from fxtc.claims.admissible import admissible_sets
-from fxtc.claims.band import band_diagnostic, first_last
+from fxtc.claims.band import band_diagnostic
 from fxtc.claims.bound import fixed_time_residual
 from fxtc.claims.robustness import robustness_studies
 from fxtc.claims.settling import DEFAULT_V0, settling_sweep
@@ -59,7 +59,9 @@ def run_claims(out_dir: str | Path, *, quick: bool = False) -> dict[str, Any]:
 
     t = time.perf_counter()
     if quick:
-        band = band_diagnostic(("compensated", "blf"), t_end=0.5, dt=1e-3)
+        band = band_diagnostic(
+            ("compensated", "integral", "compensated, alpha = 0.999"), t_end=1.0, dt=1e-3
+        )
         sweep = initial_error_sweep(
             ("paper", "dsc"), levels=(0.3, 0.9), x2_values=(0.0,), t_end=0.5, dt=1e-3
         )
@@ -104,8 +106,9 @@ def run_claims(out_dir: str | Path, *, quick: bool = False) -> dict[str, Any]:
             name: [d["slope_lower"], d["slope_upper"], d["classification"]]
             for name, d in settling["controllers"].items()
         },
-        "time_per_efold_first_last": {
-            name: list(first_last(d["time_per_efold_above_floor"])) for name, d in band.items()
+        "band_diagnostic": {
+            case: {name: d["verdict"] for name, d in fams.items()}
+            for case, fams in band["cases"].items()
         },
         "pareto_best": {
             name: (

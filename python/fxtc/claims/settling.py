@@ -29,16 +29,16 @@ from typing import Any
 import numpy as np
 import numpy.typing as npt
 
-from fxtc import _checks, baselines, presets
+from fxtc import _checks
 from fxtc._docs import shared_parameters
 from fxtc.analysis.fixed_time import fixed_time_starts
 from fxtc.claims.band import settling_times
-from fxtc.claims.integral import EXAMPLE_A_INTEGRAL_GAINS, IntegralBaseline
+from fxtc.claims.controllers import example_a_controllers
 from fxtc.ensemble import simulate_many
 from fxtc.plants import ExampleA
 from fxtc.simulation import Sine
 
-__all__ = ["CLASSES", "DEFAULT_V0", "classify", "example_a_controllers", "settling_sweep", "slopes"]
+__all__ = ["CLASSES", "DEFAULT_V0", "classify", "settling_sweep", "slopes"]
 
 #: Barrier values ``V(0)`` of the sweep: 17 geometric steps over four decades.
 DEFAULT_V0: tuple[float, ...] = tuple(float(v) for v in np.geomspace(1e-4, 1.0, 17))
@@ -51,24 +51,6 @@ CLASSES = {
     "does not settle from every start": "a run stopped or never entered the band",
     "inconclusive": "fewer than 3 settled runs in a half, s_lo <= 0, or 1/4 < s_hi/s_lo < 1/2",
 }
-
-
-def example_a_controllers() -> dict[str, Any]:
-    """Return the hand-tuned Example A controllers compared by the sweep.
-
-    Returns
-    -------
-    dict
-        ``paper``, ``compensated`` (the law's presets), ``dsc``, ``blf`` and ``integral``
-        (with the reported barriers ``kb = [0.6, 1]``), fresh objects.
-    """
-    return {
-        "paper": presets.example_a("paper"),
-        "compensated": presets.example_a("compensated"),
-        "dsc": baselines.example_a_baseline("dsc"),
-        "blf": baselines.example_a_baseline("blf"),
-        "integral": IntegralBaseline.from_config({**EXAMPLE_A_INTEGRAL_GAINS, "kb": [0.6, 1.0]}),
-    }
 
 
 def slopes(
@@ -160,8 +142,8 @@ def settling_sweep(
     ----------
     controllers : mapping of str to controller, optional
         Label -> a :class:`fxtc.Controller` or a baseline (default
-        :func:`example_a_controllers`). A configuration ``kind`` of ``"dsc"`` or
-        ``"integral"`` marks a controller without barriers.
+        :func:`fxtc.claims.controllers.example_a_controllers`). A configuration ``kind`` of
+        ``"dsc"`` or ``"integral"`` marks a controller without barriers.
     plant : object, optional
         The plant, whose coordinates are the controller's (default
         :class:`fxtc.plants.ExampleA` without fault).
