@@ -231,6 +231,12 @@ def _family_verdict(runs: Sequence[Mapping[str, Any]]) -> str:
         return f"finite-time-like: a monotone fall before the first zero crossing, {good} starts"
     if used and all(v == RUN_VERDICTS[3] for v in used):
         return f"no fall from any of {len(used)} starts (exponential-like)"
+    if used and all(v == RUN_VERDICTS[4] for v in used):
+        return "cannot tell: too few bands above the floor from every start"
+    if not good:
+        return (
+            f"not finite-time-like: no start of {len(used)} falls monotonically before a crossing"
+        )
     return f"mixed: {good} of {len(used)} starts fall monotonically before a zero crossing"
 
 

@@ -159,9 +159,10 @@ def settling_sweep(
     -------
     dict
         ``band``, ``t_end``, ``dt``, ``reference``, ``classes`` (:data:`CLASSES`) and
-        ``controllers``: per label ``barrier``, ``z1_0``, ``v0``, ``t_c`` (``None``: not
-        settled), ``stopped``, ``slope_lower``, ``slope_upper`` [s per decade of ``V(0)``],
-        ``n_lower``, ``n_upper``, ``decades`` (of its ``V(0)``) and ``classification``.
+        ``controllers``: per label ``barrier``, ``x0`` (the starts), ``z1_0``, ``v0``,
+        ``t_c`` (``None``: not settled), ``stopped``, ``slope_lower``, ``slope_upper`` [s per
+        decade of ``V(0)``], ``n_lower``, ``n_upper``, ``decades`` (of its ``V(0)``) and
+        ``classification``.
 
     Raises
     ------
@@ -202,6 +203,7 @@ def settling_sweep(
         unsettled = sum(1 for x in t_c if x is None)
         out["controllers"][label] = {
             "barrier": barrier,
+            "x0": X0.tolist(),
             "z1_0": z1.tolist(),
             "v0": v.tolist(),
             "t_c": t_c,
