@@ -477,10 +477,12 @@ def test_montecarlo_unreachable_scheduler_exits_2(
     pytest.importorskip("distributed")
     spec = _small_sweep(tmp_path)
     argv = ["montecarlo", str(spec), "--out", str(tmp_path / "o"), "--no-progress"]
-    start = time.perf_counter()
     rc = cli.main([*argv, "--scheduler", "tcp://127.0.0.1:9", "--connect-timeout", "2"])
-    assert rc == 2 and time.perf_counter() - start < 60
-    assert "error" in capsys.readouterr().err
+    assert rc == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and err[0].startswith("fxtc montecarlo: error: "), err
+    assert "cannot reach the dask scheduler at 'tcp://127.0.0.1:9' within 2 s" in err[0]
+    assert not (tmp_path / "o").exists()
 
 
 def test_claims_quick(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:

@@ -81,9 +81,8 @@ def test_python_reference_from_path_and_callable() -> None:
     try:
         assert R.PythonReference("fxtc_test_refmod:ref")(0.3) == _my_reference(0.3)
         assert R.PythonReference("fxtc_test_refmod:Holder.f")(0.3) == _my_reference(0.3)
-        assert R.from_spec({"type": "python", "function": "fxtc_test_refmod:ref"})(1.0) == (
-            _my_reference(1.0)
-        )
+        ref = R.from_spec({"type": "python", "function": "fxtc_test_refmod:ref"}, allow_code=True)
+        assert ref(1.0) == (_my_reference(1.0))
         with pytest.raises(ConfigError, match="no attribute") as err:
             R.PythonReference("fxtc_test_refmod:missing")
         assert err.value.field == "function"

@@ -159,7 +159,7 @@ def test_every_reference_type_through_a_scenario_file(
         f'name = "ref"\n[reference]\ntype = "{kind}"\n{body}\n[simulation]\nt_end = 0.05\n',
         encoding="utf-8",
     )
-    case = load_scenario(path)
+    case = load_scenario(path, allow_code=True)
     ref = case.make_reference()
     for t in (0.0, 0.3, 1.7, 4.0):
         assert ref(t) == expected(t)
@@ -184,5 +184,5 @@ def test_every_reference_type_through_a_scenario_file(
 )
 def test_bad_reference_tables_name_file_and_entry(table: dict[str, Any], pattern: str) -> None:
     with pytest.raises(ConfigError, match=pattern) as info:
-        scenario_from_dict({"reference": table}, source="my.toml")
+        scenario_from_dict({"reference": table}, source="my.toml", allow_code=True)
     assert str(info.value).startswith("my.toml: ") and "\n" not in str(info.value)

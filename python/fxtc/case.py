@@ -134,6 +134,10 @@ class Case:
         Keys of the controller configuration that override the preset of the law.
     title : str or None
         Name of the controller in tables (default: the mode).
+    allow_code : bool
+        Whether a ``reference`` of ``type = "python"`` may import and call the code it
+        names (default ``False``; see :func:`fxtc.references.from_spec`). The consent is
+        part of the case, so it travels with it to the processes and workers that build it.
     """
 
     name: str
@@ -151,6 +155,7 @@ class Case:
     reference: dict[str, Any] = field(default_factory=dict)
     controller: dict[str, Any] = field(default_factory=dict)
     title: str | None = None
+    allow_code: bool = False
 
     @property
     def samples(self) -> int:
@@ -242,9 +247,14 @@ class Case:
         callable
             ``t -> (xd, xd_dot, xd_ddot)``: a :class:`fxtc.Sine`, or any type of
             :func:`fxtc.references.from_spec`.
+
+        Raises
+        ------
+        fxtc.errors.ConfigError
+            A ``python`` reference without :attr:`allow_code`, or an invalid reference.
         """
         if self.reference.get("type", "sine") != "sine":
-            return from_spec(self.reference)
+            return from_spec(self.reference, allow_code=self.allow_code)
         amplitude, omega = _REFERENCES.get(self.example, (0.5, 1.0))
         r = self.reference
         return Sine(

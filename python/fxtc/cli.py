@@ -7,24 +7,29 @@ runs the paper's cases (``--rest-start`` adds the electromechanical start at res
 fixed-time check (``fixed_time.md``, ``fixed_time.json``, ``fixed_time.png``), see
 :mod:`fxtc.study`.
 
-``fxtc simulate SCENARIO.toml [--out DIR] [--controller ...] [--csv] [--no-figures]`` runs
-one case described by a scenario file (see ``examples/scenario_example_a.toml`` and
-:func:`fxtc.scenario.load_scenario`) and writes its figures, ``metrics.json`` and
-``{name}.npz`` (and ``{name}.csv`` with ``--csv``). Interrupted with Ctrl-C, it writes the
-samples computed so far.
+``fxtc simulate SCENARIO.toml [--out DIR] [--controller ...] [--csv] [--no-figures]
+[--allow-code]`` runs one case described by a scenario file (see
+``examples/scenario_example_a.toml`` and :func:`fxtc.scenario.load_scenario`) and writes its
+figures, ``{name}.npz`` (and ``{name}.csv`` with ``--csv``) and ``metrics.json``, each one
+atomically (a failed write leaves the previous file or none). Interrupted with Ctrl-C, it
+writes the samples computed so far. A scenario that names code to import (a reference of
+``type = "python"``) is refused unless ``--allow-code`` is given.
 
 ``fxtc montecarlo SPEC.toml [--out DIR] [--threads N] [--scheduler ADDRESS] [--resume]
-[--overwrite] [--no-figures] [--no-progress]`` runs a sweep file on local threads or on a
-dask scheduler (:mod:`fxtc.montecarlo.cli`). ``fxtc claims [--out DIR] [--quick]`` runs the
-studies of the paper's claims: feasibility, the band-width fixed-time diagnostic, the tuned
-baselines and robustness (:mod:`fxtc.claims.cli`), beside the files of ``fxtc reproduce``.
+[--overwrite] [--no-figures] [--no-progress] [--allow-code]`` runs a sweep file on local
+threads or on a dask scheduler (:mod:`fxtc.montecarlo.cli`). ``fxtc claims [--out DIR]
+[--quick]`` runs the studies of the paper's claims: feasibility, the band-width fixed-time
+diagnostic, the tuned baselines and robustness (:mod:`fxtc.claims.cli`), beside the files
+of ``fxtc reproduce``.
 
 Exit status (:data:`EXIT_CODES`): 0 on success; 1 if a case reports a violation (a run
 stopped early by a barrier violation or another error, or a state constraint was
 exceeded), a block of ``fxtc montecarlo`` failed or a study of ``fxtc claims`` failed; 2
 on a user error (invalid arguments, configuration, scenario or sweep file, an output that
 cannot be written, a run too large for the memory, an unreachable scheduler), reported on
-one line ``fxtc: error: ...``; 130 on Ctrl-C; 3 on an internal error (one line; set
+one line ``fxtc: error: ...`` (size options are checked before anything is allocated:
+``--mc-samples`` is at most :data:`MAX_MC_SAMPLES`, ``--jobs`` at most four per core); 130
+on Ctrl-C; 3 on an internal error (one line; set
 ``FXTC_TRACEBACK=1`` to see the traceback). ``fxtc --version`` prints the version.
 """
 
@@ -41,9 +46,11 @@ from pathlib import Path
 from typing import Any, NoReturn
 
 import fxtc
+from fxtc import _checks
+from fxtc._atomic import write_text, write_with
 from fxtc.case import CONTROLLERS, Case, metrics_row
 from fxtc.claims import cli as claims_cli
-from fxtc.errors import FxtcError
+from fxtc.errors import ConfigError, FxtcError
 from fxtc.montecarlo import cli as montecarlo_cli
 from fxtc.plotting import save_figures
 from fxtc.scenario import load_scenario
@@ -52,10 +59,13 @@ from fxtc.study.cases import MC_SAMPLES
 from fxtc.study.report import format_metrics_table
 from fxtc.study.run import output_directory, reproduce
 
-__all__ = ["EXIT_CODES", "build_parser", "main"]
+__all__ = ["EXIT_CODES", "MAX_MC_SAMPLES", "build_parser", "main"]
 
 #: Exit status of the ``fxtc`` command by outcome.
 EXIT_CODES = {"ok": 0, "violation": 1, "error": 2, "internal": 3, "interrupted": 130}
+
+#: Largest ``--mc-samples`` of ``fxtc reproduce`` (initial states per mode).
+MAX_MC_SAMPLES = 1_000_000
 
 #: Exceptions that are the user's input, reported on one line with exit status 2.
 _USER_ERRORS = (FxtcError, TypeError, ValueError, OSError, MemoryError)
@@ -139,6 +149,12 @@ def build_parser() -> argparse.ArgumentParser:
     )
     sim.add_argument("--csv", action="store_true", help="also write the signals as CSV")
     sim.add_argument("--no-figures", action="store_true", help="do not write PNG figures")
+    sim.add_argument(
+        "--allow-code",
+        action="store_true",
+        help="let the scenario file name Python code to import and call (a reference of "
+        'type = "python"); without it such a file is refused before any import',
+    )
     sim.set_defaults(func=_simulate)
     rep.set_defaults(func=_reproduce)
     for extra, func in ((montecarlo_cli, _montecarlo), (claims_cli, _claims)):
@@ -151,14 +167,17 @@ def build_parser() -> argparse.ArgumentParser:
 def _write_outputs(
     case: Case, result: SimulationResult, out: Path, args: argparse.Namespace
 ) -> dict[str, Any]:
-    """Write the files of ``fxtc simulate``; return the metrics row."""
+    """Write the files of ``fxtc simulate`` (each one atomically); return the metrics row.
+
+    The data files come first and ``metrics.json`` last, so a ``metrics.json`` is never left
+    beside a missing or partial ``.npz``.
+    """
     row = metrics_row(case, result.metrics())
-    (out / "metrics.json").write_text(
-        json.dumps({"cases": [row]}, indent=2, allow_nan=False) + "\n", encoding="utf-8"
-    )
-    result.save_npz(out / f"{case.name}.npz")
+    text = json.dumps({"cases": [row]}, indent=2, allow_nan=False) + "\n"
+    write_with(out / f"{case.name}.npz", result.save_npz)
     if args.csv:
-        result.save_csv(out / f"{case.name}.csv")
+        write_with(out / f"{case.name}.csv", result.save_csv)
+    write_text(out / "metrics.json", text)
     if not args.no_figures:
         if len(result):
             save_figures(result, out, prefix=f"{case.name}_", title=case.name)
@@ -167,8 +186,15 @@ def _write_outputs(
     return row
 
 
+def _out_option(out: str | None) -> None:
+    """Refuse an empty ``--out`` (it would name the current directory)."""
+    if out is not None and not out.strip():
+        raise ConfigError("--out = '': must name a directory", field="out")
+
+
 def _simulate(args: argparse.Namespace) -> int:
-    case = load_scenario(args.scenario)
+    _out_option(args.out)
+    case = load_scenario(args.scenario, allow_code=args.allow_code)
     plant, ctrl, reference = case.build(args.controller)
     out = output_directory(args.out if args.out is not None else Path("out") / case.name)
     try:
@@ -192,6 +218,11 @@ def _simulate(args: argparse.Namespace) -> int:
 
 
 def _reproduce(args: argparse.Namespace) -> int:
+    _out_option(args.out)
+    _checks.integer(args.mc_samples, "mc_samples", minimum=0, maximum=MAX_MC_SAMPLES)
+    if args.jobs is not None:
+        cores = os.cpu_count() or 1
+        _checks.integer(args.jobs, "jobs", minimum=1, maximum=_checks.THREADS_PER_CORE * cores)
     rows = reproduce(
         out_dir=args.out,
         t_end=args.t_end,
@@ -214,6 +245,7 @@ def _montecarlo(args: argparse.Namespace) -> int:
 
 
 def _claims(args: argparse.Namespace) -> int:
+    _out_option(args.out)
     output_directory(args.out)  # an unusable --out is a user error (exit 2)
     return EXIT_CODES["ok"] if claims_cli.run(args) == 0 else EXIT_CODES["violation"]
 

@@ -179,7 +179,8 @@ def read_document(path: str | Path) -> dict[str, Any]:
     Parameters
     ----------
     path : str or pathlib.Path
-        The file. The format is chosen by the suffix.
+        The file. The format is chosen by the suffix. A UTF-8 byte-order mark at the
+        start is skipped.
 
     Returns
     -------
@@ -209,6 +210,7 @@ def read_document(path: str | Path) -> dict[str, Any]:
         text = raw.decode("utf-8")
     except UnicodeDecodeError as err:
         raise ConfigError(f"{p}: not UTF-8 text (byte {err.start})") from None
+    text = text.removeprefix("\ufeff")  # a byte-order mark, as some editors write
     try:
         if suffix == ".toml":
             doc = tomllib.loads(text)

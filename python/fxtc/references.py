@@ -318,12 +318,22 @@ def default_reference(reference: Reference | None) -> Reference:
     return Sine(0.5, 1.0) if reference is None else reference
 
 
-def _resolve(path: str) -> Any:
+def _split_path(path: object) -> tuple[str, str]:
+    """Check the form ``"module:attribute"`` without importing anything."""
+    if not isinstance(path, str):
+        raise TypeError(f"function = {_checks.show(path)}: expected a string 'module:attribute'")
     module_name, sep, attr = path.partition(":")
     if not sep or not module_name or not attr:
         raise ConfigError(
-            f'function = {path!r}: expected "module:attribute"', field="function", value=path
+            f'function = {_checks.show(path)}: expected "module:attribute"',
+            field="function",
+            value=path,
         )
+    return module_name, attr
+
+
+def _resolve(path: str) -> Any:
+    module_name, attr = _split_path(path)
     try:
         obj: Any = importlib.import_module(module_name)
     except ImportError as err:
@@ -424,7 +434,9 @@ _CLASSES: dict[str, Callable[..., Reference]] = {
 }
 
 
-def from_spec(spec: Mapping[str, Any], *, section: str = "reference") -> Reference:
+def from_spec(
+    spec: Mapping[str, Any], *, section: str = "reference", allow_code: bool = False
+) -> Reference:
     """Build a reference from a mapping, e.g. the ``[reference]`` table of a scenario file.
 
     The key ``type`` selects the signal; the other keys are the parameters of its class:
@@ -453,6 +465,11 @@ def from_spec(spec: Mapping[str, Any], *, section: str = "reference") -> Referen
         The table. ``type`` defaults to ``"sine"`` when absent.
     section : str, optional
         Prefix of the field names in error messages (default ``"reference"``).
+    allow_code : bool, optional
+        Whether ``type = "python"`` may import its module and call its attribute (default
+        ``False``: a table from a file runs no code unless its reader consents; the command
+        line's ``--allow-code``). Without it such a table raises a ``ConfigError`` before
+        anything is imported.
 
     Returns
     -------
@@ -466,7 +483,8 @@ def from_spec(spec: Mapping[str, Any], *, section: str = "reference") -> Referen
         If ``spec`` is not a mapping, or a parameter has the wrong type.
     fxtc.errors.ConfigError
         If ``type`` is unknown, a key is unknown or missing, or a value is out of range; the
-        ``field`` is ``"<section>.<key>"`` (e.g. ``"reference.omega"``).
+        ``field`` is ``"<section>.<key>"`` (e.g. ``"reference.omega"``); ``type = "python"``
+        without ``allow_code`` (``field = "<section>.function"``).
     """
     if not isinstance(spec, Mapping):
         raise TypeError(f"{section} must be a mapping, not {type(spec).__name__}")
@@ -491,6 +509,20 @@ def from_spec(spec: Mapping[str, Any], *, section: str = "reference") -> Referen
             raise ConfigError(
                 f"{section}.{key}: missing (required for type {kind!r})", field=f"{section}.{key}"
             )
+    if kind == "python" and not allow_code:
+        path = params["function"]
+        try:
+            _split_path(path)
+        except ConfigError as err:
+            raise ConfigError(f"{section}.{err}", field=f"{section}.function", value=path) from None
+        except TypeError as err:
+            raise TypeError(f"{section}.{err}") from None
+        raise ConfigError(
+            f"{section}.function = {_checks.show(path)}: a file names code to import; "
+            "refused without consent (allow_code=True, --allow-code)",
+            field=f"{section}.function",
+            value=path,
+        )
     try:
         return _CLASSES[kind](**params)
     except ConfigError as err:

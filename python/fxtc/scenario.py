@@ -17,6 +17,7 @@ from pathlib import Path
 from typing import Any
 
 from fxtc import _checks
+from fxtc._atomic import output_name
 from fxtc.case import FAULT_TYPES, Case
 from fxtc.config import CONFIG_KEYS, read_document
 from fxtc.errors import ConfigError, FxtcError
@@ -92,7 +93,7 @@ class _Reader:
         return {k: self.number(table, k, section) for k in keys if k in table}
 
 
-def _reference(rd: _Reader, doc: Mapping[str, Any]) -> dict[str, Any]:
+def _reference(rd: _Reader, doc: Mapping[str, Any], allow_code: bool) -> dict[str, Any]:
     """Read ``[reference]``: a sine's numbers, or another type's whole table (checked now).
 
     A sine keeps its numbers only (the example's defaults fill the rest); any other type of
@@ -107,13 +108,15 @@ def _reference(rd: _Reader, doc: Mapping[str, Any]) -> dict[str, Any]:
         rd.known(ref_t, _REFERENCE_KEYS, "reference")
         return rd.numbers(ref_t, _REFERENCE_KEYS[1:], "reference")
     try:
-        from_spec(ref_t)
+        from_spec(ref_t, allow_code=allow_code)
     except (TypeError, ConfigError) as err:
         raise rd.error(err) from err
     return dict(ref_t)
 
 
-def scenario_from_dict(doc: Mapping[str, Any], source: str = "<scenario>") -> Case:
+def scenario_from_dict(
+    doc: Mapping[str, Any], source: str = "<scenario>", *, allow_code: bool = False
+) -> Case:
     """Build the :class:`~fxtc.case.Case` of a parsed scenario document.
 
     Parameters
@@ -124,6 +127,10 @@ def scenario_from_dict(doc: Mapping[str, Any], source: str = "<scenario>") -> Ca
         ``[simulation]``.
     source : str, optional
         Name used in error messages (the file name).
+    allow_code : bool, optional
+        Let a ``[reference]`` of ``type = "python"`` import and call the code it names
+        (default ``False``: such a table is refused before anything is imported; the
+        consent is kept in the case, :attr:`fxtc.case.Case.allow_code`).
 
     Returns
     -------
@@ -179,7 +186,7 @@ def scenario_from_dict(doc: Mapping[str, Any], source: str = "<scenario>") -> Ca
             raise ConfigError(f"{source}: fault.{key}: missing", field=f"fault.{key}")
 
     ctrl_t = rd.table(doc, "controller", [k for k in CONFIG_KEYS if k != "order"])
-    reference = _reference(rd, doc)
+    reference = _reference(rd, doc, allow_code)
     sim_t = rd.table(doc, "simulation", _SIMULATION_KEYS)
     dt = (
         rd.number(sim_t, "dt", "simulation", positive=True)
@@ -192,10 +199,10 @@ def scenario_from_dict(doc: Mapping[str, Any], source: str = "<scenario>") -> Ca
         name = _checks.text(doc.get("name", "scenario"), "name")
     except (TypeError, ConfigError) as err:
         raise rd.error(err) from err
-    if not name or any(c in name for c in "/\\\0"):
-        raise ConfigError(
-            f"{source}: name = {_checks.show(name)}: must be a file-name safe string", "name"
-        )
+    try:
+        output_name(name, "name")
+    except ConfigError as err:
+        raise rd.error(err) from err
 
     mode = ctrl_t.get("mode", "paper")
     case = Case(
@@ -213,6 +220,7 @@ def scenario_from_dict(doc: Mapping[str, Any], source: str = "<scenario>") -> Ca
         plant_params=plant_params,
         reference=reference,
         controller={k: v for k, v in ctrl_t.items() if k != "mode"},
+        allow_code=allow_code,
     )
     try:
         case.make_fault()
@@ -234,13 +242,16 @@ def scenario_from_dict(doc: Mapping[str, Any], source: str = "<scenario>") -> Ca
     return replace(case, x0=x0)
 
 
-def load_scenario(path: str | Path) -> Case:
+def load_scenario(path: str | Path, *, allow_code: bool = False) -> Case:
     """Read a scenario file (TOML or JSON) for ``fxtc simulate``.
 
     Parameters
     ----------
     path : str or pathlib.Path
         The scenario file; see ``examples/scenario_example_a.toml`` for the layout.
+    allow_code : bool, optional
+        Let the file name code to import (``fxtc simulate --allow-code``; see
+        :func:`scenario_from_dict`).
 
     Returns
     -------
@@ -253,4 +264,4 @@ def load_scenario(path: str | Path) -> Case:
         If the file cannot be read or an entry is invalid (the message names the file and
         the entry).
     """
-    return scenario_from_dict(read_document(path), source=str(path))
+    return scenario_from_dict(read_document(path), source=str(path), allow_code=allow_code)

@@ -82,6 +82,7 @@ def run(
     resume: bool = False,
     overwrite: bool = False,
     figures: bool = True,
+    allow_code: bool = False,
 ) -> SweepResult:
     """Run a sweep (the library form of ``fxtc montecarlo``).
 
@@ -108,6 +109,9 @@ def run(
         With ``out``: delete a previous sweep there first.
     figures : bool, optional
         With ``out``: also write the PNG figures.
+    allow_code : bool, optional
+        When ``spec`` is a document or a file: let it name code to import (a ``python``
+        reference; default ``False``, refused before anything is imported).
 
     Returns
     -------
@@ -122,9 +126,9 @@ def run(
         If a block fails and ``continue_on_error`` is off (``.result`` holds the rest).
     """
     if isinstance(spec, str | Path):
-        spec = load_spec(spec)
+        spec = load_spec(spec, allow_code=allow_code)
     elif not isinstance(spec, MonteCarloSpec):
-        spec = spec_from_dict(spec)
+        spec = spec_from_dict(spec, allow_code=allow_code)
     if out is None:
         return run_sweep(
             spec, threads=threads, client=client, stop_when=stop_when, progress=progress
@@ -141,12 +145,19 @@ def run(
             on_block=store.write_block,
             on_failure=store.record_failure,
         )
-    except SweepFailed as err:
-        result = err.result
         write_table(result.table, Path(out), spec, result.status)
-        store.write_manifest(result.status, runs=len(result.table))
+        store.write_manifest(result.status, runs=len(result.table), interrupted=result.interrupted)
+        write_report(result, out, figures=figures)
+    except SweepFailed as err:
+        failed = err.result
+        try:
+            write_table(failed.table, Path(out), spec, failed.status)
+            store.write_manifest(failed.status, runs=len(failed.table))
+        except BaseException as write_err:
+            store.fail(write_err)
+            raise
         raise
-    write_table(result.table, Path(out), spec, result.status)
-    store.write_manifest(result.status, runs=len(result.table), interrupted=result.interrupted)
-    write_report(result, out, figures=figures)
+    except BaseException as err:
+        store.fail(err)
+        raise
     return result

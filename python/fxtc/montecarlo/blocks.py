@@ -19,14 +19,16 @@ import pandas as pd  # type: ignore[import-untyped, unused-ignore]
 
 from fxtc import faults as F
 from fxtc.ensemble import METRIC_COLUMNS, simulate_many
-from fxtc.errors import FxtcError
+from fxtc.errors import ConfigError, FxtcError
 from fxtc.montecarlo.spec import MonteCarloSpec
+from fxtc.montecarlo.variables import parse_name
 
 __all__ = [
     "METRIC_COLUMNS",
     "BlockFailure",
     "BlockTimeout",
     "block_rows",
+    "block_schema",
     "normalize_table",
     "run_block",
 ]
@@ -71,15 +73,54 @@ def normalize_table(table: pd.DataFrame) -> pd.DataFrame:
     return table
 
 
-def block_rows(spec: MonteCarloSpec, design: pd.DataFrame, block: int) -> pd.DataFrame:
+#: Kind of each column of a block that is not a float: ``run``, ``seed`` and the
+#: engine's non-numeric metrics (``violation`` is text or missing).
+_KINDS = {
+    "run": "integer",
+    "seed": "integer",
+    "violation": "text",
+    "violation_stage": "integer",
+    "violation_k": "integer",
+    "finite": "boolean",
+}
+
+
+def block_schema(spec: MonteCarloSpec) -> dict[str, str]:
+    """Return the columns of a block of the sweep and the kind of each one.
+
+    Parameters
+    ----------
+    spec : MonteCarloSpec
+        The sweep.
+
+    Returns
+    -------
+    dict
+        Column name -> ``"integer"``, ``"float"``, ``"boolean"`` or ``"text"``, in the
+        order of :func:`run_block`'s table: ``run``, ``seed``, the design columns the
+        engine does not report, ``x0_1..x0_n``, the override columns, then
+        :data:`METRIC_COLUMNS`.
+    """
+    base = spec.scenario()
+    cfg = base.controller_config()
+    engine = [f"x0_{j + 1}" for j in range(len(base.x0))]
+    engine += [c for _, c in _override_columns(spec, cfg)]
+    names = ["run", "seed"]
+    names += [c for c in spec.columns if c not in engine and c not in METRIC_COLUMNS]
+    names += engine + list(METRIC_COLUMNS)
+    return {n: _KINDS.get(n, "float") for n in names}
+
+
+def block_rows(spec: MonteCarloSpec, design: Any, block: int) -> pd.DataFrame:
     """Return the design rows of one block.
 
     Parameters
     ----------
     spec : MonteCarloSpec
         The sweep.
-    design : pandas.DataFrame
-        Output of :func:`fxtc.montecarlo.sample_design`.
+    design : pandas.DataFrame or fxtc.montecarlo.design.Design
+        Output of :func:`fxtc.montecarlo.sample_design`, or the lazy design that builds
+        the block's rows only.
     block : int
         Block index.
 
@@ -88,6 +129,9 @@ def block_rows(spec: MonteCarloSpec, design: pd.DataFrame, block: int) -> pd.Dat
     pandas.DataFrame
         The rows of runs ``block_range(block)``, index reset.
     """
+    if not isinstance(design, pd.DataFrame):
+        rows: pd.DataFrame = design.rows(block)
+        return rows
     start, stop = spec.block_range(block)
     return design.iloc[start:stop].reset_index(drop=True)
 
@@ -98,7 +142,7 @@ def _override_columns(spec: MonteCarloSpec, base: Mapping[str, Any]) -> list[tup
     for var in spec.variables:
         if var.kind != "controller":
             continue
-        head = var.name if var.name in ("alpha", "beta", "b") else var.name.rpartition("_")[0]
+        head = parse_name(var.name)[1]
         if head not in fields:
             fields.append(head)
     out: list[tuple[str, str]] = []
@@ -236,7 +280,11 @@ def run_block(
     -------
     pandas.DataFrame
         One row per run, in the order of ``rows`` (the columns of
-        :attr:`fxtc.montecarlo.SweepResult.table`).
+        :attr:`fxtc.montecarlo.SweepResult.table`). A run whose draw of a ``normal``
+        variable is out of range for its field (a negative gain, say) is refused, not
+        run: its row keeps the drawn values, has no metrics (NaN), ``finite = False`` and
+        ``violation = "refused: <variable> = <value>: <reason>"``; the other runs of the
+        block run as usual.
 
     Raises
     ------
@@ -245,13 +293,92 @@ def run_block(
     KeyboardInterrupt
         On Ctrl-C or when ``cancel`` is set (the block's partial runs are dropped).
     """
+    rows = rows.reset_index(drop=True)
+    try:
+        return _run_rows(spec, rows, block, threads, cancel, on_progress)
+    except (ConfigError, ValueError, TypeError):
+        refused = _refusals(spec, rows)
+        if not refused:
+            raise
+    keep = ~rows.index.isin(list(refused))
+    parts = [_refused_rows(spec, rows.loc[list(refused)], refused)]
+    if keep.any():
+        good = rows[keep].reset_index(drop=True)
+        parts.insert(0, _run_rows(spec, good, block, threads, cancel, on_progress))
+    table = pd.concat([p.astype(parts[0].dtypes.to_dict()) for p in parts], ignore_index=True)
+    table = table.sort_values("run", kind="stable").reset_index(drop=True)
+    return normalize_table(table)
+
+
+def _refusals(spec: MonteCarloSpec, rows: pd.DataFrame) -> dict[int, str]:
+    """Row -> reason of the runs whose drawn values of a normal variable are out of range."""
+    normal = [v.name for v in spec.variables if v.dist == "normal"]
+    out: dict[int, str] = {}
+    for i in range(len(rows)) if normal else ():
+        values = {name: float(rows[name].iloc[i]) for name in normal}
+        try:
+            spec.scenario_for(values).make_controller()
+        except (ConfigError, ValueError, TypeError) as err:
+            shown = ", ".join(f"{k} = {v!r}" for k, v in values.items())
+            reason = str(err).rsplit(": ", 1)[-1]
+            out[i] = f"refused: {shown}: {reason}"[:300]
+    return out
+
+
+def _refused_rows(
+    spec: MonteCarloSpec, rows: pd.DataFrame, refused: Mapping[int, str]
+) -> pd.DataFrame:
+    """Return the table rows of refused runs: the design's values, no metric, the reason."""
     base = spec.scenario()
+    cfg = base.controller_config()
+    rows = rows.reset_index(drop=True)
     m = len(rows)
-    x0 = np.tile(np.asarray(base.x0, dtype=np.float64), (m, 1))
+    data: dict[str, Any] = {}
+    x0 = _x0(base, rows)
+    overrides = _overrides(spec, rows, cfg)
+    for name, kind in block_schema(spec).items():
+        if name in rows.columns:
+            data[name] = rows[name].to_numpy()
+        elif name.startswith("x0_") and name[3:].isdigit():
+            data[name] = x0[:, int(name[3:]) - 1]
+        elif kind == "float":
+            data[name] = np.full(m, np.nan)
+        elif kind == "integer":
+            data[name] = pd.array([None] * m, dtype="Int64")
+        elif kind == "boolean":
+            data[name] = np.zeros(m, dtype=bool)
+        else:
+            data[name] = [None] * m
+    for f, arr in overrides.items():
+        if arr.ndim == 1:
+            data[f] = arr
+        else:
+            for j in range(arr.shape[1]):
+                data[f"{f}_{j + 1}"] = arr[:, j]
+    data["violation"] = list(refused.values())
+    return pd.DataFrame(data)
+
+
+def _x0(base: Any, rows: pd.DataFrame) -> np.ndarray:
+    x0 = np.tile(np.asarray(base.x0, dtype=np.float64), (len(rows), 1))
     for j in range(x0.shape[1]):
         col = f"x0_{j + 1}"
         if col in rows.columns:
             x0[:, j] = rows[col].to_numpy(dtype=np.float64)
+    return x0
+
+
+def _run_rows(
+    spec: MonteCarloSpec,
+    rows: pd.DataFrame,
+    block: int,
+    threads: int | None,
+    cancel: threading.Event | None,
+    on_progress: Callable[[float], None] | None,
+) -> pd.DataFrame:
+    base = spec.scenario()
+    m = len(rows)
+    x0 = _x0(base, rows)
     cfg = base.controller_config()
     overrides = _overrides(spec, rows, cfg)
     fault_params = {

@@ -1,7 +1,7 @@
 """The ``fxtc montecarlo`` sub-command.
 
 ``fxtc montecarlo SPEC.toml [--out DIR] [--threads N] [--scheduler ADDRESS] [--resume]
-[--overwrite] [--no-figures]`` runs the sweep of a sweep file (see
+[--overwrite] [--no-figures] [--allow-code]`` runs the sweep of a sweep file (see
 :mod:`fxtc.montecarlo.spec` and ``examples/montecarlo_example_a.toml``) and writes into
 ``DIR`` (default ``out/montecarlo/NAME``): the finished blocks as they complete
 (``blocks/``), the table ``runs.parquet`` and ``runs.csv`` (one row per run, in run order),
@@ -12,6 +12,12 @@ Without ``--scheduler`` the runs stay in this process, on ``--threads`` threads 
 one per core), one block per thread. With ``--scheduler ADDRESS`` the blocks run on the
 workers of that dask scheduler, one block per worker slot. The table is the same either
 way, to the last bit.
+
+Every option is checked before anything is written: ``--threads`` is at most
+:data:`fxtc._checks.THREADS_PER_CORE` per core (then capped at the blocks), ``--scheduler``
+is ``tcp://HOST:PORT`` or ``tls://HOST:PORT``, ``--connect-timeout`` is finite, ``> 0`` and at
+most an hour, ``--out`` is not empty. A sweep file that names code to import (a reference
+of ``type = "python"``) is refused unless ``--allow-code`` is given.
 
 Exit status: 0 when the sweep is complete (or stopped by its stop rule), 1 if a block failed,
 2 on invalid input (the sweep file, the options, an ``--out`` that holds another sweep, an
@@ -26,11 +32,17 @@ from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
+from fxtc import _checks
 from fxtc.errors import ConfigError
-from fxtc.montecarlo.distributed import SchedulerUnreachable, connect
+from fxtc.montecarlo.distributed import (
+    SchedulerUnreachable,
+    check_address,
+    check_timeout,
+    connect,
+)
 from fxtc.montecarlo.report import write_report
 from fxtc.montecarlo.runner import SweepFailed, run_sweep
-from fxtc.montecarlo.spec import load_spec
+from fxtc.montecarlo.spec import MonteCarloSpec, load_spec
 from fxtc.montecarlo.store import BlockStore, write_table
 
 __all__ = ["add_subparser", "build_parser", "main", "run"]
@@ -67,6 +79,12 @@ def _configure(parser: argparse.ArgumentParser) -> None:
         "--overwrite", action="store_true", help="delete a previous sweep in --out first"
     )
     parser.add_argument("--no-figures", action="store_true", help="do not write PNG figures")
+    parser.add_argument(
+        "--allow-code",
+        action="store_true",
+        help="let the sweep file name Python code to import and call (a reference of "
+        'type = "python"); without it such a file is refused before any import',
+    )
     parser.add_argument(
         "--no-progress", action="store_true", help="no progress bar (default: on a terminal)"
     )
@@ -111,6 +129,30 @@ def _error(message: str) -> int:
     return 2
 
 
+def _options(args: argparse.Namespace) -> tuple[MonteCarloSpec, Path, int | None]:
+    """Check every option and read the sweep file; nothing is written or allocated yet."""
+    if args.resume and args.overwrite:
+        raise ConfigError("--resume and --overwrite exclude each other", field="resume")
+    if args.out is not None and not str(args.out).strip():
+        raise ConfigError("--out = '': must name a directory", field="out")
+    if args.threads is not None:
+        _checks.thread_count(args.threads, "--threads", 1)  # the bound, before the file
+    if args.scheduler is not None:
+        check_address(args.scheduler)
+        check_timeout(args.connect_timeout)
+    spec = load_spec(args.spec, allow_code=args.allow_code)
+    threads = args.threads
+    if threads is not None:
+        runs = spec.block_size if args.scheduler is not None else spec.n_blocks
+        threads = _checks.thread_count(threads, "--threads", runs)
+    out = (
+        Path(args.out)
+        if args.out is not None
+        else Path("out") / "montecarlo" / spec.scenario().name
+    )
+    return spec, out, threads
+
+
 def run(args: argparse.Namespace) -> int:
     """Run the sub-command.
 
@@ -126,26 +168,12 @@ def run(args: argparse.Namespace) -> int:
     """
     client = None
     try:
-        spec = load_spec(args.spec)
-        if args.threads is not None and args.threads < 1:
-            raise ConfigError(f"--threads = {args.threads}: must be >= 1", field="threads")
-        if args.resume and args.overwrite:
-            raise ConfigError("--resume and --overwrite exclude each other", field="resume")
-        out = (
-            Path(args.out)
-            if args.out is not None
-            else Path("out") / "montecarlo" / spec.scenario().name
-        )
+        spec, out, threads = _options(args)
         if args.scheduler is not None:
-            if not args.connect_timeout > 0:
-                raise ConfigError(
-                    f"--connect-timeout = {args.connect_timeout}: must be > 0",
-                    field="connect-timeout",
-                )
             client = connect(args.scheduler, timeout=args.connect_timeout)
         store = BlockStore(out, spec, resume=args.resume, overwrite=args.overwrite)
         done = store.load() if args.resume else {}
-    except (ConfigError, SchedulerUnreachable) as err:
+    except (ConfigError, SchedulerUnreachable, TypeError) as err:
         if client is not None:
             client.close()
         return _error(str(err))
@@ -159,7 +187,7 @@ def run(args: argparse.Namespace) -> int:
         try:
             result = run_sweep(
                 spec,
-                threads=args.threads,
+                threads=threads,
                 client=client,
                 progress=False if args.no_progress else None,
                 done=done,
@@ -169,15 +197,18 @@ def run(args: argparse.Namespace) -> int:
         except SweepFailed as err:
             result = err.result
             failure = str(err)
+        status = result.status
+        write_table(result.table, out, spec, status)
+        store.write_manifest(
+            status, runs=len(result.table), interrupted=result.interrupted, stopped=result.stopped
+        )
+        write_report(result, out, figures=not args.no_figures)
+    except BaseException as err:
+        store.fail(err)
+        raise
     finally:
         if client is not None:
             client.close()
-    status = result.status
-    write_table(result.table, out, spec, status)
-    store.write_manifest(
-        status, runs=len(result.table), interrupted=result.interrupted, stopped=result.stopped
-    )
-    write_report(result, out, figures=not args.no_figures)
     print(
         f"{_PROG}: {status}: {len(result.table)} of {spec.n_runs} runs in "
         f"{result.elapsed:.2f} s -> {out}",

@@ -34,7 +34,7 @@ import pandas as pd  # type: ignore[import-untyped, unused-ignore]
 from fxtc.errors import FxtcWarning
 from fxtc.montecarlo.spec import MonteCarloSpec, Variable
 
-__all__ = ["run_seed", "run_seeds", "sample_design", "unit_design"]
+__all__ = ["Design", "run_seed", "run_seeds", "sample_design", "unit_design"]
 
 FloatArray = npt.NDArray[np.float64]
 _TINY = 1e-12
@@ -107,7 +107,7 @@ def unit_design(spec: MonteCarloSpec) -> FloatArray:
     """
     from scipy.stats import qmc  # type: ignore[import-untyped, unused-ignore]
 
-    d = (spec.x0.dims if spec.x0 is not None else 0) + len(spec.variables)
+    d = _dims(spec)
     n = spec.n_runs
     if spec.method == "random":
         out = np.empty((n, d))
@@ -120,12 +120,7 @@ def unit_design(spec: MonteCarloSpec) -> FloatArray:
     if spec.method == "sobol":
         m = max(0, (n - 1).bit_length())
         if n != 1 << m:
-            warnings.warn(
-                f"sweep.n = {n} is not a power of 2: the Sobol' design keeps the first {n} of "
-                f"{1 << m} points and loses its balance properties",
-                FxtcWarning,
-                stacklevel=2,
-            )
+            _sobol_warning(n)
         sob = qmc.Sobol(d=d, scramble=True, **{_qmc_seed_kw(qmc.Sobol): spec.seed})
         return np.asarray(sob.random_base2(m)[:n], dtype=np.float64)
     raise ValueError(f"unit_design: method {spec.method!r} has no unit design")
@@ -156,15 +151,7 @@ def _axis(var: Variable) -> FloatArray:
 
 
 def _grid(spec: MonteCarloSpec) -> FloatArray:
-    axes: list[FloatArray] = []
-    if spec.x0 is not None:
-        for c, h in zip(spec.x0.center, spec.x0.half_width, strict=True):
-            if spec.x0.points == 1:
-                axes.append(np.array([c]))
-            else:
-                axes.append(np.linspace(c - h, c + h, spec.x0.points))
-    axes += [_axis(v) for v in spec.variables]
-    mesh = np.meshgrid(*axes, indexing="ij")
+    mesh = np.meshgrid(*_axes(spec), indexing="ij")
     return np.column_stack([m.reshape(-1) for m in mesh]).astype(np.float64)
 
 
@@ -211,10 +198,144 @@ def sample_design(spec: MonteCarloSpec) -> pd.DataFrame:
         For a Sobol' design whose ``n`` is not a power of 2.
     """
     values = _grid(spec) if spec.method == "grid" else _values(spec, unit_design(spec))
+    return _table(spec, 0, spec.n_runs, values)
+
+
+class Design:
+    """The design of a sweep, built block by block (:meth:`rows`) rather than all at once.
+
+    ``random`` rows come from their runs' own generators, ``grid`` rows from their index in
+    the Cartesian product and ``sobol`` rows from a scrambled Sobol' sequence fast-forwarded
+    to the block, so a block costs the same whatever ``n``. A Latin hypercube is one joint
+    permutation of all runs: it is drawn once, on the first call. Every row equals the row
+    of :func:`sample_design`, bit for bit.
+
+    Parameters
+    ----------
+    spec : MonteCarloSpec
+        The sweep.
+    warn : bool, optional
+        Warn now about a Sobol' ``n`` that is not a power of 2 (default ``True``).
+
+    Warns
+    -----
+    fxtc.errors.FxtcWarning
+        For a Sobol' design whose ``n`` is not a power of 2 (with ``warn``).
+    """
+
+    def __init__(self, spec: MonteCarloSpec, *, warn: bool = True) -> None:
+        self.spec = spec
+        self._unit: FloatArray | None = None
+        n = spec.n_runs
+        if warn and spec.method == "sobol" and n & (n - 1):
+            _sobol_warning(n)
+
+    @property
+    def joint(self) -> bool:
+        """bool: Whether a block's rows need the whole design (a Latin hypercube)."""
+        return self.spec.method == "lhs"
+
+    def rows(self, block: int) -> pd.DataFrame:
+        """Return the design rows of one block.
+
+        Parameters
+        ----------
+        block : int
+            Block index.
+
+        Returns
+        -------
+        pandas.DataFrame
+            The rows of runs ``spec.block_range(block)`` (index from 0), as
+            :func:`sample_design` gives them.
+        """
+        start, stop = self.spec.block_range(block)
+        return self.range(start, stop)
+
+    def range(self, start: int, stop: int) -> pd.DataFrame:
+        """Return the design rows of the runs ``start .. stop - 1``.
+
+        Parameters
+        ----------
+        start : int
+            First run.
+        stop : int
+            One past the last run.
+
+        Returns
+        -------
+        pandas.DataFrame
+            The rows, as :func:`sample_design` gives them.
+        """
+        spec = self.spec
+        if spec.method == "grid":
+            values = _grid_rows(spec, start, stop)
+        else:
+            values = _values(spec, self._unit_rows(start, stop))
+        return _table(spec, start, stop, values)
+
+    def _unit_rows(self, start: int, stop: int) -> FloatArray:
+        from scipy.stats import qmc
+
+        spec = self.spec
+        d = _dims(spec)
+        if spec.method == "random":
+            out = np.empty((stop - start, d))
+            for k, i in enumerate(range(start, stop)):
+                out[k] = np.random.default_rng(run_seed(i, spec.seed)).random(d)
+            return out
+        if spec.method == "sobol":
+            sob = qmc.Sobol(d=d, scramble=True, **{_qmc_seed_kw(qmc.Sobol): spec.seed})
+            if start:
+                sob.fast_forward(start)
+            with warnings.catch_warnings():  # the balance warning is given once, up front
+                warnings.filterwarnings(
+                    "ignore", message=".*balance properties", category=UserWarning
+                )
+                return np.asarray(sob.random(stop - start), dtype=np.float64)
+        if self._unit is None:
+            self._unit = unit_design(spec)
+        return self._unit[start:stop]
+
+
+def _dims(spec: MonteCarloSpec) -> int:
+    return (spec.x0.dims if spec.x0 is not None else 0) + len(spec.variables)
+
+
+def _sobol_warning(n: int) -> None:
+    m = max(0, (n - 1).bit_length())
+    warnings.warn(
+        f"sweep.n = {n} is not a power of 2: the Sobol' design keeps the first {n} of "
+        f"{1 << m} points and loses its balance properties",
+        FxtcWarning,
+        stacklevel=3,
+    )
+
+
+def _axes(spec: MonteCarloSpec) -> list[FloatArray]:
+    axes: list[FloatArray] = []
+    if spec.x0 is not None:
+        for c, h in zip(spec.x0.center, spec.x0.half_width, strict=True):
+            if spec.x0.points == 1:
+                axes.append(np.array([c]))
+            else:
+                axes.append(np.linspace(c - h, c + h, spec.x0.points))
+    axes += [_axis(v) for v in spec.variables]
+    return axes
+
+
+def _grid_rows(spec: MonteCarloSpec, start: int, stop: int) -> FloatArray:
+    axes = _axes(spec)
+    index = np.unravel_index(np.arange(start, stop), tuple(len(a) for a in axes))
+    cols = [a[i] for a, i in zip(axes, index, strict=True)]
+    return np.column_stack(cols).astype(np.float64) if cols else np.empty((stop - start, 0))
+
+
+def _table(spec: MonteCarloSpec, start: int, stop: int, values: FloatArray) -> pd.DataFrame:
     table = pd.DataFrame(
         {
-            "run": np.arange(spec.n_runs, dtype=np.int64),
-            "seed": run_seeds(0, spec.n_runs, spec.seed),
+            "run": np.arange(start, stop, dtype=np.int64),
+            "seed": run_seeds(start, stop, spec.seed),
         }
     )
     for j, name in enumerate(spec.columns):

@@ -3,8 +3,10 @@
 One task is one block of runs (sized to a second or more, well above dask's per-task
 overhead). Tasks are submitted with :meth:`distributed.Client.map`, one deterministic key per
 block (``fxtc-montecarlo-<spec hash>-<block>``) and ``retries=spec.retries``. Each task gets
-the sweep (a small picklable object) and its rows of the design, and rebuilds the plant and
-the controller inside the worker: nothing is scattered, so nothing is lost with a worker. If
+the sweep (a small picklable object, with its ``allow_code`` consent: a worker imports
+nothing the file names without it) and builds its rows of the design (a Latin hypercube's
+rows, drawn jointly, are sent with the task), and rebuilds the plant and the controller
+inside the worker: nothing is scattered, so nothing is lost with a worker. If
 a worker dies, the scheduler runs its blocks again elsewhere; the table comes back complete,
 in run order and identical to a local run.
 
@@ -17,34 +19,148 @@ no more.
 
 from __future__ import annotations
 
+import gc
+import socket
+import sys
+import time
+import urllib.parse
 from collections.abc import Iterator, Sequence
 from typing import Any
 
 import pandas as pd  # type: ignore[import-untyped, unused-ignore]
 
-from fxtc.errors import FxtcError
+from fxtc import _checks
+from fxtc.errors import ConfigError, FxtcError
 from fxtc.montecarlo.blocks import BlockFailure, BlockTimeout, block_rows, run_block
+from fxtc.montecarlo.design import Design
 from fxtc.montecarlo.spec import MonteCarloSpec
 
-__all__ = ["SchedulerUnreachable", "block_key", "connect", "iter_blocks"]
+__all__ = [
+    "CONNECT_TIMEOUT",
+    "MAX_CONNECT_TIMEOUT",
+    "PROTOCOLS",
+    "SchedulerUnreachable",
+    "block_key",
+    "check_address",
+    "check_timeout",
+    "connect",
+    "iter_blocks",
+]
 
 #: Default bound [s] on reaching a scheduler.
 CONNECT_TIMEOUT = 10.0
+#: Largest accepted bound [s] on reaching a scheduler.
+MAX_CONNECT_TIMEOUT = 3600.0
+#: Protocols of a scheduler address (``HOST:PORT`` alone means ``tcp://``).
+PROTOCOLS = ("tcp", "tls")
 
 
 class SchedulerUnreachable(FxtcError, ConnectionError):
     """No dask scheduler answered at the given address within the timeout."""
 
 
+def check_address(address: object) -> tuple[str, int]:
+    """Check a scheduler address without contacting it.
+
+    Parameters
+    ----------
+    address : object
+        ``tcp://HOST:PORT``, ``tls://HOST:PORT`` or ``HOST:PORT``.
+
+    Returns
+    -------
+    tuple
+        ``(host, port)``.
+
+    Raises
+    ------
+    fxtc.errors.ConfigError
+        An empty address, another protocol (``inproc://``, ``ucx://``, ...), or no host or
+        port (``field = "scheduler"``).
+    """
+    shown = _checks.show(address)
+    if not isinstance(address, str) or not address.strip():
+        raise ConfigError(
+            f"--scheduler = {shown}: expected tcp://HOST:PORT", field="scheduler", value=address
+        )
+    scheme, sep, rest = address.partition("://")
+    if not sep:
+        scheme, rest = "tcp", address
+    if scheme not in PROTOCOLS:
+        raise ConfigError(
+            f"--scheduler = {shown}: protocol {scheme[:20]!r} is not supported "
+            "(expected tcp://HOST:PORT or tls://HOST:PORT)",
+            field="scheduler",
+            value=address,
+        )
+    try:
+        parts = urllib.parse.urlsplit(f"//{rest}")
+        host, port = parts.hostname, parts.port
+    except ValueError:
+        host, port = None, None
+    if not host or port is None or parts.path or parts.query or parts.fragment:
+        raise ConfigError(
+            f"--scheduler = {shown}: expected {scheme}://HOST:PORT",
+            field="scheduler",
+            value=address,
+        )
+    return host, port
+
+
+def check_timeout(timeout: object, name: str = "--connect-timeout") -> float:
+    """Return a connection timeout: a finite number of seconds in ``(0, 3600]``.
+
+    Parameters
+    ----------
+    timeout : object
+        The timeout asked for.
+    name : str, optional
+        The option, for the message.
+
+    Returns
+    -------
+    float
+        The timeout.
+
+    Raises
+    ------
+    TypeError
+        Not a real number.
+    fxtc.errors.ConfigError
+        Not finite, ``<= 0`` or above :data:`MAX_CONNECT_TIMEOUT` (``field`` names it).
+    """
+    value = _checks.positive(timeout, name)
+    if value > MAX_CONNECT_TIMEOUT:
+        raise _checks.fail(name, value, f"must be <= {MAX_CONNECT_TIMEOUT:g} s")
+    return value
+
+
+def _unreachable(address: str, timeout: float, err: BaseException) -> SchedulerUnreachable:
+    text = str(err).splitlines()[0] if str(err) else ""
+    return SchedulerUnreachable(
+        f"cannot reach the dask scheduler at {address!r} within {timeout:g} s: "
+        f"{type(err).__name__}: {text[:120]}".rstrip(": ")
+    )
+
+
+def _quiet(unraisable: Any) -> None:
+    """Drop the errors of a half-built client's ``__del__`` (it was never connected)."""
+
+
 def connect(address: str, timeout: float = CONNECT_TIMEOUT) -> Any:
     """Connect to a running dask scheduler.
+
+    The address is checked first (:func:`check_address`), then a plain TCP connection
+    tells within ``timeout`` whether anything listens there; only then is a
+    :class:`distributed.Client` made, with the time left. A failure is one
+    :class:`SchedulerUnreachable`, after at most about ``timeout`` seconds.
 
     Parameters
     ----------
     address : str
         Scheduler address, e.g. ``tcp://10.0.0.5:8786``.
     timeout : float, optional
-        Give up after this many seconds (default 10).
+        Give up after this many seconds (default 10; at most 3600).
 
     Returns
     -------
@@ -53,24 +169,37 @@ def connect(address: str, timeout: float = CONNECT_TIMEOUT) -> Any:
 
     Raises
     ------
+    fxtc.errors.ConfigError
+        A malformed address or timeout (see :func:`check_address`, :func:`check_timeout`).
     SchedulerUnreachable
         If nothing answers within ``timeout``.
     ImportError
         If dask.distributed is not installed.
     """
+    host, port = check_address(address)
+    timeout = check_timeout(timeout)
     try:
         from distributed import Client
     except ImportError as err:  # pragma: no cover - the extra is in [dev]
         raise ImportError(
             'a dask scheduler needs dask.distributed: pip install "fxtc[distributed]"'
         ) from err
+    start = time.monotonic()
     try:
-        return Client(address, timeout=timeout, set_as_default=False)  # type: ignore[no-untyped-call, unused-ignore]
+        with socket.create_connection((host, port), timeout=timeout):
+            pass
+    except OSError as err:
+        raise _unreachable(address, timeout, err) from None
+    left = max(1.0, timeout - (time.monotonic() - start))
+    hook = sys.unraisablehook
+    sys.unraisablehook = _quiet
+    try:
+        return Client(address, timeout=left, set_as_default=False)  # type: ignore[no-untyped-call, unused-ignore]
     except (OSError, TimeoutError, ValueError) as err:
-        raise SchedulerUnreachable(
-            f"cannot reach the dask scheduler at {address!r} within {timeout:g} s: "
-            f"{type(err).__name__}: {str(err).splitlines()[0] if str(err) else ''}".rstrip(": ")
-        ) from err
+        raise _unreachable(address, timeout, err) from None
+    finally:
+        gc.collect()  # a half-built client's __del__ runs now, under the quiet hook
+        sys.unraisablehook = hook
 
 
 def block_key(spec: MonteCarloSpec, block: int) -> str:
@@ -92,10 +221,16 @@ def block_key(spec: MonteCarloSpec, block: int) -> str:
 
 
 def _task(
-    spec: MonteCarloSpec, rows: pd.DataFrame, block: int, threads: int
+    spec: MonteCarloSpec, rows: pd.DataFrame | None, block: int, threads: int
 ) -> pd.DataFrame | BlockFailure:
-    """Run one block in a worker (a timeout is an outcome, not an error to retry)."""
+    """Run one block in a worker (a timeout is an outcome, not an error to retry).
+
+    ``rows`` is ``None`` when the worker can build the block's rows itself (every design
+    but a Latin hypercube, see :class:`fxtc.montecarlo.design.Design`).
+    """
     try:
+        if rows is None:
+            rows = Design(spec, warn=False).rows(block)
         return run_block(spec, rows, block=block, threads=threads)
     except BlockTimeout as err:
         return BlockFailure(block, str(err))
@@ -104,7 +239,7 @@ def _task(
 def iter_blocks(
     client: Any,
     spec: MonteCarloSpec,
-    design: pd.DataFrame,
+    design: Any,
     todo: Sequence[int],
     threads: int | None = None,
 ) -> Iterator[tuple[int, pd.DataFrame | BlockFailure]]:
@@ -116,8 +251,9 @@ def iter_blocks(
         The cluster.
     spec : MonteCarloSpec
         The sweep.
-    design : pandas.DataFrame
-        Output of :func:`fxtc.montecarlo.sample_design`.
+    design : pandas.DataFrame or fxtc.montecarlo.design.Design
+        Output of :func:`fxtc.montecarlo.sample_design`, or the lazy design (then every
+        task but those of a Latin hypercube builds its own rows in the worker).
     todo : sequence of int
         Blocks to run.
     threads : int or None, optional
@@ -135,10 +271,11 @@ def iter_blocks(
     if not todo:
         return
     per_task = 1 if threads is None else int(threads)
+    joint = isinstance(design, pd.DataFrame) or getattr(design, "joint", True)
     futures = client.map(
         _task,
         [spec] * len(todo),
-        [block_rows(spec, design, b) for b in todo],
+        [block_rows(spec, design, b) if joint else None for b in todo],
         list(todo),
         [per_task] * len(todo),
         key=[block_key(spec, b) for b in todo],

@@ -53,7 +53,7 @@ from fxtc.montecarlo.blocks import (
     normalize_table,
     run_block,
 )
-from fxtc.montecarlo.design import sample_design
+from fxtc.montecarlo.design import Design
 from fxtc.montecarlo.distributed import iter_blocks
 from fxtc.montecarlo.spec import MonteCarloSpec
 
@@ -139,7 +139,7 @@ class SweepResult:
 # ---------------------------------------------------------------------------- the sweep
 def _local_blocks(
     spec: MonteCarloSpec,
-    design: pd.DataFrame,
+    design: Design,
     todo: list[int],
     threads: int | None,
     progress: Callable[[int], Callable[[float], None]] | None = None,
@@ -312,7 +312,7 @@ def run_sweep(
     """
     t_start = time.perf_counter()
     stop = stop_when if stop_when is not None else spec.stop_when
-    design = sample_design(spec)
+    design = Design(spec)
     parts: dict[int, pd.DataFrame] = dict(done or {})
     todo = [b for b in range(spec.n_blocks) if b not in parts]
     failed: dict[int, str] = {}

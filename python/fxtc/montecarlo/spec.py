@@ -53,13 +53,14 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
+from fxtc import _checks
 from fxtc._fxtc import __version__
 from fxtc.case import Case
 from fxtc.config import read_document, validate_config
+from fxtc.ensemble import METRIC_COLUMNS
 from fxtc.errors import ConfigError
 from fxtc.montecarlo.variables import (
     DISTRIBUTIONS,
-    SCALAR_FIELDS,
     StopWhen,
     Variable,
     X0Domain,
@@ -67,6 +68,7 @@ from fxtc.montecarlo.variables import (
     flatten,
     key_error,
     no_unknown,
+    parse_name,
     read_int,
     read_real,
     read_table,
@@ -74,9 +76,11 @@ from fxtc.montecarlo.variables import (
     read_x0_domain,
 )
 from fxtc.scenario import scenario_from_dict
+from fxtc.simulation import sample_count
 
 __all__ = [
     "DISTRIBUTIONS",
+    "MAX_RETRIES",
     "MAX_RUNS",
     "METHODS",
     "MonteCarloSpec",
@@ -91,6 +95,8 @@ __all__ = [
 METHODS = ("grid", "random", "lhs", "sobol")
 #: Largest number of runs of one sweep (checked before anything is allocated).
 MAX_RUNS = 10_000_000
+#: Largest ``retries`` of a block on a cluster.
+MAX_RETRIES = 100
 
 _SWEEP_KEYS = (
     "method",
@@ -142,6 +148,11 @@ class MonteCarloSpec:
         Retries of a failed block on a cluster.
     stop_when : StopWhen or None
         Early stop from the file.
+    allow_code : bool
+        Whether the file may name code to import (a ``python`` reference; see
+        :func:`fxtc.scenario.scenario_from_dict`). The consent travels with the spec to
+        the threads and dask workers that rebuild the scenario; without it nothing named
+        by the file is imported anywhere.
     """
 
     doc: dict[str, Any]
@@ -157,6 +168,7 @@ class MonteCarloSpec:
     continue_on_error: bool = False
     retries: int = 2
     stop_when: StopWhen | None = None
+    allow_code: bool = False
     _hash: str = field(default="", repr=False, compare=False)
 
     # ------------------------------------------------------------------ derived
@@ -203,7 +215,9 @@ class MonteCarloSpec:
         fxtc.case.Case
             Plant, controller configuration, reference, ``x0``, ``dt``, ``t_end``.
         """
-        return scenario_from_dict(_scenario_doc(self.doc), source=self.source)
+        return scenario_from_dict(
+            _scenario_doc(self.doc), source=self.source, allow_code=self.allow_code
+        )
 
     def scenario_for(self, values: Mapping[str, float]) -> Case:
         """Build the scenario of one run.
@@ -218,57 +232,60 @@ class MonteCarloSpec:
         fxtc.case.Case
             The base scenario with the values applied.
         """
-        return scenario_from_dict(_apply(self.doc, values), source=self.source)
+        return scenario_from_dict(
+            _apply(self.doc, values, self.allow_code),
+            source=self.source,
+            allow_code=self.allow_code,
+        )
 
 
 def _scenario_doc(doc: Mapping[str, Any]) -> dict[str, Any]:
     return {k: v for k, v in doc.items() if k != "sweep"}
 
 
-def _apply(doc: Mapping[str, Any], values: Mapping[str, float]) -> dict[str, Any]:
+def _apply(
+    doc: Mapping[str, Any], values: Mapping[str, float], allow_code: bool = False
+) -> dict[str, Any]:
     """Return a scenario document with the run's values substituted."""
     out = copy.deepcopy(_scenario_doc(doc))
     base: dict[str, Any] | None = None
     for name, value in values.items():
         v = float(value)
-        if name.startswith("fault."):
-            out.setdefault("fault", {})[name[6:]] = v
-        elif name.startswith("x0_"):
+        kind, field_, idx = parse_name(name)
+        if kind == "fault":
+            out.setdefault("fault", {})[field_] = v
+        elif kind == "x0" and idx is not None:
             plant = out.setdefault("plant", {})
             if "x0" not in plant:
                 if base is None:
-                    base = _base_scenario(doc)
+                    base = _base_scenario(doc, allow_code)
                 plant["x0"] = list(base["x0"])
             plant["x0"] = list(plant["x0"])
-            plant["x0"][int(name[3:]) - 1] = v
-        else:
+            plant["x0"][idx] = v
+        elif kind == "controller":
             ctrl = out.setdefault("controller", {})
-            field_, idx = _split_gain(name)
             if idx is None:
                 ctrl[field_] = v
             else:
                 if field_ not in ctrl:
                     if base is None:
-                        base = _base_scenario(doc)
+                        base = _base_scenario(doc, allow_code)
                     ctrl[field_] = list(base["controller"][field_])
                 ctrl[field_] = list(ctrl[field_])
                 ctrl[field_][idx] = v
+        else:
+            raise ConfigError(f"sweep.variables.{name}: unknown field to sweep", field=name)
     return out
 
 
-def _base_scenario(doc: Mapping[str, Any]) -> dict[str, Any]:
-    scn = scenario_from_dict(_scenario_doc(doc))
+def _base_scenario(doc: Mapping[str, Any], allow_code: bool) -> dict[str, Any]:
+    scn = scenario_from_dict(_scenario_doc(doc), allow_code=allow_code)
     return {"x0": list(scn.x0), "controller": scn.controller_config()}
 
 
-def _split_gain(name: str) -> tuple[str, int | None]:
-    if name in SCALAR_FIELDS:
-        return name, None
-    head, _, tail = name.rpartition("_")
-    return head, int(tail) - 1
-
-
-def _check_ranges(doc: Mapping[str, Any], variables: Sequence[Variable], source: str) -> None:
+def _check_ranges(
+    doc: Mapping[str, Any], variables: Sequence[Variable], source: str, allow_code: bool
+) -> None:
     """Validate the scenario at both ends of every bounded range (errors name the variable)."""
     for var in variables:
         if var.dist == "normal" or var.kind == "x0":
@@ -276,7 +293,9 @@ def _check_ranges(doc: Mapping[str, Any], variables: Sequence[Variable], source:
         for end, value in (("min", var.a), ("max", var.b)):
             try:
                 scn = scenario_from_dict(
-                    _apply(doc, {var.name: value}), source=f"{source}: sweep.variables"
+                    _apply(doc, {var.name: value}, allow_code),
+                    source=f"{source}: sweep.variables",
+                    allow_code=allow_code,
                 )
                 if var.kind == "controller":
                     validate_config(scn.controller_config())
@@ -289,6 +308,13 @@ def _check_ranges(doc: Mapping[str, Any], variables: Sequence[Variable], source:
 
 def _tail(message: str) -> str:
     return message.rsplit(": ", 2)[-1] if message.count(": ") >= 1 else message
+
+
+def _stop_metrics(x0: Sequence[float], variables: Sequence[Variable]) -> tuple[str, ...]:
+    """Return the numeric columns of the table that ``stop_when.metric`` may name."""
+    numeric = [c for c in METRIC_COLUMNS if c not in ("violation", "finite")]
+    states = [f"x0_{i + 1}" for i in range(len(x0))]
+    return (*numeric, *states, *(v.name for v in variables if v.name not in states))
 
 
 def _default_block(n_runs: int) -> int:
@@ -312,7 +338,9 @@ def spec_hash(doc: Mapping[str, Any]) -> str:
     return hashlib.sha256(text.encode("utf-8")).hexdigest()[:16]
 
 
-def spec_from_dict(doc: Mapping[str, Any], source: str = "<sweep>") -> MonteCarloSpec:
+def spec_from_dict(
+    doc: Mapping[str, Any], source: str = "<sweep>", *, allow_code: bool = False
+) -> MonteCarloSpec:
     """Validate a sweep document.
 
     Parameters
@@ -321,6 +349,9 @@ def spec_from_dict(doc: Mapping[str, Any], source: str = "<sweep>") -> MonteCarl
         A scenario document with a ``[sweep]`` table (see the module docstring).
     source : str, optional
         Name used in messages (the file name).
+    allow_code : bool, optional
+        Let the document name code to import (a ``python`` reference; default ``False``:
+        refused with a ``ConfigError`` naming the field, before anything is imported).
 
     Returns
     -------
@@ -333,7 +364,7 @@ def spec_from_dict(doc: Mapping[str, Any], source: str = "<sweep>") -> MonteCarl
         For any unknown, missing or invalid key; the one-line message names the key.
     """
     try:
-        return _spec_from_dict(doc, source)
+        return _spec_from_dict(doc, source, allow_code)
     except ConfigError as err:
         msg = str(err)
         if not msg.startswith(source):
@@ -341,13 +372,13 @@ def spec_from_dict(doc: Mapping[str, Any], source: str = "<sweep>") -> MonteCarl
         raise
 
 
-def _spec_from_dict(doc: Mapping[str, Any], source: str) -> MonteCarloSpec:
+def _spec_from_dict(doc: Mapping[str, Any], source: str, allow_code: bool) -> MonteCarloSpec:
     doc = dict(doc)
     if "sweep" not in doc:
         raise key_error("sweep", "missing (a sweep file needs a [sweep] table)")
     sweep = read_table(doc["sweep"], "sweep")
     no_unknown(sweep, _SWEEP_KEYS, "sweep")
-    base = scenario_from_dict(_scenario_doc(doc), source=source)
+    base = scenario_from_dict(_scenario_doc(doc), source=source, allow_code=allow_code)
     order = len(base.controller_config()["kb"])
     method = sweep.get("method", "random")
     if method not in METHODS:
@@ -382,7 +413,7 @@ def _spec_from_dict(doc: Mapping[str, Any], source: str) -> MonteCarloSpec:
         raise key_error(
             "sweep.variables", "nothing to sweep (give [sweep.x0] or [sweep.variables])"
         )
-    _check_ranges(doc, variables, source)
+    _check_ranges(doc, variables, source, allow_code)
     if grid:
         counts = [x0.points] * len(x0.center) if x0 is not None else []
         counts += [v.points for v in variables]
@@ -405,6 +436,12 @@ def _spec_from_dict(doc: Mapping[str, Any], source: str) -> MonteCarloSpec:
             field="sweep.continue_on_error",
         )
     retries = read_int(sweep.get("retries", 2), "sweep.retries", 0)
+    if retries > MAX_RETRIES:
+        raise key_error("sweep.retries", f"{retries}: must be <= {MAX_RETRIES}")
+    try:
+        sample_count(base.t_end, base.dt, base.substeps)
+    except ConfigError as err:
+        raise key_error("simulation.t_end", str(err)) from None
     stop = None
     if "stop_when" in sweep:
         st = read_table(sweep["stop_when"], "sweep.stop_when")
@@ -412,8 +449,14 @@ def _spec_from_dict(doc: Mapping[str, Any], source: str) -> MonteCarloSpec:
         for req in ("metric", "stderr"):
             if req not in st:
                 raise key_error(f"sweep.stop_when.{req}", "missing")
-        if not isinstance(st["metric"], str):
-            raise key_error("sweep.stop_when.metric", "must be a column name")
+        metrics = _stop_metrics(base.x0, variables)
+        if not isinstance(st["metric"], str) or st["metric"] not in metrics:
+            raise ConfigError(
+                f"sweep.stop_when.metric = {_checks.show(st['metric'])}: not a numeric column "
+                f"of the table (e.g. {', '.join(m for m in metrics if m.startswith('t_c_'))}, "
+                "max_abs_z1)",
+                field="sweep.stop_when.metric",
+            )
         tol = read_real(st["stderr"], "sweep.stop_when.stderr")
         if not tol > 0.0:
             raise key_error("sweep.stop_when.stderr", f"{tol!r}: must be > 0")
@@ -434,17 +477,21 @@ def _spec_from_dict(doc: Mapping[str, Any], source: str) -> MonteCarloSpec:
         continue_on_error=coe,
         retries=retries,
         stop_when=stop,
+        allow_code=allow_code,
         _hash=spec_hash(doc),
     )
 
 
-def load_spec(path: str | Path) -> MonteCarloSpec:
+def load_spec(path: str | Path, *, allow_code: bool = False) -> MonteCarloSpec:
     """Read and validate a sweep file (TOML or JSON).
 
     Parameters
     ----------
     path : str or pathlib.Path
         The file.
+    allow_code : bool, optional
+        Let the file name code to import (``fxtc montecarlo --allow-code``; see
+        :func:`spec_from_dict`).
 
     Returns
     -------
@@ -456,4 +503,4 @@ def load_spec(path: str | Path) -> MonteCarloSpec:
     fxtc.errors.ConfigError
         If the file cannot be read or an entry is invalid (one line naming the file and key).
     """
-    return spec_from_dict(read_document(path), source=str(path))
+    return spec_from_dict(read_document(path), source=str(path), allow_code=allow_code)

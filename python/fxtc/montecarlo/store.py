@@ -3,7 +3,8 @@
 Layout of ``DIR``::
 
     manifest.json            spec hash, sizes, status ("running", "complete", "stopped",
-                             "incomplete"), failed blocks
+                             "incomplete", or "failed" with a "reason" when the sweep or
+                             the writing of its outputs stopped on an error), failed blocks
     blocks/block_000000.parquet ...   one file per finished block (written atomically, with
                              the spec hash and the block index in the Parquet metadata)
     runs.parquet, runs.csv   the table (see :func:`write_table`)
@@ -17,7 +18,6 @@ from __future__ import annotations
 
 import contextlib
 import json
-import os
 from pathlib import Path
 from typing import Any
 
@@ -25,8 +25,9 @@ import pandas as pd  # type: ignore[import-untyped, unused-ignore]
 import pyarrow as pa  # type: ignore[import-untyped, unused-ignore]
 import pyarrow.parquet as pq  # type: ignore[import-untyped, unused-ignore]
 
+from fxtc._atomic import write_text, write_with
 from fxtc.errors import ConfigError
-from fxtc.montecarlo.blocks import normalize_table
+from fxtc.montecarlo.blocks import block_schema, normalize_table
 from fxtc.montecarlo.spec import MonteCarloSpec
 
 __all__ = ["OUTPUT_FILES", "BlockStore", "read_table", "write_table"]
@@ -49,9 +50,7 @@ _META_STATUS = b"fxtc.status"
 def _atomic_parquet(table: pd.DataFrame, path: Path, meta: dict[bytes, bytes]) -> None:
     arrow = pa.Table.from_pandas(table, preserve_index=False)
     arrow = arrow.replace_schema_metadata({**(arrow.schema.metadata or {}), **meta})
-    tmp = path.with_name(path.name + ".tmp")
-    pq.write_table(arrow, tmp)
-    os.replace(tmp, path)
+    write_with(path, lambda tmp: pq.write_table(arrow, tmp))
 
 
 def write_table(table: pd.DataFrame, out: Path, spec: MonteCarloSpec, status: str) -> list[Path]:
@@ -78,9 +77,7 @@ def write_table(table: pd.DataFrame, out: Path, spec: MonteCarloSpec, status: st
     pq_path = out / "runs.parquet"
     _atomic_parquet(table, pq_path, meta)
     csv_path = out / "runs.csv"
-    tmp = csv_path.with_name("runs.csv.tmp")
-    table.to_csv(tmp, index=False, float_format="%.17g")
-    os.replace(tmp, csv_path)
+    write_with(csv_path, lambda tmp: table.to_csv(tmp, index=False, float_format="%.17g"))
     return [pq_path, csv_path]
 
 
@@ -106,6 +103,51 @@ def read_table(path: str | Path) -> tuple[pd.DataFrame, dict[str, str]]:
         "status": raw.get(_META_STATUS, b"").decode(),
     }
     return normalize_table(arrow.to_pandas()), meta
+
+
+def _first_line(err: BaseException) -> str:
+    text = str(err).strip().splitlines()
+    return (text[0] if text else type(err).__name__)[:120]
+
+
+def _kind(dtype: Any) -> str:
+    """Return the kind of an Arrow column type, as :func:`block_schema` names them."""
+    if pa.types.is_boolean(dtype):
+        return "boolean"
+    if pa.types.is_integer(dtype):
+        return "integer"
+    if pa.types.is_floating(dtype):
+        return "float"
+    if pa.types.is_string(dtype) or pa.types.is_large_string(dtype) or pa.types.is_null(dtype):
+        return "text"
+    return str(dtype)
+
+
+def _check_schema(schema: Any, expected: dict[str, str], path: Path) -> None:
+    """Refuse a block whose columns or their kinds differ from the sweep's."""
+    have = {name: _kind(schema.field(name).type) for name in schema.names}
+    missing = [c for c in expected if c not in have]
+    extra = [c for c in have if c not in expected]
+    problem = ""
+    if missing:
+        problem = f"missing column {missing[0]!r}" + (
+            f" and {len(missing) - 1} more" if len(missing) > 1 else ""
+        )
+    elif extra:
+        problem = f"unexpected column {extra[0][:40]!r}" + (
+            f" and {len(extra) - 1} more" if len(extra) > 1 else ""
+        )
+    else:
+        for name, kind in expected.items():
+            if have[name] != kind:
+                problem = f"column {name!r} holds {have[name][:30]}, expected {kind}"
+                break
+    if problem:
+        raise ConfigError(
+            f"--resume: {path.name} does not have the columns of this sweep ({problem}); "
+            "remove it or use --overwrite",
+            field="out",
+        )
 
 
 class BlockStore:
@@ -200,11 +242,19 @@ class BlockStore:
             If a block file belongs to another sweep or has the wrong runs.
         """
         out: dict[int, pd.DataFrame] = {}
+        expected: dict[str, str] | None = None
         for b in range(self.spec.n_blocks):
             path = self._path(b)
             if not path.exists():
                 continue
-            arrow = pq.read_table(path)
+            if expected is None:
+                expected = block_schema(self.spec)
+            try:
+                arrow = pq.read_table(path)
+            except (OSError, ValueError, pa.ArrowException) as err:
+                raise ConfigError(
+                    f"--resume: {path} is not a readable block: {_first_line(err)}", field="out"
+                ) from None
             meta = arrow.schema.metadata or {}
             start, stop = self.spec.block_range(b)
             table = arrow.to_pandas()
@@ -216,6 +266,7 @@ class BlockStore:
                     f"--resume: {path} does not belong to this sweep (spec hash {self.spec.hash})",
                     field="out",
                 )
+            _check_schema(arrow.schema, expected, path)
             out[b] = normalize_table(table)
         return out
 
@@ -245,13 +296,26 @@ class BlockStore:
         self.failed[block] = message
         self.write_manifest("running")
 
+    def fail(self, err: BaseException) -> None:
+        """Mark the sweep ``"failed"`` in the manifest, with the reason (best effort).
+
+        Parameters
+        ----------
+        err : BaseException
+            What stopped the sweep or the writing of its outputs.
+        """
+        text = " ".join(str(err).split())[:200]
+        reason = f"{type(err).__name__}: {text}" if text else type(err).__name__
+        with contextlib.suppress(OSError):
+            self.write_manifest("failed", reason=reason)
+
     def write_manifest(self, status: str, **extra: Any) -> None:
         """Write ``manifest.json``.
 
         Parameters
         ----------
         status : str
-            ``"running"``, ``"complete"``, ``"stopped"`` or ``"incomplete"``.
+            ``"running"``, ``"complete"``, ``"stopped"``, ``"incomplete"`` or ``"failed"``.
         **extra
             More JSON-serialisable entries.
         """
@@ -269,7 +333,4 @@ class BlockStore:
             **extra,
         }
         self.out.mkdir(parents=True, exist_ok=True)
-        path = self.out / "manifest.json"
-        tmp = path.with_name("manifest.json.tmp")
-        tmp.write_text(json.dumps(doc, indent=2) + "\n", encoding="utf-8")
-        os.replace(tmp, path)
+        write_text(self.out / "manifest.json", json.dumps(doc, indent=2) + "\n")

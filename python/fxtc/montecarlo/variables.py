@@ -8,6 +8,7 @@ errors (``sweep.x0.radius = -1.0: must be > 0``).
 from __future__ import annotations
 
 import math
+import re
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from typing import Any
@@ -26,6 +27,7 @@ __all__ = [
     "flatten",
     "key_error",
     "no_unknown",
+    "parse_name",
     "read_int",
     "read_real",
     "read_table",
@@ -106,12 +108,8 @@ class Variable:
 
     @property
     def kind(self) -> str:
-        """str: ``"x0"``, ``"controller"`` or ``"fault"``."""
-        if self.name.startswith("fault."):
-            return "fault"
-        if self.name.startswith("x0_"):
-            return "x0"
-        return "controller"
+        """str: ``"x0"``, ``"controller"`` or ``"fault"`` (see :func:`parse_name`)."""
+        return parse_name(self.name)[0]
 
 
 @dataclass(frozen=True)
@@ -281,15 +279,55 @@ def read_x0_domain(
 
 
 def flatten(table: Mapping[str, Any], prefix: str = "") -> dict[str, Any]:
-    """Flatten dotted TOML keys (``fault.T0 = {...}``) into ``"fault.T0"``."""
+    """Flatten dotted TOML keys (``fault.T0 = {...}``) into ``"fault.T0"``.
+
+    A name given twice (JSON's ``"fault.T0"`` beside ``"fault": {"T0": ...}``) is refused.
+    """
     out: dict[str, Any] = {}
     for key, value in table.items():
         name = f"{prefix}{key}"
         if isinstance(value, Mapping) and value and not (set(value) & set(_VAR_KEYS)):
-            out.update(flatten(value, f"{name}."))
+            inner = flatten(value, f"{name}.")
         else:
-            out[name] = value
+            inner = {name: value}
+        for sub, entry in inner.items():
+            if sub in out:
+                raise key_error(f"sweep.variables.{sub}", "given twice")
+            out[sub] = entry
     return out
+
+
+_INDEX = re.compile(r"[1-9][0-9]*", re.ASCII)
+
+
+def parse_name(name: str) -> tuple[str, str, int | None]:
+    """Split a variable name into what it sets: the one parser of variable names.
+
+    Parameters
+    ----------
+    name : str
+        ``x0_<i>``, ``<gain>_<i>``, ``alpha``/``beta``/``b`` or ``fault.<key>``; an index
+        ``<i>`` is written in canonical form (ASCII digits, no leading zero: ``c1_2``, not
+        ``c1_02``).
+
+    Returns
+    -------
+    tuple
+        ``(kind, field, index)``: ``("x0", "x0", i - 1)``, ``("controller", gain, i - 1)``,
+        ``("controller", scalar, None)`` or ``("fault", key, None)``; ``("unknown", name,
+        None)`` for anything else (a non-canonical index included).
+    """
+    if name.startswith("fault."):
+        return ("fault", name[6:], None)
+    if name in SCALAR_FIELDS:
+        return ("controller", name, None)
+    head, sep, tail = name.rpartition("_")
+    if sep and _INDEX.fullmatch(tail):
+        if head == "x0":
+            return ("x0", "x0", int(tail) - 1)
+        if head in _VECTOR_FIELDS:
+            return ("controller", head, int(tail) - 1)
+    return ("unknown", name, None)
 
 
 def check_name(name: str, order: int, fault_keys: Sequence[str], x0_domain: bool) -> None:
@@ -316,31 +354,36 @@ def check_name(name: str, order: int, fault_keys: Sequence[str], x0_domain: bool
         f"x0_1..x0_{order}, <gain>_<i> for {', '.join(_VECTOR_FIELDS)}, "
         f"{', '.join(SCALAR_FIELDS)}, fault.<key>"
     )
-    if name.startswith("fault."):
-        sub = name[6:]
-        if sub not in _FAULT_NUMBERS:
+    kind, field, index = parse_name(name)
+    if kind == "fault":
+        if field not in _FAULT_NUMBERS:
             raise key_error(
                 key, f"unknown field to sweep (a fault accepts {', '.join(_FAULT_NUMBERS)})"
             )
-        if sub not in fault_keys:
-            raise key_error(key, f"the fault type does not use {sub!r}")
+        if field not in fault_keys:
+            raise key_error(key, f"the fault type does not use {field!r}")
         return
-    if name.startswith("x0_"):
+    if kind == "x0":
         if x0_domain:
             raise key_error(key, "x0 is already sampled by [sweep.x0]")
-        tail = name[3:]
-        if not (tail.isdigit() and 1 <= int(tail) <= order):
+        if index is None or index >= order:
             raise key_error(key, f"unknown field to sweep (states are x0_1..x0_{order})")
         return
-    if name in SCALAR_FIELDS:
-        return
-    head, _, tail = name.rpartition("_")
-    if head in _VECTOR_FIELDS and tail.isdigit():
-        length = order - 1 if head == "tau" else order
-        if 1 <= int(tail) <= length:
+    if kind == "controller":
+        if index is None:
+            return
+        length = order - 1 if field == "tau" else order
+        if index < length:
             return
         raise key_error(
-            key, f"unknown field to sweep ({head} has entries {head}_1..{head}_{length})"
+            key, f"unknown field to sweep ({field} has entries {field}_1..{field}_{length})"
+        )
+    head, _, tail = name.rpartition("_")
+    if head in ("x0", *_VECTOR_FIELDS) and tail:
+        raise key_error(
+            key,
+            f"index {tail[:12]!r} is not canonical (write {head}_1, {head}_2, ...: ASCII "
+            "digits, no leading zero)",
         )
     if name in CONFIG_KEYS:
         raise key_error(key, f"unknown field to sweep (name one entry, e.g. {name}_1)")
