@@ -12,6 +12,8 @@ from __future__ import annotations
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
+from fxtc._atomic import write_with
+
 if TYPE_CHECKING:
     from matplotlib.figure import Figure
 
@@ -56,5 +58,5 @@ def save_report_figure(fig: Figure, path: Path) -> Path:
     pathlib.Path
         ``path``.
     """
-    fig.savefig(path, dpi=REPORT_DPI)
+    write_with(path, lambda tmp: fig.savefig(tmp, dpi=REPORT_DPI))
     return path

@@ -27,6 +27,7 @@ function                   paper figure
 
 from __future__ import annotations
 
+import functools
 from collections.abc import Callable
 from pathlib import Path
 from typing import TYPE_CHECKING, Any, TypeVar
@@ -34,6 +35,7 @@ from typing import TYPE_CHECKING, Any, TypeVar
 import numpy as np
 import numpy.typing as npt
 
+from fxtc._atomic import write_with
 from fxtc.errors import InputError
 
 if TYPE_CHECKING:
@@ -393,6 +395,6 @@ def save_figures(
     paths = []
     for name, fig in plot_all(result, title=title).items():
         p = out / f"{prefix}{name}.{fmt}"
-        fig.savefig(p, dpi=dpi, format=fmt)
+        write_with(p, functools.partial(fig.savefig, dpi=dpi, format=fmt))
         paths.append(p)
     return paths

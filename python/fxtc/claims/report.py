@@ -17,6 +17,7 @@ from typing import Any, TypeVar
 import numpy as np
 
 import fxtc
+from fxtc._atomic import write_text
 from fxtc._figures import report_figure, save_report_figure
 from fxtc.claims.band import first_last
 from fxtc.feasibility import plot_admissible_set
@@ -199,7 +200,7 @@ def _clean(v: Any) -> Any:
 
 
 def _dump(path: Path, data: Any) -> None:
-    path.write_text(json.dumps(_clean(data), indent=2) + "\n", encoding="utf-8")
+    write_text(path, json.dumps(_clean(data), indent=2) + "\n")
 
 
 def _f(v: Any, digits: int = 3) -> str:
@@ -387,7 +388,7 @@ def write_fixed_time(
         ],
         bound_rows,
     )
-    (out / "fixed_time_claims.md").write_text("\n".join(lines) + "\n", encoding="utf-8")
+    write_text(out / "fixed_time_claims.md", "\n".join(lines) + "\n")
     return doc
 
 
@@ -488,7 +489,7 @@ def write_pareto(out: Path, tuning: Mapping[str, Any]) -> dict[str, Any]:
         lines += [f"### {name}", ""]
         lines += _table(["error", "TV", "peak abs u", "RMS u", "margin", "gains"], front_rows)
         lines.append("")
-    (out / "pareto.md").write_text("\n".join(lines), encoding="utf-8")
+    write_text(out / "pareto.md", "\n".join(lines))
     return doc
 
 
@@ -526,5 +527,5 @@ def write_robustness(out: Path, rob: Mapping[str, Any]) -> dict[str, Any]:
                 rows.append([str(shown), *cells])
             lines += [f"### {sname}: {st.get('parameter', '')}", ""]
             lines += [*_table(["value", *fams], rows), ""]
-    (out / "robustness.md").write_text("\n".join(lines), encoding="utf-8")
+    write_text(out / "robustness.md", "\n".join(lines))
     return dict(rob)

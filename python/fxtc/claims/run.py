@@ -8,6 +8,7 @@ from pathlib import Path
 from typing import Any
 
 from fxtc import presets
+from fxtc._atomic import write_text
 from fxtc.claims import report
 from fxtc.claims.admissible import admissible_sets
 from fxtc.claims.band import band_diagnostic, first_last
@@ -122,7 +123,5 @@ def run_claims(out_dir: str | Path, *, quick: bool = False) -> dict[str, Any]:
         },
     }
     doc = {"headline": headline, "wall_time": wall, "quick": quick}
-    (out / "claims.json").write_text(
-        json.dumps(report._clean(doc), indent=2) + "\n", encoding="utf-8"
-    )
+    write_text(out / "claims.json", json.dumps(report._clean(doc), indent=2) + "\n")
     return doc

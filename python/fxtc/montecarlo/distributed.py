@@ -19,8 +19,8 @@ no more.
 
 from __future__ import annotations
 
+import asyncio
 import gc
-import socket
 import sys
 import time
 import urllib.parse
@@ -150,9 +150,9 @@ def _quiet(unraisable: Any) -> None:
 def connect(address: str, timeout: float = CONNECT_TIMEOUT) -> Any:
     """Connect to a running dask scheduler.
 
-    The address is checked first (:func:`check_address`), then a plain TCP connection
-    tells within ``timeout`` whether anything listens there; only then is a
-    :class:`distributed.Client` made, with the time left. A failure is one
+    The address is checked first (:func:`check_address`), then one request (dask's
+    ``identity``) tells within ``timeout`` whether a scheduler answers there; only then is
+    a :class:`distributed.Client` made, with the time left. A failure is one
     :class:`SchedulerUnreachable`, after at most about ``timeout`` seconds.
 
     Parameters
@@ -176,7 +176,7 @@ def connect(address: str, timeout: float = CONNECT_TIMEOUT) -> Any:
     ImportError
         If dask.distributed is not installed.
     """
-    host, port = check_address(address)
+    check_address(address)
     timeout = check_timeout(timeout)
     try:
         from distributed import Client
@@ -186,20 +186,34 @@ def connect(address: str, timeout: float = CONNECT_TIMEOUT) -> Any:
         ) from err
     start = time.monotonic()
     try:
-        with socket.create_connection((host, port), timeout=timeout):
-            pass
-    except OSError as err:
+        asyncio.run(asyncio.wait_for(_identify(address, timeout), timeout))
+    except Exception as err:  # refused, timed out, not a scheduler, garbage bytes
         raise _unreachable(address, timeout, err) from None
     left = max(1.0, timeout - (time.monotonic() - start))
     hook = sys.unraisablehook
     sys.unraisablehook = _quiet
     try:
         return Client(address, timeout=left, set_as_default=False)  # type: ignore[no-untyped-call, unused-ignore]
-    except (OSError, TimeoutError, ValueError) as err:
+    except Exception as err:
         raise _unreachable(address, timeout, err) from None
     finally:
         gc.collect()  # a half-built client's __del__ runs now, under the quiet hook
         sys.unraisablehook = hook
+
+
+async def _identify(address: str, timeout: float) -> None:
+    """Ask ``address`` who it is (dask's ``identity``); raise unless a scheduler answers."""
+    from distributed.comm.core import connect as open_comm
+
+    comm = await open_comm(address, timeout=timeout)  # type: ignore[no-untyped-call, unused-ignore]
+    try:
+        await comm.write({"op": "identity", "reply": True})
+        reply = await comm.read()
+    finally:
+        comm.abort()
+    if not isinstance(reply, dict) or reply.get("type") != "Scheduler":
+        kind = reply.get("type") if isinstance(reply, dict) else type(reply).__name__
+        raise ConnectionError(f"not a dask scheduler (it answers as {str(kind)[:40]!r})")
 
 
 def block_key(spec: MonteCarloSpec, block: int) -> str:

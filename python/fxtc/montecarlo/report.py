@@ -20,6 +20,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 import pandas as pd  # type: ignore[import-untyped, unused-ignore]
 
+from fxtc._atomic import write_text
 from fxtc._figures import report_figure, save_report_figure
 
 if TYPE_CHECKING:
@@ -320,7 +321,7 @@ def write_report(result: SweepResult, out: str | Path, figures: bool = True) -> 
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     path = out / "summary.md"
-    path.write_text(format_summary(result), encoding="utf-8")
+    write_text(path, format_summary(result))
     written = [path]
     if figures:
         written += save_figures(result, out)

@@ -379,7 +379,7 @@ def check_name(name: str, order: int, fault_keys: Sequence[str], x0_domain: bool
             key, f"unknown field to sweep ({field} has entries {field}_1..{field}_{length})"
         )
     head, _, tail = name.rpartition("_")
-    if head in ("x0", *_VECTOR_FIELDS) and tail:
+    if head in ("x0", *_VECTOR_FIELDS) and tail.isdigit() and tail != "0":
         raise key_error(
             key,
             f"index {tail[:12]!r} is not canonical (write {head}_1, {head}_2, ...: ASCII "

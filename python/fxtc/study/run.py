@@ -41,6 +41,7 @@ from pathlib import Path
 from typing import IO, Any
 
 from fxtc import _checks, analysis
+from fxtc._atomic import write_text, write_with
 from fxtc.analysis.runs import worker_pool
 from fxtc.case import CONTROLLERS, Case, json_safe, metrics_row
 from fxtc.claims.report import metrics_meta
@@ -309,14 +310,10 @@ def reproduce(
 
     rows = [results[("case", i)]["row"] for i in range(len(cases))]
     doc = {"meta": metrics_meta(cases), "cases": rows}
-    (out / "metrics.json").write_text(
-        json.dumps(doc, indent=2, allow_nan=False) + "\n", encoding="utf-8"
-    )
-    (out / "cases.json").write_text(
-        json.dumps([asdict(c) for c in cases], indent=2) + "\n", encoding="utf-8"
-    )
+    write_text(out / "metrics.json", json.dumps(doc, indent=2, allow_nan=False) + "\n")
+    write_text(out / "cases.json", json.dumps([asdict(c) for c in cases], indent=2) + "\n")
     table = format_table1(rows, cases)
-    (out / "table1.md").write_text(table, encoding="utf-8")
+    write_text(out / "table1.md", table)
     printed = sys.stdout if stream is None else stream
     print(table, file=printed)
     if extras:
@@ -333,7 +330,7 @@ def reproduce(
             printed,
         )
         print("Also written: " + ", ".join(str(out / name) for name in written), file=printed)
-    (out / "README.md").write_text(format_readme(out, extras, figures), encoding="utf-8")
+    write_text(out / "README.md", format_readme(out, extras, figures))
     claims = CLAIMS_COMMAND.format(out=shlex.quote(str(out)))
     print(
         f"The claims studies (feasibility, band-width diagnostic, fair baselines, robustness) "
@@ -367,9 +364,9 @@ def _write_extras(
             ours.append((f"ours, {case.mode}", row))
     brows = [results[("baseline", j)]["row"] for j in range(len(bcases))]
     bdoc = format_baselines(ours, brows)
-    (out / "baselines.md").write_text(bdoc, encoding="utf-8")
-    (out / "baselines.json").write_text(
-        json.dumps({"cases": brows}, indent=2, allow_nan=False) + "\n", encoding="utf-8"
+    write_text(out / "baselines.md", bdoc)
+    write_text(
+        out / "baselines.json", json.dumps({"cases": brows}, indent=2, allow_nan=False) + "\n"
     )
     # Monte Carlo.
     mc: dict[str, dict[str, Any]] = {}
@@ -389,19 +386,17 @@ def _write_extras(
             plan.FT_DT,
         )
     ft = {name: json_safe(r.to_dict()) for name, r in ft_results.items()}
-    (out / "fixed_time.json").write_text(
+    write_text(
+        out / "fixed_time.json",
         json.dumps({"monte_carlo": mc, "fixed_time": ft}, indent=2, allow_nan=False) + "\n",
-        encoding="utf-8",
     )
-    (out / "fixed_time.md").write_text(
-        format_fixed_time(mc, ft, mc_samples, t_ft), encoding="utf-8"
-    )
+    write_text(out / "fixed_time.md", format_fixed_time(mc, ft, mc_samples, t_ft))
     written = list(plan.EXTRA_OUTPUTS)
     if figures:
         fig = analysis.plot_fixed_time(
             ft_results, title="Example A: settling time against the initial error"
         )
-        fig.savefig(out / "fixed_time.png", dpi=120)
+        write_with(out / "fixed_time.png", lambda tmp: fig.savefig(tmp, dpi=120))
     else:
         written.remove("fixed_time.png")
     # Printed summary.
