@@ -17,13 +17,18 @@ from typing import Any, TypeVar
 import numpy as np
 
 import fxtc
+from fxtc._atomic import write_text
 from fxtc._figures import report_figure, save_report_figure
-from fxtc.claims.band import first_last
+from fxtc.claims.band import markdown as band_markdown
+from fxtc.claims.settling import markdown as settling_markdown
 from fxtc.feasibility import plot_admissible_set
 
 __all__ = [
+    "BAND_CAVEAT",
+    "BOUND_CAVEAT",
     "METRIC_DEFINITIONS",
     "PAPER_TABLE_I_ROWS",
+    "PARETO_CAVEAT",
     "git_commit",
     "metrics_columns",
     "metrics_meta",
@@ -56,6 +61,30 @@ METRIC_DEFINITIONS: dict[str, str] = {
     "violation": "null, or the text of the error that stopped the run",
     "finite": "every recorded signal is finite",
 }
+
+#: The limit of the band diagnostic, written under its table in ``fixed_time_claims.md``.
+BAND_CAVEAT = (
+    "This diagnostic tests finite-time behaviour, not fixed time (uniformity in V(0)), and is "
+    "no evidence of fixed time. A linear controller shows the same fall as its error nears a "
+    "zero crossing, or from one start by the mix of its modes: only a monotone fall before "
+    "the first zero crossing from every start, which the alpha -> 1 control flattens, counts."
+)
+
+#: The limits of the bound, written above its table in ``fixed_time_claims.md``.
+BOUND_CAVEAT = (
+    "Not established for alpha < 1: no finite Nbar exists (the derivative of |z|^alpha is "
+    "unbounded at z = 0), so these figures assume one. The Delta terms convert each estimate "
+    "and filter component with its own rate, where only lambda_1 is needed (too large; "
+    "docs/law.md section 7). Vacuous either way."
+)
+
+#: The limits of the tuning study, written at the top of ``pareto.md``.
+PARETO_CAVEAT = (
+    "Not a budget-fair comparison: every family gets the same number of configurations, but "
+    "the law's search covers c1, c2, c3 only (not a, gamma or its other gains), and each "
+    "family is tuned and evaluated on the same single scenario. It does not show which "
+    "design is better."
+)
 
 #: Units of the signals.
 UNITS: dict[str, dict[str, str]] = {
@@ -199,7 +228,7 @@ def _clean(v: Any) -> Any:
 
 
 def _dump(path: Path, data: Any) -> None:
-    path.write_text(json.dumps(_clean(data), indent=2) + "\n", encoding="utf-8")
+    write_text(path, json.dumps(_clean(data), indent=2) + "\n")
 
 
 def _f(v: Any, digits: int = 3) -> str:
@@ -281,14 +310,20 @@ def write_admissible(out: Path, sets: Mapping[str, Any]) -> dict[str, Any]:
     band="Output of :func:`fxtc.claims.band.band_diagnostic`.",
     sweep="Output of :func:`fxtc.claims.sweep.initial_error_sweep`.",
     bound="Per mode, output of :func:`fxtc.claims.bound.fixed_time_residual`.",
+    settling="Output of :func:`fxtc.claims.settling.settling_sweep`.",
 )
 def write_fixed_time(
-    out: Path, band: Mapping[str, Any], sweep: Mapping[str, Any], bound: Mapping[str, Any]
+    out: Path,
+    band: Mapping[str, Any],
+    sweep: Mapping[str, Any],
+    bound: Mapping[str, Any],
+    settling: Mapping[str, Any],
 ) -> dict[str, Any]:
-    """Add the band diagnostic, the common-start sweep and the bound to ``fixed_time.json``.
+    """Add the fixed-time studies and the bound to ``fixed_time.json``.
 
     An existing ``fixed_time.json`` (written by ``fxtc reproduce``) keeps its keys; the
-    keys ``band_diagnostic``, ``initial_error_sweep`` and ``bound`` are added or replaced.
+    keys ``band_diagnostic``, ``initial_error_sweep``, ``bound`` and ``settling_vs_v0`` are
+    added or replaced.
     Also writes ``fixed_time_bands.png`` and ``fixed_time_claims.md``.
     """
     path = out / "fixed_time.json"
@@ -301,53 +336,31 @@ def write_fixed_time(
     doc["band_diagnostic"] = dict(band)
     doc["initial_error_sweep"] = dict(sweep)
     doc["bound"] = dict(bound)
+    doc["settling_vs_v0"] = dict(settling)
     _dump(path, doc)
 
-    fig = report_figure((10, 4), layout="constrained")
-    a1, a2 = fig.subplots(1, 2)
-    for name, d in band.items():
-        b = np.array(d["bands"])
-        tc = np.array([np.nan if v is None else v for v in d["t_c"]])
-        ef = np.array([np.nan if v is None else v for v in d["time_per_efold"]])
-        a1.semilogx(b, tc, "o-", ms=3, label=name)
-        mid = np.sqrt(b[:-1] * b[1:])
-        a2.loglog(mid, ef, "o-", ms=3, label=name)
-    for ax in (a1, a2):
-        ax.invert_xaxis()
-        ax.set_xlabel("band b (abs(z1) < b)")
-        ax.grid(True, which="both", alpha=0.3)
-    a1.set_ylabel("settling time t_c(b) [s]")
-    a2.set_ylabel("time per e-fold [s]")
-    a1.legend(fontsize=8)
-    a1.set_title("Example A, x(0) = [0.2, -0.3], dt = 1e-4", fontsize=9)
-    a2.set_title("constant: exponential; falling: finite/fixed time", fontsize=9)
+    fig = report_figure((10, 7.5), layout="constrained")
+    axes = fig.subplots(2, 2)
+    b = np.array(band["bands"])
+    for row, (case, fams) in zip(axes, band["cases"].items(), strict=True):
+        for name, d in fams.items():
+            run = d["runs"][0]
+            tc = np.array([np.nan if v is None else v for v in run["t_c"]])
+            ef = np.array([np.nan if v is None else v for v in run["time_per_efold"]])
+            row[0].semilogx(b, tc, "o-", ms=3, label=name)
+            row[1].loglog(np.sqrt(b[:-1] * b[1:]), ef, "o-", ms=3, label=name)
+        for ax in row:
+            ax.invert_xaxis()
+            ax.set_xlabel("band b (abs(z1) < b)")
+            ax.grid(True, which="both", alpha=0.3)
+        row[0].set_ylabel("settling time t_c(b) [s]")
+        row[1].set_ylabel("time per e-fold [s]")
+        row[0].set_title(f"{case}, x(0) = {band['starts'][0]}, dt = {band['dt']:g}", fontsize=9)
+        row[1].set_title("constant: exponential; falling: finite time (not fixed time)", fontsize=9)
+    axes[0][0].legend(fontsize=7)
     save_report_figure(fig, out / "fixed_time_bands.png")
 
-    lines = [
-        "# Fixed-time evidence",
-        "",
-        "## Band diagnostic (Example A, one start, dt = 1e-4)",
-        "",
-        "t_c(b) = first time after which |z1| < b holds to the end (3 s, no fault); time per",
-        "e-fold = (t_c(b_{k+1}) - t_c(b_k)) / ln(b_k / b_{k+1}). First and last over the band",
-        "pairs whose lower band is above 1.2 times the floor (max abs z1 over the last second).",
-        "",
-    ]
-    band_rows = []
-    for name, d in band.items():
-        f0, f1 = first_last(d["time_per_efold_above_floor"])
-        pair = f"{_f(d['bands'][0])} to {_f(d['bands'][1])}"
-        band_rows.append([name, pair, _f(f0), _f(f1), _f(d["floor"])])
-    lines += _table(
-        [
-            "controller",
-            "first band pair",
-            "time per e-fold, first [s]",
-            "last above the floor [s]",
-            "floor max abs z1 (last s)",
-        ],
-        band_rows,
-    )
+    lines = ["# Fixed-time evidence", "", *band_markdown(band), "", BAND_CAVEAT, ""]
     lines += [
         "",
         "## Initial-error sweep from common plant states",
@@ -364,7 +377,8 @@ def write_fixed_time(
         per = ", ".join(f"{k}: {_f(v)}" for k, v in s["t_c_max_per_level"].items())
         sweep_rows.append([name, *counts, _f(s["t_c_max"]), per])
     lines += _table(["controller", *outcomes, "max t_c [s]", "max t_c per rho"], sweep_rows)
-    lines += ["", "## The bound of the analysis", ""]
+    lines += ["", *settling_markdown(settling)]
+    lines += ["", "## The bound of the analysis", "", BOUND_CAVEAT, ""]
     bound_rows = []
     for mode, b in bound.items():
         nbar = ", ".join(_f(v) for v in b["nbar"])
@@ -387,7 +401,7 @@ def write_fixed_time(
         ],
         bound_rows,
     )
-    (out / "fixed_time_claims.md").write_text("\n".join(lines) + "\n", encoding="utf-8")
+    write_text(out / "fixed_time_claims.md", "\n".join(lines) + "\n")
     return doc
 
 
@@ -437,7 +451,9 @@ def write_pareto(out: Path, tuning: Mapping[str, Any]) -> dict[str, Any]:
     save_report_figure(fig, out / "pareto.png")
 
     lines = [
-        "# Fair baselines: equal-budget tuning and Pareto fronts",
+        "# Baselines: equal-count tuning and Pareto fronts",
+        "",
+        PARETO_CAVEAT,
         "",
         f"Setup: {tuning['setup']}.",
         f"Constraints: {doc['constraints']} (u_limit = {tuning['u_limit']:g}).",
@@ -488,7 +504,7 @@ def write_pareto(out: Path, tuning: Mapping[str, Any]) -> dict[str, Any]:
         lines += [f"### {name}", ""]
         lines += _table(["error", "TV", "peak abs u", "RMS u", "margin", "gains"], front_rows)
         lines.append("")
-    (out / "pareto.md").write_text("\n".join(lines), encoding="utf-8")
+    write_text(out / "pareto.md", "\n".join(lines))
     return doc
 
 
@@ -526,5 +542,5 @@ def write_robustness(out: Path, rob: Mapping[str, Any]) -> dict[str, Any]:
                 rows.append([str(shown), *cells])
             lines += [f"### {sname}: {st.get('parameter', '')}", ""]
             lines += [*_table(["value", *fams], rows), ""]
-    (out / "robustness.md").write_text("\n".join(lines), encoding="utf-8")
+    write_text(out / "robustness.md", "\n".join(lines))
     return dict(rob)
