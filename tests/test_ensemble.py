@@ -377,6 +377,9 @@ def test_save_parquet_and_csv(tmp_path: Path) -> None:
     res = simulate_many(plants.ExampleA(), cfg, x0, 0.1, 1e-3, Sine(0.5, 1.0))
     pq = res.save(tmp_path / "m.parquet")
     back = pd.read_parquet(pq)
+    # Parquet reads text as pandas' str dtype, whose missing value is NaN, not None.
+    viol = back["violation"].astype(object)
+    back["violation"] = viol.where(viol.notna(), None)
     pd.testing.assert_frame_equal(back, res.metrics, check_dtype=False)
     csv = res.save(tmp_path / "m.csv")
     assert pd.read_csv(csv).shape == res.metrics.shape

@@ -519,7 +519,8 @@ def _assemble(
         else:
             for a in arrays:
                 vals.extend(a)
-            data[name] = vals
+            # object dtype: pandas would infer ``str`` and turn the ``None`` of good runs to NaN
+            data[name] = pd.Series(vals, dtype=object)
     frame = pd.DataFrame(data)
     frame["violation_stage"] = pd.array(frame["violation_stage"], dtype="Int64")
     frame["violation_k"] = pd.array(frame["violation_k"], dtype="Int64")

@@ -19,7 +19,7 @@ import numpy as np
 import numpy.typing as npt
 
 from fxtc import _fxtc
-from fxtc.ensemble_plant import PlantView, Unusable, take
+from fxtc.ensemble_plant import PlantView, Unusable, error_name, take
 from fxtc.errors import FxtcError
 from fxtc.faults import (
     Abrupt,
@@ -71,7 +71,7 @@ def _plant_error(err: BaseException, t: float, dt: float) -> tuple[str, str]:
     """Message and class name of a plant failure, as :func:`fxtc.simulate` records it."""
     if isinstance(err, ArithmeticError | ValueError):
         return f"plant integration failed on [{t!r}, {t + dt!r}): {err}", "NumericalError"
-    return f"plant integration failed on [{t!r}, {t + dt!r}): {type(err).__name__}: {err}", (
+    return f"plant integration failed on [{t!r}, {t + dt!r}): {error_name(err)}: {err}", (
         "FxtcError"
     )
 
@@ -210,8 +210,9 @@ def _sample_text(err: BaseException, t: float, k: int, source: str = "") -> tupl
     name kept for an fxtc error too, such as a sweep's timeout); a reference error says
     ``reference:`` after the sample (one error of the callable every run shares).
     """
-    kind = type(err).__name__ if isinstance(err, FxtcError) else "FxtcError"
-    return f"sample {k} (t = {t!r}): {source}{type(err).__name__}: {err}", kind
+    fxtc_own = isinstance(err, FxtcError) and not isinstance(err, Unusable)
+    kind = type(err).__name__ if fxtc_own else "FxtcError"
+    return f"sample {k} (t = {t!r}): {source}{error_name(err)}: {err}", kind
 
 
 def _measure_row(
@@ -230,7 +231,8 @@ def _actuate_row(
     actuate = one(i).actuate
     if actuate is None:
         return U[i : i + 1]
-    return take(actuate(U[i : i + 1]), name, (1,), copy)
+    row: FloatArray = take(actuate(U[i : i + 1]), name, (1,), copy)[0]
+    return row
 
 
 def _rk4_row(

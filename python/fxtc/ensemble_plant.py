@@ -15,14 +15,14 @@ from typing import Any
 import numpy as np
 import numpy.typing as npt
 
-from fxtc.errors import FxtcWarning
+from fxtc.errors import FxtcError, FxtcWarning
 
-__all__ = ["PlantView", "Unusable", "take"]
+__all__ = ["PlantView", "Unusable", "error_name", "take"]
 
 FloatArray = npt.NDArray[np.float64]
 
 
-class Unusable(Exception):
+class Unusable(FxtcError):
     """Marks an output of a plant callback that no run can use (raised up front at sample 0)."""
 
 
@@ -34,6 +34,15 @@ class _ShapeError(Unusable, ValueError):
 class _ComplexError(Unusable, TypeError):
     def __init__(self, what: str, dtype: Any) -> None:
         super().__init__(f"{what} returned complex values (dtype {dtype}): expected real numbers")
+
+
+def error_name(err: BaseException) -> str:
+    """Return the class name of ``err`` for a message (the builtin one of an output error)."""
+    if isinstance(err, _ShapeError):
+        return "ValueError"
+    if isinstance(err, _ComplexError):
+        return "TypeError"
+    return type(err).__name__
 
 
 def take(value: Any, what: str, shape: tuple[int, ...] | None, copy: bool) -> FloatArray:
