@@ -80,14 +80,14 @@ def _cgroup_free(root: str) -> float | None:
     return _least_room(memory, v1, "memory.limit_in_bytes", "memory.usage_in_bytes")
 
 
-def available_memory(cgroup_root: str = CGROUP_ROOT) -> float:
+def available_memory(cgroup_root: str | None = None) -> float:
     """Return the memory available to this process: ``MemAvailable``, min the cgroup's.
 
     Parameters
     ----------
     cgroup_root : str, optional
-        Root of the cgroup file system (default :data:`CGROUP_ROOT`); a test points it at
-        a directory of its own.
+        Root of the cgroup file system (default :data:`CGROUP_ROOT`, read at the call); a
+        test points it at a directory of its own.
 
     Returns
     -------
@@ -108,7 +108,7 @@ def available_memory(cgroup_root: str = CGROUP_ROOT) -> float:
             avail = float(os.sysconf("SC_AVPHYS_PAGES") * os.sysconf("SC_PAGE_SIZE"))
         except (ValueError, OSError, AttributeError):
             avail = 8.0 * 2**30
-    cgroup = _cgroup_free(cgroup_root)
+    cgroup = _cgroup_free(CGROUP_ROOT if cgroup_root is None else cgroup_root)
     return avail if cgroup is None else min(avail, cgroup)
 
 
@@ -119,5 +119,5 @@ def limit_value(limit: object, name: str) -> float:
     except TypeError:
         raise _checks.fail(name, limit, "must be a number of bytes > 0") from None
     if not value > 0.0:  # NaN, zero, negative, -inf
-        raise _checks.fail(name, value, "must be a number of bytes > 0 (inf: no limit)")
+        raise _checks.fail(name, limit, "must be a number of bytes > 0 (inf: no limit)")
     return value
