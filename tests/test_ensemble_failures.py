@@ -287,3 +287,33 @@ def test_a_local_cluster_gives_the_local_table() -> None:
         local = simulate_many(_Actuator(0.6), _cfg(), x0, 0.1, 1e-3, REF, threads=1)
     assert res.complete
     pd.testing.assert_frame_equal(res.metrics, local.metrics, check_exact=True)
+
+
+# ------------------------------------------------------------- messages naming the field
+@pytest.mark.parametrize(
+    ("options", "error", "match"),
+    [
+        ({"overrides": [1, 2]}, TypeError, r"^overrides: expected a mapping"),
+        ({"client": 1}, TypeError, r"^client: expected a distributed\.Client, got int"),
+        ({"memory_limit": "lots"}, ConfigError, r"^memory_limit = 'lots': must be a number"),
+        ({"T0": "x"}, ConfigError, r"^T0 = 'x': expected a number or an array of shape \(4,\)"),
+        ({"T0": [0.1, np.nan, 0.1, 0.1]}, ConfigError, r"^T0: must not be NaN"),
+        ({"substeps": 2**64}, ConfigError, r"^substeps = 18446744073709551616: must be <= "),
+    ],
+)
+def test_bad_arguments_name_their_field(options: dict[str, Any], error: type, match: str) -> None:
+    with pytest.raises(error, match=match):
+        simulate_many(INNER, _cfg(), X0, 0.1, 1e-3, REF, **options)
+
+
+@pytest.mark.parametrize("engine", ["compiled", "numpy"])
+def test_both_engines_check_a_per_run_fault_parameter_alike(
+    engine: str, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    from fxtc import ensemble, faults
+
+    if engine == "numpy":
+        monkeypatch.setattr(ensemble, "_compiled_spec", lambda plant, reference: None)
+    loe = faults.LossOfEffectiveness(faults.Abrupt(0.1), np.array([0.1, 0.2]))
+    with pytest.raises(ConfigError, match=r"^plant\.fault\.rho: expected a number or shape \(4,\)"):
+        simulate_many(plants.ExampleA(loe), _cfg(), X0, 0.1, 1e-3, REF)

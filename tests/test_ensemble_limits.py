@@ -204,11 +204,18 @@ def test_threads_are_capped_at_the_runs(monkeypatch: pytest.MonkeyPatch) -> None
         seen.append(int(meta["threads"]))
         return real(spec, columns, meta, *args)
 
+    cfg = presets.example_a_config()
+    simulate_many(INNER, cfg, X0, 0.01, 1e-3, REF)  # warm-up: the first call imports pandas
+    start = time.perf_counter()
+    with pytest.raises(ConfigError, match=r"^threads = 5000: must be <= "):
+        simulate_many(INNER, cfg, X0, 0.1, 1e-3, REF, threads=5000)
+    refused = time.perf_counter() - start
     monkeypatch.setattr(ensemble, "_run_here", spy)
     most = 4 * (os.cpu_count() or 1)
     start = time.perf_counter()
-    res = simulate_many(INNER, presets.example_a_config(), X0, 0.1, 1e-3, REF, threads=most)
+    res = simulate_many(INNER, cfg, X0, 0.1, 1e-3, REF, threads=most)
     elapsed = time.perf_counter() - start
-    print(f"threads = {most} on 4 runs of 0.1 s: {elapsed:.3f} s")
+    print(f"threads = 5000 on 4 runs of 0.1 s: refused in {refused:.4f} s; "
+          f"threads = {most}: {elapsed:.4f} s")  # fmt: skip
     assert res.ok.all() and seen == [min(most, 4)]
-    assert elapsed < 10.0
+    assert refused < 1.0 and elapsed < 10.0
