@@ -18,6 +18,7 @@ import concurrent.futures
 import contextlib
 import hashlib
 import pickle
+import time
 from collections.abc import Callable, Mapping
 from typing import Any
 
@@ -180,7 +181,10 @@ def _gather(client: Any, futures: list[Any], parts: list[Any]) -> bool:
         return True
     except _BlockError as wrapped:
         raise wrapped.error from None
-    except (KeyboardInterrupt, *_LOST):
+    except KeyboardInterrupt:
+        _fetch_finished(futures, parts, pending)
+        return False
+    except _LOST:
         return False
     except BaseException as err:
         if not _cancelled(err):
@@ -190,6 +194,25 @@ def _gather(client: Any, futures: list[Any], parts: list[Any]) -> bool:
         if pending:
             with contextlib.suppress(Exception):  # a lost scheduler: nothing left to cancel
                 client.cancel(list(pending))
+
+
+#: Seconds that Ctrl-C leaves to fetch the blocks finished but not yet fetched.
+_FETCH_SECONDS = 5.0
+
+
+def _fetch_finished(futures: list[Any], parts: list[Any], pending: set[Any]) -> None:
+    """Fetch the blocks that finished before Ctrl-C was handled (a second Ctrl-C stops it)."""
+    deadline = time.monotonic() + _FETCH_SECONDS
+    try:
+        for j, fut in enumerate(futures):
+            left = deadline - time.monotonic()
+            if parts[j] is not None or getattr(fut, "status", None) != "finished" or left <= 0:
+                continue
+            with contextlib.suppress(Exception):
+                parts[j] = fut.result(timeout=left)
+                pending.discard(fut)
+    except KeyboardInterrupt:
+        return
 
 
 class _BlockError(Exception):
