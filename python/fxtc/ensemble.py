@@ -282,14 +282,18 @@ def simulate_many(
     record_every : int, optional
         Keep every k-th sample of ``x``, ``u`` and ``z`` (0, the default: metrics only).
     threads : int, optional
-        Worker threads (default: one per core). Results do not depend on it.
+        Worker threads (default: one per core), at most
+        :data:`fxtc._checks.THREADS_PER_CORE` per core, capped at ``M``. Results do not
+        depend on it.
     progress : bool or None, optional
         One aggregate progress bar on stderr (default: only on a terminal).
     substeps : int, optional
         RK4 steps per sampling period.
     memory_limit : float, optional
-        Largest memory estimate accepted [bytes]; default
-        :data:`fxtc.simulation.MEMORY_LIMIT` or half the available memory.
+        Largest memory estimate accepted [bytes], a number ``> 0`` (``inf``: no check);
+        default :data:`fxtc.simulation.MEMORY_LIMIT` or half the available memory (the
+        cgroup limit honoured). The estimate is checked from the shapes, before ``x0`` is
+        copied.
     client : distributed.Client, optional
         Run the blocks on this dask cluster (``threads`` is then the engine threads of each
         task, default 1); ``None`` (the default) runs here on local threads. dask is an
@@ -300,16 +304,31 @@ def simulate_many(
     Returns
     -------
     EnsembleResult
-        The metrics table (and trajectories when asked for).
+        The metrics table (and trajectories when asked for). An error of one run's plant,
+        fault, ``measure``, ``actuate`` or reference is that run's ``violation``; good runs
+        have ``None``. On Ctrl-C, or when the scheduler of ``client`` is lost, the runs
+        finished so far with ``complete = False``.
 
     Raises
     ------
     fxtc.errors.ConfigError
-        Bad ``x0``, ``t_end``, ``dt``, ``substeps``, ``record_every``, ``T0``, an
-        override of the wrong shape or with an invalid value (``overrides.c1[17, 0] = -1:
-        must be > 0``), or a memory estimate above the limit, or ``record_every`` with a
-        ``client`` (trajectories stay local), or a ``block_size`` below 1 with a
-        ``client``. Nothing has run then.
+        Bad ``x0``, ``t_end``, ``dt``, ``substeps``, ``record_every``, ``T0``,
+        ``threads``, ``memory_limit``, an override of the wrong shape or with an invalid
+        value (``overrides.c1[17, 0] = -1: must be > 0``), a per-run parameter of the
+        wrong length or one that a user plant holds, a memory estimate above the limit,
+        ``record_every`` with a ``client`` (trajectories stay local), or a ``block_size``
+        below 1 with a ``client``. Nothing has run then.
+    TypeError
+        Complex ``x0``, overrides or ``T0``; a ``client`` that is not a dask client. Before
+        anything runs.
+    ValueError
+        A plant callback's output of the wrong shape at the first sample (no run can use
+        it); complex output is a :class:`TypeError`.
+
+    Warns
+    -----
+    fxtc.errors.RunFailureWarning
+        Two or more runs failed with the same error of a plant callback.
     """
     check_client(client)
     if client is not None and record_every:

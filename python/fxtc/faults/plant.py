@@ -241,8 +241,9 @@ def _walk(obj: Any, m: int, width: int, path: str, user: bool, depth: int) -> No
         if user:
             if m > max(width, 1) and obj.ndim >= 1 and obj.shape[0] == m:
                 raise ConfigError(
-                    f"{path}: per-run array of shape {obj.shape} in a user object; "
-                    "simulate_many slices only fxtc models: give each run its plant",
+                    f"{path}: per-run array of shape {obj.shape} in a user object, which "
+                    "simulate_many cannot cut into blocks (it cuts fxtc models only); "
+                    f"hold other data of length {m} in a list",
                     field=path,
                 )
         elif obj.ndim != 1 or obj.shape[0] != m:
