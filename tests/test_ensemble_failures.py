@@ -20,6 +20,7 @@ from fxtc import plants, presets
 from fxtc.ensemble import simulate_many
 from fxtc.errors import ConfigError, FxtcWarning
 from fxtc.simulation import Sine, simulate
+from test_ensemble import _check_run
 
 INNER = plants.ExampleA()
 REF = Sine(0.5, 1.0)
@@ -81,24 +82,33 @@ class _Actuator:
 
 
 class _BadShape(_Actuator):
-    """``actuate_many`` or ``measure_many`` returns a wrong shape from call ``after`` on."""
+    """``actuate_many`` or ``measure_many`` returns a wrong shape from sample ``after`` on.
+
+    The sample is known from the time of the last ``rhs_many`` call (``t_k`` at sample
+    ``k``), so the callbacks stay functions of the loop's calls, as the engine assumes.
+    """
 
     def __init__(self, which: str, after: int) -> None:
         super().__init__(limit=np.inf)
-        self.calls = 0
+        self.t = 0.0
         self.after = after
         if which == "actuate":
             self.actuate_many = self._actuate_many
         else:
             self.measure_many = self._measure_many
 
+    def rhs_many(self, t: float, X: Any, U: Any) -> Any:
+        self.t = t
+        return INNER.rhs_many(t, X, U)
+
+    def _late(self) -> bool:
+        return self.t >= (self.after - 0.5) * 1e-3
+
     def _actuate_many(self, U: Any) -> Any:
-        self.calls += 1
-        return np.zeros(len(U) + 1) if self.calls > self.after else U
+        return np.zeros(len(U) + 1) if self._late() else U
 
     def _measure_many(self, X: Any) -> Any:
-        self.calls += 1
-        return np.zeros((len(X), 3)) if self.calls > self.after else X
+        return np.zeros((len(X), 3)) if self._late() else X
 
 
 # ------------------------------------------------------------------------- point 3: copies
@@ -154,6 +164,36 @@ def test_complex_input_is_a_type_error_naming_the_field() -> None:
 
 
 # ------------------------------------------------------------- point 4: a run's own failure
+class _Sensors(_Actuator):
+    """``actuate`` raises for u > 1, ``measure`` (scalar, a list) for x_1 > 0.35."""
+
+    def __init__(self) -> None:
+        super().__init__(limit=1.0)
+
+    def actuate(self, u: float) -> float:
+        if u > self.limit:
+            raise RuntimeError("actuator saturated")
+        return u
+
+    def measure(self, x: Any) -> Any:
+        if x[0] > 0.35:
+            raise ValueError("sensor out of range")
+        return list(x)
+
+
+def test_callback_errors_give_the_rows_and_trajectories_of_simulate() -> None:
+    # actuate fails at sample 3 and at sample 0; a good run; a barrier at the start.
+    x0 = np.array([[0.0, 0.0], [-0.05, 0.1], [0.15, 0.0], [0.3, 0.0]])
+    with pytest.warns(fxtc.RunFailureWarning, match="2 of 4 runs failed"):
+        res = simulate_many(_Sensors(), _cfg(), x0, 0.02, 1e-3, REF, record_every=1, threads=1)
+    ks = []
+    for i in range(len(x0)):
+        single = _single(_Sensors(), x0[i], 0.02)
+        _check_run(res, i, single)
+        ks.append(None if single.violation is None else single.violation.k)
+    assert ks == [3, 0, None, 0]
+
+
 def test_an_actuate_error_is_recorded_in_its_run_as_simulate_does() -> None:
     t_end = 0.3
     with pytest.warns(fxtc.RunFailureWarning, match=r"^simulate_many: 3 of 4 runs failed"):

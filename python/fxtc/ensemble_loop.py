@@ -323,6 +323,11 @@ def run_block(spec: Spec, lo: int, hi: int, threads: int | None) -> dict[str, An
         dead_seen = True
 
     measure, actuate, copy = plant.measure, plant.actuate, plant.copy
+    # The bank counts sample k in its metrics before actuate(u_k) runs, and fxtc.simulate
+    # counts no sample whose actuate failed: with a user's actuate the metrics are kept before
+    # each step, and a run that fails there gets those back (``restore``).
+    keep = actuate is not None and copy
+    restore: dict[int, dict[str, Any]] = {}
     interrupted_at: int | None = None
     tick_every = max(1, steps // 200)
     k = 0
@@ -360,6 +365,7 @@ def run_block(spec: Spec, lo: int, hi: int, threads: int | None) -> dict[str, An
                 if not alive.any():
                     break
             rec = bool(every) and k % every == 0
+            before = bank.metrics() if keep else None
             try:
                 stopped = bank.step(
                     k, t, XC, xd, xd_dot, xd_ddot, dt, end_arg, U, zbuf if rec else None
@@ -381,7 +387,9 @@ def run_block(spec: Spec, lo: int, hi: int, threads: int | None) -> dict[str, An
                     if k == 0:
                         raise
                     V = U.copy()
-                    stop_runs(dict.fromkeys(np.flatnonzero(alive).tolist(), err), k, sample)
+                    errors = dict.fromkeys(np.flatnonzero(alive).tolist(), err)
+                    stop_runs(errors, k, sample)
+                    _keep_rows(restore, before, errors)
                 except Exception:
                     V = U.copy()
                     errors = _rows(
@@ -390,6 +398,7 @@ def run_block(spec: Spec, lo: int, hi: int, threads: int | None) -> dict[str, An
                         V,
                     )
                     stop_runs(errors, k, sample)
+                    _keep_rows(restore, before, errors)
             if dead_seen:
                 np.minimum(vmin, V, out=vmin, where=alive)
                 np.maximum(vmax, V, out=vmax, where=alive)
@@ -434,8 +443,18 @@ def run_block(spec: Spec, lo: int, hi: int, threads: int | None) -> dict[str, An
     except KeyboardInterrupt:
         interrupted_at = k
     return _collect(
-        spec, lo, bank, halt_msg, interrupted_at, xpeak, vmin, vmax, rec_x, rec_u, rec_z
+        spec, lo, bank, halt_msg, interrupted_at, xpeak, vmin, vmax, rec_x, rec_u, rec_z, restore
     )
+
+
+def _keep_rows(
+    restore: dict[int, dict[str, Any]], before: dict[str, Any] | None, rows: dict[int, Any]
+) -> None:
+    """Keep the metrics of ``rows`` from before this sample's step (``before``, if kept)."""
+    if before is None:
+        return
+    for i in rows:
+        restore[i] = {key: np.copy(values[i]) for key, values in before.items()}
 
 
 def _record_arrays(spec: Spec, lo: int, hi: int) -> tuple[FloatArray, FloatArray, FloatArray]:
@@ -460,9 +479,13 @@ def _collect(
     rec_x: FloatArray | None,
     rec_u: FloatArray | None,
     rec_z: FloatArray | None,
+    restore: dict[int, dict[str, Any]] | None = None,
 ) -> dict[str, Any]:
     dt = spec.dt
     met = bank.metrics()
+    for i, row in (restore or {}).items():  # runs whose actuate failed after the step
+        for key, value in row.items():
+            met[key][i] = value
     st = bank.status()
     m = int(met["samples"].shape[0])
     end = spec.end[lo : lo + m]
