@@ -357,3 +357,30 @@ def test_both_engines_check_a_per_run_fault_parameter_alike(
     loe = faults.LossOfEffectiveness(faults.Abrupt(0.1), np.array([0.1, 0.2]))
     with pytest.raises(ConfigError, match=r"^plant\.fault\.rho: expected a number or shape \(4,\)"):
         simulate_many(plants.ExampleA(loe), _cfg(), X0, 0.1, 1e-3, REF)
+
+
+class _BrittleFault:
+    """A user fault whose model raises for x_1 > 0.22 after t = 0.02."""
+
+    onset = 0.02
+
+    def apply(self, t: float, x: Any, u: float) -> float:
+        if t > 0.02 and x[0] > 0.22:
+            raise RuntimeError("fault model broke")
+        return u
+
+
+def test_a_user_fault_error_is_recorded_in_its_run() -> None:
+    from fxtc import faults
+
+    x0 = np.array([[0.2, -0.3], [0.25, 0.0], [0.1, -0.1]])
+    plant = faults.with_fault(plants.ExampleA(), _BrittleFault())
+    res = simulate_many(plant, _cfg(), x0, 0.2, 1e-3, REF, threads=1, record_every=1)
+    for i in range(len(x0)):
+        single = _single(faults.with_fault(plants.ExampleA(), _BrittleFault()), x0[i], 0.2)
+        _check_run(res, i, single)
+    assert res.ok.tolist() == [True, False, True]
+    assert (
+        _viol(res)[1]
+        == "plant integration failed on [0.02, 0.021): RuntimeError: fault model broke"
+    )
