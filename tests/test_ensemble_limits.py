@@ -1,9 +1,9 @@
 """simulate_many's resources, bounded before anything is allocated or run (issue 23, point 5).
 
 The memory estimate is compared with the peak resident set size of a fresh interpreter
-(printed with ``-s``); the default limit honours a cgroup's ``memory.max``; bad limits,
-threads and strides are a ConfigError naming the field; a broadcast ``x0`` of 10**9 rows is
-refused before it is copied.
+(``VmHWM``, reset after a warm-up call; printed with ``-s``); the default limit honours a
+cgroup's ``memory.max``; bad limits, threads and strides are a ConfigError naming the field;
+a broadcast ``x0`` of 10**9 rows is refused before it is copied.
 """
 
 from __future__ import annotations
@@ -30,7 +30,7 @@ X0 = np.array([[0.2, -0.3], [0.1, -0.2], [0.15, 0.0], [0.0, 0.0]])
 
 _PEAK = textwrap.dedent(
     """
-    import json, os, resource, sys
+    import gc, json, os, sys
     import numpy as np
     from fxtc import ensemble, ensemble_inputs, plants, presets
     from fxtc.simulation import Sine, sample_count
@@ -43,11 +43,21 @@ _PEAK = textwrap.dedent(
     args = (plants.ExampleA(), cfg)
     ensemble.simulate_many(*args, x0[:4], 0.01, 1e-3, Sine(0.5, 1.0), record_every=every,
                            threads=threads)  # warm-up: imports, caches
-    with open("/proc/self/statm") as fh:
-        base = int(fh.read().split()[1]) * os.sysconf("SC_PAGE_SIZE")
+    def status(key):
+        with open("/proc/self/status") as fh:
+            for line in fh:
+                if line.startswith(key + ":"):
+                    return int(line.split()[1]) * 1024
+    gc.collect()
+    try:  # reset the peak (VmHWM) to the current size, so that the import's peak is gone
+        with open("/proc/self/clear_refs", "w") as fh:
+            fh.write("5")
+    except OSError:
+        pass
+    base = status("VmRSS")
     res = ensemble.simulate_many(*args, x0, t_end, 1e-3, Sine(0.5, 1.0), record_every=every,
                                  threads=threads)
-    peak = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss * 1024 - base
+    peak = status("VmHWM") - base
     steps = sample_count(t_end, 1e-3, 1)[0]
     est = ensemble_inputs.memory_estimate(m, 2, 2, steps, every, engine == "compiled", 0,
                                           threads)
@@ -62,7 +72,7 @@ _PEAK = textwrap.dedent(
     [
         (1000, 4.0, 1, "compiled", 1),  # trajectories
         (1000, 4.0, 1, "numpy", 2),
-        (300, 10.0, 3, "compiled", 1),
+        (600, 10.0, 3, "compiled", 1),
         (120_000, 0.05, 0, "compiled", 1),  # metrics only: the per-run part
         (120_000, 0.05, 0, "numpy", 1),
     ],
