@@ -1,9 +1,9 @@
 """simulate_many on a real dask cluster on loopback: Ctrl-C and a lost scheduler lose nothing.
 
-Issue 23, point 4. A scheduler and a worker run as processes on 127.0.0.1; once a block has
-finished, the test sends SIGINT to itself or kills the scheduler. Either way the call returns
-the finished blocks (their rows equal the local ones) with ``complete = False``, the runs of
-the other blocks marked ``interrupted``, within a few seconds.
+Issue 23, point 4. A scheduler and a worker run as processes on 127.0.0.1; once the call
+has fetched two blocks, the test sends SIGINT to itself or kills the scheduler. Either way
+the call returns the finished blocks (their rows equal the local ones) with
+``complete = False``, the runs of the other blocks marked ``interrupted``, within seconds.
 """
 
 from __future__ import annotations
@@ -82,27 +82,22 @@ def scheduler(tmp_path: Path) -> Iterator[tuple[subprocess.Popen[bytes], Any]]:
                 proc.wait()
 
 
-def _after_first_block(client: Any, action: Any) -> threading.Thread:
-    """Run ``action`` once two blocks of the client's have finished (and been fetched)."""
+def _after_two_blocks(monkeypatch: pytest.MonkeyPatch, action: Any) -> None:
+    """Run ``action`` (from another thread) once the call has fetched two blocks."""
+    real = distributed.as_completed
 
-    def watch() -> None:
-        deadline = time.monotonic() + 60
-        while time.monotonic() < deadline:
-            states = list(client.futures.values())
-            if sum(getattr(s, "status", None) == "finished" for s in states) >= 2:
-                time.sleep(0.2)  # the call fetches a finished block within milliseconds
-                action()
-                return
-            time.sleep(0.02)
+    def counted(futures: Any) -> Any:
+        for j, fut in enumerate(real(futures)):
+            if j == 2:  # the call asks for a third block: it has fetched two
+                threading.Thread(target=action, daemon=True).start()
+            yield fut
 
-    thread = threading.Thread(target=watch, daemon=True)
-    thread.start()
-    return thread
+    monkeypatch.setattr(distributed, "as_completed", counted)
 
 
 def _check_partial(res: Any, elapsed: float) -> None:
     done = res.done
-    assert not res.complete and BLOCK <= done.sum() < M and done.sum() % BLOCK == 0
+    assert not res.complete and 2 * BLOCK <= done.sum() < M and done.sum() % BLOCK == 0
     assert list(res.metrics["run"]) == list(range(M))
     local = simulate_many(_Slow(), presets.example_a_config(), _x0(), 0.3, 1e-3, REF)
     pd.testing.assert_frame_equal(res.metrics[done], local.metrics[done], check_exact=True)
@@ -112,9 +107,11 @@ def _check_partial(res: Any, elapsed: float) -> None:
     assert elapsed < 30.0
 
 
-def test_a_lost_scheduler_returns_the_finished_blocks(scheduler: Any) -> None:
+def test_a_lost_scheduler_returns_the_finished_blocks(
+    scheduler: Any, monkeypatch: pytest.MonkeyPatch
+) -> None:
     sched, client = scheduler
-    _after_first_block(client, sched.kill)
+    _after_two_blocks(monkeypatch, sched.kill)
     start = time.monotonic()
     res = simulate_many(
         _Slow(), presets.example_a_config(), _x0(), 0.3, 1e-3, REF, client=client,
@@ -123,9 +120,11 @@ def test_a_lost_scheduler_returns_the_finished_blocks(scheduler: Any) -> None:
     _check_partial(res, time.monotonic() - start)
 
 
-def test_ctrl_c_returns_the_finished_blocks(scheduler: Any) -> None:
+def test_ctrl_c_returns_the_finished_blocks(
+    scheduler: Any, monkeypatch: pytest.MonkeyPatch
+) -> None:
     _, client = scheduler
-    _after_first_block(client, lambda: os.kill(os.getpid(), signal.SIGINT))
+    _after_two_blocks(monkeypatch, lambda: os.kill(os.getpid(), signal.SIGINT))
     start = time.monotonic()
     res = simulate_many(
         _Slow(), presets.example_a_config(), _x0(), 0.3, 1e-3, REF, client=client,
@@ -133,6 +132,7 @@ def test_ctrl_c_returns_the_finished_blocks(scheduler: Any) -> None:
     )  # fmt: skip
     _check_partial(res, time.monotonic() - start)
     # The cluster is still usable: the cancelled blocks left nothing behind.
+    monkeypatch.undo()
     again = simulate_many(
         plants.ExampleA(), presets.example_a_config(), _x0(), 0.05, 1e-3, REF, client=client,
         block_size=BLOCK,
