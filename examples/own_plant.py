@@ -25,6 +25,7 @@ from pathlib import Path
 from typing import Any
 
 import fxtc
+import numpy as np
 from fxtc import presets
 from fxtc.config import validate_config
 from fxtc.references import from_spec
@@ -72,6 +73,29 @@ class ThirdOrderPlant:
             x2 + self.a1 * math.sin(x1),
             x3 + self.a2 * x1 * x2,
             u + self.a3 * (x2 * x2 - x3),
+        )
+
+    def rhs_many(self, t: float, X: np.ndarray, U: np.ndarray) -> np.ndarray:
+        """Return ``dX/dt`` of many runs at once (what :func:`fxtc.simulate_many` calls).
+
+        Parameters
+        ----------
+        t : float
+            Time [s].
+        X : numpy.ndarray
+            States, ``(M, 3)``.
+        U : numpy.ndarray
+            Inputs, ``(M,)``.
+
+        Returns
+        -------
+        numpy.ndarray
+            The derivatives, ``(M, 3)``.
+        """
+        x1, x2, x3 = X[:, 0], X[:, 1], X[:, 2]
+        return np.stack(
+            [x2 + self.a1 * np.sin(x1), x3 + self.a2 * x1 * x2, U + self.a3 * (x2 * x2 - x3)],
+            axis=1,
         )
 
 

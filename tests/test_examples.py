@@ -48,6 +48,33 @@ def test_own_plant_explains_a_refused_start(tmp_path: Path) -> None:
     assert "starting from the suggested admissible state" in out.stdout
 
 
+def test_tune_own_plant(tmp_path: Path) -> None:
+    pytest.importorskip("optuna")
+    out_dir = tmp_path / "tune3"
+    out = _run(
+        str(EXAMPLES / "tune_own_plant.py"),
+        *("--trials", "8", "--scenarios", "2", "--t-end", "2", "--out", str(out_dir)),
+    )
+    assert out.returncode in (0, 1), out.stdout + out.stderr
+    assert re.search(r"\d+ of \d+ front points keep every constraint on 2 training", out.stdout)
+    assert (out_dir / "pareto.json").exists()
+
+
+def test_own_plant_rhs_many_is_rhs_per_row() -> None:
+    sys.path.insert(0, str(EXAMPLES))
+    try:
+        import own_plant
+    finally:
+        sys.path.remove(str(EXAMPLES))
+    import numpy as np
+
+    plant = own_plant.ThirdOrderPlant(0.2, 0.3, 0.5, [1.0, 3.0, 20.0])
+    X = np.random.default_rng(0).normal(size=(5, 3))
+    U = np.linspace(-1.0, 1.0, 5)
+    rows = [plant.rhs(0.0, list(x), float(u)) for x, u in zip(X, U, strict=True)]
+    assert np.array_equal(plant.rhs_many(0.0, X, U), np.asarray(rows))
+
+
 def test_python_control() -> None:
     pytest.importorskip("control")
     out = _run(str(EXAMPLES / "python_control.py"), "--t-end", "0.4")
