@@ -14,7 +14,9 @@ class                  builtin base                 raised when
 =====================  ===========================  ==========================================
 
 :class:`FxtcWarning` (a ``UserWarning``) marks accepted but questionable input, such as
-``alpha < 0.6`` (outside the range of the paper's Remark 4).
+``alpha < 0.6`` (outside the range of the paper's Remark 4); its subclass
+:class:`RunFailureWarning` says that many runs of :func:`fxtc.simulate_many` failed with the
+same error of a plant callback.
 
 After any of these the controller is exactly as it was before the failing call.
 """
