@@ -30,15 +30,23 @@ MAX_THREADS = 4 * (os.cpu_count() or 1)
 
 
 class _Picky:
-    """A user plant (NumPy loop) whose rhs_many fails for the runs with x_1 > 0.3 after t > 0.02."""
+    """A user plant (NumPy loop) whose callbacks fail for some runs.
+
+    ``rhs_many`` raises for x_1 > 0.25 after t = 0.02, ``actuate_many`` for u > 2.5.
+    """
 
     def __init__(self) -> None:
         self.inner = plants.ExampleA()
 
     def rhs_many(self, t: float, X: Any, U: Any) -> Any:
-        if t > 0.02 and np.any(X[:, 0] > 0.3):
+        if t > 0.02 and np.any(X[:, 0] > 0.25):
             raise RuntimeError("model left its range")
         return self.inner.rhs_many(t, X, U)
+
+    def actuate_many(self, U: Any) -> Any:
+        if np.any(U > 2.5):
+            raise RuntimeError("actuator saturated")
+        return U
 
 
 @st.composite
