@@ -231,12 +231,15 @@ def check_runs(obj: Any, m: int, width: int, name: str = "plant") -> None:
         A per-run parameter of an fxtc model whose length is not ``m``, or a per-run array
         of another object, named by its path (``plant.fault.profile.T0``, ``plant.gain``).
     """
-    _walk(obj, m, width, name, False, 0)
+    _walk(obj, m, width, name, False, 0, set())
 
 
-def _walk(obj: Any, m: int, width: int, path: str, user: bool, depth: int) -> None:
+def _walk(obj: Any, m: int, width: int, path: str, user: bool, depth: int, seen: set[int]) -> None:
     if depth > 6 or obj is None or isinstance(obj, str | bytes | int | float | bool):
         return
+    if id(obj) in seen:  # shared or cyclic references are walked once
+        return
+    seen.add(id(obj))
     if isinstance(obj, np.ndarray):
         if user:
             if m > max(width, 1) and obj.ndim >= 1 and obj.shape[0] == m:
@@ -253,17 +256,17 @@ def _walk(obj: Any, m: int, width: int, path: str, user: bool, depth: int) -> No
         return
     if isinstance(obj, tuple | list):
         for j, item in enumerate(obj[:64]):
-            _walk(item, m, width, f"{path}[{j}]", user, depth + 1)
+            _walk(item, m, width, f"{path}[{j}]", user, depth + 1, seen)
         return
     module = type(obj).__module__
     if module.startswith("fxtc.faults."):
         for attr, val in _attributes(obj, False):
-            _walk(val, m, width, f"{path}.{attr}", user, depth + 1)
+            _walk(val, m, width, f"{path}.{attr}", user, depth + 1, seen)
     elif module.startswith("fxtc."):
         for attr in ("plant", "fault"):
             if attr in getattr(obj, "__dict__", {}):
-                _walk(obj.__dict__[attr], m, width, f"{path}.{attr}", user, depth + 1)
+                _walk(obj.__dict__[attr], m, width, f"{path}.{attr}", user, depth + 1, seen)
     else:
         for attr, val in _attributes(obj, True):
             if not callable(val):
-                _walk(val, m, width, f"{path}.{attr}", True, depth + 1)
+                _walk(val, m, width, f"{path}.{attr}", True, depth + 1, seen)
