@@ -14,7 +14,7 @@ from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from typing import Any
 
-from fxtc.ensemble import BASELINE_KINDS, BASELINE_LIST_FIELDS, LIST_FIELDS, SCALAR_FIELDS
+from fxtc.ensemble_inputs import BASELINE_KINDS, BASELINE_LIST_FIELDS, LIST_FIELDS, SCALAR_FIELDS
 from fxtc.errors import ConfigError
 
 __all__ = ["SPAN", "Knob", "default_knobs", "knobs_from_ranges"]
