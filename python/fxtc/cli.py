@@ -20,11 +20,16 @@ writes the samples computed so far. A scenario that names code to import (a refe
 threads or on a dask scheduler (:mod:`fxtc.montecarlo.cli`). ``fxtc claims [--out DIR]
 [--quick]`` runs the studies of the paper's claims: feasibility, the band-width fixed-time
 diagnostic, the tuned baselines and robustness (:mod:`fxtc.claims.cli`), beside the files
-of ``fxtc reproduce``.
+of ``fxtc reproduce``. ``fxtc tune SPEC.toml [--out DIR]`` searches gains from requirements
+(:mod:`fxtc.tune.spec`); ``fxtc benchmark SPEC.toml [--out DIR] [--trials N]`` searches
+every controller family alike and reports the fronts on held-out scenarios
+(:mod:`fxtc.tune.benchmark`).
 
 Exit status (:data:`EXIT_CODES`): 0 on success; 1 if a case reports a violation (a run
 stopped early by a barrier violation or another error, or a state constraint was
-exceeded), a block of ``fxtc montecarlo`` failed or a study of ``fxtc claims`` failed; 2
+exceeded), a block of ``fxtc montecarlo`` failed, a study of ``fxtc claims`` failed or a
+search of ``fxtc tune`` or ``fxtc benchmark`` found no configuration meeting the
+requirements; 2
 on a user error (invalid arguments, configuration, scenario or sweep file, an output that
 cannot be written, a run too large for the memory, an unreachable scheduler), reported on
 one line ``fxtc: error: ...`` (size options are checked before anything is allocated:
@@ -58,6 +63,7 @@ from fxtc.simulation import SimulationResult, simulate
 from fxtc.study.cases import MC_SAMPLES
 from fxtc.study.report import format_metrics_table
 from fxtc.study.run import output_directory, reproduce
+from fxtc.tune import benchmark_spec as benchmark_cli
 from fxtc.tune import spec as tune_cli
 
 __all__ = ["EXIT_CODES", "MAX_MC_SAMPLES", "build_parser", "main"]
@@ -158,7 +164,8 @@ def build_parser() -> argparse.ArgumentParser:
     )
     sim.set_defaults(func=_simulate)
     rep.set_defaults(func=_reproduce)
-    for extra, func in ((montecarlo_cli, _montecarlo), (claims_cli, _claims), (tune_cli, _tune)):
+    extras = ((montecarlo_cli, _montecarlo), (claims_cli, _claims), (tune_cli, _tune))
+    for extra, func in (*extras, (benchmark_cli, _benchmark)):
         added = extra.add_subparser(sub)
         added.allow_abbrev = False
         added.set_defaults(func=func)
@@ -254,6 +261,12 @@ def _claims(args: argparse.Namespace) -> int:
 def _tune(args: argparse.Namespace) -> int:
     output_directory(args.out)  # an unusable --out is a user error (exit 2)
     return EXIT_CODES["ok"] if tune_cli.run(args) == 0 else EXIT_CODES["violation"]
+
+
+def _benchmark(args: argparse.Namespace) -> int:
+    _out_option(args.out)
+    output_directory(args.out)  # an unusable --out is a user error (exit 2)
+    return EXIT_CODES["ok"] if benchmark_cli.run(args) == 0 else EXIT_CODES["violation"]
 
 
 def _show_warning(

@@ -24,7 +24,8 @@ The file's tables (unknown keys are refused, naming the key)::
     [scenarios]
     train = 20                    # drawn by fxtc.tune.sample_scenarios
     test = 20
-    seed = 1                      # the held-out set uses seed + 1
+    seed = 1
+    test_seed = 2                 # the held-out set (default seed + 1, never seed)
     x0 = [0.2, -0.3]              # the nominal start (default the plant's paper start)
     T0 = [5.0, 12.0]
     t_end = 20.0
@@ -52,13 +53,13 @@ from fxtc.tune.knobs import knobs_from_ranges
 from fxtc.tune.scenarios import sample_scenarios
 from fxtc.tune.search import tune
 
-__all__ = ["add_subparser", "load_spec", "run"]
+__all__ = ["add_subparser", "load_spec", "run", "scenario_sets"]
 
 _TABLES = {
     "plant": {"name", "class"},
     "controller": {"preset", "family", "config", "start"},
     "search": {"trials", "batch", "sampler", "seed", "objectives", "requirements", "knobs"},
-    "scenarios": {"train", "test", "seed", "x0", "T0", "t_end", "dt"},
+    "scenarios": {"train", "test", "seed", "test_seed", "x0", "T0", "t_end", "dt"},
 }
 #: Nominal starts and sampling of the built-in plants.
 _PLANTS: dict[str, dict[str, Any]] = {
@@ -144,6 +145,66 @@ def _start(compare: Mapping[str, Any], start: object) -> dict[str, Any]:
     return template
 
 
+def scenario_sets(sc: Mapping[str, Any], plant_name: str | None) -> dict[str, Any]:
+    """Draw the training and held-out scenarios of a ``[scenarios]`` table.
+
+    Parameters
+    ----------
+    sc : mapping
+        The table: ``train``, ``test``, ``seed``, ``test_seed`` (default ``seed + 1``),
+        ``x0``, ``T0``, ``t_end`` and ``dt``, each optional for a built-in plant.
+    plant_name : str or None
+        The built-in plant (its nominal start and sampling are the defaults), ``None`` for a
+        user plant.
+
+    Returns
+    -------
+    dict
+        ``train`` and ``test`` (lists of :class:`~fxtc.tune.Scenario`), ``t_end`` and ``dt``.
+
+    Raises
+    ------
+    ConfigError
+        For a bad value, naming the key, or ``test_seed`` equal to ``seed`` (the held-out
+        scenarios would be the training ones).
+    """
+    base = _PLANTS.get(plant_name or "", {})
+    x0 = sc.get("x0", base.get("x0"))
+    if x0 is None:
+        raise ConfigError("scenarios.x0: required for a user plant")
+    T0 = sc.get("T0", [5.0, 12.0])
+    if not (
+        isinstance(T0, list)
+        and len(T0) == 2
+        and all(isinstance(v, (int, float)) and not isinstance(v, bool) for v in T0)
+        and 0.0 <= T0[0] <= T0[1]
+    ):
+        raise ConfigError(
+            f"scenarios.T0: expected [low, high] with 0 <= low <= high, got {T0!r}"[:190]
+        )
+    if not (isinstance(x0, list) and x0 and all(isinstance(v, (int, float)) for v in x0)):
+        raise ConfigError(f"scenarios.x0: expected a list of numbers, got {x0!r}"[:190])
+    seed = sc.get("seed", 1)
+    test_seed = sc.get("test_seed", seed + 1 if isinstance(seed, int) else seed)
+    for key in ("train", "test", "seed", "test_seed"):
+        v = {"seed": seed, "test_seed": test_seed}.get(key, sc.get(key, 20))
+        if isinstance(v, bool) or not isinstance(v, int) or not 0 <= v <= 10**6:
+            raise ConfigError(f"scenarios.{key}: expected an integer in [0, 1e6], got {v!r}"[:190])
+    train = sample_scenarios(sc.get("train", 20), x0, seed=seed, T0=(T0[0], T0[1]))
+    if test_seed == seed:
+        raise ConfigError(
+            f"scenarios.test_seed = {test_seed}: equals scenarios.seed; the held-out "
+            "scenarios must differ from the training ones"
+        )
+    test = sample_scenarios(sc.get("test", 20), x0, seed=test_seed, T0=(T0[0], T0[1]))
+    return {
+        "train": train,
+        "test": test,
+        "t_end": sc.get("t_end", base.get("t_end", 20.0)),
+        "dt": sc.get("dt", base.get("dt", 1e-3)),
+    }
+
+
 def load_spec(path: str | Path, *, allow_code: bool = False) -> dict[str, Any]:
     """Read a search file into the arguments of :func:`fxtc.tune.tune`.
 
@@ -179,35 +240,13 @@ def load_spec(path: str | Path, *, allow_code: bool = False) -> dict[str, Any]:
     template = _start(compare, controller.get("start", {}))
     search = _table(doc, "search")
     sc = _table(doc, "scenarios")
-    base = _PLANTS.get(name or "", {})
-    x0 = sc.get("x0", base.get("x0"))
-    if x0 is None:
-        raise ConfigError("scenarios.x0: required for a user plant")
-    T0 = sc.get("T0", [5.0, 12.0])
-    if not (
-        isinstance(T0, list)
-        and len(T0) == 2
-        and all(isinstance(v, (int, float)) and not isinstance(v, bool) for v in T0)
-        and 0.0 <= T0[0] <= T0[1]
-    ):
-        raise ConfigError(
-            f"scenarios.T0: expected [low, high] with 0 <= low <= high, got {T0!r}"[:190]
-        )
-    if not (isinstance(x0, list) and x0 and all(isinstance(v, (int, float)) for v in x0)):
-        raise ConfigError(f"scenarios.x0: expected a list of numbers, got {x0!r}"[:190])
-    seed = sc.get("seed", 1)
-    for key in ("train", "test", "seed"):
-        v = sc.get(key, 20 if key != "seed" else 1)
-        if isinstance(v, bool) or not isinstance(v, int) or not 0 <= v <= 10**6:
-            raise ConfigError(f"scenarios.{key}: expected an integer in [0, 1e6], got {v!r}"[:190])
-    train = sample_scenarios(sc.get("train", 20), x0, seed=seed, T0=(T0[0], T0[1]))
-    test = sample_scenarios(sc.get("test", 20), x0, seed=seed + 1, T0=(T0[0], T0[1]))
+    sets = scenario_sets(sc, name)
+    train, test = sets["train"], sets["test"]
     keys = ("trials", "batch", "sampler", "seed", "objectives", "requirements")
     kwargs: dict[str, Any] = {k: search[k] for k in keys if k in search}
     if "knobs" in search:
         kwargs["knobs"] = knobs_from_ranges(template, search["knobs"])
-    kwargs["t_end"] = sc.get("t_end", base.get("t_end", 20.0))
-    kwargs["dt"] = sc.get("dt", base.get("dt", 1e-3))
+    kwargs["t_end"], kwargs["dt"] = sets["t_end"], sets["dt"]
     kwargs["compare"] = compare
     return {"plant": plant, "template": template, "train": train, "test": test, **kwargs}
 
