@@ -242,3 +242,19 @@ def test_fxtc_benchmark_exits_2_on_bad_input(
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and err[0].startswith("fxtc: error: ")
     assert not (tmp_path / "o" / "pareto.json").exists()
+
+
+def test_every_search_starts_at_the_hand_tuned_gains(result: bench.BenchmarkResult) -> None:
+    for family, res in result.results.items():
+        first = res.trials.sort_values("number").iloc[0]
+        template = bench.family_template(family)
+        for knob in res.knobs:
+            base = template[knob.field]
+            v = float(base if knob.index is None else base[knob.index])
+            if knob.low <= v <= knob.high:
+                assert first[f"params_{knob.name}"] == pytest.approx(v, rel=1e-12), family
+        assert res.setup["start_at_template"] is True
+        # the first trial is the hand-tuned configuration: the same training worst case
+        assert first["user_attrs_error_after_fault"] == pytest.approx(
+            res.compare["train"]["error_after_fault"], rel=1e-12
+        )

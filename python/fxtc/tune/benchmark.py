@@ -4,8 +4,10 @@ Every family (:data:`FAMILIES`: the law in its two modes, ``paper`` and ``compen
 the baselines ``dsc``, ``blf`` and ``integral``, the integral backstepping design) is searched
 over its full default knob set (:func:`fxtc.tune.default_knobs` of its hand-tuned gains) with
 the same budget, the same sampler and seed, the same training scenarios and the same
-held-out scenarios; only the configuration differs. Each family's hand-tuned gains are
-scored beside its front on the same scenarios (``compare``).
+held-out scenarios; only the configuration differs. Each family's search starts at its
+hand-tuned gains (its first trial, ``start_at_template`` of :func:`fxtc.tune.tune`), so
+those gains, when they meet the requirements, are on the front or dominated by a point of
+it; they are also scored beside the front on the same scenarios (``compare``).
 
 The summary picks, per family and per stated bound on the input's total variation, the front
 point with the smallest training worst-case error after the fault among those whose training
@@ -44,7 +46,7 @@ FAMILIES = ("paper", "compensated", "dsc", "blf", "integral")
 #: Law families (a mode of the law), the others being baselines.
 LAW_FAMILIES = ("paper", "compensated")
 #: Default bounds on ``tv_u`` of the summary [1/s].
-TV_BOUNDS = (20.0, 100.0)
+TV_BOUNDS = (2.0, 20.0, 200.0)
 
 
 def family_template(family: str, plant: str = "example_a") -> dict[str, Any]:
@@ -274,7 +276,8 @@ class BenchmarkResult:
             f"{s.get('sampler')} (seed {s.get('seed')}), its full default knob set, the same "
             f"{len(self.train)} training and {len(self.test)} held-out scenarios "
             f"(t_end {s.get('t_end')} s, dt {s.get('dt')} s), requirements "
-            f"{s.get('requirements')} and every margin > 0 on every training scenario.",
+            f"{s.get('requirements')} and every margin > 0 on every training scenario; each "
+            "search starts at the family's hand-tuned gains.",
             "",
             "## Summary",
             "",
@@ -484,6 +487,7 @@ def benchmark(
         "t_end": t_end,
         "dt": dt,
         "t_from": t_from,
+        "start_at_template": True,
         "n_train": len(train),
         "n_test": len(test),
     }
@@ -505,6 +509,7 @@ def benchmark(
             sampler=sampler,
             seed=seed,
             threads=threads,
+            start_at_template=True,
         )
         result.setup["wall_time"] = time.perf_counter() - start
         if on_family is not None:

@@ -9,7 +9,7 @@ leaves the families done so far)::
     name = "example_a"            # the built-in plant whose gains the families start from
     [benchmark]
     families = ["paper", "compensated", "dsc", "blf", "integral"]   # default: all
-    tv_bounds = [20.0, 100.0]     # the summary's bounds on tv_u [1/s]
+    tv_bounds = [2.0, 20.0, 200.0]   # the summary's bounds on tv_u [1/s]
     [search]                      # as fxtc tune's, without knobs (every family's full set)
     trials = 500
     batch = 25

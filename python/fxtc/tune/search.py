@@ -74,6 +74,19 @@ def _overrides(
     return out
 
 
+def _template_params(template: Mapping[str, Any], knobs: Sequence[Knob]) -> dict[str, float]:
+    """Return the template's values of the knobs that lie inside their ranges."""
+    out = {}
+    for knob in knobs:
+        base = template.get(knob.field)
+        if base is None:
+            continue
+        v = float(base if knob.index is None else base[knob.index])
+        if knob.low <= v <= knob.high:
+            out[knob.name] = v
+    return out
+
+
 def _check_names(names: Sequence[str], what: str) -> None:
     for name in names:
         if name not in OBJECTIVES:
@@ -98,6 +111,7 @@ def tune(
     seed: int = 0,
     threads: int | None = None,
     compare: Mapping[str, Any] | None = None,
+    start_at_template: bool = False,
 ) -> TuneResult:
     """Search a configuration's gains for the Pareto front of the objectives.
 
@@ -133,6 +147,10 @@ def tune(
     compare : mapping, optional
         A configuration reported beside the front on the same scenarios (default the
         template), so that the front can be read against a known design.
+    start_at_template : bool, optional
+        Make the first trial the template's own values of the knobs (those inside their
+        ranges; the sampler draws the others), so that the front is never worse than the
+        template where the template is feasible.
 
     Returns
     -------
@@ -168,6 +186,8 @@ def tune(
         warnings.simplefilter("ignore", optuna.exceptions.ExperimentalWarning)
         optuna.logging.set_verbosity(optuna.logging.WARNING)
         study = optuna.create_study(directions=directions, sampler=_sampler(sampler, seed))
+        if start_at_template:
+            study.enqueue_trial(_template_params(template, knob_list))
         done = 0
         while done < trials:
             asked = [study.ask() for _ in range(min(batch, trials - done))]
@@ -236,6 +256,7 @@ def tune(
             "sampler": sampler,
             "seed": seed,
             "batch": batch,
+            "start_at_template": bool(start_at_template),
             "wall_time": time.perf_counter() - start,
         },
     )
