@@ -258,3 +258,32 @@ def test_every_search_starts_at_the_hand_tuned_gains(result: bench.BenchmarkResu
         assert first["user_attrs_error_after_fault"] == pytest.approx(
             res.compare["train"]["error_after_fault"], rel=1e-12
         )
+
+
+def test_help_lists_benchmark_and_an_unusable_out_exits_2(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    assert main(["--help"]) == 0
+    assert "benchmark" in capsys.readouterr().out
+    blocker = tmp_path / "file"
+    blocker.write_text("x", encoding="utf-8")
+    for out in (str(blocker), " "):
+        assert main(["benchmark", str(_write(tmp_path, SPEC)), "--out", out]) == 2
+        err = capsys.readouterr().err.strip().splitlines()
+        assert len(err) == 1 and err[0].startswith("fxtc: error: ")
+
+
+def test_the_summary_says_whether_the_held_out_runs_met_the_constraints(
+    result: bench.BenchmarkResult,
+) -> None:
+    for row in result.summary():
+        if row["index"] is None:
+            assert row["held_out_ok"] is None
+            continue
+        point = result.results[row["family"]].front[row["index"]]["test"]
+        expected = (
+            point["failed"]["worst"] == 0.0
+            and point["margin"]["worst"] > 0.0
+            and point["peak_u"]["worst"] <= 40.0
+        )
+        assert row["held_out_ok"] is expected

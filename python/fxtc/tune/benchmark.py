@@ -142,6 +142,11 @@ def _csv(table: Any, path: Path) -> None:
     table.to_csv(path, index=False)
 
 
+def _held_ok(test: Mapping[str, Any], reqs: Mapping[str, float]) -> bool:
+    """Whether every held-out scenario met the constraints (from the held-out worst cases)."""
+    return _feasible({m: v["worst"] for m, v in test.items()}, reqs)
+
+
 def _feasible(train: Mapping[str, float | None], reqs: Mapping[str, float]) -> bool:
     """Whether training worst-case metrics meet the search's constraints."""
     if train["failed"] != 0.0 or train["margin"] is None or not train["margin"] > 0.0:
@@ -212,9 +217,10 @@ class BenchmarkResult:
         Returns
         -------
         list of dict
-            ``family``, ``tv_bound``, ``index`` (``None`` without a point) and the held-out
+            ``family``, ``tv_bound``, ``index`` (``None`` without a point), the held-out
             ``error_after_fault``, ``tv_u``, ``peak_u`` and ``margin`` (mean, 95 % interval,
-            worst case), and the same figures of the family's hand-tuned gains.
+            worst case), ``held_out_ok`` (every constraint and requirement held on every
+            held-out scenario), and the same figures of the family's hand-tuned gains.
         """
         rows = []
         keys = ("error_after_fault", "tv_u", "peak_u", "margin")
@@ -227,6 +233,7 @@ class BenchmarkResult:
                         "tv_bound": bound,
                         "index": None if b is None else b["index"],
                         "test": None if b is None else {k: b["test"][k] for k in keys},
+                        "held_out_ok": None if b is None else _held_ok(b["test"], res.requirements),
                         "hand_tuned": {k: res.compare["test"][k] for k in keys},
                     }
                 )
@@ -286,21 +293,22 @@ class BenchmarkResult:
             "over the held-out scenarios [bootstrap 95 % interval] and the worst case.",
             "",
             "| TV bound | family | point | error after fault, held-out mean [95 % CI] | "
-            "worst | tv_u, held-out mean [95 % CI] | peak abs(u), worst | margin, worst |",
-            "|---:|---|---:|---|---:|---|---:|---:|",
+            "worst | tv_u, held-out mean [95 % CI] | peak abs(u), worst | margin, worst | "
+            "constraints held (held-out) |",
+            "|---:|---|---:|---|---:|---|---:|---:|---|",
         ]
         for row in self.summary():
             t = row["test"]
             if t is None:
                 lines.append(
-                    f"| {fmt(row['tv_bound'])} | {row['family']} | none | - | - | - | - | - |"
+                    f"| {fmt(row['tv_bound'])} | {row['family']} | none | - | - | - | - | - | - |"
                 )
                 continue
             e = t["error_after_fault"]
             lines.append(
                 f"| {fmt(row['tv_bound'])} | {row['family']} | {row['index']} | {cell(e)} | "
                 f"{fmt(e['worst'])} | {cell(t['tv_u'])} | {fmt(t['peak_u']['worst'])} | "
-                f"{fmt(t['margin']['worst'])} |"
+                f"{fmt(t['margin']['worst'])} | {'yes' if row['held_out_ok'] else 'no'} |"
             )
         lines += [
             "",
@@ -359,8 +367,9 @@ class BenchmarkResult:
             if c["tv_u"]["mean"] and c["error_after_fault"]["mean"]:
                 x, y = c["tv_u"]["mean"], c["error_after_fault"]["mean"]
                 ax.plot([x], [y], "*", color=colour, markersize=11, markeredgecolor="k")
-        for bound in self.tv_bounds:
-            ax.axvline(bound, color="0.5", linestyle=":", linewidth=1)
+        for j, bound in enumerate(self.tv_bounds):
+            label = "TV bounds (on the training worst case)" if j == 0 else None
+            ax.axvline(bound, color="0.5", linestyle=":", linewidth=1, label=label)
         ax.set_xscale("log")
         ax.set_yscale("log")
         ax.xaxis.set_minor_formatter(NullFormatter())
