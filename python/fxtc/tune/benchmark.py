@@ -90,6 +90,8 @@ def _check_families(families: Sequence[str] | Mapping[str, Mapping[str, Any]]) -
         ):
             raise ConfigError(f"families[{i}] = {name!r}: expected one of {FAMILIES}"[:190])
         output_name(name, f"families[{i}]")
+        if isinstance(families, Mapping) and not isinstance(families[name], Mapping):
+            raise ConfigError(f"families.{name}: expected a configuration mapping"[:190])
         if names.index(name) != i:
             raise ConfigError(f"families[{i}] = {name!r}: given twice"[:190])
     return names
@@ -133,9 +135,14 @@ def _check_search(
         raise ConfigError(
             f"objectives: the benchmark needs error_after_fault and tv_u, got {objectives!r}"[:190]
         )
-    for name in [*objectives, *reqs]:
+    for name in objectives:
         if name not in OBJECTIVES:
             raise ConfigError(f"objectives: expected one of {OBJECTIVES}, got {name!r}"[:190])
+    for name, limit in reqs.items():
+        if name not in OBJECTIVES:
+            raise ConfigError(f"requirements: expected one of {OBJECTIVES}, got {name!r}"[:190])
+        if isinstance(limit, bool) or not isinstance(limit, (int, float)) or math.isnan(limit):
+            raise ConfigError(f"requirements.{name} = {limit!r}: must be a number"[:190])
 
 
 def _csv(table: Any, path: Path) -> None:
