@@ -153,6 +153,7 @@ def test_user_templates_are_searched_as_given() -> None:
         ({"trials": 0}, "trials"),
         ({"batch": 0}, "batch"),
         ({"sampler": "grid"}, "sampler"),
+        ({"seed": -1}, "seed = -1"),
         ({"objectives": ["error_after_fault"]}, "objectives"),
         ({"requirements": {"speed": 1.0}}, "requirements"),
         ({"requirements": {"peak_u": "30"}}, r"requirements\.peak_u = '30'"),

@@ -123,9 +123,15 @@ def _check_bounds(tv_bounds: Sequence[float]) -> list[float]:
 
 
 def _check_search(
-    trials: int, batch: int, sampler: str, objectives: Sequence[str], reqs: Mapping[str, float]
+    trials: int,
+    batch: int,
+    sampler: str,
+    seed: int,
+    objectives: Sequence[str],
+    reqs: Mapping[str, float],
 ) -> None:
     integer(trials, "trials", minimum=1, maximum=10**6)
+    integer(seed, "seed", minimum=0, maximum=2**32 - 1)
     integer(batch, "batch", minimum=1, maximum=4096)
     if sampler not in SAMPLERS:
         raise ConfigError(f"sampler: expected one of {SAMPLERS}, got {sampler!r}"[:190])
@@ -478,13 +484,13 @@ def benchmark(
     Raises
     ------
     ConfigError
-        For an unknown or repeated family, a bad budget, batch, sampler, objective or
-        bound, no scenarios, or a held-out scenario equal to a training one; everything is
-        checked before the first search.
+        For an unknown or repeated family, a bad budget, batch, sampler, seed, objective,
+        requirement or bound, no scenarios, or a held-out scenario equal to a training
+        one; everything is checked before the first search.
     """
     names = _check_families(families)
     reqs = dict(requirements or {})
-    _check_search(trials, batch, sampler, objectives, reqs)
+    _check_search(trials, batch, sampler, seed, objectives, reqs)
     _check_scenarios(train, test)
     bounds = _check_bounds(tv_bounds)
     templates = (
