@@ -5,6 +5,7 @@ from __future__ import annotations
 import argparse
 import json
 import math
+from typing import Any
 
 import numpy as np
 import pytest
@@ -12,7 +13,8 @@ from fxtc import ConfigError, faults, plants, presets, simulate
 from fxtc.baselines import example_a_baseline
 from fxtc.claims import IntegralBaseline, Saturation, fixed_time_residual
 from fxtc.claims.band import settling_times, time_per_efold
-from fxtc.claims.batch import BaselineBank, effort, run_baselines, run_law
+from fxtc.claims.batch import effort, run_batch
+from fxtc.claims.controllers import run_family
 from fxtc.claims.report import metrics_columns, metrics_meta, table1_header
 from fxtc.claims.tuning import pareto_mask, sample_gains
 from fxtc.simulation import Sine
@@ -106,6 +108,8 @@ def test_saturation_limits_the_applied_input_in_a_closed_loop() -> None:
     seen: list[float] = []
 
     class Spy:
+        onset = None
+
         def apply(self, t: float, x: object, u: float) -> float:
             seen.append(u)
             return u
@@ -117,8 +121,9 @@ def test_saturation_limits_the_applied_input_in_a_closed_loop() -> None:
 
 # ------------------------------------------------------------------------ vectorised runs
 @pytest.mark.parametrize("kind", ["dsc", "blf", "integral"])
-def test_baseline_bank_equals_the_scalar_controller(kind: str) -> None:
+def test_run_family_of_a_baseline_equals_the_scalar_controller(kind: str) -> None:
     plant = plants.ExampleA(faults.AdditiveFault(faults.Abrupt(0.5)))
+    ctrl: Any
     if kind == "integral":
         ctrl = IntegralBaseline([7.0, 40.0], [3.0, 200.0], [0.01], kb=[0.6, 1.0])
         gains = {"k": [[7.0, 40.0]], "ki": [[3.0, 200.0]], "tau": [[0.01]], "kb": [[0.6, 1.0]]}
@@ -128,8 +133,8 @@ def test_baseline_bank_equals_the_scalar_controller(kind: str) -> None:
         keys = ("k", "tau", "kb", "c") if kind == "blf" else ("k", "tau", "kb")
         gains = {k: [cfg[k]] for k in keys}
     res = simulate(plant, ctrl, [0.2, -0.3], 1.0, 1e-3, REF, progress=False)
-    table = run_baselines(plant, BaselineBank(kind, gains), [0.2, -0.3], 1.0, 1e-3, REF,
-                          T0=0.5, keep_z1=True)  # fmt: skip
+    table = run_family(kind, plant, [0.2, -0.3], 1.0, 1e-3, REF, gains=gains, T0=0.5,
+                       keep_z1=True)  # fmt: skip
     np.testing.assert_allclose(table.info["z1"][0], res.z[:, 0], rtol=0, atol=1e-12)
     m = res.metrics()
     assert table["error_after_fault"][0] == pytest.approx(m["max_abs_z1_after_fault"], abs=1e-12)
@@ -139,20 +144,20 @@ def test_baseline_bank_equals_the_scalar_controller(kind: str) -> None:
     assert table["total_variation"][0] == pytest.approx(tv[0], rel=1e-9)
 
 
-def test_baseline_bank_stops_only_the_violating_blf_run() -> None:
+def test_a_blf_batch_stops_only_the_violating_run() -> None:
     gains = {"k": [[5.0, 40.0], [5.0, 40.0]], "c": [[0.03, 0.2]] * 2,
              "kb": [[0.6, 1.0], [0.15, 1.0]], "tau": [[0.01]] * 2}  # fmt: skip
-    table = run_baselines(plants.ExampleA(), BaselineBank("blf", gains), [0.2, -0.3], 0.2,
-                          1e-3, REF, T0=0.1)  # fmt: skip
+    table = run_family("blf", plants.ExampleA(), [0.2, -0.3], 0.2, 1e-3, REF, gains=gains,
+                       T0=0.1)  # fmt: skip
     assert list(table["stopped"]) == [False, True]
     assert not table.feasible(100.0)[1] and table.feasible(100.0)[0]
 
 
-def test_run_law_matches_simulate_metrics() -> None:
+def test_run_batch_matches_simulate_metrics() -> None:
     plant = plants.ExampleA(faults.AdditiveFault(faults.Abrupt(1.0)))
     ctrl = presets.example_a("compensated")
     res = simulate(plant, ctrl, [0.2, -0.3], 2.0, 1e-3, REF, progress=False)
-    table = run_law(plant, presets.example_a_config("compensated"), [0.2, -0.3], 2.0, 1e-3, REF,
+    table = run_batch(plant, presets.example_a_config("compensated"), [0.2, -0.3], 2.0, 1e-3, REF,
                     overrides={"c1": [[2.0, 40.0], [4.0, 40.0]]})  # fmt: skip
     m = res.metrics()
     assert table["error_after_fault"][0] == pytest.approx(m["max_abs_z1_after_fault"], rel=1e-12)
@@ -161,11 +166,11 @@ def test_run_law_matches_simulate_metrics() -> None:
     assert table["error_after_fault"][1] != table["error_after_fault"][0]
 
 
-def test_run_law_keeps_z1_nan_from_the_stop_in_chunks() -> None:
+def test_run_batch_keeps_z1_nan_from_the_stop_in_chunks() -> None:
     # The second start is refused at sample 4 (paper mode); chunks of one run each.
     x0 = [[0.2, -0.3], [0.5, -5.0]]
     cfg = presets.example_a_config("paper")
-    table = run_law(plants.ExampleA(), cfg, x0, 0.2, 1e-3, REF, chunk=1, keep_z1=True)
+    table = run_batch(plants.ExampleA(), cfg, x0, 0.2, 1e-3, REF, chunk=1, keep_z1=True)
     res = simulate(plants.ExampleA(), presets.example_a("paper"), x0[0], 0.2, 1e-3, REF,
                    progress=False)  # fmt: skip
     z1, t = table.info["z1"], table.info["t"]
@@ -301,9 +306,11 @@ def test_noise_and_mismatch_wrappers_are_exact_at_zero() -> None:
     cfg = presets.electromechanical_config("paper")
     em = plants.Electromechanical(faults.AdditiveFault(faults.Abrupt(0.02)))
     x0 = [0.2, 0.0, 0.0]
-    base = run_law(em, cfg, x0, 0.05, 1e-4, REF, m=2)
-    same = run_law(MismatchedCoordinates(em, [1.0, 0.8], [1.0, 1.2]), cfg, x0, 0.05, 1e-4, REF, m=2)
-    noisy = run_law(NoisyMeasurement(em, [0.0, 1e-3]), cfg, x0, 0.05, 1e-4, REF, m=2)
+    base = run_batch(em, cfg, x0, 0.05, 1e-4, REF, m=2)
+    same = run_batch(
+        MismatchedCoordinates(em, [1.0, 0.8], [1.0, 1.2]), cfg, x0, 0.05, 1e-4, REF, m=2
+    )
+    noisy = run_batch(NoisyMeasurement(em, [0.0, 1e-3]), cfg, x0, 0.05, 1e-4, REF, m=2)
     for table in (same, noisy):
         assert table["error_after_fault"][0] == base["error_after_fault"][0]
         assert table["peak_u"][0] == base["peak_u"][0]

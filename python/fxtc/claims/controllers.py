@@ -3,8 +3,8 @@
 Every family is named by a string: ``"paper"`` and ``"compensated"`` (the law,
 :func:`fxtc.presets.example_a_config`), ``"dsc"``, ``"blf"`` (:mod:`fxtc.baselines`) and
 ``"integral"`` (:class:`fxtc.claims.integral.IntegralBaseline`). :func:`run_family` runs
-``M`` closed loops of one family with per-run gains, whatever its implementation (compiled
-bank or vectorised baselines).
+``M`` closed loops of one family with per-run gains through :func:`fxtc.simulate_many`,
+where the law and the baselines are lanes of the same compiled bank.
 """
 
 from __future__ import annotations
@@ -19,10 +19,17 @@ import numpy.typing as npt
 from fxtc import baselines, presets
 from fxtc._docs import shared_parameters
 from fxtc.baselines import EXAMPLE_A_BLF_GAINS, EXAMPLE_A_DSC_GAINS
-from fxtc.claims.batch import BaselineBank, RunTable, run_baselines, run_law
+from fxtc.claims.batch import RunTable, run_batch
 from fxtc.claims.integral import EXAMPLE_A_INTEGRAL_GAINS, IntegralBaseline
 
-__all__ = ["FAMILIES", "LAW_MODES", "default_gains", "example_a_controllers", "run_family"]
+__all__ = [
+    "FAMILIES",
+    "LAW_MODES",
+    "baseline_config",
+    "default_gains",
+    "example_a_controllers",
+    "run_family",
+]
 
 #: The law's modes.
 LAW_MODES = ("paper", "compensated")
@@ -66,20 +73,23 @@ def example_a_controllers() -> dict[str, Any]:
     }
 
 
-def _tile(gains: Mapping[str, Any], m: int) -> dict[str, npt.NDArray[np.float64]]:
-    out = {}
-    for k, v in gains.items():
-        arr = np.asarray(v, dtype=np.float64)
-        out[k] = np.broadcast_to(arr, (m, arr.size)).copy() if arr.ndim <= 1 else arr
-    return out
+def baseline_config(family: str) -> dict[str, Any]:
+    """Return the hand-tuned Example A configuration of a baseline, with ``kb = [0.6, 1]``.
 
+    Parameters
+    ----------
+    family : {"dsc", "blf", "integral"}
+        The baseline.
 
-def _hand_tuned(family: str, m: int) -> dict[str, npt.NDArray[np.float64]]:
-    """Return the hand-tuned gains of a baseline for ``m`` runs, with the barriers ``kb``."""
-    g = _tile(default_gains(family), m)
-    if "kb" not in g:
-        g["kb"] = _tile({"kb": [0.6, 1.0]}, m)["kb"]
-    return g
+    Returns
+    -------
+    dict
+        ``{"kind": family, "k": ..., "tau": ..., "kb": ..., "feedforward": True}`` and
+        ``c`` (BLF) or ``ki`` (integral), for :func:`fxtc.simulate_many`.
+    """
+    cfg: dict[str, Any] = {"kind": family, **default_gains(family), "feedforward": True}
+    cfg.setdefault("kb", [0.6, 1.0])
+    return cfg
 
 
 @shared_parameters
@@ -123,20 +133,16 @@ def run_family(
     x0a = np.asarray(x0, dtype=np.float64)
     if family in LAW_MODES:
         cfg = dict(config) if config is not None else presets.example_a_config(family)
-        return run_law(
+        return run_batch(
             plant, cfg, x0a, t_end, dt, reference, overrides=gains, m=m, T0=T0, keep_z1=keep_z1
         )
-    size = x0a.shape[0] if x0a.ndim == 2 else None
-    if gains is not None:
-        size = int(np.atleast_2d(np.asarray(next(iter(gains.values())))).shape[0])
-    size = size or m or 1
-    g = _hand_tuned(family, size)
-    if gains is not None:
-        g.update(_tile(gains, size))
+    cfg = baseline_config(family)
     onset = T0
     if onset is None:
         fault = getattr(plant, "fault", None)
         onset = getattr(fault, "onset", None) if fault is not None else None
-    bank = BaselineBank(family, g)
     T0_b = math.inf if onset is None else float(onset)
-    return run_baselines(plant, bank, x0a, t_end, dt, reference, T0=T0_b, keep_z1=keep_z1)
+    ovr = None if gains is None else {k: np.atleast_2d(np.asarray(v)) for k, v in gains.items()}
+    return run_batch(
+        plant, cfg, x0a, t_end, dt, reference, overrides=ovr, m=m, T0=T0_b, keep_z1=keep_z1
+    )

@@ -18,8 +18,7 @@ import numpy as np
 from fxtc import presets
 from fxtc._docs import shared_parameters
 from fxtc.claims.band import settling_times
-from fxtc.claims.batch import BaselineBank, run_baselines
-from fxtc.claims.controllers import LAW_MODES, default_gains
+from fxtc.claims.controllers import LAW_MODES, baseline_config
 from fxtc.ensemble import simulate_many
 from fxtc.plants import ExampleA
 from fxtc.simulation import Sine
@@ -107,29 +106,14 @@ def initial_error_sweep(
         "controllers": {},
     }
     for fam in families:
-        if fam in LAW_MODES:
-            res = simulate_many(
-                ExampleA(), presets.example_a_config(fam), X0, t_end, dt, ref,
-                T0=float("inf"), record_every=1, progress=False,
-            )  # fmt: skip
-            assert res.z is not None and res.x is not None
-            t, z1, xs = res.t, res.z[:, :, 0], res.x
-            kf = res.metrics["violation_k"].to_numpy(dtype=np.float64, na_value=np.nan)
-            ks = [None if np.isnan(v) else int(v) for v in kf]
-        else:
-            g = {k: np.tile(v, (len(starts), 1)) for k, v in default_gains(fam).items()}
-            if "kb" not in g:
-                g["kb"] = np.tile([0.6, 1.0], (len(starts), 1))
-            table = run_baselines(
-                ExampleA(), BaselineBank(fam, g), X0, t_end, dt, ref, keep_z1=True
-            )
-            t, z1 = table.info["t"], table.info["z1"]
-            xs = None
-            ks = []
-            for row in z1:
-                bad = np.flatnonzero(np.isnan(row))
-                ks.append(None if bad.size == 0 else int(bad[0]))
-            margins = table["state_margin"]
+        cfg = presets.example_a_config(fam) if fam in LAW_MODES else baseline_config(fam)
+        res = simulate_many(
+            ExampleA(), cfg, X0, t_end, dt, ref, T0=float("inf"), record_every=1, progress=False
+        )
+        assert res.z is not None and res.x is not None
+        t, z1, xs = res.t, res.z[:, :, 0], res.x
+        kf = res.metrics["violation_k"].to_numpy(dtype=np.float64, na_value=np.nan)
+        ks = [None if np.isnan(v) else int(v) for v in kf]
         rows = []
         for i in range(len(starts)):
             k = ks[i]
@@ -137,11 +121,8 @@ def initial_error_sweep(
                 status = "refused" if int(k) == 0 else "stopped"
                 rows.append({"status": status, "t_c": None, "t_stop": int(k) * dt})
                 continue
-            if xs is not None:
-                peak = np.nanmax(np.abs(xs[i]), axis=0)
-                left = bool(np.any(~(peak < kc)))
-            else:
-                left = not bool(margins[i] > 0.0)
+            peak = np.nanmax(np.abs(xs[i]), axis=0)
+            left = bool(np.any(~(peak < kc)))
             assert t is not None
             tc = settling_times(t, z1[i], [threshold])[0]
             rows.append({"status": "left the box" if left else "settled", "t_c": tc})
