@@ -5,6 +5,7 @@ from __future__ import annotations
 import argparse
 import json
 import math
+from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -237,17 +238,81 @@ def test_metrics_meta() -> None:
     json.dumps(meta)
 
 
-def test_claims_command_quick(tmp_path: object) -> None:
+@pytest.fixture(scope="module")
+def quick_out(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    """The files of ``fxtc claims --quick``, written once for the tests of this module."""
     from fxtc.claims.cli import add_subparser
 
+    out = tmp_path_factory.mktemp("claims_quick")
     parser = argparse.ArgumentParser()
     sub = parser.add_subparsers()
     add_subparser(sub)
-    args = parser.parse_args(["claims", "--out", str(tmp_path), "--quick"])
+    args = parser.parse_args(["claims", "--out", str(out), "--quick"])
     assert args.func(args) == 0
-    from pathlib import Path
+    return out
 
-    out = Path(str(tmp_path))
+
+def _documented_sizes() -> dict[str, tuple[str, str]]:
+    """The study-size table of docs/analysis.md: row name to (full, quick)."""
+    text = (Path(__file__).resolve().parents[1] / "docs" / "analysis.md").read_text("utf-8")
+    head = "| study | full | quick |"
+    assert head in text
+    rows: dict[str, tuple[str, str]] = {}
+    for line in text.split(head, 1)[1].splitlines()[2:]:
+        if not line.startswith("|"):
+            break
+        name, full, quick = (c.strip() for c in line.strip("|").split("|"))
+        rows[name] = (full, quick)
+    return rows
+
+
+def test_quick_study_sizes_are_the_documented_ones(quick_out: Path) -> None:
+    docs = {k: v[1] for k, v in _documented_sizes().items()}
+    adm = json.loads((quick_out / "admissible.json").read_text())["example_a"]["paper"]
+    ft = json.loads((quick_out / "fixed_time.json").read_text())
+    band, sweep = ft["band_diagnostic"], ft["initial_error_sweep"]
+    settling = ft["settling_vs_v0"]
+    par = json.loads((quick_out / "pareto.json").read_text())
+    rob = json.loads((quick_out / "robustness.json").read_text())
+    ex, em, setup = rob["example_a"], rob["electromechanical"], rob["setup"]
+
+    def n(v: float) -> str:
+        return f"{v:g}"
+
+    seen = {
+        "admissible grid, horizon": f"{adm['grid'][0]} x {adm['grid'][1]}, {n(adm['horizon'])} s",
+        "band diagnostic: controllers, starts, horizon": (
+            f"{len(band['cases']['tracking'])}, {len(band['starts'])}, {n(band['t_end'])} s"
+        ),
+        "initial-error sweep: controllers, starts, horizon": (
+            f"{len(sweep['controllers'])}, {len(sweep['starts'])}, {n(sweep['t_end'])} s"
+        ),
+        "settling against V(0): controllers, V(0) values": (
+            f"{len(settling['controllers'])}, {len(settling['controllers']['paper']['v0'])}"
+        ),
+        "tuning: families, configurations each": f"{len(par['controllers'])}, {par['budget']}",
+        "Example A robustness: noise levels, seeds": (
+            f"{len(ex['noise']['values'])}, {ex['noise']['runs_per_value']}"
+        ),
+        "Example A robustness: sampling periods, saturation limits": (
+            f"{len(ex['sampling']['values'])}, {len(ex['saturation']['values'])}"
+        ),
+        "Example A robustness: bias, loss, stuck values": ", ".join(
+            str(len(ex[k]["values"])) for k in ("bias", "loss_of_effectiveness", "stuck")
+        ),
+        "Example A robustness: horizon": f"{n(setup['example_a']['t_end'])} s",
+        "EM robustness: mismatch points, noise levels, periods, limits": ", ".join(
+            str(len(em[k]["values"])) for k in ("mismatch", "noise", "sampling", "saturation")
+        ),
+        "EM robustness: horizon": f"{n(setup['electromechanical']['t_end'])} s",
+    }
+    assert seen == docs
+    for name, d in par["controllers"].items():
+        assert d["budget"] == par["budget"] == len(par["samples"][name]["error"]), name
+
+
+def test_claims_command_quick(quick_out: Path) -> None:
+    out = quick_out
     adm = json.loads((out / "admissible.json").read_text())
     for mode in ("paper", "compensated"):
         d = adm["example_a"][mode]

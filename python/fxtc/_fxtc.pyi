@@ -1025,7 +1025,8 @@ class _CompiledRuns:
         The controllers (taken over: the bank is empty afterwards).
     plant : tuple
         ``("example_a",)`` or ``("electromechanical", bm, nm, inv_dm, inv_l, kb_emf, r,
-        l_dm, disturbances)``.
+        l_dm, disturbances)``, optionally followed by ``dm, l_dm`` assumed by the controller's
+        coordinates (measure ``x3 / dm``, actuate ``l_dm u``; the dynamics keep the others).
     fault : tuple
         The fault tree.
     reference : tuple
@@ -1042,6 +1043,9 @@ class _CompiledRuns:
         ``(M,)`` settling-window ends.
     every : int
         Record every ``every``-th sample (0: none).
+    effort_from : int, optional
+        First sample of the window of the total variation and the sum of squares of ``v``
+        (default 0: every sample).
     """
 
     def __new__(
@@ -1056,6 +1060,7 @@ class _CompiledRuns:
         substeps: int,
         end: npt.NDArray[np.float64],
         every: int,
+        effort_from: int = 0,
     ) -> Self:
         """Take over the bank's controllers and set up the runs.
 
@@ -1081,6 +1086,8 @@ class _CompiledRuns:
             Settling-window ends.
         every : int
             Recording stride.
+        effort_from : int, optional
+            First sample of the effort window.
 
         Returns
         -------
@@ -1111,7 +1118,9 @@ class _CompiledRuns:
         -------
         dict
             ``vmin``, ``vmax`` ``(M,)``, ``peak`` ``(M, n_x)``, ``failed_at`` ``(M,)`` (sample
-            whose integration failed, or -1), and ``x``, ``v``, ``z`` records ``(M, K, .)``
+            whose integration failed, or -1), ``tv``, ``sumsq`` and ``effort_samples``
+            ``(M,)`` (``sum |v_k - v_(k-1)|``, ``sum v_k^2`` and the sample count over the
+            samples ``k >= effort_from``), and ``x``, ``v``, ``z`` records ``(M, K, .)``
             (empty without recording).
         """
 

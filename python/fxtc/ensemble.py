@@ -9,14 +9,16 @@ right-hand side ``rhs_many(t, X, U)``. The sampled-data semantics are those of
 RK4 steps per period; run ``i`` gives the same samples, to the last bit, as ``simulate`` of
 run ``i``.
 
-Metrics are computed online (peaks, last exit from a band, margins), so memory is O(M)
-unless ``record_every`` asks for trajectories. A run that fails (barrier violation,
-numerical error, plant error) stops alone; the others go on. Runs are independent, so the
-result does not depend on the thread count or on how the runs are split into blocks.
+Metrics are computed online (peaks, last exit from a band, margins, total variation and
+RMS of the input), so memory is O(M) unless ``record_every`` asks for trajectories. A run
+that fails (barrier violation, numerical error, plant error) stops alone; the others go on.
+Runs are independent, so the result does not depend on the thread count or on how the runs
+are split into blocks.
 """
 
 from __future__ import annotations
 
+import math
 import os
 import sys
 import threading
@@ -70,6 +72,8 @@ METRIC_COLUMNS = (
     "violation_stage",
     "violation_k",
     "finite",
+    "tv_u",
+    "rms_u",
 )
 
 
@@ -84,9 +88,11 @@ class EnsembleResult:
         one column per overridden entry (``c1_1``, ``alpha``, ...), ``max_abs_z1``,
         ``max_abs_z1_1s_to_fault``, ``max_abs_z1_after_fault``, ``t_c_0.05``, ``t_c_0.02``,
         ``t_c_0.01``, ``u_min``, ``u_max``, ``state_margin_min``, ``barrier_margin_min``,
-        ``violation`` (``None`` or the error's text), ``violation_stage``, ``violation_k``
-        and ``finite``. The definitions are those of
-        :meth:`fxtc.SimulationResult.metrics`; a figure over an empty window is NaN.
+        ``violation`` (``None`` or the error's text), ``violation_stage``, ``violation_k``,
+        ``finite``, ``tv_u`` and ``rms_u``. The definitions are those of
+        :meth:`fxtc.SimulationResult.metrics`; ``tv_u`` is ``sum |u_k - u_(k-1)|`` and
+        ``rms_u`` is ``sqrt(mean u_k^2)`` over the samples ``t_k >= effort_from`` of the
+        physical input; a figure over an empty window is NaN.
     ok : numpy.ndarray
         ``(M,)`` bool: the run reached ``t_end`` without an error.
     complete : bool
@@ -258,6 +264,14 @@ def _per_run(value: object, m: int, name: str) -> FloatArray:
     return arr
 
 
+def _effort_sample(effort_from: object, dt: float) -> int:
+    """Return the first sample ``k`` with ``k dt >= effort_from`` (to a relative 1e-9)."""
+    value = _checks.finite(effort_from, "effort_from")
+    if not value >= 0.0:
+        raise _checks.fail("effort_from", value, "must be >= 0")
+    return max(0, math.ceil(value / dt - 1e-9))
+
+
 def _onset(plant: Any) -> object | None:
     fault = getattr(plant, "fault", None)
     return None if fault is None else getattr(fault, "onset", None)
@@ -276,6 +290,7 @@ def _prepare(
     record_every: int,
     threads: int | None,
     memory_limit: float | None,
+    effort_from: float = 0.0,
 ) -> tuple[_Spec, dict[str, FloatArray], dict[str, Any]]:
     """Check the other inputs and build the shared description of the runs (nothing runs).
 
@@ -298,6 +313,7 @@ def _prepare(
     end = np.full(m, np.inf) if onset is None else _per_run(onset, m, "T0")
     if np.isnan(end).any():
         raise ConfigError("T0: must not be NaN", field="T0")
+    effort_k = _effort_sample(effort_from, dt)
     K = steps // record_every + 1 if record_every else 0
     record_bytes = float(m) * K * (nx + 1 + max(n, 1)) * 8.0
     check_memory(
@@ -329,6 +345,7 @@ def _prepare(
         bounds=bounds_t,
         stop=stop,
         compiled=_compiled_spec(plant, reference),
+        effort_from=effort_k,
     )
     meta = {"t_end": t_end, "cfg": cfg, "substeps": substeps}
     return spec, columns, meta
@@ -352,6 +369,7 @@ def simulate_many(
     memory_limit: float | None = None,
     client: Any = None,
     block_size: int = 1024,
+    effort_from: float = 0.0,
 ) -> EnsembleResult:
     """Run ``M`` closed loops of one plant and one controller configuration.
 
@@ -387,6 +405,9 @@ def simulate_many(
         optional dependency: ``pip install "fxtc[distributed]"``.
     block_size : int, optional
         Runs per dask task with ``client`` (default 1024); the table does not depend on it.
+    effort_from : float, optional
+        Start of the window of the ``tv_u`` and ``rms_u`` metrics [s] (default 0: every
+        sample).
 
     Returns
     -------
@@ -419,8 +440,10 @@ def simulate_many(
         record_every=record_every,
         threads=threads,
         memory_limit=memory_limit,
+        effort_from=effort_from,
     )
     if client is not None:
+        meta["effort_from"] = effort_from
         return _on_cluster(client, spec, threads, block_size, plant, meta, T0, overrides)
     m = spec.x0.shape[0]
     workers = threads or os.cpu_count() or 1
@@ -471,6 +494,7 @@ def _on_cluster(
     """Run the checked runs of ``spec`` on a dask cluster (metrics only)."""
     arguments = {"plant": plant, "controller": meta["cfg"], "t_end": meta["t_end"], "dt": spec.dt}
     arguments.update(reference=spec.reference, T0=T0, overrides=overrides, substeps=spec.substeps)
+    arguments["effort_from"] = meta["effort_from"]
     frame = shard(
         simulate_many, client, spec.x0, arguments, block_size=block_size, threads=threads or 1
     )

@@ -28,6 +28,7 @@ from fxtc.faults import (
     Incipient,
     LossOfEffectiveness,
     PaperChi,
+    Saturation,
     Stuck,
     take_runs,
 )
@@ -107,6 +108,8 @@ class Spec:
     stop: threading.Event
     tick: Callable[[float], None] | None = None
     compiled: tuple[Any, Any, Any] | None = None
+    #: First sample of the window of ``tv_u`` and ``rms_u``.
+    effort_from: int = 0
 
 
 def _plant_error(err: BaseException, t: float, dt: float) -> tuple[str, str]:
@@ -169,6 +172,12 @@ def _fault_spec(fault: Any) -> tuple[Any, ...] | None:
         return None if any(p is None for p in parts) else ("composite", parts)
     if kind is Stuck:
         return ("stuck", _param(fault.T0), _param(fault.value))
+    if kind is Saturation:
+        return (
+            "saturation",
+            _param(fault.limit),
+            -np.inf if fault.T0 is None else _param(fault.T0),
+        )
     prof = _profile_spec(getattr(fault, "profile", None))
     if prof is None:
         return None
@@ -188,10 +197,19 @@ def compiled_spec(plant: Any, reference: Any) -> tuple[Any, Any, Any] | None:
     The compiled loop covers :class:`fxtc.ExampleA` and
     :class:`fxtc.Electromechanical` with any fault of :mod:`fxtc.faults` (the
     paper's ``chi``) and a :class:`fxtc.Sine` reference, computed with the operations of
-    their Python code (same bits).
+    their Python code (same bits). A wrapper of an ``Electromechanical`` plant whose
+    ``assumed_coordinates()`` returns ``(dm, l_dm)`` (floats: measure ``x3 / dm``, actuate
+    ``l_dm u``) and whose ``plant`` is that plant is compiled too.
     """
     if type(reference) is not Sine:
         return None
+    assumed: tuple[Any, ...] = ()
+    coords = getattr(plant, "assumed_coordinates", None)
+    if callable(coords):
+        found = coords()
+        if found is None or type(plant.plant) is not Electromechanical:
+            return None
+        plant, assumed = plant.plant, (float(found[0]), float(found[1]))
     if type(plant) is ExampleA:
         pspec: tuple[Any, ...] = ("example_a",)
     elif type(plant) is Electromechanical:
@@ -205,6 +223,7 @@ def compiled_spec(plant: Any, reference: Any) -> tuple[Any, Any, Any] | None:
             plant._r,
             plant._l_dm,
             plant.disturbances,
+            *assumed,
         )
     else:
         return None
@@ -227,8 +246,9 @@ def _run_compiled(
     end = np.ascontiguousarray(spec.end[lo:hi])
     x0 = np.ascontiguousarray(spec.x0[lo:hi])
     runs = _fxtc._CompiledRuns(
-        bank, pspec, fspec, ref, x0, steps, dt, spec.substeps, end, spec.record_every
-    )
+        bank, pspec, fspec, ref, x0, steps, dt, spec.substeps, end, spec.record_every,
+        spec.effort_from,
+    )  # fmt: skip
     chunk = max(1, min(steps + 1, 2_000_000 // max(m, 1)))
     interrupted_at: int | None = None
     k0 = 0
@@ -253,9 +273,11 @@ def _run_compiled(
     rec: tuple[Any, Any, Any] = (None, None, None)
     if spec.record_every:
         rec = (out["x"], out["v"], out["z"])
+    effort = (out["tv"], out["sumsq"], out["effort_samples"])
     return _collect(
-        spec, lo, bank, halt_msg, interrupted_at, out["peak"], out["vmin"], out["vmax"], *rec
-    )
+        spec, lo, bank, halt_msg, interrupted_at, out["peak"], out["vmin"], out["vmax"], *rec,
+        effort=effort,
+    )  # fmt: skip
 
 
 def run_block(spec: Spec, lo: int, hi: int, threads: int | None) -> dict[str, Any]:
@@ -281,6 +303,11 @@ def run_block(spec: Spec, lo: int, hi: int, threads: int | None) -> dict[str, An
     absx = np.empty((m, nx))
     vmin = np.full(m, np.inf)
     vmax = np.full(m, -np.inf)
+    tv = np.zeros(m)
+    sumsq = np.zeros(m)
+    count = np.zeros(m, dtype=np.int64)
+    v_last = np.zeros(m)
+    everyone = np.ones(m, dtype=bool)
     halt_msg: dict[int, tuple[str, str]] = {}
     every = spec.record_every
     rec_x = rec_u = rec_z = None
@@ -340,6 +367,13 @@ def run_block(spec: Spec, lo: int, hi: int, threads: int | None) -> dict[str, An
                 np.maximum(vmax, V, out=vmax)
                 np.abs(X, out=absx)
                 np.maximum(xpeak, absx, out=xpeak)
+            if k >= spec.effort_from:
+                kept = alive if dead_seen else everyone
+                with np.errstate(all="ignore"):
+                    np.add(tv, np.abs(V - v_last), out=tv, where=kept & (count > 0))
+                    np.add(sumsq, V * V, out=sumsq, where=kept)
+                count += kept
+                np.copyto(v_last, V, where=kept)
             if rec and rec_x is not None and rec_u is not None and rec_z is not None:
                 j = k // every
                 sel = alive if dead_seen else slice(None)
@@ -380,8 +414,9 @@ def run_block(spec: Spec, lo: int, hi: int, threads: int | None) -> dict[str, An
     except KeyboardInterrupt:
         interrupted_at = k
     return _collect(
-        spec, lo, bank, halt_msg, interrupted_at, xpeak, vmin, vmax, rec_x, rec_u, rec_z
-    )
+        spec, lo, bank, halt_msg, interrupted_at, xpeak, vmin, vmax, rec_x, rec_u, rec_z,
+        effort=(tv, sumsq, count),
+    )  # fmt: skip
 
 
 def _collect(
@@ -396,6 +431,8 @@ def _collect(
     rec_x: FloatArray | None,
     rec_u: FloatArray | None,
     rec_z: FloatArray | None,
+    *,
+    effort: tuple[FloatArray, FloatArray, npt.NDArray[np.int64]],
 ) -> dict[str, Any]:
     dt = spec.dt
     met = bank.metrics()
@@ -459,6 +496,10 @@ def _collect(
         else:
             out["state_margin_min"] = np.full(m, nan)
         out["barrier_margin_min"] = np.where(has, np.min(met["barrier_min"], axis=1), nan)
+    tv, sumsq, count = effort
+    with np.errstate(invalid="ignore", divide="ignore"):
+        out["tv_u"] = np.where(count > 0, tv, nan)
+        out["rms_u"] = np.where(count > 0, np.sqrt(sumsq / np.maximum(count, 1)), nan)
     finite_sig = np.isfinite(xpeak).all(axis=1) & np.isfinite(vmin) & np.isfinite(vmax)
     bad_kind = np.array([k in ("NumericalError", "InputError") for k in kinds], dtype=bool)
     out["violation"] = violation

@@ -57,12 +57,23 @@ struct PlantLane {
     failed_at: Option<u64>,
 }
 
-/// Per-run figures of `_CompiledRuns`: the range of `v` and the peaks of `|x|`.
+/// Per-run figures of `_CompiledRuns`: the range of `v`, the peaks of `|x|`, and the total
+/// variation and sum of squares of `v` over the samples `k >= from`.
 #[derive(Clone, Copy, Debug)]
 struct Figures {
     vmin: f64,
     vmax: f64,
     peak: [f64; 3],
+    /// First sample of the effort window.
+    from: u64,
+    /// `sum |v_k - v_{k-1}|` over consecutive samples of the window.
+    tv: f64,
+    /// `sum v_k^2` over the window.
+    sumsq: f64,
+    /// Samples in the window.
+    count: u64,
+    /// `v` of the previous sample of the window.
+    last: f64,
 }
 
 impl Sim {
@@ -293,6 +304,14 @@ impl<const N: usize, C: Lane<N>> Sink for BankSink<'_, N, C> {
         for (p, xv) in f.peak.iter_mut().zip(x.iter()) {
             *p = p.max(xv.abs());
         }
+        if k >= f.from {
+            if f.count > 0 {
+                f.tv += (v - f.last).abs();
+            }
+            f.sumsq += v * v;
+            f.count += 1;
+            f.last = v;
+        }
         if self.every > 0 && k % self.every == 0 {
             let j = usize::try_from(k / self.every).unwrap_or(usize::MAX);
             if let Some(dst) = self.rec_x.get_mut(j * nx..(j + 1) * nx) {
@@ -324,6 +343,11 @@ fn plant_of(plant: &Bound<'_, PyAny>) -> PyResult<Plant> {
             r: g(6)?,
             l_dm: g(7)?,
             disturbances: plant.get_item(8)?.extract()?,
+            assumed: if plant.len()? > 9 {
+                Some((g(9)?, g(10)?))
+            } else {
+                None
+            },
         }
     })
 }
@@ -367,6 +391,7 @@ struct Recording {
 #[pymethods]
 impl PyCompiled {
     #[new]
+    #[pyo3(signature = (bank, plant, fault, reference, x0, steps, dt, substeps, end, every, effort_from = 0))]
     #[allow(clippy::too_many_arguments)]
     fn new(
         py: Python<'_>,
@@ -380,6 +405,7 @@ impl PyCompiled {
         substeps: usize,
         end: PyReadonlyArray1<'_, f64>,
         every: u64,
+        effort_from: u64,
     ) -> PyResult<Self> {
         let m = bank.runs.len();
         let plant = plant_of(plant)?;
@@ -399,6 +425,11 @@ impl PyCompiled {
                     vmin: f64::INFINITY,
                     vmax: f64::NEG_INFINITY,
                     peak: [0.0; 3],
+                    from: effort_from,
+                    tv: 0.0,
+                    sumsq: 0.0,
+                    count: 0,
+                    last: 0.0,
                 },
                 failed_at: None,
             })
@@ -510,6 +541,23 @@ impl PyCompiled {
                 .flat_map(|l| l.figures.peak.iter().take(nx).copied()),
         );
         d.set_item("peak", peak.reshape([m, nx])?)?;
+        d.set_item(
+            "tv",
+            PyArray1::from_iter(py, self.lanes.iter().map(|l| l.figures.tv)),
+        )?;
+        d.set_item(
+            "sumsq",
+            PyArray1::from_iter(py, self.lanes.iter().map(|l| l.figures.sumsq)),
+        )?;
+        d.set_item(
+            "effort_samples",
+            PyArray1::from_iter(
+                py,
+                self.lanes
+                    .iter()
+                    .map(|l| i64::try_from(l.figures.count).unwrap_or(i64::MAX)),
+            ),
+        )?;
         d.set_item(
             "failed_at",
             PyArray1::from_iter(

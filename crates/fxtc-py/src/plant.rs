@@ -92,6 +92,11 @@ pub(crate) enum Fault {
         t0: Param,
         value: Param,
     },
+    /// `fxtc.faults.Saturation`: `clip(u, -limit, limit)` from `t0` on (`-inf`: always).
+    Saturation {
+        limit: Param,
+        t0: Param,
+    },
     Composite(Vec<Fault>),
 }
 
@@ -168,6 +173,14 @@ impl Fault {
                     value.at(i)
                 }
             }
+            Self::Saturation { limit, t0 } => {
+                if t < t0.at(i) {
+                    u
+                } else {
+                    let lim = limit.at(i);
+                    u.max(-lim).min(lim)
+                }
+            }
             Self::Composite(parts) => {
                 let mut v = u;
                 for f in parts {
@@ -192,6 +205,9 @@ pub(crate) enum Plant {
         r: f64,
         l_dm: f64,
         disturbances: bool,
+        /// `(Dm', L' Dm')`: the controller's coordinates built from assumed values (measure
+        /// `x3 / Dm'`, actuate `(L' Dm') u`) while the dynamics keep the true ones.
+        assumed: Option<(f64, f64)>,
     },
 }
 
@@ -246,6 +262,10 @@ impl Plant {
     pub(crate) fn measure(&self, x: [f64; 3]) -> [f64; 3] {
         match self {
             Self::ExampleA => x,
+            Self::Electro {
+                assumed: Some((dm, _)),
+                ..
+            } => [x[0], x[1], x[2] / dm],
             Self::Electro { inv_dm, .. } => [x[0], x[1], x[2] * inv_dm],
         }
     }
@@ -254,7 +274,11 @@ impl Plant {
     pub(crate) fn actuate(&self, u: f64) -> f64 {
         match self {
             Self::ExampleA => u,
-            Self::Electro { l_dm, .. } => l_dm * u,
+            Self::Electro {
+                assumed: Some((_, l_dm)),
+                ..
+            }
+            | Self::Electro { l_dm, .. } => l_dm * u,
         }
     }
 }
@@ -347,6 +371,10 @@ pub(crate) fn fault_tree(obj: &Bound<'_, PyAny>, m: usize) -> PyResult<Fault> {
         "stuck" => Fault::Stuck {
             t0: param(&item(1)?, m)?,
             value: param(&item(2)?, m)?,
+        },
+        "saturation" => Fault::Saturation {
+            limit: param(&item(1)?, m)?,
+            t0: param(&item(2)?, m)?,
         },
         _ => {
             let parts = item(1)?;

@@ -17,11 +17,13 @@ Metric definitions (every controller, every study of :mod:`fxtc.claims`):
     only under measurement noise).
 ``error_before_fault``
     ``max |z_1|`` over ``1 s <= t < T0``.
-``peak_u``, ``rms_u``
-    ``max |u|`` and ``sqrt(mean u^2)`` over every sample, physical input units.
-``total_variation``
-    ``sum |u_k - u_{k-1}|`` over the samples with ``t_k >= 1 s`` (:data:`TV_START`), so the
-    initial transient, which ``peak_u`` measures, does not dominate it.
+``peak_u``
+    ``max |u|`` over every sample, physical input units.
+``rms_u``, ``total_variation``
+    ``sqrt(mean u_k^2)`` and ``sum |u_k - u_{k-1}|`` over the samples with ``t_k >= 1 s``
+    (:data:`TV_START`), so the initial transient, which ``peak_u`` measures, does not
+    dominate them (the ``rms_u`` and ``tv_u`` metrics of :func:`fxtc.simulate_many`, computed
+    online with ``effort_from = 1``).
 ``state_margin``
     ``min_i (kc_i - max_t |x_i|)`` in physical units (``> 0``: the state constraints hold).
 ``barrier_margin``
@@ -149,7 +151,7 @@ class RunTable:
 
 
 def effort(t: FloatArray, u: FloatArray) -> tuple[FloatArray, FloatArray, FloatArray]:
-    """Peak ``|u|``, RMS ``u`` and total variation (from :data:`TV_START`) of recorded inputs.
+    """Peak ``|u|``, and RMS and total variation from :data:`TV_START`, of recorded inputs.
 
     Parameters
     ----------
@@ -167,9 +169,9 @@ def effort(t: FloatArray, u: FloatArray) -> tuple[FloatArray, FloatArray, FloatA
     with np.errstate(invalid="ignore"), warnings.catch_warnings():
         warnings.simplefilter("ignore", RuntimeWarning)
         peak = np.nanmax(np.abs(u), axis=1)
-        rms = np.sqrt(np.nanmean(u * u, axis=1))
-    sel = np.asarray(t) >= TV_START - 1e-12
-    tail = u[:, sel]
+        sel = np.asarray(t) >= TV_START - 1e-12
+        tail = u[:, sel]
+        rms = np.sqrt(np.nanmean(tail * tail, axis=1))
     d = np.abs(np.diff(tail, axis=1))
     tv = np.nansum(d, axis=1) if tail.shape[1] > 1 else np.zeros(u.shape[0])
     return peak, rms, tv
@@ -207,8 +209,9 @@ def run_batch(
     T0 : float, optional
         Fault onset of the error windows; default the plant's.
     chunk : int, optional
-        Runs per ``simulate_many`` call (the inputs of every sample are recorded to measure
-        the total variation, so memory grows with the chunk).
+        Runs per ``simulate_many`` call when trajectories are recorded (`keep_z1`, or a
+        plant with ``noisy_measurement = True``, whose true tracking error needs the true
+        states); otherwise one call runs every run, in O(M) memory.
     threads : int, optional
         Worker threads of the bank.
     {keep_z1}
@@ -229,42 +232,39 @@ def run_batch(
     X0 = np.broadcast_to(x0a, (total, x0a.shape[-1])) if x0a.ndim == 1 else x0a
     parts: list[dict[str, npt.NDArray[Any]]] = []
     z1s: list[FloatArray] = []
-    per_run_plant = _has_per_run(plant)
-    if per_run_plant:
-        chunk = total  # per-run plant parameters cannot be split here
+    # The true state is recorded only where the measured x_1 may differ from it (noise).
+    truth = bool(getattr(plant, "noisy_measurement", False))
+    record = keep_z1 or truth
+    if _has_per_run(plant) or not record:
+        chunk = total  # per-run plant parameters cannot be split here; O(M) without records
     for lo in range(0, total, chunk):
         hi = min(total, lo + chunk)
         sub = {k: v[lo:hi] for k, v in ovr.items()}
         res = simulate_many(
             plant, dict(config), np.ascontiguousarray(X0[lo:hi]), t_end, dt, reference,
-            T0=T0, overrides=sub or None, record_every=1, threads=threads, progress=False,
+            T0=T0, overrides=sub or None, record_every=int(record), threads=threads,
+            progress=False, effort_from=TV_START,
         )  # fmt: skip
         met = res.metrics
-        assert res.u is not None and res.t is not None
-        peak, rms, tv = effort(res.t, res.u)
-        assert res.x is not None and res.z is not None
+        col = {k: met[k].to_numpy(dtype=np.float64) for k in _ENGINE_COLUMNS}
         if keep_z1:
+            assert res.z is not None
             z1s.append(res.z[:, :, 0])
-        onset = _onset_of(plant) if T0 is None else T0
-        xd = np.array([float(np.asarray(reference(float(s))[0]).ravel()[0]) for s in res.t])
-        sel = res.t >= (math.inf if onset is None else onset)
-        with warnings.catch_warnings():
-            warnings.simplefilter("ignore", RuntimeWarning)
-            true_after = (
-                np.nanmax(np.abs(res.x[:, sel, 0] - xd[None, sel]), axis=1)
-                if sel.any()
-                else np.full(hi - lo, np.nan)
-            )
+        after = col["max_abs_z1_after_fault"]
+        if truth:
+            after = _true_error_after(res, reference, _onset_of(plant) if T0 is None else T0)
+        with np.errstate(invalid="ignore"):
+            peak = np.fmax(np.abs(col["u_min"]), np.abs(col["u_max"]))
         parts.append(
             {
-                "error_after_fault": met["max_abs_z1_after_fault"].to_numpy(dtype=np.float64),
-                "tracking_error_after_fault": true_after,
-                "error_before_fault": met["max_abs_z1_1s_to_fault"].to_numpy(dtype=np.float64),
+                "error_after_fault": col["max_abs_z1_after_fault"],
+                "tracking_error_after_fault": after,
+                "error_before_fault": col["max_abs_z1_1s_to_fault"],
                 "peak_u": peak,
-                "rms_u": rms,
-                "total_variation": tv,
-                "state_margin": met["state_margin_min"].to_numpy(dtype=np.float64),
-                "barrier_margin": met["barrier_margin_min"].to_numpy(dtype=np.float64),
+                "rms_u": col["rms_u"],
+                "total_variation": np.nan_to_num(col["tv_u"], nan=0.0),
+                "state_margin": col["state_margin_min"],
+                "barrier_margin": col["barrier_margin_min"],
                 "stopped": ~np.asarray(res.ok, dtype=bool),
             }
         )
@@ -274,6 +274,31 @@ def run_batch(
         info["z1"] = np.concatenate(z1s, axis=0)
         info["t"] = res.t
     return RunTable(cols, info)
+
+
+#: The metrics of :func:`fxtc.simulate_many` a :class:`RunTable` is made of.
+_ENGINE_COLUMNS = (
+    "max_abs_z1_after_fault",
+    "max_abs_z1_1s_to_fault",
+    "u_min",
+    "u_max",
+    "rms_u",
+    "tv_u",
+    "state_margin_min",
+    "barrier_margin_min",
+)
+
+
+def _true_error_after(res: Any, reference: Callable[[float], Any], onset: float | None) -> Any:
+    """``max |x_1 - xd|`` over ``t >= onset`` from the recorded true states."""
+    assert res.x is not None and res.t is not None
+    xd = np.array([float(np.asarray(reference(float(s))[0]).ravel()[0]) for s in res.t])
+    sel = res.t >= (math.inf if onset is None else onset)
+    if not sel.any():
+        return np.full(len(res), np.nan)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", RuntimeWarning)
+        return np.nanmax(np.abs(res.x[:, sel, 0] - xd[None, sel]), axis=1)
 
 
 def _onset_of(plant: Any) -> float | None:

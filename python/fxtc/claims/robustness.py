@@ -66,6 +66,10 @@ class NoisyMeasurement(_PerturbedPlant):
         Seed of :func:`numpy.random.default_rng`.
     """
 
+    #: The measured ``x_1`` differs from the true one: the tracking error after the fault
+    #: is measured from the true states (:func:`fxtc.claims.batch.run_batch`).
+    noisy_measurement = True
+
     def __init__(self, plant: Any, sigma: float | npt.ArrayLike, seed: int = 0) -> None:
         super().__init__(plant)
         self.sigma = np.asarray(sigma, dtype=np.float64)
@@ -105,6 +109,20 @@ class MismatchedCoordinates(_PerturbedPlant):
         super().__init__(plant)
         self.dm = np.asarray(dm_factor, dtype=np.float64) * plant.Dm
         self.ll = np.asarray(l_factor, dtype=np.float64) * plant.L
+
+    def assumed_coordinates(self) -> tuple[float, float] | None:
+        """Return ``(Dm', L' Dm')`` of a single run, for the compiled loop.
+
+        Returns
+        -------
+        tuple of float or None
+            The assumed ``Dm'`` and ``L' Dm'`` when both are scalars or one-run arrays,
+            else ``None`` (the runs go through the NumPy loop of ``simulate_many``).
+        """
+        if self.dm.size != 1 or self.ll.size != 1:
+            return None
+        dm = float(self.dm.reshape(-1)[0])
+        return dm, float(self.ll.reshape(-1)[0] * self.dm.reshape(-1)[0])
 
     @documented
     def measure_many(self, X: FloatArray) -> FloatArray:
@@ -276,13 +294,15 @@ def robustness_studies(*, quick: bool = False) -> dict[str, Any]:
     if quick:
         grid = [(1.0, 1.0), (0.8, 1.2)]
     em_m: dict[str, Any] = {"values": [list(g) for g in grid], "controllers": {}}
-    dmf = np.array([g[0] for g in grid])
-    lf = np.array([g[1] for g in grid])
     for fam in laws:
-        plant = MismatchedCoordinates(em_plant(), dmf, lf)
-        X0 = np.tile(ex0, (len(grid), 1))
-        table = run_family(fam, plant, X0, e_t_end, e_dt, ref, T0=e_T0, config=em_cfg(fam))
-        em_m["controllers"][fam] = _aggregate(table, np.arange(len(grid)), len(grid))
+        per: dict[str, list[Any]] = {}
+        for dmf, lf in grid:  # one run per point: the compiled loop takes scalar factors
+            plant = MismatchedCoordinates(em_plant(), dmf, lf)
+            table = run_family(fam, plant, [list(ex0)], e_t_end, e_dt, ref, T0=e_T0,
+                               config=em_cfg(fam))  # fmt: skip
+            for k, v in _aggregate(table, np.zeros(1, dtype=np.int64), 1).items():
+                per.setdefault(k, []).extend(v)
+        em_m["controllers"][fam] = per
     em_m["parameter"] = "[Dm'/Dm, L'/L] (assumed over true)"
     em["mismatch"] = em_m
     em_sig = (0.0, 1e-3) if quick else (0.0, 1e-4, 1e-3, 1e-2)
