@@ -1,6 +1,7 @@
 """The effort metrics of ``fxtc.simulate_many`` (``tv_u``, ``rms_u`` from ``effort_from``) and
-the plants the compiled loop covers besides the plain ones: a saturated actuator and the
-electromechanical plant seen through assumed coordinates. Each gives the NumPy loop's bits."""
+the plants the compiled loop covers besides the plain ones: a saturated actuator, the
+electromechanical plant seen through assumed coordinates, and a noisy measurement. Each gives
+the NumPy loop's bits."""
 
 from __future__ import annotations
 
@@ -11,8 +12,8 @@ import fxtc
 import numpy as np
 import pytest
 from fxtc import faults, plants, presets
-from fxtc.claims.robustness import MismatchedCoordinates
-from fxtc.ensemble_loop import compiled_spec
+from fxtc.claims.robustness import MismatchedCoordinates, NoisyMeasurement
+from fxtc.ensemble_loop import compiled_spec, engine_spec
 from fxtc.simulation import Sine
 
 REF = Sine(0.5, 1.0)
@@ -96,3 +97,35 @@ def test_assumed_coordinates_run_compiled_with_the_numpy_bits() -> None:
         np.testing.assert_array_equal(a.x, b.x)
     two = MismatchedCoordinates(em, [1.0, 0.8], [1.0, 1.2])
     assert compiled_spec(two, REF) is None  # per-run factors: the NumPy loop
+
+
+class _NumpyNoise(NoisyMeasurement):
+    """The same noisy plant through the NumPy loop (no compiled noise hook)."""
+
+    measurement_noise = None  # type: ignore[assignment]
+
+
+@pytest.mark.parametrize("example", ["a", "em"])
+def test_measurement_noise_runs_compiled_with_the_numpy_draws(example: str) -> None:
+    if example == "a":
+        cfg, dt, x0 = presets.example_a_config("compensated"), 1e-3, [[0.2, -0.3]] * 3
+
+        def inner() -> Any:
+            return plants.ExampleA(faults.AdditiveFault(faults.Abrupt(0.5)))
+    else:
+        cfg, dt, x0 = presets.electromechanical_config("paper"), 1e-4, [[0.2, 0.0, 0.0]] * 3
+
+        def inner() -> Any:
+            return plants.Electromechanical(faults.AdditiveFault(faults.Abrupt(0.02)))
+
+    sigma = np.array([0.0, 1e-3, 1e-2])
+    fast, slow = NoisyMeasurement(inner(), sigma, seed=3), _NumpyNoise(inner(), sigma, seed=3)
+    assert engine_spec(fast, REF)[1] is not None and engine_spec(slow, REF) == (None, None)
+    a = fxtc.simulate_many(fast, cfg, x0, 0.8 if example == "a" else 0.05, dt, REF,
+                           record_every=1)  # fmt: skip
+    b = fxtc.simulate_many(slow, cfg, x0, 0.8 if example == "a" else 0.05, dt, REF,
+                           record_every=1)  # fmt: skip
+    np.testing.assert_array_equal(a.u, b.u)
+    np.testing.assert_array_equal(a.x, b.x)
+    np.testing.assert_array_equal(a.z, b.z)
+    assert a.u is not None and not np.array_equal(a.u[0], a.u[2])

@@ -1046,6 +1046,9 @@ class _CompiledRuns:
     effort_from : int, optional
         First sample of the window of the total variation and the sum of squares of ``v``
         (default 0: every sample).
+    noise : numpy.ndarray, optional
+        ``(M, N + 1, 3)`` offsets added to the physical state of every run and sample before
+        it is measured (measurement noise; default none).
     """
 
     def __new__(
@@ -1061,6 +1064,7 @@ class _CompiledRuns:
         end: npt.NDArray[np.float64],
         every: int,
         effort_from: int = 0,
+        noise: npt.NDArray[np.float64] | None = None,
     ) -> Self:
         """Take over the bank's controllers and set up the runs.
 
@@ -1088,6 +1092,8 @@ class _CompiledRuns:
             Recording stride.
         effort_from : int, optional
             First sample of the effort window.
+        noise : numpy.ndarray, optional
+            Measurement offsets ``(M, N + 1, 3)``.
 
         Returns
         -------

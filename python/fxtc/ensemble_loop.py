@@ -36,7 +36,7 @@ from fxtc.plants import Electromechanical, ExampleA
 from fxtc.references import Sine
 from fxtc.result import THRESHOLDS
 
-__all__ = ["PlantView", "Spec", "compiled_spec", "run_block"]
+__all__ = ["PlantView", "Spec", "compiled_spec", "engine_spec", "run_block"]
 
 FloatArray = npt.NDArray[np.float64]
 BoolArray = npt.NDArray[np.bool_]
@@ -110,6 +110,9 @@ class Spec:
     compiled: tuple[Any, Any, Any] | None = None
     #: First sample of the window of ``tv_u`` and ``rms_u``.
     effort_from: int = 0
+    #: ``noise(samples, runs, n_x)``: the measurement offsets of a noisy plant that runs
+    #: compiled (:func:`engine_spec`).
+    noise: Callable[[int, int, int], Any] | None = None
 
 
 def _plant_error(err: BaseException, t: float, dt: float) -> tuple[str, str]:
@@ -234,6 +237,35 @@ def compiled_spec(plant: Any, reference: Any) -> tuple[Any, Any, Any] | None:
     return pspec, fspec, ref
 
 
+def engine_spec(
+    plant: Any, reference: Any
+) -> tuple[tuple[Any, Any, Any] | None, Callable[[int, int, int], Any] | None]:
+    """Return the compiled description of :func:`compiled_spec` and a measurement-noise hook.
+
+    A plant with ``measurement_noise(samples, runs, n_x)`` (the ``(runs, samples, n_x)``
+    offsets added to the state before it is measured, drawn as its ``measure_many`` draws
+    them sample by sample) whose ``plant`` compiles runs compiled with those offsets; any
+    other plant is described by :func:`compiled_spec` alone.
+
+    Parameters
+    ----------
+    plant : object
+        The plant of :func:`fxtc.simulate_many`.
+    reference : callable
+        Its reference.
+
+    Returns
+    -------
+    tuple
+        ``(description or None, hook or None)``.
+    """
+    hook = getattr(plant, "measurement_noise", None)
+    if callable(hook):
+        inner = compiled_spec(getattr(plant, "plant", None), reference)
+        return (inner, hook) if inner is not None else (None, None)
+    return compiled_spec(plant, reference), None
+
+
 def _run_compiled(
     spec: Spec, lo: int, hi: int, threads: int | None, compiled: tuple[Any, Any, Any]
 ) -> dict[str, Any]:
@@ -245,9 +277,14 @@ def _run_compiled(
     pspec, fspec, ref = compiled
     end = np.ascontiguousarray(spec.end[lo:hi])
     x0 = np.ascontiguousarray(spec.x0[lo:hi])
+    offsets = None
+    if spec.noise is not None:
+        drawn = np.asarray(spec.noise(steps + 1, m, x0.shape[1]), dtype=np.float64)
+        offsets = np.zeros((m, steps + 1, 3))
+        offsets[:, :, : x0.shape[1]] = drawn
     runs = _fxtc._CompiledRuns(
         bank, pspec, fspec, ref, x0, steps, dt, spec.substeps, end, spec.record_every,
-        spec.effort_from,
+        spec.effort_from, offsets,
     )  # fmt: skip
     chunk = max(1, min(steps + 1, 2_000_000 // max(m, 1)))
     interrupted_at: int | None = None

@@ -12,7 +12,10 @@
 
 use fxtc_core::bank::{Lane, Run};
 use fxtc_core::{Controller, StepError, MAX_ORDER};
-use numpy::{PyArray1, PyArrayMethods, PyReadonlyArray1, PyReadonlyArray2, PyUntypedArrayMethods};
+use numpy::{
+    PyArray1, PyArrayMethods, PyReadonlyArray1, PyReadonlyArray2, PyReadonlyArray3,
+    PyUntypedArrayMethods,
+};
 use pyo3::prelude::*;
 use pyo3::types::{PyDict, PyTuple};
 use rayon::prelude::*;
@@ -33,6 +36,9 @@ struct Sim {
     dt: f64,
     substeps: usize,
     steps: u64,
+    /// Measurement offsets: `3` values per sample `0 ..= steps` of every run, added to the
+    /// physical state before `measure` (empty: none).
+    noise: Vec<f64>,
 }
 
 /// The controller side of a compiled closed loop, and what it keeps of each sample.
@@ -77,6 +83,21 @@ struct Figures {
 }
 
 impl Sim {
+    /// The measured state of run `i` at sample `k`: `measure(x + offset)` with the run's
+    /// measurement offset of that sample, if any (as `x + sigma * noise` in Python).
+    #[inline]
+    fn measured(&self, x: [f64; 3], i: usize, k: u64) -> [f64; 3] {
+        let per_run = self.steps.saturating_add(1);
+        let at = u64::try_from(i)
+            .ok()
+            .and_then(|i| i.checked_mul(per_run)?.checked_add(k)?.checked_mul(3))
+            .and_then(|a| usize::try_from(a).ok());
+        match at.and_then(|a| self.noise.get(a..a.checked_add(3)?)) {
+            Some(&[a, b, c]) => self.plant.measure([x[0] + a, x[1] + b, x[2] + c]),
+            _ => self.plant.measure(x),
+        }
+    }
+
     /// One sampling period of RK4 (as `fxtc.simulation` computes it).
     #[inline]
     fn advance(&self, t: f64, x: [f64; 3], v: f64, i: usize) -> Result<[f64; 3], ()> {
@@ -171,7 +192,7 @@ impl Sim {
         let nx = self.plant.dim();
         for (k, refs) in (k0..k1.min(self.steps + 1)).zip(refs.iter().copied()) {
             let t = k as f64 * self.dt;
-            let xc = self.plant.measure(*x);
+            let xc = self.measured(*x, i, k);
             let u = sink.control(k, t, &xc, refs, self.dt)?;
             let v = self.plant.actuate(u);
             sink.keep(k, x.get(..nx).unwrap_or(x), &xc, refs, u, v);
@@ -208,7 +229,12 @@ fn run4<const N: usize, C: Lane<N>>(
             break;
         }
         let t = k as f64 * sim.dt;
-        let xc = xs.each_ref().map(|x| sim.plant.measure(**x));
+        let mut q = 0;
+        let xc = xs.each_ref().map(|x| {
+            let c = sim.measured(**x, i0 + q, k);
+            q += 1;
+            c
+        });
         let [a, b, c, d] = &mut sinks;
         let n = a.run.lane.order();
         let out = Run::step_group(
@@ -391,7 +417,10 @@ struct Recording {
 #[pymethods]
 impl PyCompiled {
     #[new]
-    #[pyo3(signature = (bank, plant, fault, reference, x0, steps, dt, substeps, end, every, effort_from = 0))]
+    #[pyo3(signature = (
+        bank, plant, fault, reference, x0, steps, dt, substeps, end, every, effort_from = 0,
+        noise = None
+    ))]
     #[allow(clippy::too_many_arguments)]
     fn new(
         py: Python<'_>,
@@ -406,8 +435,23 @@ impl PyCompiled {
         end: PyReadonlyArray1<'_, f64>,
         every: u64,
         effort_from: u64,
+        noise: Option<PyReadonlyArray3<'_, f64>>,
     ) -> PyResult<Self> {
         let m = bank.runs.len();
+        let samples = usize::try_from(steps).ok().and_then(|s| s.checked_add(1));
+        let noise = match noise {
+            None => Vec::new(),
+            Some(arr) if samples.is_some_and(|s| arr.shape() == [m, s, 3]) => {
+                arr.as_array().iter().copied().collect()
+            }
+            Some(_) => {
+                return Err(input_error(
+                    py,
+                    "noise: expected shape (M, steps + 1, 3)",
+                    "noise",
+                ))
+            }
+        };
         let plant = plant_of(plant)?;
         let nx = plant.dim();
         if x0.shape() != [m, nx] {
@@ -459,6 +503,7 @@ impl PyCompiled {
                 dt,
                 substeps: substeps.max(1),
                 steps,
+                noise,
             },
             rec: Recording {
                 end: end.as_array().to_vec(),
@@ -838,6 +883,7 @@ impl PlantRun {
                 dt,
                 substeps: substeps.max(1),
                 steps,
+                noise: Vec::new(),
             },
             x: core::array::from_fn(|d| x0.get(d).copied().unwrap_or(0.0)),
             next: 0,

@@ -75,6 +75,30 @@ class NoisyMeasurement(_PerturbedPlant):
         self.sigma = np.asarray(sigma, dtype=np.float64)
         self._rng = np.random.default_rng(seed)
 
+    def measurement_noise(self, samples: int, runs: int, nx: int) -> FloatArray:
+        """Draw the offsets of `samples` successive measurements at once, for the compiled loop.
+
+        The draws are those :meth:`measure_many` makes, one ``(runs, nx)`` array per sample,
+        so ``X + offsets[:, k]`` is its noisy state of sample ``k``.
+
+        Parameters
+        ----------
+        samples : int
+            Samples (measurements) per run.
+        runs : int
+            Runs.
+        nx : int
+            Physical states.
+
+        Returns
+        -------
+        numpy.ndarray
+            ``(runs, samples, nx)`` offsets ``sigma * N(0, 1)``.
+        """
+        sig = self.sigma.reshape(-1, 1) if self.sigma.ndim else self.sigma
+        out: FloatArray = (sig * self._rng.standard_normal((samples, runs, nx))).transpose(1, 0, 2)
+        return out
+
     @documented
     def measure_many(self, X: FloatArray) -> FloatArray:
         """Noisy measurement in controller coordinates."""
