@@ -36,6 +36,7 @@ from fxtc._docs import shared_parameters
 from fxtc.ensemble_cluster import shard
 from fxtc.ensemble_loop import PlantView as _Plant
 from fxtc.ensemble_loop import Spec as _Spec
+from fxtc.ensemble_loop import compiled_spec as _compiled_spec
 from fxtc.ensemble_loop import engine_spec as _engine_spec
 from fxtc.ensemble_loop import run_block as _run_block
 from fxtc.errors import ConfigError
@@ -328,7 +329,7 @@ def _prepare(
     if bounds_t is not None and len(bounds_t) != nx:
         bounds_t = None
     stop = threading.Event()
-    compiled, noise = _engine_spec(plant, reference)
+    compiled, noise = _engine_spec(plant, reference, _compiled_spec)
     spec = _Spec(
         plant=wrapped,
         raw_plant=plant,

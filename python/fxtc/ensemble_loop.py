@@ -238,7 +238,7 @@ def compiled_spec(plant: Any, reference: Any) -> tuple[Any, Any, Any] | None:
 
 
 def engine_spec(
-    plant: Any, reference: Any
+    plant: Any, reference: Any, describe: Callable[[Any, Any], Any] | None = None
 ) -> tuple[tuple[Any, Any, Any] | None, Callable[[int, int, int], Any] | None]:
     """Return the compiled description of :func:`compiled_spec` and a measurement-noise hook.
 
@@ -253,17 +253,20 @@ def engine_spec(
         The plant of :func:`fxtc.simulate_many`.
     reference : callable
         Its reference.
+    describe : callable, optional
+        The describing function (default :func:`compiled_spec`).
 
     Returns
     -------
     tuple
         ``(description or None, hook or None)``.
     """
+    describe = describe or compiled_spec
     hook = getattr(plant, "measurement_noise", None)
     if callable(hook):
-        inner = compiled_spec(getattr(plant, "plant", None), reference)
+        inner = describe(getattr(plant, "plant", None), reference)
         return (inner, hook) if inner is not None else (None, None)
-    return compiled_spec(plant, reference), None
+    return describe(plant, reference), None
 
 
 def _run_compiled(
