@@ -9,10 +9,11 @@ right-hand side ``rhs_many(t, X, U)``. The sampled-data semantics are those of
 RK4 steps per period; run ``i`` gives the same samples, to the last bit, as ``simulate`` of
 run ``i``.
 
-Metrics are computed online (peaks, last exit from a band, margins), so memory is O(M)
-unless ``record_every`` asks for trajectories. A run that fails (barrier violation,
-numerical error, plant error) stops alone; the others go on. Runs are independent, so the
-result does not depend on the thread count or on how the runs are split into blocks.
+Metrics are computed online (peaks, last exit from a band, margins, total variation and
+RMS of the input), so memory is O(M) unless ``record_every`` asks for trajectories. A run
+that fails (barrier violation, numerical error, plant error) stops alone; the others go on.
+Runs are independent, so the result does not depend on the thread count or on how the runs
+are split into blocks.
 """
 
 from __future__ import annotations
@@ -31,6 +32,8 @@ import numpy.typing as npt
 from fxtc import _checks, _fxtc
 from fxtc._docs import shared_parameters
 from fxtc.ensemble_cluster import shard
+from fxtc.ensemble_compiled import compiled_spec as _compiled_spec
+from fxtc.ensemble_compiled import engine_spec as _engine_spec
 from fxtc.ensemble_inputs import (  # noqa: F401  # the field names are re-exported
     BASELINE_KINDS,
     BASELINE_LIST_FIELDS,
@@ -38,6 +41,7 @@ from fxtc.ensemble_inputs import (  # noqa: F401  # the field names are re-expor
     SCALAR_FIELDS,
     check_client,
     config_of,
+    effort_sample,
     memory_estimate,
     per_run,
     read_overrides,
@@ -48,7 +52,6 @@ from fxtc.ensemble_inputs import (  # noqa: F401  # the field names are re-expor
 )
 from fxtc.ensemble_loop import PlantView as _Plant
 from fxtc.ensemble_loop import Spec as _Spec
-from fxtc.ensemble_loop import compiled_spec as _compiled_spec
 from fxtc.ensemble_loop import run_block as _run_block
 from fxtc.ensemble_table import METRIC_COLUMNS, missing_rows, warn_failures
 from fxtc.errors import ConfigError
@@ -72,9 +75,11 @@ class EnsembleResult:
         one column per overridden entry (``c1_1``, ``alpha``, ...), ``max_abs_z1``,
         ``max_abs_z1_1s_to_fault``, ``max_abs_z1_after_fault``, ``t_c_0.05``, ``t_c_0.02``,
         ``t_c_0.01``, ``u_min``, ``u_max``, ``state_margin_min``, ``barrier_margin_min``,
-        ``violation`` (``None`` or the error's text), ``violation_stage``, ``violation_k``
-        and ``finite``. The definitions are those of
-        :meth:`fxtc.SimulationResult.metrics`; a figure over an empty window is NaN.
+        ``violation`` (``None`` or the error's text), ``violation_stage``, ``violation_k``,
+        ``finite``, ``tv_u`` and ``rms_u``. The definitions are those of
+        :meth:`fxtc.SimulationResult.metrics`; ``tv_u`` is ``sum |u_k - u_(k-1)|`` and
+        ``rms_u`` is ``sqrt(mean u_k^2)`` over the samples ``t_k >= effort_from`` of the
+        physical input; a figure over an empty window is NaN.
     ok : numpy.ndarray
         ``(M,)`` bool: the run reached ``t_end`` without an error.
     complete : bool
@@ -172,6 +177,7 @@ def _prepare(
     overrides: Mapping[str, npt.ArrayLike] | None,
     record_every: int,
     threads: int | None,
+    effort_from: float = 0.0,
 ) -> tuple[_Spec, dict[str, FloatArray], dict[str, Any]]:
     """Check the other inputs and build the shared description of the runs (nothing runs).
 
@@ -191,7 +197,8 @@ def _prepare(
     flat, columns = read_overrides(overrides, cfg, m)
     onset = _onset(plant) if T0 is None else T0
     end = np.full(m, np.inf) if onset is None else per_run(onset, m, "T0")
-    compiled = _compiled_spec(plant, reference)
+    effort_k = effort_sample(effort_from, dt)
+    compiled, noise = _engine_spec(plant, reference, _compiled_spec)
     # Validates the configuration and every override before anything runs.
     n = int(_fxtc._ControllerBank(cfg, m, flat or None, 1).order)
     bounds = getattr(plant, "state_bounds", None)
@@ -215,6 +222,8 @@ def _prepare(
         bounds=bounds_t,
         stop=threading.Event(),
         compiled=compiled,
+        effort_from=effort_k,
+        noise=noise,
     )
     meta = {"t_end": t_end, "cfg": cfg, "substeps": substeps, "threads": threads}
     return spec, columns, meta
@@ -261,6 +270,7 @@ def simulate_many(
     memory_limit: float | None = None,
     client: Any = None,
     block_size: int = 1024,
+    effort_from: float = 0.0,
 ) -> EnsembleResult:
     """Run ``M`` closed loops of one plant and one controller configuration.
 
@@ -300,6 +310,9 @@ def simulate_many(
         optional dependency: ``pip install "fxtc[distributed]"``.
     block_size : int, optional
         Runs per dask task with ``client`` (default 1024); the table does not depend on it.
+    effort_from : float, optional
+        Start of the window of the ``tv_u`` and ``rms_u`` metrics [s] (default 0: every
+        sample).
 
     Returns
     -------
@@ -340,7 +353,8 @@ def simulate_many(
     return _simulate_many(
         plant, controller, x0, t_end, dt, reference, T0=T0, overrides=overrides,
         record_every=record_every, threads=threads, progress=progress, substeps=substeps,
-        memory_limit=memory_limit, client=client, block_size=block_size, warn=True,
+        memory_limit=memory_limit, client=client, block_size=block_size,
+        effort_from=effort_from, warn=True,
     )  # fmt: skip
 
 
@@ -366,13 +380,14 @@ def _simulate_many(
     memory_limit: float | None = None,
     client: Any = None,
     block_size: int = 1024,
+    effort_from: float = 0.0,
     warn: bool = True,
 ) -> EnsembleResult:
     """Run :func:`simulate_many`; ``warn`` says whether to warn of runs failing alike."""
     cfg = _config_of(controller)
     view = x0_view(x0)
     grid = sample_count(t_end, dt, substeps)
-    compiled = _compiled_spec(plant, reference) is not None
+    compiled = _engine_spec(plant, reference, _compiled_spec)[0] is not None
     _check_size(view, cfg, grid, record_every, memory_limit, compiled, threads)
     spec, columns, meta = _prepare(
         plant,
@@ -384,8 +399,10 @@ def _simulate_many(
         overrides=overrides,
         record_every=record_every,
         threads=threads,
+        effort_from=effort_from,
     )
     if client is not None:
+        meta["effort_from"] = effort_from
         try:
             block_size = _checks.integer(block_size, "block_size", minimum=1)
         except TypeError as err:
@@ -468,6 +485,7 @@ def _on_cluster(
     """Run the checked runs of ``spec`` on a dask cluster (metrics only)."""
     arguments = {"plant": plant, "controller": meta["cfg"], "t_end": meta["t_end"], "dt": spec.dt}
     arguments.update(reference=spec.reference, T0=T0, overrides=overrides, substeps=spec.substeps)
+    arguments["effort_from"] = meta["effort_from"]
     frame, complete = shard(
         _simulate_block,
         client,

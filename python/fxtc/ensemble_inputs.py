@@ -9,6 +9,7 @@ from the shapes alone, before ``x0`` is copied.
 
 from __future__ import annotations
 
+import math
 from collections.abc import Mapping, Sequence
 from typing import Any
 
@@ -25,6 +26,7 @@ __all__ = [
     "SCALAR_FIELDS",
     "check_client",
     "config_of",
+    "effort_sample",
     "memory_estimate",
     "per_run",
     "read_overrides",
@@ -189,6 +191,27 @@ def _width(cfg: Mapping[str, Any], name: str) -> int:
 def widths(cfg: Mapping[str, Any], names: Sequence[str]) -> dict[str, int]:
     """Return the values per run of each overridden field."""
     return {k: (1 if k in SCALAR_FIELDS else _width(cfg, k)) for k in names}
+
+
+def effort_sample(effort_from: object, dt: float) -> int:
+    """Return the first sample ``k`` with ``k dt >= effort_from`` (to a relative 1e-9).
+
+    Parameters
+    ----------
+    effort_from : float
+        Start of the window of ``tv_u`` and ``rms_u`` [s], ``>= 0``.
+    dt : float
+        The sampling period [s].
+
+    Returns
+    -------
+    int
+        The first sample of the window.
+    """
+    value = _checks.finite(effort_from, "effort_from")
+    if not value >= 0.0:
+        raise _checks.fail("effort_from", value, "must be >= 0")
+    return max(0, math.ceil(value / dt - 1e-9))
 
 
 def per_run(value: object, m: int, name: str) -> FloatArray:

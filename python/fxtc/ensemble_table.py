@@ -35,6 +35,8 @@ METRIC_COLUMNS = (
     "violation_stage",
     "violation_k",
     "finite",
+    "tv_u",
+    "rms_u",
 )
 
 
