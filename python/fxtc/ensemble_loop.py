@@ -2,9 +2,11 @@
 
 :func:`run_block` advances the runs ``lo .. hi - 1`` of a :class:`Spec` to the end. The
 compiled loop (``fxtc._fxtc._CompiledRuns``) covers :class:`fxtc.ExampleA` and
-:class:`fxtc.Electromechanical` with the fault models of :mod:`fxtc.faults` and a
-:class:`fxtc.references.Sine` reference (:func:`compiled_spec`); every other plant goes
-through its ``rhs_many`` in the NumPy loop. Both give the same bits.
+:class:`fxtc.Electromechanical` with the fault models of :mod:`fxtc.faults` (saturation
+included) and a :class:`fxtc.references.Sine` reference (:func:`compiled_spec`), and such a
+plant seen through assumed coordinates or a noisy measurement (:func:`engine_spec`); every
+other plant goes through its ``rhs_many`` in the NumPy loop. Both give the same bits, and
+both compute the effort metrics (``tv_u``, ``rms_u``) online.
 """
 
 from __future__ import annotations
