@@ -317,6 +317,9 @@ def _prepare(
     effort_k = _effort_sample(effort_from, dt)
     K = steps // record_every + 1 if record_every else 0
     record_bytes = float(m) * K * (nx + 1 + max(n, 1)) * 8.0
+    compiled, noise = _engine_spec(plant, reference, _compiled_spec)
+    # Measurement offsets of a noisy compiled plant: drawn, padded and copied (9 per sample).
+    record_bytes += 0.0 if noise is None else float(m) * (steps + 1) * 9 * 8.0
     check_memory(
         float(m) * _RUN_BYTES + record_bytes,
         f"simulate_many: M = {m} runs, record_every = {record_every}",
@@ -329,7 +332,6 @@ def _prepare(
     if bounds_t is not None and len(bounds_t) != nx:
         bounds_t = None
     stop = threading.Event()
-    compiled, noise = _engine_spec(plant, reference, _compiled_spec)
     spec = _Spec(
         plant=wrapped,
         raw_plant=plant,
