@@ -156,13 +156,7 @@ class EnsembleResult:
 
 
 # ---------------------------------------------------------------------------------- inputs
-_config_of = config_of
 _read_x0 = read_x0
-
-
-def _onset(plant: Any) -> object | None:
-    fault = getattr(plant, "fault", None)
-    return None if fault is None else getattr(fault, "onset", None)
 
 
 # ---------------------------------------------------------------------------------- public
@@ -181,7 +175,7 @@ def _prepare(
 ) -> tuple[_Spec, dict[str, FloatArray], dict[str, Any]]:
     """Check the other inputs and build the shared description of the runs (nothing runs).
 
-    ``cfg`` comes from :func:`_config_of`, ``X0`` from :func:`_read_x0` and ``grid`` (``steps,
+    ``cfg`` comes from :func:`config_of`, ``X0`` from :func:`_read_x0` and ``grid`` (``steps,
     t_end, dt, substeps``) from :func:`fxtc.simulation.sample_count`; the other arguments
     are those of :func:`simulate_many` (which holds their defaults). ``threads`` is the
     count of :func:`fxtc._checks.thread_count`.
@@ -195,7 +189,7 @@ def _prepare(
     wrapped = _Plant(plant)
     check_runs(plant, m, nx)
     flat, columns = read_overrides(overrides, cfg, m)
-    onset = _onset(plant) if T0 is None else T0
+    onset = getattr(getattr(plant, "fault", None), "onset", None) if T0 is None else T0
     end = np.full(m, np.inf) if onset is None else per_run(onset, m, "T0")
     effort_k = effort_sample(effort_from, dt)
     compiled, noise = _engine_spec(plant, reference, _compiled_spec)
@@ -237,8 +231,12 @@ def _check_size(
     memory_limit: float | None,
     compiled: bool,
     threads: object,
+    noisy: bool = False,
 ) -> None:
-    """Check the memory estimate from the shapes, before ``x0`` is copied or broadcast."""
+    """Check the memory estimate from the shapes, before ``x0`` is copied or broadcast.
+
+    ``noisy``: a noisy compiled plant (9 drawn, padded and copied offsets per run and sample).
+    """
     m, nx = view.shape
     order = cfg.get("order")
     n = order if isinstance(order, int) and not isinstance(order, bool) else nx
@@ -246,7 +244,8 @@ def _check_size(
     copy = 0 if view.dtype == np.float64 and view.flags.c_contiguous else 8 * m * nx
     workers = len(_blocks(m, _checks.thread_count(threads, "threads", m), compiled))
     check_memory(
-        memory_estimate(m, nx, n, grid[0], every, compiled, copy, workers),
+        memory_estimate(m, nx, n, grid[0], every, compiled, copy, workers)
+        + (72.0 * m * (grid[0] + 1) if noisy else 0.0),
         f"simulate_many: M = {m} runs, record_every = {every}",
         memory_limit,
     )
@@ -384,11 +383,12 @@ def _simulate_many(
     warn: bool = True,
 ) -> EnsembleResult:
     """Run :func:`simulate_many`; ``warn`` says whether to warn of runs failing alike."""
-    cfg = _config_of(controller)
+    cfg = config_of(controller)
     view = x0_view(x0)
     grid = sample_count(t_end, dt, substeps)
-    compiled = _engine_spec(plant, reference, _compiled_spec)[0] is not None
-    _check_size(view, cfg, grid, record_every, memory_limit, compiled, threads)
+    described, noise = _engine_spec(plant, reference, _compiled_spec)
+    compiled = described is not None
+    _check_size(view, cfg, grid, record_every, memory_limit, compiled, threads, noise is not None)
     spec, columns, meta = _prepare(
         plant,
         cfg,
