@@ -13,7 +13,7 @@ import numpy as np
 import pytest
 from fxtc import faults, plants, presets
 from fxtc.claims.robustness import MismatchedCoordinates, NoisyMeasurement
-from fxtc.ensemble_loop import compiled_spec, engine_spec
+from fxtc.ensemble_compiled import compiled_spec, engine_spec
 from fxtc.simulation import Sine
 
 REF = Sine(0.5, 1.0)
@@ -65,18 +65,23 @@ def test_a_bad_effort_window_is_refused() -> None:
         )  # fmt: skip
 
 
-def test_a_saturated_actuator_runs_compiled_with_the_numpy_bits() -> None:
+def test_a_saturated_actuator_runs_compiled_with_the_numpy_bits(
+    monkeypatch: pytest.MonkeyPatch,
+) -> None:
     def fault() -> Any:
         limit = np.array([5.0, 15.0, np.inf])
         return faults.CompositeFault(
             faults.AdditiveFault(faults.Abrupt(0.5)), faults.Saturation(limit, T0=0.2)
         )
 
-    fast, slow = plants.ExampleA(fault()), _NotCompiledA(fault())
-    assert compiled_spec(fast, REF) is not None and compiled_spec(slow, REF) is None
+    fast, slow = plants.ExampleA(fault()), plants.ExampleA(fault())
+    assert compiled_spec(fast, REF) is not None
     x0 = np.array([[0.2, -0.3]] * 3)
     cfg = presets.example_a_config("compensated")
     a = fxtc.simulate_many(fast, cfg, x0, 1.0, 1e-3, REF, record_every=1)
+    # The per-run limit is sliced only in fxtc's own plants, so the NumPy loop is forced by
+    # describing no plant as compiled (a user subclass with a per-run array is refused).
+    monkeypatch.setattr(fxtc.ensemble, "_compiled_spec", lambda plant, reference: None)
     b = fxtc.simulate_many(slow, cfg, x0, 1.0, 1e-3, REF, record_every=1)
     np.testing.assert_array_equal(a.u, b.u)
     np.testing.assert_array_equal(a.x, b.x)
@@ -99,14 +104,10 @@ def test_assumed_coordinates_run_compiled_with_the_numpy_bits() -> None:
     assert compiled_spec(two, REF) is None  # per-run factors: the NumPy loop
 
 
-class _NumpyNoise(NoisyMeasurement):
-    """The same noisy plant through the NumPy loop (no compiled noise hook)."""
-
-    measurement_noise = None  # type: ignore[assignment]
-
-
 @pytest.mark.parametrize("example", ["a", "em"])
-def test_measurement_noise_runs_compiled_with_the_numpy_draws(example: str) -> None:
+def test_measurement_noise_runs_compiled_with_the_numpy_draws(
+    example: str, monkeypatch: pytest.MonkeyPatch
+) -> None:
     if example == "a":
         cfg, dt, x0 = presets.example_a_config("compensated"), 1e-3, [[0.2, -0.3]] * 3
 
@@ -119,10 +120,13 @@ def test_measurement_noise_runs_compiled_with_the_numpy_draws(example: str) -> N
             return plants.Electromechanical(faults.AdditiveFault(faults.Abrupt(0.02)))
 
     sigma = np.array([0.0, 1e-3, 1e-2])
-    fast, slow = NoisyMeasurement(inner(), sigma, seed=3), _NumpyNoise(inner(), sigma, seed=3)
-    assert engine_spec(fast, REF)[1] is not None and engine_spec(slow, REF) == (None, None)
+    fast, slow = NoisyMeasurement(inner(), sigma, seed=3), NoisyMeasurement(inner(), sigma, seed=3)
+    assert engine_spec(fast, REF)[1] is not None
     a = fxtc.simulate_many(fast, cfg, x0, 0.8 if example == "a" else 0.05, dt, REF,
                            record_every=1)  # fmt: skip
+    # The same noisy plant through the NumPy loop: no compiled noise hook.
+    monkeypatch.setattr(NoisyMeasurement, "measurement_noise", None)
+    assert engine_spec(slow, REF) == (None, None)
     b = fxtc.simulate_many(slow, cfg, x0, 0.8 if example == "a" else 0.05, dt, REF,
                            record_every=1)  # fmt: skip
     np.testing.assert_array_equal(a.u, b.u)
