@@ -9,10 +9,11 @@ right-hand side ``rhs_many(t, X, U)``. The sampled-data semantics are those of
 RK4 steps per period; run ``i`` gives the same samples, to the last bit, as ``simulate`` of
 run ``i``.
 
-Metrics are computed online (peaks, last exit from a band, margins), so memory is O(M)
-unless ``record_every`` asks for trajectories. A run that fails (barrier violation,
-numerical error, plant error) stops alone; the others go on. Runs are independent, so the
-result does not depend on the thread count or on how the runs are split into blocks.
+Metrics are computed online (peaks, last exit from a band, margins, total variation and
+RMS of the input), so memory is O(M) unless ``record_every`` asks for trajectories. A run
+that fails (barrier violation, numerical error, plant error) stops alone; the others go on.
+Runs are independent, so the result does not depend on the thread count or on how the runs
+are split into blocks.
 """
 
 from __future__ import annotations
@@ -31,6 +32,8 @@ import numpy.typing as npt
 from fxtc import _checks, _fxtc
 from fxtc._docs import shared_parameters
 from fxtc.ensemble_cluster import shard
+from fxtc.ensemble_compiled import compiled_spec as _compiled_spec
+from fxtc.ensemble_compiled import engine_spec as _engine_spec
 from fxtc.ensemble_inputs import (  # noqa: F401  # the field names are re-exported
     BASELINE_KINDS,
     BASELINE_LIST_FIELDS,
@@ -38,6 +41,7 @@ from fxtc.ensemble_inputs import (  # noqa: F401  # the field names are re-expor
     SCALAR_FIELDS,
     check_client,
     config_of,
+    effort_sample,
     memory_estimate,
     per_run,
     read_overrides,
@@ -48,7 +52,6 @@ from fxtc.ensemble_inputs import (  # noqa: F401  # the field names are re-expor
 )
 from fxtc.ensemble_loop import PlantView as _Plant
 from fxtc.ensemble_loop import Spec as _Spec
-from fxtc.ensemble_loop import compiled_spec as _compiled_spec
 from fxtc.ensemble_loop import run_block as _run_block
 from fxtc.ensemble_table import METRIC_COLUMNS, missing_rows, warn_failures
 from fxtc.errors import ConfigError
@@ -72,9 +75,11 @@ class EnsembleResult:
         one column per overridden entry (``c1_1``, ``alpha``, ...), ``max_abs_z1``,
         ``max_abs_z1_1s_to_fault``, ``max_abs_z1_after_fault``, ``t_c_0.05``, ``t_c_0.02``,
         ``t_c_0.01``, ``u_min``, ``u_max``, ``state_margin_min``, ``barrier_margin_min``,
-        ``violation`` (``None`` or the error's text), ``violation_stage``, ``violation_k``
-        and ``finite``. The definitions are those of
-        :meth:`fxtc.SimulationResult.metrics`; a figure over an empty window is NaN.
+        ``violation`` (``None`` or the error's text), ``violation_stage``, ``violation_k``,
+        ``finite``, ``tv_u`` and ``rms_u``. The definitions are those of
+        :meth:`fxtc.SimulationResult.metrics`; ``tv_u`` is ``sum |u_k - u_(k-1)|`` and
+        ``rms_u`` is ``sqrt(mean u_k^2)`` over the samples ``t_k >= effort_from`` of the
+        physical input; a figure over an empty window is NaN.
     ok : numpy.ndarray
         ``(M,)`` bool: the run reached ``t_end`` without an error.
     complete : bool
@@ -151,13 +156,7 @@ class EnsembleResult:
 
 
 # ---------------------------------------------------------------------------------- inputs
-_config_of = config_of
 _read_x0 = read_x0
-
-
-def _onset(plant: Any) -> object | None:
-    fault = getattr(plant, "fault", None)
-    return None if fault is None else getattr(fault, "onset", None)
 
 
 # ---------------------------------------------------------------------------------- public
@@ -172,10 +171,11 @@ def _prepare(
     overrides: Mapping[str, npt.ArrayLike] | None,
     record_every: int,
     threads: int | None,
+    effort_from: float = 0.0,
 ) -> tuple[_Spec, dict[str, FloatArray], dict[str, Any]]:
     """Check the other inputs and build the shared description of the runs (nothing runs).
 
-    ``cfg`` comes from :func:`_config_of`, ``X0`` from :func:`_read_x0` and ``grid`` (``steps,
+    ``cfg`` comes from :func:`config_of`, ``X0`` from :func:`_read_x0` and ``grid`` (``steps,
     t_end, dt, substeps``) from :func:`fxtc.simulation.sample_count`; the other arguments
     are those of :func:`simulate_many` (which holds their defaults). ``threads`` is the
     count of :func:`fxtc._checks.thread_count`.
@@ -189,9 +189,10 @@ def _prepare(
     wrapped = _Plant(plant)
     check_runs(plant, m, nx)
     flat, columns = read_overrides(overrides, cfg, m)
-    onset = _onset(plant) if T0 is None else T0
+    onset = getattr(getattr(plant, "fault", None), "onset", None) if T0 is None else T0
     end = np.full(m, np.inf) if onset is None else per_run(onset, m, "T0")
-    compiled = _compiled_spec(plant, reference)
+    effort_k = effort_sample(effort_from, dt)
+    compiled, noise = _engine_spec(plant, reference, _compiled_spec)
     # Validates the configuration and every override before anything runs.
     n = int(_fxtc._ControllerBank(cfg, m, flat or None, 1).order)
     bounds = getattr(plant, "state_bounds", None)
@@ -215,6 +216,8 @@ def _prepare(
         bounds=bounds_t,
         stop=threading.Event(),
         compiled=compiled,
+        effort_from=effort_k,
+        noise=noise,
     )
     meta = {"t_end": t_end, "cfg": cfg, "substeps": substeps, "threads": threads}
     return spec, columns, meta
@@ -228,8 +231,12 @@ def _check_size(
     memory_limit: float | None,
     compiled: bool,
     threads: object,
+    noisy: bool = False,
 ) -> None:
-    """Check the memory estimate from the shapes, before ``x0`` is copied or broadcast."""
+    """Check the memory estimate from the shapes, before ``x0`` is copied or broadcast.
+
+    ``noisy``: a noisy compiled plant (9 drawn, padded and copied offsets per run and sample).
+    """
     m, nx = view.shape
     order = cfg.get("order")
     n = order if isinstance(order, int) and not isinstance(order, bool) else nx
@@ -237,7 +244,8 @@ def _check_size(
     copy = 0 if view.dtype == np.float64 and view.flags.c_contiguous else 8 * m * nx
     workers = len(_blocks(m, _checks.thread_count(threads, "threads", m), compiled))
     check_memory(
-        memory_estimate(m, nx, n, grid[0], every, compiled, copy, workers),
+        memory_estimate(m, nx, n, grid[0], every, compiled, copy, workers)
+        + (72.0 * m * (grid[0] + 1) if noisy else 0.0),
         f"simulate_many: M = {m} runs, record_every = {every}",
         memory_limit,
     )
@@ -261,6 +269,7 @@ def simulate_many(
     memory_limit: float | None = None,
     client: Any = None,
     block_size: int = 1024,
+    effort_from: float = 0.0,
 ) -> EnsembleResult:
     """Run ``M`` closed loops of one plant and one controller configuration.
 
@@ -300,6 +309,9 @@ def simulate_many(
         optional dependency: ``pip install "fxtc[distributed]"``.
     block_size : int, optional
         Runs per dask task with ``client`` (default 1024); the table does not depend on it.
+    effort_from : float, optional
+        Start of the window of the ``tv_u`` and ``rms_u`` metrics [s] (default 0: every
+        sample).
 
     Returns
     -------
@@ -340,7 +352,8 @@ def simulate_many(
     return _simulate_many(
         plant, controller, x0, t_end, dt, reference, T0=T0, overrides=overrides,
         record_every=record_every, threads=threads, progress=progress, substeps=substeps,
-        memory_limit=memory_limit, client=client, block_size=block_size, warn=True,
+        memory_limit=memory_limit, client=client, block_size=block_size,
+        effort_from=effort_from, warn=True,
     )  # fmt: skip
 
 
@@ -366,14 +379,16 @@ def _simulate_many(
     memory_limit: float | None = None,
     client: Any = None,
     block_size: int = 1024,
+    effort_from: float = 0.0,
     warn: bool = True,
 ) -> EnsembleResult:
     """Run :func:`simulate_many`; ``warn`` says whether to warn of runs failing alike."""
-    cfg = _config_of(controller)
+    cfg = config_of(controller)
     view = x0_view(x0)
     grid = sample_count(t_end, dt, substeps)
-    compiled = _compiled_spec(plant, reference) is not None
-    _check_size(view, cfg, grid, record_every, memory_limit, compiled, threads)
+    described, noise = _engine_spec(plant, reference, _compiled_spec)
+    compiled = described is not None
+    _check_size(view, cfg, grid, record_every, memory_limit, compiled, threads, noise is not None)
     spec, columns, meta = _prepare(
         plant,
         cfg,
@@ -384,8 +399,10 @@ def _simulate_many(
         overrides=overrides,
         record_every=record_every,
         threads=threads,
+        effort_from=effort_from,
     )
     if client is not None:
+        meta["effort_from"] = effort_from
         try:
             block_size = _checks.integer(block_size, "block_size", minimum=1)
         except TypeError as err:
@@ -468,6 +485,7 @@ def _on_cluster(
     """Run the checked runs of ``spec`` on a dask cluster (metrics only)."""
     arguments = {"plant": plant, "controller": meta["cfg"], "t_end": meta["t_end"], "dt": spec.dt}
     arguments.update(reference=spec.reference, T0=T0, overrides=overrides, substeps=spec.substeps)
+    arguments["effort_from"] = meta["effort_from"]
     frame, complete = shard(
         _simulate_block,
         client,

@@ -43,7 +43,7 @@ from fxtc import _checks, _fxtc
 from fxtc._docs import shared_parameters
 from fxtc._memory import available_memory as _available_memory
 from fxtc._memory import limit_value as _limit_value
-from fxtc.ensemble_loop import compiled_spec
+from fxtc.ensemble_compiled import compiled_spec
 from fxtc.errors import BarrierViolation, ConfigError, FxtcError, FxtcWarning, NumericalError
 from fxtc.plants import plant_actuate, plant_measure, plant_rhs
 from fxtc.protocol import StepController
@@ -83,7 +83,7 @@ MAX_SUBSTEPS = 10_000
 MAX_SAMPLES = 10**12
 
 #: Whether :func:`simulate` runs a :class:`fxtc.Controller` on a compiled plant (see
-#: :func:`fxtc.ensemble_loop.compiled_spec`) in the compiled loop; ``False`` forces the Python
+#: :func:`fxtc.ensemble_compiled.compiled_spec`) in the compiled loop; ``False`` forces the Python
 #: loop (the tests compare both; they give the same bits).
 _COMPILED = True
 
@@ -260,7 +260,7 @@ def _compiled(plant: Any, controller: Any, reference: Any, nx: int) -> tuple[Any
 
     The compiled loop runs a :class:`fxtc.Controller` (not a controller of the
     :class:`fxtc.StepController` protocol in Python) on a plant of
-    :func:`fxtc.ensemble_loop.compiled_spec` with scalar fault parameters and ``x0`` of the
+    :func:`fxtc.ensemble_compiled.compiled_spec` with scalar fault parameters and ``x0`` of the
     plant's dimension.
     """
     if not _COMPILED or not isinstance(controller, _fxtc.Controller):
