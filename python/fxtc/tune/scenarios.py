@@ -169,12 +169,9 @@ def _with_fault(plant: Any, fault: Any) -> Any:
 def _run_metrics(res: Any, t_from: float) -> dict[str, FloatArray]:
     m = res.metrics
     ok = np.asarray(res.ok, dtype=bool)
-    u = np.asarray(res.u, dtype=np.float64)
-    k0 = int(np.searchsorted(np.asarray(res.t), t_from - 1e-12))
     span = max(res.t_end - t_from, res.dt)
-    tail = u[:, k0:]
-    tv = np.sum(np.abs(np.diff(tail, axis=1)), axis=1) / span
-    rms = np.sqrt(np.mean(tail * tail, axis=1)) if tail.shape[1] else np.full(len(ok), np.nan)
+    tv = m["tv_u"].to_numpy(dtype=np.float64) / span
+    rms = m["rms_u"].to_numpy(dtype=np.float64)
     peak = np.maximum(np.abs(m["u_min"].to_numpy()), np.abs(m["u_max"].to_numpy()))
     # a plant without state bounds has no state margin (NaN): the barrier margin then decides
     margin = np.fmin(
@@ -261,9 +258,9 @@ def evaluate(
             Sine(amp, om),
             T0=T0,
             overrides=ovr or None,
-            record_every=1,
             threads=threads,
             progress=False,
+            effort_from=t_from,
         )
         for name, values in _run_metrics(res, t_from).items():
             out[name][:, cols] = values.reshape(P, reps)
