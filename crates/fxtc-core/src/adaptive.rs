@@ -11,24 +11,26 @@
 //! with [`crate::StepError::DtTooLarge`], and `Theta_hat_i >= 0` holds after every step as it
 //! does for `theta0` and an imported state.
 
+use crate::real::Real;
+
 /// `Theta_hat_dot` given `adapt_gain = gamma/(2 a^2)` and `leak = 2 r`.
 ///
 /// ```
 /// use fxtc_core::adaptive::theta_hat_dot;
 /// // gamma = 150, a = 1 -> gain 75; r = 0.01 -> leak 0.02.
-/// let d = theta_hat_dot(75.0, 0.02, 2.0, 0.5, 0.1);
+/// let d = theta_hat_dot(75.0_f64, 0.02, 2.0, 0.5, 0.1);
 /// assert!((d - (75.0 * 4.0 * 0.5 - 0.02 * 0.1)).abs() < 1e-12);
 /// ```
 #[inline]
 #[must_use]
-pub fn theta_hat_dot(adapt_gain: f64, leak: f64, xi: f64, p: f64, theta_hat: f64) -> f64 {
+pub fn theta_hat_dot<T: Real>(adapt_gain: T, leak: T, xi: T, p: T, theta_hat: T) -> T {
     adapt_gain * xi * xi * p - leak * theta_hat
 }
 
 /// One explicit Euler step of the estimate.
 #[inline]
 #[must_use]
-pub fn euler(theta_hat: f64, theta_hat_dot: f64, dt: f64) -> f64 {
+pub fn euler<T: Real>(theta_hat: T, theta_hat_dot: T, dt: T) -> T {
     theta_hat + dt * theta_hat_dot
 }
 

@@ -22,17 +22,18 @@
 //! of four `pow` calls.
 
 use crate::math;
+use crate::real::Real;
 
 /// Sign function with `sgn(0) = 0` (and `sgn(-0.0) = 0`); NaN maps to NaN.
 #[inline]
 #[must_use]
-pub fn sgn(z: f64) -> f64 {
-    if z > 0.0 {
-        1.0
-    } else if z < 0.0 {
-        -1.0
+pub fn sgn<T: Real>(z: T) -> T {
+    if z > T::ZERO {
+        T::ONE
+    } else if z < T::ZERO {
+        -T::ONE
     } else {
-        z * 0.0
+        z * T::ZERO
     }
 }
 
@@ -47,27 +48,28 @@ pub fn sgn(z: f64) -> f64 {
 /// ```
 #[inline]
 #[must_use]
-pub fn sig_pow(z: f64, p: f64) -> f64 {
-    sgn(z) * math::powf(z.abs(), p)
+pub fn sig_pow<T: Real>(z: T, p: T) -> T {
+    sgn(z) * z.abs().powf(p)
 }
 
 /// `x^e` for `x >= 0`, specialised at construction: a whole `e` uses multiplications only.
 #[derive(Clone, Copy, Debug, PartialEq)]
-pub enum Exponent {
+pub enum Exponent<T: Real = f64> {
     /// `e` is a whole number in `0..=64`.
     Whole(u32),
     /// Any other real `e`, evaluated as `exp(e ln x)` (exact `0` at `x = 0` for `e > 0`).
-    Real(f64),
+    Real(T),
 }
 
-impl Exponent {
+impl<T: Real> Exponent<T> {
     /// Classifies `e`.
     #[must_use]
-    pub fn new(e: f64) -> Self {
-        if (0.0..=64.0).contains(&e) && e == libm::floor(e) {
+    pub fn new(e: T) -> Self {
+        let whole = e.to_f64();
+        if (0.0..=64.0).contains(&whole) && whole == libm::floor(whole) {
             // Exact: `e` is a whole number in 0..=64.
             #[allow(clippy::cast_possible_truncation, clippy::cast_sign_loss)]
-            Self::Whole(e as u32)
+            Self::Whole(whole as u32)
         } else {
             Self::Real(e)
         }
@@ -76,44 +78,44 @@ impl Exponent {
     /// `x^e` given `x >= 0` and `ln_x = ln(x)`.
     #[inline]
     #[must_use]
-    pub fn eval(self, x: f64, ln_x: f64) -> f64 {
+    pub fn eval(self, x: T, ln_x: T) -> T {
         match self {
             // The paper's beta = 2 (2 beta - 1 = 3) first, with a single test.
             Self::Whole(3) => x * (x * x),
             Self::Whole(m) => math::powu(x, m),
-            Self::Real(e) => math::exp(e * ln_x),
+            Self::Real(e) => (e * ln_x).exp(),
         }
     }
 }
 
 /// Barrier quantities of one stage, defined only strictly inside the barrier.
 #[derive(Clone, Copy, Debug, PartialEq)]
-pub struct Barrier {
+pub struct Barrier<T: Real = f64> {
     /// `D = kb^2 - z^2 > 0`, computed as `(kb - |z|)(kb + |z|)` for accuracy near the barrier.
-    pub d: f64,
+    pub d: T,
     /// `xi = z / D`.
-    pub xi: f64,
+    pub xi: T,
     /// `sqrt(D)`.
-    pub sqrt_d: f64,
+    pub sqrt_d: T,
     /// `r = |z| / sqrt(D)` (`q = r^2`).
-    pub r: f64,
+    pub r: T,
 }
 
-impl Barrier {
+impl<T: Real> Barrier<T> {
     /// The barrier terms of `z` for the bound `kb > 0`; `None` unless `|z| < kb` (so also for
     /// NaN `z`) or if `D` underflows to 0.
     ///
     /// ```
     /// use fxtc_core::barrier::Barrier;
-    /// let b = Barrier::new(0.3, 0.5).unwrap();
+    /// let b = Barrier::new(0.3_f64, 0.5).unwrap();
     /// assert!((b.d - 0.16).abs() < 1e-15);
     /// assert!((b.xi - 0.3 / 0.16).abs() < 1e-12);
-    /// assert!(Barrier::new(0.5, 0.5).is_none());
+    /// assert!(Barrier::new(0.5_f64, 0.5).is_none());
     /// assert!(Barrier::new(f64::NAN, 0.5).is_none());
     /// ```
     #[inline]
     #[must_use]
-    pub fn new(z: f64, kb: f64) -> Option<Self> {
+    pub fn new(z: T, kb: T) -> Option<Self> {
         if !(z.abs() < kb) {
             return None;
         }
@@ -124,15 +126,15 @@ impl Barrier {
     /// one test then covers all three failures, since `|z| >= kb` gives `D <= 0` (as
     /// `kb + |z| > 0`), a NaN `z` a NaN `D`, and an underflow `D = 0`.
     #[inline]
-    pub(crate) fn new_for_valid_kb(z: f64, kb: f64) -> Option<Self> {
+    pub(crate) fn new_for_valid_kb(z: T, kb: T) -> Option<Self> {
         let az = z.abs();
         let d = (kb - az) * (kb + az);
-        if !(d > 0.0) {
+        if !(d > T::ZERO) {
             return None;
         }
         // One division: xi = z/D and r = |z|/sqrt(D) = |z| sqrt(D) / D share 1/D.
-        let sqrt_d = math::sqrt(d);
-        let inv_d = 1.0 / d;
+        let sqrt_d = d.sqrt();
+        let inv_d = T::ONE / d;
         Some(Self {
             d,
             xi: z * inv_d,
@@ -143,14 +145,14 @@ impl Barrier {
 
     /// `q = z^2 / D`.
     #[must_use]
-    pub fn q(&self) -> f64 {
+    pub fn q(&self) -> T {
         self.r * self.r
     }
 
     /// The barrier Lyapunov function `V_z = (1/2) ln(kb^2 / D) = (1/2) ln(1 + q)`.
     #[must_use]
-    pub fn lyapunov(&self) -> f64 {
-        0.5 * libm::log1p(self.q())
+    pub fn lyapunov(&self) -> T {
+        T::HALF * self.q().ln_1p()
     }
 }
 
@@ -170,12 +172,12 @@ impl Barrier {
 /// ```
 #[inline]
 #[must_use]
-pub fn fixed_time_powers(z: f64, b: &Barrier, alpha: f64, beta_exp: Exponent) -> (f64, f64) {
-    let ln_r = math::ln(b.r);
+pub fn fixed_time_powers<T: Real>(z: T, b: &Barrier<T>, alpha: T, beta_exp: Exponent<T>) -> (T, T) {
+    let ln_r = b.r.ln();
     // sgn(z) sqrt(D) without branches: at z = +-0 the powers of r = 0 are 0, so the sign of
     // the zero does not matter (and -0.0 gives -0.0 exactly as sgn(z) * sqrt(D) * 0 does).
-    let s = libm::copysign(b.sqrt_d, z);
-    let ra = math::exp(alpha * ln_r);
+    let s = b.sqrt_d.copysign(z);
+    let ra = (alpha * ln_r).exp();
     let rb = beta_exp.eval(b.r, ln_r);
     (s * ra, s * rb)
 }

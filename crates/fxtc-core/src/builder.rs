@@ -30,6 +30,7 @@ use crate::config::{
 };
 use crate::error::{ConfigError, Field, Problem};
 use crate::rbf::Rbf;
+use crate::real::Real;
 
 /// Builds a [`Config`]: start with [`Config::builder`], set every field by name, finish with
 /// [`build`](Self::build), which reports the first problem (a missing field, a list of the
@@ -40,16 +41,16 @@ use crate::rbf::Rbf;
 /// [`rbf_diagonal`](Self::rbf_diagonal)). Optional: `mode` ([`Mode::Paper`]), `filter_init`
 /// ([`FilterInit::Virtual`]), `theta0` (zeros).
 #[derive(Clone, Copy, Debug)]
-pub struct ConfigBuilder<const N: usize, const L: usize, const D: usize> {
+pub struct ConfigBuilder<const N: usize, const L: usize, const D: usize, T: Real = f64> {
     order: usize,
     mode: Mode,
     filter_init: FilterInit,
     /// `alpha`, `beta`, `b`, in the order of [`SCALAR_FIELDS`].
-    scalars: [Option<f64>; 3],
+    scalars: [Option<T>; 3],
     /// The lists, in the order of [`LIST_FIELDS`].
-    lists: [[f64; N]; 9],
+    lists: [[T; N]; 9],
     given: [bool; 9],
-    rbf: [Option<Rbf<L, D>>; N],
+    rbf: [Option<Rbf<L, D, T>>; N],
     error: Option<ConfigError>,
 }
 
@@ -67,16 +68,16 @@ macro_rules! setters {
     };
 }
 
-impl<const N: usize, const L: usize, const D: usize> Config<N, L, D> {
+impl<const N: usize, const L: usize, const D: usize, T: Real> Config<N, L, D, T> {
     /// A builder for a configuration of order `order` (see [`ConfigBuilder`]).
     #[must_use]
-    pub fn builder(order: usize) -> ConfigBuilder<N, L, D> {
+    pub fn builder(order: usize) -> ConfigBuilder<N, L, D, T> {
         ConfigBuilder {
             order,
             mode: Mode::Paper,
             filter_init: FilterInit::Virtual,
             scalars: [None; 3],
-            lists: [[0.0; N]; 9],
+            lists: [[T::ZERO; N]; 9],
             given: [false; 9],
             rbf: [None; N],
             error: Self::check_order(order).err(),
@@ -84,7 +85,7 @@ impl<const N: usize, const L: usize, const D: usize> Config<N, L, D> {
     }
 }
 
-impl<const N: usize, const L: usize, const D: usize> ConfigBuilder<N, L, D> {
+impl<const N: usize, const L: usize, const D: usize, T: Real> ConfigBuilder<N, L, D, T> {
     /// Keeps the first error.
     fn fail(mut self, err: ConfigError) -> Self {
         if self.error.is_none() {
@@ -93,14 +94,14 @@ impl<const N: usize, const L: usize, const D: usize> ConfigBuilder<N, L, D> {
         self
     }
 
-    fn scalar(mut self, slot: usize, value: f64) -> Self {
+    fn scalar(mut self, slot: usize, value: T) -> Self {
         if let Some(s) = self.scalars.get_mut(slot) {
             *s = Some(value);
         }
         self
     }
 
-    fn list(mut self, field: Field, values: &[f64]) -> Self {
+    fn list(mut self, field: Field, values: &[T]) -> Self {
         let Some(slot) = LIST_FIELDS.iter().position(|f| *f == field) else {
             return self;
         };
@@ -131,7 +132,7 @@ impl<const N: usize, const L: usize, const D: usize> ConfigBuilder<N, L, D> {
         self
     }
 
-    setters! { scalar, f64:
+    setters! { scalar, T:
         /// The fractional exponent `alpha` in (0, 1).
         alpha => 0,
         /// The high-order exponent `beta > 1`.
@@ -140,7 +141,7 @@ impl<const N: usize, const L: usize, const D: usize> ConfigBuilder<N, L, D> {
         b => 2,
     }
 
-    setters! { list, &[f64]:
+    setters! { list, &[T]:
         /// The barrier bounds `kb_1..kb_n` (`n` entries).
         kb => Field::Kb,
         /// The gains `c_11..c_n1` of the `alpha` terms (`n` entries).
@@ -163,7 +164,7 @@ impl<const N: usize, const L: usize, const D: usize> ConfigBuilder<N, L, D> {
 
     /// The network of stage `index + 1` (`index` 0-based, as `rbf[index]` in the schema).
     #[must_use]
-    pub fn rbf(mut self, index: usize, net: Rbf<L, D>) -> Self {
+    pub fn rbf(mut self, index: usize, net: Rbf<L, D, T>) -> Self {
         if index >= self.order {
             let order = self.order;
             return self.fail(ConfigError::without_value(
@@ -189,7 +190,7 @@ impl<const N: usize, const L: usize, const D: usize> ConfigBuilder<N, L, D> {
     /// `d_1 = 3`, `d_i = i + 2`), evenly spaced in `[low, high]`, of width `width` (see
     /// [`Rbf::diagonal`]).
     #[must_use]
-    pub fn rbf_diagonal(mut self, low: f64, high: f64, count: usize, width: f64) -> Self {
+    pub fn rbf_diagonal(mut self, low: T, high: T, count: usize, width: T) -> Self {
         for k in 0..self.order.min(N) {
             match Rbf::diagonal(input_dim(k), low, high, count, width) {
                 Ok(net) => self = self.rbf(k, net),
@@ -205,7 +206,7 @@ impl<const N: usize, const L: usize, const D: usize> ConfigBuilder<N, L, D> {
     /// The first problem met: an order out of range, a list of the wrong length or a network
     /// index out of range (in the order of the calls), a missing field, then every rule of
     /// [`Config::validate`].
-    pub fn build(self) -> Result<Config<N, L, D>, ConfigError> {
+    pub fn build(self) -> Result<Config<N, L, D, T>, ConfigError> {
         if let Some(e) = self.error {
             return Err(e);
         }
@@ -242,7 +243,7 @@ impl<const N: usize, const L: usize, const D: usize> ConfigBuilder<N, L, D> {
             return missing(Field::Rbf);
         };
         let nets = nets.map(|net| net.unwrap_or(first));
-        let mut lists: [&[f64]; 9] = [&[]; 9];
+        let mut lists: [&[T]; 9] = [&[]; 9];
         for ((slot, values), field) in lists.iter_mut().zip(&self.lists).zip(LIST_FIELDS) {
             *slot = values.get(..list_len(field, n)).unwrap_or(values);
         }

@@ -11,6 +11,7 @@
 
 use crate::error::{ConfigError, Field, Problem};
 use crate::rbf::Rbf;
+use crate::real::Real;
 
 /// Which version of the law (see `docs/law.md` §6 and §9).
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, Default)]
@@ -111,7 +112,7 @@ pub const fn input_dim(k: usize) -> usize {
 /// (named setters, lengths checked) or fill the fields directly; either way
 /// [`Config::validate`] runs when a [`Controller`](crate::Controller) is constructed.
 #[derive(Clone, Copy, Debug, PartialEq)]
-pub struct Config<const N: usize, const L: usize, const D: usize> {
+pub struct Config<const N: usize, const L: usize, const D: usize, T: Real = f64> {
     /// System order `n` (`1 <= n <= N`).
     pub order: usize,
     /// Law variant.
@@ -119,57 +120,57 @@ pub struct Config<const N: usize, const L: usize, const D: usize> {
     /// How the filters start (default [`FilterInit::Virtual`]).
     pub filter_init: FilterInit,
     /// Fractional exponent `alpha` in (0, 1).
-    pub alpha: f64,
+    pub alpha: T,
     /// High-order exponent `beta > 1`.
-    pub beta: f64,
+    pub beta: T,
     /// MLP normalising constant `b > 0` (see `docs/law.md` §11 item 2).
-    pub b: f64,
+    pub b: T,
     /// Barrier bounds `kb_i > 0` of `|z_i|`.
-    pub kb: [f64; N],
+    pub kb: [T; N],
     /// Gains `c_i1 > 0` of the `alpha` terms.
-    pub c1: [f64; N],
+    pub c1: [T; N],
     /// Gains `c_i2 > 0` of the `beta` terms.
-    pub c2: [f64; N],
+    pub c2: [T; N],
     /// Robust gains `c_i3 > 0`.
-    pub c3: [f64; N],
+    pub c3: [T; N],
     /// Young constants `a_i > 0`.
-    pub a: [f64; N],
+    pub a: [T; N],
     /// Adaptation gains `gamma_i > 0`.
-    pub gamma: [f64; N],
+    pub gamma: [T; N],
     /// Leakage rates `r_i >= 0`.
-    pub r: [f64; N],
+    pub r: [T; N],
     /// Filter time constants `tau_2..tau_n > 0` (index `j` is `tau_{j+2}`): `order - 1`
     /// entries are used, as [`Config::tau()`](Config::tau()) returns them; the rest of the array is
     /// storage and ignored (the builder and [`Config::from_slices`] take `n - 1` entries).
-    pub tau: [f64; N],
+    pub tau: [T; N],
     /// Initial estimates `Theta_hat_i(0) >= 0`.
-    pub theta0: [f64; N],
+    pub theta0: [T; N],
     /// One RBF network per stage.
-    pub rbf: [Rbf<L, D>; N],
+    pub rbf: [Rbf<L, D, T>; N],
 }
 
 /// The per-stage number lists of a configuration, as slices (lengths checked by
 /// [`Config::from_slices`]).
 #[derive(Clone, Copy, Debug)]
-pub struct Gains<'a> {
+pub struct Gains<'a, T: Real = f64> {
     /// `kb`, `n` numbers.
-    pub kb: &'a [f64],
+    pub kb: &'a [T],
     /// `c1`, `n` numbers.
-    pub c1: &'a [f64],
+    pub c1: &'a [T],
     /// `c2`, `n` numbers.
-    pub c2: &'a [f64],
+    pub c2: &'a [T],
     /// `c3`, `n` numbers.
-    pub c3: &'a [f64],
+    pub c3: &'a [T],
     /// `a`, `n` numbers.
-    pub a: &'a [f64],
+    pub a: &'a [T],
     /// `gamma`, `n` numbers.
-    pub gamma: &'a [f64],
+    pub gamma: &'a [T],
     /// `r`, `n` numbers.
-    pub r: &'a [f64],
+    pub r: &'a [T],
     /// `tau`, `n - 1` numbers.
-    pub tau: &'a [f64],
+    pub tau: &'a [T],
     /// `theta0`, `n` numbers.
-    pub theta0: &'a [f64],
+    pub theta0: &'a [T],
 }
 
 /// The scalar number fields, in the schema's order (`alpha`, `beta`, `b`).
@@ -200,10 +201,26 @@ pub fn list_len(field: Field, order: usize) -> usize {
     }
 }
 
-impl<'a> Gains<'a> {
+impl<'a, T: Real> Gains<'a, T> {
+    /// The lists in the order of [`LIST_FIELDS`] (the inverse of [`Gains::from_lists`]).
+    #[must_use]
+    pub const fn lists(&self) -> [&'a [T]; 9] {
+        [
+            self.kb,
+            self.c1,
+            self.c2,
+            self.c3,
+            self.a,
+            self.gamma,
+            self.r,
+            self.tau,
+            self.theta0,
+        ]
+    }
+
     /// The lists given in the order of [`LIST_FIELDS`].
     #[must_use]
-    pub const fn from_lists(lists: [&'a [f64]; 9]) -> Self {
+    pub const fn from_lists(lists: [&'a [T]; 9]) -> Self {
         let [kb, c1, c2, c3, a, gamma, r, tau, theta0] = lists;
         Self {
             kb,
@@ -219,10 +236,10 @@ impl<'a> Gains<'a> {
     }
 }
 
-fn copy_into<const N: usize>(
+fn copy_into<const N: usize, T: Real>(
     field: Field,
-    dst: &mut [f64; N],
-    src: &[f64],
+    dst: &mut [T; N],
+    src: &[T],
     expected: usize,
 ) -> Result<(), ConfigError> {
     if src.len() != expected {
@@ -234,7 +251,7 @@ fn copy_into<const N: usize>(
     Ok(())
 }
 
-impl<const N: usize, const L: usize, const D: usize> Config<N, L, D> {
+impl<const N: usize, const L: usize, const D: usize, T: Real> Config<N, L, D, T> {
     /// Assembles and validates a configuration from slices; `rbf` must hold at least `order`
     /// networks (extra ones are ignored).
     ///
@@ -244,11 +261,11 @@ impl<const N: usize, const L: usize, const D: usize> Config<N, L, D> {
     pub fn from_slices(
         order: usize,
         mode: Mode,
-        alpha: f64,
-        beta: f64,
-        b: f64,
-        gains: &Gains<'_>,
-        rbf: &[Rbf<L, D>],
+        alpha: T,
+        beta: T,
+        b: T,
+        gains: &Gains<'_, T>,
+        rbf: &[Rbf<L, D, T>],
     ) -> Result<Self, ConfigError> {
         Self::check_order(order)?;
         let first = rbf
@@ -265,15 +282,15 @@ impl<const N: usize, const L: usize, const D: usize> Config<N, L, D> {
             alpha,
             beta,
             b,
-            kb: [0.0; N],
-            c1: [0.0; N],
-            c2: [0.0; N],
-            c3: [0.0; N],
-            a: [0.0; N],
-            gamma: [0.0; N],
-            r: [0.0; N],
-            tau: [0.0; N],
-            theta0: [0.0; N],
+            kb: [T::ZERO; N],
+            c1: [T::ZERO; N],
+            c2: [T::ZERO; N],
+            c3: [T::ZERO; N],
+            a: [T::ZERO; N],
+            gamma: [T::ZERO; N],
+            r: [T::ZERO; N],
+            tau: [T::ZERO; N],
+            theta0: [T::ZERO; N],
             rbf: [first; N],
         };
         copy_into(Field::Kb, &mut cfg.kb, gains.kb, order)?;
@@ -342,16 +359,16 @@ impl<const N: usize, const L: usize, const D: usize> Config<N, L, D> {
         scalar(
             Field::Alpha,
             self.alpha,
-            |v| v > 0.0 && v < 1.0,
+            |v| v > T::ZERO && v < T::ONE,
             Problem::OutsideOpen { lo: 0.0, hi: 1.0 },
         )?;
         scalar(
             Field::Beta,
             self.beta,
-            |v| v > 1.0,
+            |v| v > T::ONE,
             Problem::NotAbove { min: 1.0 },
         )?;
-        scalar(Field::B, self.b, |v| v > 0.0, Problem::NotPositive)?;
+        scalar(Field::B, self.b, |v| v > T::ZERO, Problem::NotPositive)?;
         positive(Field::Kb, &self.kb, n)?;
         positive(Field::C1, &self.c1, n)?;
         positive(Field::C2, &self.c2, n)?;
@@ -376,11 +393,11 @@ impl<const N: usize, const L: usize, const D: usize> Config<N, L, D> {
             }
             // Rbf constructors already guarantee finite centres and a valid width; re-check
             // the width here because the fields of a Config are public.
-            if !(net.width() > 0.0 && net.width().is_finite()) {
+            if !(net.width() > T::ZERO && net.width().is_finite()) {
                 return Err(ConfigError::new(
                     Field::RbfWidth,
                     Some(k),
-                    net.width(),
+                    net.width().to_f64(),
                     Problem::NotPositive,
                 ));
             }
@@ -389,20 +406,20 @@ impl<const N: usize, const L: usize, const D: usize> Config<N, L, D> {
         // and so must their products with theta0 that the first step on the reference forms.
         let b = Factor::new(Field::B, None, self.b);
         for k in 0..n {
-            let get = |arr: &[f64; N]| arr.get(k).copied().unwrap_or(f64::NAN);
+            let get = |arr: &[T; N]| arr.get(k).copied().unwrap_or(T::NAN);
             let i = Some(k);
             let kb = get(&self.kb);
             derived(Field::Kb, i, kb, kb * kb, "kb^2")?;
-            derived(Field::Kb, i, kb, 1.0 / (kb * kb), "1/kb^2")?;
+            derived(Field::Kb, i, kb, T::ONE / (kb * kb), "1/kb^2")?;
             let a = get(&self.a);
-            let inv_2a2 = 1.0 / (2.0 * a * a);
+            let inv_2a2 = T::ONE / (T::TWO * a * a);
             derived(Field::A, i, a, inv_2a2, "1/(2 a^2)")?;
             let a = Factor::with_magnitude(Field::A, i, a, inv_2a2);
             let c3 = Factor::new(Field::C3, i, get(&self.c3));
             let gamma = Factor::new(Field::Gamma, i, get(&self.gamma));
             let r = get(&self.r);
-            derived(Field::R, i, r, 2.0 * r, "2 r")?;
-            let r = Factor::with_magnitude(Field::R, i, r, 2.0 * r);
+            derived(Field::R, i, r, T::TWO * r, "2 r")?;
+            let r = Factor::with_magnitude(Field::R, i, r, T::TWO * r);
             let theta0 = Factor::new(Field::Theta0, i, get(&self.theta0));
             let nn_gain = product(b, a, "b/(2 a^2)")?;
             product(b, c3, "b c3")?;
@@ -411,14 +428,14 @@ impl<const N: usize, const L: usize, const D: usize> Config<N, L, D> {
             product(theta0, nn_gain, "b theta0/(2 a^2)")?;
             if k + 1 < n {
                 let tau = get(&self.tau);
-                derived(Field::Tau, i, tau, 1.0 / tau, "1/tau")?;
+                derived(Field::Tau, i, tau, T::ONE / tau, "1/tau")?;
             }
         }
         derived(
             Field::Beta,
             None,
             self.beta,
-            2.0 * self.beta - 1.0,
+            T::TWO * self.beta - T::ONE,
             "2 beta - 1",
         )?;
         Ok(())
@@ -427,7 +444,7 @@ impl<const N: usize, const L: usize, const D: usize> Config<N, L, D> {
     /// The `n - 1` filter time constants `tau_2..tau_n` in use (the array [`Config::tau`]
     /// has room for `N`; entries from `order - 1` on are ignored).
     #[must_use]
-    pub fn tau(&self) -> &[f64] {
+    pub fn tau(&self) -> &[T] {
         let filters = self.order.saturating_sub(1);
         self.tau.get(..filters).unwrap_or(&self.tau)
     }
@@ -436,54 +453,79 @@ impl<const N: usize, const L: usize, const D: usize> Config<N, L, D> {
     /// binding should warn).
     #[must_use]
     pub fn alpha_below_remark_4(&self) -> bool {
-        self.alpha < 0.6
+        self.alpha < T::from_f64(0.6)
     }
 }
 
-fn scalar(
+fn scalar<T: Real>(
     field: Field,
-    v: f64,
-    ok: impl Fn(f64) -> bool,
+    v: T,
+    ok: impl Fn(T) -> bool,
     problem: Problem,
 ) -> Result<(), ConfigError> {
     if !v.is_finite() {
-        return Err(ConfigError::new(field, None, v, Problem::NotFinite));
+        return Err(ConfigError::new(
+            field,
+            None,
+            v.to_f64(),
+            Problem::NotFinite,
+        ));
     }
     if !ok(v) {
-        return Err(ConfigError::new(field, None, v, problem));
+        return Err(ConfigError::new(field, None, v.to_f64(), problem));
     }
     Ok(())
 }
 
-fn positive(field: Field, arr: &[f64], n: usize) -> Result<(), ConfigError> {
+fn positive<T: Real>(field: Field, arr: &[T], n: usize) -> Result<(), ConfigError> {
     for (i, &v) in arr.iter().take(n).enumerate() {
         if !v.is_finite() {
-            return Err(ConfigError::new(field, Some(i), v, Problem::NotFinite));
+            return Err(ConfigError::new(
+                field,
+                Some(i),
+                v.to_f64(),
+                Problem::NotFinite,
+            ));
         }
-        if !(v > 0.0) {
-            return Err(ConfigError::new(field, Some(i), v, Problem::NotPositive));
+        if !(v > T::ZERO) {
+            return Err(ConfigError::new(
+                field,
+                Some(i),
+                v.to_f64(),
+                Problem::NotPositive,
+            ));
         }
     }
     Ok(())
 }
 
-fn non_negative(field: Field, arr: &[f64], n: usize) -> Result<(), ConfigError> {
+fn non_negative<T: Real>(field: Field, arr: &[T], n: usize) -> Result<(), ConfigError> {
     for (i, &v) in arr.iter().take(n).enumerate() {
         if !v.is_finite() {
-            return Err(ConfigError::new(field, Some(i), v, Problem::NotFinite));
+            return Err(ConfigError::new(
+                field,
+                Some(i),
+                v.to_f64(),
+                Problem::NotFinite,
+            ));
         }
-        if !(v >= 0.0) {
-            return Err(ConfigError::new(field, Some(i), v, Problem::Negative));
+        if !(v >= T::ZERO) {
+            return Err(ConfigError::new(
+                field,
+                Some(i),
+                v.to_f64(),
+                Problem::Negative,
+            ));
         }
     }
     Ok(())
 }
 
-fn derived(
+fn derived<T: Real>(
     field: Field,
     index: Option<usize>,
-    value: f64,
-    derived: f64,
+    value: T,
+    derived: T,
     name: &'static str,
 ) -> Result<(), ConfigError> {
     if derived.is_finite() {
@@ -492,7 +534,7 @@ fn derived(
         Err(ConfigError::new(
             field,
             index,
-            value,
+            value.to_f64(),
             Problem::DerivedNotFinite { derived: name },
         ))
     }
@@ -501,24 +543,19 @@ fn derived(
 /// A factor of a derived product: the field the user wrote, its value, and the magnitude it
 /// enters the product with (`1/(2 a^2)` for `a`).
 #[derive(Clone, Copy)]
-struct Factor {
+struct Factor<T: Real> {
     field: Field,
     index: Option<usize>,
-    value: f64,
-    magnitude: f64,
+    value: T,
+    magnitude: T,
 }
 
-impl Factor {
-    const fn new(field: Field, index: Option<usize>, value: f64) -> Self {
+impl<T: Real> Factor<T> {
+    const fn new(field: Field, index: Option<usize>, value: T) -> Self {
         Self::with_magnitude(field, index, value, value)
     }
 
-    const fn with_magnitude(
-        field: Field,
-        index: Option<usize>,
-        value: f64,
-        magnitude: f64,
-    ) -> Self {
+    const fn with_magnitude(field: Field, index: Option<usize>, value: T, magnitude: T) -> Self {
         Self {
             field,
             index,
@@ -531,15 +568,19 @@ impl Factor {
 /// The product of two factors, which must be finite; otherwise the factor of larger
 /// magnitude (in decades) is the one reported. The result is a factor attributed the same
 /// way, for a further product.
-fn product(x: Factor, y: Factor, name: &'static str) -> Result<Factor, ConfigError> {
+fn product<T: Real>(
+    x: Factor<T>,
+    y: Factor<T>,
+    name: &'static str,
+) -> Result<Factor<T>, ConfigError> {
     let value = x.magnitude * y.magnitude;
-    let decades = |f: &Factor| libm::fabs(libm::log10(libm::fabs(f.magnitude)));
+    let decades = |f: &Factor<T>| libm::fabs(libm::log10(libm::fabs(f.magnitude.to_f64())));
     let culprit = if decades(&x) >= decades(&y) { x } else { y };
     if !value.is_finite() {
         return Err(ConfigError::new(
             culprit.field,
             culprit.index,
-            culprit.value,
+            culprit.value.to_f64(),
             Problem::DerivedNotFinite { derived: name },
         ));
     }

@@ -10,6 +10,7 @@ use crate::config::Config;
 use crate::error::{ConfigError, StateError, StepError};
 use crate::law::{Law, Tuning};
 pub use crate::output::{StageTerms, StepOutput};
+use crate::real::Real;
 pub use crate::state::{Inputs, State};
 
 /// The neuroadaptive fixed-time controller, sized at compile time: order capacity `N`, at
@@ -32,13 +33,13 @@ pub use crate::state::{Inputs, State};
 /// # Ok::<(), Box<dyn std::error::Error>>(())
 /// ```
 #[derive(Clone, Copy, Debug)]
-pub struct Controller<const N: usize, const L: usize, const D: usize> {
-    law: Law<N, L, D>,
+pub struct Controller<const N: usize, const L: usize, const D: usize, T: Real = f64> {
+    law: Law<N, L, D, T>,
     /// Double buffer: `slots[cur]` holds the current state and the last output. A step
     /// reads that slot, writes the other one in place and flips `cur` only on success: no
     /// copy of state or output, and transactional. Entries a step never writes (those beyond
     /// the order) are kept equal in both slots.
-    slots: [Slot<N>; 2],
+    slots: [Slot<N, T>; 2],
     /// The slot holding the current state (0 or 1).
     cur: usize,
     /// Whether `slots[cur].out` is the output of a successful step.
@@ -47,14 +48,14 @@ pub struct Controller<const N: usize, const L: usize, const D: usize> {
 
 /// One buffer of a controller: a state and the output of the step that produced it.
 #[derive(Clone, Copy, Debug)]
-struct Slot<const N: usize> {
-    state: State<N>,
-    out: StepOutput<N>,
+struct Slot<const N: usize, T: Real> {
+    state: State<N, T>,
+    out: StepOutput<N, T>,
 }
 
 /// Two controllers are equal when their configuration, state and last output are (the
 /// scratch slot does not count).
-impl<const N: usize, const L: usize, const D: usize> PartialEq for Controller<N, L, D> {
+impl<const N: usize, const L: usize, const D: usize, T: Real> PartialEq for Controller<N, L, D, T> {
     fn eq(&self, other: &Self) -> bool {
         self.law.config == other.law.config
             && self.state() == other.state()
@@ -62,13 +63,13 @@ impl<const N: usize, const L: usize, const D: usize> PartialEq for Controller<N,
     }
 }
 
-impl<const N: usize, const L: usize, const D: usize> Controller<N, L, D> {
+impl<const N: usize, const L: usize, const D: usize, T: Real> Controller<N, L, D, T> {
     /// Validates `config` (every rule of `docs/law.md` §15.1, see [`Config::validate`]) and builds the
     /// controller in its initial state. This is the only place the configuration is checked.
     ///
     /// # Errors
     /// The first broken rule, naming the field, the index and the value.
-    pub fn new(config: Config<N, L, D>) -> Result<Self, ConfigError> {
+    pub fn new(config: Config<N, L, D, T>) -> Result<Self, ConfigError> {
         config.validate()?;
         Ok(Self {
             law: Law::new(config),
@@ -81,8 +82,8 @@ impl<const N: usize, const L: usize, const D: usize> Controller<N, L, D> {
         })
     }
 
-    fn initial_state_of(config: &Config<N, L, D>) -> State<N> {
-        let mut theta_hat = [0.0; N];
+    fn initial_state_of(config: &Config<N, L, D, T>) -> State<N, T> {
+        let mut theta_hat = [T::ZERO; N];
         for (d, s) in theta_hat
             .iter_mut()
             .zip(config.theta0.iter())
@@ -93,18 +94,18 @@ impl<const N: usize, const L: usize, const D: usize> Controller<N, L, D> {
         State {
             initialized: false,
             theta_hat,
-            s: [0.0; N],
+            s: [T::ZERO; N],
         }
     }
 
     /// The (validated) configuration.
     #[must_use]
-    pub const fn config(&self) -> &Config<N, L, D> {
+    pub const fn config(&self) -> &Config<N, L, D, T> {
         &self.law.config
     }
 
     /// The constants of the step (for [`crate::bank::LawLane`]).
-    pub(crate) const fn tuning(&self) -> Tuning<N> {
+    pub(crate) const fn tuning(&self) -> Tuning<N, T> {
         self.law.tuning
     }
 
@@ -116,12 +117,12 @@ impl<const N: usize, const L: usize, const D: usize> Controller<N, L, D> {
 
     /// The current state.
     #[must_use]
-    pub const fn state(&self) -> &State<N> {
+    pub const fn state(&self) -> &State<N, T> {
         &self.current().state
     }
 
     /// The slot holding the current state.
-    const fn current(&self) -> &Slot<N> {
+    const fn current(&self) -> &Slot<N, T> {
         let [first, second] = &self.slots;
         if self.cur == 0 {
             first
@@ -132,13 +133,13 @@ impl<const N: usize, const L: usize, const D: usize> Controller<N, L, D> {
 
     /// The state right after construction (uninitialised filters, `Theta_hat = theta0`).
     #[must_use]
-    pub fn initial_state(&self) -> State<N> {
+    pub fn initial_state(&self) -> State<N, T> {
         Self::initial_state_of(&self.law.config)
     }
 
     /// Replaces the state (e.g. restoring a saved loop). Any values are accepted: a state
     /// that is not finite makes later steps return errors, never NaN.
-    pub fn set_state(&mut self, state: State<N>) {
+    pub fn set_state(&mut self, state: State<N, T>) {
         for slot in &mut self.slots {
             slot.state = state;
         }
@@ -147,7 +148,7 @@ impl<const N: usize, const L: usize, const D: usize> Controller<N, L, D> {
 
     /// The output of the last successful step since construction or [`reset`](Self::reset).
     #[must_use]
-    pub fn last_output(&self) -> Option<&StepOutput<N>> {
+    pub fn last_output(&self) -> Option<&StepOutput<N, T>> {
         self.has_output.then(|| &self.current().out)
     }
 
@@ -167,7 +168,7 @@ impl<const N: usize, const L: usize, const D: usize> Controller<N, L, D> {
     ///
     /// # Errors
     /// [`StateError::Length`] if `out` is too short.
-    pub fn export_state(&self, out: &mut [f64]) -> Result<usize, StateError> {
+    pub fn export_state(&self, out: &mut [T]) -> Result<usize, StateError> {
         let n = self.law.config.order;
         let len = 2 * n;
         let Some(dst) = out.get_mut(..len) else {
@@ -176,7 +177,11 @@ impl<const N: usize, const L: usize, const D: usize> Controller<N, L, D> {
                 got: out.len(),
             });
         };
-        let flag = [if self.state().initialized { 1.0 } else { 0.0 }];
+        let flag = [if self.state().initialized {
+            T::ONE
+        } else {
+            T::ZERO
+        }];
         let src = flag
             .iter()
             .chain(self.state().theta_hat.iter().take(n))
@@ -192,7 +197,7 @@ impl<const N: usize, const L: usize, const D: usize> Controller<N, L, D> {
     ///
     /// # Errors
     /// [`StateError`] naming the bad entry.
-    pub fn import_state(&mut self, data: &[f64]) -> Result<(), StateError> {
+    pub fn import_state(&mut self, data: &[T]) -> Result<(), StateError> {
         let n = self.law.config.order;
         if data.len() != 2 * n {
             return Err(StateError::Length {
@@ -201,24 +206,29 @@ impl<const N: usize, const L: usize, const D: usize> Controller<N, L, D> {
             });
         }
         if let Some((index, &value)) = data.iter().enumerate().find(|(_, v)| !v.is_finite()) {
-            return Err(StateError::NonFinite { index, value });
+            return Err(StateError::NonFinite {
+                index,
+                value: value.to_f64(),
+            });
         }
         let (flag, rest) = data.split_first().ok_or(StateError::Length {
             expected: 2 * n,
             got: 0,
         })?;
-        let initialized = if *flag == 1.0 {
+        let initialized = if *flag == T::ONE {
             true
-        } else if *flag == 0.0 {
+        } else if *flag == T::ZERO {
             false
         } else {
-            return Err(StateError::Flag { value: *flag });
+            return Err(StateError::Flag {
+                value: flag.to_f64(),
+            });
         };
         let (theta, s) = rest.split_at(n.min(rest.len()));
         let mut state = State {
             initialized,
-            theta_hat: [0.0; N],
-            s: [0.0; N],
+            theta_hat: [T::ZERO; N],
+            s: [T::ZERO; N],
         };
         for (d, v) in state.theta_hat.iter_mut().zip(theta) {
             *d = *v;
@@ -240,10 +250,10 @@ impl<const N: usize, const L: usize, const D: usize> Controller<N, L, D> {
     /// * [`StepError::NonFinite`]: overflow to a non-finite `varrho_i`, `Theta_hat_i`, `s_i`.
     pub fn update(
         &self,
-        state: &State<N>,
-        inputs: &Inputs<N>,
-        dt: f64,
-    ) -> Result<(State<N>, StepOutput<N>), StepError> {
+        state: &State<N, T>,
+        inputs: &Inputs<N, T>,
+        dt: T,
+    ) -> Result<(State<N, T>, StepOutput<N, T>), StepError> {
         let mut out = StepOutput::empty(self.law.config.order);
         let mut next = *state;
         self.law.tuning.update_into(
@@ -268,12 +278,12 @@ impl<const N: usize, const L: usize, const D: usize> Controller<N, L, D> {
     /// then unchanged.
     pub fn step(
         &mut self,
-        x: &[f64],
-        xd: f64,
-        xd_dot: f64,
-        xd_ddot: f64,
-        dt: f64,
-    ) -> Result<&StepOutput<N>, StepError> {
+        x: &[T],
+        xd: T,
+        xd_dot: T,
+        xd_ddot: T,
+        dt: T,
+    ) -> Result<&StepOutput<N, T>, StepError> {
         let order = self.law.config.order;
         if x.len() != order {
             return Err(StepError::InputLength {
@@ -319,9 +329,9 @@ impl<const N: usize, const L: usize, const D: usize> Controller<N, L, D> {
     /// As [`update`](Self::update); the state is then unchanged.
     pub fn step_inputs(
         &mut self,
-        inputs: &Inputs<N>,
-        dt: f64,
-    ) -> Result<&StepOutput<N>, StepError> {
+        inputs: &Inputs<N, T>,
+        dt: T,
+    ) -> Result<&StepOutput<N, T>, StepError> {
         let x = inputs.leading(self.law.config.order);
         self.step(x, inputs.xd, inputs.xd_dot, inputs.xd_ddot, dt)
     }

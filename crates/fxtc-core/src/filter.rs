@@ -11,12 +11,12 @@
 //! `s(t + dt) = varrho + (s(t) - varrho) exp(-dt/tau)`. It is stable for every `dt > 0`
 //! (no `dt < 2 tau` condition as with forward Euler).
 
-use crate::math;
+use crate::real::Real;
 
 /// `s_i_dot = -(s_i - varrho_{i-1}) / tau_i`, given `inv_tau = 1/tau_i`.
 #[inline]
 #[must_use]
-pub fn s_dot(s: f64, varrho_prev: f64, inv_tau: f64) -> f64 {
+pub fn s_dot<T: Real>(s: T, varrho_prev: T, inv_tau: T) -> T {
     -(s - varrho_prev) * inv_tau
 }
 
@@ -32,7 +32,7 @@ pub fn s_dot(s: f64, varrho_prev: f64, inv_tau: f64) -> f64 {
 /// ```
 #[inline]
 #[must_use]
-pub fn advance(s: f64, varrho_prev: f64, inv_tau: f64, dt: f64) -> f64 {
+pub fn advance<T: Real>(s: T, varrho_prev: T, inv_tau: T, dt: T) -> T {
     advance_by(s, varrho_prev, decay(inv_tau, dt))
 }
 
@@ -46,14 +46,14 @@ pub fn advance(s: f64, varrho_prev: f64, inv_tau: f64, dt: f64) -> f64 {
 /// ```
 #[inline]
 #[must_use]
-pub fn decay(inv_tau: f64, dt: f64) -> f64 {
-    math::exp(-dt * inv_tau)
+pub fn decay<T: Real>(inv_tau: T, dt: T) -> T {
+    (-dt * inv_tau).exp()
 }
 
 /// [`advance`] with its factor [`decay`] given: `varrho + (s - varrho) decay` (the same bits).
 #[inline]
 #[must_use]
-pub fn advance_by(s: f64, varrho_prev: f64, decay: f64) -> f64 {
+pub fn advance_by<T: Real>(s: T, varrho_prev: T, decay: T) -> T {
     varrho_prev + (s - varrho_prev) * decay
 }
 

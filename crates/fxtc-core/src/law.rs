@@ -33,26 +33,27 @@ use crate::filter;
 use crate::math;
 use crate::output::{StageTerms, StepOutput};
 use crate::rbf::Rbf;
+use crate::real::Real;
 use crate::state::State;
 
 pub(crate) mod quad;
 
 /// Constants of stage `i` derived once from the configuration.
 #[derive(Clone, Copy, Debug, PartialEq, Default)]
-pub(crate) struct StageParams {
-    kb: f64,
-    c1: f64,
-    c2: f64,
+pub(crate) struct StageParams<T: Real = f64> {
+    kb: T,
+    c1: T,
+    c2: T,
     /// `b c_i3`.
-    robust_gain: f64,
+    robust_gain: T,
     /// `b / (2 a_i^2)`.
-    nn_gain: f64,
+    nn_gain: T,
     /// `gamma_i / (2 a_i^2)`.
-    adapt_gain: f64,
+    adapt_gain: T,
     /// `2 r_i`.
-    leak: f64,
+    leak: T,
     /// `1 / tau_i` of the filter producing `s_i` (unused for `i = 1`).
-    inv_tau: f64,
+    inv_tau: T,
 }
 
 /// The per-run part of the law: every constant a step uses except the RBF networks.
@@ -60,16 +61,16 @@ pub(crate) struct StageParams {
 /// A [`Law`] holds one beside its configuration; a bank of runs that differ only in their
 /// gains holds one per run and the networks once (see [`crate::bank`]).
 #[derive(Clone, Copy, Debug, PartialEq)]
-pub(crate) struct Tuning<const N: usize> {
+pub(crate) struct Tuning<const N: usize, T: Real = f64> {
     order: usize,
     mode: Mode,
     filter_init: FilterInit,
-    alpha: f64,
-    params: [StageParams; N],
-    beta_exp: Exponent,
+    alpha: T,
+    params: [StageParams<T>; N],
+    beta_exp: Exponent<T>,
     /// `max_i 2 r_i` (0 without leakage): a step is admitted only if `dt max_leak <= 1`, so
     /// that the explicit Euler step keeps every `Theta_hat_i >= 0`.
-    max_leak: f64,
+    max_leak: T,
     /// 1-based stage of [`Tuning::max_leak`] (the first one on a tie).
     max_leak_stage: usize,
 }
@@ -77,16 +78,16 @@ pub(crate) struct Tuning<const N: usize> {
 /// The immutable part of a controller: the validated configuration and the constants
 /// derived from it.
 #[derive(Clone, Copy, Debug)]
-pub(crate) struct Law<const N: usize, const L: usize, const D: usize> {
+pub(crate) struct Law<const N: usize, const L: usize, const D: usize, T: Real = f64> {
     /// The validated configuration.
-    pub(crate) config: Config<N, L, D>,
+    pub(crate) config: Config<N, L, D, T>,
     /// The constants of the step derived from it.
-    pub(crate) tuning: Tuning<N>,
+    pub(crate) tuning: Tuning<N, T>,
 }
 
-impl<const N: usize, const L: usize, const D: usize> Law<N, L, D> {
+impl<const N: usize, const L: usize, const D: usize, T: Real> Law<N, L, D, T> {
     /// The law of a configuration that [`Config::validate`] accepted.
-    pub(crate) fn new(config: Config<N, L, D>) -> Self {
+    pub(crate) fn new(config: Config<N, L, D, T>) -> Self {
         Self {
             tuning: Tuning::new(&config),
             config,
@@ -94,11 +95,11 @@ impl<const N: usize, const L: usize, const D: usize> Law<N, L, D> {
     }
 }
 
-impl<const N: usize> Tuning<N> {
+impl<const N: usize, T: Real> Tuning<N, T> {
     /// The filter factors `exp(-dt/tau_i)` of stages `i = 2..n` at index `i - 1` (index 0,
     /// and indices from `n` on, hold 1), as [`filter::advance`] computes them.
-    pub(crate) fn decays(&self, dt: f64) -> [f64; N] {
-        let mut out = [1.0; N];
+    pub(crate) fn decays(&self, dt: T) -> [T; N] {
+        let mut out = [T::ONE; N];
         for (f, p) in out
             .iter_mut()
             .zip(self.params.iter())
@@ -111,27 +112,27 @@ impl<const N: usize> Tuning<N> {
     }
 
     /// The constants of a configuration that [`Config::validate`] accepted.
-    pub(crate) fn new<const L: usize, const D: usize>(config: &Config<N, L, D>) -> Self {
+    pub(crate) fn new<const L: usize, const D: usize>(config: &Config<N, L, D, T>) -> Self {
         let mut params = [StageParams::default(); N];
         for (k, p) in params.iter_mut().enumerate().take(config.order) {
-            let get = |arr: &[f64; N], j: usize| arr.get(j).copied().unwrap_or(0.0);
+            let get = |arr: &[T; N], j: usize| arr.get(j).copied().unwrap_or(T::ZERO);
             let a = get(&config.a, k);
             *p = StageParams {
                 kb: get(&config.kb, k),
                 c1: get(&config.c1, k),
                 c2: get(&config.c2, k),
                 robust_gain: config.b * get(&config.c3, k),
-                nn_gain: config.b / (2.0 * a * a),
-                adapt_gain: get(&config.gamma, k) / (2.0 * a * a),
-                leak: 2.0 * get(&config.r, k),
+                nn_gain: config.b / (T::TWO * a * a),
+                adapt_gain: get(&config.gamma, k) / (T::TWO * a * a),
+                leak: T::TWO * get(&config.r, k),
                 inv_tau: if k == 0 {
-                    0.0
+                    T::ZERO
                 } else {
-                    1.0 / get(&config.tau, k - 1)
+                    T::ONE / get(&config.tau, k - 1)
                 },
             };
         }
-        let (mut max_leak, mut max_leak_stage) = (0.0, 1);
+        let (mut max_leak, mut max_leak_stage) = (T::ZERO, 1);
         for (k, p) in params.iter().enumerate().take(config.order) {
             if p.leak > max_leak {
                 (max_leak, max_leak_stage) = (p.leak, k + 1);
@@ -143,7 +144,7 @@ impl<const N: usize> Tuning<N> {
             filter_init: config.filter_init,
             alpha: config.alpha,
             params,
-            beta_exp: Exponent::new(2.0 * config.beta - 1.0),
+            beta_exp: Exponent::new(T::TWO * config.beta - T::ONE),
             max_leak,
             max_leak_stage,
         }
@@ -155,8 +156,8 @@ impl<const N: usize> Tuning<N> {
     }
 
     /// `kb_1 .. kb_n` (0 beyond the order).
-    pub(crate) fn barriers(&self) -> [f64; N] {
-        let mut kb = [0.0; N];
+    pub(crate) fn barriers(&self) -> [T; N] {
+        let mut kb = [T::ZERO; N];
         for (d, p) in kb.iter_mut().zip(self.params.iter()) {
             *d = p.kb;
         }
@@ -170,15 +171,15 @@ impl<const N: usize> Tuning<N> {
     #[inline(never)]
     pub(crate) fn update_into<const L: usize, const D: usize>(
         &self,
-        nets: &[Rbf<L, D>; N],
-        state: &State<N>,
-        x: &[f64],
-        xd: f64,
-        xd_dot: f64,
-        xd_ddot: f64,
-        dt: f64,
-        out: &mut StepOutput<N>,
-        next: &mut State<N>,
+        nets: &[Rbf<L, D, T>; N],
+        state: &State<N, T>,
+        x: &[T],
+        xd: T,
+        xd_dot: T,
+        xd_ddot: T,
+        dt: T,
+        out: &mut StepOutput<N, T>,
+        next: &mut State<N, T>,
     ) -> Result<(), StepError> {
         let i = Sample {
             x,
@@ -226,12 +227,12 @@ impl<const N: usize> Tuning<N> {
         const D: usize,
     >(
         &self,
-        nets: &[Rbf<L, D>; N],
-        state: &State<N>,
-        inputs: Sample<'_>,
-        dt: f64,
-        out: &mut StepOutput<N>,
-        next: &mut State<N>,
+        nets: &[Rbf<L, D, T>; N],
+        state: &State<N, T>,
+        inputs: Sample<'_, T>,
+        dt: T,
+        out: &mut StepOutput<N, T>,
+        next: &mut State<N, T>,
     ) -> Result<(), StepError> {
         let n = if FULL { N } else { self.order };
         // A slice of exactly `n` entries (callers guarantee it; with `FULL` the compiler then
@@ -246,7 +247,7 @@ impl<const N: usize> Tuning<N> {
 
         next.initialized = true;
         out.order = n;
-        let mut zin = SVector::<f64, D>::zeros();
+        let mut zin = SVector::<T, D>::zeros();
 
         // Stage 1: z_1 = x_1 - xd, Z_1 = [x_1, xd, xd_dot], ydot_1 = xd_dot.
         let (Some(sp), Some(net), Some(t), Some(&th), Some(th_next), Some(&x1)) = (
@@ -266,14 +267,25 @@ impl<const N: usize> Tuning<N> {
         }
         let pre = Surface {
             z,
-            w: 0.0,
-            s: 0.0,
-            s_dot: 0.0,
+            w: T::ZERO,
+            s: T::ZERO,
+            s_dot: T::ZERO,
             ydot: inputs.xd_dot,
-            s_new: 0.0,
+            s_new: T::ZERO,
         };
-        let (mut xi_prev, mut varrho_prev) = self
-            .step_term::<false, COMP, L, D>(1, n, sp, net, &zin, &pre, 0.0, th, th_next, dt, t)?;
+        let (mut xi_prev, mut varrho_prev) = self.step_term::<false, COMP, L, D>(
+            1,
+            n,
+            sp,
+            net,
+            &zin,
+            &pre,
+            T::ZERO,
+            th,
+            th_next,
+            dt,
+            t,
+        )?;
 
         // Stages i = 2..n (k = i - 1). Indexed, so that with `FULL` and a small `N` the loop
         // is unrolled with constant indices (no bounds checks remain: `k < N`).
@@ -349,21 +361,21 @@ impl<const N: usize> Tuning<N> {
         &self,
         index: usize,
         n: usize,
-        sp: &StageParams,
-        net: &Rbf<L, D>,
-        zin: &SVector<f64, D>,
-        pre: &Surface,
-        xi_prev: f64,
-        th: f64,
-        th_next: &mut f64,
-        dt: f64,
-        t: &mut StageTerms,
-    ) -> Result<(f64, f64), StepError> {
+        sp: &StageParams<T>,
+        net: &Rbf<L, D, T>,
+        zin: &SVector<T, D>,
+        pre: &Surface<T>,
+        xi_prev: T,
+        th: T,
+        th_next: &mut T,
+        dt: T,
+        t: &mut StageTerms<T>,
+    ) -> Result<(T, T), StepError> {
         let z = pre.z;
         let bar = Barrier::new_for_valid_kb(z, sp.kb).ok_or(StepError::BarrierViolation {
             index,
-            z,
-            kb: sp.kb,
+            z: z.to_f64(),
+            kb: sp.kb.to_f64(),
         })?;
         // Every term that does not depend on P_i is computed, and stored, before the RBF sum:
         // the stores need not wait for (nor be kept alive across) its `exp` calls, and the
@@ -383,16 +395,16 @@ impl<const N: usize> Tuning<N> {
         let fixed_time_alpha = -sp.c1 * pa;
         let fixed_time_beta = -sp.c2 * pb;
         // (D_i / D_{i-1}) z_{i-1} = D_i xi_{i-1}: no division.
-        let coupling = if COUPLED { -bar.d * xi_prev } else { 0.0 };
+        let coupling = if COUPLED { -bar.d * xi_prev } else { T::ZERO };
         let robust = -sp.robust_gain * bar.xi;
         let compensation = if COMP {
             if index < n {
-                pre.ydot - 0.5 * bar.xi
+                pre.ydot - T::HALF * bar.xi
             } else {
                 pre.ydot
             }
         } else {
-            0.0
+            T::ZERO
         };
         t.fixed_time_alpha = fixed_time_alpha;
         t.fixed_time_beta = fixed_time_beta;
@@ -408,7 +420,7 @@ impl<const N: usize> Tuning<N> {
         // order varrho_i, Theta_hat_i, s_i, is found only on failure. `dt 2 r_i <= 1` (checked
         // with the inputs) keeps `Theta_hat_i >= 0`; the sign test catches the rounding at
         // `dt 2 r_i = 1` exactly.
-        if !math::all_finite([varrho, th_new, pre.s_new]) | (th_new < 0.0) {
+        if !math::all_finite([varrho, th_new, pre.s_new]) | (th_new < T::ZERO) {
             return Err(diagnose(&Overflow {
                 index,
                 kb: sp.kb,
@@ -444,24 +456,24 @@ impl<const N: usize> Tuning<N> {
 }
 
 /// What a stage had computed when one of its results came out non-finite.
-struct Overflow {
+struct Overflow<T: Real> {
     index: usize,
-    kb: f64,
-    z: f64,
-    xi: f64,
-    r: f64,
-    p: f64,
-    adapt_gain: f64,
+    kb: T,
+    z: T,
+    xi: T,
+    r: T,
+    p: T,
+    adapt_gain: T,
     /// `2 r_i`.
-    leak: f64,
-    th: f64,
-    dt: f64,
-    w: f64,
+    leak: T,
+    th: T,
+    dt: T,
+    w: T,
     /// The terms of `varrho_i`, in the order of [`TERM_NAMES`].
-    terms: [f64; 6],
-    varrho: f64,
-    theta_hat_dot: f64,
-    th_new: f64,
+    terms: [T; 6],
+    varrho: T,
+    theta_hat_dot: T,
+    th_new: T,
 }
 
 /// The names of the terms of `varrho_i`, as the fields of [`StageTerms`].
@@ -478,13 +490,13 @@ const TERM_NAMES: [&str; 6] = [
 /// and why it overflowed; only on failure.
 #[cold]
 #[inline(never)]
-fn diagnose(o: &Overflow) -> StepError {
+fn diagnose<T: Real>(o: &Overflow<T>) -> StepError {
     let barrier = Cause::Barrier {
-        margin: o.kb - o.z.abs(),
+        margin: (o.kb - o.z.abs()).to_f64(),
     };
     // In the outer half of the barrier band, D_i shrinks towards 0 and the terms in
     // xi_i = z_i/D_i grow without bound: an overflow there is the barrier's doing.
-    let near_barrier = o.z.abs() > 0.5 * o.kb;
+    let near_barrier = o.z.abs() > T::HALF * o.kb;
     // 1/D_i itself overflowed: every term in xi_i or r_i = |z_i|/sqrt(D_i) follows.
     let inside_out = !(o.xi.is_finite() && o.r.is_finite());
     let (quantity, cause) = if !o.varrho.is_finite() {
@@ -493,29 +505,31 @@ fn diagnose(o: &Overflow) -> StepError {
         let cause = match term {
             _ if inside_out => barrier,
             // nn = -(b/(2 a^2)) Theta_hat xi P: the larger of Theta_hat and xi kb is to blame.
-            Some("nn") if o.th.abs() > o.xi.abs() * o.kb => {
-                Cause::LargeEstimate { theta_hat: o.th }
-            }
+            Some("nn") if o.th.abs() > o.xi.abs() * o.kb => Cause::LargeEstimate {
+                theta_hat: o.th.to_f64(),
+            },
             // sqrt(D) r^{2 beta - 1} grows without bound only as z nears the barrier (r > 1).
-            Some("fixed_time_beta") if o.r > 1.0 => barrier,
+            Some("fixed_time_beta") if o.r > T::ONE => barrier,
             Some("nn" | "robust" | "compensation") if near_barrier => barrier,
             Some(term) => Cause::LargeTerm { term },
             None => Cause::LargeTerm { term: "sum" },
         };
         (Quantity::Varrho, cause)
-    } else if o.th_new < 0.0 {
+    } else if o.th_new < T::ZERO {
         return StepError::DtTooLarge {
-            dt: o.dt,
+            dt: o.dt.to_f64(),
             index: o.index,
-            dt_max: 1.0 / (2.0 * o.leak),
+            dt_max: (T::ONE / (T::TWO * o.leak)).to_f64(),
         };
     } else if !o.th_new.is_finite() {
         let learn = o.adapt_gain * o.xi * o.xi * o.p;
         let cause = if o.theta_hat_dot.is_finite() {
             if (o.dt * o.theta_hat_dot).is_finite() {
-                Cause::LargeEstimate { theta_hat: o.th }
+                Cause::LargeEstimate {
+                    theta_hat: o.th.to_f64(),
+                }
             } else {
-                Cause::LargeDt { dt: o.dt }
+                Cause::LargeDt { dt: o.dt.to_f64() }
             }
         } else if !learn.is_finite() {
             if near_barrier || inside_out {
@@ -527,11 +541,16 @@ fn diagnose(o: &Overflow) -> StepError {
             }
         } else {
             // The leakage 2 r Theta_hat overflows.
-            Cause::LargeEstimate { theta_hat: o.th }
+            Cause::LargeEstimate {
+                theta_hat: o.th.to_f64(),
+            }
         };
         (Quantity::ThetaHat, cause)
     } else {
-        (Quantity::FilterState, Cause::LargeFilterError { w: o.w })
+        (
+            Quantity::FilterState,
+            Cause::LargeFilterError { w: o.w.to_f64() },
+        )
     };
     StepError::NonFinite {
         quantity,
@@ -542,34 +561,34 @@ fn diagnose(o: &Overflow) -> StepError {
 
 /// The inputs of one sample inside the law: `x` has exactly `n` entries.
 #[derive(Clone, Copy)]
-struct Sample<'a> {
-    x: &'a [f64],
-    xd: f64,
-    xd_dot: f64,
-    xd_ddot: f64,
+struct Sample<'a, T: Real> {
+    x: &'a [T],
+    xd: T,
+    xd_dot: T,
+    xd_ddot: T,
 }
 
 /// Error surface and filter quantities of one stage at `t_k`.
 #[derive(Clone, Copy)]
-struct Surface {
-    z: f64,
-    w: f64,
-    s: f64,
-    s_dot: f64,
-    ydot: f64,
+struct Surface<T: Real> {
+    z: T,
+    w: T,
+    s: T,
+    s_dot: T,
+    ydot: T,
     /// `s_i(t_k + dt)` (0 for stage 1, which has no filter).
-    s_new: f64,
+    s_new: T,
 }
 
 /// The `docs/law.md` §15.2 input checks: finite `x_1..x_n`, `xd`, `xd_dot`, `xd_ddot`; `dt` finite,
 /// `> 0` and at most `1/max_leak` (`max_leak = max_i 2 r_i`, stage `leak_stage`).
 /// One combined test on the usual path; the offending input is located only on failure.
 #[inline(always)]
-fn check_inputs(
-    x: &[f64],
-    inputs: &Sample<'_>,
-    dt: f64,
-    max_leak: f64,
+fn check_inputs<T: Real>(
+    x: &[T],
+    inputs: &Sample<'_, T>,
+    dt: T,
+    max_leak: T,
     leak_stage: usize,
 ) -> Result<(), StepError> {
     if inputs_ok(x, [inputs.xd, inputs.xd_dot, inputs.xd_ddot], dt, max_leak) {
@@ -587,29 +606,29 @@ fn check_inputs(
 /// The test of [`check_inputs`]: finite `x`, `reference = [xd, xd_dot, xd_ddot]` and `dt`,
 /// `dt > 0` and `dt max_leak <= 1`, as one branch-free expression.
 #[inline(always)]
-pub(super) fn inputs_ok(x: &[f64], reference: [f64; 3], dt: f64, max_leak: f64) -> bool {
+pub(super) fn inputs_ok<T: Real>(x: &[T], reference: [T; 3], dt: T, max_leak: T) -> bool {
     let [xd, xd_dot, xd_ddot] = reference;
     math::all_finite_slice(x)
         & math::all_finite([xd, xd_dot, xd_ddot, dt])
-        & (dt > 0.0)
-        & (dt * max_leak <= 1.0)
+        & (dt > T::ZERO)
+        & (dt * max_leak <= T::ONE)
 }
 
 /// The first bad input, in the order `x_1..x_n, xd, xd_dot, xd_ddot, dt`.
 #[cold]
 #[inline(never)]
-fn locate_input_error(
-    x: &[f64],
-    reference: [f64; 3],
-    dt: f64,
-    max_leak: f64,
+fn locate_input_error<T: Real>(
+    x: &[T],
+    reference: [T; 3],
+    dt: T,
+    max_leak: T,
     leak_stage: usize,
 ) -> Result<(), StepError> {
     for (i, &v) in x.iter().enumerate() {
         if !v.is_finite() {
             return Err(StepError::NonFiniteInput {
                 input: Input::X(i),
-                value: v,
+                value: v.to_f64(),
             });
         }
     }
@@ -618,15 +637,18 @@ fn locate_input_error(
         .zip(reference)
     {
         if !v.is_finite() {
-            return Err(StepError::NonFiniteInput { input, value: v });
+            return Err(StepError::NonFiniteInput {
+                input,
+                value: v.to_f64(),
+            });
         }
     }
-    if dt.is_finite() && dt > 0.0 {
+    if dt.is_finite() && dt > T::ZERO {
         return Err(StepError::DtTooLarge {
-            dt,
+            dt: dt.to_f64(),
             index: leak_stage,
-            dt_max: 1.0 / max_leak,
+            dt_max: (T::ONE / max_leak).to_f64(),
         });
     }
-    Err(StepError::InvalidDt { dt })
+    Err(StepError::InvalidDt { dt: dt.to_f64() })
 }

@@ -111,6 +111,7 @@ pub mod math;
 pub mod output;
 pub mod presets;
 pub mod rbf;
+pub mod real;
 pub mod repr;
 pub mod state;
 
@@ -123,6 +124,7 @@ pub use error::{
 };
 pub use output::{StageTerms, StepOutput};
 pub use rbf::Rbf;
+pub use real::Real;
 pub use state::{Inputs, State};
 
 /// Order capacity of [`DynController`]: the largest order a run-time-sized controller takes.

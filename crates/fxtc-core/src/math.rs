@@ -3,7 +3,10 @@
 //! With the `std` feature these are the platform's `libm` (through `f64` methods), which is
 //! the fastest choice on a hosted target; without it they are the pure-Rust `libm` crate.
 //! The two agree to within a few ulps, so results are bit-identical run after run within one
-//! build, but not necessarily across the two feature sets.
+//! build, but not necessarily across the two feature sets. The `f32` counterparts are the
+//! methods of [`Real`] for `f32`; [`all_finite`], [`all_finite_slice`] and [`powu`] take both.
+
+use crate::real::Real;
 
 /// `e^x`.
 #[inline]
@@ -72,7 +75,7 @@ pub fn powf(x: f64, y: f64) -> f64 {
 /// ```
 #[inline]
 #[must_use]
-pub fn all_finite<const K: usize>(values: [f64; K]) -> bool {
+pub fn all_finite<T: Real, const K: usize>(values: [T; K]) -> bool {
     all_finite_slice(&values)
 }
 
@@ -80,32 +83,32 @@ pub fn all_finite<const K: usize>(values: [f64; K]) -> bool {
 ///
 /// ```
 /// use fxtc_core::math::all_finite_slice;
-/// assert!(all_finite_slice(&[0.5, -2.0]));
+/// assert!(all_finite_slice(&[0.5_f64, -2.0]));
 /// assert!(!all_finite_slice(&[0.5, f64::NEG_INFINITY]));
-/// assert!(all_finite_slice(&[]));
+/// assert!(all_finite_slice::<f64>(&[]));
 /// ```
 #[inline]
 #[must_use]
 // `v - v` is the point: it is `+0` exactly when `v` is finite.
 #[allow(clippy::eq_op)]
-pub fn all_finite_slice(values: &[f64]) -> bool {
-    values.iter().fold(0.0, |acc, v| acc + (v - v)) == 0.0
+pub fn all_finite_slice<T: Real>(values: &[T]) -> bool {
+    values.iter().fold(T::ZERO, |acc, &v| acc + (v - v)) == T::ZERO
 }
 
 /// `x^m` for a small non-negative integer `m`, by binary exponentiation (exact for `m <= 2`).
 #[inline]
 #[must_use]
-pub fn powu(x: f64, mut m: u32) -> f64 {
+pub fn powu<T: Real>(x: T, mut m: u32) -> T {
     // The common small powers without a loop (same roundings as the loop below).
     match m {
-        0 => return 1.0,
+        0 => return T::ONE,
         1 => return x,
         2 => return x * x,
         3 => return x * (x * x),
         _ => {}
     }
     let mut base = x;
-    let mut acc = 1.0;
+    let mut acc = T::ONE;
     while m > 0 {
         if m & 1 == 1 {
             acc *= base;

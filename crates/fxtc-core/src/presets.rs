@@ -18,15 +18,35 @@
 //! ```
 //!
 //! [`example_a`] and [`electromechanical`] are the same functions under their older names.
+//!
+//! **Precision.** These functions return `f64` configurations. The same presets in any
+//! [`Real`] type are [`example_a_config_in`] and [`electromechanical_config_in`] (the `f64`
+//! ones call them); the module [`single`] has the `f32` ones under the `f64` names:
+//!
+//! ```
+//! use fxtc_core::{presets, Controller, Mode};
+//! let mut ctrl: presets::ExampleA<f32> =
+//!     Controller::new(presets::single::example_a_config(Mode::Compensated)?)?;
+//! let out = ctrl.step(&[0.2_f32, -0.3], 0.0, 0.5, 0.0, 1e-3)?;
+//! assert!((out.u - (-16.341_234)).abs() < 1e-3);
+//! assert_eq!(
+//!     presets::example_a_config_in::<f32>(Mode::Compensated)?,
+//!     presets::single::example_a_config(Mode::Compensated)?
+//! );
+//! # Ok::<(), Box<dyn std::error::Error>>(())
+//! ```
 
 use crate::config::{input_dim, Config, Gains, Mode};
 use crate::error::ConfigError;
 use crate::rbf::Rbf;
+use crate::real::Real;
 
-/// The controller type of Example A: `n = 2`, 11 nodes, input dimension up to 4.
-pub type ExampleA = crate::Controller<2, 11, 4>;
-/// The controller type of the electromechanical example: `n = 3`, 11 nodes, dimension up to 5.
-pub type Electromechanical = crate::Controller<3, 11, 5>;
+/// The controller type of Example A: `n = 2`, 11 nodes, input dimension up to 4 (`f64`
+/// unless `T` is given).
+pub type ExampleA<T = f64> = crate::Controller<2, 11, 4, T>;
+/// The controller type of the electromechanical example: `n = 3`, 11 nodes, dimension up to 5
+/// (`f64` unless `T` is given).
+pub type Electromechanical<T = f64> = crate::Controller<3, 11, 5, T>;
 
 /// Physical constants of the Dawson-Carroll-Schneider link (see `docs/law.md` §10.2), SI units.
 pub mod motor {
@@ -68,18 +88,36 @@ const EXPONENTS: (f64, f64, f64) = (0.6, 2.0, 1.0);
 
 /// The network of stage `k` (0-based): 11 nodes on the diagonal of `[-half, half]` in its
 /// input space, of width `width`.
-fn grid<const D: usize>(k: usize, half: f64, width: f64) -> Result<Rbf<11, D>, ConfigError> {
+fn grid<const D: usize, T: Real>(
+    k: usize,
+    half: f64,
+    width: f64,
+) -> Result<Rbf<11, D, T>, ConfigError> {
+    let (half, width) = (T::from_f64(half), T::from_f64(width));
     Rbf::diagonal(input_dim(k), -half, half, 11, width).map_err(|e| e.at(k))
 }
 
+/// The gains of `docs/law.md` §13 in the number type `T` (rounded to nearest).
+fn gains_in<T: Real, const K: usize>(lists: [&[f64]; 9]) -> [[T; K]; 9] {
+    lists.map(|list| core::array::from_fn(|j| list.get(j).map_or(T::ZERO, |&v| T::from_f64(v))))
+}
+
 /// A configuration of one of the examples: [`EXPONENTS`], the gains, a network per stage.
-fn example<const N: usize, const D: usize>(
+/// `lists` in the order of [`crate::config::LIST_FIELDS`]; `tau` has `N - 1` numbers.
+fn example<const N: usize, const D: usize, T: Real>(
     mode: Mode,
-    gains: &Gains<'_>,
-    rbf: &[Rbf<11, D>],
-) -> Result<Config<N, 11, D>, ConfigError> {
+    lists: [&[f64]; 9],
+    rbf: &[Rbf<11, D, T>],
+) -> Result<Config<N, 11, D, T>, ConfigError> {
     let (alpha, beta, b) = EXPONENTS;
-    Config::from_slices(rbf.len(), mode, alpha, beta, b, gains, rbf)
+    let values: [[T; N]; 9] = gains_in(lists);
+    let mut slices: [&[T]; 9] = [&[]; 9];
+    for ((slot, list), given) in slices.iter_mut().zip(&values).zip(lists) {
+        *slot = list.get(..given.len()).unwrap_or(list);
+    }
+    let gains = Gains::from_lists(slices);
+    let (alpha, beta, b) = (T::from_f64(alpha), T::from_f64(beta), T::from_f64(b));
+    Config::from_slices(rbf.len(), mode, alpha, beta, b, &gains, rbf)
 }
 
 /// The configuration of Example A (74) with the gains of `docs/law.md` §13.
@@ -87,6 +125,14 @@ fn example<const N: usize, const D: usize>(
 /// # Errors
 /// Never for these constants; the `Result` is kept so the construction path is the checked one.
 pub fn example_a_config(mode: Mode) -> Result<Config<2, 11, 4>, ConfigError> {
+    example_a_config_in(mode)
+}
+
+/// [`example_a_config`] in the number type `T` (every constant rounded to the nearest `T`).
+///
+/// # Errors
+/// Never for these constants.
+pub fn example_a_config_in<T: Real>(mode: Mode) -> Result<Config<2, 11, 4, T>, ConfigError> {
     let gains = Gains {
         kb: &[0.6, 1.0],
         c1: &[2.0, 40.0],
@@ -98,7 +144,11 @@ pub fn example_a_config(mode: Mode) -> Result<Config<2, 11, 4>, ConfigError> {
         tau: &[0.01],
         theta0: &[0.0, 0.0],
     };
-    example(mode, &gains, &[grid(0, 5.0, 2.0)?, grid(1, 5.0, 2.0)?])
+    example(
+        mode,
+        gains.lists(),
+        &[grid(0, 5.0, 2.0)?, grid(1, 5.0, 2.0)?],
+    )
 }
 
 /// The configuration of the electromechanical example (77) in controller coordinates, gains
@@ -107,6 +157,17 @@ pub fn example_a_config(mode: Mode) -> Result<Config<2, 11, 4>, ConfigError> {
 /// # Errors
 /// Never for these constants.
 pub fn electromechanical_config(mode: Mode) -> Result<Config<3, 11, 5>, ConfigError> {
+    electromechanical_config_in(mode)
+}
+
+/// [`electromechanical_config`] in the number type `T` (every constant rounded to the nearest
+/// `T`).
+///
+/// # Errors
+/// Never for these constants.
+pub fn electromechanical_config_in<T: Real>(
+    mode: Mode,
+) -> Result<Config<3, 11, 5, T>, ConfigError> {
     let gains = Gains {
         kb: &[1.2, 5.0, motor::I_MAX / motor::DM],
         c1: &[10.0, 45.0, 100.0],
@@ -119,7 +180,7 @@ pub fn electromechanical_config(mode: Mode) -> Result<Config<3, 11, 5>, ConfigEr
         theta0: &[0.0, 0.0, 0.0],
     };
     let rbf = [grid(0, 5.0, 2.0)?, grid(1, 5.0, 2.0)?, grid(2, 50.0, 50.0)?];
-    example(mode, &gains, &rbf)
+    example(mode, gains.lists(), &rbf)
 }
 
 /// The configuration of Example A: the same as [`example_a_config`] (it returns a [`Config`],
@@ -141,6 +202,29 @@ pub fn example_a(mode: Mode) -> Result<Config<2, 11, 4>, ConfigError> {
 #[inline]
 pub fn electromechanical(mode: Mode) -> Result<Config<3, 11, 5>, ConfigError> {
     electromechanical_config(mode)
+}
+
+/// The presets in single precision (`f32`), under the names of the `f64` ones.
+pub mod single {
+    use super::{electromechanical_config_in, example_a_config_in};
+    use crate::config::{Config, Mode};
+    use crate::error::ConfigError;
+
+    /// [`super::example_a_config`] in `f32`.
+    ///
+    /// # Errors
+    /// Never for these constants.
+    pub fn example_a_config(mode: Mode) -> Result<Config<2, 11, 4, f32>, ConfigError> {
+        example_a_config_in(mode)
+    }
+
+    /// [`super::electromechanical_config`] in `f32`.
+    ///
+    /// # Errors
+    /// Never for these constants.
+    pub fn electromechanical_config(mode: Mode) -> Result<Config<3, 11, 5, f32>, ConfigError> {
+        electromechanical_config_in(mode)
+    }
 }
 
 #[cfg(test)]

@@ -35,6 +35,7 @@ use nalgebra::SVector;
 
 use crate::error::{ConfigError, Field, Problem};
 use crate::math;
+use crate::real::Real;
 
 /// A Gaussian RBF network with capacity `L` nodes of dimension `D`.
 ///
@@ -48,38 +49,38 @@ use crate::math;
 /// assert!(p > 1.0 && p < 11.0);
 /// ```
 #[derive(Clone, Copy, Debug, PartialEq)]
-pub struct Rbf<const L: usize, const D: usize> {
-    centers: [SVector<f64, D>; L],
+pub struct Rbf<const L: usize, const D: usize, T: Real = f64> {
+    centers: [SVector<T, D>; L],
     l: usize,
     d: usize,
-    width: f64,
+    width: T,
     /// `2 / eta^2`, the exponent factor of `P`.
-    k: f64,
+    k: T,
     /// The progression of a uniform diagonal grid, if the centres are one.
-    grid: Option<Grid>,
+    grid: Option<Grid<T>>,
 }
 
 /// The progression of a uniform diagonal grid `mu_j = (g_0 + j h) [1, ..., 1]`.
 #[derive(Clone, Copy, Debug, PartialEq)]
-struct Grid {
+struct Grid<T: Real> {
     /// `g_0`.
-    low: f64,
+    low: T,
     /// `h` (non-zero).
-    step: f64,
+    step: T,
     /// `exp(-2 k d h^2)`, the factor between consecutive ratios.
-    q: f64,
+    q: T,
 }
 
-impl Grid {
+impl<T: Real> Grid<T> {
     /// The progression of `l >= 2` centres `lo + step j` of dimension `d`, if `step` is
     /// non-zero and the factor `q` is a normal number (a usable recurrence).
-    fn new(lo: f64, step: f64, d: usize, k: f64) -> Option<Self> {
-        let q = math::exp(-2.0 * k * d as f64 * step * step);
-        (step != 0.0 && step.is_finite() && q.is_normal()).then_some(Self { low: lo, step, q })
+    fn new(lo: T, step: T, d: usize, k: T) -> Option<Self> {
+        let q = (-T::TWO * k * T::from_usize(d) * step * step).exp();
+        (step != T::ZERO && step.is_finite() && q.is_normal()).then_some(Self { low: lo, step, q })
     }
 }
 
-impl<const L: usize, const D: usize> Rbf<L, D> {
+impl<const L: usize, const D: usize, T: Real> Rbf<L, D, T> {
     /// Builds a network from `l = centers.len() / d` centres stored row by row.
     ///
     /// # Errors
@@ -87,7 +88,7 @@ impl<const L: usize, const D: usize> Rbf<L, D> {
     /// non-zero multiple of `d`, or a number is not finite; [`Field::RbfWidth`] if the width is
     /// not finite and `> 0` or `2/width^2` overflows. The network index is not known here:
     /// callers locate the error with [`ConfigError::at`].
-    pub fn from_flat(d: usize, centers: &[f64], width: f64) -> Result<Self, ConfigError> {
+    pub fn from_flat(d: usize, centers: &[T], width: T) -> Result<Self, ConfigError> {
         if d == 0 || d > D {
             return Err(ConfigError::count(
                 Field::RbfCenters,
@@ -118,7 +119,8 @@ impl<const L: usize, const D: usize> Rbf<L, D> {
         }
         if let Some((e, &v)) = centers.iter().enumerate().find(|(_, v)| !v.is_finite()) {
             return Err(
-                ConfigError::new(Field::RbfCenters, None, v, Problem::NotFinite).element(e),
+                ConfigError::new(Field::RbfCenters, None, v.to_f64(), Problem::NotFinite)
+                    .element(e),
             );
         }
         let k = Self::check_width(width)?;
@@ -141,16 +143,16 @@ impl<const L: usize, const D: usize> Rbf<L, D> {
 
     /// The progression of the centres if they are the grid [`Rbf::diagonal`] builds from
     /// the first and last centre, to the last bit.
-    fn detect_grid(&self) -> Option<Grid> {
+    fn detect_grid(&self) -> Option<Grid<T>> {
         let centers = self.centers();
         let (first, last) = (centers.first()?[0], centers.last()?[0]);
         let l = self.l;
         if l < 2 {
             return None;
         }
-        let step = (last - first) / (l - 1) as f64;
+        let step = (last - first) / T::from_usize(l - 1);
         let on_grid = centers.iter().enumerate().all(|(j, c)| {
-            let g = first + step * j as f64;
+            let g = first + step * T::from_usize(j);
             c.iter().take(self.d).all(|&v| v == g)
         });
         on_grid
@@ -183,10 +185,10 @@ impl<const L: usize, const D: usize> Rbf<L, D> {
     /// [`Rbf::from_flat`].
     pub fn diagonal(
         dim: usize,
-        low: f64,
-        high: f64,
+        low: T,
+        high: T,
         count: usize,
-        width: f64,
+        width: T,
     ) -> Result<Self, ConfigError> {
         let (d, l, lo, hi) = (dim, count, low, high);
         if d == 0 || d > D {
@@ -215,14 +217,19 @@ impl<const L: usize, const D: usize> Rbf<L, D> {
         }
         for (field, v) in [(Field::RbfLow, lo), (Field::RbfHigh, hi)] {
             if !v.is_finite() {
-                return Err(ConfigError::new(field, None, v, Problem::NotFinite));
+                return Err(ConfigError::new(
+                    field,
+                    None,
+                    v.to_f64(),
+                    Problem::NotFinite,
+                ));
             }
         }
         if !(hi - lo).is_finite() {
             return Err(ConfigError::new(
                 Field::RbfHigh,
                 None,
-                hi,
+                hi.to_f64(),
                 Problem::DerivedNotFinite {
                     derived: "high - low",
                 },
@@ -238,12 +245,12 @@ impl<const L: usize, const D: usize> Rbf<L, D> {
             grid: None,
         };
         let step = if l > 1 {
-            (hi - lo) / (l - 1) as f64
+            (hi - lo) / T::from_usize(l - 1)
         } else {
-            0.0
+            T::ZERO
         };
         for (j, c) in out.centers.iter_mut().take(l).enumerate() {
-            let cj = lo + step * j as f64;
+            let cj = lo + step * T::from_usize(j);
             for v in c.iter_mut().take(d) {
                 *v = cj;
             }
@@ -254,29 +261,29 @@ impl<const L: usize, const D: usize> Rbf<L, D> {
         Ok(out)
     }
 
-    fn check_width(width: f64) -> Result<f64, ConfigError> {
+    fn check_width(width: T) -> Result<T, ConfigError> {
         if !width.is_finite() {
             return Err(ConfigError::new(
                 Field::RbfWidth,
                 None,
-                width,
+                width.to_f64(),
                 Problem::NotFinite,
             ));
         }
-        if width <= 0.0 {
+        if width <= T::ZERO {
             return Err(ConfigError::new(
                 Field::RbfWidth,
                 None,
-                width,
+                width.to_f64(),
                 Problem::NotPositive,
             ));
         }
-        let k = 2.0 / (width * width);
+        let k = T::TWO / (width * width);
         if !k.is_finite() {
             return Err(ConfigError::new(
                 Field::RbfWidth,
                 None,
-                width,
+                width.to_f64(),
                 Problem::DerivedNotFinite {
                     derived: "2/width^2",
                 },
@@ -299,23 +306,23 @@ impl<const L: usize, const D: usize> Rbf<L, D> {
 
     /// The width `eta`.
     #[must_use]
-    pub const fn width(&self) -> f64 {
+    pub const fn width(&self) -> T {
         self.width
     }
 
     /// The `l` centres (each zero-padded to length `D`).
     #[must_use]
-    pub fn centers(&self) -> &[SVector<f64, D>] {
+    pub fn centers(&self) -> &[SVector<T, D>] {
         self.centers.get(..self.l).unwrap_or(&self.centers)
     }
 
     /// The basis function `Phi_j(Z) = exp(-||Z - mu_j||^2/eta^2)` of node `j` (0-based);
     /// `None` if `j >= l`. `z` must be zero beyond the first `d` coordinates.
     #[must_use]
-    pub fn phi(&self, j: usize, z: &SVector<f64, D>) -> Option<f64> {
+    pub fn phi(&self, j: usize, z: &SVector<T, D>) -> Option<T> {
         self.centers()
             .get(j)
-            .map(|c| math::exp(-0.5 * self.k * (z - c).norm_squared()))
+            .map(|c| (-T::HALF * self.k * (z - c).norm_squared()).exp())
     }
 
     /// `P(Z) = Phi(Z)^T Phi(Z) = sum_j exp(-2 ||Z - mu_j||^2 / eta^2)`.
@@ -325,7 +332,7 @@ impl<const L: usize, const D: usize> Rbf<L, D> {
     /// non-finite coordinates give `P = 0` (every node is infinitely far).
     #[inline]
     #[must_use]
-    pub fn p(&self, z: &SVector<f64, D>) -> f64 {
+    pub fn p(&self, z: &SVector<T, D>) -> T {
         if let Some(p) = self.grid.and_then(|g| self.p_grid(&g, z)) {
             return p;
         }
@@ -334,11 +341,11 @@ impl<const L: usize, const D: usize> Rbf<L, D> {
 
     /// `P` as the sum of one `exp` per node.
     #[must_use]
-    fn p_direct(&self, z: &SVector<f64, D>) -> f64 {
-        let mut acc = 0.0;
+    fn p_direct(&self, z: &SVector<T, D>) -> T {
+        let mut acc = T::ZERO;
         for c in self.centers.iter().take(self.l) {
             let d2 = (z - c).norm_squared();
-            acc += math::exp(-self.k * d2);
+            acc += (-self.k * d2).exp();
         }
         acc
     }
@@ -348,31 +355,34 @@ impl<const L: usize, const D: usize> Rbf<L, D> {
     /// coordinates), and the exponents of that term and of the first upward ratio; `None` if
     /// a coordinate is not finite.
     #[inline(always)]
-    fn grid_start(&self, g: &Grid, z: &SVector<f64, D>) -> Option<(usize, f64, f64)> {
+    fn grid_start(&self, g: &Grid<T>, z: &SVector<T, D>) -> Option<(usize, T, T)> {
         let (k, h) = (self.k, g.step);
-        let dim = self.d as f64;
-        let s1: f64 = z.iter().take(self.d).sum();
+        let dim = T::from_usize(self.d);
+        let s1: T = z.iter().take(self.d).sum();
         if !s1.is_finite() {
             return None;
         }
-        let pos = (s1 / dim - g.low) / h + 0.5;
+        let pos = (s1 / dim - g.low) / h + T::HALF;
         // floor(pos) clamped to the nodes 0 ..= l - 1 (`pos` is finite or infinite, never
         // NaN); the clamp and a signed conversion have no branch.
         let last = self.l.saturating_sub(1);
-        #[allow(clippy::cast_possible_truncation)]
-        let js = usize::try_from(pos.max(0.0).min(last as f64) as i64).unwrap_or(0);
+        let js = usize::try_from(pos.max(T::ZERO).min(T::from_usize(last)).to_i64()).unwrap_or(0);
         let d2 = (z - self.centers.get(js)?).norm_squared();
-        let gj = g.low + h * js as f64;
+        let gj = g.low + h * T::from_usize(js);
         // The first ratios up and down multiply to q: one `exp` and one division.
-        Some((js, -k * d2, -k * h * (dim * (2.0 * gj + h) - 2.0 * s1)))
+        Some((
+            js,
+            -k * d2,
+            -k * h * (dim * (T::TWO * gj + h) - T::TWO * s1),
+        ))
     }
 
     /// `P` on a uniform diagonal grid, summed outward from the largest term; `None` if a
     /// coordinate is not finite (the direct sum decides then).
     #[inline]
-    fn p_grid(&self, g: &Grid, z: &SVector<f64, D>) -> Option<f64> {
+    fn p_grid(&self, g: &Grid<T>, z: &SVector<T, D>) -> Option<T> {
         let (js, peak, up) = self.grid_start(g, z)?;
-        let (peak, mut up) = (math::exp(peak), math::exp(up));
+        let (peak, mut up) = (peak.exp(), up.exp());
         let mut down = g.q / up;
         let mut acc = peak;
         let mut term = peak;
@@ -389,7 +399,9 @@ impl<const L: usize, const D: usize> Rbf<L, D> {
         }
         Some(acc)
     }
+}
 
+impl<const L: usize, const D: usize> Rbf<L, D> {
     /// [`Rbf::p`] of four inputs, with the same operations lane by lane (same bits), the
     /// four recurrences interleaved.
     ///
