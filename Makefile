@@ -6,7 +6,7 @@ ACT := . $(VENV)/bin/activate &&
 # Faster local builds of the extension (no fat LTO); `make build-release` uses the real profile.
 FAST := CARGO_PROFILE_RELEASE_LTO=off CARGO_PROFILE_RELEASE_CODEGEN_UNITS=16
 
-.PHONY: help venv build build-release test test-rust test-python lint fmt typecheck bench docs reproduce fuzz clean
+.PHONY: help venv build build-release test test-rust test-python lint fmt typecheck bench docs reproduce fuzz firmware clean
 
 help: ## List the targets
 	@grep -E '^[a-z-]+:.*## ' $(MAKEFILE_LIST) | awk -F':.*## ' '{printf "  %-14s %s\n", $$1, $$2}'
@@ -59,6 +59,10 @@ reproduce: ## Re-run the paper's study into results/
 fuzz: ## Fuzz the core for 10^6 executions (nightly toolchain, cargo-fuzz)
 	bash fuzz/run.sh
 
+firmware: ## Build the Cortex-M4F firmware example, run it under QEMU, check it (f32 and f64)
+	bash scripts/firmware.sh
+
 clean: ## Remove build outputs
 	cargo clean
+	rm -rf crates/fxtc-fw/target
 	rm -rf results dist build .pytest_cache .mypy_cache .ruff_cache

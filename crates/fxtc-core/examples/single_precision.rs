@@ -24,7 +24,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     let modes = [Mode::Paper, Mode::Compensated];
     if std::env::args().any(|a| a == "--final") {
         for mode in modes {
-            println!("{} {:.9e}", mode.name(), figures::<f32>(mode)?.final_abs_z1);
+            println!("{} {:.12}", mode.name(), figures::<f32>(mode)?.final_abs_z1);
         }
         return Ok(());
     }
