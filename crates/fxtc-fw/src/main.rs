@@ -48,8 +48,8 @@ const PAINT: u32 = 0xA5A5_A5A5;
 const PAINT_WINDOW: usize = 64 * 1024;
 /// SysTick is a 24-bit down-counter.
 const SYST_MASK: u32 = 0x00FF_FFFF;
-/// Loop count of the calibration (`asm::delay(n)` runs `n/2 + 2` iterations of `subs; bne`).
-const CAL_CYCLES: u32 = 4_000_000;
+/// Iterations of the calibration loop [`spin`] (two instructions each).
+const CAL_ITERATIONS: u32 = 2_000_000;
 
 extern "C" {
     /// The end of `.bss` and `.uninit` (the start of free RAM), from cortex-m-rt's `link.x`.
@@ -95,6 +95,23 @@ fn stack_peak(sp_at_paint: usize) -> usize {
         a += 4;
     }
     stack_top() - a
+}
+
+/// `n >= 1` iterations of `subs; bne`: exactly `2 n` instructions (plus at most three
+/// alignment `nop`s before the loop).
+#[inline(never)]
+fn spin(n: u32) {
+    // SAFETY: the loop only counts a register down; it touches no memory and no stack.
+    unsafe {
+        core::arch::asm!(
+            ".p2align 3",
+            "2:",
+            "subs {0}, #1",
+            "bne 2b",
+            inout(reg) n.max(1) => _,
+            options(nomem, nostack),
+        );
+    }
 }
 
 /// A number printed with `digits` decimals from integers only (no float formatting code in
@@ -158,12 +175,12 @@ fn main() -> ! {
     syst.clear_current();
     syst.enable_counter();
 
-    // Calibration: a loop of a known instruction count (2 per iteration, plus entry/exit).
+    // Calibration: a loop of a known instruction count (the call and return add a few).
     let t0 = SYST::get_current();
-    cortex_m::asm::delay(CAL_CYCLES);
+    spin(CAL_ITERATIONS);
     let t1 = SYST::get_current();
     let cal_ticks = elapsed(t0, t1);
-    let cal_insns = 2 * u64::from(CAL_CYCLES / 2 + 2);
+    let cal_insns = 2 * u64::from(CAL_ITERATIONS);
     // The cost of the two reads themselves (subtracted per step).
     let r0 = SYST::get_current();
     let r1 = SYST::get_current();
