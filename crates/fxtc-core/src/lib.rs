@@ -79,6 +79,80 @@
 //! # Ok::<(), Box<dyn std::error::Error>>(())
 //! ```
 //!
+//! ## Embedded use
+//!
+//! The crate builds for bare-metal targets such as `thumbv7em-none-eabihf` (Cortex-M4F) with
+//! `default-features = false`; the step allocates nothing, never panics and reports every
+//! failure as a typed [`StepError`]. The project's firmware example (`crates/fxtc-fw`) runs
+//! the Example A closed loop on an emulated Cortex-M4F; its cost and footprint are in
+//! `docs/benchmarks.md`.
+//!
+//! * **Sizing.** A controller is a plain value of fixed size: the order capacity `N`, the
+//!   nodes per network `L` and the input dimension `D` are const generics, and
+//!   [`input_dim`]`(N - 1)` is the `D` an order-`N` law needs. Pick the smallest that fit
+//!   ([`presets::ExampleA`] is `Controller<2, 11, 4>`) and check `core::mem::size_of` against
+//!   your RAM: Example A takes 952 bytes in `f32` and 1,864 in `f64` on a Cortex-M4F, the
+//!   electromechanical system 1,520 and 2,992. Keep it in a `static` (behind the critical
+//!   section your interrupt handler uses) or on the stack of `main`, not in an interrupt's
+//!   own frame.
+//! * **Precision.** Every type is generic over [`Real`]: `Controller<N, L, D>` computes in
+//!   `f64`, `Controller<N, L, D, f32>` in `f32`, with the same code. On a single-precision
+//!   FPU (Cortex-M4F, most Cortex-M7 parts, many RISC-V MCUs) use `f32`: every operation of
+//!   the law is then one FPU instruction, about 27 times fewer instructions per step than
+//!   software `f64` on the M4F. Its accuracy (Example A's figures within 0.04 % of `f64`) and
+//!   where it needs care (close to a barrier, the powers, the RBF sum) are in
+//!   `docs/numerics.md`. The presets exist in both ([`presets::example_a_config_in`],
+//!   [`presets::single`]), as does the builder (`Config::<N, L, D, f32>::builder`).
+//! * **From an interrupt handler.** Build and validate the configuration once, at start-up
+//!   ([`Controller::new`] returns a [`ConfigError`] naming the field); then each tick of the
+//!   sample timer reads the sensors, calls [`Controller::step`] and writes `u`. A failed step
+//!   changes nothing, so the handler can switch to its safe output and keep the controller
+//!   for diagnosis:
+//!
+//! ```
+//! use fxtc_core::{presets, Controller, Mode, StepError};
+//!
+//! /// What the sample-timer interrupt owns (on a target: a `static`, behind the critical
+//! /// section of the handler, e.g. `cortex_m::interrupt::Mutex<RefCell<Option<Loop>>>`).
+//! struct Loop {
+//!     ctrl: presets::ExampleA<f32>,
+//!     k: u32,
+//!     fault: Option<StepError>,
+//! }
+//!
+//! /// The body of the interrupt handler: `x` is what the sensors read, the result is what
+//! /// the actuator gets. No allocation, no panic; an error selects the safe output 0.
+//! fn on_tick(lp: &mut Loop, x: [f32; 2], dt: f32) -> f32 {
+//!     if lp.fault.is_some() {
+//!         return 0.0;
+//!     }
+//!     // The reference from the sample count (an `f32` time loses resolution as it grows).
+//!     let t = (lp.k % 6283) as f32 * dt;
+//!     lp.k = lp.k.wrapping_add(1);
+//!     let (s, c) = (libm::sinf(t), libm::cosf(t));
+//!     match lp.ctrl.step(&x, 0.5 * s, 0.5 * c, -0.5 * s, dt) {
+//!         Ok(out) => out.u,
+//!         Err(e) => {
+//!             lp.fault = Some(e); // e.g. StepError::BarrierViolation { index, z, kb }
+//!             0.0
+//!         }
+//!     }
+//! }
+//!
+//! let cfg = presets::example_a_config_in::<f32>(Mode::Compensated)?;
+//! let mut lp = Loop { ctrl: Controller::new(cfg)?, k: 0, fault: None };
+//! assert!(core::mem::size_of::<presets::ExampleA<f32>>() < 1100);
+//!
+//! let u = on_tick(&mut lp, [0.2, -0.3], 1e-3);
+//! assert!(u.is_finite() && lp.fault.is_none());
+//! // A measurement outside the barrier |z1| < 0.6: the typed error, the state untouched.
+//! let before = *lp.ctrl.state();
+//! assert_eq!(on_tick(&mut lp, [5.0, 0.0], 1e-3), 0.0);
+//! assert!(matches!(lp.fault, Some(StepError::BarrierViolation { index: 1, .. })));
+//! assert_eq!(*lp.ctrl.state(), before);
+//! # Ok::<(), Box<dyn std::error::Error>>(())
+//! ```
+//!
 //! ## Modules
 //! * [`config`], [`builder`]: the configuration, its rules, and the builder;
 //! * [`rbf`]: Gaussian RBF networks and `P = Phi^T Phi`;
@@ -89,7 +163,8 @@
 //!   persistence);
 //! * [`state`], [`output`]: the state, the inputs of a sample, and the output of a step;
 //! * [`bound`]: the fixed-time bound `T_max` of `docs/law.md` §7;
-//! * [`presets`]: the paper's two examples;
+//! * [`presets`]: the paper's two examples, in `f64` and `f32`;
+//! * [`real`]: the number types the law computes in ([`Real`]: `f64`, `f32`);
 //! * [`error`], [`repr`]: the error values and the number format of their messages.
 #![doc = concat!("\n\n[law]: ", env!("CARGO_PKG_REPOSITORY"), "/blob/main/docs/law.md")]
 #![cfg_attr(not(feature = "std"), no_std)]
