@@ -153,3 +153,62 @@ fn conformance_vectors_replay_in_f32_within_the_stated_tolerance() {
         assert!(n >= 100);
     }
 }
+
+#[test]
+fn the_builder_in_f32_gives_the_f32_preset() {
+    let cfg: Config<2, 11, 4, f32> = Config::builder(2)
+        .mode(Mode::Compensated)
+        .alpha(0.6)
+        .beta(2.0)
+        .b(1.0)
+        .kb(&[0.6, 1.0])
+        .c1(&[2.0, 40.0])
+        .c2(&[3.0, 5.0])
+        .c3(&[0.03, 0.2])
+        .a(&[1.0, 1.0])
+        .gamma(&[150.0, 20.0])
+        .r(&[0.01, 0.01])
+        .tau(&[0.01])
+        .rbf_diagonal(-5.0, 5.0, 11, 2.0)
+        .build()
+        .unwrap();
+    assert_eq!(
+        cfg,
+        fxtc_core::presets::single::example_a_config(Mode::Compensated).unwrap()
+    );
+    let em = fxtc_core::presets::electromechanical_config_in::<f32>(Mode::Paper).unwrap();
+    assert_eq!(
+        em,
+        fxtc_core::presets::single::electromechanical_config(Mode::Paper).unwrap()
+    );
+}
+
+#[test]
+fn f32_errors_name_the_field_and_leave_the_state_untouched() {
+    use fxtc_core::{Field, StepError};
+    // A derived constant that overflows f32 but not f64: validation runs in f32.
+    let mut cfg = fxtc_core::presets::single::example_a_config(Mode::Paper).unwrap();
+    cfg.kb[0] = 1e-20;
+    let err = Controller::new(cfg).unwrap_err();
+    assert_eq!((err.field, err.index), (Field::Kb, Some(0)));
+    assert!(err.to_string().starts_with("kb[0] = "), "{err}");
+    let mut cfg64 = fxtc_core::presets::example_a_config(Mode::Paper).unwrap();
+    cfg64.kb[0] = 1e-20;
+    assert!(Controller::new(cfg64).is_ok());
+
+    let cfg = fxtc_core::presets::single::example_a_config(Mode::Paper).unwrap();
+    let mut ctrl = Controller::new(cfg).unwrap();
+    ctrl.step(&[0.2, -0.3], 0.0, 0.5, 0.0, 1e-3).unwrap();
+    let before = *ctrl.state();
+    let err = ctrl.step(&[0.7, 0.0], 0.0, 0.5, 0.0, 1e-3).unwrap_err();
+    assert!(
+        matches!(err, StepError::BarrierViolation { index: 1, .. }),
+        "{err}"
+    );
+    assert_eq!(*ctrl.state(), before);
+    let err = ctrl
+        .step(&[f32::NAN, 0.0], 0.0, 0.5, 0.0, 1e-3)
+        .unwrap_err();
+    assert!(matches!(err, StepError::NonFiniteInput { .. }), "{err}");
+    assert_eq!(*ctrl.state(), before);
+}
