@@ -4,8 +4,9 @@
 # instruction), and checks:
 #   * both runs reach the end of the 20-s Example A loop (20001 steps per mode);
 #   * the final |z1| of the f32 firmware agrees with the host f32 run (the example
-#     `single_precision --final`, built without `std` so both use the `libm` crate) to a
-#     relative 1e-6 (measured: equal in every printed digit);
+#     `single_precision --final`, built without `std` so both use the `libm` crate; the dev
+#     profile gives the same bits as release, and CI's no_std build step has built its
+#     dependencies) to a relative 1e-6 (measured: equal in every printed digit);
 #   * f32 at most 3000 instructions per step and at least 5x fewer than f64;
 #   * flash (.vector_table + .text + .rodata) at most 64 KiB, RAM (.data + .bss + peak stack)
 #     at most 8 KiB, for both builds.
@@ -38,7 +39,7 @@ for prec in f32 f64; do
         -semihosting-config enable=on,target=native -kernel "$out/fxtc-fw-$prec.elf" \
         | tee "$out/$prec.txt"
 done
-cargo run --release --quiet -p fxtc-core --no-default-features --example single_precision \
+cargo run --quiet -p fxtc-core --no-default-features --example single_precision \
     -- --final >"$out/host.txt"
 
 python3 - "$out" "$REL_TOL" <<'PY'
