@@ -221,3 +221,32 @@ fn f32_errors_name_the_field_and_leave_the_state_untouched() {
     assert!(matches!(err, StepError::NonFiniteInput { .. }), "{err}");
     assert_eq!(*ctrl.state(), before);
 }
+
+#[test]
+fn the_f32_barrier_is_accurate_up_to_the_last_representable_z() {
+    use fxtc_core::barrier::Barrier;
+    let kb = 0.6_f32;
+    // From 0.99 kb to one ulp below kb: D to a few ulps of the exact kb^2 - z^2 of the f32 values.
+    let mut z = kb * 0.99;
+    while z < kb {
+        let b = Barrier::new(z, kb).unwrap();
+        let exact = f64::from(kb).powi(2) - f64::from(z).powi(2);
+        let rel = (f64::from(b.d) - exact).abs() / exact;
+        assert!(
+            rel < 4.0 * f64::from(f32::EPSILON),
+            "z = {z:e}: D = {:e}, {exact:e}",
+            b.d
+        );
+        assert!(b.xi.is_finite() && b.r.is_finite());
+        let next = f32::from_bits(z.to_bits() + 1);
+        z = if kb - next < 1e-6 {
+            next
+        } else {
+            z + (kb - z) * 0.5
+        };
+    }
+    // |z| = kb (and NaN): no barrier terms, the step reports BarrierViolation.
+    assert!(Barrier::new(kb, kb).is_none());
+    assert!(Barrier::new(-kb, kb).is_none());
+    assert!(Barrier::new(f32::NAN, kb).is_none());
+}
