@@ -358,6 +358,25 @@ def test_fxtc_tune_exits_2_on_a_bad_file(
     assert len(err) == 1 and "sampler" in err[0]
 
 
+def test_fxtc_tune_refuses_an_empty_out(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    path = _write_spec(tmp_path, "[search]\ntrials = 1\n")
+    assert main(["tune", str(path), "--out", "", "--trials", "1"]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "--out" in err[0]
+
+
+def test_write_leaves_no_temporary_file(tmp_path: Path) -> None:
+    cfg = presets.example_a_config("paper")
+    train = [tune.Scenario((0.2, -0.3), T0=0.3)]
+    res = tune.tune(
+        fxtc.plants.ExampleA(), cfg, train, trials=2, batch=2, t_end=0.5, t_from=0.1,
+        knobs=tune.knobs_from_ranges(cfg, {"c1_1": [1.0, 4.0]}),
+    )  # fmt: skip
+    paths = res.write(tmp_path / "o")
+    assert sorted(p.name for p in (tmp_path / "o").iterdir()) == sorted(p.name for p in paths)
+    assert all(p.stat().st_size > 0 for p in paths)
+
+
 def test_the_compared_configuration_is_scored_on_the_same_scenarios() -> None:
     cfg = presets.example_a_config("compensated")
     res = _small_tune(compare=cfg)

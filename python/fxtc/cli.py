@@ -259,6 +259,7 @@ def _claims(args: argparse.Namespace) -> int:
 
 
 def _tune(args: argparse.Namespace) -> int:
+    _out_option(args.out)
     output_directory(args.out)  # an unusable --out is a user error (exit 2)
     return EXIT_CODES["ok"] if tune_cli.run(args) == 0 else EXIT_CODES["violation"]
 

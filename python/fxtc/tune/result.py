@@ -19,6 +19,7 @@ from typing import Any
 import numpy as np
 import numpy.typing as npt
 
+from fxtc._atomic import write_text, write_with
 from fxtc.tune.knobs import Knob
 from fxtc.tune.scenarios import METRICS
 
@@ -273,10 +274,13 @@ class TuneResult:
         d = Path(out)
         d.mkdir(parents=True, exist_ok=True)
         paths = [d / "pareto.json", d / "pareto.md", d / "pareto.png", d / "trials.csv"]
-        paths[0].write_text(json.dumps(self.to_dict(), indent=1) + "\n", encoding="utf-8")
-        paths[1].write_text(self.to_markdown(), encoding="utf-8")
+        # each file is written whole or not at all (a temporary file renamed into place)
+        write_text(paths[0], json.dumps(self.to_dict(), indent=1) + "\n")
+        write_text(paths[1], self.to_markdown())
         ax = self.plot()
-        ax.figure.savefig(paths[2], dpi=120, bbox_inches="tight")
-        plt.close(ax.figure)
-        self.trials.to_csv(paths[3], index=False)
+        try:
+            write_with(paths[2], lambda p: ax.figure.savefig(p, dpi=120, bbox_inches="tight"))
+        finally:
+            plt.close(ax.figure)
+        write_with(paths[3], lambda p: self.trials.to_csv(p, index=False))
         return paths
