@@ -2,7 +2,8 @@
 
 :data:`METRIC_COLUMNS` names the metric columns; :func:`missing_rows` gives the rows of the
 runs of a cluster block that did not finish (marked ``"interrupted ..."``);
-:func:`warn_failures` warns once when many runs failed with the same callback error.
+:func:`warn_failures` warns once when many runs failed with the same callback error, which
+:func:`common_failure` finds.
 """
 
 from __future__ import annotations
@@ -16,7 +17,7 @@ import numpy.typing as npt
 from fxtc.errors import RunFailureWarning
 from fxtc.result import THRESHOLDS
 
-__all__ = ["METRIC_COLUMNS", "missing_rows", "warn_failures"]
+__all__ = ["METRIC_COLUMNS", "common_failure", "missing_rows", "warn_failures"]
 
 FloatArray = npt.NDArray[np.float64]
 
@@ -58,13 +59,48 @@ def missing_rows(x0: FloatArray, columns: dict[str, FloatArray], lo: int, hi: in
     return pd.DataFrame(data)
 
 
+def common_failure(violations: Any) -> tuple[int, int, str] | None:
+    """Return the callback error that most runs failed with, when two or more did.
+
+    A failure of the plant, its fault or ``measure``/``actuate`` counts; a barrier violation
+    of the controller and an error of the reference (one error of the callable all runs
+    share) are outcomes and do not.
+
+    Parameters
+    ----------
+    violations : iterable
+        The ``violation`` column of a metrics table.
+
+    Returns
+    -------
+    tuple or None
+        ``(count, total, error)``: the runs that failed with ``error`` (cut to 100
+        characters), out of ``total`` runs; ``None`` when no error is shared by two runs.
+    """
+    causes: dict[str, int] = {}
+    total = 0
+    for v in violations:
+        total += 1
+        if not isinstance(v, str):
+            continue
+        if v.startswith(("plant integration failed on [", "sample ")) and "): " in v:
+            cause = v.split("): ", 1)[1]
+            if not cause.startswith("reference: "):  # one error of the shared reference
+                causes[cause] = causes.get(cause, 0) + 1
+    if not causes:
+        return None
+    cause, count = max(causes.items(), key=lambda item: item[1])
+    if count < 2:
+        return None
+    return count, total, cause if len(cause) <= 100 else cause[:97] + "..."
+
+
 def warn_failures(violations: Any, stacklevel: int = 2) -> None:
     """Warn once when runs failed with the same callback error (:class:`RunFailureWarning`).
 
-    A failure of the plant, its fault or ``measure``/``actuate`` (not a barrier violation of
-    the controller, nor an error of the reference, which is one error of the callable all
-    runs share) that several runs share is likely a bug of the model rather than an
-    outcome: one warning gives the count and the error.
+    A failure of the plant, its fault or ``measure``/``actuate`` that several runs share is
+    likely a bug of the model rather than an outcome: one warning gives the count and the
+    error (see :func:`common_failure`).
 
     Parameters
     ----------
@@ -73,21 +109,10 @@ def warn_failures(violations: Any, stacklevel: int = 2) -> None:
     stacklevel : int, optional
         Passed to :func:`warnings.warn`.
     """
-    causes: dict[str, int] = {}
-    for v in violations:
-        if not isinstance(v, str):
-            continue
-        if v.startswith(("plant integration failed on [", "sample ")) and "): " in v:
-            cause = v.split("): ", 1)[1]
-            if not cause.startswith("reference: "):  # one error of the shared reference
-                causes[cause] = causes.get(cause, 0) + 1
-    if not causes:
+    found = common_failure(violations)
+    if found is None:
         return
-    cause, count = max(causes.items(), key=lambda item: item[1])
-    if count < 2:
-        return
-    total = len(violations)
-    text = cause if len(cause) <= 100 else cause[:97] + "..."
+    count, total, text = found
     warnings.warn(
         f"simulate_many: {count} of {total} runs failed with the same error: {text}",
         RunFailureWarning,

@@ -18,7 +18,7 @@ import numpy as np
 import pandas as pd  # type: ignore[import-untyped, unused-ignore]
 
 from fxtc import faults as F
-from fxtc.ensemble import METRIC_COLUMNS, simulate_many
+from fxtc.ensemble import METRIC_COLUMNS, _simulate_block
 from fxtc.errors import ConfigError, FxtcError
 from fxtc.montecarlo.spec import MonteCarloSpec
 from fxtc.montecarlo.variables import parse_name
@@ -257,7 +257,7 @@ def run_block(
     cancel: threading.Event | None = None,
     on_progress: Callable[[float], None] | None = None,
 ) -> pd.DataFrame:
-    """Run the runs of one block through :func:`fxtc.simulate_many`.
+    """Run the runs of one block through :func:`fxtc.simulate_many` (without its warning).
 
     Parameters
     ----------
@@ -398,13 +398,14 @@ def _run_rows(
         samples = round(base.t_end / base.dt) + 1
         every = max(1, samples // 100)
         reference = _Guard(reference, deadline, cancel, on_progress, every, m * every / samples)
-    result = simulate_many(
-        plant,
-        cfg,
-        x0,
-        base.t_end,
-        base.dt,
-        reference,
+    # The sweep warns once of runs failing alike over all its blocks, not once per block.
+    result = _simulate_block(
+        plant=plant,
+        controller=cfg,
+        x0=x0,
+        t_end=base.t_end,
+        dt=base.dt,
+        reference=reference,
         T0=T0,
         overrides=overrides or None,
         threads=threads,

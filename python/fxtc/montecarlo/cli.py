@@ -19,8 +19,9 @@ is ``tcp://HOST:PORT`` or ``tls://HOST:PORT``, ``--connect-timeout`` is finite, 
 most an hour, ``--out`` is not empty. A sweep file that names code to import (a reference
 of ``type = "python"``) is refused unless ``--allow-code`` is given.
 
-Exit status: 0 when the sweep is complete (or stopped by its stop rule), 1 if a block failed,
-2 on invalid input (the sweep file, the options, an ``--out`` that holds another sweep, an
+Exit status: 0 when the sweep is complete (or stopped by its stop rule), 1 if a block failed
+or two or more runs failed with the same plant error (one line gives the count and the
+error), 2 on invalid input (the sweep file, the options, an ``--out`` that holds another sweep, an
 unreachable scheduler), 130 on Ctrl-C (the finished blocks are saved, marked incomplete).
 """
 
@@ -164,7 +165,8 @@ def run(args: argparse.Namespace) -> int:
     Returns
     -------
     int
-        Exit status (0 complete, 1 a block failed, 2 invalid input, 130 Ctrl-C).
+        Exit status (0 complete, 1 a block failed or runs failed alike, 2 invalid input,
+        130 Ctrl-C).
     """
     client = None
     try:
@@ -193,6 +195,7 @@ def run(args: argparse.Namespace) -> int:
                 done=done,
                 on_block=store.write_block,
                 on_failure=store.record_failure,
+                warn=False,  # one line below instead of a warning
             )
         except SweepFailed as err:
             result = err.result
@@ -217,11 +220,15 @@ def run(args: argparse.Namespace) -> int:
     if result.interrupted:
         print(f"{_PROG}: interrupted: partial table saved, marked incomplete", file=sys.stderr)
         return 130
+    code = 0
     if failure is not None or result.failed:
         for b, msg in sorted(result.failed.items()):
             print(f"{_PROG}: block {b}: {msg}", file=sys.stderr)
-        return 1
-    return 0
+        code = 1
+    if result.run_failure is not None:
+        print(f"{_PROG}: {result.run_failure}", file=sys.stderr)
+        code = 1
+    return code
 
 
 def main(argv: Sequence[str] | None = None) -> int:

@@ -37,6 +37,7 @@ import os
 import sys
 import threading
 import time
+import warnings
 from collections.abc import Callable, Iterator, Mapping
 from concurrent.futures import FIRST_COMPLETED, Future, ThreadPoolExecutor, wait
 from dataclasses import dataclass, field
@@ -44,7 +45,8 @@ from typing import Any
 
 import pandas as pd  # type: ignore[import-untyped, unused-ignore]
 
-from fxtc.errors import FxtcError
+from fxtc.ensemble_table import common_failure
+from fxtc.errors import FxtcError, RunFailureWarning
 from fxtc.montecarlo.blocks import (
     METRIC_COLUMNS,
     BlockFailure,
@@ -125,6 +127,22 @@ class SweepResult:
     def complete(self) -> bool:
         """bool: Every run of the sweep is in the table."""
         return len(self.blocks) == self.spec.n_blocks and not self.failed
+
+    @property
+    def run_failure(self) -> str | None:
+        """The line saying that two or more runs failed with the same plant error, or None.
+
+        ``"12 of 16 runs failed with the same error: ..."`` over every block of the table
+        (resumed ones included), for the error most runs share (see
+        :func:`fxtc.ensemble_table.common_failure`); ``None`` otherwise.
+        """
+        if "violation" not in self.table.columns:
+            return None
+        found = common_failure(self.table["violation"])
+        if found is None:
+            return None
+        count, total, text = found
+        return f"{count} of {total} runs failed with the same error: {text}"
 
     @property
     def status(self) -> str:
@@ -273,6 +291,7 @@ def run_sweep(
     done: Mapping[int, pd.DataFrame] | None = None,
     on_block: Callable[[int, pd.DataFrame], None] | None = None,
     on_failure: Callable[[int, str], None] | None = None,
+    warn: bool = True,
 ) -> SweepResult:
     """Run a sweep.
 
@@ -298,6 +317,9 @@ def run_sweep(
         ``on_block(block, table)`` after each new block (e.g. to write it to disk).
     on_failure : callable, optional
         ``on_failure(block, message)`` after each failed block.
+    warn : bool, optional
+        Warn once when two or more runs failed with the same plant error (default
+        ``True``; see :attr:`SweepResult.run_failure`).
 
     Returns
     -------
@@ -309,6 +331,12 @@ def run_sweep(
     SweepFailed
         If a block fails and ``spec.continue_on_error`` is off; ``.result`` holds the
         blocks finished before.
+
+    Warns
+    -----
+    fxtc.errors.RunFailureWarning
+        Once per sweep, when two or more runs failed with the same plant error (the blocks
+        themselves do not warn).
     """
     t_start = time.perf_counter()
     stop = stop_when if stop_when is not None else spec.stop_when
@@ -379,6 +407,9 @@ def run_sweep(
         interrupted=interrupted,
         elapsed=time.perf_counter() - t_start,
     )
+    message = result.run_failure if warn else None
+    if message is not None:
+        warnings.warn(f"fxtc.montecarlo: {message}", RunFailureWarning, stacklevel=2)
     if failure is not None:
         raise SweepFailed(failure, result)
     return result
