@@ -69,10 +69,11 @@ def shard(
 ) -> tuple[Any, bool]:
     """Run ``run`` (the local :func:`fxtc.simulate_many`) block by block on a cluster.
 
-    Blocks are collected as they finish. On Ctrl-C, or when the scheduler is lost, the
-    blocks not finished are cancelled and the table holds the finished ones, with the rows
-    of the others from ``missing`` (runs marked ``"interrupted ..."``); ``complete`` is then
-    ``False``. An error of a block (after the retries) propagates.
+    Blocks are collected as they finish. On Ctrl-C (while the blocks are submitted too), or
+    when the scheduler is lost, the blocks not finished are cancelled and the table holds
+    the finished ones, with the rows of the others from ``missing`` (runs marked
+    ``"interrupted ..."``); ``complete`` is then ``False``. An error of a block (after the
+    retries) propagates.
 
     Parameters
     ----------
@@ -144,11 +145,17 @@ def shard(
                 "progress": False,
             }
         )
-    digest = hashlib.sha256(pickle.dumps(payloads)).hexdigest()[:16]
-    keys = [f"fxtc-simulate-many-{digest}-{j:06d}" for j in range(len(payloads))]
-    futures = client.map(_run_slice, payloads, key=keys, retries=retries, pure=False)
-    parts: list[Any] = [None] * len(futures)
-    complete = _gather(client, futures, parts)
+    parts: list[Any] = [None] * len(payloads)
+    try:
+        digest = hashlib.sha256(pickle.dumps(payloads)).hexdigest()[:16]
+        keys = [f"fxtc-simulate-many-{digest}-{j:06d}" for j in range(len(payloads))]
+        futures = client.map(_run_slice, payloads, key=keys, retries=retries, pure=False)
+    except KeyboardInterrupt:
+        # Ctrl-C before the blocks were submitted: none finished. A task the scheduler
+        # received is released with its future, which no one holds.
+        complete = False
+    else:
+        complete = _gather(client, futures, parts)
     if not complete and missing is not None:
         for j, (lo, hi) in enumerate(bounds):
             if parts[j] is None:
