@@ -24,7 +24,8 @@ of ``fxtc reproduce``.
 
 Exit status (:data:`EXIT_CODES`): 0 on success; 1 if a case reports a violation (a run
 stopped early by a barrier violation or another error, or a state constraint was
-exceeded), a block of ``fxtc montecarlo`` failed or a study of ``fxtc claims`` failed; 2
+exceeded), a block of ``fxtc montecarlo`` failed or two or more of its runs failed with the
+same plant error (one line with the count), or a study of ``fxtc claims`` failed; 2
 on a user error (invalid arguments, configuration, scenario or sweep file, an output that
 cannot be written, a run too large for the memory, an unreachable scheduler), reported on
 one line ``fxtc: error: ...`` (size options are checked before anything is allocated:
