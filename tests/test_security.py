@@ -162,3 +162,14 @@ def test_scenario_from_dict_keeps_the_consent_in_the_case(
     )
     with pytest.raises(ConfigError, match="refused without consent"):
         dataclasses.replace(case, allow_code=False).make_reference()
+
+
+def test_the_reliability_page_has_a_security_section() -> None:
+    page = Path(__file__).resolve().parents[1] / "docs" / "reliability.md"
+    text = page.read_text(encoding="utf-8")
+    head = "## Security: what a file can do, and what is written where"
+    assert text.count(head) == 1
+    section = text.split(head, 1)[1].split("\n## ", 1)[0]
+    for needle in ("--allow-code", "allow_code=True", "Pickles are trusted input only", "--out"):
+        assert needle in section, needle
+    assert "O_EXCL" in section and "symbolic link" in section
