@@ -124,6 +124,12 @@ def run(
         For an invalid sweep, or an ``out`` that holds another sweep.
     SweepFailed
         If a block fails and ``continue_on_error`` is off (``.result`` holds the rest).
+
+    Warns
+    -----
+    fxtc.errors.RunFailureWarning
+        Once per sweep, when two or more runs failed with the same plant error
+        (:attr:`SweepResult.run_failure`).
     """
     if isinstance(spec, str | Path):
         spec = load_spec(spec, allow_code=allow_code)
