@@ -2,9 +2,12 @@
 
 :func:`run_block` advances the runs ``lo .. hi - 1`` of a :class:`Spec` to the end. The
 compiled loop (``fxtc._fxtc._CompiledRuns``) covers :class:`fxtc.ExampleA` and
-:class:`fxtc.Electromechanical` with the fault models of :mod:`fxtc.faults` and a
-:class:`fxtc.references.Sine` reference (:func:`compiled_spec`); every other plant goes
-through its ``rhs_many`` in the NumPy loop. Both give the same bits.
+:class:`fxtc.Electromechanical` with the fault models of :mod:`fxtc.faults` (saturation
+included) and a :class:`fxtc.references.Sine` reference (:func:`compiled_spec`), and such a
+plant seen through assumed coordinates or a noisy measurement (:func:`engine_spec`; both in
+:mod:`fxtc.ensemble_compiled`); every other plant goes through its ``rhs_many`` in the
+NumPy loop. Both give the same bits, and both compute the effort metrics (``tv_u``,
+``rms_u``) online.
 """
 
 from __future__ import annotations
@@ -19,24 +22,13 @@ import numpy as np
 import numpy.typing as npt
 
 from fxtc import _fxtc
+from fxtc.ensemble_compiled import compiled_spec, engine_spec
 from fxtc.ensemble_plant import PlantView, Unusable, error_name, take
 from fxtc.errors import FxtcError
-from fxtc.faults import (
-    Abrupt,
-    AdditiveFault,
-    Bias,
-    CompositeFault,
-    Incipient,
-    LossOfEffectiveness,
-    PaperChi,
-    Stuck,
-    take_runs,
-)
-from fxtc.plants import Electromechanical, ExampleA
-from fxtc.references import Sine
+from fxtc.faults import take_runs
 from fxtc.result import THRESHOLDS
 
-__all__ = ["PlantView", "Spec", "Unusable", "compiled_spec", "run_block", "take"]
+__all__ = ["PlantView", "Spec", "Unusable", "compiled_spec", "engine_spec", "run_block", "take"]
 
 FloatArray = npt.NDArray[np.float64]
 BoolArray = npt.NDArray[np.bool_]
@@ -65,6 +57,11 @@ class Spec:
     tick: Callable[[float], None] | None = None
     compiled: tuple[Any, Any, Any] | None = None
     records: tuple[FloatArray, FloatArray, FloatArray] | None = None
+    #: First sample of the window of ``tv_u`` and ``rms_u``.
+    effort_from: int = 0
+    #: ``noise(samples, runs, n_x)``: the measurement offsets of a noisy plant that runs
+    #: compiled (:func:`engine_spec`).
+    noise: Callable[[int, int, int], Any] | None = None
 
 
 def _plant_error(err: BaseException, t: float, dt: float) -> tuple[str, str]:
@@ -92,74 +89,6 @@ def _rk4(spec: Spec, plant: PlantView, t: float, X: FloatArray, V: FloatArray) -
     return X
 
 
-def _param(value: Any) -> Any:
-    return np.ascontiguousarray(value, dtype=np.float64) if isinstance(value, np.ndarray) else value
-
-
-def _profile_spec(profile: Any) -> tuple[Any, ...] | None:
-    if type(profile) is Abrupt:
-        return ("abrupt", _param(profile.T0))
-    if type(profile) is Incipient:
-        return ("incipient", _param(profile.T0), _param(profile.nu))
-    return None
-
-
-def _fault_spec(fault: Any) -> tuple[Any, ...] | None:
-    """Describe the fault as a tuple tree for the compiled loop (``None``: not compiled)."""
-    if fault is None:
-        return ("none",)
-    kind = type(fault)
-    if kind is CompositeFault:
-        parts = [_fault_spec(f) for f in fault.faults]
-        return None if any(p is None for p in parts) else ("composite", parts)
-    if kind is Stuck:
-        return ("stuck", _param(fault.T0), _param(fault.value))
-    prof = _profile_spec(getattr(fault, "profile", None))
-    if prof is None:
-        return None
-    if kind is AdditiveFault and type(fault.chi) is PaperChi:
-        chi = fault.chi
-        return ("additive", prof, _param(chi.gain), _param(chi.weight), _param(chi.offset))
-    if kind is LossOfEffectiveness:
-        return ("loss", prof, _param(fault.rho))
-    if kind is Bias:
-        return ("bias", prof, _param(fault.b))
-    return None
-
-
-def compiled_spec(plant: Any, reference: Any) -> tuple[Any, Any, Any] | None:
-    """Plant, fault and reference of the compiled loop, or ``None`` for the NumPy loop.
-
-    The compiled loop covers :class:`fxtc.ExampleA` and
-    :class:`fxtc.Electromechanical` with any fault of :mod:`fxtc.faults` (the
-    paper's ``chi``) and a :class:`fxtc.Sine` reference, computed with the operations of
-    their Python code (same bits).
-    """
-    if type(reference) is not Sine:
-        return None
-    if type(plant) is ExampleA:
-        pspec: tuple[Any, ...] = ("example_a",)
-    elif type(plant) is Electromechanical:
-        pspec = (
-            "electromechanical",
-            plant._bm,
-            plant._nm,
-            plant._inv_dm,
-            plant._inv_l,
-            plant._kb_emf,
-            plant._r,
-            plant._l_dm,
-            plant.disturbances,
-        )
-    else:
-        return None
-    fspec = _fault_spec(plant.fault)
-    if fspec is None:
-        return None
-    ref = (reference.amplitude, reference.omega, reference.phase, reference.offset)
-    return pspec, fspec, ref
-
-
 def _run_compiled(
     spec: Spec, lo: int, hi: int, threads: int | None, compiled: tuple[Any, Any, Any]
 ) -> dict[str, Any]:
@@ -171,9 +100,15 @@ def _run_compiled(
     pspec, fspec, ref = compiled
     end = np.ascontiguousarray(spec.end[lo:hi])
     x0 = np.ascontiguousarray(spec.x0[lo:hi])
+    offsets = None
+    if spec.noise is not None:
+        drawn = np.asarray(spec.noise(steps + 1, m, x0.shape[1]), dtype=np.float64)
+        offsets = np.zeros((m, steps + 1, 3))
+        offsets[:, :, : x0.shape[1]] = drawn
     runs = _fxtc._CompiledRuns(
-        bank, pspec, fspec, ref, x0, steps, dt, spec.substeps, end, spec.record_every
-    )
+        bank, pspec, fspec, ref, x0, steps, dt, spec.substeps, end, spec.record_every,
+        spec.effort_from, offsets,
+    )  # fmt: skip
     chunk = max(1, min(steps + 1, 2_000_000 // max(m, 1)))
     interrupted_at: int | None = None
     k0 = 0
@@ -198,9 +133,11 @@ def _run_compiled(
     rec: tuple[Any, Any, Any] = (None, None, None)
     if spec.record_every:
         rec = (out["x"], out["v"], out["z"])
+    effort = (out["tv"], out["sumsq"], out["effort_samples"])
     return _collect(
-        spec, lo, bank, halt_msg, interrupted_at, out["peak"], out["vmin"], out["vmax"], *rec
-    )
+        spec, lo, bank, halt_msg, interrupted_at, out["peak"], out["vmin"], out["vmax"], *rec,
+        effort=effort,
+    )  # fmt: skip
 
 
 def _sample_text(err: BaseException, t: float, k: int, source: str = "") -> tuple[str, str]:
@@ -290,6 +227,11 @@ def run_block(spec: Spec, lo: int, hi: int, threads: int | None) -> dict[str, An
     absx = np.empty((m, nx))
     vmin = np.full(m, np.inf)
     vmax = np.full(m, -np.inf)
+    tv = np.zeros(m)
+    sumsq = np.zeros(m)
+    count = np.zeros(m, dtype=np.int64)
+    v_last = np.zeros(m)
+    everyone = np.ones(m, dtype=bool)
     halt_msg: dict[int, tuple[str, str]] = {}
     every = spec.record_every
     rec_x = rec_u = rec_z = None
@@ -409,6 +351,13 @@ def run_block(spec: Spec, lo: int, hi: int, threads: int | None) -> dict[str, An
                 np.maximum(vmax, V, out=vmax)
                 np.abs(X, out=absx)
                 np.maximum(xpeak, absx, out=xpeak)
+            if k >= spec.effort_from:
+                kept = alive if dead_seen else everyone
+                with np.errstate(all="ignore"):
+                    np.add(tv, np.abs(V - v_last), out=tv, where=kept & (count > 0))
+                    np.add(sumsq, V * V, out=sumsq, where=kept)
+                count += kept
+                np.copyto(v_last, V, where=kept)
             if rec and rec_x is not None and rec_u is not None and rec_z is not None:
                 j = k // every
                 sel = alive if dead_seen else slice(None)
@@ -443,8 +392,9 @@ def run_block(spec: Spec, lo: int, hi: int, threads: int | None) -> dict[str, An
     except KeyboardInterrupt:
         interrupted_at = k
     return _collect(
-        spec, lo, bank, halt_msg, interrupted_at, xpeak, vmin, vmax, rec_x, rec_u, rec_z, restore
-    )
+        spec, lo, bank, halt_msg, interrupted_at, xpeak, vmin, vmax, rec_x, rec_u, rec_z,
+        restore, effort=(tv, sumsq, count),
+    )  # fmt: skip
 
 
 def _keep_rows(
@@ -480,6 +430,8 @@ def _collect(
     rec_u: FloatArray | None,
     rec_z: FloatArray | None,
     restore: dict[int, dict[str, Any]] | None = None,
+    *,
+    effort: tuple[FloatArray, FloatArray, npt.NDArray[np.int64]],
 ) -> dict[str, Any]:
     dt = spec.dt
     met = bank.metrics()
@@ -546,6 +498,10 @@ def _collect(
         else:
             out["state_margin_min"] = np.full(m, nan)
         out["barrier_margin_min"] = np.where(has, np.min(met["barrier_min"], axis=1), nan)
+    tv, sumsq, count = effort
+    with np.errstate(invalid="ignore", divide="ignore"):
+        out["tv_u"] = np.where(count > 0, tv, nan)
+        out["rms_u"] = np.where(count > 0, np.sqrt(sumsq / np.maximum(count, 1)), nan)
     finite_sig = np.isfinite(xpeak).all(axis=1) & np.isfinite(vmin) & np.isfinite(vmax)
     bad_kind = np.array([k in ("NumericalError", "InputError") for k in kinds], dtype=bool)
     out["violation"] = violation
