@@ -190,8 +190,7 @@ def test_a_broadcast_x0_of_a_billion_rows_is_refused_before_it_is_copied() -> No
 @pytest.mark.parametrize(
     ("options", "match"),
     [
-        ({"threads": 2**64}, r"^threads = 18446744073709551616: must be <= \d+"),
-        ({"threads": 5000}, r"^threads = 5000: must be <= \d+"),
+        ({"threads": 2**64}, r"^threads = 18446744073709551616: must be <= 2147483647"),
         ({"threads": 0}, r"^threads = 0: must be >= 1"),
         ({"record_every": 10**30}, r"^record_every = 10+: must be <= 9223372036854775807"),
         ({"record_every": -1}, r"^record_every = -1: must be >= 0"),
@@ -216,16 +215,13 @@ def test_threads_are_capped_at_the_runs(monkeypatch: pytest.MonkeyPatch) -> None
 
     cfg = presets.example_a_config()
     simulate_many(INNER, cfg, X0, 0.01, 1e-3, REF)  # warm-up: the first call imports pandas
-    start = time.perf_counter()
-    with pytest.raises(ConfigError, match=r"^threads = 5000: must be <= "):
-        simulate_many(INNER, cfg, X0, 0.1, 1e-3, REF, threads=5000)
-    refused = time.perf_counter() - start
     monkeypatch.setattr(ensemble, "_run_here", spy)
-    most = 4 * (os.cpu_count() or 1)
     start = time.perf_counter()
-    res = simulate_many(INNER, cfg, X0, 0.1, 1e-3, REF, threads=most)
+    capped = simulate_many(INNER, cfg, X0, 0.1, 1e-3, REF, threads=5000)
     elapsed = time.perf_counter() - start
-    print(f"threads = 5000 on 4 runs of 0.1 s: refused in {refused:.4f} s; "
-          f"threads = {most}: {elapsed:.4f} s")  # fmt: skip
-    assert res.ok.all() and seen == [min(most, 4)]
-    assert refused < 1.0 and elapsed < 10.0
+    most = 4 * (os.cpu_count() or 1)
+    res = simulate_many(INNER, cfg, X0, 0.1, 1e-3, REF, threads=10**6)
+    print(f"threads = 5000 on 4 runs of 0.1 s: {elapsed:.4f} s on {seen[0]} threads")
+    assert capped.ok.all() and res.ok.all() and seen == [min(most, 4)] * 2
+    assert capped.metrics.equals(res.metrics)
+    assert elapsed < 10.0

@@ -187,7 +187,7 @@ def test_a_horizon_beyond_the_sample_limit_is_a_file_error(
     ("threads", "pattern"),
     [
         (str(2**64), "must be <= "),
-        ("1000000", "must be <= "),
+        (str(2**40), "must be <= 2147483647"),
         ("0", "must be >= 1"),
     ],
 )

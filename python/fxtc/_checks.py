@@ -46,8 +46,10 @@ __all__ = [
     "vector",
 ]
 
-#: Most worker threads per core that any ``threads`` argument may ask for.
+#: Most worker threads per core that any ``threads`` argument starts (a larger count is capped).
 THREADS_PER_CORE = 4
+#: The largest thread count accepted at all (an int32); a larger one is a mistake, refused.
+MAX_THREADS = 2**31 - 1
 
 #: Longest ``repr`` of a value quoted in a message.
 _MAX_SHOWN = 60
@@ -267,9 +269,9 @@ def integer(
 def thread_count(value: object, name: str, runs: int) -> int:
     """Return the worker-thread count for ``runs`` independent runs.
 
-    ``None`` means one thread per core. A count is an integer >= 1 and at most
-    :data:`THREADS_PER_CORE` times the number of cores (a larger one is refused, since it
-    would only start idle threads); it is then capped at ``runs``, which changes no result.
+    ``None`` means one thread per core. A count is an integer from 1 to :data:`MAX_THREADS`;
+    it is capped at :data:`THREADS_PER_CORE` times the number of cores (more would only
+    start idle threads) and at ``runs``. Neither cap changes a result.
 
     Parameters
     ----------
@@ -290,14 +292,14 @@ def thread_count(value: object, name: str, runs: int) -> int:
     TypeError
         ``value`` is not ``None`` or an integer.
     ConfigError
-        ``value`` is below 1 or above the limit.
+        ``value`` is below 1 or above :data:`MAX_THREADS`.
     """
     cores = os.cpu_count() or 1
     if value is None:
         count = cores
     else:
-        count = integer(value, name, minimum=1, maximum=THREADS_PER_CORE * cores)
-    return max(1, min(count, runs))
+        count = integer(value, name, minimum=1, maximum=MAX_THREADS)
+    return max(1, min(count, THREADS_PER_CORE * cores, runs))
 
 
 @shared_parameters

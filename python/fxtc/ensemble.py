@@ -291,8 +291,8 @@ def simulate_many(
     record_every : int, optional
         Keep every k-th sample of ``x``, ``u`` and ``z`` (0, the default: metrics only).
     threads : int, optional
-        Worker threads (default: one per core), at most
-        :data:`fxtc._checks.THREADS_PER_CORE` per core, capped at ``M``. Results do not
+        Worker threads (default: one per core), capped at
+        :data:`fxtc._checks.THREADS_PER_CORE` per core and at ``M``. Results do not
         depend on it.
     progress : bool or None, optional
         One aggregate progress bar on stderr (default: only on a terminal).

@@ -13,8 +13,8 @@ one per core), one block per thread. With ``--scheduler ADDRESS`` the blocks run
 workers of that dask scheduler, one block per worker slot. The table is the same either
 way, to the last bit.
 
-Every option is checked before anything is written: ``--threads`` is at most
-:data:`fxtc._checks.THREADS_PER_CORE` per core (then capped at the blocks), ``--scheduler``
+Every option is checked before anything is written: ``--threads`` is capped at
+:data:`fxtc._checks.THREADS_PER_CORE` per core and at the blocks, ``--scheduler``
 is ``tcp://HOST:PORT`` or ``tls://HOST:PORT``, ``--connect-timeout`` is finite, ``> 0`` and at
 most an hour, ``--out`` is not empty. A sweep file that names code to import (a reference
 of ``type = "python"``) is refused unless ``--allow-code`` is given.
