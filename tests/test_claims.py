@@ -25,12 +25,16 @@ REF = Sine(0.5, 1.0)
 
 # ------------------------------------------------------------------------ the bound
 def test_residual_bound_matches_the_documented_numbers() -> None:
-    # docs/law.md section 7: Delta >= 4.06 (mu term), V_inf >= 63.7, eps=0.1/Theta=1: 9.65, 98.3
+    # docs/law.md section 7: conversion term (2n-1) lambda_1 (1-p) p^(p/(1-p)) = 0.0024576,
+    # V_inf = 0.412 from it; Delta = 5.50, V_inf = 74.2 at eps = Theta = 0; 5.60, 74.8 at
+    # eps = 0.1, Theta = 1.
     r = fixed_time_residual(presets.example_a("paper"), [30.0], eps=0.1, theta_ideal=1.0)
-    assert r["delta_mu_term"] == pytest.approx(4.0567, abs=1e-3)
-    assert r["v_inf_mu_term"] == pytest.approx(63.69, abs=0.01)
-    assert r["delta"] == pytest.approx(9.65, abs=0.005)
-    assert r["v_inf"] == pytest.approx(98.25, abs=0.01)
+    assert r["delta_mu_term"] == pytest.approx(3 * 0.01 * 0.2 * 0.8**4, rel=1e-12)
+    assert r["v_inf_mu_term"] == pytest.approx(0.4116, abs=1e-4)
+    assert r["delta_floor"] == pytest.approx(1.0 + 4.5 + r["delta_mu_term"], rel=1e-12)
+    assert r["v_inf_floor"] == pytest.approx(74.18, abs=0.01)
+    assert r["delta"] == pytest.approx(5.60, abs=0.005)
+    assert r["v_inf"] == pytest.approx(74.83, abs=0.01)
     assert r["z1_bound_over_kb1"] == 1.0  # vacuous: the barrier alone gives as much
 
 

@@ -529,16 +529,17 @@ def test_fixed_time_bound_order_one() -> None:
 
 
 def test_fixed_time_bound_residual_set_example_a() -> None:
-    # docs/law.md section 7: Delta >= 4.06 at eps = Theta = 0 (the mu term and the Young
-    # constants); with eps = 0.1 and Theta = 1: Delta = 9.65, V_inf = 98.3; (72) is vacuous.
+    # docs/law.md section 7: at eps = Theta = 0, Delta = sum a_i^2/2 + varsigma/2 + the
+    # conversion term (2n-1) lambda_1 (1-p) p^(p/(1-p)) = 1 + 4.5 + 0.0024576 and V_inf = 74.2;
+    # with eps = 0.1 and Theta = 1: Delta = 5.60, V_inf = 74.8; (72) is vacuous.
     c = ctrl()
     floor = c.fixed_time_bound([30.0])
-    assert floor["delta"] >= 4.06
-    assert floor["v_inf"] >= 63.7
+    assert floor["delta"] == pytest.approx(1.0 + 4.5 + 3 * 0.01 * 0.2 * 0.8**4, rel=1e-12)
+    assert floor["v_inf"] == pytest.approx(74.18, abs=0.01)
     assert floor["z1_bound"] == pytest.approx(0.6, rel=1e-12)  # kb_1: says nothing
     b = c.fixed_time_bound([30.0], eps=0.1, theta_ideal=1.0)
-    assert b["delta"] == pytest.approx(9.65, abs=0.005)
-    assert b["v_inf"] == pytest.approx(98.25, abs=0.01)
+    assert b["delta"] == pytest.approx(5.60, abs=0.005)
+    assert b["v_inf"] == pytest.approx(74.83, abs=0.01)
     assert b["eps"].tolist() == [0.1, 0.1] and b["theta_ideal"].tolist() == [1.0, 1.0]
     per_stage = c.fixed_time_bound([30.0], eps=[0.1, 0.1], theta_ideal=np.array([1.0, 1.0]))
     assert per_stage["delta"] == b["delta"]

@@ -200,7 +200,21 @@ impl<const N: usize> FixedTimeBound<N> {
 
     /// `Delta` of (70) for assumed NN error bounds `eps_i` and ideal parameters `Theta_i`:
     /// `sum_i [a_i^2/2 + eps_i^2/(4 b c_i3) + (b r_i/gamma_i) Theta_i^2] + (n-1) varsigma/2
-    /// + (1-p) p^{p/(1-p)} (sum_i r_i + sum_j mu_j)`.
+    /// + (2n-1) lambda_1 (1-p) p^{p/(1-p)}`.
+    ///
+    /// The last term converts the `2n - 1` estimate and filter components from `-lambda_1 V`
+    /// to `-lambda_1 V^p` (every rate `r_i`, `mu_j` is at least `lambda_1`, `docs/law.md` §7).
+    ///
+    /// ```
+    /// use fxtc_core::{presets, AnalysisConstants, FixedTimeBound, Mode};
+    /// let cfg = presets::example_a_config(Mode::Paper)?;
+    /// let consts = AnalysisConstants::recipe(&cfg, [30.0, 0.0]);
+    /// let bound = FixedTimeBound::new(&cfg, &consts)?;
+    /// let delta = bound.delta(&cfg, &consts, &[0.0, 0.0], &[0.0, 0.0]);
+    /// // sum a_i^2/2 = 1, varsigma/2 = 4.5, conversion 3 * 0.01 * 0.2 * 0.8^4 = 0.0024576.
+    /// assert!((delta - 5.5024576).abs() < 1e-9);
+    /// # Ok::<(), Box<dyn std::error::Error>>(())
+    /// ```
     #[must_use]
     pub fn delta<const L: usize, const D: usize>(
         &self,
@@ -212,7 +226,6 @@ impl<const N: usize> FixedTimeBound<N> {
         let n = config.order;
         let b = config.b;
         let mut delta0 = 0.0;
-        let mut sum_rate = 0.0;
         for (((((&a, &c3), &r), &g), &e), &th) in config
             .a
             .iter()
@@ -224,13 +237,12 @@ impl<const N: usize> FixedTimeBound<N> {
             .take(n)
         {
             delta0 += 0.5 * a * a + e * e / (4.0 * b * c3) + b * r / g * th * th;
-            sum_rate += r;
         }
         let filters = n.saturating_sub(1);
         delta0 += filters as f64 * consts.varsigma / 2.0;
-        sum_rate += self.mu.iter().take(filters).sum::<f64>();
         let p = self.p;
-        delta0 + (1.0 - p) * math::powf(p, p / (1.0 - p)) * sum_rate
+        let converted = (n + filters) as f64;
+        delta0 + converted * self.lambda1 * (1.0 - p) * math::powf(p, p / (1.0 - p))
     }
 
     /// `V_inf` of (71) for a given `Delta`.

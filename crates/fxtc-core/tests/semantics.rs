@@ -492,8 +492,16 @@ fn fixed_time_bound_matches_the_reference_figures() {
     assert!((b.t_max - 2000.0).abs() < 1e-9);
     // Paper's printed form: 2/(0.01*0.5*0.4) + 2/(0.01*0.5*1) = 1000 + 400.
     assert!((b.t_max_paper - 1400.0).abs() < 1e-9);
+    // Delta at eps = Theta = 0: sum a_i^2/2 = 1, varsigma/2 = 4.5 and the conversion term
+    // (2n - 1) lambda_1 (1 - p) p^(p/(1-p)) = 3 * 0.01 * 0.2 * 0.8^4 (docs/law.md section 7).
+    let conversion = 3.0 * 0.01 * 0.2 * 0.8f64.powi(4);
+    let floor = b.delta(&cfg, &consts, &[0.0, 0.0], &[0.0, 0.0]);
+    assert!((floor - (1.0 + 4.5 + conversion)).abs() < 1e-12, "{floor}");
     let delta = b.delta(&cfg, &consts, &[0.1, 0.1], &[1.0, 1.0]);
-    assert!(delta > 1.0); // a_i^2/2 = 0.5 each
+    let assumed: f64 = (0..2)
+        .map(|i| 0.01 / (4.0 * cfg.b * cfg.c3[i]) + cfg.b * cfg.r[i] / cfg.gamma[i])
+        .sum();
+    assert!((delta - (floor + assumed)).abs() < 1e-12, "{delta}");
     let v_inf = b.v_inf(delta);
     // With a_i^2/2 = 0.5 in Delta and lambda = 0.01, V_inf is large and the residual bound
     // (72) is vacuous (= kb_1 to rounding): the bound is a guarantee, not a prediction.

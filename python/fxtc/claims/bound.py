@@ -7,14 +7,16 @@ Python with the formulas of `docs/law.md` §7 (those of ``FixedTimeBound::delta`
 ``v_inf`` and ``z1_bound`` in the core)::
 
     Delta_0 = sum_i [a_i^2/2 + eps_i^2/(4 b c_i3) + (b r_i/gamma_i) Theta_i^2] + (n-1) varsigma/2
-    Delta   = Delta_0 + (1-p) p^(p/(1-p)) (sum_i r_i + sum_j mu_j)
+    Delta   = Delta_0 + (2n-1) lambda_1 (1-p) p^(p/(1-p))
     V_inf   = min{ (Delta/((1-theta) lambda_1))^(2/(1+alpha)),
                    (K^(beta-1) Delta/((1-theta) lambda_2))^(1/beta) }
     (72)    |z_1| <= kb_1 sqrt(1 - exp(-2 V_inf))       for t >= T_max
 
 ``eps_i`` (NN error bounds) and ``Theta_i`` (ideal parameters) are unknown; the result gives
 ``Delta`` for the assumed values and the part that holds whatever they are
-(``delta_floor``: ``eps = Theta = 0``).
+(``delta_floor``: ``eps = Theta = 0``). The last term of ``Delta`` converts the ``2n - 1``
+estimate and filter components from ``-lambda_1 V`` to ``-lambda_1 V^p``: every rate
+``r_i``, ``mu_j`` is at least ``lambda_1``, so only ``lambda_1`` is converted.
 """
 
 from __future__ import annotations
@@ -68,7 +70,8 @@ def fixed_time_residual(
     -------
     dict
         ``t_max``, ``t_max_paper``, ``lambda1``, ``lambda2``, ``mu`` (list), ``p``, ``k``,
-        ``varsigma``, ``delta_mu_term`` (the ``(1-p) p^(p/(1-p)) (sum r + sum mu)`` part),
+        ``varsigma``, ``delta_mu_term`` (the conversion term
+        ``(2n-1) lambda_1 (1-p) p^(p/(1-p))``), ``v_inf_mu_term`` (``V_inf`` from it alone),
         ``delta_floor`` (``Delta`` at ``eps = Theta = 0``), ``v_inf_floor``,
         ``z1_bound_floor``, ``delta``, ``v_inf``, ``z1_bound`` (at the assumed values),
         ``kb1`` and ``z1_bound_over_kb1`` (1.0 means vacuous).
@@ -112,7 +115,7 @@ def fixed_time_residual(
         lambda2 * theta * (beta - 1.0)
     )
     coeff = (1.0 - p) * p ** (p / (1.0 - p))
-    mu_term = coeff * float(np.sum(r) + np.sum(mu))
+    mu_term = (2 * n - 1) * lambda1 * coeff
 
     def delta_of(e: Any, th: Any) -> float:
         ev = np.broadcast_to(np.asarray(e, dtype=np.float64), (n,))

@@ -73,9 +73,9 @@ BAND_CAVEAT = (
 #: The limits of the bound, written above its table in ``fixed_time_claims.md``.
 BOUND_CAVEAT = (
     "Not established for alpha < 1: no finite Nbar exists (the derivative of |z|^alpha is "
-    "unbounded at z = 0), so these figures assume one. The Delta terms convert each estimate "
-    "and filter component with its own rate, where only lambda_1 is needed (too large; "
-    "docs/law.md section 7). Vacuous either way."
+    "unbounded at z = 0), so these figures assume one. Vacuous even then: Delta >= "
+    "sum a_i^2/2 + varsigma/2 whatever eps and Theta are, and its conversion term "
+    "(2n-1) lambda_1 (1-p) p^(p/(1-p)) is small (docs/law.md section 7)."
 )
 
 #: The limits of the tuning study, written at the top of ``pareto.md``.
@@ -393,7 +393,7 @@ def write_fixed_time(
             "Nbar",
             "T_max [s]",
             "T_max as printed (73) [s]",
-            "Delta, mu term alone",
+            "Delta, conversion term alone",
             "V_inf from it",
             "Delta at eps = Theta = 0",
             "V_inf",
