@@ -15,6 +15,7 @@ from typing import Any
 import numpy as np
 import numpy.typing as npt
 
+from fxtc._arguments import declared, of_run
 from fxtc.errors import FxtcError, FxtcWarning
 
 __all__ = ["PlantView", "Unusable", "error_name", "take"]
@@ -79,16 +80,23 @@ def _builtin(plant: Any) -> bool:
     return True
 
 
+def _declares(plant: Any) -> bool:
+    """Whether ``plant`` (or the plant a FaultyPlant wraps) declares per-run attributes."""
+    return bool(declared(plant) or declared(getattr(plant, "__dict__", {}).get("plant")))
+
+
 class PlantView:
     """The vectorised interface of a plant, with row-by-row fallbacks.
 
     ``copy`` is set for a user plant: what its callbacks return is copied into arrays of
-    the engine's own, so a callback may reuse one output buffer.
+    the engine's own, so a callback may reuse one output buffer. A row-by-row fallback of a
+    plant that declares ``per_run`` attributes calls the plant of each row (its row ``i``).
     """
 
     def __init__(self, plant: Any, warn: bool = True) -> None:
         self.plant = plant
         self.copy = not _builtin(plant)
+        self._rows: dict[int, Any] | None = {} if _declares(plant) else None
         inner = getattr(plant, "plant", None)  # a FaultyPlant forwards to its plant
         many = getattr(plant, "rhs_many", None)
         self.rhs_name = "rhs_many"
@@ -111,29 +119,43 @@ class PlantView:
                 out = np.empty(X.shape)
                 width = (X.shape[1],)
                 for i, (x, u) in enumerate(zip(X.tolist(), U.tolist(), strict=True)):
-                    out[i] = take(scalar(t, x, u), "rhs", width, False)
+                    f = scalar if self._rows is None else self.row(i, "rhs")
+                    out[i] = take(f(t, x, u), "rhs", width, False)
                 return out
 
             self.rhs = rows
         self.measure, self.measure_name = self._vectorised(plant, "measure")
         self.actuate, self.actuate_name = self._vectorised(plant, "actuate")
 
-    @staticmethod
-    def _vectorised(plant: Any, name: str) -> tuple[Callable[[FloatArray], FloatArray] | None, str]:
+    def row(self, i: int, name: str) -> Any:
+        """Return method ``name`` of the plant of row ``i`` (its declared per-run rows ``i``)."""
+        assert self._rows is not None
+        plant = self._rows.get(i)
+        if plant is None:
+            plant = self._rows[i] = of_run(self.plant, i)
+        return getattr(plant, name, plant)
+
+    def _vectorised(
+        self, plant: Any, name: str
+    ) -> tuple[Callable[[FloatArray], FloatArray] | None, str]:
         many = getattr(plant, f"{name}_many", None)
         if callable(many):
             return many, f"{name}_many"
         scalar = getattr(plant, name, None)
         if not callable(scalar):
             return None, name
+
+        def f(i: int) -> Any:
+            return scalar if self._rows is None else self.row(i, name)
+
         if name == "measure":
 
             def measure(X: FloatArray) -> FloatArray:
-                return np.array([take(scalar(x), name, None, True) for x in X.tolist()])
+                return np.array([take(f(i)(x), name, None, True) for i, x in enumerate(X.tolist())])
 
             return measure, name
 
         def actuate(U: FloatArray) -> FloatArray:
-            return np.array([take(scalar(u), name, (), False) for u in U.tolist()])
+            return np.array([take(f(i)(u), name, (), False) for i, u in enumerate(U.tolist())])
 
         return actuate, name

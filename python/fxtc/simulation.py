@@ -40,6 +40,7 @@ from typing import Any
 import numpy as np
 
 from fxtc import _checks, _fxtc
+from fxtc._arguments import declared
 from fxtc._docs import shared_parameters
 from fxtc._memory import available_memory as _available_memory
 from fxtc._memory import limit_value as _limit_value
@@ -212,6 +213,14 @@ def use_progress(progress: bool | None) -> bool:
 
 
 def _fault_onset(plant: Any) -> float | None:
+    inner = getattr(plant, "__dict__", {}).get("plant")
+    for name in (*declared(plant), *declared(inner)):
+        val = getattr(plant if name in declared(plant) else inner, name, None)
+        if isinstance(val, np.ndarray) and val.ndim >= 1:
+            raise TypeError(
+                f"plant.{name} holds per-run values: simulate fxtc.faults.select(plant, i), "
+                "or run them all with fxtc.simulate_many"
+            )
     fault = getattr(plant, "fault", None)
     if fault is None:
         return None

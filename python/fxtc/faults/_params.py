@@ -10,6 +10,7 @@ import numpy as np
 import numpy.typing as npt
 
 from fxtc import _checks
+from fxtc._arguments import of_run
 from fxtc.errors import ConfigError
 
 __all__ = ["FloatArray", "Param", "apply_many", "profile_many", "select"]
@@ -144,6 +145,9 @@ def apply_many(fault: Any, t: float, X: FloatArray, U: FloatArray) -> FloatArray
 def select(obj: Any, i: int) -> Any:
     """Return the object of run ``i`` (``obj.select(i)`` when it has one, else ``obj``).
 
+    A user plant without ``select`` that declares ``per_run`` attributes gives a shallow
+    copy holding row ``i`` of each (:func:`fxtc._arguments.of_run`).
+
     Parameters
     ----------
     obj : object
@@ -156,5 +160,4 @@ def select(obj: Any, i: int) -> Any:
     object
         An equivalent object with scalar parameters.
     """
-    f = getattr(obj, "select", None)
-    return f(i) if callable(f) else obj
+    return of_run(obj, i)

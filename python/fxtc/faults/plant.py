@@ -8,7 +8,7 @@ from typing import Any
 
 import numpy as np
 
-from fxtc._arguments import PerRun
+from fxtc._arguments import PerRun, declared
 from fxtc._docs import documented
 from fxtc.errors import ConfigError
 from fxtc.faults._params import FloatArray, Param, apply_many
@@ -145,7 +145,9 @@ def take_runs(obj: Any, lo: int, hi: int, m: int) -> Any:
     """Restrict an object to runs ``lo .. hi - 1`` of ``m``.
 
     Every per-run parameter (an array of shape ``(m,)``) of an fxtc plant, fault, profile
-    or fault function is sliced.
+    or fault function is sliced, and so is every attribute that a user plant declares in
+    its ``per_run`` tuple (an array whose first dimension is ``m``): the block gets a
+    shallow copy of the user object holding rows ``lo .. hi - 1``.
 
     Parameters
     ----------
@@ -169,7 +171,7 @@ def take_runs(obj: Any, lo: int, hi: int, m: int) -> Any:
         parts = tuple(take_runs(o, lo, hi, m) for o in obj)
         return obj if all(a is b for a, b in zip(parts, obj, strict=True)) else parts
     if not type(obj).__module__.startswith("fxtc."):
-        return obj
+        return _take_declared(obj, lo, hi, m)
     if isinstance(obj, FaultyPlant):
         plant, fault = take_runs(obj.plant, lo, hi, m), take_runs(obj.fault, lo, hi, m)
         if plant is obj.plant and fault is obj.fault:
@@ -183,6 +185,21 @@ def take_runs(obj: Any, lo: int, hi: int, m: int) -> Any:
         sub = take_runs(val, lo, hi, m)
         if sub is not val:
             changed[name] = sub
+    if not changed:
+        return obj
+    new = copy.copy(obj)
+    for name, val in changed.items():
+        object.__setattr__(new, name, val)
+    return new
+
+
+def _take_declared(obj: Any, lo: int, hi: int, m: int) -> Any:
+    """Return a shallow copy of a user object with rows ``lo .. hi - 1`` of its ``per_run``."""
+    changed = {}
+    for name in declared(obj):
+        val = getattr(obj, name, None)
+        if isinstance(val, np.ndarray) and val.ndim >= 1 and val.shape[0] == m:
+            changed[name] = val[lo:hi]
     if not changed:
         return obj
     new = copy.copy(obj)
@@ -208,10 +225,12 @@ def check_runs(obj: Any, m: int, width: int, name: str = "plant") -> None:
     """Check the per-run parameters of a plant for ``m`` runs, before any run starts.
 
     An fxtc fault, profile or fault function holds one value or ``m`` (an ``(m,)`` array);
-    :func:`take_runs` gives each block its rows. The engine cannot slice what an object of
-    another module holds, so a NumPy array there whose first dimension is ``m`` (a per-run
-    parameter, for ``m`` above the state dimension ``width``) is refused: every thread
-    count, block split and cluster would otherwise see it differently.
+    :func:`take_runs` gives each block its rows. A user plant declares its per-run
+    attributes by name, ``per_run = ("gain", "mass")``: each holds a number or an array
+    whose first dimension is ``m``, and each block gets its rows. Any other NumPy array of
+    a user object whose first dimension is ``m`` (for ``m`` above the state dimension
+    ``width``) is refused, since every thread count, block split and cluster would see it
+    differently; the message says how to declare it.
 
     Parameters
     ----------
@@ -228,8 +247,10 @@ def check_runs(obj: Any, m: int, width: int, name: str = "plant") -> None:
     Raises
     ------
     fxtc.errors.ConfigError
-        A per-run parameter of an fxtc model whose length is not ``m``, or a per-run array
-        of another object, named by its path (``plant.fault.profile.T0``, ``plant.gain``).
+        A per-run parameter of an fxtc model whose length is not ``m``, a declared per-run
+        attribute that is missing or neither a number nor of ``m`` rows, or an undeclared
+        per-run array of a user object, named by its path (``plant.fault.profile.T0``,
+        ``plant.gain``).
     """
     _walk(obj, m, width, name, False, 0, set())
 
@@ -243,10 +264,11 @@ def _walk(obj: Any, m: int, width: int, path: str, user: bool, depth: int, seen:
     if isinstance(obj, np.ndarray):
         if user:
             if m > max(width, 1) and obj.ndim >= 1 and obj.shape[0] == m:
+                attr = path.rsplit(".", 1)[-1]
                 raise ConfigError(
-                    f"{path}: per-run array of shape {obj.shape} in a user object, which "
-                    "simulate_many cannot cut into blocks (it cuts fxtc models only); "
-                    f"hold other data of length {m} in a list",
+                    f"{path}: per-run array of shape {obj.shape} that the plant does not "
+                    f"declare: add per_run = ({attr!r},) to its class, or hold other data "
+                    f"of length {m} in a list",
                     field=path,
                 )
         elif obj.ndim != 1 or obj.shape[0] != m:
@@ -267,6 +289,43 @@ def _walk(obj: Any, m: int, width: int, path: str, user: bool, depth: int, seen:
             if attr in getattr(obj, "__dict__", {}):
                 _walk(obj.__dict__[attr], m, width, f"{path}.{attr}", user, depth + 1, seen)
     else:
+        names = _check_declared(obj, m, path)
         for attr, val in _attributes(obj, True):
-            if not callable(val):
+            if attr not in names and not callable(val):
                 _walk(val, m, width, f"{path}.{attr}", True, depth + 1, seen)
+
+
+def _check_declared(obj: Any, m: int, path: str) -> tuple[str, ...]:
+    """Check the ``per_run`` attributes of a user object; return their names."""
+    try:
+        raw = object.__getattribute__(obj, "per_run")
+    except AttributeError:
+        return ()
+    names = declared(obj)
+    if not names and raw:
+        raise ConfigError(
+            f"{path}.per_run: expected a tuple of attribute names, got {raw!r}"[:190],
+            field=f"{path}.per_run",
+        )
+    for name in names:
+        where = f"{path}.{name}"
+        try:
+            val = getattr(obj, name)
+        except AttributeError:
+            raise ConfigError(
+                f"{where}: declared in per_run but the plant has no such attribute", field=where
+            ) from None
+        if isinstance(val, np.ndarray):
+            if val.ndim == 0 or val.shape[0] != m:
+                raise ConfigError(
+                    f"{where}: per-run attribute, expected a number or shape ({m},), got "
+                    f"{val.shape}",
+                    field=where,
+                )
+        elif not isinstance(val, int | float | np.integer | np.floating) or isinstance(val, bool):
+            raise ConfigError(
+                f"{where}: per-run attribute, expected a number or a NumPy array of shape "
+                f"({m},), got {type(val).__name__}",
+                field=where,
+            )
+    return names
