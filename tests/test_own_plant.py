@@ -196,4 +196,5 @@ def test_simulate_refuses_per_run_values_and_names_select() -> None:
     with pytest.raises(TypeError, match=r"^plant\.gain holds per-run values: simulate"):
         _single(Spread(gain, 0.1), [0.2, -0.3])
     with pytest.raises(TypeError, match=r"^plant\.a holds per-run values"):
-        _single(faults.with_fault(Spread(1.0, a), faults.Bias(faults.Abrupt(0.1), 0.1)), [0.2, -0.3])
+        biased = faults.with_fault(Spread(1.0, a), faults.Bias(faults.Abrupt(0.1), 0.1))
+        _single(biased, [0.2, -0.3])
