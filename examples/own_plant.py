@@ -4,6 +4,7 @@ Run it from the repository root::
 
     python examples/own_plant.py                       # examples/own_plant.toml, 10 s
     python examples/own_plant.py --t-end 0.5 --plot own_plant.png
+    python examples/own_plant.py --t-end 2 --runs 200     # and a spread of a3 over 200 runs
     FXTC_EXAMPLE_T_END=0.5 python examples/own_plant.py
 
 The plant is written here in strict-feedback form with unit input gain (``docs/law.md`` §1);
@@ -11,6 +12,11 @@ its parameters, the controller configuration, the RBF grid and the reference com
 TOML file. Before the run the start is checked with :func:`fxtc.admissibility`: when the law
 refuses it (``|z_i(0)| >= kb_i``), the report says at which stage and by how much, and the run
 starts from the nearby admissible state it suggests.
+
+With ``--runs N`` the plant is also run ``N`` times with :func:`fxtc.simulate_many`, its
+coefficient ``a3`` spread over ``[0.8, 1.2]`` times the file's value: the class declares
+``per_run = ("a1", "a2", "a3")``, so each of these holds a number or one value per run, and
+the engine gives every block of runs its own rows (``docs/own_plant.md``).
 """
 
 from __future__ import annotations
@@ -38,17 +44,20 @@ class ThirdOrderPlant:
 
     Parameters
     ----------
-    a1, a2, a3 : float
-        Coefficients of the unknown nonlinearities (the controller does not know them).
+    a1, a2, a3 : float or array_like
+        Coefficients of the unknown nonlinearities (the controller does not know them): one
+        number, or one value per run of :func:`fxtc.simulate_many` (an ``(M,)`` array).
     state_bounds : sequence of float
         Constraints ``|x_i| < kc_i``, checked by the metrics.
     """
 
     order = 3
     state_names = ("x1", "x2", "x3")
+    #: Attributes that may hold one value per run: simulate_many slices them for each block.
+    per_run = ("a1", "a2", "a3")
 
-    def __init__(self, a1: float, a2: float, a3: float, state_bounds: Sequence[float]) -> None:
-        self.a1, self.a2, self.a3 = float(a1), float(a2), float(a3)
+    def __init__(self, a1: Any, a2: Any, a3: Any, state_bounds: Sequence[float]) -> None:
+        self.a1, self.a2, self.a3 = _coefficient(a1), _coefficient(a2), _coefficient(a3)
         self.state_bounds = tuple(float(b) for b in state_bounds)
 
     def rhs(self, t: float, x: Sequence[float], u: float) -> tuple[float, float, float]:
@@ -99,6 +108,36 @@ class ThirdOrderPlant:
         )
 
 
+def _coefficient(value: Any) -> Any:
+    """Return a coefficient as a float, or as a float64 array when it has one value per run."""
+    return float(value) if np.ndim(value) == 0 else np.asarray(value, dtype=np.float64)
+
+
+def spread(case: dict[str, Any], x0: Sequence[float], t_end: float, runs: int) -> None:
+    """Run the plant ``runs`` times with ``a3`` spread over ``[0.8, 1.2]`` times its value.
+
+    Parameters
+    ----------
+    case : dict
+        The case of :func:`load`.
+    x0 : sequence of float
+        Initial state of every run.
+    t_end : float
+        Horizon [s].
+    runs : int
+        Number of runs.
+    """
+    plant = case["plant"]
+    a3 = plant.a3 * np.linspace(0.8, 1.2, runs)
+    many = ThirdOrderPlant(plant.a1, plant.a2, a3, plant.state_bounds)
+    X0 = np.tile(np.asarray(x0, dtype=np.float64), (runs, 1))
+    res = fxtc.simulate_many(many, case["config"], X0, t_end, case["dt"], case["reference"])
+    table = res.metrics
+    print(f"{runs} runs with a3 in [{a3[0]:.4g}, {a3[-1]:.4g}]: {int(res.ok.sum())} completed")
+    print(f"  worst state margin: {table['state_margin_min'].min():.4g}")
+    print(f"  worst max |z1| after 1 s: {table['max_abs_z1_1s_to_fault'].max():.4g}")
+
+
 def load(path: Path) -> dict[str, Any]:
     """Read the case: plant, controller configuration, reference and simulation settings.
 
@@ -143,7 +182,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     ----------
     argv : sequence of str, optional
         Command-line arguments (default ``sys.argv[1:]``): ``--config FILE``, ``--t-end T``,
-        ``--plot FILE``.
+        ``--plot FILE``, ``--runs N``.
 
     Returns
     -------
@@ -156,6 +195,9 @@ def main(argv: Sequence[str] | None = None) -> int:
         "--t-end", type=float, default=None, help="horizon [s] (default: the file's t_end)"
     )
     parser.add_argument("--plot", type=Path, default=None, help="write a figure to this file")
+    parser.add_argument(
+        "--runs", type=int, default=0, help="also run N runs with a3 spread (default 0)"
+    )
     args = parser.parse_args(argv)
 
     case = load(args.config)
@@ -181,6 +223,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     print(f"  u in [{m['u_min']:.4g}, {m['u_max']:.4g}]")
     print(f"  state margins kc_i - max|x_i|: {m['state_margin']}")
     print(f"  barrier margins min(kb_i - |z_i|): {m['barrier_margin']}")
+    if args.runs > 0:
+        spread(case, x0, t_end, args.runs)
 
     if args.plot is not None:
         import matplotlib

@@ -60,6 +60,12 @@ def test_tune_own_plant(tmp_path: Path) -> None:
     assert (out_dir / "pareto.json").exists()
 
 
+def test_own_plant_with_a_per_run_coefficient() -> None:
+    out = _run(str(EXAMPLES / "own_plant.py"), "--t-end", "0.3", "--runs", "600")
+    assert out.returncode == 0, out.stdout + out.stderr
+    assert "600 runs with a3 in [0.4, 0.6]: 600 completed" in out.stdout
+
+
 def test_own_plant_rhs_many_is_rhs_per_row() -> None:
     sys.path.insert(0, str(EXAMPLES))
     try:

@@ -327,7 +327,7 @@ def simulate_many(
         Bad ``x0``, ``t_end``, ``dt``, ``substeps``, ``record_every``, ``T0``,
         ``threads``, ``memory_limit``, an override of the wrong shape or with an invalid
         value (``overrides.c1[17, 0] = -1: must be > 0``), a per-run parameter of the
-        wrong length or one that a user plant holds, a memory estimate above the limit,
+        wrong length or one a user plant holds undeclared, a memory estimate above the limit,
         ``record_every`` with a ``client`` (trajectories stay local), or a ``block_size``
         below 1 with a ``client``. Nothing has run then.
     TypeError

@@ -14,11 +14,24 @@ Optional members used by :func:`fxtc.simulate` and the plots:
 The right-hand sides use plain Python floats and :mod:`math` (no per-call NumPy arrays),
 because the simulator calls them four times per sample.
 
-For :func:`fxtc.simulate_many` a plant also has the vectorised forms ``rhs_many(t, X, U)``
-(``X`` of shape ``(M, n)``, ``U`` of shape ``(M,)``, result ``(M, n)``), ``measure_many(X)``
-and ``actuate_many(U)``, computing for every row exactly what the scalar forms compute
-(the same operations in the same order), and ``select(i)``, the plant of run ``i`` when its
-fault has per-run parameters.
+The many-run protocol, what :func:`fxtc.simulate_many` calls (each optional; the scalar
+forms are called row by row without them, which is slow):
+
+* ``rhs_many(t, X, U)``: ``X`` of shape ``(M, n)``, ``U`` of shape ``(M,)``, result
+  ``(M, n)``, row ``i`` exactly ``rhs(t, X[i], U[i])`` (the same operations in the same
+  order, so that run ``i`` equals :func:`fxtc.simulate` to the last bit);
+* ``measure_many(X)`` ``(M, n) -> (M, n)`` and ``actuate_many(U)`` ``(M,) -> (M,)``, row by
+  row what ``measure`` and ``actuate`` give;
+* ``per_run``: a tuple of attribute names, ``per_run = ("gain", "mass")``, each holding a
+  number or one value per run (an array whose first dimension is ``M``). The engine gives
+  every block of runs (threads, dask tasks) a shallow copy holding its rows, so the
+  ``*_many`` methods see arrays aligned with ``X``. An undeclared per-run array of a user
+  plant is refused before the first run;
+* ``select(i)``: the plant of run ``i`` with scalar parameters. Without it,
+  :func:`fxtc.faults.select` copies a plant with ``per_run`` and puts row ``i`` of each
+  declared attribute in it.
+
+``docs/own_plant.md`` walks through a plant of one's own.
 """
 
 from __future__ import annotations
