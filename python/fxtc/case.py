@@ -14,6 +14,7 @@ feedforward) and ``"dsc-noff"``, ``"blf-noff"`` (without).
 
 from __future__ import annotations
 
+import importlib
 import math
 from collections.abc import Mapping
 from dataclasses import dataclass, field
@@ -35,6 +36,7 @@ __all__ = [
     "FAULT_TYPES",
     "METRIC_KEYS",
     "RESULT_KEYS",
+    "USER",
     "Case",
     "controller_class",
     "json_safe",
@@ -46,6 +48,8 @@ CONTROLLERS = ("compiled", "reference")
 
 #: The example plants: case name -> preset name.
 EXAMPLES = {"A": "example_a", "electromechanical": "electromechanical"}
+#: The ``example`` of a case whose plant is a user class (``plant_params["class"]``).
+USER = "user"
 
 #: Fault types of a case.
 FAULT_TYPES = ("none", "incipient", "abrupt", "loss_of_effectiveness", "bias", "stuck")
@@ -104,7 +108,8 @@ class Case:
     name : str
         File-name safe identifier.
     example : str
-        ``"A"`` or ``"electromechanical"``.
+        ``"A"``, ``"electromechanical"`` or ``"user"`` (a class named by
+        ``plant_params["class"]``, imported only with ``allow_code``).
     fault : str
         One of :data:`FAULT_TYPES`.
     mode : str
@@ -126,7 +131,7 @@ class Case:
         ``profile`` (``"abrupt"`` or ``"incipient"``), ``rho``, ``b``, ``value``.
     plant_params : dict
         Keyword arguments of the electromechanical plant (physical parameters,
-        ``disturbances``).
+        ``disturbances``), or of a user plant with its ``class``.
     reference : dict
         ``amplitude``, ``omega``, ``phase``, ``offset`` of the sine reference (default:
         the example's).
@@ -227,6 +232,10 @@ class Case:
         fxtc.errors.ConfigError
             An unknown example, or an invalid fault or plant parameter.
         """
+        if self.example == USER:
+            plant = self.make_user_plant()
+            fault = self.make_fault()
+            return plant if fault is None else faults.with_fault(plant, fault)
         example = _checks.choice(self.example, "example", tuple(EXAMPLES))
         fault = self.make_fault()
         if example == "A":
@@ -235,6 +244,46 @@ class Case:
                 raise ConfigError(f"{first}: only for the electromechanical plant", field=first)
             return plants.ExampleA(fault)
         return plants.Electromechanical(fault, **self.plant_params)
+
+    def make_user_plant(self) -> Any:
+        """Import and build the user plant ``plant_params["class"]`` (without the fault).
+
+        Returns
+        -------
+        object
+            ``Class(**parameters)``, the other entries of :attr:`plant_params` its keywords.
+
+        Raises
+        ------
+        fxtc.errors.ConfigError
+            Without :attr:`allow_code` (before anything is imported), a ``class`` that is
+            not ``"package.module:Class"`` or cannot be imported, or parameters the class
+            refuses.
+        """
+        params = dict(self.plant_params)
+        path = params.pop("class", None)
+        if not self.allow_code:
+            raise ConfigError(
+                "plant.class: names code to import; pass --allow-code (allow_code=True) to run it",
+                field="plant.class",
+            )
+        if not isinstance(path, str) or path.count(":") != 1:
+            raise ConfigError(
+                f"plant.class = {path!r}: expected 'package.module:Class'"[:190],
+                field="plant.class",
+            )
+        module, _, name = path.partition(":")
+        try:
+            cls = getattr(importlib.import_module(module), name)
+        except (ImportError, AttributeError) as err:
+            raise ConfigError(
+                f"plant.class = {path!r}: cannot import it ({type(err).__name__})"[:190],
+                field="plant.class",
+            ) from err
+        try:
+            return cls(**params)
+        except (TypeError, ValueError) as err:
+            raise ConfigError(f"plant: {name}(...) refused its parameters: {err}"[:190]) from err
 
     def make_reference(self) -> Reference:
         """Build the reference of the case.
@@ -278,6 +327,8 @@ class Case:
         fxtc.errors.ConfigError
             An invalid mode or configuration (the core's message).
         """
+        if self.example == USER:  # a user plant: the [controller] table is the whole configuration
+            return validate_config({**self.controller, "mode": self.mode})
         preset = presets.PRESETS[EXAMPLES[_checks.choice(self.example, "example", tuple(EXAMPLES))]]
         base = preset(self.mode if self.mode in MODES else "paper")
         return validate_config({**base, **self.controller, "mode": self.mode})

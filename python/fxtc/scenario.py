@@ -7,6 +7,18 @@ known sections and keys, the types of the scenario's own numbers. The controller
 configuration is checked by the core (:func:`fxtc.config.validate_config`), the fault and
 plant parameters by their classes. Every error is a :class:`fxtc.errors.ConfigError`
 whose message starts with the file name and names the entry (``section.key``).
+
+``[plant]`` names a preset, or a user plant class behind an explicit opt-in
+(``allow_code=True``, ``--allow-code``), since it imports code::
+
+    [plant]
+    class = "package.module:Class"   # built as Class(**the other keys but x0)
+    gain = 1.2
+    x0 = [0.2, -0.3]                 # default: the class's x0
+
+A user plant's ``[controller]`` table is its whole configuration (``order``, ``rbf``...).
+Without the opt-in such a file is refused with one line naming ``plant.class``, before
+anything is imported.
 """
 
 from __future__ import annotations
@@ -150,13 +162,23 @@ def scenario_from_dict(
     plant_t = doc.get("plant", {})
     if not isinstance(plant_t, Mapping):
         raise ConfigError(f"{source}: [plant] must be a table", field="plant")
-    preset = rd.choice(plant_t, "preset", "plant", _PLANTS)
-    example = _PLANTS[preset]
+    user = "class" in plant_t
+    if user and not allow_code:  # refused before anything is imported
+        raise ConfigError(
+            f"{source}: plant.class: names code to import; pass --allow-code "
+            "(allow_code=True) to run it",
+            field="plant.class",
+        )
+    example = "user" if user else _PLANTS[rd.choice(plant_t, "preset", "plant", _PLANTS)]
     is_em = example == "electromechanical"
     plant_keys = ("preset", "x0", *(("disturbances", *_EM_PARAMETERS) if is_em else ()))
+    if user:
+        plant_keys = tuple(k for k in plant_t if k != "preset")
     plant_t = rd.table(doc, "plant", plant_keys)
     plant_params: dict[str, Any] = rd.numbers(plant_t, _EM_PARAMETERS, "plant")
-    if "disturbances" in plant_t:
+    if user:  # the class and its keyword arguments, checked by the class itself
+        plant_params = {k: v for k, v in plant_t.items() if k != "x0"}
+    elif "disturbances" in plant_t:
         try:
             plant_params["disturbances"] = _checks.boolean(
                 plant_t["disturbances"], "plant.disturbances"
@@ -185,7 +207,7 @@ def scenario_from_dict(
         if key not in fault_t:
             raise ConfigError(f"{source}: fault.{key}: missing", field=f"fault.{key}")
 
-    ctrl_t = rd.table(doc, "controller", [k for k in CONFIG_KEYS if k != "order"])
+    ctrl_t = rd.table(doc, "controller", [k for k in CONFIG_KEYS if user or k != "order"])
     reference = _reference(rd, doc, allow_code)
     sim_t = rd.table(doc, "simulation", _SIMULATION_KEYS)
     dt = (
@@ -234,9 +256,12 @@ def scenario_from_dict(
         case.controller_config()
     except (TypeError, ConfigError) as err:
         raise rd.error(err, "controller.") from err
-    x0_raw = plant_t.get("x0", list(plant.x0))
+    if "x0" not in plant_t and getattr(plant, "x0", None) is None:
+        raise ConfigError(f"{source}: plant.x0: missing (the plant has no x0)", field="plant.x0")
+    x0_raw = plant_t.get("x0", list(getattr(plant, "x0", ())))
     try:
-        x0 = tuple(_checks.vector(x0_raw, "plant.x0", plant.order))
+        width = getattr(plant, "order", None) or len(case.controller_config()["kb"])
+        x0 = tuple(_checks.vector(x0_raw, "plant.x0", width))
     except (TypeError, ConfigError) as err:
         raise rd.error(err) from err
     return replace(case, x0=x0)

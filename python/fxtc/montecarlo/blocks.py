@@ -18,6 +18,7 @@ import numpy as np
 import pandas as pd  # type: ignore[import-untyped, unused-ignore]
 
 from fxtc import faults as F
+from fxtc.case import USER
 from fxtc.ensemble import METRIC_COLUMNS, _simulate_block
 from fxtc.errors import ConfigError, FxtcError
 from fxtc.montecarlo.spec import MonteCarloSpec
@@ -248,6 +249,27 @@ def _array_fault(fault: Any, params: Mapping[str, np.ndarray]) -> Any:
     raise TypeError(f"cannot sweep the parameters of {fault!r}")
 
 
+def _user_plant(
+    spec: MonteCarloSpec, base: Any, rows: pd.DataFrame, fault_params: Mapping[str, np.ndarray]
+) -> Any:
+    """Build a user plant whose swept ``plant.<name>`` attributes hold the block's values.
+
+    Each is a per-run attribute the plant declares (checked by the sweep file's reader), so
+    :func:`fxtc.simulate_many` gives every block of its runs their rows.
+    """
+    plant = base.make_user_plant()
+    swept = {v.name[6:]: rows[v.name].to_numpy(dtype=np.float64) for v in spec.variables
+             if v.kind == "plant"}  # fmt: skip
+    if swept:
+        plant = copy.copy(plant)
+        for name, values in swept.items():
+            object.__setattr__(plant, name, values)
+    fault = base.make_fault()
+    if fault is not None and fault_params:
+        fault = _array_fault(fault, fault_params)
+    return plant if fault is None else F.with_fault(plant, fault)
+
+
 def run_block(
     spec: MonteCarloSpec,
     rows: pd.DataFrame,
@@ -386,9 +408,13 @@ def _run_rows(
         for v in spec.variables
         if v.kind == "fault"
     }
-    plant = base.make_plant()
     T0: Any = base.T0
-    if fault_params:
+    if base.example == USER:
+        plant = _user_plant(spec, base, rows, fault_params)
+        T0 = fault_params.get("T0", T0)
+    else:
+        plant = base.make_plant()
+    if fault_params and base.example != USER:
         plant = copy.copy(plant)
         plant.fault = _array_fault(plant.fault, fault_params)
         T0 = fault_params.get("T0", T0)

@@ -170,7 +170,7 @@ def format_summary(result: SweepResult) -> str:
         f"- file: `{Path(spec.source).name}`, spec hash `{spec.hash}`",
         f"- method `{spec.method}`, n = {spec.n}, seed = {spec.seed}, {spec.n_runs} runs "
         f"in blocks of {spec.block_size}",
-        f"- plant `{scn.example}`, fault `{scn.fault}`"
+        f"- plant `{scn.plant_params.get('class', scn.example)}`, fault `{scn.fault}`"
         + (f" at T0 = {scn.T0:g} s" if scn.T0 is not None else "")
         + f", mode `{scn.mode}`, dt = {scn.dt:g} s, t_end = {scn.t_end:g} s",
     ]

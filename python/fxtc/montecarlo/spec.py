@@ -36,6 +36,9 @@ Variables are named after the column they fill in the result table:
   scalars (see ``docs/law.md`` §15.1);
 * ``fault.<key>`` - a number of the ``[fault]`` table that its type accepts (``T0``, ``nu``,
   ``gain``, ``weight``, ``offset``, ``rho``, ``b``, ``value``).
+* ``plant.<name>`` - a parameter of a user plant (``plant.class``, with ``allow_code``): a
+  keyword of its class that it stores under that name and declares in ``per_run``, so
+  each block runs with one value per run (``docs/own_plant.md``).
 
 Distributions: ``uniform`` and ``loguniform`` (``min < max``; ``min > 0`` for the latter) and
 ``normal`` (``mean``, ``std > 0``; not on a grid). On a grid a variable may give its own
@@ -54,8 +57,9 @@ from pathlib import Path
 from typing import Any
 
 from fxtc import _checks
+from fxtc._arguments import declared
 from fxtc._fxtc import __version__
-from fxtc.case import Case
+from fxtc.case import USER, Case
 from fxtc.config import read_document, validate_config
 from fxtc.ensemble import METRIC_COLUMNS
 from fxtc.errors import ConfigError
@@ -252,8 +256,8 @@ def _apply(
     for name, value in values.items():
         v = float(value)
         kind, field_, idx = parse_name(name)
-        if kind == "fault":
-            out.setdefault("fault", {})[field_] = v
+        if kind in ("fault", "plant"):
+            out.setdefault(kind, {})[field_] = v
         elif kind == "x0" and idx is not None:
             plant = out.setdefault("plant", {})
             if "x0" not in plant:
@@ -405,9 +409,10 @@ def _spec_from_dict(doc: Mapping[str, Any], source: str, allow_code: bool) -> Mo
         "stuck": ("T0", "value"),
     }.get(str(ftype), ())
     raw_vars = flatten(read_table(sweep.get("variables", {}), "sweep.variables"))
+    plant_keys = declared(base.make_user_plant()) if base.example == USER else None
     variables = []
     for name, entry in raw_vars.items():
-        check_name(name, order, fault_keys, x0 is not None)
+        check_name(name, order, fault_keys, x0 is not None, plant_keys)
         variables.append(read_variable(name, entry, grid, n))
     if x0 is None and not variables:
         raise key_error(

@@ -308,17 +308,20 @@ def parse_name(name: str) -> tuple[str, str, int | None]:
     name : str
         ``x0_<i>``, ``<gain>_<i>``, ``alpha``/``beta``/``b`` or ``fault.<key>``; an index
         ``<i>`` is written in canonical form (ASCII digits, no leading zero: ``c1_2``, not
-        ``c1_02``).
+        ``c1_02``), or ``plant.<name>``.
 
     Returns
     -------
     tuple
         ``(kind, field, index)``: ``("x0", "x0", i - 1)``, ``("controller", gain, i - 1)``,
-        ``("controller", scalar, None)`` or ``("fault", key, None)``; ``("unknown", name,
-        None)`` for anything else (a non-canonical index included).
+        ``("controller", scalar, None)``, ``("fault", key, None)`` or ``("plant", name,
+        None)``; ``("unknown", name, None)`` for anything else (a non-canonical index
+        included).
     """
     if name.startswith("fault."):
         return ("fault", name[6:], None)
+    if name.startswith("plant."):
+        return ("plant", name[6:], None)
     if name in SCALAR_FIELDS:
         return ("controller", name, None)
     head, sep, tail = name.rpartition("_")
@@ -330,7 +333,13 @@ def parse_name(name: str) -> tuple[str, str, int | None]:
     return ("unknown", name, None)
 
 
-def check_name(name: str, order: int, fault_keys: Sequence[str], x0_domain: bool) -> None:
+def check_name(
+    name: str,
+    order: int,
+    fault_keys: Sequence[str],
+    x0_domain: bool,
+    plant_keys: Sequence[str] | None = None,
+) -> None:
     """Check that a variable names a quantity that can be swept.
 
     Parameters
@@ -343,6 +352,9 @@ def check_name(name: str, order: int, fault_keys: Sequence[str], x0_domain: bool
         The numbers the scenario's fault type accepts.
     x0_domain : bool
         Whether ``[sweep.x0]`` already samples the initial states.
+    plant_keys : sequence of str or None, optional
+        The attributes a user plant declares in ``per_run`` (``None``: a preset plant,
+        whose parameters are not swept).
 
     Raises
     ------
@@ -352,9 +364,19 @@ def check_name(name: str, order: int, fault_keys: Sequence[str], x0_domain: bool
     key = f"sweep.variables.{name}"
     known = (
         f"x0_1..x0_{order}, <gain>_<i> for {', '.join(_VECTOR_FIELDS)}, "
-        f"{', '.join(SCALAR_FIELDS)}, fault.<key>"
+        f"{', '.join(SCALAR_FIELDS)}, fault.<key>, plant.<name>"
     )
     kind, field, index = parse_name(name)
+    if kind == "plant":
+        if plant_keys is None:
+            raise key_error(key, "plant.<name> sweeps a parameter of a user plant (plant.class)")
+        if field not in plant_keys:
+            raise key_error(
+                key,
+                f"the plant does not declare {field!r} in per_run "
+                f"(it declares {', '.join(plant_keys) or 'none'})"[:150],
+            )
+        return
     if kind == "fault":
         if field not in _FAULT_NUMBERS:
             raise key_error(
