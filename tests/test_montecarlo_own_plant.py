@@ -18,12 +18,13 @@ import fxtc
 import numpy as np
 import pandas as pd
 import pytest
+from fxtc import faults, presets
 from fxtc import montecarlo as mc
-from fxtc import presets
 from fxtc.errors import ConfigError, FxtcWarning
 from fxtc.montecarlo.cli import main
 from fxtc.montecarlo.store import read_table
 from fxtc.simulation import Sine, simulate
+from test_own_plant import Spread
 
 CLASS = "test_own_plant:Spread"
 
@@ -97,12 +98,10 @@ def test_a_sweep_of_a_plant_parameter_equals_simulate_of_each_run() -> None:
     t = res.table
     assert res.complete and len(t) == 12 and "plant.gain" in t.columns
     assert t["plant.gain"].between(0.8, 1.2).all() and t["plant.gain"].nunique() == 12
-    import test_own_plant
-
     for i in (0, 4, 5, 11):
         cfg = presets.example_a_config()
         cfg["c1"] = [float(t["c1_1"][i]), *cfg["c1"][1:]]
-        plant = test_own_plant.Spread(float(t["plant.gain"][i]), 0.1)
+        plant = Spread(float(t["plant.gain"][i]), 0.1)
         with warnings.catch_warnings():
             warnings.simplefilter("ignore", FxtcWarning)
             single = simulate(
@@ -129,3 +128,40 @@ def test_the_cli_runs_and_resumes_a_user_plant_sweep(tmp_path: Path) -> None:
     pd.testing.assert_frame_equal(table, mc.run(spec, progress=False).table, check_exact=True)
     assert f"plant `{CLASS}`" in (out / "summary.md").read_text(encoding="utf-8")
     np.testing.assert_array_equal(table["run"], np.arange(12))
+
+
+def test_a_faulty_user_plant_sweep_on_a_local_cluster_is_the_local_table() -> None:
+    distributed = pytest.importorskip("distributed")
+    doc = _doc(method="lhs", n=10, block_size=4)
+    doc["fault"] = {"type": "abrupt", "T0": 0.2}
+    doc["sweep"]["variables"]["fault.T0"] = {"min": 0.1, "max": 0.25}
+    spec = mc.spec_from_dict(doc, allow_code=True)
+    local = mc.run(spec, threads=1, progress=False).table
+    assert local["fault.T0"].nunique() == 10
+    with (
+        distributed.LocalCluster(
+            n_workers=1, threads_per_worker=2, processes=False, dashboard_address=None,
+            silence_logs=50,
+        ) as cluster,
+        distributed.Client(cluster) as client,
+    ):  # fmt: skip
+        remote = mc.run(spec, client=client, progress=False)
+    assert remote.complete
+    pd.testing.assert_frame_equal(local, remote.table, check_exact=True)
+    # Run 3 is the plant of its gain behind the fault of its onset.
+    i = 3
+    plant = faults.with_fault(
+        Spread(float(local["plant.gain"][i]), 0.1),
+        faults.AdditiveFault(
+            faults.Abrupt(float(local["fault.T0"][i])), faults.PaperChi(5.0, 0.3, 5.0)
+        ),
+    )
+    cfg = presets.example_a_config()
+    cfg["c1"] = [float(local["c1_1"][i]), *cfg["c1"][1:]]
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", FxtcWarning)
+        single = simulate(
+            plant, fxtc.Controller.from_config(cfg), [0.2, -0.3], 0.3, 1e-3, Sine(0.5, 1.0)
+        )
+    m = single.metrics()
+    assert local["u_max"][i] == m["u_max"] and local["max_abs_z1"][i] == m["max_abs_z1"]
