@@ -20,6 +20,7 @@ import pandas as pd
 import pytest
 from fxtc import faults, presets
 from fxtc import montecarlo as mc
+from fxtc.cli import main as cli_main
 from fxtc.errors import ConfigError, FxtcWarning
 from fxtc.montecarlo.cli import main
 from fxtc.montecarlo.store import read_table
@@ -165,3 +166,16 @@ def test_a_faulty_user_plant_sweep_on_a_local_cluster_is_the_local_table() -> No
         )
     m = single.metrics()
     assert local["u_max"][i] == m["u_max"] and local["max_abs_z1"][i] == m["max_abs_z1"]
+
+
+def test_fxtc_simulate_runs_a_user_plant_scenario(tmp_path: Path, capsys: Any) -> None:
+    doc = _doc()
+    doc.pop("sweep")
+    scenario = tmp_path / "own.json"
+    scenario.write_text(json.dumps(doc), encoding="utf-8")
+    out = tmp_path / "out"
+    assert cli_main(["simulate", str(scenario), "--out", str(out)]) == 2
+    assert "plant.class" in capsys.readouterr().err
+    assert cli_main(["simulate", str(scenario), "--out", str(out), "--allow-code"]) == 0
+    table = capsys.readouterr().out
+    assert f"| {CLASS}, none, x0=[0.2,-0.3] |" in table and "| u in [" in table

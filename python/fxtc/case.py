@@ -175,7 +175,7 @@ class Case:
     @property
     def label(self) -> str:
         """str: Human-readable description for tables."""
-        ex = "A" if self.example == "A" else "EM"
+        ex = {"A": "A", USER: str(self.plant_params.get("class", USER))}.get(self.example, "EM")
         fault = f"incipient nu={self.nu:g}" if self.fault == "incipient" and self.nu else self.fault
         onset = "" if self.T0 is None else f", T0={self.T0:g}"
         x0 = ""

@@ -144,7 +144,7 @@ def format_metrics_table(rows: Sequence[dict[str, Any]], cases: Sequence[Case]) 
     lines = [head, "|" + "---|" * 13]
     for row, case in zip(rows, cases, strict=True):
         tc = row["t_c"]
-        u_range = input_range(row, "u" if case.example == "A" else "V")
+        u_range = input_range(row, "V" if case.example == "electromechanical" else "u")
         lines.append(
             f"| {case.label} | {row['mode']} | {fmt(tc['0.05'])} | {fmt(tc['0.02'])} "
             f"| {fmt(tc['0.01'])} | {window(row['max_abs_z1'])} "
