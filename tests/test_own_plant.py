@@ -198,3 +198,46 @@ def test_simulate_refuses_per_run_values_and_names_select() -> None:
     with pytest.raises(TypeError, match=r"^plant\.a holds per-run values"):
         biased = faults.with_fault(Spread(1.0, a), faults.Bias(faults.Abrupt(0.1), 0.1))
         _single(biased, [0.2, -0.3])
+
+
+class OwnFault(Spread):
+    """A plant that applies its fault itself; the fault is declared per-run as a whole."""
+
+    per_run = ("gain", "a", "fault")
+
+    def __init__(self, gain: Any, a: Any, fault: Any) -> None:
+        super().__init__(gain, a)
+        self.fault = fault
+
+    def rhs(self, t: float, x: Any, u: float) -> tuple[float, float]:
+        return super().rhs(t, x, self.fault.apply(t, x, u))
+
+    def rhs_many(self, t: float, X: Any, U: Any) -> Any:
+        return super().rhs_many(t, X, faults.apply_many(self.fault, t, X, U))
+
+
+def test_a_declared_fxtc_fault_held_by_the_plant_is_sliced_as_a_model() -> None:
+    gain, a = _params(M)
+    x0 = _x0(M)
+    cfg = presets.example_a_config()
+
+    def plant() -> OwnFault:
+        return OwnFault(gain, a, faults.AdditiveFault(faults.Abrupt(np.linspace(0.05, 0.15, M))))
+
+    one = simulate_many(plant(), cfg, x0, T_END, DT, REF, threads=1, record_every=1)
+    many = simulate_many(plant(), cfg, x0, T_END, DT, REF, threads=8, record_every=1)
+    pd.testing.assert_frame_equal(one.metrics, many.metrics, check_exact=True)
+    for i in (0, 74, 75, 599):
+        _check_run(many, i, _single(faults.select(plant(), i), x0[i]))
+    short = OwnFault(gain, a, faults.AdditiveFault(faults.Abrupt(np.ones(3))))
+    with pytest.raises(ConfigError, match=r"^plant\.fault\.profile\.T0: expected a number or"):
+        simulate_many(short, cfg, x0, T_END, DT, REF)
+
+
+def test_an_undeclared_model_with_per_run_values_names_the_plant_attribute() -> None:
+    gain, a = _params(M)
+    plant = OwnFault(gain, a, faults.AdditiveFault(faults.Abrupt(np.linspace(0.05, 0.15, M))))
+    plant.per_run = ("gain", "a")
+    match = r"^plant\.fault\.profile\.T0: per-run array .* add per_run = \('fault',\)"
+    with pytest.raises(ConfigError, match=match):
+        simulate_many(plant, presets.example_a_config(), _x0(M), T_END, DT, REF)

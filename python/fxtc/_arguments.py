@@ -56,7 +56,8 @@ def of_run(obj: object, i: int) -> object:
     ----------
     obj : object
         A model; a user object with ``per_run`` gets a shallow copy whose declared arrays are
-        replaced by their row ``i`` (a float for an ``(M,)`` array).
+        replaced by their row ``i`` (a float for an ``(M,)`` array), and its declared models
+        by their ``select(i)``.
     i : int
         Run index.
 
@@ -73,6 +74,8 @@ def of_run(obj: object, i: int) -> object:
         val = getattr(obj, name, None)
         if isinstance(val, np.ndarray) and val.ndim >= 1:
             changed[name] = float(val[i]) if val.ndim == 1 else val[i]
+        elif callable(pick := getattr(val, "select", None)):
+            changed[name] = pick(i)
     if not changed:
         return obj
     new = copy.copy(obj)

@@ -200,6 +200,10 @@ def _take_declared(obj: Any, lo: int, hi: int, m: int) -> Any:
         val = getattr(obj, name, None)
         if isinstance(val, np.ndarray) and val.ndim >= 1 and val.shape[0] == m:
             changed[name] = val[lo:hi]
+        elif type(val).__module__.startswith("fxtc."):
+            sub = take_runs(val, lo, hi, m)
+            if sub is not val:
+                changed[name] = sub
     if not changed:
         return obj
     new = copy.copy(obj)
@@ -226,8 +230,9 @@ def check_runs(obj: Any, m: int, width: int, name: str = "plant") -> None:
 
     An fxtc fault, profile or fault function holds one value or ``m`` (an ``(m,)`` array);
     :func:`take_runs` gives each block its rows. A user plant declares its per-run
-    attributes by name, ``per_run = ("gain", "mass")``: each holds a number or an array
-    whose first dimension is ``m``, and each block gets its rows. Any other NumPy array of
+    attributes by name, ``per_run = ("gain", "mass")``: each holds a number, an array
+    whose first dimension is ``m`` or an fxtc model (a fault it applies itself), and each
+    block gets its rows. Any other NumPy array of
     a user object whose first dimension is ``m`` (for ``m`` above the state dimension
     ``width``) is refused, since every thread count, block split and cluster would see it
     differently; the message says how to declare it.
@@ -252,10 +257,13 @@ def check_runs(obj: Any, m: int, width: int, name: str = "plant") -> None:
         per-run array of a user object, named by its path (``plant.fault.profile.T0``,
         ``plant.gain``).
     """
-    _walk(obj, m, width, name, False, 0, set())
+    _walk(obj, m, width, name, None, 0, set())
 
 
-def _walk(obj: Any, m: int, width: int, path: str, user: bool, depth: int, seen: set[int]) -> None:
+def _walk(
+    obj: Any, m: int, width: int, path: str, user: str | None, depth: int, seen: set[int]
+) -> None:
+    """Check ``obj`` at ``path``; ``user`` is the path of the user object holding it, if any."""
     if depth > 6 or obj is None or isinstance(obj, str | bytes | int | float | bool):
         return
     if id(obj) in seen:  # shared or cyclic references are walked once
@@ -264,7 +272,7 @@ def _walk(obj: Any, m: int, width: int, path: str, user: bool, depth: int, seen:
     if isinstance(obj, np.ndarray):
         if user:
             if m > max(width, 1) and obj.ndim >= 1 and obj.shape[0] == m:
-                attr = path.rsplit(".", 1)[-1]
+                attr = path[len(user) + 1 :].split(".")[0].split("[")[0]
                 raise ConfigError(
                     f"{path}: per-run array of shape {obj.shape} that the plant does not "
                     f"declare: add per_run = ({attr!r},) to its class, or hold other data "
@@ -289,13 +297,15 @@ def _walk(obj: Any, m: int, width: int, path: str, user: bool, depth: int, seen:
             if attr in getattr(obj, "__dict__", {}):
                 _walk(obj.__dict__[attr], m, width, f"{path}.{attr}", user, depth + 1, seen)
     else:
-        names = _check_declared(obj, m, path)
+        names = _check_declared(obj, m, width, path, depth, seen)
         for attr, val in _attributes(obj, True):
             if attr not in names and not callable(val):
-                _walk(val, m, width, f"{path}.{attr}", True, depth + 1, seen)
+                _walk(val, m, width, f"{path}.{attr}", user or path, depth + 1, seen)
 
 
-def _check_declared(obj: Any, m: int, path: str) -> tuple[str, ...]:
+def _check_declared(
+    obj: Any, m: int, width: int, path: str, depth: int, seen: set[int]
+) -> tuple[str, ...]:
     """Check the ``per_run`` attributes of a user object; return their names."""
     try:
         raw = object.__getattribute__(obj, "per_run")
@@ -315,7 +325,11 @@ def _check_declared(obj: Any, m: int, path: str) -> tuple[str, ...]:
             raise ConfigError(
                 f"{where}: declared in per_run but the plant has no such attribute", field=where
             ) from None
-        if isinstance(val, np.ndarray):
+        if val is None:
+            continue
+        if type(val).__module__.startswith("fxtc."):  # a model of fxtc: sliced as such
+            _walk(val, m, width, where, None, depth + 1, seen)
+        elif isinstance(val, np.ndarray):
             if val.ndim == 0 or val.shape[0] != m:
                 raise ConfigError(
                     f"{where}: per-run attribute, expected a number or shape ({m},), got "
