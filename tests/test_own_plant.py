@@ -203,7 +203,7 @@ def test_simulate_refuses_per_run_values_and_names_select() -> None:
 class OwnFault(Spread):
     """A plant that applies its fault itself; the fault is declared per-run as a whole."""
 
-    per_run = ("gain", "a", "fault")
+    per_run: tuple[str, ...] = ("gain", "a", "fault")
 
     def __init__(self, gain: Any, a: Any, fault: Any) -> None:
         super().__init__(gain, a)
