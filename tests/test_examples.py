@@ -66,6 +66,23 @@ def test_own_plant_with_a_per_run_coefficient() -> None:
     assert "600 runs with a3 in [0.4, 0.6]: 600 completed" in out.stdout
 
 
+def test_own_plant_sweep_file(monkeypatch: pytest.MonkeyPatch) -> None:
+    from fxtc import montecarlo as mc
+    from fxtc.errors import ConfigError
+
+    path = EXAMPLES / "montecarlo_own_plant.toml"
+    with pytest.raises(ConfigError, match=r"plant\.class: names code to import"):
+        mc.load_spec(path)
+    monkeypatch.syspath_prepend(str(EXAMPLES))
+    spec = mc.load_spec(path, allow_code=True)
+    assert spec.columns == ("plant.a3", "c1_1") and spec.n_runs == 256
+    doc = {**spec.doc, "simulation": {"dt": 1e-3, "t_end": 0.3}}
+    doc["sweep"] = {**doc["sweep"], "n": 8}
+    res = mc.run(doc, allow_code=True, progress=False)
+    assert res.complete and res.table["plant.a3"].between(0.4, 0.6).all()
+    assert res.table["plant.a3"].nunique() == 8
+
+
 def test_own_plant_rhs_many_is_rhs_per_row() -> None:
     sys.path.insert(0, str(EXAMPLES))
     try:
