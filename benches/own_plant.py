@@ -4,14 +4,16 @@ Example A written as a user class with NumPy ``rhs_many`` and two per-run parame
 (``per_run = ("gain", "a")``: an input gain spread over [0.9, 1.1] and the quadratic
 coefficient over [0.09, 0.11]), ``M`` runs without a fault, metrics only, through
 :func:`fxtc.simulate_many` on 1, 2 and 8 threads; the three tables must be equal to the
-last bit, and a few runs equal to :func:`fxtc.simulate` of their plant. The built-in
+last bit, and a few runs equal to :func:`fxtc.simulate` of their plant; then the same runs
+on a dask ``LocalCluster`` of two worker processes on 127.0.0.1 (blocks of 1024 runs), whose
+table must be the same again (skipped with ``--no-cluster``). The built-in
 :class:`fxtc.plants.ExampleA` (the compiled loop) on the same starts is the reference
 wall time. Every figure is measured in this one run of the script.
 
 Usage::
 
     python benches/own_plant.py                       # 10,000 runs of 5 s
-    python benches/own_plant.py --runs 600 --t-end 0.2   # a quick look
+    python benches/own_plant.py --runs 600 --t-end 0.2 --no-cluster   # a quick look
 """
 
 from __future__ import annotations
@@ -66,11 +68,33 @@ def _timed(plant: Any, x0: Any, t_end: float, threads: int) -> tuple[float, Any]
     return time.perf_counter() - start, res
 
 
+def _cluster(plant: Any, x0: Any, t_end: float, local: Any) -> None:
+    import distributed
+
+    with (
+        distributed.LocalCluster(  # type: ignore[no-untyped-call, unused-ignore]
+            n_workers=2, threads_per_worker=1, processes=True, host="127.0.0.1",
+            dashboard_address=None, silence_logs=50,
+        ) as cluster,
+        distributed.Client(cluster) as client,  # type: ignore[no-untyped-call, unused-ignore]
+    ):  # fmt: skip
+        start = time.perf_counter()
+        res = fxtc.simulate_many(
+            plant, presets.example_a_config(), x0, t_end, DT, REF, client=client,
+            block_size=1024, progress=False,
+        )  # fmt: skip
+        wall = time.perf_counter() - start
+    pd.testing.assert_frame_equal(res.metrics, local, check_exact=True)
+    print(f"user plant on a LocalCluster (2 processes, blocks of 1024): {wall:.2f} s, "
+          "table identical to the last bit")  # fmt: skip
+
+
 def main() -> None:
     """Run the benchmark and print its figures."""
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--runs", type=int, default=10_000)
     parser.add_argument("--t-end", type=float, default=5.0)
+    parser.add_argument("--no-cluster", action="store_true", help="skip the dask cluster")
     args = parser.parse_args()
     m, t_end = args.runs, args.t_end
     rng = np.random.default_rng(0)
@@ -95,6 +119,8 @@ def main() -> None:
         met, row = single.metrics(), tables[1].iloc[i]
         assert row["u_max"] == met["u_max"] and row["max_abs_z1"] == met["max_abs_z1"], i
     print("runs 0, M/2, M-1: equal to fxtc.simulate of their plant")
+    if not args.no_cluster:
+        _cluster(Spread(gain, a), x0, t_end, tables[1])
     for threads in (1, 2):
         wall, _ = _timed(plants.ExampleA(), x0, t_end, threads)
         print(f"built-in ExampleA (compiled loop), {threads} threads: {wall:.2f} s")

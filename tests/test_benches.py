@@ -16,7 +16,7 @@ CASES = [
     ("ensemble.py", ["--skip-ensemble", "--skip-memory", "--bank-runs", "50"]),
     ("python_latency.py", ["--calls", "1000", "--warmup", "100", "--rounds", "1"]),
     ("paced_loop.py", ["--seconds", "0.2", "--warmup", "10"]),
-    ("own_plant.py", ["--runs", "600", "--t-end", "0.1"]),
+    ("own_plant.py", ["--runs", "600", "--t-end", "0.1", "--no-cluster"]),
 ]
 
 
