@@ -24,6 +24,7 @@ from fxtc.cli import main as cli_main
 from fxtc.errors import ConfigError, FxtcWarning
 from fxtc.montecarlo.cli import main
 from fxtc.montecarlo.store import read_table
+from fxtc.scenario import scenario_from_dict
 from fxtc.simulation import Sine, simulate
 from test_own_plant import Spread
 
@@ -179,3 +180,21 @@ def test_fxtc_simulate_runs_a_user_plant_scenario(tmp_path: Path, capsys: Any) -
     assert cli_main(["simulate", str(scenario), "--out", str(out), "--allow-code"]) == 0
     table = capsys.readouterr().out
     assert f"| {CLASS}, none, x0=[0.2,-0.3] |" in table and "| u in [" in table
+
+
+@pytest.mark.parametrize(
+    ("plant", "match"),
+    [
+        ({"class": "fxtc_no_such_module_20:X"}, r"plant\.class = '.*': cannot import it \(Module"),
+        ({"class": "test_own_plant:Nope"}, r"plant\.class = '.*': cannot import it \(Attr"),
+        ({"class": "bad"}, r"plant\.class = 'bad': expected 'package\.module:Class'"),
+        ({"class": CLASS, "gain": 1.0}, r"plant: Spread\(\.\.\.\) refused its parameters: "),
+        ({"class": CLASS, "gain": 1.0, "a": 0.1}, r"plant\.x0: missing \(the plant has no x0\)"),
+        ({"class": CLASS, "gain": 1.0, "a": 0.1, "preset": "example_a"}, r"plant\.preset: unknown"),
+    ],
+)
+def test_a_bad_user_plant_table_is_one_line_naming_the_field(plant: Any, match: str) -> None:
+    doc = {"plant": plant, "controller": presets.example_a_config()}
+    with pytest.raises(ConfigError, match=r"^<scenario>: " + match) as e:
+        scenario_from_dict(doc, allow_code=True)
+    assert "\n" not in str(e.value) and len(str(e.value)) < 200

@@ -129,7 +129,8 @@ class PlantView:
 
     def row(self, i: int, name: str) -> Any:
         """Return method ``name`` of the plant of row ``i`` (its declared per-run rows ``i``)."""
-        assert self._rows is not None
+        if self._rows is None:  # nothing per-run: every row is the plant itself
+            return getattr(self.plant, name, self.plant)
         plant = self._rows.get(i)
         if plant is None:
             plant = self._rows[i] = of_run(self.plant, i)

@@ -251,7 +251,7 @@ def scenario_from_dict(
     try:
         plant = case.make_plant()
     except (TypeError, FxtcError) as err:
-        raise rd.error(err, "plant.") from err
+        raise rd.error(err, "" if user else "plant.") from err
     try:
         case.controller_config()
     except (TypeError, ConfigError) as err:
