@@ -21,7 +21,9 @@ class                      applied input
 =========================  =================================================================
 
 Every parameter is one number for all runs or an ``(M,)`` array for
-:func:`fxtc.simulate_many`; ``select(i)`` gives the model of run ``i``. The modules:
+:func:`fxtc.simulate_many`; ``select(i)`` gives the model of run ``i``. A user plant's own
+per-run parameters are the attributes it names in ``per_run`` (``docs/own_plant.md``);
+:func:`select` gives its plant of run ``i`` too. The modules:
 :mod:`~fxtc.faults.profiles` (time profiles), :mod:`~fxtc.faults.models` (the input maps),
 :mod:`~fxtc.faults.saturation`, :mod:`~fxtc.faults.plant` (composition and the faulty plant).
 
