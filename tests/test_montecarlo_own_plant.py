@@ -198,3 +198,20 @@ def test_a_bad_user_plant_table_is_one_line_naming_the_field(plant: Any, match: 
     with pytest.raises(ConfigError, match=r"^<scenario>: " + match) as e:
         scenario_from_dict(doc, allow_code=True)
     assert "\n" not in str(e.value) and len(str(e.value)) < 200
+
+
+@pytest.mark.timeout(180)
+def test_worker_processes_import_the_class_and_give_the_local_table() -> None:
+    distributed = pytest.importorskip("distributed")
+    spec = mc.spec_from_dict(_doc(), allow_code=True)
+    local = mc.run(spec, threads=1, progress=False).table
+    with (
+        distributed.LocalCluster(
+            n_workers=2, threads_per_worker=1, processes=True, dashboard_address=":0",
+            silence_logs=50,
+        ) as cluster,
+        distributed.Client(cluster) as client,
+    ):  # fmt: skip
+        remote = mc.run(spec, client=client, progress=False)
+    assert remote.complete
+    pd.testing.assert_frame_equal(local, remote.table, check_exact=True)
