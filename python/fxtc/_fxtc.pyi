@@ -189,6 +189,8 @@ class Controller:
             or ``"compensated"``), ``filter_init`` (``"virtual"``, the default:
             ``s_i(0) = varrho_{i-1}(0)``, or ``"state"``: ``s_i(0) = x_i(0)``, see
             ``docs/law.md`` §3; written by :meth:`to_config` only when not the default),
+            ``discretisation`` (``"explicit"``, the default, or ``"implicit"``, see
+            ``docs/law.md`` §8.1; likewise written only when not the default),
             ``alpha`` in (0, 1), ``beta > 1``, ``b > 0``, the lists
             ``kb, c1, c2, c3, a, gamma`` (``n`` numbers > 0), ``r`` and ``theta0`` (``n``
             numbers >= 0), ``tau`` (``n - 1`` numbers > 0) and ``rbf``: ``n`` mappings

@@ -3,30 +3,32 @@
 One schema is used everywhere (a Python ``dict``, a JSON object, a TOML document, and the
 ``config`` object of every conformance vector file):
 
-==========  ==========================================================================
-key         meaning
-==========  ==========================================================================
-``order``   system order ``n >= 1`` (an integer)
-``mode``    ``"paper"`` (default) or ``"compensated"``
-``alpha``   fractional fixed-time exponent, in ``(0, 1)``
-``beta``    high-order fixed-time exponent, ``> 1``
-``b``       normalising constant of the minimal learning parameter, ``> 0``
-``kb``      ``n`` barrier bounds ``kb_i > 0`` of the error surfaces ``|z_i| < kb_i``
-``c1``      ``n`` gains ``c_i1 > 0`` of the ``alpha``-power terms
-``c2``      ``n`` gains ``c_i2 > 0`` of the ``beta``-power terms
-``c3``      ``n`` robust gains ``c_i3 > 0``
-``a``       ``n`` Young constants ``a_i > 0`` of the NN term
-``gamma``   ``n`` adaptation gains ``gamma_i > 0``
-``r``       ``n`` leakage rates ``r_i >= 0``
-``tau``     ``n - 1`` filter time constants ``tau_i > 0`` of ``s_2 .. s_n`` [s]
-``theta0``  ``n`` initial estimates ``Theta_hat_i(0) >= 0``
-``rbf``     ``n`` objects ``{"centers": l_i rows of d_i numbers, "width": eta_i > 0}``
-            with ``d_1 = 3`` and ``d_i = i + 2``; or, in the compact form, ``n``
-            objects ``{"nodes": l_i, "low": lo, "high": hi, "width": eta_i}`` (a
-            diagonal grid of ``l_i`` centres from ``lo`` to ``hi`` in every input
-            dimension, :func:`fxtc.presets.diagonal_centers`), or one such object for
-            every stage
-==========  ==========================================================================
+==================  ==========================================================================
+key                 meaning
+==================  ==========================================================================
+``order``           system order ``n >= 1`` (an integer)
+``mode``            ``"paper"`` (default) or ``"compensated"``
+``filter_init``     ``"virtual"`` (default) or ``"state"`` (``docs/law.md`` §3)
+``discretisation``  ``"explicit"`` (default) or ``"implicit"`` (``docs/law.md`` §8.1)
+``alpha``           fractional fixed-time exponent, in ``(0, 1)``
+``beta``            high-order fixed-time exponent, ``> 1``
+``b``               normalising constant of the minimal learning parameter, ``> 0``
+``kb``              ``n`` barrier bounds ``kb_i > 0`` of the error surfaces ``|z_i| < kb_i``
+``c1``              ``n`` gains ``c_i1 > 0`` of the ``alpha``-power terms
+``c2``              ``n`` gains ``c_i2 > 0`` of the ``beta``-power terms
+``c3``              ``n`` robust gains ``c_i3 > 0``
+``a``               ``n`` Young constants ``a_i > 0`` of the NN term
+``gamma``           ``n`` adaptation gains ``gamma_i > 0``
+``r``               ``n`` leakage rates ``r_i >= 0``
+``tau``             ``n - 1`` filter time constants ``tau_i > 0`` of ``s_2 .. s_n`` [s]
+``theta0``          ``n`` initial estimates ``Theta_hat_i(0) >= 0``
+``rbf``             ``n`` objects ``{"centers": l_i rows of d_i numbers, "width": eta_i > 0}``
+                    with ``d_1 = 3`` and ``d_i = i + 2``; or, in the compact form, ``n``
+                    objects ``{"nodes": l_i, "low": lo, "high": hi, "width": eta_i}`` (a
+                    diagonal grid of ``l_i`` centres from ``lo`` to ``hi`` in every input
+                    dimension, :func:`fxtc.presets.diagonal_centers`), or one such object for
+                    every stage
+==================  ==========================================================================
 
 The normalised copy (and :func:`dump_config`, and ``Controller.to_config``) always writes
 the explicit centres, whichever form was given.
@@ -294,7 +296,8 @@ def dump_config(cfg: Mapping[str, Any], path: str | Path) -> Path:
     if suffix == ".json":
         text = json.dumps(clean, indent=2) + "\n"
     else:
-        lines = [f"{key} = {_toml_value(clean[key])}" for key in CONFIG_KEYS if key != "rbf"]
+        # Every key the normalised copy holds (the optional ones only when not the default).
+        lines = [f"{key} = {_toml_value(value)}" for key, value in clean.items() if key != "rbf"]
         for net in clean["rbf"]:
             lines += ["", "[[rbf]]", f"width = {_toml_value(net['width'])}", "centers = ["]
             lines += [f"    {_toml_value(row)}," for row in net["centers"]]

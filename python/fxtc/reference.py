@@ -28,6 +28,12 @@ Per call of :meth:`ReferenceController.step` (sampling instant ``t_k``)::
 
 with ``ydot_1 = xd_dot`` and ``ydot_i = s_i_dot = (varrho_{i-1} - s_i)/tau_i``. At the first
 call ``s_i`` is set to ``varrho_{i-1}`` before ``z_i`` is formed.
+
+With ``discretisation = "implicit"`` (``docs/law.md`` §8.1) the two powers and every multiple
+of ``xi_i`` (the robust, NN and ``xi_i/2`` terms) are evaluated at the root ``y_i`` of
+``y = z_i + dt (phi_i(y) + coupling_i)`` instead of at ``z_i``
+(:func:`fxtc._implicit.implicit_root`); the adaptive law and the coupling of the next stage
+keep ``z_i``.
 """
 
 from __future__ import annotations
@@ -40,6 +46,7 @@ import numpy as np
 import numpy.typing as npt
 
 from fxtc import _checks
+from fxtc._implicit import implicit_root, power_terms
 from fxtc.config import validate_config
 from fxtc.errors import InputError
 from fxtc.protocol import PythonController
@@ -77,6 +84,8 @@ class ReferenceController(PythonController):
         cfg = validate_config(config)
         self._cfg = cfg
         self._compensated: bool = cfg["mode"] == "compensated"
+        self._implicit: bool = cfg.get("discretisation", "explicit") == "implicit"
+        self._dt = 0.0
         self._alpha: float = cfg["alpha"]
         self._beta: float = cfg["beta"]
         self._b: float = cfg["b"]
@@ -105,6 +114,7 @@ class ReferenceController(PythonController):
     ) -> tuple[list[float], float, float, float]:
         """Check the inputs as the base does, then bound ``dt`` by the leakage."""
         xs, r, r_dot, h = super()._inputs(x, xd, xd_dot, xd_ddot, dt)
+        self._dt = h
         if h * self._max_leak > 1.0:
             k = self._max_leak_stage
             raise InputError(
@@ -152,6 +162,11 @@ class ReferenceController(PythonController):
         """str: ``"paper"`` or ``"compensated"``."""
         return "compensated" if self._compensated else "paper"
 
+    @property
+    def discretisation(self) -> str:
+        """str: ``"explicit"`` or ``"implicit"`` (``docs/law.md`` §8.1)."""
+        return "implicit" if self._implicit else "explicit"
+
     def _basis_power(self, i: int, zin: Sequence[float]) -> float:
         """``P_i(Z) = sum_j exp(-2 ||Z - mu_ij||^2 / eta_i^2)`` (sum of squared RBFs)."""
         diff = np.asarray(zin, dtype=np.float64) - self._centers[i]
@@ -165,18 +180,27 @@ class ReferenceController(PythonController):
         alpha, beta, b = self._alpha, self._beta, self._b
         xi = zi / d
         p = self._basis_power(i, zin)
-        az = abs(zi)
-        sgn = 1.0 if zi > 0.0 else (-1.0 if zi < 0.0 else 0.0)
         a2 = 2.0 * self._a[i] * self._a[i]
-        v = -self._c1[i] * sgn * az**alpha * d ** ((1.0 - alpha) / 2.0)
-        v -= self._c2[i] * sgn * az ** (2.0 * beta - 1.0) * d ** (1.0 - beta)
-        if i > 0:
-            v -= (d / d_prev) * z[i - 1]
-        v -= (b * self._theta_hat[i] / a2) * xi * p
-        v -= b * self._c3[i] * xi
+        coupling = -(d / d_prev) * z[i - 1] if i > 0 else 0.0
+        half_xi = self._compensated and i < self._n - 1
+        # The point of the power and barrier part: z_i (explicit) or y_i (implicit, §8.1).
+        at, xi_at, d_p = zi, xi, d
+        if self._implicit:
+            k = b * self._c3[i] + (b * self._theta_hat[i] / a2) * p + (0.5 if half_xi else 0.0)
+            gains = (self._kb[i], self._c1[i], self._c2[i], k)
+            at = implicit_root(zi + self._dt * coupling, self._dt, gains, alpha, 2.0 * beta - 1.0)
+            _, _, d_p = power_terms(at, self._kb[i], alpha, 2.0 * beta - 1.0)
+            xi_at = at / d_p
+        aa = abs(at)
+        sgn_at = 1.0 if at > 0.0 else (-1.0 if at < 0.0 else 0.0)
+        v = -self._c1[i] * sgn_at * aa**alpha * d_p ** ((1.0 - alpha) / 2.0)
+        v -= self._c2[i] * sgn_at * aa ** (2.0 * beta - 1.0) * d_p ** (1.0 - beta)
+        v += coupling
+        v -= (b * self._theta_hat[i] / a2) * xi_at * p
+        v -= b * self._c3[i] * xi_at
         if self._compensated:
             v += ydot
-            if i < self._n - 1:
-                v -= 0.5 * xi
+            if half_xi:
+                v -= 0.5 * xi_at
         theta_dot = (self._gamma[i] / a2) * xi * xi * p - 2.0 * self._r[i] * self._theta_hat[i]
         return v, theta_dot, d

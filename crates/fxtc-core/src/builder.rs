@@ -26,7 +26,8 @@
 //! ```
 
 use crate::config::{
-    input_dim, list_len, Config, FilterInit, Gains, Mode, LIST_FIELDS, SCALAR_FIELDS,
+    input_dim, list_len, Config, Discretisation, FilterInit, Gains, Mode, LIST_FIELDS,
+    SCALAR_FIELDS,
 };
 use crate::error::{ConfigError, Field, Problem};
 use crate::rbf::Rbf;
@@ -39,12 +40,14 @@ use crate::real::Real;
 /// Required: `alpha`, `beta`, `b`, `kb`, `c1`, `c2`, `c3`, `a`, `gamma`, `r`, `tau` (for
 /// `n >= 2`) and a network per stage ([`rbf`](Self::rbf) or
 /// [`rbf_diagonal`](Self::rbf_diagonal)). Optional: `mode` ([`Mode::Paper`]), `filter_init`
-/// ([`FilterInit::Virtual`]), `theta0` (zeros).
+/// ([`FilterInit::Virtual`]), `discretisation` ([`Discretisation::Explicit`]), `theta0`
+/// (zeros).
 #[derive(Clone, Copy, Debug)]
 pub struct ConfigBuilder<const N: usize, const L: usize, const D: usize, T: Real = f64> {
     order: usize,
     mode: Mode,
     filter_init: FilterInit,
+    discretisation: Discretisation,
     /// `alpha`, `beta`, `b`, in the order of [`SCALAR_FIELDS`].
     scalars: [Option<T>; 3],
     /// The lists, in the order of [`LIST_FIELDS`].
@@ -76,6 +79,7 @@ impl<const N: usize, const L: usize, const D: usize, T: Real> Config<N, L, D, T>
             order,
             mode: Mode::Paper,
             filter_init: FilterInit::Virtual,
+            discretisation: Discretisation::Explicit,
             scalars: [None; 3],
             lists: [[T::ZERO; N]; 9],
             given: [false; 9],
@@ -129,6 +133,13 @@ impl<const N: usize, const L: usize, const D: usize, T: Real> ConfigBuilder<N, L
     #[must_use]
     pub const fn filter_init(mut self, init: FilterInit) -> Self {
         self.filter_init = init;
+        self
+    }
+
+    /// How the law is sampled (default [`Discretisation::Explicit`]; `docs/law.md` §8.1).
+    #[must_use]
+    pub const fn discretisation(mut self, discretisation: Discretisation) -> Self {
+        self.discretisation = discretisation;
         self
     }
 
@@ -250,6 +261,7 @@ impl<const N: usize, const L: usize, const D: usize, T: Real> ConfigBuilder<N, L
         let gains = Gains::from_lists(lists);
         let mut cfg = Config::from_slices(n, self.mode, alpha, beta, b, &gains, &nets)?;
         cfg.filter_init = self.filter_init;
+        cfg.discretisation = self.discretisation;
         Ok(cfg)
     }
 }

@@ -93,6 +93,45 @@ impl FilterInit {
     }
 }
 
+/// How the law is sampled (see `docs/law.md` §8 and §8.1).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, Default)]
+pub enum Discretisation {
+    /// Every term of `varrho_i` at the sampled `z_i(t_k)` (the paper's law, sampled).
+    #[default]
+    Explicit,
+    /// The power and barrier part of `varrho_i` at the implicit point `y_i`, the root of
+    /// `y = z_i + dt (phi_i(y) + rho_i)` in `(-kb_i, kb_i)` (see `docs/law.md` §8.1).
+    Implicit,
+}
+
+impl Discretisation {
+    /// The schema name: `"explicit"` or `"implicit"`.
+    #[must_use]
+    pub const fn name(self) -> &'static str {
+        match self {
+            Self::Explicit => "explicit",
+            Self::Implicit => "implicit",
+        }
+    }
+
+    /// Parses a schema name.
+    ///
+    /// # Errors
+    /// [`Field::Discretisation`] / [`Problem::UnknownDiscretisation`] for anything but
+    /// `"explicit"`, `"implicit"`.
+    pub fn from_name(name: &str) -> Result<Self, ConfigError> {
+        match name {
+            "explicit" => Ok(Self::Explicit),
+            "implicit" => Ok(Self::Implicit),
+            _ => Err(ConfigError::without_value(
+                Field::Discretisation,
+                None,
+                Problem::UnknownDiscretisation,
+            )),
+        }
+    }
+}
+
 /// NN input dimension of stage `k` (0-based): `d_1 = 3`, `d_i = i + 2`.
 #[must_use]
 pub const fn input_dim(k: usize) -> usize {
@@ -119,6 +158,8 @@ pub struct Config<const N: usize, const L: usize, const D: usize, T: Real = f64>
     pub mode: Mode,
     /// How the filters start (default [`FilterInit::Virtual`]).
     pub filter_init: FilterInit,
+    /// How the law is sampled (default [`Discretisation::Explicit`]).
+    pub discretisation: Discretisation,
     /// Fractional exponent `alpha` in (0, 1).
     pub alpha: T,
     /// High-order exponent `beta > 1`.
@@ -279,6 +320,7 @@ impl<const N: usize, const L: usize, const D: usize, T: Real> Config<N, L, D, T>
             order,
             mode,
             filter_init: FilterInit::Virtual,
+            discretisation: Discretisation::Explicit,
             alpha,
             beta,
             b,

@@ -21,6 +21,8 @@ pub enum Field {
     Mode,
     /// `filter_init`, how the filters start.
     FilterInit,
+    /// `discretisation`, how the law is sampled.
+    Discretisation,
     /// `alpha`, the fractional fixed-time exponent in (0, 1).
     Alpha,
     /// `beta`, the high-order fixed-time exponent (> 1).
@@ -73,6 +75,7 @@ impl Field {
             Self::Order => "order",
             Self::Mode => "mode",
             Self::FilterInit => "filter_init",
+            Self::Discretisation => "discretisation",
             Self::Alpha => "alpha",
             Self::Beta => "beta",
             Self::B => "b",
@@ -170,6 +173,8 @@ pub enum Problem {
     },
     /// `filter_init` is not one of `"virtual"`, `"state"`.
     UnknownFilterInit,
+    /// `discretisation` is not one of `"explicit"`, `"implicit"`.
+    UnknownDiscretisation,
 }
 
 /// The value a [`ConfigError`] is about.
@@ -337,6 +342,9 @@ impl fmt::Display for ConfigError {
             Problem::UnknownFilterInit => {
                 f.write_str(": unknown filter initialisation, expected \"virtual\" or \"state\"")
             }
+            Problem::UnknownDiscretisation => {
+                f.write_str(": unknown discretisation, expected \"explicit\" or \"implicit\"")
+            }
             p => {
                 write!(f, " = {value}: ")?;
                 match p {
@@ -356,7 +364,8 @@ impl fmt::Display for ConfigError {
                     | Problem::UnknownMode
                     | Problem::Missing
                     | Problem::OutOfRange { .. }
-                    | Problem::UnknownFilterInit => Ok(()),
+                    | Problem::UnknownFilterInit
+                    | Problem::UnknownDiscretisation => Ok(()),
                 }
             }
         }
@@ -439,6 +448,12 @@ pub enum Cause {
         /// The term, named as in [`StageTerms`](crate::StageTerms) (`"sum"` for the sum).
         term: &'static str,
     },
+    /// The implicit solve of the stage (`discretisation = "implicit"`, `docs/law.md` §8.1)
+    /// did not converge within its iteration bound.
+    ImplicitSolve {
+        /// The iterations made.
+        iterations: usize,
+    },
 }
 
 impl fmt::Display for Cause {
@@ -464,6 +479,10 @@ impl fmt::Display for Cause {
                     "the term {term} overflows: a gain or a signal is too large"
                 )
             }
+            Self::ImplicitSolve { iterations } => write!(
+                f,
+                "the implicit solve did not converge in {iterations} iterations"
+            ),
         }
     }
 }
@@ -557,6 +576,14 @@ impl fmt::Display for StepError {
                 "barrier violated at stage {index}: |z_{index}| = {} >= kb_{index} = {}",
                 PyFloat(z.abs()),
                 PyFloat(kb)
+            ),
+            Self::NonFinite {
+                quantity,
+                index,
+                cause: cause @ Cause::ImplicitSolve { .. },
+            } => write!(
+                f,
+                "numerical failure at stage {index}: no implicit {quantity}_{index} ({cause})"
             ),
             Self::NonFinite {
                 quantity,

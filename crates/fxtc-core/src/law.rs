@@ -27,7 +27,7 @@ use nalgebra::SVector;
 
 use crate::adaptive;
 use crate::barrier::{fixed_time_powers, Barrier, Exponent};
-use crate::config::{Config, FilterInit, Mode};
+use crate::config::{Config, Discretisation, FilterInit, Mode};
 use crate::error::{Cause, Input, Quantity, StepError};
 use crate::filter;
 use crate::math;
@@ -36,6 +36,7 @@ use crate::rbf::Rbf;
 use crate::real::Real;
 use crate::state::State;
 
+pub(crate) mod implicit;
 pub(crate) mod quad;
 
 /// Constants of stage `i` derived once from the configuration.
@@ -65,9 +66,12 @@ pub(crate) struct Tuning<const N: usize, T: Real = f64> {
     order: usize,
     mode: Mode,
     filter_init: FilterInit,
+    discretisation: Discretisation,
     alpha: T,
     params: [StageParams<T>; N],
     beta_exp: Exponent<T>,
+    /// `2 beta - 1`.
+    beta_e: T,
     /// `max_i 2 r_i` (0 without leakage): a step is admitted only if `dt max_leak <= 1`, so
     /// that the explicit Euler step keeps every `Theta_hat_i >= 0`.
     max_leak: T,
@@ -142,9 +146,11 @@ impl<const N: usize, T: Real> Tuning<N, T> {
             order: config.order,
             mode: config.mode,
             filter_init: config.filter_init,
+            discretisation: config.discretisation,
             alpha: config.alpha,
             params,
             beta_exp: Exponent::new(T::TWO * config.beta - T::ONE),
+            beta_e: T::TWO * config.beta - T::ONE,
             max_leak,
             max_leak_stage,
         }
@@ -391,15 +397,42 @@ impl<const N: usize, T: Real> Tuning<N, T> {
         t.barrier_margin = sp.kb - z.abs();
         t.theta_hat = th;
         let p = net.p(zin);
-        let (pa, pb) = fixed_time_powers(z, &bar, self.alpha, self.beta_exp);
-        let fixed_time_alpha = -sp.c1 * pa;
-        let fixed_time_beta = -sp.c2 * pb;
         // (D_i / D_{i-1}) z_{i-1} = D_i xi_{i-1}: no division.
         let coupling = if COUPLED { -bar.d * xi_prev } else { T::ZERO };
-        let robust = -sp.robust_gain * bar.xi;
+        let half_xi = COMP && index < n;
+        // The power and barrier part phi_i is evaluated at z_i (explicit) or at the implicit
+        // point y_i (`docs/law.md` §8.1); the adaptive law and the coupling of the next stage
+        // use z_i in both.
+        let at = if self.discretisation == Discretisation::Implicit {
+            let part = implicit::Part {
+                kb: sp.kb,
+                c1: sp.c1,
+                c2: sp.c2,
+                k: sp.robust_gain + sp.nn_gain * th * p + if half_xi { T::HALF } else { T::ZERO },
+                alpha: self.alpha,
+                beta_exp: self.beta_exp,
+                e: self.beta_e,
+            };
+            let fail = |iterations| StepError::NonFinite {
+                quantity: Quantity::Varrho,
+                index,
+                cause: Cause::ImplicitSolve { iterations },
+            };
+            let y = part.solve(z + dt * coupling, dt).map_err(fail)?;
+            let bar_y =
+                Barrier::new_for_valid_kb(y, sp.kb).ok_or(fail(implicit::MAX_ITERATIONS))?;
+            (y, bar_y)
+        } else {
+            (z, bar)
+        };
+        let (pa, pb) = fixed_time_powers(at.0, &at.1, self.alpha, self.beta_exp);
+        let xi_at = at.1.xi;
+        let fixed_time_alpha = -sp.c1 * pa;
+        let fixed_time_beta = -sp.c2 * pb;
+        let robust = -sp.robust_gain * xi_at;
         let compensation = if COMP {
-            if index < n {
-                pre.ydot - T::HALF * bar.xi
+            if half_xi {
+                pre.ydot - T::HALF * xi_at
             } else {
                 pre.ydot
             }
@@ -412,7 +445,7 @@ impl<const N: usize, T: Real> Tuning<N, T> {
         t.robust = robust;
         t.compensation = compensation;
 
-        let nn = -sp.nn_gain * th * bar.xi * p;
+        let nn = -sp.nn_gain * th * xi_at * p;
         let varrho = fixed_time_alpha + fixed_time_beta + coupling + nn + robust + compensation;
         let theta_hat_dot = adaptive::theta_hat_dot(sp.adapt_gain, sp.leak, bar.xi, p, th);
         let th_new = adaptive::euler(th, theta_hat_dot, dt);

@@ -192,7 +192,7 @@ pub mod state;
 
 pub use bound::{AnalysisConstants, FixedTimeBound};
 pub use builder::ConfigBuilder;
-pub use config::{input_dim, Config, FilterInit, Gains, Mode};
+pub use config::{input_dim, Config, Discretisation, FilterInit, Gains, Mode};
 pub use controller::Controller;
 pub use error::{
     BoundError, Cause, ConfigError, Field, Input, Problem, Quantity, StateError, StepError, Value,

@@ -64,6 +64,8 @@ pub trait Real:
     const NAN: Self;
     /// The type's name, `"f64"` or `"f32"`.
     const NAME: &'static str;
+    /// The machine epsilon (`f64::EPSILON`, `f32::EPSILON`).
+    const EPSILON: Self;
 
     /// The nearest value to `v` (exact for `f64`; `v as f32` for `f32`).
     fn from_f64(v: f64) -> Self;
@@ -116,6 +118,7 @@ impl Real for f64 {
     const TWO: Self = 2.0;
     const NAN: Self = f64::NAN;
     const NAME: &'static str = "f64";
+    const EPSILON: Self = f64::EPSILON;
 
     #[inline(always)]
     fn from_f64(v: f64) -> Self {
@@ -192,6 +195,7 @@ impl Real for f32 {
     const TWO: Self = 2.0;
     const NAN: Self = f32::NAN;
     const NAME: &'static str = "f32";
+    const EPSILON: Self = f32::EPSILON;
 
     #[inline(always)]
     #[allow(clippy::cast_possible_truncation)]

@@ -13,7 +13,9 @@
 //! Writing back ([`to_dict`]) always gives the explicit centres.
 
 use fxtc_core::config::{list_len, Config, LIST_FIELDS, SCALAR_FIELDS};
-use fxtc_core::{input_dim, ConfigError, Field, FilterInit, Mode, Problem, MAX_NODES, MAX_ORDER};
+use fxtc_core::{
+    input_dim, ConfigError, Discretisation, Field, FilterInit, Mode, Problem, MAX_NODES, MAX_ORDER,
+};
 use numpy::{PyUntypedArray, PyUntypedArrayMethods};
 use pyo3::exceptions::{PyOverflowError, PyTypeError};
 use pyo3::prelude::*;
@@ -23,10 +25,11 @@ use crate::convert::{is_fatal, is_masked, is_text, real, type_name};
 use crate::errors::{config_error, from_config_error, type_error};
 
 /// The keys of the schema, in canonical order.
-pub(crate) const KEYS: [&str; 16] = [
+pub(crate) const KEYS: [&str; 17] = [
     "order",
     "mode",
     "filter_init",
+    "discretisation",
     "alpha",
     "beta",
     "b",
@@ -87,6 +90,8 @@ pub(crate) struct Parsed {
     pub mode: Mode,
     /// How the filters start.
     pub filter_init: FilterInit,
+    /// How the law is sampled.
+    pub discretisation: Discretisation,
     /// `alpha, beta, b`, in the order of [`SCALAR_FIELDS`].
     pub scalars: [f64; 3],
     /// `kb, c1, c2, c3, a, gamma, r, tau, theta0`, in the order of [`LIST_FIELDS`].
@@ -481,7 +486,7 @@ fn order(obj: &Bound<'_, PyAny>) -> PyResult<usize> {
     }
 }
 
-/// The optional schema name at `key` (`mode`, `filter_init`), read by the core's `from_name`
+/// The optional schema name at `key` (`mode`, `filter_init`, `discretisation`), read by the core's `from_name`
 /// (whose message, after the key, is the error's), or `default` when the key is absent.
 fn named<T>(
     map: &Bound<'_, PyMapping>,
@@ -549,7 +554,8 @@ pub(crate) fn parse(cfg: &Bound<'_, PyAny>) -> PyResult<Parsed> {
         ));
     }
     for key in KEYS {
-        if key != "mode" && key != "filter_init" && !map.contains(key)? {
+        let optional = matches!(key, "mode" | "filter_init" | "discretisation");
+        if !optional && !map.contains(key)? {
             return Err(config_error(
                 py,
                 &format!("{key}: missing"),
@@ -568,6 +574,12 @@ pub(crate) fn parse(cfg: &Bound<'_, PyAny>) -> PyResult<Parsed> {
         "filter_init",
         FilterInit::from_name,
         FilterInit::default(),
+    )?;
+    let discretisation = named(
+        map,
+        "discretisation",
+        Discretisation::from_name,
+        Discretisation::default(),
     )?;
 
     let mut scalars = [0.0; 3];
@@ -635,6 +647,7 @@ pub(crate) fn parse(cfg: &Bound<'_, PyAny>) -> PyResult<Parsed> {
         order,
         mode,
         filter_init,
+        discretisation,
         scalars,
         lists,
         rbf,
@@ -660,6 +673,10 @@ pub(crate) fn to_dict<'py, const N: usize, const L: usize, const D: usize>(
         // Written only when it is not the default, so that the dicts of every existing
         // configuration stay as they are.
         d.set_item("filter_init", cfg.filter_init.name())?;
+    }
+    if cfg.discretisation != Discretisation::default() {
+        // Likewise.
+        d.set_item("discretisation", cfg.discretisation.name())?;
     }
     d.set_item("alpha", cfg.alpha)?;
     d.set_item("beta", cfg.beta)?;

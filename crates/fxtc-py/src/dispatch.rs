@@ -81,6 +81,7 @@ fn build<const N: usize, const D: usize>(
     let mut cfg =
         Config::<N, MAX_NODES, D>::from_slices(p.order, p.mode, alpha, beta, b, &gains, &nets)?;
     cfg.filter_init = p.filter_init;
+    cfg.discretisation = p.discretisation;
     Ok(Box::new(Controller::new(cfg)?))
 }
 

@@ -19,7 +19,7 @@ use nalgebra::SVector;
 
 use super::{inputs_ok, StageParams, Tuning};
 use crate::barrier::Exponent;
-use crate::config::Mode;
+use crate::config::{Discretisation, Mode};
 use crate::filter;
 use crate::math;
 use crate::rbf::Rbf;
@@ -212,7 +212,13 @@ pub(crate) fn update4<const N: usize, const L: usize, const D: usize>(
         .zip(xs.iter_mut())
     {
         let row = row.get(..N)?;
-        if !(st.initialized && t.order == N && inputs_ok(row, *r, dt, t.max_leak)) {
+        // The implicit law (`docs/law.md` §8.1) has an iteration per stage: its lanes are
+        // stepped one by one.
+        if !(st.initialized
+            && t.order == N
+            && t.discretisation == Discretisation::Explicit
+            && inputs_ok(row, *r, dt, t.max_leak))
+        {
             return None;
         }
         dst.copy_from_slice(row);
