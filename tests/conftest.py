@@ -13,7 +13,12 @@ matplotlib.use("Agg")
 import pytest
 
 VECTOR_DIR = Path(__file__).parent / "data" / "vectors"
-VECTOR_NAMES = ("example_a_paper", "example_a_compensated", "electromechanical_paper")
+VECTOR_NAMES = (
+    "example_a_paper",
+    "example_a_compensated",
+    "electromechanical_paper",
+    "example_a_compensated_implicit",
+)
 
 
 def load_vector(name: str) -> dict[str, Any]:

@@ -12,7 +12,12 @@ import fxtc._fxtc as ext
 import numpy as np
 
 VECTOR_DIR = Path(__file__).parent / "data" / "vectors"
-VECTOR_NAMES = ("example_a_paper", "example_a_compensated", "electromechanical_paper")
+VECTOR_NAMES = (
+    "example_a_paper",
+    "example_a_compensated",
+    "electromechanical_paper",
+    "example_a_compensated_implicit",
+)
 
 #: The stage terms of a step, in the order of the binding's output.
 TERM_NAMES: tuple[str, ...] = ext.TERM_NAMES

@@ -17,7 +17,7 @@ use std::hint::black_box;
 
 use criterion::{criterion_group, criterion_main, BatchSize, Criterion};
 use fxtc_core::presets::{self, motor};
-use fxtc_core::{Config, Controller, DynConfig, DynController, Mode, Rbf};
+use fxtc_core::{Config, Controller, Discretisation, DynConfig, DynController, Mode, Rbf};
 use nalgebra::SVector;
 
 const SAMPLES: usize = 2000;
@@ -150,6 +150,11 @@ fn benches(c: &mut Criterion) {
     for mode in [Mode::Paper, Mode::Compensated] {
         let cfg = presets::example_a_config(mode).unwrap();
         let data = bench_example(c, "example_a", cfg, [0.2, -0.3], 1e-3, 0.5, example_a_plant);
+        // The implicit discretisation (`docs/law.md` §8.1) on the same inputs.
+        let mut implicit = cfg;
+        implicit.discretisation = Discretisation::Implicit;
+        let name = format!("step/example_a_implicit/{}", mode.name());
+        bench_steps(c, &name, Controller::new(implicit).unwrap(), &data, 1e-3);
         if mode == Mode::Paper {
             // Same law through the run-time-sized type the Python binding uses.
             let dyn_cfg: DynConfig = dyn_config_of(&cfg);

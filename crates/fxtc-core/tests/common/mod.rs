@@ -7,11 +7,11 @@
     clippy::panic
 )]
 
-use fxtc_core::{Config, Controller, Gains, Mode, Rbf};
+use fxtc_core::{Config, Controller, Discretisation, FilterInit, Gains, Mode, Rbf};
 use serde_json::Value;
 
 /// The reference vector files, embedded at compile time.
-pub const VECTORS: [(&str, &str); 3] = [
+pub const VECTORS: [(&str, &str); 4] = [
     (
         "example_a_paper",
         include_str!("../../../../tests/data/vectors/example_a_paper.json"),
@@ -23,6 +23,10 @@ pub const VECTORS: [(&str, &str); 3] = [
     (
         "electromechanical_paper",
         include_str!("../../../../tests/data/vectors/electromechanical_paper.json"),
+    ),
+    (
+        "example_a_compensated_implicit",
+        include_str!("../../../../tests/data/vectors/example_a_compensated_implicit.json"),
     ),
 ];
 
@@ -65,7 +69,7 @@ pub fn config_from_json<const N: usize, const L: usize, const D: usize>(
         nums(&c["tau"]),
         nums(&c["theta0"]),
     );
-    Config::from_slices(
+    let mut cfg = Config::from_slices(
         order,
         mode,
         c["alpha"].as_f64().unwrap(),
@@ -84,7 +88,15 @@ pub fn config_from_json<const N: usize, const L: usize, const D: usize>(
         },
         &rbf,
     )
-    .unwrap()
+    .unwrap();
+    if let Some(name) = c.get("discretisation").and_then(Value::as_str) {
+        cfg.discretisation = Discretisation::from_name(name).unwrap();
+    }
+    if let Some(name) = c.get("filter_init").and_then(Value::as_str) {
+        cfg.filter_init = FilterInit::from_name(name).unwrap();
+    }
+    cfg.validate().unwrap();
+    cfg
 }
 
 pub struct Tol {
