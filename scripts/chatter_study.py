@@ -74,3 +74,21 @@ def main(dts: tuple[float, ...]) -> None:
 
 if __name__ == "__main__":
     main(tuple(float(a) for a in sys.argv[1:]) or DTS)
+
+
+def electromechanical(mode: str, kind: str, dt: float, t_end: float = 5.0) -> dict[str, float]:
+    """TV of the voltage per second (``t >= 1`` s) and its sign-change share, ``Sine(1, 1)``."""
+    cfg = presets.electromechanical_config(mode)
+    cfg["discretisation"] = kind
+    plant = plants.Electromechanical()
+    res = fxtc.simulate(
+        plant, fxtc.Controller.from_config(cfg), plant.x0, t_end, dt, Sine(1.0, 1.0)
+    )
+    t = np.asarray(res.t)
+    v = np.asarray(res.v)[: len(t)]
+    dv = np.diff(v[t[: len(v)] >= 1.0])
+    return {
+        "tv": float(np.abs(dv).sum() / (t_end - 1.0)),
+        "flips": float(np.count_nonzero(dv[1:] * dv[:-1] < 0.0) / max(len(dv) - 1, 1)),
+        "completed": float(res.violation is None),
+    }
