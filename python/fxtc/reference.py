@@ -29,16 +29,17 @@ Per call of :meth:`ReferenceController.step` (sampling instant ``t_k``)::
 with ``ydot_1 = xd_dot`` and ``ydot_i = s_i_dot = (varrho_{i-1} - s_i)/tau_i``. At the first
 call ``s_i`` is set to ``varrho_{i-1}`` before ``z_i`` is formed.
 
-With ``discretisation = "implicit"`` (``docs/law.md`` §8.1) the two powers and every multiple
-of ``xi_i`` (the robust, NN and ``xi_i/2`` terms) are evaluated at the root ``y_i`` of
-``y = z_i + dt (phi_i(y) + coupling_i)`` instead of at ``z_i``
-(:func:`fxtc._implicit.implicit_root`); the adaptive law and the coupling of the next stage
-keep ``z_i``.
+With ``discretisation = "implicit"`` (``docs/law.md`` §8.1) the ``alpha`` term is evaluated
+at the root ``y_i`` of ``y = z_i + dt (-c_i1 sig(y)^alpha D(y)^((1-alpha)/2) + r_i)``, ``r_i``
+every other term of ``varrho_i`` that moves ``z_i`` (all but ``ydot_i``), instead of at
+``z_i`` (:func:`fxtc._implicit.implicit_root`); a prediction beyond the barrier keeps the
+explicit term. Every other term, the adaptive law and the next stage keep ``z_i``.
 """
 
 from __future__ import annotations
 
 import copy
+import math
 from collections.abc import Mapping, Sequence
 from typing import Any
 
@@ -183,24 +184,29 @@ class ReferenceController(PythonController):
         a2 = 2.0 * self._a[i] * self._a[i]
         coupling = -(d / d_prev) * z[i - 1] if i > 0 else 0.0
         half_xi = self._compensated and i < self._n - 1
-        # The point of the power and barrier part: z_i (explicit) or y_i (implicit, §8.1).
-        at, xi_at, d_p = zi, xi, d
+        az = abs(zi)
+        sgn = 1.0 if zi > 0.0 else (-1.0 if zi < 0.0 else 0.0)
+        v_alpha = -self._c1[i] * sgn * az**alpha * d ** ((1.0 - alpha) / 2.0)
+        v_beta = -self._c2[i] * sgn * az ** (2.0 * beta - 1.0) * d ** (1.0 - beta)
+        v_nn = -(b * self._theta_hat[i] / a2) * xi * p
+        v_robust = -b * self._c3[i] * xi
         if self._implicit:
-            k = b * self._c3[i] + (b * self._theta_hat[i] / a2) * p + (0.5 if half_xi else 0.0)
-            gains = (self._kb[i], self._c1[i], self._c2[i], k)
-            at = implicit_root(zi + self._dt * coupling, self._dt, gains, alpha, 2.0 * beta - 1.0)
-            _, _, d_p = power_terms(at, self._kb[i], alpha, 2.0 * beta - 1.0)
-            xi_at = at / d_p
-        aa = abs(at)
-        sgn_at = 1.0 if at > 0.0 else (-1.0 if at < 0.0 else 0.0)
-        v = -self._c1[i] * sgn_at * aa**alpha * d_p ** ((1.0 - alpha) / 2.0)
-        v -= self._c2[i] * sgn_at * aa ** (2.0 * beta - 1.0) * d_p ** (1.0 - beta)
+            # The alpha term at the implicit point y_i (docs/law.md §8.1); a prediction
+            # beyond the barrier keeps the explicit term.
+            kb = self._kb[i]
+            half = 0.5 * xi if half_xi else 0.0
+            c = zi + self._dt * (coupling + v_beta + v_robust + v_nn - half)
+            if abs(c) < kb:
+                y = implicit_root(c, self._dt, (kb, self._c1[i], 0.0, 0.0), alpha, 1.0)
+                pa_y, _, _ = power_terms(y, kb, alpha, 1.0)
+                v_alpha = -self._c1[i] * math.copysign(1.0, y) * pa_y if y != 0.0 else 0.0
+        v = v_alpha + v_beta
         v += coupling
-        v -= (b * self._theta_hat[i] / a2) * xi_at * p
-        v -= b * self._c3[i] * xi_at
+        v += v_nn
+        v += v_robust
         if self._compensated:
             v += ydot
             if half_xi:
-                v -= 0.5 * xi_at
+                v -= 0.5 * xi
         theta_dot = (self._gamma[i] / a2) * xi * xi * p - 2.0 * self._r[i] * self._theta_hat[i]
         return v, theta_dot, d

@@ -400,52 +400,54 @@ impl<const N: usize, T: Real> Tuning<N, T> {
         // (D_i / D_{i-1}) z_{i-1} = D_i xi_{i-1}: no division.
         let coupling = if COUPLED { -bar.d * xi_prev } else { T::ZERO };
         let half_xi = COMP && index < n;
-        // The power and barrier part phi_i is evaluated at z_i (explicit) or at the implicit
-        // point y_i (`docs/law.md` §8.1); the adaptive law and the coupling of the next stage
-        // use z_i in both.
-        let at = if self.discretisation == Discretisation::Implicit {
-            let part = implicit::Part {
-                kb: sp.kb,
-                c1: sp.c1,
-                c2: sp.c2,
-                k: sp.robust_gain + sp.nn_gain * th * p + if half_xi { T::HALF } else { T::ZERO },
-                alpha: self.alpha,
-                beta_exp: self.beta_exp,
-                e: self.beta_e,
-            };
-            let fail = |iterations| StepError::NonFinite {
-                quantity: Quantity::Varrho,
-                index,
-                cause: Cause::ImplicitSolve { iterations },
-            };
-            let y = part.solve(z + dt * coupling, dt).map_err(fail)?;
-            let bar_y =
-                Barrier::new_for_valid_kb(y, sp.kb).ok_or(fail(implicit::MAX_ITERATIONS))?;
-            (y, bar_y)
-        } else {
-            (z, bar)
-        };
-        let (pa, pb) = fixed_time_powers(at.0, &at.1, self.alpha, self.beta_exp);
-        let xi_at = at.1.xi;
-        let fixed_time_alpha = -sp.c1 * pa;
+        let (pa, pb) = fixed_time_powers(z, &bar, self.alpha, self.beta_exp);
+        let mut fixed_time_alpha = -sp.c1 * pa;
         let fixed_time_beta = -sp.c2 * pb;
-        let robust = -sp.robust_gain * xi_at;
+        let robust = -sp.robust_gain * bar.xi;
         let compensation = if COMP {
             if half_xi {
-                pre.ydot - T::HALF * xi_at
+                pre.ydot - T::HALF * bar.xi
             } else {
                 pre.ydot
             }
         } else {
             T::ZERO
         };
+        let nn = -sp.nn_gain * th * bar.xi * p;
+        if self.discretisation == Discretisation::Implicit {
+            // The alpha term at the implicit point y_i (`docs/law.md` §8.1): the root of
+            // y + dt c_i1 sig(y)^alpha D(y)^{(1-alpha)/2} = z_i + dt (every other term that
+            // moves z_i); a prediction beyond the barrier keeps the explicit term.
+            let half = if half_xi { T::HALF * bar.xi } else { T::ZERO };
+            let c = z + dt * (coupling + fixed_time_beta + robust + nn - half);
+            if c.abs() < sp.kb {
+                let part = implicit::Part {
+                    kb: sp.kb,
+                    c1: sp.c1,
+                    c2: T::ZERO,
+                    k: T::ZERO,
+                    alpha: self.alpha,
+                    beta_exp: self.beta_exp,
+                    e: self.beta_e,
+                };
+                let fail = |iterations| StepError::NonFinite {
+                    quantity: Quantity::Varrho,
+                    index,
+                    cause: Cause::ImplicitSolve { iterations },
+                };
+                let y = part.solve(c, dt).map_err(fail)?;
+                let bar_y =
+                    Barrier::new_for_valid_kb(y, sp.kb).ok_or(fail(implicit::MAX_ITERATIONS))?;
+                fixed_time_alpha =
+                    -sp.c1 * fixed_time_powers(y, &bar_y, self.alpha, self.beta_exp).0;
+            }
+        }
         t.fixed_time_alpha = fixed_time_alpha;
         t.fixed_time_beta = fixed_time_beta;
         t.coupling = coupling;
         t.robust = robust;
         t.compensation = compensation;
 
-        let nn = -sp.nn_gain * th * xi_at * p;
         let varrho = fixed_time_alpha + fixed_time_beta + coupling + nn + robust + compensation;
         let theta_hat_dot = adaptive::theta_hat_dot(sp.adapt_gain, sp.leak, bar.xi, p, th);
         let th_new = adaptive::euler(th, theta_hat_dot, dt);

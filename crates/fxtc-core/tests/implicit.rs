@@ -87,13 +87,13 @@ fn implicit_tends_to_explicit_at_least_linearly_in_h() {
 #[test]
 fn the_power_part_is_bounded_by_the_prediction() {
     // Near z_1 = 0 the explicit alpha term has the gain c1 |z|^(alpha - 1); the implicit one
-    // cannot exceed |c|/h, and keeps the sign of z_1.
+    // cannot exceed 2 |c|/h <= 2 |z_1|/h, and keeps the sign of z_1.
     let h = 5e-3;
     for z1 in [1e-8, 1e-6, 1e-4, -1e-4] {
         let mut ctrl = Controller::new(example_a(Mode::Paper, Discretisation::Implicit)).unwrap();
         let out = *ctrl.step(&[z1, 0.0], 0.0, 0.0, 0.0, h).unwrap();
         let t = out.stages()[0];
-        let power = t.fixed_time_alpha + t.fixed_time_beta + t.robust + t.nn;
+        let power = t.fixed_time_alpha;
         assert!(
             power.abs() <= 2.0 * z1.abs() / h * (1.0 + 1e-12),
             "{z1}: {power}"

@@ -1,25 +1,18 @@
 //! The implicit point of one stage (`discretisation = "implicit"`, see `docs/law.md` §8.1).
 //!
-//! Per stage the law splits as `varrho_i = phi_i(z_i) + rho_i` with
+//! [`Part::solve`] finds the root `y`, `|y| < kb_i`, of
 //!
 //! ```text
-//! phi_i(z) = -g_i(z),   g_i(z) = c_i1 sgn(z)|z|^alpha D^{(1-alpha)/2}
-//!                              + c_i2 sgn(z)|z|^{2beta-1} D^{1-beta} + k_i xi(z)
-//! k_i      = b c_i3 + (b Theta_hat_i / (2 a_i^2)) P_i + [compensated, i < n] 1/2
+//! y + h g(y) = c,   g(z) = c1 sgn(z)|z|^alpha D^{(1-alpha)/2} + c2 sgn(z)|z|^{2beta-1} D^{1-beta}
+//!                          + k xi(z),   D = kb^2 - z^2,  xi = z/D
 //! ```
 //!
-//! (`D = kb_i^2 - z^2`, `xi = z/D`) and `rho_i` the coupling `-(D_i/D_{i-1}) z_{i-1}` and, in
-//! compensated mode, `ydot_i`. The implicit law evaluates `phi_i` at the root `y` of
-//!
-//! ```text
-//! y + h g_i(y) = c,      c = z_i(t_k) + h (coupling),      |y| < kb_i
-//! ```
-//!
-//! [`Part::solve`] finds it by a safeguarded Newton iteration on `t = |y|` in the bracket
-//! `[0, min(|c|, kb_i))`: `g_i` is odd with `g_i(t) > 0` for `t > 0` and tends to `+inf` at
-//! the barrier (the `beta` term and the `xi` term), so `F(t) = t + h g_i(t) - |c|` is `< 0` at
-//! 0 and `>= 0` at `min(|c|, kb_i)` or near `kb_i`. A Newton step that leaves the current
-//! bracket is replaced by a bisection, so every iterate stays strictly inside the barrier.
+//! The law uses it with `c2 = k = 0` (the alpha term alone) and `c = z_i + h rho_i`, for
+//! `|c| < kb_i`; the general `g` is kept for the tests. The iteration is a safeguarded Newton
+//! on `t = |y|` in the bracket `[0, min(|c|, kb))`: `g` is odd with `g(t) >= 0` for `t > 0`,
+//! so `F(t) = t + h g(t) - |c|` is `< 0` at 0 and `>= 0` at `|c| < kb` (with `c2 > 0` also
+//! near `kb`). A Newton step that leaves the current bracket is replaced by a bisection, so
+//! every iterate stays strictly inside the barrier.
 
 use crate::barrier::{fixed_time_powers, Barrier, Exponent};
 use crate::real::Real;
