@@ -11,8 +11,8 @@
 
 use arbitrary::{Arbitrary, Result, Unstructured};
 use fxtc_core::{
-    input_dim, AnalysisConstants, Config, Controller, FilterInit, FixedTimeBound, Inputs, Mode,
-    Rbf, StageTerms, State, StepOutput,
+    input_dim, AnalysisConstants, Config, Controller, Discretisation, FilterInit, FixedTimeBound,
+    Inputs, Mode, Rbf, StageTerms, State, StepOutput,
 };
 use libfuzzer_sys::fuzz_target;
 
@@ -125,6 +125,11 @@ fn config(u: &mut Unstructured<'_>) -> Result<Option<Config<N, L, D>>> {
             FilterInit::Virtual
         } else {
             FilterInit::State
+        },
+        discretisation: if u.arbitrary()? {
+            Discretisation::Explicit
+        } else {
+            Discretisation::Implicit
         },
         alpha,
         beta,
