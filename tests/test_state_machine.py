@@ -11,7 +11,7 @@ the failing one.
 from __future__ import annotations
 
 import pickle
-from typing import Any
+from typing import Any, ClassVar
 
 import hypothesis.strategies as st
 import numpy as np
@@ -48,10 +48,13 @@ def _outcome(fn: Any, *args: Any) -> tuple[str, Any]:
 class ControllerMachine(RuleBasedStateMachine):
     """The controller under test and its shadow state."""
 
+    #: The configuration of both controllers.
+    cfg: ClassVar[dict[str, Any]] = CFG
+
     def __init__(self) -> None:
         super().__init__()
-        self.ctrl = Controller.from_config(CFG)
-        self.oracle = Controller.from_config(CFG)  # only its pure update() is used
+        self.ctrl = Controller.from_config(self.cfg)
+        self.oracle = Controller.from_config(self.cfg)  # only its pure update() is used
         self.initial = self.oracle.get_state()
         self.state = self.initial.copy()
         self.stepped = False
@@ -152,3 +155,13 @@ ControllerMachine.TestCase.settings = settings(
     suppress_health_check=[HealthCheck.too_slow],
 )
 TestControllerMachine = ControllerMachine.TestCase
+
+
+class ImplicitControllerMachine(ControllerMachine):
+    """The same machine with ``discretisation = "implicit"`` (``docs/law.md`` §8.1)."""
+
+    cfg: ClassVar[dict[str, Any]] = {**CFG, "discretisation": "implicit"}
+
+
+ImplicitControllerMachine.TestCase.settings = ControllerMachine.TestCase.settings
+TestImplicitControllerMachine = ImplicitControllerMachine.TestCase
