@@ -15,7 +15,7 @@ mod example_a_loop;
 
 use common::{nums, VECTORS};
 use example_a_loop::{plain_step, run};
-use fxtc_core::{Config, Controller, Gains, Mode, Rbf};
+use fxtc_core::{Config, Controller, Discretisation, Gains, Mode, Rbf};
 use serde_json::Value;
 
 /// The single-precision tolerance of a replayed vector: `|f32 - f64| <= ABS + REL |f64|` for
@@ -91,7 +91,7 @@ fn config32<const N: usize, const L: usize, const D: usize>(c: &Value) -> Config
     let num = |k: &str| c[k].as_f64().unwrap() as f32;
     let mode = Mode::from_name(c["mode"].as_str().unwrap_or("paper")).unwrap();
     let order = c["order"].as_u64().unwrap() as usize;
-    Config::from_slices(
+    let mut cfg = Config::from_slices(
         order,
         mode,
         num("alpha"),
@@ -100,7 +100,11 @@ fn config32<const N: usize, const L: usize, const D: usize>(c: &Value) -> Config
         &gains,
         &rbf,
     )
-    .unwrap()
+    .unwrap();
+    if let Some(name) = c.get("discretisation").and_then(Value::as_str) {
+        cfg.discretisation = Discretisation::from_name(name).unwrap();
+    }
+    cfg
 }
 
 /// Replays a vector file open loop in `f32`; returns the worst error as a fraction of the
