@@ -28,11 +28,18 @@ Per call of :meth:`ReferenceController.step` (sampling instant ``t_k``)::
 
 with ``ydot_1 = xd_dot`` and ``ydot_i = s_i_dot = (varrho_{i-1} - s_i)/tau_i``. At the first
 call ``s_i`` is set to ``varrho_{i-1}`` before ``z_i`` is formed.
+
+With ``discretisation = "implicit"`` (``docs/law.md`` §8.1) the ``alpha`` term is evaluated
+at the root ``y_i`` of ``y = z_i + dt (-c_i1 sig(y)^alpha D(y)^((1-alpha)/2) + r_i)``, ``r_i``
+every other term of ``varrho_i`` that moves ``z_i`` (all but ``ydot_i``), instead of at
+``z_i`` (:func:`fxtc._implicit.implicit_root`); a prediction beyond the barrier keeps the
+explicit term. Every other term, the adaptive law and the next stage keep ``z_i``.
 """
 
 from __future__ import annotations
 
 import copy
+import math
 from collections.abc import Mapping, Sequence
 from typing import Any
 
@@ -40,6 +47,7 @@ import numpy as np
 import numpy.typing as npt
 
 from fxtc import _checks
+from fxtc._implicit import implicit_root, power_terms
 from fxtc.config import validate_config
 from fxtc.errors import InputError
 from fxtc.protocol import PythonController
@@ -77,6 +85,8 @@ class ReferenceController(PythonController):
         cfg = validate_config(config)
         self._cfg = cfg
         self._compensated: bool = cfg["mode"] == "compensated"
+        self._implicit: bool = cfg.get("discretisation", "explicit") == "implicit"
+        self._dt = 0.0
         self._alpha: float = cfg["alpha"]
         self._beta: float = cfg["beta"]
         self._b: float = cfg["b"]
@@ -105,6 +115,7 @@ class ReferenceController(PythonController):
     ) -> tuple[list[float], float, float, float]:
         """Check the inputs as the base does, then bound ``dt`` by the leakage."""
         xs, r, r_dot, h = super()._inputs(x, xd, xd_dot, xd_ddot, dt)
+        self._dt = h
         if h * self._max_leak > 1.0:
             k = self._max_leak_stage
             raise InputError(
@@ -152,6 +163,11 @@ class ReferenceController(PythonController):
         """str: ``"paper"`` or ``"compensated"``."""
         return "compensated" if self._compensated else "paper"
 
+    @property
+    def discretisation(self) -> str:
+        """str: ``"explicit"`` or ``"implicit"`` (``docs/law.md`` §8.1)."""
+        return "implicit" if self._implicit else "explicit"
+
     def _basis_power(self, i: int, zin: Sequence[float]) -> float:
         """``P_i(Z) = sum_j exp(-2 ||Z - mu_ij||^2 / eta_i^2)`` (sum of squared RBFs)."""
         diff = np.asarray(zin, dtype=np.float64) - self._centers[i]
@@ -165,18 +181,32 @@ class ReferenceController(PythonController):
         alpha, beta, b = self._alpha, self._beta, self._b
         xi = zi / d
         p = self._basis_power(i, zin)
+        a2 = 2.0 * self._a[i] * self._a[i]
+        coupling = -(d / d_prev) * z[i - 1] if i > 0 else 0.0
+        half_xi = self._compensated and i < self._n - 1
         az = abs(zi)
         sgn = 1.0 if zi > 0.0 else (-1.0 if zi < 0.0 else 0.0)
-        a2 = 2.0 * self._a[i] * self._a[i]
-        v = -self._c1[i] * sgn * az**alpha * d ** ((1.0 - alpha) / 2.0)
-        v -= self._c2[i] * sgn * az ** (2.0 * beta - 1.0) * d ** (1.0 - beta)
-        if i > 0:
-            v -= (d / d_prev) * z[i - 1]
-        v -= (b * self._theta_hat[i] / a2) * xi * p
-        v -= b * self._c3[i] * xi
+        v_alpha = -self._c1[i] * sgn * az**alpha * d ** ((1.0 - alpha) / 2.0)
+        v_beta = -self._c2[i] * sgn * az ** (2.0 * beta - 1.0) * d ** (1.0 - beta)
+        v_nn = -(b * self._theta_hat[i] / a2) * xi * p
+        v_robust = -b * self._c3[i] * xi
+        if self._implicit:
+            # The alpha term at the implicit point y_i (docs/law.md §8.1); a prediction
+            # beyond the barrier keeps the explicit term.
+            kb = self._kb[i]
+            half = 0.5 * xi if half_xi else 0.0
+            c = zi + self._dt * (coupling + v_beta + v_robust + v_nn - half)
+            if abs(c) < kb:
+                y = implicit_root(c, self._dt, (kb, self._c1[i], 0.0, 0.0), alpha, 1.0)
+                pa_y, _, _ = power_terms(y, kb, alpha, 1.0)
+                v_alpha = -self._c1[i] * math.copysign(1.0, y) * pa_y if y != 0.0 else 0.0
+        v = v_alpha + v_beta
+        v += coupling
+        v += v_nn
+        v += v_robust
         if self._compensated:
             v += ydot
-            if i < self._n - 1:
+            if half_xi:
                 v -= 0.5 * xi
         theta_dot = (self._gamma[i] / a2) * xi * xi * p - 2.0 * self._r[i] * self._theta_hat[i]
         return v, theta_dot, d
